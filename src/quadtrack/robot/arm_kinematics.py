@@ -1,0 +1,86 @@
+"""Forward kinematics and geometric Jacobian of a DH arm (the controller's arm model).
+
+Used for the virtual points ``Q_ti`` (eq:visual_manipulator) and the arm Jacobian ``J_e`` of
+eq:arm_joint.  All quantities are in the arm base frame ``S`` unless a name says otherwise.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from quadtrack.errors import ModelError, require
+from quadtrack.geometry import euler_zyx_to_matrix
+from quadtrack.robot.description import ArmDescription, DHLink
+
+
+def dh_transform(link: DHLink, q: float) -> np.ndarray:
+    """Homogeneous transform (4, 4) ``Rz(theta) Tz(d) Tx(a) Rx(alpha)`` of one DH link at joint angle q."""
+    theta = link.sign * q + link.theta_offset
+    ct, st = np.cos(theta), np.sin(theta)
+    ca, sa = np.cos(link.alpha), np.sin(link.alpha)
+    return np.array(
+        [
+            [ct, -st * ca, st * sa, link.a * ct],
+            [st, ct * ca, -ct * sa, link.a * st],
+            [0.0, sa, ca, link.d],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
+
+
+class ArmKinematics:
+    """Kinematics of the arm described by an :class:`ArmDescription`.
+
+    Attributes:
+        R_B_S: orientation of the arm base S in the body frame (3, 3).
+        t_B_S: origin of S in the body frame (3,) (m).
+        lower, upper: joint limits (dof,), ``-inf``/``inf`` for continuous joints.
+    """
+
+    def __init__(self, arm: ArmDescription):
+        self.arm = arm
+        self.links = arm.links
+        self.dof = arm.dof
+        roll, pitch, yaw = arm.mount_rpy
+        self.R_B_S = euler_zyx_to_matrix(yaw, pitch, roll)
+        self.t_B_S = np.asarray(arm.mount_position, dtype=float)
+        self.lower = np.array([-np.inf if lk.lower is None else lk.lower for lk in self.links])
+        self.upper = np.array([np.inf if lk.upper is None else lk.upper for lk in self.links])
+
+    def _check(self, q: np.ndarray) -> np.ndarray:
+        q = np.asarray(q, dtype=float)
+        require(q.shape == (self.dof,), ModelError, f"arm joint vector must have shape ({self.dof},), got {q.shape}")
+        return q
+
+    def frames(self, q: np.ndarray) -> list[np.ndarray]:
+        """Transforms (4, 4) of DH frames 0..dof in S; frame 0 is S itself, the last is E."""
+        q = self._check(q)
+        T = np.eye(4)
+        out = [T]
+        for link, qi in zip(self.links, q, strict=True):
+            T = T @ dh_transform(link, qi)
+            out.append(T)
+        return out
+
+    def forward(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """End-effector position ``^s t_e`` (3,) (m) and orientation ``R_S_E`` (3, 3)."""
+        T = self.frames(q)[-1]
+        return T[:3, 3].copy(), T[:3, :3].copy()
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        """Geometric Jacobian ``J_e`` (6, dof) in S: ``[^s t_dot_e; ^s w_e] = J_e @ q_dot``.
+
+        Column i is ``[sign_i z_{i-1} x (p_e - p_{i-1}); sign_i z_{i-1}]``.
+        """
+        frames = self.frames(q)
+        p_e = frames[-1][:3, 3]
+        J = np.zeros((6, self.dof))
+        for i, link in enumerate(self.links):
+            z = link.sign * frames[i][:3, 2]
+            J[:3, i] = np.cross(z, p_e - frames[i][:3, 3])
+            J[3:, i] = z
+        return J
+
+    def clamp(self, q: np.ndarray) -> np.ndarray:
+        """Joint angles clipped to the limits."""
+        return np.clip(q, self.lower, self.upper)
