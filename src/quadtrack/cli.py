@@ -1,0 +1,69 @@
+"""The ``quadtrack`` command line.
+
+Each subcommand lives in its own module with two functions, ``add_arguments(parser)`` and
+``main(args) -> int``; this file only lists them, so heavy imports (MuJoCo, OpenCV) happen only
+for the command that needs them.  Benchmarks are ``quadtrack bench NAME``, listed in ``BENCHES``;
+each benchmark module has ``add_arguments(parser)`` and ``run(args) -> dict`` (the figures).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import sys
+
+from quadtrack.errors import QuadtrackError
+
+#: name -> (module, one-line help)
+COMMANDS: dict[str, tuple[str, str]] = {
+    "run": ("quadtrack.experiments.run_command", "run a scenario and write its metrics, log, plots"),
+    "scenarios": ("quadtrack.experiments.scenarios_command", "list the named scenarios"),
+}
+
+#: name -> (module, one-line help) for ``quadtrack bench NAME``
+BENCHES: dict[str, tuple[str, str]] = {
+    "kinematic": ("quadtrack.bench.kinematic", "real-time factor of the kinematic world"),
+    "observer": ("quadtrack.bench.observer", "explicit vs semi-implicit super-twisting observer"),
+}
+
+
+def _bench_main(args: argparse.Namespace) -> int:
+    module = importlib.import_module(BENCHES[args.bench][0])
+    figures = module.run(args)
+    if args.json:
+        print(json.dumps(figures, indent=2))
+    else:
+        for key, value in figures.items():
+            print(f"{key:40s} {value}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="quadtrack", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    for name, (module_name, help_text) in COMMANDS.items():
+        p = sub.add_parser(name, help=help_text)
+        importlib.import_module(module_name).add_arguments(p)
+        p.set_defaults(_main=importlib.import_module(module_name).main)
+    bench = sub.add_parser("bench", help="speed and quality benchmarks (print figures)")
+    bench_sub = bench.add_subparsers(dest="bench", required=True)
+    for name, (module_name, help_text) in BENCHES.items():
+        p = bench_sub.add_parser(name, help=help_text)
+        p.add_argument("--json", action="store_true", help="print the figures as JSON")
+        importlib.import_module(module_name).add_arguments(p)
+    bench.set_defaults(_main=_bench_main)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args._main(args) or 0)
+    except QuadtrackError as exc:
+        print(f"quadtrack: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
