@@ -142,6 +142,295 @@ class CameraDescription:
         return 2.0 * math.atan(self.height / (2.0 * self.fy))
 
 
+# --------------------------------------------------------------------------------------------------
+# Physical (inertial, actuation) parameters.  Added for the MuJoCo model and the controller's
+# single-rigid-body model; everything above this line is unchanged.
+# --------------------------------------------------------------------------------------------------
+
+#: Leg order used everywhere (joint vectors, foot arrays, contact flags): front-right, front-left,
+#: rear-right, rear-left.  Each leg has the joints (hip abduction, thigh, calf), so a 12-vector of
+#: leg joints is ``[FR_hip, FR_thigh, FR_calf, FL_hip, ..., RL_calf]``.
+LEG_NAMES: tuple[str, str, str, str] = ("FR", "FL", "RR", "RL")
+
+#: Signs (x, y) of each leg's hip position in the body frame, in :data:`LEG_NAMES` order.
+LEG_SIDES: tuple[tuple[float, float], ...] = ((1.0, -1.0), (1.0, 1.0), (-1.0, -1.0), (-1.0, 1.0))
+
+
+def _require_positive(name: str, value: float, unit: str) -> None:
+    require(math.isfinite(value) and value > 0.0, ModelError, f"{name} must be a finite number > 0 {unit}, "
+            f"got {value}")
+
+
+def _require_nonnegative(name: str, value: float, unit: str) -> None:
+    require(math.isfinite(value) and value >= 0.0, ModelError, f"{name} must be a finite number >= 0 {unit}, "
+            f"got {value}")
+
+
+def _require_inertia(name: str, inertia: tuple[float, float, float]) -> None:
+    require(len(inertia) == 3, ModelError, f"{name} must be 3 principal moments (kg m^2), got {inertia}")
+    for v in inertia:
+        _require_positive(name, v, "kg m^2")
+    a, b, c = inertia
+    # The triangle inequality is what a real body satisfies; MuJoCo rejects violations too.
+    require(a + b >= c and b + c >= a and a + c >= b, ModelError,
+            f"{name} {inertia} violates the triangle inequality Ixx + Iyy >= Izz (and permutations)")
+
+
+@dataclass(frozen=True)
+class BaseDescription:
+    """The quadruped's trunk (Unitree Aliengo class).
+
+    The published Aliengo trunk inertia lists the moments 0.033, 0.161, 0.175 kg m^2; the trunk is
+    longest along body x, so the smallest moment is about x.  Here ``inertia = (Ixx, Iyy, Izz) =
+    (0.033, 0.161, 0.175)`` — the physically sensible assignment for a body 0.647 m long, 0.15 m
+    wide, 0.112 m tall.
+
+    Attributes:
+        mass: trunk mass (kg).
+        inertia: principal moments about the trunk CoM in body axes (kg m^2), (3,).
+        com: CoM in the body frame (m), (3,).
+        size: full extents of the collision/visual box (m), (3,).
+    """
+
+    mass: float = 13.04
+    inertia: tuple[float, float, float] = (0.033, 0.161, 0.175)
+    com: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    size: tuple[float, float, float] = (0.647, 0.15, 0.112)
+
+    def __post_init__(self) -> None:
+        _require_positive("base mass", self.mass, "kg")
+        _require_inertia("base inertia", self.inertia)
+        for v in self.size:
+            _require_positive("base size", v, "m")
+
+
+@dataclass(frozen=True)
+class LinkInertial:
+    """Mass properties of one rigid link in its own body frame.
+
+    Attributes:
+        mass: (kg).
+        com: centre of mass in the link frame (m), (3,).
+        inertia: principal moments about the CoM in the link axes (kg m^2), (3,).
+    """
+
+    mass: float
+    com: tuple[float, float, float]
+    inertia: tuple[float, float, float]
+
+    def __post_init__(self) -> None:
+        _require_positive("link mass", self.mass, "kg")
+        _require_inertia("link inertia", self.inertia)
+
+
+@dataclass(frozen=True)
+class JointActuation:
+    """Actuator and passive joint parameters of one joint type.
+
+    Attributes:
+        lower, upper: position limits (rad).
+        torque_limit: peak torque (N m).
+        damping: viscous damping (N m s/rad).
+        frictionloss: dry friction (N m).
+        armature: reflected rotor inertia (kg m^2).
+    """
+
+    lower: float
+    upper: float
+    torque_limit: float
+    damping: float = 0.1
+    frictionloss: float = 0.2
+    armature: float = 0.01
+
+    def __post_init__(self) -> None:
+        require(self.lower < self.upper, ModelError,
+                f"joint limits must satisfy lower < upper, got [{self.lower}, {self.upper}]")
+        _require_positive("torque limit", self.torque_limit, "N m")
+        _require_nonnegative("joint damping", self.damping, "N m s/rad")
+        _require_nonnegative("joint frictionloss", self.frictionloss, "N m")
+        _require_nonnegative("joint armature", self.armature, "kg m^2")
+
+
+@dataclass(frozen=True)
+class LegDescription:
+    """One Aliengo-class leg; the four legs are mirror images (see :data:`LEG_SIDES`).
+
+    Kinematics (body frame, for the front-right leg; other legs flip the x/y signs):
+    hip abduction joint at ``(hip_x, -hip_y, 0)`` about body x; thigh joint ``thigh_offset`` further
+    out along y, about y; knee (calf joint) ``thigh_length`` below the thigh joint along the thigh,
+    about y; foot centre ``calf_length`` below the knee along the calf.  Positive thigh angle swings
+    the knee backwards; the calf angle is negative (knee bent backwards).
+
+    Mass properties are those of the published Aliengo model (hip/thigh/calf 1.993/0.639/0.267 kg);
+    CoMs are given for the right-side leg in each link's frame (the left side mirrors y).
+
+    Attributes:
+        hip_x, hip_y: hip joint position magnitudes in the body frame (m).
+        thigh_offset: lateral distance from hip joint to thigh joint (m).
+        thigh_length, calf_length: (m).
+        foot_radius: contact sphere radius (m).
+        hip, thigh, calf: link mass properties.
+        foot_mass: mass of the foot sphere (kg), counted in the calf's description.
+        hip_joint, thigh_joint, calf_joint: actuation of the three joints.
+        foot_friction: sliding friction coefficient of the foot (the ground's is set by the world).
+    """
+
+    hip_x: float = 0.2399
+    hip_y: float = 0.051
+    thigh_offset: float = 0.083
+    thigh_length: float = 0.25
+    calf_length: float = 0.25
+    foot_radius: float = 0.0265
+    hip: LinkInertial = LinkInertial(1.993, (-0.022191, 0.015144, -0.000015),
+                                     (0.002903894, 0.004907517, 0.005586944))
+    thigh: LinkInertial = LinkInertial(0.639, (-0.005607, -0.003877, -0.048199),
+                                       (0.005666803, 0.005847229, 0.000369811))
+    calf: LinkInertial = LinkInertial(0.267, (0.002781, 0.000063, -0.142518),
+                                      (0.006341369, 0.006355157, 0.000039188))
+    hip_joint: JointActuation = JointActuation(-1.22, 1.22, 35.278, damping=0.1, frictionloss=0.2,
+                                               armature=0.0079)
+    thigh_joint: JointActuation = JointActuation(-0.524, 3.927, 35.278, damping=0.1, frictionloss=0.2,
+                                                 armature=0.0079)
+    calf_joint: JointActuation = JointActuation(-2.775, -0.646, 44.4, damping=0.1, frictionloss=0.2,
+                                                armature=0.0179)
+    foot_friction: float = 0.8
+
+    def __post_init__(self) -> None:
+        for name in ("hip_x", "hip_y", "thigh_length", "calf_length", "foot_radius"):
+            _require_positive(f"leg {name} (a zero-length link is not allowed)", getattr(self, name), "m")
+        _require_nonnegative("leg thigh_offset", self.thigh_offset, "m")
+        _require_positive("foot friction", self.foot_friction, "")
+
+    @property
+    def mass(self) -> float:
+        """Mass of one leg (kg)."""
+        return self.hip.mass + self.thigh.mass + self.calf.mass
+
+    def hip_position(self, leg: int) -> tuple[float, float, float]:
+        """Hip abduction joint of leg ``leg`` (index into :data:`LEG_NAMES`) in the body frame (m)."""
+        sx, sy = LEG_SIDES[leg]
+        return (sx * self.hip_x, sy * self.hip_y, 0.0)
+
+    def standing_pose(self, height: float) -> tuple[float, float, float]:
+        """Joint angles (hip, thigh, calf) (rad) that put the foot right below the thigh joint with the
+        body frame origin ``height`` m above flat ground (foot sphere touching it).
+
+        Raises ModelError when the leg cannot reach that height.
+        """
+        reach = height - self.foot_radius
+        L1, L2 = self.thigh_length, self.calf_length
+        require(abs(L1 - L2) < reach < L1 + L2, ModelError,
+                f"standing height {height} m is out of the leg's reach: the foot centre must lie between "
+                f"{abs(L1 - L2):.3f} and {L1 + L2:.3f} m below the hip")
+        # Law of cosines on the thigh-calf triangle with the foot straight below the thigh joint.
+        knee = math.acos((L1**2 + L2**2 - reach**2) / (2 * L1 * L2))
+        calf = -(math.pi - knee)
+        thigh = math.acos((L1**2 + reach**2 - L2**2) / (2 * L1 * reach))
+        return (0.0, thigh, calf)
+
+
+def _kinova_link_masses() -> tuple[float, ...]:
+    # Kinova j2n6s300 published link masses (shoulder 0.7477, arm 0.99, forearm 0.6763 kg) with
+    # the two small wrist links and the hand reduced so the arm with the 2-finger gripper is 4.4 kg.
+    # In Kinova's DH chain the forearm's length lies in link 4's offset d4 (link 3 spans only the
+    # 0.0098 m elbow offset), so the forearm mass goes to link 4 and a wrist-sized mass to link 3.
+    return (0.748, 0.990, 0.426, 0.676, 0.426, 0.100)
+
+
+@dataclass(frozen=True)
+class GripperDescription:
+    """A simple parallel 2-finger gripper at the end of the arm.
+
+    The palm sits on the last link with its face ``palm_depth`` behind the end-effector point E (DH
+    frame 6) along the approach axis z_E; two fingers slide symmetrically along y_E and close on E.
+
+    Attributes:
+        palm_mass: (kg).  finger_mass: each finger (kg).
+        palm_depth: distance from the palm face to E along z_E (m).
+        finger_length: along z_E (m).  finger_width: along x_E (m).  finger_thickness: along y_E (m).
+        max_opening: largest gap between the fingers (m).
+        force_limit: grip force limit of the position servo (N).
+        kp: position gain of the finger servo (N/m).
+    """
+
+    palm_mass: float = 0.466
+    finger_mass: float = 0.05
+    palm_depth: float = 0.045
+    finger_length: float = 0.065
+    finger_width: float = 0.02
+    finger_thickness: float = 0.01
+    max_opening: float = 0.09
+    force_limit: float = 20.0
+    kp: float = 400.0
+
+    def __post_init__(self) -> None:
+        _require_positive("gripper palm mass", self.palm_mass, "kg")
+        _require_positive("gripper finger mass", self.finger_mass, "kg")
+        for name in ("palm_depth", "finger_length", "finger_width", "finger_thickness", "max_opening",
+                     "force_limit", "kp"):
+            _require_positive(f"gripper {name}", getattr(self, name), "")
+
+    @property
+    def mass(self) -> float:
+        """Palm and both fingers (kg)."""
+        return self.palm_mass + 2 * self.finger_mass
+
+
+@dataclass(frozen=True)
+class ArmInertialDescription:
+    """Mass and actuation of the arm (Kinova Gen2 j2n6s300 class, 4.4 kg with its gripper).
+
+    Each moving link i (1..6) is modelled as a uniform solid cylinder of radius ``link_radii[i-1]``
+    spanning the segment from DH frame i-1 to DH frame i; its CoM and inertia are derived from the
+    DH chain by :mod:`quadtrack.robot.mass_properties`, so nothing is typed twice.
+
+    Attributes:
+        base_mass: the fixed arm base ring on the trunk (kg).
+        base_radius, base_height: its cylinder (m).
+        link_masses: links 1..6 (kg), (dof,).
+        link_radii: equivalent cylinder radii (m), (dof,).
+        torque_limits: peak joint torques (N m), (dof,): KA-75+ (30.5 N m) for joints 1-3,
+            KA-58 (6.8 N m) for joints 4-6.
+        nominal_torques: continuous torques (N m), (dof,): 12 N m and 3.6 N m.
+        damping, frictionloss, armature: per joint (N m s/rad, N m, kg m^2), (dof,).
+    """
+
+    base_mass: float = 0.468
+    base_radius: float = 0.045
+    base_height: float = 0.06
+    link_masses: tuple[float, ...] = field(default_factory=_kinova_link_masses)
+    link_radii: tuple[float, ...] = (0.045, 0.04, 0.035, 0.03, 0.03, 0.03)
+    torque_limits: tuple[float, ...] = (30.5, 30.5, 30.5, 6.8, 6.8, 6.8)
+    nominal_torques: tuple[float, ...] = (12.0, 12.0, 12.0, 3.6, 3.6, 3.6)
+    damping: tuple[float, ...] = (0.5, 0.5, 0.5, 0.2, 0.2, 0.2)
+    frictionloss: tuple[float, ...] = (0.1, 0.1, 0.1, 0.05, 0.05, 0.05)
+    armature: tuple[float, ...] = (0.05, 0.05, 0.05, 0.02, 0.02, 0.02)
+
+    def __post_init__(self) -> None:
+        _require_positive("arm base mass", self.base_mass, "kg")
+        _require_positive("arm base radius", self.base_radius, "m")
+        _require_positive("arm base height", self.base_height, "m")
+        n = len(self.link_masses)
+        for name in ("link_radii", "torque_limits", "nominal_torques", "damping", "frictionloss", "armature"):
+            require(len(getattr(self, name)) == n, ModelError,
+                    f"arm {name} needs one value per link ({n}), got {len(getattr(self, name))}")
+        for m in self.link_masses:
+            _require_positive("arm link mass", m, "kg")
+        for r in self.link_radii:
+            _require_positive("arm link radius", r, "m")
+        for t, tn in zip(self.torque_limits, self.nominal_torques, strict=True):
+            _require_positive("arm torque limit", t, "N m")
+            require(0 < tn <= t, ModelError, f"arm nominal torque must lie in (0, peak={t}] N m, got {tn}")
+        for name in ("damping", "frictionloss", "armature"):
+            for v in getattr(self, name):
+                _require_nonnegative(f"arm {name}", v, "")
+
+    @property
+    def mass(self) -> float:
+        """Arm base and links, without the gripper (kg)."""
+        return self.base_mass + sum(self.link_masses)
+
+
 @dataclass(frozen=True)
 class RobotDescription:
     """The whole quadruped manipulator.
@@ -150,11 +439,38 @@ class RobotDescription:
         arm: the manipulator and its mount.
         camera: the onboard RGB camera.
         nominal_height: standing height of the body frame origin above the ground (m).
+        base: the trunk's mass properties and size.
+        leg: one leg (all four are mirror images; order :data:`LEG_NAMES`).
+        arm_inertial: the arm's masses, torque limits and joint parameters.
+        gripper: the 2-finger gripper on the arm.
     """
 
     arm: ArmDescription = field(default_factory=ArmDescription)
     camera: CameraDescription = field(default_factory=CameraDescription)
     nominal_height: float = 0.40
+    base: BaseDescription = field(default_factory=BaseDescription)
+    leg: LegDescription = field(default_factory=LegDescription)
+    arm_inertial: ArmInertialDescription = field(default_factory=ArmInertialDescription)
+    gripper: GripperDescription = field(default_factory=GripperDescription)
 
     def __post_init__(self) -> None:
         require(self.nominal_height > 0, ModelError, f"nominal_height must be > 0 m, got {self.nominal_height}")
+        require(len(self.arm_inertial.link_masses) == self.arm.dof, ModelError,
+                f"arm_inertial describes {len(self.arm_inertial.link_masses)} links; the DH chain has "
+                f"{self.arm.dof}")
+        for i, link in enumerate(self.arm.links):
+            require(math.hypot(link.a, link.d) > 1e-6, ModelError,
+                    f"arm link {i + 1} has zero length (a = d = 0); each DH link needs |a| or |d| > 0 m "
+                    "to carry its mass")
+        self.leg.standing_pose(self.nominal_height)  # raises if the legs cannot reach it
+
+    @property
+    def total_mass(self) -> float:
+        """Trunk, four legs, arm and gripper (kg)."""
+        return self.base.mass + 4 * self.leg.mass + self.arm_inertial.mass + self.gripper.mass
+
+    @property
+    def standing_leg_pose(self) -> tuple[float, ...]:
+        """Leg joint angles (rad), (12,) in :data:`LEG_NAMES` order, of the nominal standing pose
+        (body frame origin at ``nominal_height``, feet below the thigh joints)."""
+        return tuple(self.leg.standing_pose(self.nominal_height)) * 4
