@@ -46,6 +46,9 @@ class ArmKinematics:
         self.t_B_S = np.asarray(arm.mount_position, dtype=float)
         self.lower = np.array([-np.inf if lk.lower is None else lk.lower for lk in self.links])
         self.upper = np.array([np.inf if lk.upper is None else lk.upper for lk in self.links])
+        self._signs = np.array([lk.sign for lk in self.links])
+        self._offsets = np.array([lk.theta_offset for lk in self.links])
+        self._constant = [dh_transform(DHLink(lk.alpha, lk.a, lk.d), 0.0) for lk in self.links]
 
     def _check(self, q: np.ndarray) -> np.ndarray:
         q = np.asarray(q, dtype=float)
@@ -55,10 +58,17 @@ class ArmKinematics:
     def frames(self, q: np.ndarray) -> list[np.ndarray]:
         """Transforms (4, 4) of DH frames 0..dof in S; frame 0 is S itself, the last is E."""
         q = self._check(q)
+        theta = self._signs * q + self._offsets
+        cos, sin = np.cos(theta), np.sin(theta)
         T = np.eye(4)
         out = [T]
-        for link, qi in zip(self.links, q, strict=True):
-            T = T @ dh_transform(link, qi)
+        for i in range(self.dof):
+            # Rz(theta) @ C_i, with C_i = Tz(d) Tx(a) Rx(alpha) precomputed: only two rows change.
+            C = self._constant[i]
+            local = C.copy()
+            local[0] = cos[i] * C[0] - sin[i] * C[1]
+            local[1] = sin[i] * C[0] + cos[i] * C[1]
+            T = T @ local
             out.append(T)
         return out
 
@@ -72,14 +82,18 @@ class ArmKinematics:
 
         Column i is ``[sign_i z_{i-1} x (p_e - p_{i-1}); sign_i z_{i-1}]``.
         """
+        return self.forward_jacobian(q)[2]
+
+    def forward_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(^s t_e, R_S_E, J_e)`` from one pass over the chain (the servo needs all three)."""
         frames = self.frames(q)
+        stacked = np.stack(frames[:-1])
+        z = stacked[:, :3, 2] * self._signs[:, None]
         p_e = frames[-1][:3, 3]
-        J = np.zeros((6, self.dof))
-        for i, link in enumerate(self.links):
-            z = link.sign * frames[i][:3, 2]
-            J[:3, i] = np.cross(z, p_e - frames[i][:3, 3])
-            J[3:, i] = z
-        return J
+        J = np.empty((6, self.dof))
+        J[:3] = np.cross(z, p_e[None, :] - stacked[:, :3, 3]).T
+        J[3:] = z.T
+        return p_e.copy(), frames[-1][:3, :3].copy(), J
 
     def clamp(self, q: np.ndarray) -> np.ndarray:
         """Joint angles clipped to the limits."""

@@ -1,0 +1,140 @@
+"""The camera-rate visual servo: pixels -> sphere -> e -> observer -> reference law (30 Hz).
+
+Data flow (ARCHITECTURE.md)::
+
+    pixels -> s_oi -> h_o;   q_arm, R_I_B -> virtual camera -> h_t, L_t, A;   e = h_o - h_t
+    h_o, Omega_c, v_c, L_t -> observer -> v_T^c;   e, v_T^c -> reference law -> v_B^d, q_arm_dot^d
+
+The controller is a pure function of its measurements and its own state: image features, the
+estimated base state and the arm encoders.  It never sees the target's depth or the simulator.
+
+A measurement without a usable feature set (no detection, too few points, NaN, points that do not
+project) is a *lost target*: the commands are zero body velocity and zero arm velocity, the
+observer restarts at the next valid measurement, and the output says so.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from quadtrack.errors import FeatureError
+from quadtrack.geometry import skew
+from quadtrack.servo.reference_law import ReferenceCommand, ReferenceLaw, ReferenceLawConfig
+from quadtrack.servo.super_twisting_observer import StoConfig, VelocityObserver, make_observer
+from quadtrack.servo.virtual_camera import VirtualCamera
+from quadtrack.vision.camera import PinholeCamera
+from quadtrack.vision.spherical_features import centroid
+
+
+@dataclass(frozen=True)
+class IbvsConfig:
+    """Configuration of the visual servo.
+
+    Attributes:
+        observer: ``"sto"`` (the paper) or ``"none"`` (the woSTO baseline).
+        sto: observer gains and discretisation.
+        law: gains and limits of the reference law.
+        warmup: time (s) during which the observer runs but the commands stay zero.
+    """
+
+    observer: str = "sto"
+    sto: StoConfig = field(default_factory=StoConfig)
+    law: ReferenceLawConfig = field(default_factory=ReferenceLawConfig)
+    warmup: float = 0.0
+
+
+@dataclass(frozen=True)
+class BaseState:
+    """Estimated base state fed to the servo.
+
+    Attributes:
+        R_I_B: base orientation (3, 3).  omega_B: angular velocity in the body frame (3,) (rad/s).
+        v_B: linear velocity of the body origin in the world frame (3,) (m/s).
+    """
+
+    R_I_B: np.ndarray
+    omega_B: np.ndarray
+    v_B: np.ndarray
+
+
+@dataclass(frozen=True)
+class IbvsOutput:
+    """One servo step.
+
+    Attributes:
+        command: body and arm velocity references.
+        lost: the target was not usable at this step.
+        reason: why it was lost ('' otherwise).
+        e, h_o, h_t: visual error and centroids in the camera frame (3,) (NaN when lost).
+        v_T_hat_c: observed target velocity in the camera frame (3,) (m/s).
+        v_T_hat_world: the same in the world frame (3,) (m/s).
+        L_t: interaction matrix of the virtual points (3, 3).
+    """
+
+    command: ReferenceCommand
+    lost: bool
+    reason: str
+    e: np.ndarray
+    h_o: np.ndarray
+    h_t: np.ndarray
+    v_T_hat_c: np.ndarray
+    v_T_hat_world: np.ndarray
+    L_t: np.ndarray
+
+
+class IbvsController:
+    """Spherical IBVS with a super-twisting velocity observer (or without: woSTO)."""
+
+    def __init__(self, camera: PinholeCamera, virtual_camera: VirtualCamera, q_ready: np.ndarray,
+                 config: IbvsConfig | None = None):
+        self.config = config or IbvsConfig()
+        self.camera = camera
+        self.virtual = virtual_camera
+        self.q_ready = np.asarray(q_ready, dtype=float)
+        self.observer: VelocityObserver = make_observer(self.config.observer, self.config.sto)
+        self.law = ReferenceLaw(self.config.law)
+        self.n_points = len(virtual_camera.offsets)
+        self._needs_reset = True
+
+    def _lost(self, reason: str, dof: int) -> IbvsOutput:
+        self._needs_reset = True
+        self.law.reset()
+        nan3 = np.full(3, np.nan)
+        cmd = ReferenceCommand(v_B=np.zeros(3), omega_B=np.zeros(3), q_arm_dot=np.zeros(dof), arm_active=False)
+        return IbvsOutput(cmd, True, reason, nan3, nan3, nan3, np.zeros(3), np.zeros(3), np.full((3, 3), np.nan))
+
+    def target_centroid(self, pixels: np.ndarray | None) -> np.ndarray:
+        """``h_o`` (3,) from detected pixels (m, 2); raises FeatureError if they are unusable."""
+        if pixels is None:
+            raise FeatureError("no detection")
+        pixels = np.asarray(pixels, dtype=float)
+        if pixels.ndim != 2 or pixels.shape != (self.n_points, 2):
+            raise FeatureError(f"need all {self.n_points} feature points as (m, 2) pixels, got shape {pixels.shape}")
+        return centroid(self.camera.pixels_to_sphere(pixels))
+
+    def step(self, t: float, dt: float, pixels: np.ndarray | None, base: BaseState, q_arm: np.ndarray) -> IbvsOutput:
+        """One servo update at time ``t`` (s) after ``dt`` (s) since the last one."""
+        q_arm = np.asarray(q_arm, dtype=float)
+        try:
+            h_o = self.target_centroid(pixels)
+        except FeatureError as exc:
+            return self._lost(str(exc), len(q_arm))
+        vf = self.virtual.features(q_arm, base.R_I_B)
+        e = h_o - vf.h_t
+        R_B_C = self.virtual.R_B_C
+        R_I_C = base.R_I_B @ R_B_C
+        omega_c = R_B_C.T @ base.omega_B
+        v_c_world = base.v_B + base.R_I_B @ (skew(base.omega_B) @ self.virtual.t_B_c)
+        v_c = R_I_C.T @ v_c_world
+        if self._needs_reset:
+            self.observer.reset(h_o)
+            self._needs_reset = False
+        v_T_c = self.observer.update(h_o, omega_c, v_c, vf.L_t, dt)
+        reach = float(np.linalg.norm(vf.p_e))
+        cmd = self.law.compute(e, v_T_c, vf.L_t, vf.A, R_I_C, base.R_I_B, base.omega_B, self.virtual.t_B_c,
+                               q_arm, self.q_ready, reach)
+        if t < self.config.warmup:
+            cmd = ReferenceCommand(np.zeros(3), np.zeros(3), np.zeros(len(q_arm)), False)
+        return IbvsOutput(cmd, False, "", e, h_o, vf.h_t, v_T_c, R_I_C @ v_T_c, vf.L_t)

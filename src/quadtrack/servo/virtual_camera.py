@@ -1,0 +1,147 @@
+"""Virtual points around the end effector, seen from the virtual camera frame ``C'``.
+
+The virtual camera ``C'`` shares the camera's origin and heading but has the base's roll and pitch
+removed: ``R_I_C' = Rz(yaw) R_B_C``.  Equations (paper labels):
+
+* eq:visual_manipulator   ``Q'_ti = (R_C'_C)^T Q_ti``: where the virtual point would be seen if the
+  base were level, expressed in the real camera frame ``C`` (so it compares with the target's rays).
+* eq:Qti_kinematics       ``Q'_ti_dot = (R_C'_C)^T Q_ti_dot - [Omega_c]x Q'_ti``  (zero yaw rate).
+* eq:arm_joint            ``Q_ti_dot = J_ti J_e q_arm_dot``, ``J_ti = R_C_S [I, -[R_S_E drho_i]x]``.
+* eq:ht_ht_dot            ``h_t = (1/m) sum s'_ti``, ``L_t = (1/m) sum pi'_ti / |Q'_ti|``,
+  ``h_t_dot = -[Omega_c]x h_t + A q_arm_dot`` with ``A = (1/m) sum pi'_ti / |Q'_ti| (R_C'_C)^T J_ti J_e``.
+
+The paper factors ``A`` as ``L_t (R_C'_C)^T J_t J_e`` with ``J_t`` the mean of ``J_ti``; that is exact
+when the offsets do not rotate with the end effector and close otherwise.  We keep the exact sum,
+which is what ``h_t_dot`` really is (checked by finite differences in the tests).
+
+The offsets ``drho_i`` are given either in the end-effector frame E (the paper's eq:arm_joint:
+they turn with the gripper) or in the arm-base frame S (the authors' released code: only the
+end-effector position moves them, so ``e = 0`` pins the end-effector position, not its orientation).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from quadtrack.errors import ConfigError, FeatureError
+from quadtrack.geometry import camera_rotation_in_body, skew, yaw_only
+from quadtrack.robot.arm_kinematics import ArmKinematics
+from quadtrack.robot.description import CameraDescription
+from quadtrack.vision.spherical_features import MIN_POINTS
+
+#: The project's feature layout: four points in a square of side 0.2 m in the target's y-z plane,
+#: centred 0.15 m below the grasp point (the paper: markers 0.15 m below the target).  Offsets (4, 3)
+#: in m from the grasp point, world-aligned target frame.
+FEATURE_OFFSETS: tuple[tuple[float, float, float], ...] = (
+    (0.0, 0.1, -0.05),
+    (0.0, -0.1, -0.05),
+    (0.0, -0.1, -0.25),
+    (0.0, 0.1, -0.25),
+)
+
+
+@dataclass(frozen=True)
+class VirtualPointsConfig:
+    """Where the virtual points sit relative to the end effector.
+
+    Attributes:
+        offsets: ``drho_i`` (m, 3) in m; by default the target's feature layout, so that ``e = 0``
+            when the end effector is at the grasp point.
+        frame: ``"arm_base"`` (offsets fixed in S) or ``"end_effector"`` (offsets fixed in E).
+    """
+
+    offsets: tuple[tuple[float, float, float], ...] = field(default=FEATURE_OFFSETS)
+    frame: Literal["arm_base", "end_effector"] = "arm_base"
+
+    def __post_init__(self) -> None:
+        arr = np.asarray(self.offsets, dtype=float)
+        if arr.ndim != 2 or arr.shape[1] != 3 or len(arr) < MIN_POINTS:
+            raise ConfigError(f"virtual point offsets must be (m, 3) with m >= {MIN_POINTS}, got {arr.shape}")
+        if self.frame not in ("arm_base", "end_effector"):
+            raise ConfigError(f"virtual point frame must be 'arm_base' or 'end_effector', got {self.frame!r}")
+
+
+@dataclass(frozen=True)
+class VirtualFeatures:
+    """Arm features at one instant, all in the real camera frame C.
+
+    Attributes:
+        h_t: centroid (3,).   L_t: interaction matrix (3, 3) in 1/m.
+        A: arm interaction ``d h_t / d q_arm`` (3, dof) in 1/rad — ``L_t R^T J_t J_e`` of eq:ht_dot.
+        Q_prime: virtual points ``Q'_ti`` (m, 3) in m.   R_Cp_C: ``R_C'_C`` (3, 3).
+        p_e: end-effector position in the arm base frame S (3,) in m.
+    """
+
+    h_t: np.ndarray
+    L_t: np.ndarray
+    A: np.ndarray
+    Q_prime: np.ndarray
+    R_Cp_C: np.ndarray
+    p_e: np.ndarray
+
+
+class VirtualCamera:
+    """Computes ``h_t, L_t`` and the arm interaction ``A`` from arm joints and base attitude."""
+
+    def __init__(self, arm: ArmKinematics, camera: CameraDescription, config: VirtualPointsConfig | None = None):
+        self.arm = arm
+        self.config = config or VirtualPointsConfig()
+        self.offsets = np.asarray(self.config.offsets, dtype=float)
+        self.R_B_C = camera_rotation_in_body(camera.pitch_down)
+        self.t_B_c = np.asarray(camera.mount_position, dtype=float)
+        self.R_C_S = self.R_B_C.T @ arm.R_B_S
+        self.t_C_S = self.R_B_C.T @ (arm.t_B_S - self.t_B_c)
+
+    def R_Cp_C(self, R_I_B: np.ndarray) -> np.ndarray:
+        """``R_C'_C = R_B_C^T R_rp R_B_C`` (3, 3), with ``R_rp = Rz(yaw)^T R_I_B`` the roll-pitch part."""
+        R_rp = yaw_only(R_I_B).T @ R_I_B
+        return self.R_B_C.T @ R_rp @ self.R_B_C
+
+    def _offsets_in_S(self, R_S_E: np.ndarray) -> np.ndarray:
+        return self.offsets @ R_S_E.T if self.config.frame == "end_effector" else self.offsets
+
+    def points_camera(self, q_arm: np.ndarray) -> np.ndarray:
+        """Virtual points ``Q_ti`` (m, 3) in the camera frame (before the virtual-camera correction)."""
+        p_e, R_S_E = self.arm.forward(q_arm)
+        pts_S = p_e[None, :] + self._offsets_in_S(R_S_E)
+        return pts_S @ self.R_C_S.T + self.t_C_S[None, :]
+
+    def features(self, q_arm: np.ndarray, R_I_B: np.ndarray) -> VirtualFeatures:
+        """``h_t, L_t, A, Q'_ti`` at arm joints ``q_arm`` (dof,) and base attitude ``R_I_B`` (3, 3)."""
+        R_Cp_C = self.R_Cp_C(R_I_B)
+        R_C_Cp = R_Cp_C.T
+        p_e, R_S_E, J_e = self.arm.forward_jacobian(q_arm)
+        rho_S = self._offsets_in_S(R_S_E)
+        Q = (p_e[None, :] + rho_S) @ self.R_C_S.T + self.t_C_S[None, :]
+        Q_prime = Q @ R_C_Cp.T  # eq:visual_manipulator
+        r = np.linalg.norm(Q_prime, axis=1)
+        if np.any(r < 1e-6):
+            raise FeatureError("a virtual point coincides with the camera centre")
+        s = Q_prime / r[:, None]
+        # P_i = pi'_ti / |Q'_ti| (eq:ht), stacked (m, 3, 3)
+        P = (np.eye(3)[None] - s[:, :, None] * s[:, None, :]) / r[:, None, None]
+        M_C = R_C_Cp @ self.R_C_S  # maps S-frame velocities of the virtual points into C'
+        J_lin = M_C @ J_e[:3]
+        if self.config.frame == "end_effector":
+            # J_ti J_e = R_C_S (J_v - [R_S_E drho_i]x J_w), eq:arm_joint
+            rot = np.einsum("ij,mjk->mik", M_C, np.cross(-rho_S[:, :, None], J_e[None, 3:], axis=1))
+            A = np.einsum("mij,mjk->ik", P, J_lin[None] + rot) / len(s)
+        else:
+            A = P.sum(axis=0) @ J_lin / len(s)
+        return VirtualFeatures(h_t=s.mean(axis=0), L_t=P.mean(axis=0), A=A, Q_prime=Q_prime, R_Cp_C=R_Cp_C,
+                               p_e=p_e)
+
+    def ht_rate(self, q_arm: np.ndarray, q_arm_dot: np.ndarray, R_I_B: np.ndarray, omega_c: np.ndarray,
+                yaw_rate: float = 0.0) -> np.ndarray:
+        """``h_t_dot`` (3,) — eq:ht_dot, plus the base yaw-rate term the paper leaves out.
+
+        ``omega_c`` is the camera's angular velocity in C (rad/s).  A yaw rate turns ``C'`` with the
+        base, so the rotation seen by the virtual points is ``Omega_c - yaw_rate R_C_I e_z``.
+        """
+        f = self.features(q_arm, R_I_B)
+        R_C_I = (R_I_B @ self.R_B_C).T
+        omega_eff = np.asarray(omega_c) - yaw_rate * R_C_I[:, 2]
+        return -skew(omega_eff) @ f.h_t + f.A @ np.asarray(q_arm_dot)
