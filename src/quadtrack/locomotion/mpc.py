@@ -1,0 +1,202 @@
+"""The convex MPC controller: state, feet, contact schedule, command -> ground reaction forces.
+
+Each ``update`` builds the condensed QP of ``mpc_problem`` (Di Carlo et al. 2018; sec:mpc of the
+paper: mass and inertia of base plus arm) and solves it with a ``qp_solvers`` backend, warm started
+from the previous plan shifted by the elapsed time.  Only the first step's forces are applied.
+
+When the QP fails (``SolverError``: infeasible, iteration limit, non-finite) or the state is
+non-finite, the controller does not stop: it applies, in order of preference,
+
+1. the last valid plan, at the step that corresponds to the time elapsed since it was computed,
+   if that plan is younger than ``plan_age_limit_s`` and loads exactly the feet now in stance;
+2. otherwise a weight split ``f_i = (0, 0, m g / n_stance)`` on the stance feet.
+
+Every fallback is logged (``logging`` warning) and counted (``ConvexMpc.failures``, ``events``).
+
+Sign convention: the returned ``forces`` are ground reaction forces, world axes (N): the force the
+ground exerts on foot ``i``.  The stance torque of eq:stance_leg_control is
+``tau = J^T R_I_B^T (-f_i)`` (the leg pushes on the ground with ``-f_i``).
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from quadtrack.errors import ConfigError, SolverError, require
+from quadtrack.locomotion.mpc_problem import (
+    BodyCommand,
+    MpcProblemConfig,
+    QpProblem,
+    build_mpc_qp,
+    reference_trajectory,
+)
+from quadtrack.locomotion.qp_solvers import DEFAULT_BACKEND, QpSolver, make_solver
+from quadtrack.locomotion.srb_model import N_LEGS, NX, POS, SrbParams
+
+Array = np.ndarray
+log = logging.getLogger(__name__)
+
+STATUS_OK = "ok"
+STATUS_LAST_PLAN = "fallback_last_plan"
+STATUS_WEIGHT_SPLIT = "fallback_weight_split"
+
+
+@dataclass(frozen=True)
+class MpcConfig:
+    """Controller settings.
+
+    Attributes:
+        problem: horizon, dt, friction, force bounds, weights.
+        backend: QP backend name (``qp_solvers.available_backends()``).
+        warm_start: warm start the backend from the shifted previous plan.
+        plan_age_limit_s: oldest plan (s) the fallback may still replay.
+    """
+
+    problem: MpcProblemConfig = field(default_factory=MpcProblemConfig)
+    backend: str = DEFAULT_BACKEND
+    warm_start: bool = True
+    plan_age_limit_s: float = 0.05
+
+    def __post_init__(self) -> None:
+        require(self.plan_age_limit_s >= 0, ConfigError,
+                f"plan_age_limit_s must be >= 0 s, got {self.plan_age_limit_s}")
+
+
+@dataclass
+class MpcOutput:
+    """Result of one update.
+
+    Attributes:
+        forces: ground reaction forces to apply now (4, 3), world axes (N).
+        status: ``ok``, ``fallback_last_plan`` or ``fallback_weight_split``.
+        build_ms, solve_ms: time spent building and solving the QP (ms).
+        plan: the full force plan (N, 4, 3) when ``status == ok``, else ``None``.
+        predicted: predicted states (N, 13) when ``status == ok``, else ``None``.
+        message: why a fallback was taken ('' when ok).
+    """
+
+    forces: Array
+    status: str
+    build_ms: float
+    solve_ms: float
+    plan: Array | None = None
+    predicted: Array | None = None
+    message: str = ""
+
+
+class ConvexMpc:
+    """Convex single-rigid-body MPC with fallback.
+
+    Args:
+        srb: lumped body parameters (mass incl. arm, inertia incl. arm nominal inertia).
+        config: controller settings.
+        solver: a backend instance; by default ``make_solver(config.backend)``.
+    """
+
+    def __init__(self, srb: SrbParams | None = None, config: MpcConfig | None = None,
+                 solver: QpSolver | None = None) -> None:
+        self.srb = srb or SrbParams()
+        self.config = config or MpcConfig()
+        self.solver = solver or make_solver(self.config.backend)
+        self.failures = 0
+        self.events: list[tuple[float, str, str]] = []  # (time s, status, message)
+        self._plan: Array | None = None       # (N, 4, 3) last valid plan
+        self._plan_time = -np.inf
+        self._last_problem: QpProblem | None = None
+
+    @property
+    def horizon(self) -> int:
+        return self.config.problem.horizon
+
+    @property
+    def dt(self) -> float:
+        return self.config.problem.dt
+
+    def reset(self) -> None:
+        self._plan, self._plan_time = None, -np.inf
+
+    def update(self, t: float, x0: Array, foot_positions: Array, contacts: Array,
+               command: BodyCommand) -> MpcOutput:
+        """Plan forces.
+
+        Args:
+            t: controller time (s); only differences matter (plan replay, warm start shift).
+            x0: SRB state (13,) — see ``srb_model.state_vector`` (CoM position, world velocities).
+            foot_positions: world foot positions (m): (4, 3) now, or (N, 4, 3) per step (current
+                positions for stance feet, planned footholds for feet that touch down later).
+            contacts: (N, 4) bool stance schedule, row ``k`` for the interval ``[t + k dt, t + (k+1) dt)``.
+            command: body-frame velocity, yaw rate, height.
+        """
+        N, dt = self.horizon, self.dt
+        contacts = np.asarray(contacts, dtype=bool)
+        require(contacts.shape == (N, N_LEGS), ConfigError,
+                f"contact schedule must be ({N}, 4), got {contacts.shape}")
+        x0 = np.asarray(x0, dtype=float)
+        foot_positions = np.asarray(foot_positions, dtype=float)
+        t_build = time.perf_counter()
+        build_ms = solve_ms = 0.0
+        try:
+            if x0.shape != (NX,) or not np.all(np.isfinite(x0)) or not np.all(np.isfinite(foot_positions)):
+                raise SolverError("MPC input state or foot positions are not finite")
+            x_ref = reference_trajectory(x0, command, N, dt)
+            # lever arms from the CoM at the start of each step (current, then reference)
+            com = np.vstack([x0[POS], x_ref[:-1, POS]])                      # (N, 3)
+            if foot_positions.shape == (N_LEGS, 3):
+                foot_positions = np.broadcast_to(foot_positions, (N, N_LEGS, 3))
+            r_feet = foot_positions - com[:, None, :]
+            problem = build_mpc_qp(x0, x_ref, r_feet, contacts, self.srb, self.config.problem)
+            build_ms = (time.perf_counter() - t_build) * 1e3
+            warm = self._warm_start(t, problem) if self.config.warm_start else None
+            solution = self.solver.solve(problem, warm)
+            solve_ms = solution.solve_time_s * 1e3
+        except SolverError as exc:
+            build_ms = build_ms or (time.perf_counter() - t_build) * 1e3
+            return self._fallback(t, contacts[0], str(exc), build_ms)
+        plan = problem.full_input(solution.x)
+        self._plan, self._plan_time, self._last_problem = plan, t, problem
+        return MpcOutput(forces=plan[0].copy(), status=STATUS_OK, build_ms=build_ms, solve_ms=solve_ms,
+                         plan=plan, predicted=problem.predicted_states(solution.x))
+
+    def _warm_start(self, t: float, problem: QpProblem) -> Array | None:
+        if self._plan is None:
+            return None
+        shift = int(round((t - self._plan_time) / self.dt))
+        if shift < 0 or shift >= self.horizon:
+            return None
+        shifted = np.concatenate([self._plan[shift:], np.repeat(self._plan[-1:], shift, axis=0)])
+        return shifted.reshape(-1)[problem.var_index]
+
+    def _fallback(self, t: float, stance: Array, reason: str, build_ms: float) -> MpcOutput:
+        self.failures += 1
+        age = t - self._plan_time
+        if self._plan is not None and 0.0 <= age <= self.config.plan_age_limit_s:
+            k = min(int(age / self.dt), self.horizon - 1)
+            forces = self._plan[k].copy()
+            loaded = forces[:, 2] > 0.0
+            if np.array_equal(loaded, stance):
+                msg = f"QP failed ({reason}); replaying the plan of {age * 1e3:.0f} ms ago, step {k}"
+                return self._record(t, STATUS_LAST_PLAN, msg, forces, build_ms)
+            reason += "; the last plan loads other feet than the current stance"
+        else:
+            reason += "; no plan younger than the age limit"
+        forces = weight_split_forces(stance, self.srb.mass, self.srb.gravity)
+        return self._record(t, STATUS_WEIGHT_SPLIT, f"QP failed ({reason}); weight split", forces, build_ms)
+
+    def _record(self, t: float, status: str, message: str, forces: Array, build_ms: float) -> MpcOutput:
+        log.warning("MPC t=%.3f s: %s", t, message)
+        self.events.append((t, status, message))
+        return MpcOutput(forces=forces, status=status, build_ms=build_ms, solve_ms=0.0, message=message)
+
+
+def weight_split_forces(stance: Array, mass: float, gravity: float) -> Array:
+    """Vertical forces (4, 3) sharing the weight ``m g`` equally among the stance feet (zero if none)."""
+    stance = np.asarray(stance, dtype=bool)
+    forces = np.zeros((N_LEGS, 3))
+    n = int(stance.sum())
+    if n:
+        forces[stance, 2] = mass * gravity / n
+    return forces

@@ -1,0 +1,124 @@
+"""Single-rigid-body (SRB) model of the quadruped manipulator for the convex MPC (Di Carlo et al. 2018).
+
+State (13,), as in Di Carlo 2018 (note: the Euler angles are stored roll, pitch, yaw)::
+
+    x = [Theta (roll, pitch, yaw), p (3), omega (3, world), v (3, world), g]
+
+with ``g = 9.81`` m/s^2 carried as a constant state so the dynamics are linear, not affine.
+Input (12,): the ground reaction forces ``f_i`` (world frame, N) of the four feet, stacked.
+
+Continuous dynamics, linearised about zero roll and pitch (Di Carlo 2018, eq. 16)::
+
+    Theta_dot = Rz(yaw)^T omega
+    p_dot     = v
+    omega_dot = I_w^{-1} sum_i [r_i]x f_i,      I_w = Rz(yaw) I_B Rz(yaw)^T
+    v_dot     = sum_i f_i / m - g e_z
+
+``r_i`` (m) is the foot position relative to the centre of mass, in world axes.  The paper
+(sec:mpc) lumps the arm into this body: ``m`` is the quadruped plus the arm, ``I_B`` the base
+inertia plus the arm's nominal inertia (``SrbParams``).
+
+The continuous ``A`` is nilpotent (``A^3 = 0``: g -> v -> p, omega -> Theta), so the zero-order-hold
+discretisation is exact with three Taylor terms; no matrix exponential is needed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from quadtrack.errors import ModelError, require
+from quadtrack.geometry import rot_z, skew
+
+Array = np.ndarray
+
+NX = 13  #: state dimension
+NU = 12  #: input dimension (4 feet x 3 force components)
+N_LEGS = 4
+GRAVITY = 9.81
+
+# Slices into the state vector, so no code downstream types an index.
+THETA = slice(0, 3)
+POS = slice(3, 6)
+OMEGA = slice(6, 9)
+VEL = slice(9, 12)
+GRAV = 12
+
+
+@dataclass(frozen=True)
+class SrbParams:
+    """Lumped rigid body of base + legs + arm.
+
+    Attributes:
+        mass: total mass (kg).
+        inertia: body-frame inertia about the centre of mass (3, 3) (kg m^2), symmetric positive definite.
+        gravity: magnitude of gravity (m/s^2).
+
+    The defaults are an Aliengo (about 20.4 kg incl. legs; trunk inertia from Unitree's URDF) plus a
+    Kinova Gen2 arm (about 4.4 kg) folded on the back; ``from_description`` replaces them once the
+    robot description carries inertials.
+    """
+
+    mass: float = 24.8
+    inertia: tuple[tuple[float, float, float], ...] = field(
+        default=((0.10, 0.0, 0.0), (0.0, 0.40, 0.0), (0.0, 0.0, 0.42))
+    )
+    gravity: float = GRAVITY
+
+    def __post_init__(self) -> None:
+        require(self.mass > 0, ModelError, f"SRB mass must be > 0 kg, got {self.mass}")
+        inertia = np.asarray(self.inertia, dtype=float)
+        require(inertia.shape == (3, 3), ModelError, f"SRB inertia must be (3, 3), got {inertia.shape}")
+        require(np.allclose(inertia, inertia.T), ModelError, "SRB inertia must be symmetric")
+        require(bool(np.all(np.linalg.eigvalsh(inertia) > 0)), ModelError,
+                "SRB inertia must be positive definite")
+        require(self.gravity > 0, ModelError, f"gravity must be > 0 m/s^2, got {self.gravity}")
+
+    @property
+    def inertia_matrix(self) -> Array:
+        return np.asarray(self.inertia, dtype=float)
+
+
+def continuous_dynamics(yaw: float, r_feet: Array, params: SrbParams) -> tuple[Array, Array]:
+    """Continuous-time ``(A_c (13, 13), B_c (13, 12))`` about heading ``yaw`` (rad).
+
+    ``r_feet`` (4, 3): foot positions relative to the centre of mass, world axes (m).
+    """
+    r_feet = np.asarray(r_feet, dtype=float)
+    Rz = rot_z(yaw)
+    A = np.zeros((NX, NX))
+    A[THETA, OMEGA] = Rz.T
+    A[POS, VEL] = np.eye(3)
+    A[11, GRAV] = -1.0
+    I_world_inv = Rz @ np.linalg.inv(params.inertia_matrix) @ Rz.T
+    B = np.zeros((NX, NU))
+    for i in range(N_LEGS):
+        B[OMEGA, 3 * i:3 * i + 3] = I_world_inv @ skew(r_feet[i])
+        B[VEL, 3 * i:3 * i + 3] = np.eye(3) / params.mass
+    return A, B
+
+
+def discretize(A: Array, B: Array, dt: float) -> tuple[Array, Array]:
+    """Exact zero-order hold of a continuous pair with ``A^3 = 0``.
+
+    ``A_d = I + A dt + A^2 dt^2 / 2``,  ``B_d = (I dt + A dt^2 / 2 + A^2 dt^3 / 6) B``.
+    """
+    require(dt > 0, ModelError, f"dt must be > 0 s, got {dt}")
+    A2 = A @ A
+    eye = np.eye(A.shape[0])
+    Ad = eye + A * dt + A2 * (dt * dt / 2.0)
+    Bd = (eye * dt + A * (dt * dt / 2.0) + A2 * (dt ** 3 / 6.0)) @ B
+    return Ad, Bd
+
+
+def discrete_dynamics(yaw: float, r_feet: Array, params: SrbParams, dt: float) -> tuple[Array, Array]:
+    """``(A_d (13, 13), B_d (13, 12))`` with ``x_{k+1} = A_d x_k + B_d u_k``."""
+    return discretize(*continuous_dynamics(yaw, r_feet, params), dt)
+
+
+def state_vector(rpy: Array, p: Array, omega_world: Array, v_world: Array, gravity: float = GRAVITY) -> Array:
+    """Stack ``x`` (13,) from roll-pitch-yaw (rad), CoM position (m), world angular velocity (rad/s)
+    and world linear velocity (m/s)."""
+    return np.concatenate([np.asarray(rpy, float), np.asarray(p, float), np.asarray(omega_world, float),
+                           np.asarray(v_world, float), [gravity]])
