@@ -79,6 +79,21 @@ class SrbParams:
     def inertia_matrix(self) -> Array:
         return np.asarray(self.inertia, dtype=float)
 
+    @classmethod
+    def from_description(cls, desc=None, q_arm: Array | None = None) -> tuple[SrbParams, Array]:
+        """The lumped body of a ``RobotDescription`` and its CoM in the body frame (m), (3,).
+
+        Mass: trunk + legs + arm + gripper; inertia: trunk + arm at ``q_arm`` (default: the ready
+        pose) about the combined CoM (``robot.mass_properties.composite_inertia``, sec:mpc).
+        """
+        from quadtrack.robot.description import RobotDescription
+        from quadtrack.robot.mass_properties import composite_inertia
+
+        body = composite_inertia(desc or RobotDescription(), q_arm)
+        inertia = 0.5 * (body.inertia + body.inertia.T)
+        rows = tuple(tuple(float(v) for v in row) for row in inertia)
+        return cls(mass=float(body.mass), inertia=rows), np.asarray(body.com, dtype=float)
+
 
 def continuous_dynamics(yaw: float, r_feet: Array, params: SrbParams) -> tuple[Array, Array]:
     """Continuous-time ``(A_c (13, 13), B_c (13, 12))`` about heading ``yaw`` (rad).

@@ -1,0 +1,90 @@
+"""Phase-based periodic gait scheduler (trot by default).
+
+Each leg ``i`` has a phase ``phi_i(t) = ((t - t_0) / T + o_i) mod 1`` in [0, 1) with period ``T`` (s)
+and offset ``o_i``; it is in stance while ``phi_i < duty`` and swings for the rest of the cycle.
+Stance progress is ``phi_i / duty`` and swing progress ``(phi_i - duty) / (1 - duty)``, both in [0, 1).
+
+Leg order is ``robot.description.LEG_NAMES`` = (FR, FL, RR, RL); the trot pairs FR+RL and FL+RR.
+A gait with ``duty = 1`` is standing (all feet always in stance).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from quadtrack.errors import ConfigError, require
+
+Array = np.ndarray
+
+
+@dataclass(frozen=True)
+class GaitConfig:
+    """Attributes:
+        period: cycle time ``T`` (s).
+        duty: stance fraction of the cycle, in (0, 1].
+        offsets: phase offsets ``o_i`` of (FR, FL, RR, RL), in [0, 1).
+    """
+
+    period: float = 0.35
+    duty: float = 0.5
+    offsets: tuple[float, float, float, float] = (0.0, 0.5, 0.5, 0.0)
+
+    def __post_init__(self) -> None:
+        require(0.05 <= self.period <= 5.0, ConfigError,
+                f"gait period must be in [0.05, 5] s, got {self.period}")
+        require(0.0 < self.duty <= 1.0, ConfigError, f"gait duty must be in (0, 1], got {self.duty}")
+        require(len(self.offsets) == 4 and all(0.0 <= o < 1.0 for o in self.offsets), ConfigError,
+                f"gait offsets must be four values in [0, 1), got {self.offsets}")
+
+    @property
+    def stance_duration(self) -> float:
+        return self.duty * self.period
+
+    @property
+    def swing_duration(self) -> float:
+        return (1.0 - self.duty) * self.period
+
+
+TROT = GaitConfig()
+STAND = GaitConfig(period=1.0, duty=1.0, offsets=(0.0, 0.0, 0.0, 0.0))
+
+
+class PhaseGait:
+    """Periodic gait started at ``t0`` (s)."""
+
+    def __init__(self, config: GaitConfig = TROT, t0: float = 0.0) -> None:
+        self.config = config
+        self.t0 = t0
+        self._offsets = np.asarray(config.offsets, dtype=float)
+
+    def phase(self, t: float) -> Array:
+        """Leg phases ``phi_i`` (4,) in [0, 1)."""
+        return np.mod((t - self.t0) / self.config.period + self._offsets, 1.0)
+
+    def contact(self, t: float) -> Array:
+        """Scheduled stance flags (4,) bool."""
+        if self.config.duty >= 1.0:
+            return np.ones(4, dtype=bool)
+        return self.phase(t) < self.config.duty
+
+    def swing_progress(self, t: float) -> Array:
+        """Swing progress (4,) in [0, 1) (0 for stance legs)."""
+        if self.config.duty >= 1.0:
+            return np.zeros(4)
+        phi = self.phase(t)
+        return np.where(phi >= self.config.duty, (phi - self.config.duty) / (1.0 - self.config.duty), 0.0)
+
+    def stance_progress(self, t: float) -> Array:
+        """Stance progress (4,) in [0, 1) (0 for swing legs)."""
+        phi = self.phase(t)
+        return np.where(phi < self.config.duty, phi / self.config.duty, 0.0)
+
+    def time_to_touchdown(self, t: float) -> Array:
+        """Time (s) until each swinging leg touches down (4,); 0 for stance legs."""
+        return (1.0 - self.swing_progress(t)) * self.config.swing_duration * ~self.contact(t)
+
+    def schedule(self, t: float, horizon: int, dt: float) -> Array:
+        """Stance flags (horizon, 4) at ``t + k dt``, k = 0..horizon-1 (the MPC's contact table)."""
+        return np.array([self.contact(t + k * dt) for k in range(horizon)])
