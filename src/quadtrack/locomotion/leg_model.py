@@ -1,0 +1,161 @@
+"""Per-leg kinematics and fixed-base dynamics: the controller's own leg model.
+
+Geometry (``robot.description.LegDescription``; body frame B, leg ``i`` with side signs
+``(s_x, s_y) = LEG_SIDES[i]``)::
+
+    o_0 = (s_x hip_x, s_y hip_y, 0)                      hip abduction joint, axis x_B
+    o_1 = o_0 + Rx(q_0) (0, s_y d, 0)                     thigh joint, axis Rx(q_0) y
+    o_2 = o_1 + Rx(q_0) Ry(q_1) (0, 0, -l_1)              knee, same axis
+    p   = o_2 + Rx(q_0) Ry(q_1 + q_2) (0, 0, -l_2)        foot (sphere) centre
+
+Foot Jacobian ``J = dp/dq`` (3, 3) is analytic: column ``j`` is ``a_j x (p - o_j)``.
+
+Dynamics: each leg is treated as a fixed-base 3-link chain on the body (the paper's
+eq:swing_leg_control is written in B and neglects the base motion), so
+
+    M(q) qdd + n(q, qd) = tau,   M = sum_k m_k Jv_k^T Jv_k + Jw_k^T R_k I_k R_k^T Jw_k + diag(armature)
+    n = C(q, qd) qd + G(q),      G = -sum_k m_k Jv_k^T g_B
+
+with ``Jv_k, Jw_k`` the Jacobians of link ``k``'s CoM and ``g_B`` gravity in B (from the estimated
+attitude).  The Coriolis term uses the Christoffel symbols of ``M`` with ``dM/dq`` by central
+differences (3 joints: six evaluations of ``M``).  Mass properties are the description's (front-right
+values; the other legs mirror y, and the rear hips mirror x — the same rule as ``robot.mjcf``).
+
+This model, not a MuJoCo model, is the controller's: it is fed the estimated state only, costs no
+simulator handle, and is checked against MuJoCo's own fixed-base dynamics in the tests.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from quadtrack.geometry import rot_x, rot_y
+from quadtrack.robot.description import LEG_SIDES, LegDescription
+
+Array = np.ndarray
+_EX = np.array([1.0, 0.0, 0.0])
+_EY = np.array([0.0, 1.0, 0.0])
+
+
+class LegModel:
+    """Kinematics and dynamics of leg ``index`` (``LEG_NAMES`` order) in the body frame."""
+
+    def __init__(self, leg: LegDescription, index: int) -> None:
+        self.leg = leg
+        self.index = index
+        sx, sy = LEG_SIDES[index]
+        self.sx, self.sy = sx, sy
+        self.hip = np.array([sx * leg.hip_x, sy * leg.hip_y, 0.0])
+        self.shoulder = self.hip + np.array([0.0, sy * leg.thigh_offset, 0.0])
+        self._d = np.array([0.0, sy * leg.thigh_offset, 0.0])
+        self._l1 = np.array([0.0, 0.0, -leg.thigh_length])
+        self._l2 = np.array([0.0, 0.0, -leg.calf_length])
+
+        def mirrored(link, flip_x):
+            cx, cy, cz = link.com
+            return np.array([sx * cx if flip_x else cx, -sy * cy, cz]), np.diag(link.inertia), link.mass
+
+        self._links = [mirrored(leg.hip, True), mirrored(leg.thigh, False), mirrored(leg.calf, False)]
+        self._armature = np.array([leg.hip_joint.armature, leg.thigh_joint.armature, leg.calf_joint.armature])
+        self.torque_limits = np.array([leg.hip_joint.torque_limit, leg.thigh_joint.torque_limit,
+                                       leg.calf_joint.torque_limit])
+
+    # ---------------------------------------------------------------- kinematics
+    def _frames(self, q: Array):
+        R0 = rot_x(q[0])
+        R1 = R0 @ rot_y(q[1])
+        R2 = R0 @ rot_y(q[1] + q[2])
+        o0 = self.hip
+        o1 = o0 + R0 @ self._d
+        o2 = o1 + R1 @ self._l1
+        p = o2 + R2 @ self._l2
+        a1 = R0 @ _EY
+        return (R0, R1, R2), (o0, o1, o2), (_EX, a1, a1), p
+
+    def forward(self, q: Array) -> Array:
+        """Foot centre in B (m), (3,)."""
+        return self._frames(np.asarray(q, float))[3]
+
+    def jacobian(self, q: Array) -> Array:
+        """Foot Jacobian ``dp/dq`` in B (3, 3) (m/rad)."""
+        _, origins, axes, p = self._frames(np.asarray(q, float))
+        return np.column_stack([np.cross(a, p - o) for a, o in zip(axes, origins, strict=True)])
+
+    def foot_velocity(self, q: Array, dq: Array) -> Array:
+        """Foot velocity relative to the body, in B (m/s), (3,): ``J dq``."""
+        return self.jacobian(q) @ np.asarray(dq, float)
+
+    def jacobian_dot_qdot(self, q: Array, dq: Array, eps: float = 1e-6) -> Array:
+        """``Jdot dq`` (3,) (m/s^2): the directional derivative of ``J`` along ``dq``, by central differences."""
+        q, dq = np.asarray(q, float), np.asarray(dq, float)
+        n = float(np.linalg.norm(dq))
+        if n < 1e-12:
+            return np.zeros(3)
+        h = eps / n
+        return (self.jacobian(q + h * dq) - self.jacobian(q - h * dq)) @ dq / (2.0 * h)
+
+    def inverse(self, p: Array, q_guess: Array | None = None, iterations: int = 50) -> Array:
+        """Joint angles (3,) placing the foot centre at ``p`` (B, m) by damped Newton steps (knee back)."""
+        p = np.asarray(p, float)
+        q = np.array([0.0, 0.8, -1.6]) if q_guess is None else np.array(q_guess, float)
+        for _ in range(iterations):
+            e = p - self.forward(q)
+            if np.linalg.norm(e) < 1e-10:
+                break
+            J = self.jacobian(q)
+            q = q + np.linalg.solve(J.T @ J + 1e-6 * np.eye(3), J.T @ e)
+        return q
+
+    # ---------------------------------------------------------------- dynamics
+    def _link_jacobians(self, q: Array):
+        rots, origins, axes, _ = self._frames(q)
+        out = []
+        for k, (com, inertia, mass) in enumerate(self._links):
+            c = origins[k] + rots[k] @ com
+            Jv = np.zeros((3, 3))
+            Jw = np.zeros((3, 3))
+            for j in range(k + 1):
+                Jv[:, j] = np.cross(axes[j], c - origins[j])
+                Jw[:, j] = axes[j]
+            out.append((Jv, Jw, rots[k] @ inertia @ rots[k].T, mass))
+        return out
+
+    def mass_matrix(self, q: Array) -> Array:
+        """Joint-space inertia ``M(q)`` (3, 3) (kg m^2), armature included."""
+        M = np.diag(self._armature)
+        for Jv, Jw, I_B, m in self._link_jacobians(np.asarray(q, float)):
+            M = M + m * Jv.T @ Jv + Jw.T @ I_B @ Jw
+        return M
+
+    def gravity_torque(self, q: Array, gravity_body: Array) -> Array:
+        """``G(q)`` (3,) (N m) for gravity ``gravity_body`` (m/s^2) in B (e.g. ``R_I_B^T (0, 0, -9.81)``)."""
+        G = np.zeros(3)
+        for Jv, _Jw, _I, m in self._link_jacobians(np.asarray(q, float)):
+            G -= m * Jv.T @ np.asarray(gravity_body, float)
+        return G
+
+    def coriolis(self, q: Array, dq: Array, eps: float = 1e-6) -> Array:
+        """``C(q, dq) dq`` (3,) (N m) from the Christoffel symbols of ``M``."""
+        q, dq = np.asarray(q, float), np.asarray(dq, float)
+        dM = np.empty((3, 3, 3))  # dM[k] = dM/dq_k
+        for k in range(3):
+            e = np.zeros(3)
+            e[k] = eps
+            dM[k] = (self.mass_matrix(q + e) - self.mass_matrix(q - e)) / (2.0 * eps)
+        Mdot = np.tensordot(dq, dM, axes=1)
+        return Mdot @ dq - 0.5 * np.array([dq @ dM[i] @ dq for i in range(3)])
+
+    def nonlinear(self, q: Array, dq: Array, gravity_body: Array) -> Array:
+        """``n = C dq + G`` (3,) (N m) of eq:swing_leg_control."""
+        return self.coriolis(q, dq) + self.gravity_torque(q, gravity_body)
+
+    def operational_inertia(self, q: Array, damping: float = 1e-6) -> Array:
+        """``Lambda = (J M^-1 J^T)^-1`` (3, 3) (kg), regularised near singular (straight-leg) poses."""
+        J = self.jacobian(q)
+        inv = J @ np.linalg.solve(self.mass_matrix(q), J.T)
+        return np.linalg.inv(inv + damping * np.eye(3))
+
+
+def make_leg_models(leg: LegDescription) -> list[LegModel]:
+    """The four legs in ``LEG_NAMES`` order."""
+    return [LegModel(leg, i) for i in range(4)]

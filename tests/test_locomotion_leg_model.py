@@ -1,0 +1,108 @@
+"""Leg kinematics (finite differences, IK) and dynamics (against MuJoCo's fixed-base model)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from quadtrack.locomotion.leg_model import LegModel, make_leg_models
+from quadtrack.robot.description import LEG_NAMES, LegDescription, RobotDescription
+
+LEG = LegDescription()
+RNG = np.random.default_rng(3)
+
+
+def random_q():
+    return np.array([RNG.uniform(-0.5, 0.5), RNG.uniform(0.0, 1.5), RNG.uniform(-2.4, -0.8)])
+
+
+def test_standing_pose_puts_the_foot_below_the_shoulder():
+    desc = RobotDescription()
+    q = np.array(desc.leg.standing_pose(desc.nominal_height))
+    for model in make_leg_models(LEG):
+        p = model.forward(q)
+        assert np.allclose(p[:2], model.shoulder[:2], atol=1e-9)
+        assert np.isclose(p[2], -(desc.nominal_height - LEG.foot_radius))
+
+
+@pytest.mark.parametrize("index", range(4))
+def test_jacobian_matches_finite_differences(index):
+    model = LegModel(LEG, index)
+    for _ in range(5):
+        q = random_q()
+        J = model.jacobian(q)
+        h = 1e-6
+        Jfd = np.column_stack([(model.forward(q + h * e) - model.forward(q - h * e)) / (2 * h) for e in np.eye(3)])
+        assert np.allclose(J, Jfd, atol=1e-8)
+
+
+def test_jdot_qdot_matches_second_derivative_of_fk():
+    model = LegModel(LEG, 1)
+    q, dq = random_q(), RNG.normal(0, 3, 3)
+    h = 1e-4
+    # d2/dt2 p(q + t dq) at t = 0 equals J dq' + Jdot dq with dq' = 0
+    acc = (model.forward(q + h * dq) - 2 * model.forward(q) + model.forward(q - h * dq)) / h**2
+    assert np.allclose(model.jacobian_dot_qdot(q, dq), acc, atol=1e-4)
+
+
+def test_inverse_kinematics_round_trip():
+    for index in range(4):
+        model = LegModel(LEG, index)
+        q = np.array([0.1, 0.7, -1.5])
+        assert np.allclose(model.inverse(model.forward(q)), q, atol=1e-8)
+
+
+def test_mass_matrix_is_spd_and_lambda_inverts_the_mobility():
+    model = LegModel(LEG, 2)
+    q = random_q()
+    M = model.mass_matrix(q)
+    assert np.allclose(M, M.T) and np.linalg.eigvalsh(M).min() > 0
+    J = model.jacobian(q)
+    Lam = model.operational_inertia(q, damping=0.0)
+    assert np.allclose(Lam @ (J @ np.linalg.solve(M, J.T)), np.eye(3), atol=1e-8)
+
+
+def test_coriolis_is_consistent_with_energy():
+    """Passivity: dq^T (Mdot - 2 C) dq = 0, i.e. dq^T C dq = 0.5 dq^T Mdot dq."""
+    model = LegModel(LEG, 0)
+    q, dq = random_q(), RNG.normal(0, 2, 3)
+    h = 1e-6
+    Mdot = (model.mass_matrix(q + h * dq) - model.mass_matrix(q - h * dq)) / (2 * h)
+    assert np.isclose(dq @ model.coriolis(q, dq), 0.5 * dq @ Mdot @ dq, rtol=1e-5, atol=1e-8)
+
+
+def _fixed_base_mujoco():
+    mujoco = pytest.importorskip("mujoco")
+    mjcf = pytest.importorskip("quadtrack.robot.mjcf")
+    desc = RobotDescription()
+    parts = mjcf.robot_parts(desc)
+    body = "".join(parts.worldbody).replace('<freejoint name="base_free"/>', "")
+    xml = f"""<mujoco><compiler angle="radian" autolimits="true"/>
+      <option gravity="0 0 -9.81"/><worldbody>{body}</worldbody>
+      <equality>{"".join(parts.equality)}</equality></mujoco>"""
+    model = mujoco.MjModel.from_xml_string(xml, assets=parts.assets)
+    return mujoco, model, mujoco.MjData(model)
+
+
+def test_dynamics_match_mujoco_fixed_base():
+    mujoco, m, d = _fixed_base_mujoco()
+    for index, name in enumerate(LEG_NAMES):
+        leg = LegModel(LEG, index)
+        dofs = [m.jnt_dofadr[m.joint(f"{name}_{j}_joint").id] for j in ("hip", "thigh", "calf")]
+        qadr = [m.jnt_qposadr[m.joint(f"{name}_{j}_joint").id] for j in ("hip", "thigh", "calf")]
+        q, dq = random_q(), RNG.normal(0, 2, 3)
+        d.qpos[:] = 0
+        d.qvel[:] = 0
+        d.qpos[qadr] = q
+        d.qvel[dofs] = dq
+        mujoco.mj_forward(m, d)
+        M_full = np.zeros((m.nv, m.nv))
+        mujoco.mj_fullM(m, d, M_full)
+        assert np.allclose(M_full[np.ix_(dofs, dofs)], leg.mass_matrix(q), atol=1e-9)
+        # qfrc_bias = C dq + G, without the passive damping (which MuJoCo keeps in qfrc_passive)
+        assert np.allclose(d.qfrc_bias[dofs], leg.nonlinear(q, dq, np.array([0, 0, -9.81])), atol=1e-6)
+        jacp = np.zeros((3, m.nv))
+        mujoco.mj_jacSite(m, d, jacp, None, m.site(f"{name}_foot_site").id)
+        base_pos = d.xpos[m.body("base").id]
+        assert np.allclose(d.site_xpos[m.site(f"{name}_foot_site").id] - base_pos, leg.forward(q), atol=1e-9)
+        assert np.allclose(jacp[:, dofs], leg.jacobian(q), atol=1e-9)
