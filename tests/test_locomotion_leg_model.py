@@ -32,7 +32,8 @@ def test_jacobian_matches_finite_differences(index):
         q = random_q()
         J = model.jacobian(q)
         h = 1e-6
-        Jfd = np.column_stack([(model.forward(q + h * e) - model.forward(q - h * e)) / (2 * h) for e in np.eye(3)])
+        Jfd = np.column_stack([(model.forward(q + h * e) - model.forward(q - h * e)) / (2 * h)
+                               for e in np.eye(3)])
         assert np.allclose(J, Jfd, atol=1e-8)
 
 

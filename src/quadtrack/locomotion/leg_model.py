@@ -86,7 +86,7 @@ class LegModel:
         return self.jacobian(q) @ np.asarray(dq, float)
 
     def jacobian_dot_qdot(self, q: Array, dq: Array, eps: float = 1e-6) -> Array:
-        """``Jdot dq`` (3,) (m/s^2): the directional derivative of ``J`` along ``dq``, by central differences."""
+        """``Jdot dq`` (3,) (m/s^2): the derivative of ``J`` along ``dq``, by central differences."""
         q, dq = np.asarray(q, float), np.asarray(dq, float)
         n = float(np.linalg.norm(dq))
         if n < 1e-12:

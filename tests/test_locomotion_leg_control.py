@@ -1,0 +1,65 @@
+"""eq:leg_control with its stance and swing feed-forward terms."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from quadtrack.geometry import euler_zyx_to_matrix
+from quadtrack.locomotion.leg_control import LegControlConfig, LegReference, leg_torques
+from quadtrack.locomotion.leg_model import make_leg_models
+from quadtrack.robot.description import LegDescription
+
+MODELS = make_leg_models(LegDescription())
+Q = np.tile([0.05, 0.75, -1.5], 4)
+
+
+def _ref_at(q, dq, a=None):
+    p = np.array([m.forward(q[3 * i:3 * i + 3]) for i, m in enumerate(MODELS)])
+    v = np.array([m.foot_velocity(q[3 * i:3 * i + 3], dq[3 * i:3 * i + 3]) for i, m in enumerate(MODELS)])
+    return LegReference(p=p, v=v, a=np.zeros((4, 3)) if a is None else a)
+
+
+def test_stance_torque_is_jacobian_transpose_of_the_ground_force():
+    R = euler_zyx_to_matrix(0.3, 0.05, -0.04)
+    f = np.array([[5.0, -3.0, 70.0], [0, 0, 0], [0, 0, 0], [-4.0, 2.0, 65.0]])
+    dq = np.zeros(12)
+    stance = np.array([True, False, False, True])
+    cfg = LegControlConfig(swing_feedforward=False)
+    tau = leg_torques(MODELS, Q, dq, stance, _ref_at(Q, dq), f, R, cfg).reshape(4, 3)
+    for i in (0, 3):
+        J = MODELS[i].jacobian(Q[3 * i:3 * i + 3])
+        assert np.allclose(tau[i], J.T @ R.T @ -f[i])
+        # the foot pushes on the ground: the body-frame foot force J^-T tau is -R^T f
+        assert np.allclose(np.linalg.solve(J.T, tau[i]), -R.T @ f[i])
+    assert np.allclose(tau[[1, 2]], 0.0)
+
+
+def test_swing_feedforward_produces_the_reference_acceleration():
+    rng = np.random.default_rng(0)
+    dq = rng.normal(0, 2.0, 12)
+    a_ref = rng.normal(0, 5.0, (4, 3))
+    R = euler_zyx_to_matrix(0.0, 0.1, 0.05)
+    stance = np.zeros(4, bool)
+    tau = leg_torques(MODELS, Q, dq, stance, _ref_at(Q, dq, a_ref), np.zeros((4, 3)), R,
+                      LegControlConfig(torque_scale=1.0)).reshape(4, 3)
+    g_B = R.T @ np.array([0, 0, -9.81])
+    for i, m in enumerate(MODELS):
+        qi, dqi = Q[3 * i:3 * i + 3], dq[3 * i:3 * i + 3]
+        qdd = np.linalg.solve(m.mass_matrix(qi), tau[i] - m.nonlinear(qi, dqi, g_B))
+        foot_acc = m.jacobian(qi) @ qdd + m.jacobian_dot_qdot(qi, dqi)
+        assert np.allclose(foot_acc, a_ref[i], atol=1e-4)
+
+
+def test_pd_pulls_towards_the_reference_and_torques_are_limited():
+    dq = np.zeros(12)
+    ref = _ref_at(Q, dq)
+    ref.p[1] += [0.0, 0.0, 0.02]  # swing foot 2 cm below its reference
+    stance = np.array([True, False, False, True])
+    cfg = LegControlConfig(swing_feedforward=False)
+    tau = leg_torques(MODELS, Q, dq, stance, ref, np.zeros((4, 3)), np.eye(3), cfg).reshape(4, 3)
+    J = MODELS[1].jacobian(Q[3:6])
+    assert np.allclose(np.linalg.solve(J.T, tau[1]), [0.0, 0.0, 600.0 * 0.02])
+    ref.p[1] += [0.0, 0.0, 5.0]  # absurd error -> clipped at the actuator limits
+    tau = leg_torques(MODELS, Q, dq, stance, ref, np.zeros((4, 3)), np.eye(3), cfg).reshape(4, 3)
+    assert np.all(np.abs(tau[1]) <= MODELS[1].torque_limits + 1e-12)
+    assert np.isclose(np.abs(tau[1]).max(), MODELS[1].torque_limits[np.argmax(np.abs(tau[1]))])
