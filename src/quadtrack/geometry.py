@@ -22,6 +22,21 @@ def skew(v: Array) -> Array:
     return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
+def inv3(M: Array) -> Array:
+    """Inverse of a (3, 3) matrix by its adjugate (several times faster than ``np.linalg.inv`` at
+    this size, which matters in the 30 Hz servo loop)."""
+    a, b, c = M[0]
+    d, e, f = M[1]
+    g, h, i = M[2]
+    co = np.array([[e * i - f * h, c * h - b * i, b * f - c * e],
+                   [f * g - d * i, a * i - c * g, c * d - a * f],
+                   [d * h - e * g, b * g - a * h, a * e - b * d]])
+    det = a * co[0, 0] + b * co[1, 0] + c * co[2, 0]
+    if abs(det) < 1e-300:
+        raise np.linalg.LinAlgError("singular 3x3 matrix")
+    return co / det
+
+
 def rot_x(angle: float) -> Array:
     """Rotation (3, 3) about x by ``angle`` rad."""
     c, s = np.cos(angle), np.sin(angle)

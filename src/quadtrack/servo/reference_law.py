@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from quadtrack.errors import ConfigError
-from quadtrack.geometry import skew
+from quadtrack.geometry import inv3, skew
 
 
 @dataclass(frozen=True)
@@ -37,7 +37,8 @@ class ReferenceLawConfig:
     """Gains and limits of eq:desired_traj.
 
     Attributes:
-        k_b: body gain (1/s for ``interaction_inverse``, m/s for ``diagonal``).
+        k_b: body gain (1/s for ``interaction_inverse``, m/s for ``diagonal``).  1.5 settles
+            ``line-0.5`` within the 10 s the metrics allow; 1.0 does not (README, tuning).
         body_gain_form: ``"interaction_inverse"`` or ``"diagonal"``.
         k_a: arm gain (1/s).
         damping: damping of the pseudo-inverse (1/rad).
@@ -52,7 +53,7 @@ class ReferenceLawConfig:
         max_body_speed: cap on ``|v_B^d|`` (m/s).  max_joint_speed: cap on each joint rate (rad/s).
     """
 
-    k_b: float = 1.0
+    k_b: float = 1.5
     body_gain_form: str = "interaction_inverse"
     k_a: float = 1.0
     damping: float = 0.05
@@ -99,8 +100,8 @@ class ReferenceCommand:
 
 def damped_pinv(A: np.ndarray, damping: float) -> np.ndarray:
     """``A^T (A A^T + damping^2 I)^-1`` (n, m) of A (m, n)."""
-    m = A.shape[0]
-    return A.T @ np.linalg.solve(A @ A.T + damping**2 * np.eye(m), np.eye(m))
+    G = A @ A.T + damping**2 * np.eye(A.shape[0])
+    return A.T @ (inv3(G) if G.shape == (3, 3) else np.linalg.inv(G))
 
 
 class ReferenceLaw:
@@ -113,11 +114,11 @@ class ReferenceLaw:
     def reset(self) -> None:
         self.arm_active = False
 
-    def body_velocity(self, e: np.ndarray, v_T_c: np.ndarray, L_t: np.ndarray, R_I_C: np.ndarray,
+    def body_velocity(self, e: np.ndarray, v_T_c: np.ndarray, metric_error: np.ndarray, R_I_C: np.ndarray,
                       R_I_B: np.ndarray, omega_B: np.ndarray, t_B_c: np.ndarray) -> np.ndarray:
-        """``v_B^d`` (3,) in the world frame (m/s)."""
+        """``v_B^d`` (3,) in the world frame (m/s); ``metric_error`` is ``L_t^-1 e`` (3,) in m."""
         c = self.config
-        K_b_e = c.k_b * (np.linalg.solve(L_t, e) if c.body_gain_form == "interaction_inverse" else e)
+        K_b_e = c.k_b * (metric_error if c.body_gain_form == "interaction_inverse" else e)
         v = R_I_C @ (K_b_e + (v_T_c if c.feedforward else 0.0))
         if c.compensate_body_rotation:
             v = v + R_I_B @ skew(t_B_c) @ omega_B
@@ -126,9 +127,9 @@ class ReferenceLaw:
         speed = float(np.linalg.norm(v))
         return v * (c.max_body_speed / speed) if speed > c.max_body_speed else v
 
-    def _update_gate(self, e: np.ndarray, L_t: np.ndarray, R_I_C: np.ndarray, reach: float) -> bool:
+    def _update_gate(self, metric_error: np.ndarray, R_I_C: np.ndarray, reach: float) -> bool:
         c = self.config
-        metric = R_I_C @ np.linalg.solve(L_t, e)
+        metric = R_I_C @ metric_error
         horizontal = float(np.hypot(metric[0], metric[1]))
         factor = c.hysteresis if self.arm_active else 1.0
         self.arm_active = horizontal <= c.arm_engage_distance * factor and reach <= c.arm_reach * factor
@@ -140,9 +141,9 @@ class ReferenceLaw:
         c = self.config
         if active:
             A_pinv = damped_pinv(A, c.damping)
-            qdot = c.k_a * A_pinv @ e
-            null = np.eye(A.shape[1]) - A_pinv @ A
-            qdot = qdot + null @ (c.null_space_gain * (q_ready - q_arm))
+            pull = c.null_space_gain * (q_ready - q_arm)
+            # (I - A^+ A) pull, without forming the (dof, dof) projector
+            qdot = A_pinv @ (c.k_a * e - A @ pull) + pull
         else:
             qdot = c.ready_gain * (q_ready - q_arm)
         return np.clip(qdot, -c.max_joint_speed, c.max_joint_speed)
@@ -151,7 +152,8 @@ class ReferenceLaw:
                 R_I_B: np.ndarray, omega_B: np.ndarray, t_B_c: np.ndarray, q_arm: np.ndarray,
                 q_ready: np.ndarray, reach: float) -> ReferenceCommand:
         """Both halves of eq:desired_traj.  ``reach`` is ``|^s t_e|`` (m); ``omega_B`` is in the body frame."""
-        v_B = self.body_velocity(e, v_T_c, L_t, R_I_C, R_I_B, omega_B, t_B_c)
-        active = self._update_gate(e, L_t, R_I_C, reach)
+        metric_error = inv3(L_t) @ e
+        v_B = self.body_velocity(e, v_T_c, metric_error, R_I_C, R_I_B, omega_B, t_B_c)
+        active = self._update_gate(metric_error, R_I_C, reach)
         qdot = self.arm_velocity(e, A, q_arm, q_ready, active)
         return ReferenceCommand(v_B=v_B, omega_B=np.zeros(3), q_arm_dot=qdot, arm_active=active)

@@ -27,7 +27,7 @@ from typing import Literal
 import numpy as np
 
 from quadtrack.errors import ConfigError, FeatureError
-from quadtrack.geometry import camera_rotation_in_body, skew, yaw_only
+from quadtrack.geometry import camera_rotation_in_body, skew
 from quadtrack.robot.arm_kinematics import ArmKinematics
 from quadtrack.robot.description import CameraDescription
 from quadtrack.vision.spherical_features import MIN_POINTS
@@ -97,8 +97,10 @@ class VirtualCamera:
 
     def R_Cp_C(self, R_I_B: np.ndarray) -> np.ndarray:
         """``R_C'_C = R_B_C^T R_rp R_B_C`` (3, 3), with ``R_rp = Rz(yaw)^T R_I_B`` the roll-pitch part."""
-        R_rp = yaw_only(R_I_B).T @ R_I_B
-        return self.R_B_C.T @ R_rp @ self.R_B_C
+        c, s = R_I_B[0, 0], R_I_B[1, 0]
+        n = np.hypot(c, s)  # Rz(yaw) has cos(yaw) = c / n, sin(yaw) = s / n
+        Rz_T = np.array([[c / n, s / n, 0.0], [-s / n, c / n, 0.0], [0.0, 0.0, 1.0]])
+        return self.R_B_C.T @ (Rz_T @ R_I_B) @ self.R_B_C
 
     def _offsets_in_S(self, R_S_E: np.ndarray) -> np.ndarray:
         return self.offsets @ R_S_E.T if self.config.frame == "end_effector" else self.offsets
@@ -121,17 +123,20 @@ class VirtualCamera:
         if np.any(r < 1e-6):
             raise FeatureError("a virtual point coincides with the camera centre")
         s = Q_prime / r[:, None]
-        # P_i = pi'_ti / |Q'_ti| (eq:ht), stacked (m, 3, 3)
-        P = (np.eye(3)[None] - s[:, :, None] * s[:, None, :]) / r[:, None, None]
-        M_C = R_C_Cp @ self.R_C_S  # maps S-frame velocities of the virtual points into C'
+        m = len(s)
+        # L_t = (1/m) sum (I - s_i s_i^T) / r_i  (eq:ht), as one product instead of m outer products
+        inv_r = 1.0 / r
+        L_t = (inv_r.sum() * np.eye(3) - (s * inv_r[:, None]).T @ s) / m
+        M_C = R_C_Cp @ self.R_C_S  # maps S-frame velocities of the virtual points into C
         J_lin = M_C @ J_e[:3]
         if self.config.frame == "end_effector":
-            # J_ti J_e = R_C_S (J_v - [R_S_E drho_i]x J_w), eq:arm_joint
+            # J_ti J_e = R_C_S (J_v - [R_S_E drho_i]x J_w), eq:arm_joint; each point has its own P_i
+            P = (np.eye(3)[None] - s[:, :, None] * s[:, None, :]) * inv_r[:, None, None]
             rot = np.einsum("ij,mjk->mik", M_C, np.cross(-rho_S[:, :, None], J_e[None, 3:], axis=1))
-            A = np.einsum("mij,mjk->ik", P, J_lin[None] + rot) / len(s)
+            A = np.einsum("mij,mjk->ik", P, J_lin[None] + rot) / m
         else:
-            A = P.sum(axis=0) @ J_lin / len(s)
-        return VirtualFeatures(h_t=s.mean(axis=0), L_t=P.mean(axis=0), A=A, Q_prime=Q_prime, R_Cp_C=R_Cp_C,
+            A = L_t @ J_lin  # offsets fixed in S: every J_ti J_e is the same, and the sum factors exactly
+        return VirtualFeatures(h_t=s.mean(axis=0), L_t=L_t, A=A, Q_prime=Q_prime, R_Cp_C=R_Cp_C,
                                p_e=p_e)
 
     def ht_rate(self, q_arm: np.ndarray, q_arm_dot: np.ndarray, R_I_B: np.ndarray, omega_c: np.ndarray,

@@ -74,6 +74,7 @@ class KinematicWorld:
         self.q_arm = np.asarray(robot.arm.ready_pose, dtype=float).copy()
         self.v_cmd = np.zeros(3)
         self.qdot_cmd = np.zeros(self.arm.dof)
+        self._update_attitude()
 
     # --- attitude of the trotting base -------------------------------------------------------
     def roll_pitch(self, t: float) -> tuple[float, float, float, float]:
@@ -84,14 +85,19 @@ class KinematicWorld:
         pitch = c.pitch_amplitude * math.sin(w * t + c.pitch_phase)
         return roll, pitch, c.roll_amplitude * w * math.cos(w * t), c.pitch_amplitude * w * math.cos(w * t + c.pitch_phase)
 
+    def _update_attitude(self) -> None:
+        roll, pitch, droll, dpitch = self.roll_pitch(self.t)
+        self._R_I_B = euler_zyx_to_matrix(0.0, pitch, roll)
+        # body angular velocity from ZYX Euler rates with zero yaw rate
+        self._omega_B = np.array([droll, dpitch * math.cos(roll), -dpitch * math.sin(roll)])
+
     def R_I_B(self) -> np.ndarray:
-        roll, pitch, _, _ = self.roll_pitch(self.t)
-        return euler_zyx_to_matrix(0.0, pitch, roll)
+        """Base orientation (3, 3) now."""
+        return self._R_I_B
 
     def omega_B(self) -> np.ndarray:
-        """Body angular velocity in the body frame (rad/s), from ZYX Euler rates with zero yaw rate."""
-        roll, _, droll, dpitch = self.roll_pitch(self.t)
-        return np.array([droll, dpitch * math.cos(roll), -dpitch * math.sin(roll)])
+        """Base angular velocity in the body frame (3,) (rad/s) now."""
+        return self._omega_B.copy()
 
     # --- sensors ------------------------------------------------------------------------------
     def base_state(self) -> BaseState:
@@ -110,7 +116,7 @@ class KinematicWorld:
         """Pixels (m, 2) of the target's feature points, or None when any is not in the image."""
         p_c, R_I_C = self.camera_pose()
         Q = (self.feature_points_world() - p_c) @ R_I_C
-        if np.any(Q[:, 2] <= 0.05):
+        if Q[:, 2].min() <= 0.05:
             return None
         pixels = self.camera.project(Q)
         if self.config.pixel_noise > 0:
@@ -121,6 +127,15 @@ class KinematicWorld:
     def end_effector_world(self) -> np.ndarray:
         p_e, _ = self.arm.forward(self.q_arm)
         return self.p_B + self.R_I_B() @ (self.arm.t_B_S + self.arm.R_B_S @ p_e)
+
+    def end_effector_world_batch(self, t: np.ndarray, p_B: np.ndarray, q_arm: np.ndarray) -> np.ndarray:
+        """End-effector positions (n, 3) for logged times (n,), body positions (n, 3), joints (n, dof)."""
+        p_e = self.arm.forward_batch(q_arm) @ self.arm.R_B_S.T + self.arm.t_B_S[None, :]
+        out = np.empty_like(p_B)
+        for k, tk in enumerate(t):
+            roll, pitch, _, _ = self.roll_pitch(tk)
+            out[k] = p_B[k] + euler_zyx_to_matrix(0.0, pitch, roll) @ p_e[k]
+        return out
 
     def target_position(self) -> np.ndarray:
         return self.motion.position(self.t)
@@ -148,3 +163,4 @@ class KinematicWorld:
         self.v_B = self.v_cmd + dv * decay
         self.q_arm = self.arm.clamp(self.q_arm + self.qdot_cmd * duration)
         self.t += duration
+        self._update_attitude()

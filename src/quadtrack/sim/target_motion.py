@@ -15,6 +15,7 @@ The target translates only (the paper's assumption ``omega_T = 0``).
 
 from __future__ import annotations
 
+import bisect
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -89,7 +90,7 @@ class SegmentMotion(TargetMotion):
         return p_new + v_new * (tau - t_acc), v_new
 
     def _locate(self, t: float) -> tuple[int, float]:
-        i = int(np.searchsorted(self._t0, t, side="right")) - 1
+        i = bisect.bisect_right(self._t0, t) - 1
         return max(i, 0), max(t - self._t0[max(i, 0)], 0.0)
 
     def position(self, t: float) -> np.ndarray:

@@ -1,0 +1,26 @@
+"""``quadtrack bench kinematic``: real-time factor of the kinematic world (target: >= 50x)."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--scenario", default="line-0.3")
+    parser.add_argument("--repeats", type=int, default=3)
+
+
+def run(args: argparse.Namespace) -> dict[str, Any]:
+    from quadtrack.experiments.config import RunConfig
+    from quadtrack.experiments.kinematic_run import run_kinematic
+    from quadtrack.experiments.scenarios import get_scenario
+
+    scenario = get_scenario(args.scenario)
+    config = RunConfig(scenario=scenario.name, duration=scenario.duration, target=scenario.motion.to_dict())
+    walls = [run_kinematic(config)[1] for _ in range(args.repeats)]
+    best = min(walls)
+    return {"scenario": scenario.name, "simulated_s": config.duration, "wall_s_best": round(best, 4),
+            "real_time_factor_best": round(config.duration / best, 1),
+            "real_time_factor_median": round(config.duration / sorted(walls)[len(walls) // 2], 1),
+            "servo_step_us": round(1e6 * best / (config.duration * config.control_rate), 1)}

@@ -1,0 +1,111 @@
+"""Run configuration: one typed dataclass, written next to every run's results and re-loadable.
+
+``quadtrack run --config DIR/config.json`` repeats a run exactly (same seed, same gains, same
+target motion, which is stored resolved in the file).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from quadtrack.errors import ConfigError
+from quadtrack.servo.ibvs_controller import IbvsConfig
+from quadtrack.sim.kinematic_world import KinematicWorldConfig
+
+WORLDS = ("kinematic",)
+OBSERVERS = ("sto", "none")
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """Everything a run depends on.
+
+    Attributes:
+        scenario: a scenario name (``quadtrack scenarios``) or ``"custom"`` with ``target`` given.
+        world: which world runs the loop.
+        observer: ``"sto"`` or ``"none"`` (woSTO) — also sets ``ibvs.observer``.
+        seed: seed of every random number in the run.
+        duration: simulated time (s).
+        settle: metrics called "mean" average over ``t >= settle`` (s).
+        control_rate: camera / servo rate (Hz).
+        target: the target motion in the ``--target FILE`` format (resolved).
+        ibvs: servo configuration.  kinematic: kinematic-world configuration.
+    """
+
+    scenario: str
+    world: str = "kinematic"
+    observer: str = "sto"
+    seed: int = 0
+    duration: float = 30.0
+    settle: float = 10.0
+    control_rate: float = 30.0
+    target: dict[str, Any] = field(default_factory=dict)
+    ibvs: IbvsConfig = field(default_factory=IbvsConfig)
+    kinematic: KinematicWorldConfig = field(default_factory=KinematicWorldConfig)
+
+    def __post_init__(self) -> None:
+        if self.world not in WORLDS:
+            raise ConfigError(f"unknown world {self.world!r}; allowed: {', '.join(WORLDS)}")
+        if self.observer not in OBSERVERS:
+            raise ConfigError(f"unknown observer {self.observer!r}; allowed: {', '.join(OBSERVERS)}")
+        if not self.duration > 0:
+            raise ConfigError(f"duration must be > 0 s, got {self.duration}")
+        if not 0 <= self.settle < self.duration:
+            raise ConfigError(f"settle must lie in [0, duration) s, got {self.settle} (duration {self.duration})")
+        if not 1.0 <= self.control_rate <= 1000.0:
+            raise ConfigError(f"control_rate must lie in [1, 1000] Hz, got {self.control_rate}")
+
+
+def to_dict(obj: Any) -> Any:
+    """Plain JSON-ready structure of a (nested) dataclass."""
+    if dataclasses.is_dataclass(obj):
+        return {f.name: to_dict(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, tuple | list):
+        return [to_dict(x) for x in obj]
+    if isinstance(obj, dict):
+        return {k: to_dict(v) for k, v in obj.items()}
+    return obj
+
+
+def from_dict(cls: type, data: Any, where: str = "config") -> Any:
+    """Rebuild dataclass ``cls`` from :func:`to_dict` output; unknown keys are an error."""
+    if not isinstance(data, dict):
+        raise ConfigError(f"{where} must be a mapping, got {type(data).__name__}")
+    hints = typing.get_type_hints(cls)
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = set(data) - names
+    if unknown:
+        raise ConfigError(f"{where}: unknown field(s) {sorted(unknown)}; allowed: {sorted(names)}")
+    kwargs = {}
+    for name, value in data.items():
+        hint = hints[name]
+        if dataclasses.is_dataclass(hint):
+            kwargs[name] = from_dict(hint, value, f"{where}.{name}")
+        elif typing.get_origin(hint) is tuple and isinstance(value, list):
+            kwargs[name] = tuple(tuple(v) if isinstance(v, list) else v for v in value)
+        else:
+            kwargs[name] = value
+    try:
+        return cls(**kwargs)
+    except TypeError as exc:
+        raise ConfigError(f"{where}: {exc}") from None
+
+
+def save_config(config: RunConfig, path: Path) -> None:
+    path.write_text(json.dumps(to_dict(config), indent=2) + "\n")
+
+
+def load_config(path: str | Path) -> RunConfig:
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+    except OSError as exc:
+        raise ConfigError(f"cannot read config {path}: {exc.strerror}") from None
+    except json.JSONDecodeError as exc:
+        raise ConfigError(f"config {path} is not valid JSON: {exc}") from None
+    return from_dict(RunConfig, data, str(path))

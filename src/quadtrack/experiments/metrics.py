@@ -1,0 +1,35 @@
+"""Metrics of a run, computed from its log against the ground truth.
+
+"mean" metrics average over ``t >= settle``; "final" is the last sample.  The velocity error is
+``|v_T_hat - v_T|`` with both in the world frame (the estimate is zero while the target is lost).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from quadtrack.experiments.run_log import RunLog
+
+
+def compute_metrics(log: RunLog, settle: float) -> dict[str, Any]:
+    d = log.data
+    t = d["t"]
+    after = t >= settle
+    if not np.any(after):
+        after = np.ones_like(t, dtype=bool)
+    dist = np.linalg.norm(d["ee"] - d["target"], axis=1)
+    vel_err = np.linalg.norm(d["v_T_hat"] - d["target_velocity"], axis=1)
+    lost = d["lost"] > 0.5
+    return {
+        "ee_target_distance_mean_m": float(dist[after].mean()),
+        "ee_target_distance_final_m": float(dist[-1]),
+        "ee_target_distance_max_after_settle_m": float(dist[after].max()),
+        "velocity_error_mean_mps": float(vel_err[after].mean()),
+        "velocity_error_final_mps": float(vel_err[-1]),
+        "target_in_view_fraction": float(1.0 - lost.mean()),
+        "target_lost": bool(lost.any()),
+        "arm_active_fraction": float(d["arm_active"][after].mean()),
+        "roll_pitch_rms_rad": float(np.sqrt(np.mean(d["roll"] ** 2 + d["pitch"] ** 2))),
+    }

@@ -1,0 +1,99 @@
+"""``quadtrack run SCENARIO``: run one experiment and write config, log, plots and metrics."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import platform
+from pathlib import Path
+from typing import Any
+
+from quadtrack.errors import ConfigError
+from quadtrack.experiments.config import OBSERVERS, WORLDS, RunConfig, load_config, save_config
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("scenario", nargs="?", help="scenario name (see `quadtrack scenarios`)")
+    parser.add_argument("--world", choices=WORLDS, default=None, help="world to run in (default kinematic)")
+    parser.add_argument("--observer", choices=OBSERVERS, default=None, help="sto (paper) or none (woSTO)")
+    parser.add_argument("--seed", type=int, default=None, help="random seed (default 0)")
+    parser.add_argument("--duration", type=float, default=None, help="simulated time in s (default: scenario's)")
+    parser.add_argument("--settle", type=float, default=None, help="metrics average over t >= settle s (10)")
+    parser.add_argument("--target", type=Path, default=None, help="target motion file (YAML or JSON)")
+    parser.add_argument("--config", type=Path, default=None, help="re-run a config.json written by a run")
+    parser.add_argument("--out", type=Path, default=None, help="output folder (default runs/NAME)")
+    parser.add_argument("--compare-baseline", action="store_true",
+                        help="also run woSTO and plot both (paper Fig. 5b / 6a)")
+    parser.add_argument("--no-plots", action="store_true", help="skip the figures")
+
+
+def resolve_config(args: argparse.Namespace) -> RunConfig:
+    """Merge the scenario's defaults, a config file and the command-line options (in that order)."""
+    from quadtrack.experiments.scenarios import get_scenario
+    from quadtrack.sim.target_motion import load_motion
+
+    if args.config is not None:
+        config = load_config(args.config)
+    else:
+        if args.scenario is None and args.target is None:
+            raise ConfigError("give a SCENARIO name, --target FILE, or --config FILE")
+        name = args.scenario or "custom"
+        if args.scenario is not None:
+            scenario = get_scenario(args.scenario)
+            config = RunConfig(scenario=name, duration=scenario.duration, target=scenario.motion.to_dict())
+        else:
+            config = RunConfig(scenario=name, duration=30.0)
+    updates: dict[str, Any] = {}
+    if args.target is not None:
+        updates["target"] = load_motion(args.target).to_dict()
+    for field in ("world", "observer", "seed", "duration", "settle"):
+        value = getattr(args, field)
+        if value is not None:
+            updates[field] = value
+    if updates.get("duration") is not None and "settle" not in updates:
+        updates["settle"] = min(config.settle, 0.5 * updates["duration"])
+    return dataclasses.replace(config, **updates)
+
+
+def execute(config: RunConfig, out_dir: Path, plots: bool = True, compare_baseline: bool = False) -> dict[str, Any]:
+    """Run ``config``, write everything to ``out_dir`` and return the metrics."""
+    from quadtrack.experiments.kinematic_run import run_kinematic
+    from quadtrack.experiments.metrics import compute_metrics
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    save_config(config, out_dir / "config.json")
+    log, wall = run_kinematic(config)
+    log.save(out_dir)
+    metrics: dict[str, Any] = {
+        "scenario": config.scenario, "world": config.world, "observer": config.observer, "seed": config.seed,
+        "duration_s": config.duration, "settle_s": config.settle, "control_rate_hz": config.control_rate,
+        "wall_time_s": wall, "real_time_factor": config.duration / wall if wall > 0 else float("inf"),
+    }
+    metrics.update(compute_metrics(log, config.settle))
+    metrics["lost_events"] = [{"t": t, "reason": r} for t, r in log.reasons]
+    metrics["platform"] = platform.platform()
+    if plots:
+        from quadtrack.experiments.plots import plot_run
+
+        baseline = None
+        if compare_baseline and config.observer == "sto":
+            baseline, _ = run_kinematic(dataclasses.replace(config, observer="none"))
+            metrics["baseline_woSTO"] = compute_metrics(baseline, config.settle)
+        title = f"{config.scenario} ({config.world}, {config.observer})"
+        metrics["plots"] = [p.name for p in plot_run(log, out_dir, title, baseline)]
+    (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    return metrics
+
+
+def main(args: argparse.Namespace) -> int:
+    config = resolve_config(args)
+    out_dir = args.out or Path("runs") / f"{config.scenario}-{config.world}-{config.observer}-seed{config.seed}"
+    metrics = execute(config, out_dir, plots=not args.no_plots, compare_baseline=args.compare_baseline)
+    keys = ("ee_target_distance_mean_m", "ee_target_distance_final_m", "velocity_error_mean_mps",
+            "velocity_error_final_mps", "target_in_view_fraction", "target_lost", "real_time_factor")
+    print(f"{config.scenario} [{config.world}, observer={config.observer}, seed={config.seed}] -> {out_dir}")
+    for key in keys:
+        value = metrics[key]
+        print(f"  {key:32s} {value:.4f}" if isinstance(value, float) else f"  {key:32s} {value}")
+    return 0

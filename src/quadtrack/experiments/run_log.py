@@ -1,0 +1,66 @@
+"""Time-series log of a run: preallocated arrays, saved as ``log.npz`` and ``log.csv``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from quadtrack.geometry import matrix_to_euler_zyx
+from quadtrack.servo.ibvs_controller import BaseState, IbvsOutput
+
+#: name -> number of columns (1 for scalars)
+CHANNELS_3 = ("ee", "target", "target_velocity", "v_T_hat", "e", "h_o", "h_t", "v_B", "v_B_cmd", "omega_B", "p_B")
+
+
+class RunLog:
+    """Arrays of one run, one row per servo step.
+
+    Channels (all world frame unless named otherwise): ``t`` (s); ``ee``, ``target`` (m);
+    ``target_velocity``, ``v_T_hat`` (m/s); ``e``, ``h_o``, ``h_t`` (camera frame); ``v_B``, ``v_B_cmd``
+    (m/s); ``omega_B`` (rad/s, body frame); ``p_B`` (m); ``roll``, ``pitch`` (rad); ``q_arm`` (rad),
+    ``q_arm_dot_cmd`` (rad/s); ``lost``, ``arm_active`` (0/1).
+    """
+
+    def __init__(self, steps: int, dof: int):
+        self.data: dict[str, np.ndarray] = {"t": np.zeros(steps), "roll": np.zeros(steps),
+                                            "pitch": np.zeros(steps), "lost": np.zeros(steps),
+                                            "arm_active": np.zeros(steps)}
+        for name in CHANNELS_3:
+            self.data[name] = np.zeros((steps, 3))
+        self.data["q_arm"] = np.zeros((steps, dof))
+        self.data["q_arm_dot_cmd"] = np.zeros((steps, dof))
+        self.reasons: list[tuple[float, str]] = []
+
+    def record(self, k: int, t: float, out: IbvsOutput, base: BaseState, q_arm: np.ndarray, ee: np.ndarray | None,
+               target: np.ndarray, target_velocity: np.ndarray, p_B: np.ndarray) -> None:
+        d = self.data
+        d["t"][k] = t
+        _, pitch, roll = matrix_to_euler_zyx(base.R_I_B)
+        d["roll"][k], d["pitch"][k] = roll, pitch
+        d["lost"][k] = float(out.lost)
+        d["arm_active"][k] = float(out.command.arm_active)
+        if ee is not None:
+            d["ee"][k] = ee
+        for name, value in (("target", target), ("target_velocity", target_velocity),
+                            ("v_T_hat", out.v_T_hat_world), ("e", out.e), ("h_o", out.h_o), ("h_t", out.h_t),
+                            ("v_B", base.v_B), ("v_B_cmd", out.command.v_B), ("omega_B", base.omega_B),
+                            ("p_B", p_B)):
+            d[name][k] = value
+        d["q_arm"][k] = q_arm
+        d["q_arm_dot_cmd"][k] = out.command.q_arm_dot
+        if out.lost and (not self.reasons or self.reasons[-1][1] != out.reason):
+            self.reasons.append((t, out.reason))
+
+    def save(self, out_dir: Path) -> None:
+        np.savez_compressed(out_dir / "log.npz", **self.data)
+        columns, header = [], []
+        for name, arr in self.data.items():
+            if arr.ndim == 1:
+                columns.append(arr[:, None])
+                header.append(name)
+            else:
+                columns.append(arr)
+                header.extend(f"{name}_{i}" for i in range(arr.shape[1]))
+        np.savetxt(out_dir / "log.csv", np.hstack(columns), delimiter=",", header=",".join(header),
+                   comments="", fmt="%.6g")
