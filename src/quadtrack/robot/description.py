@@ -69,7 +69,8 @@ def kinova_j2n6s300_links(
     return (
         DHLink(alpha=pi / 2, a=0.0, d=D1, theta_offset=0.0, sign=-1.0),
         DHLink(alpha=pi, a=D2, d=0.0, theta_offset=-pi / 2, lower=math.radians(47), upper=math.radians(313)),
-        DHLink(alpha=pi / 2, a=0.0, d=-e2, theta_offset=pi / 2, lower=math.radians(19), upper=math.radians(341)),
+        DHLink(alpha=pi / 2, a=0.0, d=-e2, theta_offset=pi / 2, lower=math.radians(19),
+               upper=math.radians(341)),
         DHLink(alpha=2 * wrist_angle, a=0.0, d=-d4b),
         DHLink(alpha=2 * wrist_angle, a=0.0, d=-d5b, theta_offset=-pi),
         DHLink(alpha=pi, a=0.0, d=-d6b, theta_offset=pi / 2),
@@ -127,7 +128,8 @@ class CameraDescription:
     def __post_init__(self) -> None:
         require(self.width > 0 and self.height > 0, ModelError,
                 f"image size must be positive, got {self.width}x{self.height}")
-        require(self.fx > 0 and self.fy > 0, ModelError, f"focal lengths must be > 0 px, got {self.fx}, {self.fy}")
+        require(self.fx > 0 and self.fy > 0, ModelError,
+                f"focal lengths must be > 0 px, got {self.fx}, {self.fy}")
         require(0 <= self.cx <= self.width and 0 <= self.cy <= self.height, ModelError,
                 "principal point must lie inside the image")
 
@@ -270,9 +272,9 @@ class LegDescription:
         thigh_length, calf_length: (m).
         foot_radius: contact sphere radius (m).
         hip, thigh, calf: link mass properties.
-        foot_mass: mass of the foot sphere (kg), counted in the calf's description.
         hip_joint, thigh_joint, calf_joint: actuation of the three joints.
-        foot_friction: sliding friction coefficient of the foot (the ground's is set by the world).
+        foot_friction: sliding friction coefficient of the foot; the simulated world's ground
+            friction (``WorldConfig.ground_friction``) takes precedence in contacts with the ground.
     """
 
     hip_x: float = 0.2399
@@ -346,6 +348,7 @@ class GripperDescription:
 
     Attributes:
         palm_mass: (kg).  finger_mass: each finger (kg).
+        palm_size: full extents of the palm box along x_E, y_E, z_E (m), (3,).
         palm_depth: distance from the palm face to E along z_E (m).
         finger_length: along z_E (m).  finger_width: along x_E (m).  finger_thickness: along y_E (m).
         max_opening: largest gap between the fingers (m).
@@ -356,8 +359,9 @@ class GripperDescription:
     palm_mass: float = 0.466
     finger_mass: float = 0.05
     palm_depth: float = 0.045
+    palm_size: tuple[float, float, float] = (0.04, 0.07, 0.05)
     finger_length: float = 0.065
-    finger_width: float = 0.02
+    finger_width: float = 0.016
     finger_thickness: float = 0.01
     max_opening: float = 0.09
     force_limit: float = 20.0
@@ -366,6 +370,8 @@ class GripperDescription:
     def __post_init__(self) -> None:
         _require_positive("gripper palm mass", self.palm_mass, "kg")
         _require_positive("gripper finger mass", self.finger_mass, "kg")
+        for v in self.palm_size:
+            _require_positive("gripper palm size", v, "m")
         for name in ("palm_depth", "finger_length", "finger_width", "finger_thickness", "max_opening",
                      "force_limit", "kp"):
             _require_positive(f"gripper {name}", getattr(self, name), "")
@@ -399,7 +405,9 @@ class ArmInertialDescription:
     base_radius: float = 0.045
     base_height: float = 0.06
     link_masses: tuple[float, ...] = field(default_factory=_kinova_link_masses)
-    link_radii: tuple[float, ...] = (0.045, 0.04, 0.035, 0.03, 0.03, 0.03)
+    # The last link is slim so that, at the ready pose, the wrist stays above the camera's line of
+    # sight to the target's upper markers.
+    link_radii: tuple[float, ...] = (0.045, 0.04, 0.035, 0.035, 0.03, 0.022)
     torque_limits: tuple[float, ...] = (30.5, 30.5, 30.5, 6.8, 6.8, 6.8)
     nominal_torques: tuple[float, ...] = (12.0, 12.0, 12.0, 3.6, 3.6, 3.6)
     damping: tuple[float, ...] = (0.5, 0.5, 0.5, 0.2, 0.2, 0.2)
@@ -454,7 +462,8 @@ class RobotDescription:
     gripper: GripperDescription = field(default_factory=GripperDescription)
 
     def __post_init__(self) -> None:
-        require(self.nominal_height > 0, ModelError, f"nominal_height must be > 0 m, got {self.nominal_height}")
+        require(self.nominal_height > 0, ModelError,
+                f"nominal_height must be > 0 m, got {self.nominal_height}")
         require(len(self.arm_inertial.link_masses) == self.arm.dof, ModelError,
                 f"arm_inertial describes {len(self.arm_inertial.link_masses)} links; the DH chain has "
                 f"{self.arm.dof}")

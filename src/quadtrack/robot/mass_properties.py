@@ -74,11 +74,11 @@ def arm_link_inertials(desc: RobotDescription) -> list[RigidInertia]:
 def gripper_inertial(desc: RobotDescription) -> RigidInertia:
     """Palm and closed fingers lumped as one box-like body in the end-effector frame E (DH frame dof)."""
     g = desc.gripper
-    com = np.array([0.0, 0.0, -g.palm_depth])
-    # A 0.08 x 0.08 x 0.05 m palm; the fingers are light and near its axis.
-    side, depth = 0.08, 0.05
+    sx, sy, sz = g.palm_size
+    com = np.array([0.0, 0.0, -g.palm_depth - 0.5 * sz])
+    # The palm box dominates; the light fingers sit near its axis.
     m = g.mass
-    inertia = np.diag([m * (side**2 + depth**2) / 12, m * (side**2 + depth**2) / 12, m * side**2 / 6])
+    inertia = np.diag([m * (sy**2 + sz**2) / 12, m * (sx**2 + sz**2) / 12, m * (sx**2 + sy**2) / 12])
     return RigidInertia(m, com, inertia)
 
 

@@ -1,0 +1,326 @@
+"""The MuJoCo simulation of the quadruped manipulator and its moving target.
+
+:class:`MujocoWorld` implements the :class:`~quadtrack.sim.robot_interface.Robot` interface (what a
+controller may use) and keeps ground truth behind :attr:`MujocoWorld.ground_truth` (metrics and
+named ablations only).
+
+Stepping uses MuJoCo's split step so that, between calls to :meth:`MujocoWorld.step`, positions,
+velocities, sensors and the target's pose all refer to the same time ``data.time``: the step
+integrates (``mj_step2``), moves the target's mocap body along its motion, then recomputes the
+kinematics and the position/velocity sensors (``mj_step1``).  The accelerometer is the one sensor
+computed inside the integration, so it lags by one physics step.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+
+from quadtrack.errors import ConfigError, require
+from quadtrack.geometry import quat_to_matrix
+from quadtrack.robot.camera_frames import opencv_from_mujoco
+from quadtrack.robot.description import RobotDescription
+from quadtrack.robot.mjcf import ARM_GROUP, arm_joint_names, leg_joint_names
+from quadtrack.sim.mujoco_runtime import import_mujoco
+from quadtrack.sim.robot_interface import CameraFrame, ImuReading, JointReading, Robot
+from quadtrack.sim.scene import build_model
+from quadtrack.sim.target_motion import TargetMotion
+from quadtrack.sim.target_scene import feature_offsets, marker_corner_offsets
+from quadtrack.sim.world_config import WorldConfig
+
+
+class MujocoWorld(Robot):
+    """Robot, ground and target in MuJoCo.
+
+    Args:
+        motion: the target's grasp-point motion (world frame).
+        desc: robot description (default the nominal robot).
+        world: world configuration (default :class:`WorldConfig`).
+        onboard_sees_arm: render the arm in the onboard camera (physical; ``False`` is an ablation
+            that removes arm occlusions from the image).
+    """
+
+    def __init__(self, motion: TargetMotion, desc: RobotDescription | None = None,
+                 world: WorldConfig | None = None, onboard_sees_arm: bool = True):
+        self.mujoco = import_mujoco()
+        self.desc = desc or RobotDescription()
+        self.world = world or WorldConfig()
+        self.motion = motion
+        self.onboard_sees_arm = onboard_sees_arm
+        self.model = build_model(self.desc, self.world, motion.position(0.0))
+        self.data = self.mujoco.MjData(self.model)
+        self._index()
+        self._renderers: dict[tuple[int, int], object] = {}
+        self.ground_truth = GroundTruth(self)
+        self.reset()
+
+    @classmethod
+    def from_scenario(cls, name: str, desc: RobotDescription | None = None,
+                      world: WorldConfig | None = None, **kwargs) -> MujocoWorld:
+        """The world of a named scenario (``quadtrack.experiments.scenarios``)."""
+        from quadtrack.experiments.scenarios import get_scenario
+
+        return cls(get_scenario(name).motion, desc, world, **kwargs)
+
+    # ----------------------------------------------------------------------------- model indices
+    def _index(self) -> None:
+        m, mj = self.model, self.mujoco
+        self.leg_joints = leg_joint_names()
+        self.arm_joints = arm_joint_names(self.desc.arm.dof)
+        self._leg_qadr = np.array([m.joint(n).qposadr[0] for n in self.leg_joints])
+        self._leg_vadr = np.array([m.joint(n).dofadr[0] for n in self.leg_joints])
+        self._arm_qadr = np.array([m.joint(n).qposadr[0] for n in self.arm_joints])
+        self._arm_vadr = np.array([m.joint(n).dofadr[0] for n in self.arm_joints])
+        self._grip_qadr = np.array([m.joint(f"gripper_{s}").qposadr[0] for s in ("left", "right")])
+        self._leg_act = np.array([m.actuator(n.removesuffix("_joint") + "_motor").id
+                                  for n in self.leg_joints])
+        self._arm_act = np.array([m.actuator(n + "_motor").id for n in self.arm_joints])
+        self._grip_act = np.array([m.actuator(f"gripper_{s}_servo").id for s in ("left", "right")])
+        self._leg_limit = m.actuator_ctrlrange[self._leg_act, 1].copy()
+        self._arm_limit = m.actuator_ctrlrange[self._arm_act, 1].copy()
+
+        def sensor(name: str) -> slice:
+            s = m.sensor(name)
+            return slice(int(s.adr[0]), int(s.adr[0] + s.dim[0]))
+
+        self._s_gyro, self._s_acc, self._s_quat = sensor("imu_gyro"), sensor("imu_acc"), sensor("imu_quat")
+        self._s_leg_pos = np.array([sensor(n + "_pos").start for n in self.leg_joints])
+        self._s_leg_vel = np.array([sensor(n + "_vel").start for n in self.leg_joints])
+        self._s_arm_pos = np.array([sensor(n + "_pos").start for n in self.arm_joints])
+        self._s_arm_vel = np.array([sensor(n + "_vel").start for n in self.arm_joints])
+        self._s_grip = np.array([sensor(f"gripper_{s}_pos").start for s in ("left", "right")])
+        self.base_body = m.body("base").id
+        self.target_mocap = int(m.body_mocapid[m.body("target").id])
+        self.ee_site = m.site("end_effector").id
+        self.arm_base_body = m.body("arm_base").id
+        self.onboard_camera = m.camera("onboard").id
+        self.third_person_camera = m.camera("third_person").id
+        self.target_weld = m.equality("target_hold").id
+        self.foot_geoms = np.array([m.geom(f"{leg}_foot").id for leg in ("FR", "FL", "RR", "RL")])
+        del mj
+
+    # ----------------------------------------------------------------------------- simulation
+    @property
+    def dt(self) -> float:
+        """Physics step (s)."""
+        return float(self.model.opt.timestep)
+
+    def reset(self, q_legs: np.ndarray | None = None, q_arm: np.ndarray | None = None) -> None:
+        """Time 0: body at the nominal height, legs standing, arm at its ready pose, target at its start.
+
+        Args:
+            q_legs: leg joint angles (rad), (12,); default ``desc.standing_leg_pose``.
+            q_arm: arm joint angles (rad), (dof,); default ``desc.arm.ready_pose``.
+        """
+        mj, m, d = self.mujoco, self.model, self.data
+        mj.mj_resetData(m, d)
+        d.qpos[0:3] = (0.0, 0.0, self.desc.nominal_height)
+        d.qpos[3:7] = (1.0, 0.0, 0.0, 0.0)
+        d.qpos[self._leg_qadr] = self.desc.standing_leg_pose if q_legs is None else q_legs
+        d.qpos[self._arm_qadr] = self.desc.arm.ready_pose if q_arm is None else q_arm
+        p0 = self.motion.position(0.0)
+        free = m.joint("target_object_free").qposadr[0]
+        d.qpos[free:free + 3] = p0
+        d.qpos[free + 3:free + 7] = (1.0, 0.0, 0.0, 0.0)
+        d.mocap_pos[self.target_mocap] = p0
+        d.mocap_quat[self.target_mocap] = (1.0, 0.0, 0.0, 0.0)
+        d.eq_active[self.target_weld] = 1
+        self.set_gripper(0.5 * self.desc.gripper.max_opening)
+        mj.mj_forward(m, d)
+        self._rng = np.random.default_rng(self.world.seed)
+        self._frames: deque[CameraFrame] = deque()
+
+    def step(self, n: int = 1) -> None:
+        """Advance ``n`` physics steps with the commands currently set."""
+        mj, m, d = self.mujoco, self.model, self.data
+        for _ in range(n):
+            mj.mj_step2(m, d)
+            d.mocap_pos[self.target_mocap] = self.motion.position(d.time)
+            mj.mj_step1(m, d)
+
+    def release_target(self) -> None:
+        """Detach the graspable object from its carrier (after a grasp it is held only by the fingers)."""
+        self.data.eq_active[self.target_weld] = 0
+
+    # ----------------------------------------------------------------------------- Robot interface
+    def time(self) -> float:
+        return float(self.data.time)
+
+    def _noisy(self, x: np.ndarray, std: float) -> np.ndarray:
+        return x + self._rng.normal(0.0, std, size=x.shape) if std > 0 else x
+
+    def read_imu(self) -> ImuReading:
+        s, nz = self.data.sensordata, self.world.noise
+        return ImuReading(
+            t=self.time(),
+            gyro=self._noisy(s[self._s_gyro].copy(), nz.gyro),
+            accel=self._noisy(s[self._s_acc].copy(), nz.accel),
+            quat=s[self._s_quat].copy(),
+        )
+
+    def read_joints(self) -> JointReading:
+        s, nz = self.data.sensordata, self.world.noise
+        return JointReading(
+            t=self.time(),
+            q_legs=self._noisy(s[self._s_leg_pos].copy(), nz.joint_pos),
+            dq_legs=self._noisy(s[self._s_leg_vel].copy(), nz.joint_vel),
+            q_arm=self._noisy(s[self._s_arm_pos].copy(), nz.joint_pos),
+            dq_arm=self._noisy(s[self._s_arm_vel].copy(), nz.joint_vel),
+            gripper_opening=float(s[self._s_grip].sum()),
+        )
+
+    def read_camera(self) -> CameraFrame | None:
+        """Expose a frame now; deliver the newest one at least ``camera_timing.latency`` s old.
+
+        A delivered frame is lost with probability ``camera_timing.drop_probability``.
+        """
+        timing, now = self.world.camera_timing, self.time()
+        image = self.render_onboard()
+        if self.world.noise.pixel > 0:
+            noisy = image.astype(np.float32) + self._rng.normal(0.0, self.world.noise.pixel, image.shape)
+            image = np.clip(noisy, 0, 255).astype(np.uint8)
+        self._frames.append(CameraFrame(now, image))
+        ready = None
+        while self._frames and self._frames[0].t <= now - timing.latency + 1e-9:
+            ready = self._frames.popleft()
+        if ready is None or (timing.drop_probability > 0 and self._rng.random() < timing.drop_probability):
+            return None
+        return ready
+
+    def set_leg_torques(self, tau: np.ndarray) -> None:
+        tau = np.asarray(tau, dtype=float)
+        require(tau.shape == (12,), ConfigError, f"leg torques must have shape (12,), got {tau.shape}")
+        self.data.ctrl[self._leg_act] = np.clip(tau, -self._leg_limit, self._leg_limit)
+
+    def set_arm_torques(self, tau: np.ndarray) -> None:
+        tau = np.asarray(tau, dtype=float)
+        n = len(self.arm_joints)
+        require(tau.shape == (n,), ConfigError, f"arm torques must have shape ({n},), got {tau.shape}")
+        self.data.ctrl[self._arm_act] = np.clip(tau, -self._arm_limit, self._arm_limit)
+
+    def set_gripper(self, opening: float) -> None:
+        half = float(np.clip(0.5 * opening, 0.0, 0.5 * self.desc.gripper.max_opening))
+        self.data.ctrl[self._grip_act] = half
+
+    # ----------------------------------------------------------------------------- rendering
+    def _renderer(self, width: int, height: int):
+        key = (width, height)
+        if key not in self._renderers:
+            self._renderers[key] = self.mujoco.Renderer(self.model, height=height, width=width)
+        return self._renderers[key]
+
+    def render_onboard(self) -> np.ndarray:
+        """The onboard camera image now, (height, width, 3) uint8 RGB, without noise or latency."""
+        cam = self.desc.camera
+        r = self._renderer(cam.width, cam.height)
+        option = self.mujoco.MjvOption()
+        option.geomgroup[ARM_GROUP] = int(self.onboard_sees_arm)
+        r.update_scene(self.data, camera=self.onboard_camera, scene_option=option)
+        return r.render().copy()
+
+    def render_third_person(self) -> np.ndarray:
+        """The third-person camera image (``world.third_person_size``), (h, w, 3) uint8 RGB."""
+        w, h = self.world.third_person_size
+        r = self._renderer(w, h)
+        r.update_scene(self.data, camera=self.third_person_camera)
+        return r.render().copy()
+
+    def close(self) -> None:
+        """Release the OpenGL contexts."""
+        for r in self._renderers.values():
+            r.close()
+        self._renderers.clear()
+
+    def __enter__(self) -> MujocoWorld:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+class GroundTruth:
+    """True state of the simulated world — for metrics, plots and explicit ablations only.
+
+    All positions in the world frame (m), rotations ``R_I_X`` (3, 3), at the time ``world.time()``.
+    """
+
+    def __init__(self, sim: MujocoWorld):
+        self._sim = sim
+
+    @property
+    def _d(self):
+        return self._sim.data
+
+    def base_position(self) -> np.ndarray:
+        """Body frame origin (3,)."""
+        return self._d.qpos[0:3].copy()
+
+    def base_rotation(self) -> np.ndarray:
+        """``R_I_B`` (3, 3)."""
+        return quat_to_matrix(self._d.qpos[3:7])
+
+    def base_linear_velocity(self) -> np.ndarray:
+        """Velocity of the body origin in the world frame (m/s), (3,)."""
+        return self._d.qvel[0:3].copy()
+
+    def base_angular_velocity(self) -> np.ndarray:
+        """Angular velocity in the body frame (rad/s), (3,)."""
+        return self._d.qvel[3:6].copy()
+
+    def target_position(self) -> np.ndarray:
+        """Grasp point ``O_T`` (3,)."""
+        return self._d.mocap_pos[self._sim.target_mocap].copy()
+
+    def target_velocity(self) -> np.ndarray:
+        """Grasp point velocity (m/s), (3,) (from the prescribed motion)."""
+        return np.asarray(self._sim.motion.velocity(self._sim.time()), dtype=float)
+
+    def object_position(self) -> np.ndarray:
+        """Centre of the graspable object (3,) (equals the grasp point until it is released and moved)."""
+        return self._d.xpos[self._sim.model.body("target_object").id].copy()
+
+    def feature_points(self) -> np.ndarray:
+        """The four feature points (marker centres) (4, 3)."""
+        return self.target_position()[None, :] + feature_offsets(self._sim.world)
+
+    def marker_corners(self) -> np.ndarray:
+        """Corners of markers 0..3 in ArUco order (4 markers, 4 corners, 3)."""
+        return self.target_position()[None, None, :] + marker_corner_offsets(self._sim.world)
+
+    def end_effector_position(self) -> np.ndarray:
+        """End effector E (DH frame 6) (3,)."""
+        return self._d.site_xpos[self._sim.ee_site].copy()
+
+    def end_effector_rotation(self) -> np.ndarray:
+        """``R_I_E`` (3, 3)."""
+        return self._d.site_xmat[self._sim.ee_site].reshape(3, 3).copy()
+
+    def arm_base_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Origin (3,) and ``R_I_S`` (3, 3) of the arm base frame S."""
+        b = self._sim.arm_base_body
+        return self._d.xpos[b].copy(), self._d.xmat[b].reshape(3, 3).copy()
+
+    def camera_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Optical centre (3,) and ``R_I_C`` (3, 3) of the onboard camera, OpenCV axes."""
+        c = self._sim.onboard_camera
+        R_I_M = self._d.cam_xmat[c].reshape(3, 3)
+        return self._d.cam_xpos[c].copy(), opencv_from_mujoco(R_I_M)
+
+    def foot_positions(self) -> np.ndarray:
+        """Foot sphere centres (4, 3) in FR, FL, RR, RL order."""
+        return self._d.geom_xpos[self._sim.foot_geoms].copy()
+
+    def foot_contacts(self) -> np.ndarray:
+        """Whether each foot touches the ground, (4,) bool."""
+        d, m = self._d, self._sim.model
+        ground = m.geom("ground").id
+        feet = set(self._sim.foot_geoms.tolist())
+        out = np.zeros(4, dtype=bool)
+        for i in range(d.ncon):
+            g1, g2 = int(d.contact[i].geom1), int(d.contact[i].geom2)
+            if ground in (g1, g2):
+                other = g2 if g1 == ground else g1
+                if other in feet:
+                    out[self._sim.foot_geoms.tolist().index(other)] = True
+        return out
