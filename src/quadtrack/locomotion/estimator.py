@@ -1,0 +1,197 @@
+"""Linear Kalman filter for base position and velocity (the MIT Cheetah line; Bloesch et al. 2013
+in its linear form), run at 400 Hz.
+
+Attitude ``R_I_B`` and body rate come straight from the IMU (its orientation output and gyro); the
+filter estimates the 18-state ``x = [p (3), v (3), p_f1..p_f4 (12)]`` in the world frame, with the
+IMU acceleration as the input of a constant-acceleration model::
+
+    a     = R_I_B a_imu + g,        g = (0, 0, -9.81)      (a_imu: specific force, +9.81 z_B at rest)
+    p+    = p + v dt + a dt^2 / 2,  v+ = v + a dt,  p_f+ = p_f
+
+and the leg kinematics of the stance feet as measurements (28 rows)::
+
+    p_f,i - p       = R_I_B p_i^B                              (foot relative to the base)
+    v               = -R_I_B (omega_B x p_i^B + J_i qd_i)       (a stance foot does not slip)
+    p_f,i,z         = ground height + foot radius               (flat ground)
+
+A swinging foot's rows get a large measurement noise and its position a large process noise, so it
+neither drives the estimate nor keeps a stale position; ``trust`` in [0, 1] blends between the two
+(1 = firm stance).  The base position in the plane is observable only relative to where the feet
+were first placed, which is the nature of leg odometry.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from quadtrack.errors import ConfigError, require
+from quadtrack.geometry import matrix_to_euler_zyx, quat_to_matrix
+
+Array = np.ndarray
+
+
+@dataclass(frozen=True)
+class EstimatorConfig:
+    """Noise model (standard deviations) and rate.
+
+    Attributes:
+        rate_hz: update rate (Hz).
+        accel_noise: IMU acceleration process noise (m/s^2).
+        position_process: base position process noise (m/s^0.5).
+        foot_process: stance foot position process noise (m/s^0.5).
+        foot_position_noise: leg kinematics position measurement noise (m).
+        foot_velocity_noise: leg kinematics velocity measurement noise (m/s).
+        foot_height_noise: flat-ground height measurement noise (m).
+        swing_noise: the noise a non-trusted row or foot gets (m, m/s).
+        ground_height, foot_radius: contact height of a foot centre (m).
+    """
+
+    rate_hz: float = 400.0
+    accel_noise: float = 0.5
+    position_process: float = 0.02
+    foot_process: float = 0.002
+    foot_position_noise: float = 0.005
+    foot_velocity_noise: float = 0.05
+    foot_height_noise: float = 0.005
+    swing_noise: float = 100.0
+    ground_height: float = 0.0
+    foot_radius: float = 0.0265
+
+    def __post_init__(self) -> None:
+        require(10 <= self.rate_hz <= 10000, ConfigError, f"estimator rate must be in [10, 10000] Hz, got "
+                                                          f"{self.rate_hz}")
+        for name in ("accel_noise", "position_process", "foot_process", "foot_position_noise",
+                     "foot_velocity_noise", "foot_height_noise", "swing_noise"):
+            require(getattr(self, name) > 0, ConfigError, f"estimator {name} must be > 0")
+
+    @property
+    def dt(self) -> float:
+        return 1.0 / self.rate_hz
+
+
+@dataclass
+class BaseEstimate:
+    """The estimated base state.
+
+    Attributes:
+        t: time of the estimate (s).
+        position: body frame origin, world (m), (3,).  velocity: its world velocity (m/s), (3,).
+        R_I_B: attitude (3, 3).  rpy: roll, pitch, yaw (rad), (3,).
+        omega_body: body rate in B (rad/s), (3,).  omega_world: ``R_I_B omega_body`` (rad/s), (3,).
+        feet: estimated world foot positions (4, 3) (m).
+        velocity_std: 1-sigma of the velocity estimate (m/s), (3,).
+    """
+
+    t: float
+    position: Array
+    velocity: Array
+    R_I_B: Array
+    rpy: Array
+    omega_body: Array
+    omega_world: Array
+    feet: Array
+    velocity_std: Array
+
+    @property
+    def velocity_body(self) -> Array:
+        return self.R_I_B.T @ self.velocity
+
+
+class LinearKalmanEstimator:
+    """Leg-odometry Kalman filter.
+
+    Args:
+        legs: the four ``leg_model.LegModel``.
+        config: noise and rate.
+    """
+
+    NX = 18
+
+    def __init__(self, legs, config: EstimatorConfig | None = None) -> None:
+        self.legs = legs
+        self.config = config or EstimatorConfig()
+        self.x = np.zeros(self.NX)
+        self.P = np.eye(self.NX)
+        self._initialised = False
+        self.estimate: BaseEstimate | None = None
+        c = self.config
+        dt = c.dt
+        self._A = np.eye(self.NX)
+        self._A[0:3, 3:6] = dt * np.eye(3)
+        self._B = np.zeros((self.NX, 3))
+        self._B[0:3] = 0.5 * dt * dt * np.eye(3)
+        self._B[3:6] = dt * np.eye(3)
+        C = np.zeros((28, self.NX))
+        for i in range(4):
+            C[3 * i:3 * i + 3, 0:3] = -np.eye(3)
+            C[3 * i:3 * i + 3, 6 + 3 * i:9 + 3 * i] = np.eye(3)
+            C[12 + 3 * i:15 + 3 * i, 3:6] = np.eye(3)
+            C[24 + i, 8 + 3 * i] = 1.0
+        self._C = C
+
+    def reset(self, position: Array, velocity: Array, R_I_B: Array, q_legs: Array) -> None:
+        """Start from a base position and velocity (world), with the feet where the kinematics put them."""
+        self.x[:] = 0.0
+        self.x[0:3] = position
+        self.x[3:6] = velocity
+        q = np.asarray(q_legs, float).reshape(4, 3)
+        for i, leg in enumerate(self.legs):
+            self.x[6 + 3 * i:9 + 3 * i] = np.asarray(position) + R_I_B @ leg.forward(q[i])
+        self.P = np.diag([1e-4] * 3 + [1e-2] * 3 + [1e-3] * 12)
+        self._initialised = True
+
+    def update(self, t: float, imu_quat: Array, gyro: Array, accel: Array, q_legs: Array, dq_legs: Array,
+               trust: Array) -> BaseEstimate:
+        """One filter step with IMU ``(quat (w, x, y, z), gyro (rad/s), specific force (m/s^2))`` in B,
+        leg joints (12,) and per-foot contact ``trust`` (4,) in [0, 1]."""
+        c = self.config
+        R = quat_to_matrix(imu_quat)
+        gyro = np.asarray(gyro, float)
+        q = np.asarray(q_legs, float).reshape(4, 3)
+        dq = np.asarray(dq_legs, float).reshape(4, 3)
+        trust = np.clip(np.asarray(trust, float), 0.0, 1.0)
+        if not self._initialised:
+            # stand-in start: base over its feet at the kinematic height, at rest
+            feet_B = np.array([leg.forward(q[i]) for i, leg in enumerate(self.legs)])
+            z0 = c.ground_height + c.foot_radius - float(np.mean((R @ feet_B.T)[2]))
+            self.reset(np.array([0.0, 0.0, z0]), np.zeros(3), R, q_legs)
+
+        dt = c.dt
+        a_world = R @ np.asarray(accel, float) + np.array([0.0, 0.0, -9.81])
+        self.x = self._A @ self.x + self._B @ a_world
+        Q = np.zeros(self.NX)
+        Q[0:3] = dt * c.position_process ** 2
+        Q[3:6] = dt * c.accel_noise ** 2
+        for i in range(4):
+            # an untrusted (swinging) foot is free to move wherever the kinematics will put it
+            sigma = c.foot_process + (1.0 - trust[i]) * c.swing_noise
+            Q[6 + 3 * i:9 + 3 * i] = dt * sigma ** 2
+        self.P = self._A @ self.P @ self._A.T + np.diag(Q)
+
+        y = np.zeros(28)
+        r = np.zeros(28)
+        for i, leg in enumerate(self.legs):
+            p_B = leg.forward(q[i])
+            v_B = leg.jacobian(q[i]) @ dq[i]
+            y[3 * i:3 * i + 3] = R @ p_B
+            y[12 + 3 * i:15 + 3 * i] = -R @ (np.cross(gyro, p_B) + v_B)
+            y[24 + i] = c.ground_height + c.foot_radius
+            weight = 1.0 + (1.0 - trust[i]) * c.swing_noise / c.foot_velocity_noise
+            r[3 * i:3 * i + 3] = c.foot_position_noise ** 2
+            r[12 + 3 * i:15 + 3 * i] = (weight * c.foot_velocity_noise) ** 2
+            r[24 + i] = (weight * c.foot_height_noise) ** 2
+        C = self._C
+        S = C @ self.P @ C.T + np.diag(r)
+        K = np.linalg.solve(S, C @ self.P).T
+        self.x = self.x + K @ (y - C @ self.x)
+        self.P = (np.eye(self.NX) - K @ C) @ self.P
+        self.P = 0.5 * (self.P + self.P.T)
+
+        self.estimate = BaseEstimate(
+            t=t, position=self.x[0:3].copy(), velocity=self.x[3:6].copy(), R_I_B=R,
+            rpy=matrix_to_euler_zyx(R)[::-1].copy(), omega_body=gyro.copy(), omega_world=R @ gyro,
+            feet=self.x[6:].reshape(4, 3).copy(), velocity_std=np.sqrt(np.diag(self.P)[3:6]),
+        )
+        return self.estimate

@@ -1,0 +1,77 @@
+"""Leg-odometry Kalman filter: convergence on a standing and on a steadily moving robot."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from quadtrack.geometry import euler_zyx_to_matrix, matrix_to_quat
+from quadtrack.locomotion.estimator import EstimatorConfig, LinearKalmanEstimator
+from quadtrack.locomotion.leg_model import make_leg_models
+from quadtrack.robot.description import LegDescription
+
+LEGS = make_leg_models(LegDescription())
+CFG = EstimatorConfig()
+
+
+def _joints_for(p_base, R, feet_world, dt_fd=1e-4, v_base=None, q_prev=None):
+    """Leg joints putting the feet at their world points, and their rates for a base moving at v_base."""
+    v_base = np.zeros(3) if v_base is None else v_base
+    q, dq = np.zeros((4, 3)), np.zeros((4, 3))
+    for i, leg in enumerate(LEGS):
+        guess = None if q_prev is None else q_prev[i]
+        q[i] = leg.inverse(R.T @ (feet_world[i] - p_base), guess)
+        q_next = leg.inverse(R.T @ (feet_world[i] - p_base - v_base * dt_fd), q[i])
+        dq[i] = (q_next - q[i]) / dt_fd
+    return q, dq
+
+
+def _feet(p_base):
+    return np.array([[p_base[0] + leg.shoulder[0], p_base[1] + leg.shoulder[1], CFG.foot_radius]
+                     for leg in LEGS])
+
+
+def test_converges_on_a_standing_robot():
+    rng = np.random.default_rng(0)
+    R = euler_zyx_to_matrix(0.4, 0.03, -0.02)
+    p_true = np.array([0.3, -0.2, 0.40])
+    feet = _feet(p_true)
+    q, dq = _joints_for(p_true, R, feet)
+    est = LinearKalmanEstimator(LEGS, CFG)
+    est.reset(np.array([0.3, -0.2, 0.30]), np.array([0.5, -0.3, 0.2]), R, q.reshape(-1))
+    accel = R.T @ np.array([0.0, 0.0, 9.81])
+    for k in range(400):  # 1 s at 400 Hz
+        out = est.update(k * CFG.dt, matrix_to_quat(R), np.zeros(3), accel + rng.normal(0, 0.2, 3),
+                         q.reshape(-1) + rng.normal(0, 1e-3, 12), dq.reshape(-1) + rng.normal(0, 0.02, 12),
+                         np.ones(4))
+    assert np.linalg.norm(out.velocity) < 0.02
+    assert abs(out.position[2] - p_true[2]) < 0.005
+    # planar position is leg odometry: consistent with the feet, not absolute
+    rel = out.feet - out.position
+    assert np.allclose(rel, feet - p_true, atol=0.01)
+    assert np.all(out.velocity_std < 0.05)
+
+
+def test_tracks_a_moving_base_with_two_feet_in_stance():
+    R = np.eye(3)
+    v_true = np.array([0.4, 0.1, 0.0])
+    p0 = np.array([0.0, 0.0, 0.40])
+    feet = _feet(p0)
+    est = LinearKalmanEstimator(LEGS, CFG)
+    q0, _ = _joints_for(p0, R, feet)
+    est.reset(p0, np.zeros(3), R, q0.reshape(-1))
+    trust = np.array([1.0, 0.0, 0.0, 1.0])  # FR and RL in stance; the others swing (ignored)
+    accel = np.array([0.0, 0.0, 9.81])
+    q = q0
+    errs = []
+    for k in range(200):
+        t = k * CFG.dt
+        p = p0 + v_true * t
+        q, dq = _joints_for(p, R, feet, v_base=v_true, q_prev=q)
+        # swinging feet report garbage kinematics: the filter must not care
+        q_meas = q.copy()
+        q_meas[[1, 2]] += 0.3
+        out = est.update(t, matrix_to_quat(R), np.zeros(3), accel, q_meas.reshape(-1), dq.reshape(-1), trust)
+        errs.append(np.linalg.norm(out.velocity - v_true))
+    assert errs[-1] < 0.01
+    assert np.mean(errs[100:]) < 0.02
+    assert np.allclose(out.position, p0 + v_true * 199 * CFG.dt, atol=0.01)
