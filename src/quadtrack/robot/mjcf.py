@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from quadtrack.geometry import camera_rotation_in_body, euler_zyx_to_matrix, matrix_to_quat, rot_x, rot_z
-from quadtrack.robot.camera_frames import mujoco_fovy_deg, mujoco_from_opencv
+from quadtrack.robot.camera_frames import mujoco_camera_attributes, mujoco_from_opencv
 from quadtrack.robot.description import LEG_NAMES, LEG_SIDES, LinkInertial, RobotDescription
 from quadtrack.robot.mass_properties import arm_link_inertials, cylinder_inertia, gripper_inertial
 
@@ -259,7 +259,7 @@ def _base_xml(desc: RobotDescription, legs: str, arm: str) -> str:
         size="0.0125 0.045 0.0125" rgba="0.1 0.1 0.1 1" contype="0" conaffinity="0"/>
   <site name="imu" pos="0 0 0" size="0.01"/>
   <camera name="onboard" pos="{fmt(cam.mount_position)}" {quat_attr(R_B_M)}
-          fovy="{mujoco_fovy_deg(cam):.12g}"/>
+          {mujoco_camera_attributes(cam)}/>
   <camera name="third_person" mode="track" pos="{fmt(eye)}" {quat_attr(R_tp)} fovy="50"/>
   {legs}
   {arm}
