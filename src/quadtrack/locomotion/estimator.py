@@ -28,6 +28,7 @@ import numpy as np
 
 from quadtrack.errors import ConfigError, require
 from quadtrack.geometry import matrix_to_euler_zyx, quat_to_matrix
+from quadtrack.locomotion.leg_model import cross3
 
 Array = np.ndarray
 
@@ -176,7 +177,7 @@ class LinearKalmanEstimator:
             p_B = leg.forward(q[i])
             v_B = leg.jacobian(q[i]) @ dq[i]
             y[3 * i:3 * i + 3] = R @ p_B
-            y[12 + 3 * i:15 + 3 * i] = -R @ (np.cross(gyro, p_B) + v_B)
+            y[12 + 3 * i:15 + 3 * i] = -R @ (cross3(gyro, p_B) + v_B)
             y[24 + i] = c.ground_height + c.foot_radius
             weight = 1.0 + (1.0 - trust[i]) * c.swing_noise / c.foot_velocity_noise
             r[3 * i:3 * i + 3] = c.foot_position_noise ** 2

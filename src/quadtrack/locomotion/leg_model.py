@@ -17,8 +17,7 @@ eq:swing_leg_control is written in B and neglects the base motion), so
     n = C(q, qd) qd + G(q),      G = -sum_k m_k Jv_k^T g_B
 
 with ``Jv_k, Jw_k`` the Jacobians of link ``k``'s CoM and ``g_B`` gravity in B (from the estimated
-attitude).  The Coriolis term uses the Christoffel symbols of ``M`` with ``dM/dq`` by central
-differences (3 joints: six evaluations of ``M``).  Mass properties are the description's (front-right
+attitude).  ``n`` comes from recursive Newton-Euler with zero joint acceleration.  Mass properties are the description's (front-right
 values; the other legs mirror y, and the rear hips mirror x — the same rule as ``robot.mjcf``).
 
 This model, not a MuJoCo model, is the controller's: it is fed the estimated state only, costs no
@@ -35,6 +34,14 @@ from quadtrack.robot.description import LEG_SIDES, LegDescription
 Array = np.ndarray
 _EX = np.array([1.0, 0.0, 0.0])
 _EY = np.array([0.0, 1.0, 0.0])
+
+
+def cross3(a: Array, b: Array) -> Array:
+    """``a x b`` of two (3,) vectors; ``np.cross`` costs about 30x more on one pair, and the torque
+    loop calls this thousands of times per simulated second."""
+    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
+    b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 class LegModel:
@@ -57,11 +64,22 @@ class LegModel:
 
         self._links = [mirrored(leg.hip, True), mirrored(leg.thigh, False), mirrored(leg.calf, False)]
         self._armature = np.array([leg.hip_joint.armature, leg.thigh_joint.armature, leg.calf_joint.armature])
+        self._cache_key: tuple[float, float, float] | None = None
+        self._cache = None
         self.torque_limits = np.array([leg.hip_joint.torque_limit, leg.thigh_joint.torque_limit,
                                        leg.calf_joint.torque_limit])
 
     # ---------------------------------------------------------------- kinematics
     def _frames(self, q: Array):
+        # the torque loop asks for FK, J, M and n at the same q: compute the frames once
+        key = (float(q[0]), float(q[1]), float(q[2]))
+        if key == self._cache_key:
+            return self._cache
+        self._cache_key = key
+        self._cache = self._compute_frames(q)
+        return self._cache
+
+    def _compute_frames(self, q: Array):
         R0 = rot_x(q[0])
         R1 = R0 @ rot_y(q[1])
         R2 = R0 @ rot_y(q[1] + q[2])
@@ -79,7 +97,7 @@ class LegModel:
     def jacobian(self, q: Array) -> Array:
         """Foot Jacobian ``dp/dq`` in B (3, 3) (m/rad)."""
         _, origins, axes, p = self._frames(np.asarray(q, float))
-        return np.column_stack([np.cross(a, p - o) for a, o in zip(axes, origins, strict=True)])
+        return np.column_stack([cross3(a, p - o) for a, o in zip(axes, origins, strict=True)])
 
     def foot_velocity(self, q: Array, dq: Array) -> Array:
         """Foot velocity relative to the body, in B (m/s), (3,): ``J dq``."""
@@ -115,7 +133,7 @@ class LegModel:
             Jv = np.zeros((3, 3))
             Jw = np.zeros((3, 3))
             for j in range(k + 1):
-                Jv[:, j] = np.cross(axes[j], c - origins[j])
+                Jv[:, j] = cross3(axes[j], c - origins[j])
                 Jw[:, j] = axes[j]
             out.append((Jv, Jw, rots[k] @ inertia @ rots[k].T, mass))
         return out
@@ -134,20 +152,48 @@ class LegModel:
             G -= m * Jv.T @ np.asarray(gravity_body, float)
         return G
 
-    def coriolis(self, q: Array, dq: Array, eps: float = 1e-6) -> Array:
-        """``C(q, dq) dq`` (3,) (N m) from the Christoffel symbols of ``M``."""
-        q, dq = np.asarray(q, float), np.asarray(dq, float)
-        dM = np.empty((3, 3, 3))  # dM[k] = dM/dq_k
-        for k in range(3):
-            e = np.zeros(3)
-            e[k] = eps
-            dM[k] = (self.mass_matrix(q + e) - self.mass_matrix(q - e)) / (2.0 * eps)
-        Mdot = np.tensordot(dq, dM, axes=1)
-        return Mdot @ dq - 0.5 * np.array([dq @ dM[i] @ dq for i in range(3)])
+    def coriolis(self, q: Array, dq: Array) -> Array:
+        """``C(q, dq) dq`` (3,) (N m): velocity-product torques (RNEA without gravity)."""
+        return self._rnea(np.asarray(q, float), np.asarray(dq, float), np.zeros(3))
 
     def nonlinear(self, q: Array, dq: Array, gravity_body: Array) -> Array:
-        """``n = C dq + G`` (3,) (N m) of eq:swing_leg_control."""
-        return self.coriolis(q, dq) + self.gravity_torque(q, gravity_body)
+        """``n = C dq + G`` (3,) (N m) of eq:swing_leg_control, by recursive Newton-Euler with zero
+        joint acceleration."""
+        return self._rnea(np.asarray(q, float), np.asarray(dq, float), np.asarray(gravity_body, float))
+
+    def _rnea(self, q: Array, dq: Array, gravity_body: Array) -> Array:
+        # Newton-Euler in body coordinates; a base acceleration of -g stands in for gravity.
+        rots, origins, axes, _ = self._frames(q)
+        w = np.zeros(3)
+        dw = np.zeros(3)
+        acc = -gravity_body
+        o_prev = origins[0]
+        forces, moments, arms = [], [], []
+        for k, (com, inertia, mass) in enumerate(self._links):
+            o = origins[k]
+            r = o - o_prev
+            acc = acc + cross3(dw, r) + cross3(w, cross3(w, r))  # joint origin k
+            wk = w + axes[k] * dq[k]
+            dw = dw + cross3(w, axes[k] * dq[k])
+            w = wk
+            rc = rots[k] @ com
+            a_c = acc + cross3(dw, rc) + cross3(w, cross3(w, rc))
+            I_B = rots[k] @ inertia @ rots[k].T
+            forces.append(mass * a_c)
+            moments.append(I_B @ dw + cross3(w, I_B @ w))
+            arms.append(rc)
+            o_prev = o
+        tau = np.zeros(3)
+        f_next = np.zeros(3)
+        n_next = np.zeros(3)
+        for k in (2, 1, 0):
+            # moment about joint origin k of everything outboard of it
+            r_next = (origins[k + 1] - origins[k]) if k < 2 else np.zeros(3)
+            n_k = moments[k] + cross3(arms[k], forces[k]) + n_next + cross3(r_next, f_next)
+            f_next = forces[k] + f_next
+            n_next = n_k
+            tau[k] = float(axes[k] @ n_k)
+        return tau
 
     def operational_inertia(self, q: Array, damping: float = 1e-6) -> Array:
         """``Lambda = (J M^-1 J^T)^-1`` (3, 3) (kg), regularised near singular (straight-leg) poses."""

@@ -1,0 +1,220 @@
+"""The locomotion controller: estimator, gait, footholds, swing, MPC and leg torques wired together.
+
+It is a pure function of measurements (``sim.robot_interface`` readings) and its own state; it never
+sees the simulator.  The three rates are driven by the caller (``locomotion.runner``)::
+
+    update_estimator(imu, joints)     400 Hz   base position/velocity       (estimator)
+    update_mpc(t)                     100 Hz   GRFs, footholds                (mpc, footholds)
+    leg_torques(t, joints) -> (12,)   500 Hz+  eq:leg_control                 (swing, leg_control)
+
+Command: ``set_command(vx, vy, yaw_rate)`` — the body-frame planar velocity ``v_B^d`` (m/s) and yaw
+rate (rad/s) that the servo layer produces (eq:desired_traj keeps the body angular velocity zero;
+a yaw rate is offered for teleoperation).  Commands are slew-limited by ``max_accel``.
+
+Start-up: the robot stands (all feet loaded, MPC balancing) for ``stand_time`` s, then trots.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from quadtrack.errors import ConfigError, require
+from quadtrack.geometry import rot_z
+from quadtrack.locomotion.estimator import BaseEstimate, EstimatorConfig, LinearKalmanEstimator
+from quadtrack.locomotion.footholds import FootholdConfig, raibert_footholds
+from quadtrack.locomotion.gait import STAND, TROT, GaitConfig, PhaseGait
+from quadtrack.locomotion.leg_control import LegControlConfig, LegReference, leg_torques
+from quadtrack.locomotion.leg_model import cross3, make_leg_models
+from quadtrack.locomotion.mpc import ConvexMpc, MpcConfig, MpcOutput
+from quadtrack.locomotion.mpc_problem import BodyCommand
+from quadtrack.locomotion.srb_model import SrbParams, state_vector
+from quadtrack.locomotion.swing import SwingTrajectory
+from quadtrack.robot.description import RobotDescription
+
+Array = np.ndarray
+
+
+@dataclass(frozen=True)
+class LocomotionConfig:
+    """Everything the controller needs, written out with each run.
+
+    Attributes:
+        mpc: MPC problem and backend.  gait: the walking gait.  footholds, swing_height (m),
+        legs: leg torque gains.  estimator: Kalman filter noise and rate.
+        stand_time: standing phase before trotting (s).
+        max_accel: slew limit of the commanded planar velocity (m/s^2) and yaw rate (rad/s^2).
+        trust_window: fraction of a stance at its start and end over which the estimator's trust
+            in that foot ramps between 0 and 1.
+        q_arm: arm pose for the SRB inertia (rad), (dof,); ``None`` = the description's ready pose.
+    """
+
+    mpc: MpcConfig = field(default_factory=MpcConfig)
+    gait: GaitConfig = TROT
+    footholds: FootholdConfig = field(default_factory=FootholdConfig)
+    swing_height: float = 0.08
+    legs: LegControlConfig = field(default_factory=LegControlConfig)
+    estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
+    stand_time: float = 0.5
+    max_accel: float = 1.0
+    trust_window: float = 0.1
+    q_arm: tuple[float, ...] | None = None
+
+    def __post_init__(self) -> None:
+        require(self.stand_time >= 0, ConfigError, f"stand_time must be >= 0 s, got {self.stand_time}")
+        require(self.max_accel > 0, ConfigError, f"max_accel must be > 0, got {self.max_accel}")
+        require(0 <= self.trust_window < 0.5, ConfigError, f"trust_window must be in [0, 0.5), got "
+                                                           f"{self.trust_window}")
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+class LocomotionController:
+    """Trotting controller of the quadruped (arm treated as part of the body).
+
+    Args:
+        desc: robot description (leg geometry, masses, torque limits).
+        config: controller settings.
+    """
+
+    def __init__(self, desc: RobotDescription | None = None, config: LocomotionConfig | None = None) -> None:
+        self.desc = desc or RobotDescription()
+        self.config = config or LocomotionConfig()
+        c = self.config
+        self.legs = make_leg_models(self.desc.leg)
+        q_arm = None if c.q_arm is None else np.asarray(c.q_arm, float)
+        self.srb, self.com_body = SrbParams.from_description(self.desc, q_arm)
+        self.mpc = ConvexMpc(self.srb, c.mpc)
+        self.estimator = LinearKalmanEstimator(self.legs, c.estimator)
+        self.footholds_config = FootholdConfig(**{**asdict(c.footholds), "foot_radius": self.desc.leg.foot_radius,
+                                                  "height": self.desc.nominal_height})
+        self.shoulders = np.array([leg.shoulder for leg in self.legs])
+        self.stand = PhaseGait(STAND)
+        self.walk = PhaseGait(c.gait, t0=c.stand_time)
+        self._command = np.zeros(3)    # target (vx, vy, yaw rate), body frame
+        self._command_now = np.zeros(3)  # slew-limited
+        self._t_command = None
+        self.grf = np.zeros((4, 3))
+        self.footholds = np.zeros((4, 3))
+        self._swing_start = np.zeros((4, 3))
+        self._was_stance = np.ones(4, dtype=bool)
+        self._joints = None
+        self.last_mpc: MpcOutput | None = None
+
+    # ----------------------------------------------------------------------------- inputs
+    def set_command(self, vx: float, vy: float, yaw_rate: float) -> None:
+        """Body-frame planar velocity ``v_B^d`` (m/s) and yaw rate (rad/s)."""
+        self._command = np.array([vx, vy, yaw_rate], dtype=float)
+
+    @property
+    def command(self) -> Array:
+        """The slew-limited command now applied, ``(vx, vy, yaw_rate)``."""
+        return self._command_now.copy()
+
+    def gait_at(self, t: float) -> PhaseGait:
+        return self.stand if t < self.config.stand_time else self.walk
+
+    def contact(self, t: float) -> Array:
+        return self.gait_at(t).contact(t)
+
+    # ----------------------------------------------------------------------------- estimator
+    def update_estimator(self, imu, joints) -> BaseEstimate:
+        """One estimator step (call at ``config.estimator.rate_hz``)."""
+        t = imu.t
+        gait = self.gait_at(t)
+        if gait is self.stand:
+            trust = np.ones(4)
+        else:
+            s = gait.stance_progress(t)
+            w = self.config.trust_window
+            ramp = np.ones(4) if w == 0 else np.clip(np.minimum(s, 1.0 - s) / w, 0.0, 1.0)
+            trust = np.where(gait.contact(t), ramp, 0.0)
+        self._joints = joints
+        return self.estimator.update(t, imu.quat, imu.gyro, imu.accel, joints.q_legs, joints.dq_legs, trust)
+
+    @property
+    def estimate(self) -> BaseEstimate | None:
+        """The latest estimated base state (world position, velocity, attitude, rates)."""
+        return self.estimator.estimate
+
+    def _feet_world(self, est: BaseEstimate, q_legs: Array) -> Array:
+        q = np.asarray(q_legs, float).reshape(4, 3)
+        return est.position + (est.R_I_B @ np.array([leg.forward(q[i]) for i, leg in enumerate(self.legs)]).T).T
+
+    # ----------------------------------------------------------------------------- MPC
+    def update_mpc(self, t: float) -> MpcOutput:
+        """Plan ground reaction forces and footholds (call at the MPC rate)."""
+        est = self.estimate
+        require(est is not None and self._joints is not None, ConfigError,
+                "update_estimator must run before update_mpc")
+        c = self.config
+        # slew-limit the command so a step command does not kick the body
+        dt_cmd = 0.0 if self._t_command is None else max(0.0, t - self._t_command)
+        self._t_command = t
+        step = c.max_accel * dt_cmd
+        self._command_now += np.clip(self._command - self._command_now, -step, step)
+        if t < c.stand_time:
+            self._command_now[:] = 0.0
+        vx, vy, wz = self._command_now
+        yaw = float(est.rpy[2])
+        R = est.R_I_B
+        com_world = est.position + R @ self.com_body
+        v_com = est.velocity + cross3(est.omega_world, R @ self.com_body)
+        x0 = state_vector(est.rpy, com_world, est.omega_world, v_com, self.srb.gravity)
+        gait = self.gait_at(t)
+        N, dt = self.mpc.horizon, self.mpc.dt
+        schedule = np.array([self.gait_at(t + k * dt).contact(t + k * dt) for k in range(N)])
+        feet_now = self._feet_world(est, self._joints.q_legs)
+
+        # time to the next touchdown: swing legs finish their swing; stance legs swing once more first
+        cfg = c.gait
+        td = gait.time_to_touchdown(t)
+        if gait is self.walk:
+            stance_left = (1.0 - gait.stance_progress(t)) * cfg.stance_duration
+            td = np.where(gait.contact(t), stance_left + cfg.swing_duration, td)
+        v_cmd_world = rot_z(yaw) @ np.array([vx, vy, 0.0])
+        self.footholds = raibert_footholds(est.position, yaw, est.velocity, v_cmd_world, wz, self.shoulders, td,
+                                           cfg.stance_duration, self.footholds_config)
+        # lever arms: a foot on the ground until it lifts off, then its foothold
+        feet_steps = np.empty((N, 4, 3))
+        lifted = ~schedule[0]
+        for k in range(N):
+            lifted = lifted | ~schedule[k]
+            feet_steps[k] = np.where(lifted[:, None], self.footholds, feet_now)
+        height = self.desc.nominal_height + float(self.com_body[2])
+        out = self.mpc.update(t, x0, feet_steps, schedule, BodyCommand(vx, vy, wz, height))
+        self.grf = out.forces
+        self.last_mpc = out
+        return out
+
+    # ----------------------------------------------------------------------------- leg torques
+    def leg_torques(self, t: float, joints) -> Array:
+        """Joint torques (12,) (N m) by eq:leg_control (call at the torque-loop rate)."""
+        est = self.estimate
+        require(est is not None, ConfigError, "update_estimator must run before leg_torques")
+        gait = self.gait_at(t)
+        stance = gait.contact(t)
+        R = est.R_I_B
+        q = np.asarray(joints.q_legs, float).reshape(4, 3)
+        feet_B = np.array([leg.forward(q[i]) for i, leg in enumerate(self.legs)])
+        feet_W = est.position + feet_B @ R.T
+        # lift-off: remember where the swing starts
+        lift = self._was_stance & ~stance
+        self._swing_start[lift] = feet_W[lift]
+        self._was_stance = stance.copy()
+        ref = LegReference(p=feet_B.copy(), v=np.zeros((4, 3)), a=np.zeros((4, 3)))
+        s = gait.swing_progress(t)
+        for i in range(4):
+            if stance[i]:
+                # a stance foot stays where it is in the world: its body-frame velocity follows the base
+                ref.v[i] = -(R.T @ est.velocity) - cross3(est.omega_body, feet_B[i])
+                continue
+            traj = SwingTrajectory(self._swing_start[i], self.footholds[i], self.config.gait.swing_duration,
+                                   self.config.swing_height)
+            p_w, v_w, a_w = traj.evaluate(float(s[i]))
+            ref.p[i] = R.T @ (p_w - est.position)
+            ref.v[i] = R.T @ (v_w - est.velocity) - cross3(est.omega_body, ref.p[i])
+            ref.a[i] = R.T @ a_w
+        return leg_torques(self.legs, joints.q_legs, joints.dq_legs, stance, ref, self.grf, R, self.config.legs)

@@ -1,0 +1,180 @@
+"""Multi-rate loop of the locomotion controller against a simulated ``Robot``.
+
+Per physics step ``dt`` (1 kHz default) the loops due at that instant run in the order
+estimator (400 Hz) -> MPC (100 Hz) -> leg torques (500 Hz), their outputs are held until the next
+run (zero-order hold), then the world advances one step.  Rates are rounded to whole physics steps
+(400 Hz at 1 kHz physics: every 2.5 steps, i.e. on the steps where the 400 Hz clock ticks).
+
+Safety: when the estimated |roll| or |pitch| exceeds ``tilt_limit`` the runner latches a safe stop —
+leg torques become joint damping ``-k_d qd`` and the MPC no longer runs — and records why.
+
+The arm is held at a fixed pose by a joint PD (the arm's own controller is not part of locomotion).
+External pushes (``Push``) are a disturbance of the simulated world, applied on the base body.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from quadtrack.errors import ConfigError, require
+from quadtrack.locomotion.controller import LocomotionController
+
+Array = np.ndarray
+
+
+@dataclass(frozen=True)
+class Push:
+    """A force on the base (world frame, N), (3,), from ``start`` (s) for ``duration`` (s)."""
+
+    force: tuple[float, float, float] = (0.0, 50.0, 0.0)
+    start: float = 5.0
+    duration: float = 0.1
+
+
+@dataclass(frozen=True)
+class RunnerConfig:
+    """Attributes:
+        torque_rate_hz, mpc_rate_hz: loop rates (Hz); the estimator's is in the controller config.
+        tilt_limit: |roll| or |pitch| (rad) that latches the safe stop.
+        min_height: base height (m) below which the run counts as a fall (estimated).
+        safe_damping: joint damping of the safe stop (N m s/rad).
+        arm_kp, arm_kd: arm hold PD gains per joint (N m/rad, N m s/rad), (dof,).
+        pushes: disturbances applied to the base.
+    """
+
+    torque_rate_hz: float = 500.0
+    mpc_rate_hz: float = 100.0
+    tilt_limit: float = 0.7
+    min_height: float = 0.15
+    safe_damping: float = 2.0
+    arm_kp: tuple[float, ...] = (150.0, 150.0, 150.0, 20.0, 20.0, 20.0)
+    arm_kd: tuple[float, ...] = (6.0, 6.0, 6.0, 0.5, 0.5, 0.5)
+    pushes: tuple[Push, ...] = ()
+
+    def __post_init__(self) -> None:
+        for name in ("torque_rate_hz", "mpc_rate_hz"):
+            v = getattr(self, name)
+            require(1 <= v <= 10000, ConfigError, f"{name} must be in [1, 10000] Hz, got {v}")
+        require(0 < self.tilt_limit < 1.6, ConfigError, f"tilt_limit must be in (0, 1.6) rad, got {self.tilt_limit}")
+
+
+@dataclass
+class RunLog:
+    """Time series of a run (one row per torque-loop tick)."""
+
+    columns: dict[str, list] = field(default_factory=dict)
+
+    def add(self, **values) -> None:
+        for k, v in values.items():
+            self.columns.setdefault(k, []).append(np.array(v, dtype=float))
+
+    def arrays(self) -> dict[str, Array]:
+        return {k: np.array(v) for k, v in self.columns.items()}
+
+
+class LocomotionRunner:
+    """Drive ``controller`` against ``world`` (a ``MujocoWorld``: the ``Robot`` interface plus ``step``).
+
+    Ground truth is read only for the log (metrics), never passed to the controller.
+    """
+
+    def __init__(self, world, controller: LocomotionController, config: RunnerConfig | None = None,
+                 q_arm_hold: Array | None = None) -> None:
+        self.world = world
+        self.ctrl = controller
+        self.config = config or RunnerConfig()
+        self.dt = world.dt
+        c = self.config
+        self._est_period = 1.0 / controller.config.estimator.rate_hz
+        self._mpc_period = 1.0 / c.mpc_rate_hz
+        self._tau_period = 1.0 / c.torque_rate_hz
+        self._next = {"est": 0.0, "mpc": 0.0, "tau": 0.0}
+        self.q_arm_hold = np.asarray(world.desc.arm.ready_pose if q_arm_hold is None else q_arm_hold, float)
+        self.safe_stop: str | None = None
+        self.log = RunLog()
+        self.mpc_ms: list[float] = []
+        self.mpc_status: list[str] = []
+        self._tau = np.zeros(12)
+        self._steps = 0
+        self.wall_s = 0.0
+
+    def _due(self, name: str, period: float, t: float) -> bool:
+        if t + 1e-9 >= self._next[name]:
+            self._next[name] += period
+            if self._next[name] <= t:  # never fall behind by more than one period
+                self._next[name] = t + period
+            return True
+        return False
+
+    def step(self) -> None:
+        """One physics step with every loop that is due."""
+        w, ctrl, c = self.world, self.ctrl, self.config
+        t = w.time()
+        t0 = time.perf_counter()
+        joints = w.read_joints()
+        if self._due("est", self._est_period, t):
+            est = ctrl.update_estimator(w.read_imu(), joints)
+            if self.safe_stop is None:
+                roll, pitch = est.rpy[0], est.rpy[1]
+                if max(abs(roll), abs(pitch)) > c.tilt_limit:
+                    self.safe_stop = (f"t={t:.3f} s: |roll|={abs(roll):.2f} or |pitch|={abs(pitch):.2f} rad "
+                                      f"exceeds {c.tilt_limit} rad; damped safe stop latched")
+                elif not np.all(np.isfinite(est.position)) or not np.all(np.isfinite(est.velocity)):
+                    self.safe_stop = f"t={t:.3f} s: non-finite state estimate; damped safe stop latched"
+        if self.safe_stop is None and self._due("mpc", self._mpc_period, t):
+            out = ctrl.update_mpc(t)
+            self.mpc_ms.append(out.build_ms + out.solve_ms)
+            self.mpc_status.append(out.status)
+        if self._due("tau", self._tau_period, t):
+            if self.safe_stop is None:
+                self._tau = ctrl.leg_torques(t, joints)
+            else:
+                self._tau = -c.safe_damping * np.asarray(joints.dq_legs)
+            w.set_leg_torques(self._tau)
+            q_arm, dq_arm = np.asarray(joints.q_arm), np.asarray(joints.dq_arm)
+            w.set_arm_torques(np.asarray(c.arm_kp) * (self.q_arm_hold - q_arm) - np.asarray(c.arm_kd) * dq_arm)
+            self._log(t)
+        self._apply_pushes(t)
+        self.wall_s += time.perf_counter() - t0
+        t1 = time.perf_counter()
+        w.step()
+        self.wall_s += time.perf_counter() - t1
+        self._steps += 1
+
+    def _apply_pushes(self, t: float) -> None:
+        d, body = self.world.data, self.world.base_body
+        force = np.zeros(3)
+        for p in self.config.pushes:
+            if p.start <= t < p.start + p.duration:
+                force += np.asarray(p.force, float)
+        d.xfrc_applied[body, :3] = force
+
+    def _log(self, t: float) -> None:
+        gt, est, ctrl = self.world.ground_truth, self.ctrl.estimate, self.ctrl
+        R = gt.base_rotation()
+        self.log.add(
+            t=t,
+            command=ctrl.command,
+            est_position=est.position, est_velocity=est.velocity, est_rpy=est.rpy,
+            true_position=gt.base_position(), true_velocity=gt.base_linear_velocity(),
+            true_velocity_body=R.T @ gt.base_linear_velocity(),
+            true_omega_body=gt.base_angular_velocity(),
+            true_rpy=_rpy(R),
+            contact=ctrl.contact(t), grf=ctrl.grf.reshape(-1), tau=self._tau,
+            safe_stop=self.safe_stop is not None,
+        )
+
+    def run(self, duration: float) -> None:
+        """Advance ``duration`` s of simulated time."""
+        n = int(round(duration / self.dt))
+        for _ in range(n):
+            self.step()
+
+
+def _rpy(R: Array) -> Array:
+    from quadtrack.geometry import matrix_to_euler_zyx
+
+    return matrix_to_euler_zyx(R)[::-1]
