@@ -88,7 +88,8 @@ class LocomotionController:
         self.srb, self.com_body = SrbParams.from_description(self.desc, q_arm)
         self.mpc = ConvexMpc(self.srb, c.mpc)
         self.estimator = LinearKalmanEstimator(self.legs, c.estimator)
-        self.footholds_config = FootholdConfig(**{**asdict(c.footholds), "foot_radius": self.desc.leg.foot_radius,
+        self.footholds_config = FootholdConfig(**{**asdict(c.footholds),
+                                                  "foot_radius": self.desc.leg.foot_radius,
                                                   "height": self.desc.nominal_height})
         self.shoulders = np.array([leg.shoulder for leg in self.legs])
         self.stand = PhaseGait(STAND)
@@ -141,7 +142,8 @@ class LocomotionController:
 
     def _feet_world(self, est: BaseEstimate, q_legs: Array) -> Array:
         q = np.asarray(q_legs, float).reshape(4, 3)
-        return est.position + (est.R_I_B @ np.array([leg.forward(q[i]) for i, leg in enumerate(self.legs)]).T).T
+        feet_B = np.array([leg.forward(q[i]) for i, leg in enumerate(self.legs)])
+        return est.position + feet_B @ est.R_I_B.T
 
     # ----------------------------------------------------------------------------- MPC
     def update_mpc(self, t: float) -> MpcOutput:
@@ -175,8 +177,8 @@ class LocomotionController:
             stance_left = (1.0 - gait.stance_progress(t)) * cfg.stance_duration
             td = np.where(gait.contact(t), stance_left + cfg.swing_duration, td)
         v_cmd_world = rot_z(yaw) @ np.array([vx, vy, 0.0])
-        self.footholds = raibert_footholds(est.position, yaw, est.velocity, v_cmd_world, wz, self.shoulders, td,
-                                           cfg.stance_duration, self.footholds_config)
+        self.footholds = raibert_footholds(est.position, yaw, est.velocity, v_cmd_world, wz, self.shoulders,
+                                           td, cfg.stance_duration, self.footholds_config)
         # lever arms: a foot on the ground until it lifts off, then its foothold
         feet_steps = np.empty((N, 4, 3))
         lifted = ~schedule[0]
@@ -217,4 +219,5 @@ class LocomotionController:
             ref.p[i] = R.T @ (p_w - est.position)
             ref.v[i] = R.T @ (v_w - est.velocity) - cross3(est.omega_body, ref.p[i])
             ref.a[i] = R.T @ a_w
-        return leg_torques(self.legs, joints.q_legs, joints.dq_legs, stance, ref, self.grf, R, self.config.legs)
+        return leg_torques(self.legs, joints.q_legs, joints.dq_legs, stance, ref, self.grf, R,
+                           self.config.legs)

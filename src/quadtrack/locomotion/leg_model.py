@@ -17,8 +17,9 @@ eq:swing_leg_control is written in B and neglects the base motion), so
     n = C(q, qd) qd + G(q),      G = -sum_k m_k Jv_k^T g_B
 
 with ``Jv_k, Jw_k`` the Jacobians of link ``k``'s CoM and ``g_B`` gravity in B (from the estimated
-attitude).  ``n`` comes from recursive Newton-Euler with zero joint acceleration.  Mass properties are the description's (front-right
-values; the other legs mirror y, and the rear hips mirror x — the same rule as ``robot.mjcf``).
+attitude).  ``n`` comes from recursive Newton-Euler with zero joint acceleration.  Mass properties
+are the description's (front-right values; the other legs mirror y, and the rear hips mirror x —
+the same rule as ``robot.mjcf``).
 
 This model, not a MuJoCo model, is the controller's: it is fed the estimated state only, costs no
 simulator handle, and is checked against MuJoCo's own fixed-base dynamics in the tests.

@@ -58,7 +58,8 @@ class RunnerConfig:
         for name in ("torque_rate_hz", "mpc_rate_hz"):
             v = getattr(self, name)
             require(1 <= v <= 10000, ConfigError, f"{name} must be in [1, 10000] Hz, got {v}")
-        require(0 < self.tilt_limit < 1.6, ConfigError, f"tilt_limit must be in (0, 1.6) rad, got {self.tilt_limit}")
+        require(0 < self.tilt_limit < 1.6, ConfigError,
+                f"tilt_limit must be in (0, 1.6) rad, got {self.tilt_limit}")
 
 
 @dataclass
@@ -135,7 +136,8 @@ class LocomotionRunner:
                 self._tau = -c.safe_damping * np.asarray(joints.dq_legs)
             w.set_leg_torques(self._tau)
             q_arm, dq_arm = np.asarray(joints.q_arm), np.asarray(joints.dq_arm)
-            w.set_arm_torques(np.asarray(c.arm_kp) * (self.q_arm_hold - q_arm) - np.asarray(c.arm_kd) * dq_arm)
+            w.set_arm_torques(np.asarray(c.arm_kp) * (self.q_arm_hold - q_arm)
+                              - np.asarray(c.arm_kd) * dq_arm)
             self._log(t)
         self._apply_pushes(t)
         self.wall_s += time.perf_counter() - t0
