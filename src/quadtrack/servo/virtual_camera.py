@@ -117,8 +117,9 @@ class VirtualCamera:
         R_C_Cp = R_Cp_C.T
         p_e, R_S_E, J_e = self.arm.forward_jacobian(q_arm)
         rho_S = self._offsets_in_S(R_S_E)
-        Q = (p_e[None, :] + rho_S) @ self.R_C_S.T + self.t_C_S[None, :]
-        Q_prime = Q @ R_C_Cp.T  # eq:visual_manipulator
+        M_C = R_C_Cp @ self.R_C_S  # maps S-frame vectors into C, through the virtual camera
+        # eq:visual_manipulator: Q'_ti = R_C'_C^T Q_ti with Q_ti = R_C_S (p_e + drho_i) + t_C_S
+        Q_prime = (p_e[None, :] + rho_S) @ M_C.T + R_C_Cp @ self.t_C_S
         r = np.linalg.norm(Q_prime, axis=1)
         if np.any(r < 1e-6):
             raise FeatureError("a virtual point coincides with the camera centre")
@@ -127,7 +128,6 @@ class VirtualCamera:
         # L_t = (1/m) sum (I - s_i s_i^T) / r_i  (eq:ht), as one product instead of m outer products
         inv_r = 1.0 / r
         L_t = (inv_r.sum() * np.eye(3) - (s * inv_r[:, None]).T @ s) / m
-        M_C = R_C_Cp @ self.R_C_S  # maps S-frame velocities of the virtual points into C
         J_lin = M_C @ J_e[:3]
         if self.config.frame == "end_effector":
             # J_ti J_e = R_C_S (J_v - [R_S_E drho_i]x J_w), eq:arm_joint; each point has its own P_i

@@ -24,7 +24,6 @@ class PinholeCamera:
         self.desc = desc
         self.width, self.height = desc.width, desc.height
         self.K = np.array([[desc.fx, 0.0, desc.cx], [0.0, desc.fy, desc.cy], [0.0, 0.0, 1.0]])
-        self._K_inv = np.linalg.inv(self.K)
 
     def pixels_to_normalized(self, pixels: np.ndarray) -> np.ndarray:
         """Normalized-plane points ``q_oi = K^-1 [u, v, 1]`` (m, 3) of pixels (m, 2)."""
@@ -33,8 +32,10 @@ class PinholeCamera:
             raise FeatureError(f"pixels must have shape (m, 2), got {pixels.shape}")
         if not np.all(np.isfinite(pixels)):
             raise FeatureError("pixel coordinates contain NaN or inf")
-        homog = np.column_stack([pixels, np.ones(len(pixels))])
-        return homog @ self._K_inv.T
+        q = np.ones((len(pixels), 3))
+        q[:, 0] = (pixels[:, 0] - self.desc.cx) / self.desc.fx
+        q[:, 1] = (pixels[:, 1] - self.desc.cy) / self.desc.fy
+        return q
 
     def pixels_to_sphere(self, pixels: np.ndarray) -> np.ndarray:
         """Unit-sphere points ``s_oi = q_oi / |q_oi|`` (m, 3) of pixels (m, 2) — eq:SphericalProjection."""

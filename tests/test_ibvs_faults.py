@@ -1,0 +1,52 @@
+"""Bad input and lost targets: typed errors or a recorded loss with zero commands, never NaN."""
+
+import numpy as np
+import pytest
+
+from quadtrack.experiments.config import RunConfig
+from quadtrack.experiments.kinematic_run import build_controller, run_kinematic
+from quadtrack.experiments.metrics import compute_metrics
+from quadtrack.servo.ibvs_controller import BaseState
+
+
+@pytest.fixture
+def controller(robot):
+    return build_controller(robot, RunConfig(scenario="static"))
+
+
+BASE = BaseState(R_I_B=np.eye(3), omega_B=np.zeros(3), v_B=np.zeros(3))
+GOOD = np.array([[300.0, 200.0], [340.0, 200.0], [340.0, 240.0], [300.0, 240.0]])
+
+
+@pytest.mark.parametrize("pixels", [None, GOOD[:3], np.full((4, 2), np.nan), GOOD.ravel()])
+def test_unusable_features_give_a_lost_target_and_zero_commands(controller, robot, pixels):
+    q = np.array(robot.arm.ready_pose)
+    out = controller.step(0.0, 1 / 30, pixels, BASE, q)
+    assert out.lost and out.reason
+    assert np.all(out.command.v_B == 0) and np.all(out.command.q_arm_dot == 0)
+    assert np.all(np.isfinite(out.command.v_B))
+
+
+def test_observer_restarts_after_a_loss(controller, robot):
+    q = np.array(robot.arm.ready_pose)
+    for _ in range(5):
+        controller.step(0.0, 1 / 30, GOOD, BASE, q)
+    controller.step(0.0, 1 / 30, None, BASE, q)
+    shifted = GOOD + 20.0
+    out = controller.step(0.0, 1 / 30, shifted, BASE, q)
+    np.testing.assert_allclose(controller.observer.h_hat, out.h_o, atol=1e-3)  # re-initialised at h_o
+
+
+def test_target_leaving_the_view_stops_the_robot():
+    # The target dashes 3 m sideways at t = 8 s: out of the field of view.
+    wp = [[0, 1.3, 0, 0.49], [8, 1.3, 0, 0.49], [8.5, 1.3, 3.0, 0.49], [15, 1.3, 3.0, 0.49]]
+    config = RunConfig(scenario="custom", duration=15.0, settle=5.0, target={"waypoints": wp})
+    log, _ = run_kinematic(config)
+    m = compute_metrics(log, config.settle)
+    d = log.data
+    assert m["target_lost"] and m["target_in_view_fraction"] < 0.8
+    lost = d["lost"] > 0.5
+    assert np.all(d["v_B_cmd"][lost] == 0) and np.all(d["q_arm_dot_cmd"][lost] == 0)
+    assert np.all(np.isfinite(d["v_B_cmd"])) and np.all(np.isfinite(d["q_arm_dot_cmd"]))
+    assert np.linalg.norm(d["v_B"][-1]) < 1e-3  # the body has stopped
+    assert any("no detection" in r for _, r in log.reasons)

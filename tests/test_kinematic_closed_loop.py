@@ -1,0 +1,65 @@
+"""Closed-loop statements of the IBVS core in the kinematic world (paper gains, default 3 deg / 2 Hz)."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from quadtrack.experiments.config import RunConfig
+from quadtrack.experiments.kinematic_run import run_kinematic
+from quadtrack.experiments.metrics import compute_metrics
+from quadtrack.experiments.scenarios import get_scenario
+from quadtrack.sim.kinematic_world import KinematicWorldConfig
+
+
+def _run(name, observer="sto", **kinematic):
+    sc = get_scenario(name)
+    config = RunConfig(scenario=name, observer=observer, duration=sc.duration, target=sc.motion.to_dict(),
+                       kinematic=dataclasses.replace(KinematicWorldConfig(), **kinematic))
+    log, _ = run_kinematic(config)
+    return log, compute_metrics(log, config.settle)
+
+
+@pytest.mark.parametrize("name", ["line-0.3", "line-0.5"])
+def test_straight_lines_are_tracked_with_sto(name):
+    _, m = _run(name)
+    assert m["velocity_error_mean_mps"] <= 0.03
+    assert m["ee_target_distance_mean_m"] <= 0.035
+    assert not m["target_lost"]
+
+
+@pytest.mark.parametrize("name", ["line-0.3", "line-0.5"])
+def test_without_sto_the_loop_falls_behind(name):
+    _, m = _run(name, observer="none")
+    assert m["ee_target_distance_mean_m"] >= 0.10 or m["target_lost"]
+
+
+def test_accelerating_target_velocity_is_estimated():
+    _, m = _run("accel-0.03")
+    assert m["velocity_error_mean_mps"] <= 0.03
+    # On the slower ramp the estimate follows the velocity while it still grows, not only its end value.
+    log, _ = _run("accel-0.015")
+    d = log.data
+    ramp = (d["t"] > 6) & (d["t"] < 19)
+    err = np.abs(d["v_T_hat"][ramp, 0] - d["target_velocity"][ramp, 0])
+    assert err.max() < 0.04
+    assert np.all(np.diff(d["v_T_hat"][ramp, 0][::15]) > 0)
+
+
+def test_s_curve_and_static_are_tracked():
+    _, m = _run("s-curve")
+    assert m["ee_target_distance_mean_m"] <= 0.04
+    _, m = _run("static")
+    assert m["ee_target_distance_mean_m"] <= 0.03
+
+
+def test_without_base_oscillation_tracking_is_exact():
+    _, m = _run("line-0.3", roll_amplitude=0.0, pitch_amplitude=0.0)
+    assert m["ee_target_distance_mean_m"] < 0.005
+    assert m["velocity_error_mean_mps"] < 0.002
+
+
+def test_same_seed_same_result():
+    a, _ = _run("line-0.3", pixel_noise=0.5)
+    b, _ = _run("line-0.3", pixel_noise=0.5)
+    np.testing.assert_array_equal(a.data["ee"], b.data["ee"])

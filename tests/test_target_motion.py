@@ -1,0 +1,85 @@
+import json
+
+import numpy as np
+import pytest
+
+from quadtrack.errors import ConfigError
+from quadtrack.experiments.scenarios import SCENARIOS, get_scenario
+from quadtrack.sim.target_motion import load_motion, motion_from_dict
+
+
+def test_constant_velocity_and_acceleration_cap():
+    m = motion_from_dict({"start": [1, 0, 0.5], "segments": [
+        {"duration": 2, "velocity": [0.3, 0, 0]},
+        {"duration": 20, "acceleration": [0.1, 0, 0], "max_speed": 0.5}]})
+    np.testing.assert_allclose(m.position(2.0), [1.6, 0, 0.5])
+    np.testing.assert_allclose(m.velocity(3.0), [0.4, 0, 0])  # 0.3 carried over + 0.1 * 1 s
+    np.testing.assert_allclose(m.velocity(10.0), [0.5, 0, 0])  # capped after 2 s of acceleration
+    # position is the integral of velocity
+    t = np.linspace(0, 25, 2501)
+    v = np.array([m.velocity(x)[0] for x in t])
+    integral = 1.0 + np.concatenate([[0], np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(t))])
+    np.testing.assert_allclose([m.position(x)[0] for x in t], integral, atol=1e-3)
+
+
+def test_waypoints_interpolate_and_hold():
+    m = motion_from_dict({"waypoints": [[0, 0, 0, 0], [2, 1, 0, 0], [4, 1, 1, 0]]})
+    np.testing.assert_allclose(m.position(1.0), [0.5, 0, 0])
+    np.testing.assert_allclose(m.velocity(3.0), [0, 0.5, 0])
+    np.testing.assert_allclose(m.position(10.0), [1, 1, 0])
+    np.testing.assert_allclose(m.velocity(10.0), [0, 0, 0])
+
+
+def test_scenarios_match_the_paper():
+    assert set(SCENARIOS) >= {"static", "line-0.3", "line-0.5", "accel-0.015", "accel-0.03", "s-curve",
+                              "grasp-static", "grasp-0.1"}
+    np.testing.assert_allclose(get_scenario("line-0.5").motion.velocity(7.0), [0.5, 0, 0])
+    acc = get_scenario("accel-0.015").motion
+    np.testing.assert_allclose(acc.velocity(10.0), [0.15, 0, 0])
+    np.testing.assert_allclose(acc.velocity(30.0), [0.3, 0, 0])
+    s = get_scenario("s-curve").motion
+    vy = np.array([s.velocity(t)[1] for t in np.arange(0, 40, 0.1)])
+    assert np.isclose(vy.max(), 0.1) and vy.min() >= 0 and np.isclose(s.velocity(30)[1], 0)
+    assert all(np.isclose(s.velocity(t)[0], 0.1) for t in (1, 12, 30))
+    with pytest.raises(ConfigError, match="known"):
+        get_scenario("zigzag")
+
+
+def test_round_trip_through_to_dict():
+    for sc in SCENARIOS.values():
+        again = motion_from_dict(sc.motion.to_dict())
+        for t in (0.0, 3.3, 17.0):
+            np.testing.assert_allclose(again.position(t), sc.motion.position(t))
+
+
+def test_load_yaml_and_json(tmp_path):
+    (tmp_path / "a.yaml").write_text("start: [1, 0, 0.5]\nsegments:\n  - {duration: 5, velocity: [0.2, 0, 0]}\n")
+    (tmp_path / "b.json").write_text(json.dumps({"waypoints": [[0, 1, 0, 0.5], [5, 2, 0, 0.5]]}))
+    for name in ("a.yaml", "b.json"):
+        np.testing.assert_allclose(load_motion(tmp_path / name).position(5.0), [2.0, 0, 0.5])
+
+
+@pytest.mark.parametrize("spec, match", [
+    ({"segments": [{"duration": 1, "velocity": [0, 0, 0]}]}, "start"),
+    ({"start": [0, 0], "segments": [{"duration": 1, "velocity": [0, 0, 0]}]}, "start"),
+    ({"start": [0, 0, 0], "segments": [{"velocity": [0, 0, 0]}]}, "duration"),
+    ({"start": [0, 0, 0], "segments": [{"duration": -1, "velocity": [0, 0, 0]}]}, "duration"),
+    ({"start": [0, 0, 0], "segments": [{"duration": 1}]}, "velocity"),
+    ({"start": [0, 0, 0], "segments": [{"duration": 1, "velocity": [0, 0, 0], "spin": 1}]}, "spin"),
+    ({"start": [0, 0, 0], "segments": [{"duration": 1, "acceleration": [1, 0, 0], "max_speed": -1}]}, "max_speed"),
+    ({"waypoints": [[0, 0, 0, 0], [0, 1, 0, 0]]}, "increasing"),
+    ({"waypoints": [[0, 0, 0]]}, r"waypoints\[0\]"),
+    ({"segments": [], "waypoints": []}, "exactly one"),
+    ([1, 2, 3], "mapping"),
+])
+def test_malformed_specs_name_the_field(spec, match):
+    with pytest.raises(ConfigError, match=match):
+        motion_from_dict(spec)
+
+
+def test_unreadable_or_invalid_file(tmp_path):
+    with pytest.raises(ConfigError, match="cannot read"):
+        load_motion(tmp_path / "missing.yaml")
+    (tmp_path / "bad.json").write_text("{not json")
+    with pytest.raises(ConfigError, match="not valid JSON"):
+        load_motion(tmp_path / "bad.json")
