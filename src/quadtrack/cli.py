@@ -19,12 +19,14 @@ from quadtrack.errors import QuadtrackError
 COMMANDS: dict[str, tuple[str, str]] = {
     "run": ("quadtrack.experiments.run_command", "run a scenario and write its metrics, log, plots"),
     "scenarios": ("quadtrack.experiments.scenarios_command", "list the named scenarios"),
+    "view": ("quadtrack.sim.view_command", "picture of a scenario's onboard and third-person views (MuJoCo)"),
 }
 
 #: name -> (module, one-line help) for ``quadtrack bench NAME``
 BENCHES: dict[str, tuple[str, str]] = {
     "kinematic": ("quadtrack.bench.kinematic", "real-time factor of the kinematic world"),
     "observer": ("quadtrack.bench.observer", "explicit vs semi-implicit super-twisting observer"),
+    "sim": ("quadtrack.bench.sim", "MuJoCo physics steps/s of the full model and onboard-camera frames/s"),
 }
 
 

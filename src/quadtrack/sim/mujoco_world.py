@@ -133,11 +133,13 @@ class MujocoWorld(Robot):
 
     def step(self, n: int = 1) -> None:
         """Advance ``n`` physics steps with the commands currently set."""
-        mj, m, d = self.mujoco, self.model, self.data
+        m, d = self.model, self.data
+        step1, step2, position = self.mujoco.mj_step1, self.mujoco.mj_step2, self.motion.position
+        mocap, k = d.mocap_pos, self.target_mocap
         for _ in range(n):
-            mj.mj_step2(m, d)
-            d.mocap_pos[self.target_mocap] = self.motion.position(d.time)
-            mj.mj_step1(m, d)
+            step2(m, d)
+            mocap[k] = position(d.time)
+            step1(m, d)
 
     def release_target(self) -> None:
         """Detach the graspable object from its carrier (after a grasp it is held only by the fingers)."""
