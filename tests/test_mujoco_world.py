@@ -216,3 +216,45 @@ def test_bad_world_config_is_a_config_error():
         WorldConfig(target_kind="teapot")
     with pytest.raises(ConfigError, match="latency"):
         CameraTiming(latency=-1.0)
+
+
+def test_gripper_holds_the_released_object():
+    from quadtrack.sim.standing import hold_standing
+
+    with MujocoWorld(STATIC) as probe:  # where the open hand settles under the standing hold
+        probe.set_gripper(0.08)
+        hold_standing(probe, 800)
+        ee = probe.ground_truth.end_effector_position()
+    with MujocoWorld(SegmentMotion(ee, [Segment(1e4, velocity=(0.0, 0.0, 0.0))])) as w:
+        w.set_gripper(0.08)
+        hold_standing(w, 800)
+        assert np.linalg.norm(w.ground_truth.end_effector_position() - ee) < 2e-3
+        w.set_gripper(0.0)
+        hold_standing(w, 400)
+        opening = w.read_joints().gripper_opening
+        assert opening == pytest.approx(w.world.object_size[1], abs=3e-3)  # stopped by the object
+        w.release_target()
+        hold_standing(w, 1000)
+        gt = w.ground_truth
+        assert np.linalg.norm(gt.object_position() - gt.end_effector_position()) < 0.01
+
+
+def test_view_command_writes_both_views(tmp_path):
+    import imageio.v3 as iio
+
+    from quadtrack.cli import main
+
+    out = tmp_path / "view.png"
+    video = tmp_path / "v.mp4"
+    assert main(["view", "static", "--out", str(out), "--time", "0.1", "--video", str(video)]) == 0
+    img = iio.imread(out)
+    assert img.shape == (480, 640 + 4 + 640, 3)
+    frames = iio.imread(video)
+    assert frames.shape[0] == 4 and frames.shape[1:3] == (480, 1284)
+
+
+def test_view_command_rejects_an_unknown_scenario(tmp_path, capsys):
+    from quadtrack.cli import main
+
+    assert main(["view", "nope", "--out", str(tmp_path / "x.png")]) == 2
+    assert "unknown scenario 'nope'" in capsys.readouterr().err

@@ -164,11 +164,16 @@ def _arm_xml(desc: RobotDescription) -> tuple[str, list[str]]:
         com = p_f + R_f @ inertials[i].com
         inertia = R_f @ inertials[i].inertia @ R_f.T
         act = _ArmJoint(link, ai, i)
+        tip = p_f
+        if i == len(links) - 1:
+            # The last link's DH segment ends at E, between the fingertips: its shell stops at the palm.
+            g = desc.gripper
+            tip = p_f - (g.palm_depth + g.palm_size[2]) * R_f[:, 2]
         parts.append(
             f'<body name="arm_link{i + 1}" pos="{fmt(T_body[:3, 3])}" {quat_attr(T_body[:3, :3])}>\n'
             f'  {_inertial(inertials[i].mass, com, inertia)}\n'
             f'  {_joint(names[i], "hinge", (0, 0, link.sign), act, limited=link.lower is not None)}\n'
-            f'  <geom name="arm_link{i + 1}_geom" type="capsule" fromto="0 0 0 {fmt(p_f)}" '
+            f'  <geom name="arm_link{i + 1}_geom" type="capsule" fromto="0 0 0 {fmt(tip)}" '
             f'size="{ai.link_radii[i]:.6g}" rgba="0.12 0.12 0.14 1" {ROBOT_CONTACT} group="{ARM_GROUP}"/>\n')
         closes.append("</body>")
         prev_fixed = fixed
@@ -222,7 +227,8 @@ def _gripper_xml(desc: RobotDescription, T_last_E: np.ndarray) -> str:
     <joint name="gripper_{side}" type="slide" axis="0 {s:g} 0" range="0 {stroke:.12g}" damping="2"
            armature="0.001"/>
     <geom name="finger_{side}_geom" type="box" pos="0 {s * half[1]:.12g} 0" size="{fmt(half)}"
-          rgba="0.6 0.6 0.65 1" {FINGER_CONTACT} friction="1.5 0.02 0.001" condim="4"
+          rgba="0.6 0.6 0.65 1" {FINGER_CONTACT} friction="1.5 0.02 0.001" condim="4" solref="0.004 1"
+          solimp="0.95 0.99 0.001"
           group="{ARM_GROUP}"/>
   </body>""")
     return f"""
