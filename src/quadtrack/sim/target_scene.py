@@ -123,7 +123,7 @@ def target_parts(world: WorldConfig, start: np.ndarray):
         face_half = 0.5 * B
     else:
         face_half = 0.5 * B
-        body_geom = (f'<geom name="target_backing" type="box" pos="0.035 0 {-drop:.9g}" '
+        body_geom = (f'<geom name="target_backing" type="box" pos="0.038 0 {-drop:.9g}" '
                      f'size="0.035 {face_half:.9g} '
                      f'{face_half:.9g}" rgba="0.78 0.16 0.12 1" contype="0" conaffinity="0"/>')
     ox, oy, oz = (0.5 * s for s in world.object_size)
