@@ -51,27 +51,63 @@ def test_converges_on_a_standing_robot():
     assert np.all(out.velocity_std < 0.05)
 
 
-def test_tracks_a_moving_base_with_two_feet_in_stance():
+def _rolling_joints(p_base, feet0, phi0, q_prev):
+    """Joints for a base at p_base whose (R = I) stance feet roll without slip: each foot centre has
+    moved by r (phi - phi0) along x, phi = q_thigh + q_calf the calf pitch."""
+    q = q_prev.copy()
+    for i, leg in enumerate(LEGS):
+        for _ in range(4):  # fixed point: the roll depends on the pitch it produces
+            c = feet0[i] + np.array([CFG.foot_radius * (q[i, 1] + q[i, 2] - phi0[i]), 0.0, 0.0])
+            q[i] = leg.inverse(c - p_base, q[i])
+    return q
+
+
+def test_tracks_a_moving_base_on_rolling_feet():
     R = np.eye(3)
     v_true = np.array([0.4, 0.1, 0.0])
     p0 = np.array([0.0, 0.0, 0.40])
-    feet = _feet(p0)
+    feet0 = _feet(p0)
+    q0, _ = _joints_for(p0, R, feet0)
+    phi0 = q0[:, 1] + q0[:, 2]
     est = LinearKalmanEstimator(LEGS, CFG)
-    q0, _ = _joints_for(p0, R, feet)
     est.reset(p0, np.zeros(3), R, q0.reshape(-1))
     trust = np.array([1.0, 0.0, 0.0, 1.0])  # FR and RL in stance; the others swing (ignored)
     accel = np.array([0.0, 0.0, 9.81])
+    dt = CFG.dt
     q = q0
     errs = []
     for k in range(200):
-        t = k * CFG.dt
-        p = p0 + v_true * t
-        q, dq = _joints_for(p, R, feet, v_base=v_true, q_prev=q)
+        t = k * dt
+        q = _rolling_joints(p0 + v_true * t, feet0, phi0, q)
+        q_next = _rolling_joints(p0 + v_true * (t + 1e-4), feet0, phi0, q)
+        dq = (q_next - q) / 1e-4
         # swinging feet report garbage kinematics: the filter must not care
         q_meas = q.copy()
         q_meas[[1, 2]] += 0.3
         out = est.update(t, matrix_to_quat(R), np.zeros(3), accel, q_meas.reshape(-1), dq.reshape(-1), trust)
         errs.append(np.linalg.norm(out.velocity - v_true))
     assert errs[-1] < 0.01
-    assert np.mean(errs[100:]) < 0.02
-    assert np.allclose(out.position, p0 + v_true * 199 * CFG.dt, atol=0.01)
+    assert np.mean(errs[100:]) < 0.01
+    # leg odometry: the start-up velocity transient (0 -> 0.4 m/s) leaves about 1 cm
+    assert np.allclose(out.position, p0 + v_true * 199 * dt, atol=0.02)
+
+
+def test_point_feet_without_rolling_bias_the_velocity():
+    """The same data read as point feet (no rolling term) underestimates the speed: the term matters."""
+    cfg = EstimatorConfig(foot_radius=0.0, ground_height=CFG.foot_radius)
+    R = np.eye(3)
+    v_true = np.array([0.5, 0.0, 0.0])
+    p0 = np.array([0.0, 0.0, 0.40])
+    feet0 = _feet(p0)
+    q0, _ = _joints_for(p0, R, feet0)
+    phi0 = q0[:, 1] + q0[:, 2]
+    est = LinearKalmanEstimator(LEGS, cfg)
+    est.reset(p0, np.zeros(3), R, q0.reshape(-1))
+    q = q0
+    for k in range(120):
+        t = k * cfg.dt
+        q = _rolling_joints(p0 + v_true * t, feet0, phi0, q)
+        dq = (_rolling_joints(p0 + v_true * (t + 1e-4), feet0, phi0, q) - q) / 1e-4
+        out = est.update(t, matrix_to_quat(R), np.zeros(3), np.array([0, 0, 9.81]), q.reshape(-1),
+                         dq.reshape(-1), np.ones(4))
+    assert out.velocity[0] < v_true[0] - 0.01

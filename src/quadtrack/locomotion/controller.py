@@ -48,18 +48,25 @@ class LocomotionConfig:
         trust_window: fraction of a stance at its start and end over which the estimator's trust
             in that foot ramps between 0 and 1.
         q_arm: arm pose for the SRB inertia (rad), (dof,); ``None`` = the description's ready pose.
+        max_position_lead: how far (m) the integrated reference position may run ahead of the
+            estimate; the reference is integrated from the command (not restarted at the robot
+            each tick) so that the position weights act as integral action on the velocity error.
+        max_yaw_lead: the same for the reference heading (rad).
     """
 
     mpc: MpcConfig = field(default_factory=MpcConfig)
     gait: GaitConfig = TROT
     footholds: FootholdConfig = field(default_factory=FootholdConfig)
     swing_height: float = 0.08
+    touchdown_depth: float = 0.02
     legs: LegControlConfig = field(default_factory=LegControlConfig)
     estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
     stand_time: float = 0.5
     max_accel: float = 1.0
     trust_window: float = 0.1
     q_arm: tuple[float, ...] | None = None
+    max_position_lead: float = 0.10
+    max_yaw_lead: float = 0.20
 
     def __post_init__(self) -> None:
         require(self.stand_time >= 0, ConfigError, f"stand_time must be >= 0 s, got {self.stand_time}")
@@ -103,6 +110,8 @@ class LocomotionController:
         self._was_stance = np.ones(4, dtype=bool)
         self._joints = None
         self.last_mpc: MpcOutput | None = None
+        self._ref_origin: Array | None = None  # integrated (x, y, yaw) of the reference
+        self._mpc_stance: Array | None = None
 
     # ----------------------------------------------------------------------------- inputs
     def set_command(self, vx: float, vy: float, yaw_rate: float) -> None:
@@ -186,10 +195,33 @@ class LocomotionController:
             lifted = lifted | ~schedule[k]
             feet_steps[k] = np.where(lifted[:, None], self.footholds, feet_now)
         height = self.desc.nominal_height + float(self.com_body[2])
-        out = self.mpc.update(t, x0, feet_steps, schedule, BodyCommand(vx, vy, wz, height))
+        origin = self._integrate_reference(x0, dt_cmd, vx, vy, wz)
+        out = self.mpc.update(t, x0, feet_steps, schedule, BodyCommand(vx, vy, wz, height), origin)
         self.grf = out.forces
         self.last_mpc = out
+        self._mpc_stance = schedule[0].copy()
         return out
+
+    def _integrate_reference(self, x0: Array, dt: float, vx: float, vy: float, wz: float) -> Array:
+        here = np.array([x0[3], x0[4], x0[2]])
+        if self._ref_origin is None:
+            self._ref_origin = here
+        o = self._ref_origin
+        o[:2] += (rot_z(o[2] + 0.5 * wz * dt) @ np.array([vx, vy, 0.0]))[:2] * dt
+        o[2] += wz * dt
+        # the reference leads the robot by a bounded amount: integral action without wind-up
+        lead = o[:2] - here[:2]
+        n = float(np.linalg.norm(lead))
+        if n > self.config.max_position_lead:
+            o[:2] = here[:2] + lead * self.config.max_position_lead / n
+        dyaw = (o[2] - here[2] + np.pi) % (2 * np.pi) - np.pi
+        o[2] = here[2] + float(np.clip(dyaw, -self.config.max_yaw_lead, self.config.max_yaw_lead))
+        return o.copy()
+
+    def mpc_stale(self, t: float) -> bool:
+        """True when the stance set changed since the last plan: its forces load the wrong feet, so the
+        MPC should run now rather than at its next periodic tick (the gait switches between ticks)."""
+        return self._mpc_stance is None or not np.array_equal(self._mpc_stance, self.contact(t))
 
     # ----------------------------------------------------------------------------- leg torques
     def leg_torques(self, t: float, joints) -> Array:
@@ -213,7 +245,8 @@ class LocomotionController:
                 # a stance foot stays where it is in the world: its body-frame velocity follows the base
                 ref.v[i] = -(R.T @ est.velocity) - cross3(est.omega_body, feet_B[i])
                 continue
-            traj = SwingTrajectory(self._swing_start[i], self.footholds[i], self.config.gait.swing_duration,
+            target = self.footholds[i] - np.array([0.0, 0.0, self.config.touchdown_depth])
+            traj = SwingTrajectory(self._swing_start[i], target, self.config.gait.swing_duration,
                                    self.config.swing_height)
             p_w, v_w, a_w = traj.evaluate(float(s[i]))
             ref.p[i] = R.T @ (p_w - est.position)

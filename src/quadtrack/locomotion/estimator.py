@@ -11,7 +11,8 @@ IMU acceleration as the input of a constant-acceleration model::
 and the leg kinematics of the stance feet as measurements (28 rows)::
 
     p_f,i - p       = R_I_B p_i^B                              (foot relative to the base)
-    v               = -R_I_B (omega_B x p_i^B + J_i qd_i)       (a stance foot does not slip)
+    v               = w_calf x r e_z - R_I_B (omega_B x p_i^B + J_i qd_i)
+                                        (a stance foot rolls without slipping; w_calf its world rate)
     p_f,i,z         = ground height + foot radius               (flat ground)
 
 A swinging foot's rows get a large measurement noise and its position a large process noise, so it
@@ -45,7 +46,8 @@ class EstimatorConfig:
         foot_position_noise: leg kinematics position measurement noise (m).
         foot_velocity_noise: leg kinematics velocity measurement noise (m/s).
         foot_height_noise: flat-ground height measurement noise (m).
-        swing_noise: the noise a non-trusted row or foot gets (m, m/s).
+        swing_noise: variance factor ``k``: an untrusted foot's process noise and measurement rows
+            are scaled by ``1 + (1 - trust) k`` (MIT Cheetah's "high suspect number").
         ground_height, foot_radius: contact height of a foot centre (m).
     """
 
@@ -56,7 +58,7 @@ class EstimatorConfig:
     foot_position_noise: float = 0.005
     foot_velocity_noise: float = 0.05
     foot_height_noise: float = 0.005
-    swing_noise: float = 100.0
+    swing_noise: float = 1000.0
     ground_height: float = 0.0
     foot_radius: float = 0.0265
 
@@ -167,8 +169,7 @@ class LinearKalmanEstimator:
         Q[3:6] = dt * c.accel_noise ** 2
         for i in range(4):
             # an untrusted (swinging) foot is free to move wherever the kinematics will put it
-            sigma = c.foot_process + (1.0 - trust[i]) * c.swing_noise
-            Q[6 + 3 * i:9 + 3 * i] = dt * sigma ** 2
+            Q[6 + 3 * i:9 + 3 * i] = dt * c.foot_process ** 2 * (1.0 + (1.0 - trust[i]) * c.swing_noise)
         self.P = self._A @ self.P @ self._A.T + np.diag(Q)
 
         y = np.zeros(28)
@@ -177,12 +178,15 @@ class LinearKalmanEstimator:
             p_B = leg.forward(q[i])
             v_B = leg.jacobian(q[i]) @ dq[i]
             y[3 * i:3 * i + 3] = R @ p_B
-            y[12 + 3 * i:15 + 3 * i] = -R @ (cross3(gyro, p_B) + v_B)
+            # the foot sphere rolls on the ground: its centre moves at w_calf x (0, 0, r), not at zero
+            w_calf = R @ (gyro + leg.calf_angular_velocity(q[i], dq[i]))
+            rolling = cross3(w_calf, np.array([0.0, 0.0, c.foot_radius]))
+            y[12 + 3 * i:15 + 3 * i] = rolling - R @ (cross3(gyro, p_B) + v_B)
             y[24 + i] = c.ground_height + c.foot_radius
-            weight = 1.0 + (1.0 - trust[i]) * c.swing_noise / c.foot_velocity_noise
-            r[3 * i:3 * i + 3] = c.foot_position_noise ** 2
-            r[12 + 3 * i:15 + 3 * i] = (weight * c.foot_velocity_noise) ** 2
-            r[24 + i] = (weight * c.foot_height_noise) ** 2
+            weight = 1.0 + (1.0 - trust[i]) * c.swing_noise
+            r[3 * i:3 * i + 3] = weight * c.foot_position_noise ** 2
+            r[12 + 3 * i:15 + 3 * i] = weight * c.foot_velocity_noise ** 2
+            r[24 + i] = weight * c.foot_height_noise ** 2
         C = self._C
         S = C @ self.P @ C.T + np.diag(r)
         K = np.linalg.solve(S, C @ self.P).T

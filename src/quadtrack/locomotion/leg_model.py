@@ -104,6 +104,11 @@ class LegModel:
         """Foot velocity relative to the body, in B (m/s), (3,): ``J dq``."""
         return self.jacobian(q) @ np.asarray(dq, float)
 
+    def calf_angular_velocity(self, q: Array, dq: Array) -> Array:
+        """Angular velocity of the calf (and foot sphere) relative to the body, in B (rad/s), (3,)."""
+        _, _, axes, _ = self._frames(np.asarray(q, float))
+        return axes[0] * float(dq[0]) + axes[1] * float(dq[1] + dq[2])
+
     def jacobian_dot_qdot(self, q: Array, dq: Array, eps: float = 1e-6) -> Array:
         """``Jdot dq`` (3,) (m/s^2): the derivative of ``J`` along ``dq``, by central differences."""
         q, dq = np.asarray(q, float), np.asarray(dq, float)
@@ -138,6 +143,11 @@ class LegModel:
                 Jw[:, j] = axes[j]
             out.append((Jv, Jw, rots[k] @ inertia @ rots[k].T, mass))
         return out
+
+    def mass_moment(self, q: Array) -> Array:
+        """``sum_k m_k c_k`` (3,) (kg m): the first mass moment of the leg's links in B."""
+        rots, origins, _, _ = self._frames(np.asarray(q, float))
+        return sum(m * (origins[k] + rots[k] @ com) for k, (com, _I, m) in enumerate(self._links))
 
     def mass_matrix(self, q: Array) -> Array:
         """Joint-space inertia ``M(q)`` (3, 3) (kg m^2), armature included."""

@@ -120,7 +120,7 @@ class ConvexMpc:
         self._plan, self._plan_time = None, -np.inf
 
     def update(self, t: float, x0: Array, foot_positions: Array, contacts: Array,
-               command: BodyCommand) -> MpcOutput:
+               command: BodyCommand, origin: Array | None = None) -> MpcOutput:
         """Plan forces.
 
         Args:
@@ -130,6 +130,8 @@ class ConvexMpc:
                 positions for stance feet, planned footholds for feet that touch down later).
             contacts: (N, 4) bool stance schedule, row ``k`` for the interval ``[t + k dt, t + (k+1) dt)``.
             command: body-frame velocity, yaw rate, height.
+            origin: ``(x, y, yaw)`` where the reference starts (``reference_trajectory``); default
+                the current state.
         """
         N, dt = self.horizon, self.dt
         contacts = np.asarray(contacts, dtype=bool)
@@ -142,9 +144,13 @@ class ConvexMpc:
         try:
             if x0.shape != (NX,) or not np.all(np.isfinite(x0)) or not np.all(np.isfinite(foot_positions)):
                 raise SolverError("MPC input state or foot positions are not finite")
-            x_ref = reference_trajectory(x0, command, N, dt)
-            # lever arms from the CoM at the start of each step (current, then reference)
-            com = np.vstack([x0[POS], x_ref[:-1, POS]])                      # (N, 3)
+            x_ref = reference_trajectory(x0, command, N, dt, origin)
+            # lever arms from the CoM at the start of each step: the current CoM moved by the
+            # reference's displacement (not the reference itself, which may lead the robot)
+            start = x0[POS][:2] if origin is None else np.asarray(origin, float)[:2]
+            shift = np.zeros((N, 3))
+            shift[1:, :2] = x_ref[:-1, 3:5] - start
+            com = x0[POS] + shift                                               # (N, 3)
             if foot_positions.shape == (N_LEGS, 3):
                 foot_positions = np.broadcast_to(foot_positions, (N, N_LEGS, 3))
             r_feet = foot_positions - com[:, None, :]

@@ -42,9 +42,9 @@ class MpcWeights:
     """
 
     theta: tuple[float, float, float] = (20.0, 20.0, 10.0)
-    position: tuple[float, float, float] = (0.0, 0.0, 60.0)
+    position: tuple[float, float, float] = (10.0, 10.0, 60.0)
     omega: tuple[float, float, float] = (0.5, 0.5, 1.0)
-    velocity: tuple[float, float, float] = (4.0, 4.0, 1.0)
+    velocity: tuple[float, float, float] = (20.0, 20.0, 1.0)
     force: float = 1e-5
 
     def __post_init__(self) -> None:
@@ -143,8 +143,13 @@ class BodyCommand:
     height: float = 0.40
 
 
-def reference_trajectory(x0: Array, command: BodyCommand, horizon: int, dt: float) -> Array:
-    """``X_ref`` (N, 13) integrated from the command, starting at the current planar position and yaw.
+def reference_trajectory(x0: Array, command: BodyCommand, horizon: int, dt: float,
+                         origin: Array | None = None) -> Array:
+    """``X_ref`` (N, 13) integrated from the command, starting at ``origin = (x, y, yaw)`` (m, m, rad)
+    — by default the current planar position and yaw of ``x0``.
+
+    A caller that integrates its own reference origin from the command (and clamps it near the
+    robot) gets integral action on the velocity error from the position weights.
 
     Roll and pitch are zero, height is ``command.height``; step ``k`` (1..N) has yaw
     ``psi_0 + k dt r`` and planar velocity ``Rz(psi_k) [vx, vy]`` (sec:mpc: "the desired position and
@@ -152,6 +157,9 @@ def reference_trajectory(x0: Array, command: BodyCommand, horizon: int, dt: floa
     """
     x_ref = np.zeros((horizon, NX))
     yaw, pos = float(x0[THETA][2]), np.array(x0[POS], dtype=float)
+    if origin is not None:
+        pos[:2] = origin[:2]
+        yaw = float(origin[2])
     v_body = np.array([command.vx, command.vy, 0.0])
     for k in range(horizon):
         yaw_next = yaw + command.yaw_rate * dt

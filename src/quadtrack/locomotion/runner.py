@@ -2,8 +2,10 @@
 
 Per physics step ``dt`` (1 kHz default) the loops due at that instant run in the order
 estimator (400 Hz) -> MPC (100 Hz) -> leg torques (500 Hz), their outputs are held until the next
-run (zero-order hold), then the world advances one step.  Rates are rounded to whole physics steps
-(400 Hz at 1 kHz physics: every 2.5 steps, i.e. on the steps where the 400 Hz clock ticks).
+run (zero-order hold), then the world advances one step.  The MPC also runs out of turn when the
+gait's stance set changes between its ticks, so the forces never load a foot that has lifted.
+Rates are rounded to whole physics steps (400 Hz at 1 kHz physics: on the steps where the 400 Hz
+clock has ticked, alternately every 2 and 3 steps).
 
 Safety: when the estimated |roll| or |pitch| exceeds ``tilt_limit`` the runner latches a safe stop —
 leg torques become joint damping ``-k_d qd`` and the MPC no longer runs — and records why.
@@ -125,7 +127,8 @@ class LocomotionRunner:
                                       f"exceeds {c.tilt_limit} rad; damped safe stop latched")
                 elif not np.all(np.isfinite(est.position)) or not np.all(np.isfinite(est.velocity)):
                     self.safe_stop = f"t={t:.3f} s: non-finite state estimate; damped safe stop latched"
-        if self.safe_stop is None and self._due("mpc", self._mpc_period, t):
+        periodic = self._due("mpc", self._mpc_period, t)
+        if self.safe_stop is None and (periodic or ctrl.mpc_stale(t)):
             out = ctrl.update_mpc(t)
             self.mpc_ms.append(out.build_ms + out.solve_ms)
             self.mpc_status.append(out.status)

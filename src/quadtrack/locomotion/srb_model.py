@@ -84,15 +84,27 @@ class SrbParams:
         """The lumped body of a ``RobotDescription`` and its CoM in the body frame (m), (3,).
 
         Mass: trunk + legs + arm + gripper; inertia: trunk + arm at ``q_arm`` (default: the ready
-        pose) about the combined CoM (``robot.mass_properties.composite_inertia``, sec:mpc).
+        pose) about the combined CoM (``robot.mass_properties.composite_inertia``, sec:mpc).  The
+        CoM includes the legs at the standing pose: ``composite_inertia`` places it at the trunk +
+        arm CoM, which with an extended arm is some 4 cm ahead of the whole robot's and makes the
+        MPC load the front legs too much (a steady nose-up pitch).
         """
+        from quadtrack.locomotion.leg_model import make_leg_models
         from quadtrack.robot.description import RobotDescription
         from quadtrack.robot.mass_properties import composite_inertia
 
-        body = composite_inertia(desc or RobotDescription(), q_arm)
+        desc = desc or RobotDescription()
+        body = composite_inertia(desc, q_arm)
+        legs_mass = 4 * desc.leg.mass
+        upper_mass = body.mass - legs_mass
+        q_stand = np.asarray(desc.leg.standing_pose(desc.nominal_height))
+        moment = upper_mass * np.asarray(body.com, float)
+        for leg in make_leg_models(desc.leg):
+            moment = moment + leg.mass_moment(q_stand)
+        com = moment / body.mass
         inertia = 0.5 * (body.inertia + body.inertia.T)
         rows = tuple(tuple(float(v) for v in row) for row in inertia)
-        return cls(mass=float(body.mass), inertia=rows), np.asarray(body.com, dtype=float)
+        return cls(mass=float(body.mass), inertia=rows), com
 
 
 def continuous_dynamics(yaw: float, r_feet: Array, params: SrbParams) -> tuple[Array, Array]:
