@@ -22,7 +22,12 @@ from quadtrack.robot.description import (
     LinkInertial,
     RobotDescription,
 )
-from quadtrack.robot.mass_properties import arm_inertia_in_body, arm_link_inertials, composite_inertia
+from quadtrack.robot.mass_properties import (
+    arm_inertia_about_base_com,
+    arm_inertia_in_body,
+    arm_link_inertials,
+    composite_inertia,
+)
 
 
 def test_masses_add_up():
@@ -150,3 +155,15 @@ def test_composite_inertia_depends_on_the_arm_pose():
     a = composite_inertia(d).inertia
     b = composite_inertia(d, np.zeros(6)).inertia
     assert not np.allclose(a, b)
+
+
+def test_arm_inertia_about_the_base_com_is_the_parallel_axis_shift():
+    d = RobotDescription()
+    arm, c = arm_inertia_in_body(d), composite_inertia(d)
+    about_base = arm_inertia_about_base_com(d)
+    # Trunk + arm about the trunk CoM, shifted to the common CoM, is the composite inertia.
+    r = c.com - np.asarray(d.base.com)
+    m = d.base.mass + arm.mass
+    shifted = np.diag(d.base.inertia) + about_base - m * (np.dot(r, r) * np.eye(3) - np.outer(r, r))
+    np.testing.assert_allclose(shifted, c.inertia, atol=1e-12)
+    assert np.all(np.linalg.eigvalsh(about_base - arm.inertia) > -1e-12)

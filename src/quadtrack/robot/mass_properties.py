@@ -118,6 +118,18 @@ def arm_inertia_in_body(desc: RobotDescription, q: np.ndarray | None = None) -> 
     return _combine(in_body)
 
 
+def arm_inertia_about_base_com(desc: RobotDescription, q_arm: np.ndarray | None = None) -> np.ndarray:
+    """The arm's nominal inertia (3, 3) (kg m^2) about the trunk CoM, in body axes, at q_arm
+    (default the ready pose): its own inertia plus the parallel-axis term of its mass.
+
+    Trunk inertia plus this is the inertia of trunk and arm about the trunk CoM (the paper's
+    "quadruped base's inertia adding the manipulator nominal inertia").
+    """
+    arm = arm_inertia_in_body(desc, q_arm)
+    r = arm.com - np.asarray(desc.base.com, dtype=float)
+    return arm.inertia + arm.mass * (np.dot(r, r) * np.eye(3) - np.outer(r, r))
+
+
 def composite_inertia(desc: RobotDescription, q_arm: np.ndarray | None = None) -> RigidInertia:
     """Trunk plus arm (at q_arm, default the ready pose) as one rigid body in the body frame B.
 
