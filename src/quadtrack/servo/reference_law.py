@@ -70,7 +70,8 @@ class ReferenceLawConfig:
 
     def __post_init__(self) -> None:
         if self.body_gain_form not in ("interaction_inverse", "diagonal"):
-            raise ConfigError(f"body_gain_form must be 'interaction_inverse' or 'diagonal', got {self.body_gain_form!r}")
+            raise ConfigError("body_gain_form must be 'interaction_inverse' or 'diagonal', "
+                              f"got {self.body_gain_form!r}")
         for name in ("k_b", "k_a", "max_body_speed", "max_joint_speed", "arm_reach", "arm_engage_distance"):
             if not getattr(self, name) > 0:
                 raise ConfigError(f"reference law {name} must be > 0, got {getattr(self, name)}")

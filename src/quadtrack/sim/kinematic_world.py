@@ -83,7 +83,9 @@ class KinematicWorld:
         w = 2 * math.pi * c.oscillation_frequency
         roll = c.roll_amplitude * math.sin(w * t)
         pitch = c.pitch_amplitude * math.sin(w * t + c.pitch_phase)
-        return roll, pitch, c.roll_amplitude * w * math.cos(w * t), c.pitch_amplitude * w * math.cos(w * t + c.pitch_phase)
+        droll = c.roll_amplitude * w * math.cos(w * t)
+        dpitch = c.pitch_amplitude * w * math.cos(w * t + c.pitch_phase)
+        return roll, pitch, droll, dpitch
 
     def _update_attitude(self) -> None:
         roll, pitch, droll, dpitch = self.roll_pitch(self.t)

@@ -1,0 +1,119 @@
+"""Floating-base-coupled computed-torque control of the arm (eq:arm_control_3, after Rehman 2016).
+
+With the legs' motion neglected (paper), the arm's equation of motion on a free-floating base is::
+
+    M^fl q_arm_ddot + n^fl = tau_arm
+    M^fl = M_arm - F^T M_B^-1 F,        n^fl = n_arm - F^T M_B^-1 n_B
+
+where ``M_B`` (6, 6) is the base block of the mass matrix, ``F`` (6, dof) its coupling with the arm,
+and ``n`` the nonlinear effects.  One correction to the literal formula: the stance legs carry the
+base's weight (the MPC's ground reaction forces), so the gravity part of ``n_B`` is balanced by the
+ground and is left out of the coupling term.  Used literally, the formula treats the robot as
+free-falling, cancels the arm's gravity torque and lets the arm sag (``floating_base_gravity``
+keeps the literal form for comparison).  The commanded acceleration is::
+
+    q_arm_ddot = q_arm_ddot^d + K_d (q_arm_dot^d - q_arm_dot) + K_p (q_arm^d - q_arm)
+
+The desired trajectory comes from the servo's ``q_arm_dot^d`` (30 Hz): :class:`ArmReference`
+low-pass filters it, integrates it to ``q_arm^d`` and differentiates it to ``q_arm_ddot^d``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from quadtrack.arm.dynamics_model import ControllerDynamics
+from quadtrack.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class ArmControlConfig:
+    """Gains of the arm's torque loop.
+
+    Attributes:
+        kp: position gain (1/s^2).  kd: velocity gain (1/s).
+        reference_tau: time constant (s) of the filter that smooths the 30 Hz velocity reference.
+        floating_base: use ``M^fl, n^fl`` (paper) rather than the fixed-base ``M_arm, n_arm``.
+        floating_base_gravity: keep gravity in ``n_B`` (the literal, free-falling form).
+        max_tracking_error: cap on ``|q_arm^d - q_arm|`` per joint (rad), so a blocked arm does not
+            wind up its reference.
+    """
+
+    kp: float = 150.0
+    kd: float = 25.0
+    reference_tau: float = 0.05
+    floating_base: bool = True
+    floating_base_gravity: bool = False
+    max_tracking_error: float = 0.2
+
+    def __post_init__(self) -> None:
+        if not (self.kp > 0 and self.kd > 0 and self.reference_tau > 0 and self.max_tracking_error > 0):
+            raise ConfigError("arm gains kp, kd, reference_tau and max_tracking_error must be > 0")
+
+
+class ArmReference:
+    """``q^d, q_dot^d, q_ddot^d`` (dof,) from a piecewise-constant joint-velocity command."""
+
+    def __init__(self, q0: np.ndarray, config: ArmControlConfig):
+        self.config = config
+        self.q = np.array(q0, dtype=float)
+        self.qd = np.zeros_like(self.q)
+        self.qdd = np.zeros_like(self.q)
+        self.command = np.zeros_like(self.q)
+
+    def reset(self, q: np.ndarray) -> None:
+        self.q = np.array(q, dtype=float)
+        self.qd[:] = 0.0
+        self.qdd[:] = 0.0
+        self.command[:] = 0.0
+
+    def set_command(self, q_dot_des: np.ndarray) -> None:
+        self.command = np.asarray(q_dot_des, dtype=float).copy()
+
+    def advance(self, dt: float, q_measured: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
+        """First-order filter of the command, integrated within joint limits and near the measurement."""
+        alpha = 1.0 - np.exp(-dt / self.config.reference_tau)
+        qd_new = self.qd + alpha * (self.command - self.qd)
+        self.qdd = (qd_new - self.qd) / dt
+        self.qd = qd_new
+        cap = self.config.max_tracking_error
+        low, high = np.maximum(lower, q_measured - cap), np.minimum(upper, q_measured + cap)
+        self.q = np.clip(self.q + self.qd * dt, low, high)
+
+
+class ComputedTorqueArm:
+    """eq:arm_control_3 on the controller's dynamics model."""
+
+    def __init__(self, dynamics: ControllerDynamics, q0: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+                 torque_limits: np.ndarray, config: ArmControlConfig | None = None):
+        self.config = config or ArmControlConfig()
+        self.dyn = dynamics
+        self.reference = ArmReference(q0, self.config)
+        self.lower, self.upper = lower, upper
+        self.torque_limits = np.asarray(torque_limits, dtype=float)
+
+    def floating_base_terms(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(M^fl, n^fl)`` (dof, dof), (dof,) from the dynamics model's current state."""
+        M, n = self.dyn.M, self.dyn.n
+        a, b = self.dyn.arm_v, self.dyn.base_v
+        M_aa = M[np.ix_(a, a)]
+        if not self.config.floating_base:
+            return M_aa, n[a].copy()
+        F = M[np.ix_(b, a)]
+        M_B = M[np.ix_(b, b)]
+        n_B = n[b] if self.config.floating_base_gravity else n[b] - self.dyn.g[b]
+        X = np.linalg.solve(M_B, np.column_stack([F, n_B]))  # M_B^-1 [F, n_B]
+        return M_aa - F.T @ X[:, :-1], n[a] - F.T @ X[:, -1]
+
+    def torques(self, dt: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """Arm torques (dof,) N m after advancing the reference by ``dt`` s; the dynamics model must
+        already hold the current state (``ControllerDynamics.update``)."""
+        ref = self.reference
+        ref.advance(dt, q, self.lower, self.upper)
+        c = self.config
+        qdd_cmd = ref.qdd + c.kd * (ref.qd - dq) + c.kp * (ref.q - q)
+        M_fl, n_fl = self.floating_base_terms()
+        tau = M_fl @ qdd_cmd + n_fl
+        return np.clip(tau, -self.torque_limits, self.torque_limits)

@@ -1,0 +1,83 @@
+"""The controller's own rigid-body model of the robot (the paper uses Pinocchio; we use MuJoCo's
+dynamics functions on a separate, robot-only model built from the same description).
+
+It is fed the *estimated* base state and the joint encoders — never the simulator's state — and
+gives the joint-space mass matrix ``M(q)`` and the nonlinear effects ``n(q, v)`` (Coriolis,
+centrifugal, gravity) of eq:arm_control_3.
+
+Generalised velocity layout (MuJoCo's free joint): base linear velocity in the world frame (3),
+base angular velocity in the body frame (3), then the joints in ``robot_interface`` order.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from quadtrack.geometry import matrix_to_quat
+from quadtrack.robot.description import RobotDescription
+
+
+class ControllerDynamics:
+    """Robot-only MuJoCo model with the state set from measurements."""
+
+    def __init__(self, desc: RobotDescription):
+        from quadtrack.robot.mjcf import arm_joint_names, leg_joint_names, robot_parts
+        from quadtrack.sim.mujoco_runtime import import_mujoco
+
+        self.mujoco = import_mujoco()
+        parts = robot_parts(desc)
+        xml = (f'<mujoco model="quadtrack_controller"><compiler angle="radian" autolimits="true"/>'
+               f'<asset>{"".join(parts.asset)}</asset><worldbody>{"".join(parts.worldbody)}</worldbody>'
+               f'</mujoco>')
+        self.model = self.mujoco.MjModel.from_xml_string(xml, assets=parts.assets)
+        self.data = self.mujoco.MjData(self.model)
+        m = self.model
+        self.leg_q = np.array([m.joint(n).qposadr[0] for n in leg_joint_names()])
+        self.leg_v = np.array([m.joint(n).dofadr[0] for n in leg_joint_names()])
+        self.arm_q = np.array([m.joint(n).qposadr[0] for n in arm_joint_names(desc.arm.dof)])
+        self.arm_v = np.array([m.joint(n).dofadr[0] for n in arm_joint_names(desc.arm.dof)])
+        self.base_v = np.arange(6)
+        self._M = np.zeros((m.nv, m.nv))
+        self._gravity = np.zeros(m.nv)
+
+    def update(self, p_B: np.ndarray, R_I_B: np.ndarray, v_B: np.ndarray, omega_B: np.ndarray,
+               q_legs: np.ndarray, dq_legs: np.ndarray, q_arm: np.ndarray, dq_arm: np.ndarray) -> None:
+        """Set the state: base position (3,) m, ``R_I_B`` (3, 3), base velocity (3,) m/s in the world,
+        angular velocity (3,) rad/s in the body frame, joint angles and rates; then compute M and n."""
+        d, mj = self.data, self.mujoco
+        d.qpos[0:3] = p_B
+        d.qpos[3:7] = matrix_to_quat(R_I_B)
+        d.qpos[self.leg_q] = q_legs
+        d.qpos[self.arm_q] = q_arm
+        d.qvel[0:3] = v_B
+        d.qvel[3:6] = omega_B
+        d.qvel[self.leg_v] = dq_legs
+        d.qvel[self.arm_v] = dq_arm
+        # Only what M and the bias forces need: kinematics, composite inertia, RNE with zero qacc.
+        mj.mj_kinematics(self.model, d)
+        mj.mj_comPos(self.model, d)
+        mj.mj_crb(self.model, d)
+        mj.mj_fullM(self.model, d, self._M)
+        # gravity alone first (zero velocity), then the full bias with the measured velocity
+        qvel = d.qvel.copy()
+        d.qvel[:] = 0.0
+        mj.mj_comVel(self.model, d)
+        mj.mj_rne(self.model, d, 0, self._gravity)
+        d.qvel[:] = qvel
+        mj.mj_comVel(self.model, d)
+        mj.mj_rne(self.model, d, 0, d.qfrc_bias)
+
+    @property
+    def M(self) -> np.ndarray:
+        """Joint-space mass matrix (nv, nv)."""
+        return self._M
+
+    @property
+    def n(self) -> np.ndarray:
+        """Nonlinear effects ``n = C(q, v) v + g(q)`` (nv,)."""
+        return self.data.qfrc_bias
+
+    @property
+    def g(self) -> np.ndarray:
+        """Gravity part ``g(q)`` of the nonlinear effects (nv,)."""
+        return self._gravity

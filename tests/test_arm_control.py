@@ -1,0 +1,86 @@
+"""eq:arm_control_3: the controller's dynamics model and the floating-base computed torque."""
+
+import os
+
+import numpy as np
+import pytest
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from quadtrack.arm.computed_torque import ArmControlConfig, ComputedTorqueArm  # noqa: E402
+from quadtrack.arm.dynamics_model import ControllerDynamics  # noqa: E402
+from quadtrack.experiments.scenarios import get_scenario  # noqa: E402
+from quadtrack.robot.arm_kinematics import ArmKinematics  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def world():
+    from quadtrack.sim.mujoco_world import MujocoWorld
+
+    w = MujocoWorld(get_scenario("static").motion)
+    yield w
+    w.close()
+
+
+def _sync(dyn, world):
+    gt, j = world.ground_truth, world.read_joints()
+    dyn.update(gt.base_position(), gt.base_rotation(), gt.base_linear_velocity(), gt.base_angular_velocity(),
+               j.q_legs, j.dq_legs, j.q_arm, j.dq_arm)
+    return j
+
+
+def test_controller_model_matches_the_simulator(world, robot):
+    import mujoco
+
+    world.reset()
+    dyn = ControllerDynamics(robot)
+    _sync(dyn, world)
+    M_sim = np.zeros((world.model.nv, world.model.nv))
+    mujoco.mj_fullM(world.model, world.data, M_sim)
+    a_sim = world._arm_vadr
+    np.testing.assert_allclose(dyn.M[np.ix_(dyn.arm_v, dyn.arm_v)], M_sim[np.ix_(a_sim, a_sim)], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(dyn.n[dyn.arm_v], world.data.qfrc_bias[a_sim], rtol=1e-7, atol=1e-9)
+    np.testing.assert_allclose(dyn.M, dyn.M.T, atol=1e-12)
+    assert np.linalg.eigvalsh(dyn.M).min() > 0
+
+
+def test_floating_base_inertia_is_a_schur_complement(world, robot):
+    world.reset()
+    dyn = ControllerDynamics(robot)
+    _sync(dyn, world)
+    k = ArmKinematics(robot.arm)
+    arm = ComputedTorqueArm(dyn, np.array(robot.arm.ready_pose), k.lower, k.upper,
+                            np.array(robot.arm_inertial.torque_limits))
+    M_fl, _ = arm.floating_base_terms()
+    M_aa = dyn.M[np.ix_(dyn.arm_v, dyn.arm_v)]
+    assert np.linalg.eigvalsh(M_fl).min() > 0  # still positive definite
+    assert np.linalg.eigvalsh(M_aa - M_fl).min() > -1e-12  # a free base makes the arm lighter, never heavier
+
+
+def _track(world, robot, config, seconds=2.0):
+    world.reset()
+    dyn = ControllerDynamics(robot)
+    k = ArmKinematics(robot.arm)
+    arm = ComputedTorqueArm(dyn, np.array(robot.arm.ready_pose), k.lower, k.upper,
+                            np.array(robot.arm_inertial.torque_limits), config)
+    q_legs = np.array(robot.standing_leg_pose)
+    errors = []
+    for step in range(int(seconds / world.dt)):
+        if step % 33 == 0:  # a 30 Hz velocity command, as the servo sends
+            arm.reference.set_command(0.3 * np.sin(np.pi * world.time()) * np.array([1, 1, -1, 1, 1, 0]))
+        j = _sync(dyn, world)
+        world.set_arm_torques(arm.torques(world.dt, j.q_arm, j.dq_arm))
+        world.set_leg_torques(400 * (q_legs - j.q_legs) - 8 * j.dq_legs)
+        world.step()
+        errors.append(np.abs(arm.reference.q - j.q_arm).max())
+    return np.array(errors[int(0.5 / world.dt):])
+
+
+def test_computed_torque_tracks_the_servo_reference(world, robot):
+    err = _track(world, robot, ArmControlConfig())
+    assert err.max() < 0.05  # rad, while the base sways on its legs
+
+
+def test_literal_free_floating_gravity_lets_the_arm_sag(world, robot):
+    err = _track(world, robot, ArmControlConfig(floating_base_gravity=True), seconds=1.5)
+    assert err.mean() > 0.1
