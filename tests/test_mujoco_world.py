@@ -258,3 +258,13 @@ def test_view_command_rejects_an_unknown_scenario(tmp_path, capsys):
 
     assert main(["view", "nope", "--out", str(tmp_path / "x.png")]) == 2
     assert "unknown scenario 'nope'" in capsys.readouterr().err
+
+
+def test_sim_bench_reports_rates():
+    import argparse
+
+    from quadtrack.bench import sim
+
+    figures = sim.run(argparse.Namespace(steps=200, frames=3))
+    assert figures["physics_steps_per_s"] > 0 and figures["onboard_fps"] > 0
+    assert figures["still_standing"] and figures["onboard_resolution"] == "640x480"

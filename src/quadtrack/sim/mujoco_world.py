@@ -9,6 +9,17 @@ velocities, sensors and the target's pose all refer to the same time ``data.time
 integrates (``mj_step2``), moves the target's mocap body along its motion, then recomputes the
 kinematics and the position/velocity sensors (``mj_step1``).  The accelerometer is the one sensor
 computed inside the integration, so it lags by one physics step.
+
+Example::
+
+    world = MujocoWorld.from_scenario("line-0.3")     # or MujocoWorld(motion, desc, world_config)
+    while world.time() < 1.0:
+        joints, imu = world.read_joints(), world.read_imu()
+        world.set_leg_torques(tau_legs)                # (12,) N m, FR, FL, RR, RL x (hip, thigh, calf)
+        world.set_arm_torques(tau_arm)                 # (6,) N m
+        world.step()                                   # one physics step (world.dt s)
+    frame = world.read_camera()                        # CameraFrame(t, image (480, 640, 3)) or None
+    corners = world.ground_truth.marker_corners()      # (4, 4, 3) m, metrics/ablations only
 """
 
 from __future__ import annotations
