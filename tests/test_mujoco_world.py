@@ -268,3 +268,19 @@ def test_sim_bench_reports_rates():
     figures = sim.run(argparse.Namespace(steps=200, frames=3))
     assert figures["physics_steps_per_s"] > 0 and figures["onboard_fps"] > 0
     assert figures["still_standing"] and figures["onboard_resolution"] == "640x480"
+
+
+def test_renders_headless_even_when_mujoco_was_imported_first():
+    import os
+    import subprocess
+    import sys
+
+    code = ("import mujoco\n"  # before quadtrack: MuJoCo picks GLFW, which has no display here
+            "from quadtrack.sim.mujoco_world import MujocoWorld\n"
+            "from quadtrack.experiments.scenarios import get_scenario\n"
+            "w = MujocoWorld(get_scenario('static').motion)\n"
+            "print(w.render_onboard().shape)\n")
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY", "PYOPENGL_PLATFORM")}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "(480, 640, 3)" in out.stdout
