@@ -19,6 +19,7 @@ from quadtrack.errors import QuadtrackError
 COMMANDS: dict[str, tuple[str, str]] = {
     "run": ("quadtrack.experiments.run_command", "run a scenario and write its metrics, log, plots"),
     "scenarios": ("quadtrack.experiments.scenarios_command", "list the named scenarios"),
+    "walk": ("quadtrack.locomotion.walk_command", "trot at a commanded body velocity; write log, plot, metrics"),
     "view": ("quadtrack.sim.view_command", "picture of a scenario's onboard and third-person views (MuJoCo)"),
 }
 
@@ -26,6 +27,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
 BENCHES: dict[str, tuple[str, str]] = {
     "kinematic": ("quadtrack.bench.kinematic", "real-time factor of the kinematic world"),
     "observer": ("quadtrack.bench.observer", "explicit vs semi-implicit super-twisting observer"),
+    "mpc": ("quadtrack.bench.mpc", "MPC update time (build + solve) per QP backend on a trot"),
     "sim": ("quadtrack.bench.sim", "MuJoCo physics steps/s of the full model and onboard-camera frames/s"),
 }
 

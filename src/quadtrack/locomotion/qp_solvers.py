@@ -15,9 +15,18 @@ one, so the caller (``mpc.ConvexMpc``) has one failure path.  Backends:
 * qpOASES (the paper's solver) has no package on the index this project installs from
   (``pip download qpoases`` finds none), so it is not offered.
 
-Default: ``DEFAULT_BACKEND`` is chosen by ``quadtrack bench mpc`` (median and p99 of build + solve on
-a synthetic trot).  Measured on this project's 2-core CPU machine (horizon 10, dt 0.03 s, trot):
-daqp is the fastest and the most accurate; see the figures in the locomotion report.
+Default: ``DEFAULT_BACKEND`` is chosen by ``quadtrack bench mpc`` (per backend, median and p99 of one
+MPC update, build + solve, replaying 316 updates recorded from a 3 s MuJoCo trot at 0.4 m/s, three
+times, warm started; horizon 10, dt 0.03 s; 2-core CPU, BLAS on one thread)::
+
+    backend     update median / p99 (ms)   solve median / p99 (ms)   failures
+    daqp        1.60 / 1.99                0.088 / 0.229             0
+    proxsuite   1.83 / 2.19                0.305 / 0.547             0
+    piqp        2.25 / 6.32                0.728 / 1.12              0
+    osqp        3.59 / 7.98                2.05  / 6.16              0
+
+All four apply the same forces to within 0.4 mN.  daqp (dual active set, warm started) is the
+fastest in median and tail, so it is the default; the QP build (about 1.5 ms, numpy) dominates.
 """
 
 from __future__ import annotations

@@ -1,0 +1,90 @@
+"""Figures of merit of a locomotion run, from the runner's log (ground truth used here only).
+
+Velocity figures are taken in the steady window (after the stand, the command ramp and ``settle``
+s) and averaged over whole gait periods first: a trot's body velocity oscillates within each stride
+by several cm/s, and the requirement ("steady-state velocity error") is about the mean motion.
+
+* ``velocity_tracking_error_mean_mps``: mean over gait periods of ``|mean(v_B,xy) - v_cmd|``
+  (body frame, planar).
+* ``velocity_error_instantaneous_mean_mps``: the same without period averaging.
+* ``yaw_rate_error_mean_rps``: mean over gait periods of ``|mean(omega_z) - r_cmd|``.
+* ``estimator_velocity_rmse_mps``: RMS of ``|v_est - v_true|`` (world, 3-D) after the stand.
+* ``roll_pitch_rms_rad``: RMS of ``sqrt(roll^2 + pitch^2)`` over the run.
+* ``fell``: the safe stop latched, or the base dropped below ``min_height``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+Array = np.ndarray
+
+
+def _period_means(t: Array, x: Array, period: float) -> Array:
+    bins = np.floor((t - t[0]) / period).astype(int)
+    full = [b for b in np.unique(bins) if np.sum(bins == b) > 1 and (b + 1) * period <= t[-1] - t[0] + 1e-9]
+    return np.array([x[bins == b].mean(axis=0) for b in full]) if full else x.mean(axis=0, keepdims=True)
+
+
+def walk_metrics(log: dict[str, Array], *, command: Array, steady_start: float, gait_period: float,
+                 stand_time: float, min_height: float, safe_stop: str | None, mpc_ms: list[float],
+                 mpc_status: list[str], wall_s: float, sim_s: float) -> dict:
+    t = log["t"]
+    cmd = np.asarray(command, float)
+    steady = t >= steady_start
+    walking = t >= stand_time
+    out: dict = {}
+    if np.sum(steady) > 2:
+        v_xy = log["true_velocity_body"][steady, :2]
+        wz = log["true_omega_body"][steady, 2]
+        vm = _period_means(t[steady], v_xy, gait_period)
+        wm = _period_means(t[steady], wz[:, None], gait_period)[:, 0]
+        out["velocity_tracking_error_mean_mps"] = float(np.mean(np.linalg.norm(vm - cmd[:2], axis=1)))
+        out["velocity_error_instantaneous_mean_mps"] = float(np.mean(np.linalg.norm(v_xy - cmd[:2], axis=1)))
+        out["yaw_rate_error_mean_rps"] = float(np.mean(np.abs(wm - cmd[2])))
+        out["mean_velocity_body_mps"] = [float(v) for v in v_xy.mean(axis=0)]
+        out["mean_yaw_rate_rps"] = float(wz.mean())
+    else:
+        out["velocity_tracking_error_mean_mps"] = float("nan")
+        out["velocity_error_instantaneous_mean_mps"] = float("nan")
+        out["yaw_rate_error_mean_rps"] = float("nan")
+    ev = log["est_velocity"][walking] - log["true_velocity"][walking]
+    out["estimator_velocity_rmse_mps"] = float(np.sqrt(np.mean(np.sum(ev ** 2, axis=1)))) if len(ev) else float("nan")
+    fell = safe_stop is not None or bool(np.any(log["true_position"][:, 2] < min_height))
+    out["fell"] = fell
+    out["safe_stop"] = safe_stop or ""
+    rp = log["true_rpy"][:, :2]
+    out["roll_pitch_rms_rad"] = float(np.sqrt(np.mean(np.sum(rp ** 2, axis=1))))
+    ms = np.asarray(mpc_ms, float)
+    out["mpc_solve_ms_median"] = float(np.median(ms)) if ms.size else float("nan")
+    out["mpc_solve_ms_p99"] = float(np.percentile(ms, 99)) if ms.size else float("nan")
+    out["mpc_updates"] = int(ms.size)
+    out["mpc_failures"] = int(sum(s != "ok" for s in mpc_status))
+    out["distance_m"] = float(np.linalg.norm(log["true_position"][-1, :2] - log["true_position"][0, :2]))
+    out["sim_time_s"] = float(sim_s)
+    out["wall_time_s"] = float(wall_s)
+    out["real_time_factor"] = float(sim_s / wall_s) if wall_s > 0 else float("nan")
+    return out
+
+
+def push_recovery(log: dict[str, Array], start: float, duration: float, command: Array,
+                  tolerance: float = 0.1, window: float = 1.0) -> dict:
+    """After a push ending at ``start + duration``: peak planar velocity error and the time until the
+    period-free velocity error stays below ``tolerance`` (m/s) for ``window`` s (NaN if never)."""
+    t = log["t"]
+    after = t >= start
+    err = np.linalg.norm(log["true_velocity_body"][:, :2] - np.asarray(command, float)[:2], axis=1)
+    # smooth over 0.2 s so the trot's own ripple is not counted as a disturbance
+    k = max(1, int(round(0.2 / np.median(np.diff(t)))))
+    smooth = np.convolve(err, np.ones(k) / k, mode="same")
+    peak = float(err[after].max()) if np.any(after) else float("nan")
+    recovered = float("nan")
+    idx = np.flatnonzero(after)
+    for j in idx:
+        if t[j] < start + duration:
+            continue
+        span = (t >= t[j]) & (t <= t[j] + window)
+        if t[j] + window <= t[-1] and np.all(smooth[span] < tolerance):
+            recovered = float(t[j] - start)
+            break
+    return {"push_peak_velocity_error_mps": peak, "push_recovery_time_s": recovered}
