@@ -141,7 +141,7 @@ class LocomotionRunner:
             q_arm, dq_arm = np.asarray(joints.q_arm), np.asarray(joints.dq_arm)
             w.set_arm_torques(np.asarray(c.arm_kp) * (self.q_arm_hold - q_arm)
                               - np.asarray(c.arm_kd) * dq_arm)
-            self._log(t)
+            self._log(t, joints)
         self._apply_pushes(t)
         self.wall_s += time.perf_counter() - t0
         t1 = time.perf_counter()
@@ -157,7 +157,7 @@ class LocomotionRunner:
                 force += np.asarray(p.force, float)
         d.xfrc_applied[body, :3] = force
 
-    def _log(self, t: float) -> None:
+    def _log(self, t: float, joints) -> None:
         gt, est, ctrl = self.world.ground_truth, self.ctrl.estimate, self.ctrl
         R = gt.base_rotation()
         self.log.add(
@@ -169,6 +169,7 @@ class LocomotionRunner:
             true_omega_body=gt.base_angular_velocity(),
             true_rpy=_rpy(R),
             contact=ctrl.contact(t), grf=ctrl.grf.reshape(-1), tau=self._tau,
+            q_legs=joints.q_legs, dq_legs=joints.dq_legs,
             safe_stop=self.safe_stop is not None,
         )
 

@@ -1,0 +1,47 @@
+"""Closed loop in MuJoCo: the trot stands up, walks forward and the estimator follows the truth."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mujoco")
+
+
+def test_trot_walks_forward_without_falling():
+    from quadtrack.locomotion.walk_command import run_walk
+
+    runner, metrics, resolved = run_walk(0.4, 0.0, 0.0, 3.5, arm_pose="folded", settle=1.0)
+    log = runner.log.arrays()
+    assert not metrics["fell"], metrics["safe_stop"]
+    assert metrics["mpc_failures"] == 0
+    # it moved forward: 0.5 s standing, then about 2.6 s at up to 0.4 m/s after the ramp
+    assert log["true_position"][-1, 0] - log["true_position"][0, 0] > 0.8
+    assert abs(log["true_position"][-1, 1]) < 0.15
+    assert metrics["velocity_tracking_error_mean_mps"] < 0.08
+    assert metrics["estimator_velocity_rmse_mps"] < 0.05
+    assert metrics["roll_pitch_rms_rad"] < 0.1
+    assert np.all(log["true_position"][:, 2] > 0.3)
+    # the resolved configuration is what ran
+    assert resolved["locomotion"]["mpc"]["backend"] == "daqp"
+
+
+def test_tilt_latches_the_damped_safe_stop():
+    from quadtrack.locomotion.controller import LocomotionController
+    from quadtrack.locomotion.runner import LocomotionRunner, RunnerConfig
+    from quadtrack.sim.mujoco_world import MujocoWorld
+    from quadtrack.sim.target_motion import SegmentMotion
+
+    world = MujocoWorld(SegmentMotion(np.array([-30.0, 30.0, 3.0]), []))
+    ctrl = LocomotionController(world.desc)
+    # a tilt limit the standing robot already exceeds: the stop must latch and stay latched
+    runner = LocomotionRunner(world, ctrl, RunnerConfig(tilt_limit=1e-4))
+    world.data.qpos[3:7] = (np.cos(0.05), np.sin(0.05), 0.0, 0.0)  # 0.1 rad roll
+    world.mujoco.mj_forward(world.model, world.data)
+    runner.run(0.05)
+    assert runner.safe_stop is not None and "roll" in runner.safe_stop
+    assert runner.mpc_ms == []  # the stop latched on the first estimate: no MPC ever ran
+    log = runner.log.arrays()
+    assert np.all(log["safe_stop"] == 1.0)
+    # safe-stop torques are pure joint damping
+    assert np.allclose(log["tau"], -runner.config.safe_damping * log["dq_legs"])
