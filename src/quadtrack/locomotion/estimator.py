@@ -8,7 +8,8 @@ IMU acceleration as the input of a constant-acceleration model::
     a     = R_I_B a_imu + g,        g = (0, 0, -9.81)      (a_imu: specific force, +9.81 z_B at rest)
     p+    = p + v dt + a dt^2 / 2,  v+ = v + a dt,  p_f+ = p_f
 
-and the leg kinematics of the stance feet as measurements (28 rows)::
+and the leg kinematics of the stance feet as measurements (28 rows); ``dt`` is the measured interval
+between updates (nominally ``1 / rate_hz``)::
 
     p_f,i - p       = R_I_B p_i^B                              (foot relative to the base)
     v               = w_calf x r e_z - R_I_B (omega_B x p_i^B + J_i qd_i)
@@ -118,6 +119,7 @@ class LinearKalmanEstimator:
         self.x = np.zeros(self.NX)
         self.P = np.eye(self.NX)
         self._initialised = False
+        self._t_prev: float | None = None
         self.estimate: BaseEstimate | None = None
         c = self.config
         dt = c.dt
@@ -144,6 +146,7 @@ class LinearKalmanEstimator:
             self.x[6 + 3 * i:9 + 3 * i] = np.asarray(position) + R_I_B @ leg.forward(q[i])
         self.P = np.diag([1e-4] * 3 + [1e-2] * 3 + [1e-3] * 12)
         self._initialised = True
+        self._t_prev = None
 
     def update(self, t: float, imu_quat: Array, gyro: Array, accel: Array, q_legs: Array, dq_legs: Array,
                trust: Array) -> BaseEstimate:
@@ -161,7 +164,14 @@ class LinearKalmanEstimator:
             z0 = c.ground_height + c.foot_radius - float(np.mean((R @ feet_B.T)[2]))
             self.reset(np.array([0.0, 0.0, z0]), np.zeros(3), R, q_legs)
 
+        # the measured interval: a 400 Hz clock on a 1 kHz physics step ticks every 2 or 3 ms
         dt = c.dt
+        if self._t_prev is not None and 0.0 < t - self._t_prev < 5.0 * c.dt:
+            dt = t - self._t_prev
+        self._t_prev = t
+        self._A[0:3, 3:6] = dt * np.eye(3)
+        self._B[0:3] = 0.5 * dt * dt * np.eye(3)
+        self._B[3:6] = dt * np.eye(3)
         a_world = R @ np.asarray(accel, float) + np.array([0.0, 0.0, -9.81])
         self.x = self._A @ self.x + self._B @ a_world
         Q = np.zeros(self.NX)
