@@ -247,3 +247,27 @@ def test_nonfinite_state_falls_back():
     out = mpc.update(0.0, x0, FEET, np.ones((10, 4), bool), BodyCommand())
     assert out.status == STATUS_WEIGHT_SPLIT
     assert np.all(np.isfinite(out.forces))
+
+
+def test_daqp_matches_an_independent_scipy_solve():
+    """A short-horizon MPC QP solved by scipy's SLSQP (no QP library) gives daqp's solution."""
+    from scipy.optimize import minimize
+
+    cfg = MpcProblemConfig(horizon=3, mu=0.3)
+    x0 = state_vector([0.05, -0.03, 0.1], [0.0, 0.0, 0.37], [0.2, 0.0, 0.1], [0.1, 0.1, 0.0])
+    x_ref = reference_trajectory(x0, BodyCommand(vx=0.5, vy=0.3, yaw_rate=0.3), 3, cfg.dt)
+    qp = build_mpc_qp(x0, x_ref, FEET, trot_contacts(3, phase_steps=2), SRB, cfg)
+    ref = make_solver("daqp").solve(qp)
+    scale = 100.0  # forces of O(100 N): solve for x / scale so SLSQP's tolerances bite
+    rows = np.vstack([qp.A, -qp.A])
+    bounds = np.concatenate([qp.ubA, -qp.lbA])
+    finite = np.isfinite(bounds)
+    cons = {"type": "ineq", "fun": lambda z: bounds[finite] - rows[finite] @ (scale * z),
+            "jac": lambda z: -scale * rows[finite]}
+    res = minimize(lambda z: qp.objective(scale * z), np.ones(qp.n),
+                   jac=lambda z: scale * (qp.H @ (scale * z) + qp.g), constraints=[cons],
+                   bounds=list(zip(qp.lb / scale, qp.ub / scale, strict=True)), method="SLSQP",
+                   options={"ftol": 1e-14, "maxiter": 500})
+    assert res.success, res.message
+    assert np.abs(scale * res.x - ref.x).max() < 1e-3 * (1.0 + np.abs(ref.x).max())
+    assert qp.objective(scale * res.x) >= ref.objective - 1e-6 * (1.0 + abs(ref.objective))
