@@ -23,7 +23,7 @@ def test_link_lengths_are_kinovas_for_any_pose(arm, rng):
 
 def test_ready_pose_reaches_forward_with_gripper_forward(arm):
     p, R = arm.forward(np.array(ArmDescription().ready_pose))
-    np.testing.assert_allclose(p, [0.60, 0.0, 0.0], atol=2e-4)
+    np.testing.assert_allclose(p, [0.60, 0.0, 0.08], atol=2e-4)
     np.testing.assert_allclose(R[:, 2], [1.0, 0.0, 0.0], atol=1e-3)  # approach axis along S +x
 
 

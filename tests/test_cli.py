@@ -34,7 +34,7 @@ def test_run_writes_everything_and_reruns_from_its_config(tmp_path, capsys):
 
 def test_target_file_and_baseline(tmp_path):
     target = tmp_path / "t.yaml"
-    target.write_text("start: [1.3, 0, 0.49]\nsegments:\n  - {duration: 100, velocity: [0.2, 0, 0]}\n")
+    target.write_text("start: [1.3, 0, 0.57]\nsegments:\n  - {duration: 100, velocity: [0.2, 0, 0]}\n")
     out = tmp_path / "custom"
     assert main(["run", "--target", str(target), "--duration", "6", "--out", str(out), "--compare-baseline"]) == 0
     metrics = json.loads((out / "metrics.json").read_text())

@@ -15,7 +15,7 @@ from quadtrack.sim.world_config import CameraTiming, SensorNoise, WorldConfig
 
 cv2 = pytest.importorskip("cv2")
 
-STATIC = SegmentMotion((1.30, 0.0, 0.49), [Segment(1e4, velocity=(0.0, 0.0, 0.0))])
+STATIC = SegmentMotion((1.30, 0.0, 0.57), [Segment(1e4, velocity=(0.0, 0.0, 0.0))])
 
 
 @pytest.fixture(scope="module")
@@ -157,7 +157,7 @@ def test_off_centre_principal_point_is_rendered_where_the_model_says():
 
 
 def test_target_follows_its_motion_and_carries_the_object():
-    motion = SegmentMotion((1.30, 0.0, 0.49), [Segment(1e4, velocity=(0.3, 0.1, 0.0))])
+    motion = SegmentMotion((1.30, 0.0, 0.57), [Segment(1e4, velocity=(0.3, 0.1, 0.0))])
     with MujocoWorld(motion) as w:
         w.step(500)
         gt = w.ground_truth
@@ -167,7 +167,7 @@ def test_target_follows_its_motion_and_carries_the_object():
         np.testing.assert_allclose(gt.feature_points()[0] - gt.target_position(), [0, 0.1, -0.05], atol=1e-12)
         w.release_target()
         w.step(300)
-        assert gt.object_position()[2] < 0.49 - 0.1  # released: it falls
+        assert gt.object_position()[2] < 0.57 - 0.1  # released: it falls
 
 
 def test_camera_latency_and_drops():

@@ -13,12 +13,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from quadtrack.arm.computed_torque import ArmControlConfig
+from quadtrack.arm.grasp import GraspConfig
 from quadtrack.errors import ConfigError
+from quadtrack.locomotion.controller import LocomotionConfig
 from quadtrack.servo.ibvs_controller import IbvsConfig
 from quadtrack.sim.kinematic_world import KinematicWorldConfig
+from quadtrack.sim.world_config import WorldConfig
 
-WORLDS = ("kinematic",)
+WORLDS = ("kinematic", "dynamic")
 OBSERVERS = ("sto", "none")
+FEATURES = ("image", "ground-truth")
+DETECTORS = ("markers", "bbox")
 
 
 @dataclass(frozen=True)
@@ -34,7 +40,14 @@ class RunConfig:
         settle: metrics called "mean" average over ``t >= settle`` (s).
         control_rate: camera / servo rate (Hz).
         target: the target motion in the ``--target FILE`` format (resolved).
+        grasp: close the gripper and judge the grasp (the ``grasp-*`` scenarios; dynamic world).
+        features: ``"image"`` (detector on the rendered image) or ``"ground-truth"`` (an ablation:
+            the true feature points projected through the camera model).
+        detector: ``"markers"`` (ArUco) or ``"bbox"`` (bounding-box corners of the object).
+        video: write ``video.mp4`` (onboard and third-person views; dynamic world).
+        arm_rate: rate of the arm's computed-torque loop (Hz).
         ibvs: servo configuration.  kinematic: kinematic-world configuration.
+        sim: MuJoCo world.  locomotion: legged controller.  arm: arm torque loop.  grasp_config: grasp.
     """
 
     scenario: str
@@ -45,8 +58,17 @@ class RunConfig:
     settle: float = 10.0
     control_rate: float = 30.0
     target: dict[str, Any] = field(default_factory=dict)
+    grasp: bool = False
+    features: str = "image"
+    detector: str = "markers"
+    video: bool = False
+    arm_rate: float = 500.0
     ibvs: IbvsConfig = field(default_factory=IbvsConfig)
     kinematic: KinematicWorldConfig = field(default_factory=KinematicWorldConfig)
+    sim: WorldConfig = field(default_factory=WorldConfig)
+    locomotion: LocomotionConfig = field(default_factory=LocomotionConfig)
+    arm: ArmControlConfig = field(default_factory=ArmControlConfig)
+    grasp_config: GraspConfig = field(default_factory=GraspConfig)
 
     def __post_init__(self) -> None:
         if self.world not in WORLDS:
@@ -57,6 +79,10 @@ class RunConfig:
             raise ConfigError(f"duration must be > 0 s, got {self.duration}")
         if not 0 <= self.settle < self.duration:
             raise ConfigError(f"settle must lie in [0, duration) s, got {self.settle} (duration {self.duration})")
+        if self.features not in FEATURES:
+            raise ConfigError(f"unknown features {self.features!r}; allowed: {', '.join(FEATURES)}")
+        if self.detector not in DETECTORS:
+            raise ConfigError(f"unknown detector {self.detector!r}; allowed: {', '.join(DETECTORS)}")
         if not 1.0 <= self.control_rate <= 1000.0:
             raise ConfigError(f"control_rate must lie in [1, 1000] Hz, got {self.control_rate}")
 

@@ -9,8 +9,18 @@ import platform
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from quadtrack.errors import ConfigError
-from quadtrack.experiments.config import OBSERVERS, WORLDS, RunConfig, load_config, save_config
+from quadtrack.experiments.config import (
+    DETECTORS,
+    FEATURES,
+    OBSERVERS,
+    WORLDS,
+    RunConfig,
+    load_config,
+    save_config,
+)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -23,6 +33,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--target", type=Path, default=None, help="target motion file (YAML or JSON)")
     parser.add_argument("--config", type=Path, default=None, help="re-run a config.json written by a run")
     parser.add_argument("--out", type=Path, default=None, help="output folder (default runs/NAME)")
+    parser.add_argument("--features", choices=FEATURES, default=None,
+                        help="image (detector on the rendered image, default) or ground-truth (ablation)")
+    parser.add_argument("--detector", choices=DETECTORS, default=None, help="markers (ArUco) or bbox")
+    parser.add_argument("--video", action="store_true", default=None,
+                        help="write video.mp4 (onboard + third-person; dynamic world)")
     parser.add_argument("--compare-baseline", action="store_true",
                         help="also run woSTO and plot both (paper Fig. 5b / 6a)")
     parser.add_argument("--no-plots", action="store_true", help="skip the figures")
@@ -41,13 +56,14 @@ def resolve_config(args: argparse.Namespace) -> RunConfig:
         name = args.scenario or "custom"
         if args.scenario is not None:
             scenario = get_scenario(args.scenario)
-            config = RunConfig(scenario=name, duration=scenario.duration, target=scenario.motion.to_dict())
+            config = RunConfig(scenario=name, duration=scenario.duration, target=scenario.motion.to_dict(),
+                               grasp=scenario.grasp)
         else:
             config = RunConfig(scenario=name, duration=30.0)
     updates: dict[str, Any] = {}
     if args.target is not None:
         updates["target"] = load_motion(args.target).to_dict()
-    for field in ("world", "observer", "seed", "duration", "settle"):
+    for field in ("world", "observer", "seed", "duration", "settle", "features", "detector", "video"):
         value = getattr(args, field)
         if value is not None:
             updates[field] = value
@@ -56,14 +72,36 @@ def resolve_config(args: argparse.Namespace) -> RunConfig:
     return dataclasses.replace(config, **updates)
 
 
+def _simulate(config: RunConfig, out_dir: Path | None = None):
+    """Run ``config`` in its world: ``(log, wall_s, extra metrics)``."""
+    if config.world == "kinematic":
+        from quadtrack.experiments.kinematic_run import run_kinematic
+
+        log, wall = run_kinematic(config)
+        return log, wall, {}
+    from quadtrack.experiments.dynamic_run import run_dynamic
+
+    log, wall, outcome = run_dynamic(config, out_dir=out_dir)
+    ms = np.asarray(outcome.mpc_ms) if outcome.mpc_ms else np.array([np.nan])
+    extra = {
+        "fell": outcome.fell, "safe_stop": outcome.safe_stop,
+        "grasp_success": outcome.grasp_success, "grasp_error_m": outcome.grasp_error_m,
+        "grasp_closed_at_s": outcome.grasp_closed_at,
+        "mpc_solve_ms_median": float(np.median(ms)), "mpc_solve_ms_p99": float(np.percentile(ms, 99)),
+        "mpc_failures": outcome.mpc_failures, "camera_frames_missing": outcome.frames_missing,
+        "estimator_velocity_rmse_mps": outcome.estimator_velocity_rmse_mps,
+        "features": config.features, "detector": config.detector,
+    }
+    return log, wall, extra
+
+
 def execute(config: RunConfig, out_dir: Path, plots: bool = True, compare_baseline: bool = False) -> dict[str, Any]:
     """Run ``config``, write everything to ``out_dir`` and return the metrics."""
-    from quadtrack.experiments.kinematic_run import run_kinematic
     from quadtrack.experiments.metrics import compute_metrics
 
     out_dir.mkdir(parents=True, exist_ok=True)
     save_config(config, out_dir / "config.json")
-    log, wall = run_kinematic(config)
+    log, wall, extra = _simulate(config, out_dir)
     log.save(out_dir)
     metrics: dict[str, Any] = {
         "scenario": config.scenario, "world": config.world, "observer": config.observer, "seed": config.seed,
@@ -71,6 +109,8 @@ def execute(config: RunConfig, out_dir: Path, plots: bool = True, compare_baseli
         "wall_time_s": wall, "real_time_factor": config.duration / wall if wall > 0 else float("inf"),
     }
     metrics.update(compute_metrics(log, config.settle))
+    metrics["features_lost_fraction"] = 1.0 - metrics["target_in_view_fraction"]
+    metrics.update(extra)
     metrics["lost_events"] = [{"t": t, "reason": r} for t, r in log.reasons]
     metrics["platform"] = platform.platform()
     if plots:
@@ -78,8 +118,8 @@ def execute(config: RunConfig, out_dir: Path, plots: bool = True, compare_baseli
 
         baseline = None
         if compare_baseline and config.observer == "sto":
-            baseline, _ = run_kinematic(dataclasses.replace(config, observer="none"))
-            metrics["baseline_woSTO"] = compute_metrics(baseline, config.settle)
+            baseline, _, baseline_extra = _simulate(dataclasses.replace(config, observer="none", video=False))
+            metrics["baseline_woSTO"] = {**compute_metrics(baseline, config.settle), **baseline_extra}
         title = f"{config.scenario} ({config.world}, {config.observer})"
         metrics["plots"] = [p.name for p in plot_run(log, out_dir, title, baseline)]
     (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
@@ -90,10 +130,13 @@ def main(args: argparse.Namespace) -> int:
     config = resolve_config(args)
     out_dir = args.out or Path("runs") / f"{config.scenario}-{config.world}-{config.observer}-seed{config.seed}"
     metrics = execute(config, out_dir, plots=not args.no_plots, compare_baseline=args.compare_baseline)
-    keys = ("ee_target_distance_mean_m", "ee_target_distance_final_m", "velocity_error_mean_mps",
-            "velocity_error_final_mps", "target_in_view_fraction", "target_lost", "real_time_factor")
+    keys = ["ee_target_distance_mean_m", "ee_target_distance_final_m", "velocity_error_mean_mps",
+            "velocity_error_final_mps", "target_in_view_fraction", "target_lost", "real_time_factor"]
+    keys += [k for k in ("fell", "grasp_success", "grasp_error_m", "mpc_solve_ms_median") if k in metrics]
     print(f"{config.scenario} [{config.world}, observer={config.observer}, seed={config.seed}] -> {out_dir}")
     for key in keys:
         value = metrics[key]
         print(f"  {key:32s} {value:.4f}" if isinstance(value, float) else f"  {key:32s} {value}")
+    if metrics.get("safe_stop"):
+        print(f"  safe stop: {metrics['safe_stop']}")
     return 0

@@ -52,6 +52,10 @@ class RunLog:
         if out.lost and (not self.reasons or self.reasons[-1][1] != out.reason):
             self.reasons.append((t, out.reason))
 
+    def truncate(self, n: int) -> None:
+        """Keep the first ``n`` rows (a run that recorded fewer steps than it allocated)."""
+        self.data = {k: v[:n] for k, v in self.data.items()}
+
     def save(self, out_dir: Path) -> None:
         np.savez_compressed(out_dir / "log.npz", **self.data)
         columns, header = [], []

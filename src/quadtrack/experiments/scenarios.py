@@ -12,7 +12,7 @@ from quadtrack.errors import ConfigError
 from quadtrack.sim.target_motion import Segment, SegmentMotion, TargetMotion
 
 #: Default start of the grasp point (m) — about 1 m in front of the camera.
-TARGET_START = (1.30, 0.0, 0.49)
+TARGET_START = (1.30, 0.0, 0.57)
 
 
 @dataclass(frozen=True)
@@ -60,7 +60,7 @@ def _s_curve() -> SegmentMotion:
 
 def _build() -> dict[str, Scenario]:
     static = SegmentMotion(TARGET_START, [Segment(1e4, velocity=(0.0, 0.0, 0.0))])
-    grasp_start = (1.10, 0.0, 0.49)
+    grasp_start = (1.10, 0.0, 0.57)
     items = [
         Scenario("static", "static target 1 m ahead", static, 20.0),
         Scenario("line-0.3", "straight line at 0.3 m/s (paper Fig. 5a/b)", _line(0.3), 30.0),

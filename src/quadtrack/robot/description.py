@@ -86,14 +86,16 @@ class ArmDescription:
         mount_position: origin of S in the body frame B (m), (3,).
         mount_rpy: orientation of S in B as roll, pitch, yaw (rad); ``R_B_S = Rz Ry Rx``.
         ready_pose: joint angles (rad) of the pose the arm holds while it is not servoing, (6,).
-            The default puts the end effector 0.60 m ahead of S at the height of S, gripper
+            The default puts the end effector 0.60 m ahead of S and 0.08 m above it, gripper
             pointing forward (found by damped least-squares IK; ``tests/test_arm_kinematics.py``).
+            The height keeps the hand above the onboard camera's view of the target's upper
+            markers while the target is far (at the height of S the wrist hid them).
     """
 
     links: tuple[DHLink, ...] = field(default_factory=kinova_j2n6s300_links)
     mount_position: tuple[float, float, float] = (0.10, 0.0, 0.09)
     mount_rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    ready_pose: tuple[float, ...] = (-0.1793, 1.6191, 4.9664, -2.5381, -2.2160, 2.3200)
+    ready_pose: tuple[float, ...] = (-0.1845, 1.8168, 5.1147, -2.5892, -2.1381, 2.2810)
 
     def __post_init__(self) -> None:
         require(len(self.links) >= 1, ModelError, "the arm needs at least one DH link")
@@ -123,7 +125,7 @@ class CameraDescription:
     cx: float = 320.0
     cy: float = 240.0
     mount_position: tuple[float, float, float] = (0.33, 0.0, 0.06)
-    pitch_down: float = math.radians(18.0)
+    pitch_down: float = math.radians(8.0)
 
     def __post_init__(self) -> None:
         require(self.width > 0 and self.height > 0, ModelError,

@@ -14,7 +14,7 @@ from quadtrack.errors import ModelError
 from quadtrack.robot.description import RobotDescription
 from quadtrack.sim.world_config import WorldConfig
 
-DEFAULT_TARGET_START = (1.30, 0.0, 0.49)
+DEFAULT_TARGET_START = (1.30, 0.0, 0.57)
 
 
 def world_xml(desc: RobotDescription, world: WorldConfig,

@@ -1,0 +1,216 @@
+"""The paper's closed loop in full dynamics: MuJoCo quadruped manipulator, rendered camera images.
+
+Rates (ARCHITECTURE.md): physics 1 kHz; estimator 400 Hz, MPC 100 Hz and leg torques 500 Hz
+(``locomotion.LocomotionRunner``); arm computed torque ``arm_rate`` (500 Hz); camera, detector,
+servo and observer ``control_rate`` (30 Hz).  Each loop holds its output until its next tick.
+
+What the controller sees: the rendered onboard image (or, as the named ablation
+``features="ground-truth"``, the true feature points projected through the camera model), the
+IMU and the joint encoders.  The servo's base state is the locomotion estimator's.  Ground truth
+is read only to log metrics and, in grasp scenarios, to let the simulated object go from its
+carrier once the fingers have closed on it.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from quadtrack.arm.computed_torque import ComputedTorqueArm
+from quadtrack.arm.dynamics_model import ControllerDynamics
+from quadtrack.arm.grasp import GraspController
+from quadtrack.experiments.config import RunConfig
+from quadtrack.experiments.kinematic_run import build_controller
+from quadtrack.experiments.run_log import RunLog
+from quadtrack.geometry import inv3
+from quadtrack.robot.arm_kinematics import ArmKinematics
+from quadtrack.robot.description import RobotDescription
+from quadtrack.servo.ibvs_controller import BaseState, IbvsOutput
+from quadtrack.sim.target_motion import motion_from_dict
+from quadtrack.vision.camera import PinholeCamera
+
+#: The object is let go from its carrier this long (s) after the gripper is told to close.
+RELEASE_DELAY = 0.3
+#: A held object stays within this distance (m) of the end effector.
+HELD_DISTANCE = 0.04
+
+
+class _ServoOwnsTheArm:
+    """The world as the locomotion runner sees it: the runner's arm hold is dropped because the
+    servo's computed-torque controller owns the arm's torques."""
+
+    def __init__(self, world):
+        self._world = world
+
+    def __getattr__(self, name):
+        return getattr(self._world, name)
+
+    def set_arm_torques(self, tau: np.ndarray) -> None:
+        pass
+
+
+@dataclass
+class DynamicOutcome:
+    """What a dynamic run adds to the kinematic metrics."""
+
+    fell: bool = False
+    safe_stop: str | None = None
+    grasp_closed_at: float | None = None
+    grasp_error_m: float | None = None
+    grasp_success: bool | None = None
+    mpc_ms: list[float] = field(default_factory=list)
+    mpc_failures: int = 0
+    frames_missing: int = 0
+    estimator_velocity_rmse_mps: float = float("nan")
+
+
+def _bbox_offsets(sim_world) -> np.ndarray:
+    """Feature layout of the bounding-box path: the corners of the object's front face."""
+    from quadtrack.sim.target_scene import board_side
+
+    B, drop = board_side(sim_world), sim_world.feature_drop
+    return np.array([[0, B / 2, -drop + B / 2], [0, -B / 2, -drop + B / 2],
+                     [0, -B / 2, -drop - B / 2], [0, B / 2, -drop - B / 2]])
+
+
+def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
+                out_dir: Path | None = None) -> tuple[RunLog, float, DynamicOutcome]:
+    """Run the closed loop; returns the 30 Hz log, the wall time (s) and the dynamic outcome."""
+    import dataclasses
+
+    from quadtrack.locomotion.controller import LocomotionController
+    from quadtrack.locomotion.runner import LocomotionRunner
+    from quadtrack.servo.virtual_camera import VirtualCamera, VirtualPointsConfig
+    from quadtrack.sim.mujoco_world import MujocoWorld
+    from quadtrack.vision.detectors import make_detector
+
+    robot = robot or RobotDescription()
+    sim_cfg = config.sim
+    if config.detector == "bbox" and sim_cfg.target_kind == "markers":
+        sim_cfg = dataclasses.replace(sim_cfg, target_kind="object")
+    world = MujocoWorld(motion_from_dict(config.target), robot, dataclasses.replace(sim_cfg, seed=config.seed))
+    loco = LocomotionController(robot, config.locomotion)
+    runner = LocomotionRunner(_ServoOwnsTheArm(world), loco)
+    servo = build_controller(robot, config)
+    if config.detector == "bbox":
+        arm_kin = ArmKinematics(robot.arm)
+        servo.virtual = VirtualCamera(arm_kin, robot.camera, VirtualPointsConfig(
+            offsets=tuple(map(tuple, _bbox_offsets(sim_cfg)))))
+        servo.n_points = 4
+    detector = make_detector(config.detector) if config.features == "image" else None
+    camera = PinholeCamera(robot.camera)
+    kin = ArmKinematics(robot.arm)
+    dyn = ControllerDynamics(robot)
+    arm = ComputedTorqueArm(dyn, np.array(robot.arm.ready_pose), kin.lower, kin.upper,
+                            np.array(robot.arm_inertial.torque_limits), config.arm)
+    grasp = GraspController(config.grasp_config) if config.grasp else None
+    outcome = DynamicOutcome()
+
+    dt = world.dt
+    servo_every = max(1, int(round(1.0 / (config.control_rate * dt))))
+    arm_every = max(1, int(round(1.0 / (config.arm_rate * dt))))
+    servo_dt, arm_dt = servo_every * dt, arm_every * dt
+    n_steps = int(round(config.duration / dt))
+    log = RunLog(n_steps // servo_every + 1, robot.arm.dof)
+    video = None
+    if config.video and out_dir is not None:
+        from quadtrack.sim.video import VideoWriter
+
+        video = VideoWriter(out_dir / "video.mp4", fps=config.control_rate)
+    start = time.perf_counter()
+    k_log = 0
+    est_err = []
+    try:
+        for k in range(n_steps):
+            t = world.time()
+            est = loco.estimate
+            if k % servo_every == 0 and est is not None:
+                base = BaseState(R_I_B=est.R_I_B, omega_B=est.omega_body, v_B=est.velocity)
+                joints = world.read_joints()
+                pixels, image = _features(config, world, detector, camera, outcome)
+                out = servo.step(t, servo_dt, pixels, base, joints.q_arm)
+                if runner.safe_stop is not None or (grasp is not None and grasp.closed):
+                    out = _stopped(out)
+                v_body = est.R_I_B.T @ out.command.v_B
+                loco.set_command(float(v_body[0]), float(v_body[1]), 0.0)
+                arm.reference.set_command(out.command.q_arm_dot)
+                if grasp is not None:
+                    _grasp_tick(t, grasp, out, world, outcome)
+                gt = world.ground_truth
+                log.record(k_log, t=t, out=out, base=base, q_arm=joints.q_arm, ee=gt.end_effector_position(),
+                           target=gt.target_position(), target_velocity=gt.target_velocity(),
+                           p_B=est.position)
+                est_err.append(np.linalg.norm(est.velocity - gt.base_linear_velocity()))
+                k_log += 1
+                if video is not None:
+                    from quadtrack.sim.video import side_by_side
+
+                    onboard = image if image is not None else world.render_onboard()
+                    video.append(side_by_side(onboard, world.render_third_person()))
+            if k % arm_every == 0 and est is not None:
+                j = world.read_joints()
+                dyn.update(est.position, est.R_I_B, est.velocity, est.omega_body, j.q_legs, j.dq_legs,
+                           j.q_arm, j.dq_arm)
+                world.set_arm_torques(arm.torques(arm_dt, j.q_arm, j.dq_arm))
+            runner.step()
+            if world.ground_truth.base_position()[2] < 0.15:
+                outcome.fell = True
+    finally:
+        if video is not None:
+            video.close()
+    wall = time.perf_counter() - start
+    log.truncate(k_log)
+    outcome.safe_stop = runner.safe_stop
+    outcome.fell = outcome.fell or runner.safe_stop is not None
+    outcome.mpc_ms = list(runner.mpc_ms)
+    outcome.mpc_failures = sum(s != "ok" for s in runner.mpc_status)
+    outcome.estimator_velocity_rmse_mps = float(np.sqrt(np.mean(np.square(est_err)))) if est_err else float("nan")
+    if grasp is not None and outcome.grasp_success is None:
+        outcome.grasp_success = False
+    world.close()
+    return log, wall, outcome
+
+
+def _features(config: RunConfig, world, detector, camera: PinholeCamera, outcome: DynamicOutcome):
+    """Feature pixels (or None) and the image they came from (None for the ground-truth ablation)."""
+    if config.features == "ground-truth":
+        p_c, R_I_C = world.ground_truth.camera_pose()
+        Q = (world.ground_truth.feature_points() - p_c) @ R_I_C
+        if Q[:, 2].min() <= 0.05:
+            return None, None
+        pixels = camera.project(Q)
+        return (pixels if np.all(camera.in_image(pixels)) else None), None
+    frame = world.read_camera()
+    if frame is None:
+        outcome.frames_missing += 1
+        return None, None
+    return detector.detect(frame.image), frame.image
+
+
+def _stopped(out: IbvsOutput) -> IbvsOutput:
+    """The same output with zero commands (after a grasp or a safe stop)."""
+    import dataclasses
+
+    cmd = dataclasses.replace(out.command, v_B=np.zeros(3), q_arm_dot=np.zeros_like(out.command.q_arm_dot))
+    return dataclasses.replace(out, command=cmd)
+
+
+def _grasp_tick(t: float, grasp: GraspController, out: IbvsOutput, world, outcome: DynamicOutcome) -> None:
+    metric = None if out.lost else float(np.linalg.norm(inv3(out.L_t) @ out.e))
+    was_closed = grasp.closed
+    world.set_gripper(grasp.update(t, metric, out.command.arm_active))
+    gt = world.ground_truth
+    if grasp.closed and not was_closed:
+        outcome.grasp_closed_at = t
+        outcome.grasp_error_m = float(np.linalg.norm(gt.end_effector_position() - gt.target_position()))
+    if outcome.grasp_closed_at is None:
+        return
+    since = t - outcome.grasp_closed_at
+    if since >= RELEASE_DELAY and world.data.eq_active[world.target_weld]:
+        world.release_target()
+    if outcome.grasp_success is None and since >= RELEASE_DELAY + grasp.config.hold_time:
+        held = np.linalg.norm(gt.object_position() - gt.end_effector_position()) <= HELD_DISTANCE
+        outcome.grasp_success = bool(held)
