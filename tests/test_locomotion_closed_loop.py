@@ -45,3 +45,64 @@ def test_tilt_latches_the_damped_safe_stop():
     assert np.all(log["safe_stop"] == 1.0)
     # safe-stop torques are pure joint damping
     assert np.allclose(log["tau"], -runner.config.safe_damping * log["dq_legs"])
+
+
+def _walking_world(vx: float):
+    from quadtrack.locomotion.controller import LocomotionConfig, LocomotionController
+    from quadtrack.locomotion.walk_command import ARM_POSES
+    from quadtrack.sim.mujoco_world import MujocoWorld
+    from quadtrack.sim.target_motion import SegmentMotion
+
+    q_arm = np.asarray(ARM_POSES["folded"])
+    world = MujocoWorld(SegmentMotion(np.array([-30.0, 30.0, 3.0]), []))
+    world.reset(q_arm=q_arm)
+    ctrl = LocomotionController(world.desc, LocomotionConfig(q_arm=tuple(q_arm)))
+    ctrl.set_command(vx, 0.0, 0.0)
+    return world, ctrl, q_arm
+
+
+def test_trot_survives_frequent_qp_failures():
+    """30 % of the QPs fail: the fallbacks (plan replay, weight split) keep the robot walking."""
+    from quadtrack.errors import SolverError
+    from quadtrack.locomotion.qp_solvers import QpSolver, make_solver
+    from quadtrack.locomotion.runner import LocomotionRunner
+
+    class Flaky(QpSolver):
+        name = "flaky-daqp"
+
+        def __init__(self):
+            self.inner = make_solver("daqp")
+            self.rng = np.random.default_rng(1)
+
+        def _solve(self, problem, warm_start):
+            if self.rng.random() < 0.3:
+                raise SolverError("injected failure")
+            return self.inner._solve(problem, warm_start)
+
+    world, ctrl, q_arm = _walking_world(0.3)
+    ctrl.mpc.solver = Flaky()
+    runner = LocomotionRunner(world, ctrl, q_arm_hold=q_arm)
+    runner.run(3.0)
+    statuses = set(runner.mpc_status)
+    assert {"ok", "fallback_last_plan"} <= statuses
+    assert ctrl.mpc.failures > 50
+    assert runner.safe_stop is None
+    log = runner.log.arrays()
+    assert np.all(log["true_position"][:, 2] > 0.3)
+    assert log["true_position"][-1, 0] > 0.5
+
+
+def test_recovers_from_a_lateral_push():
+    """50 N sideways for 0.1 s while trotting at 0.3 m/s: no fall, back on the command within 1 s."""
+    from quadtrack.locomotion.runner import LocomotionRunner, Push, RunnerConfig
+    from quadtrack.locomotion.walk_metrics import push_recovery
+
+    world, ctrl, q_arm = _walking_world(0.3)
+    runner = LocomotionRunner(world, ctrl, RunnerConfig(pushes=(Push((0.0, 50.0, 0.0), 2.5, 0.1),)),
+                              q_arm_hold=q_arm)
+    runner.run(5.0)
+    log = runner.log.arrays()
+    assert runner.safe_stop is None
+    push = push_recovery(log, 2.5, 0.1, np.array([0.3, 0.0, 0.0]))
+    assert push["push_peak_velocity_error_mps"] > 0.08  # the push was felt
+    assert push["push_recovery_time_s"] < 1.0
