@@ -107,3 +107,14 @@ def test_dynamics_match_mujoco_fixed_base():
         base_pos = d.xpos[m.body("base").id]
         assert np.allclose(d.site_xpos[m.site(f"{name}_foot_site").id] - base_pos, leg.forward(q), atol=1e-9)
         assert np.allclose(jacp[:, dofs], leg.jacobian(q), atol=1e-9)
+
+
+def test_closed_form_jacobian_equals_the_screw_form():
+    """Column j of J is a_j x (p - o_j) with the joint axes and origins of the chain."""
+    for index in range(4):
+        model = LegModel(LEG, index)
+        q = random_q()
+        _, origins, axes, p = model._compute_frames(q)
+        screw = np.column_stack([np.cross(a, p - o) for a, o in zip(axes, origins, strict=True)])
+        assert np.allclose(model.jacobian(q), screw, atol=1e-12)
+        assert np.allclose(model.forward(q), p, atol=1e-12)

@@ -67,6 +67,8 @@ class LegModel:
         self._armature = np.array([leg.hip_joint.armature, leg.thigh_joint.armature, leg.calf_joint.armature])
         self._cache_key: tuple[float, float, float] | None = None
         self._cache = None
+        self._foot_key: tuple[float, float, float] | None = None
+        self._foot_cache: tuple[Array, Array] | None = None
         self.torque_limits = np.array([leg.hip_joint.torque_limit, leg.thigh_joint.torque_limit,
                                        leg.calf_joint.torque_limit])
 
@@ -91,14 +93,36 @@ class LegModel:
         a1 = R0 @ _EY
         return (R0, R1, R2), (o0, o1, o2), (_EX, a1, a1), p
 
+    def _foot(self, q: Array) -> tuple[Array, Array]:
+        # closed form of the chain above: in the abduction frame the foot is
+        # (x, y0, z0) = (-l1 s1 - l2 s12, s_y d, -l1 c1 - l2 c12), then rotated by Rx(q0)
+        q0, q1, q2 = float(q[0]), float(q[1]), float(q[2])
+        key = (q0, q1, q2)
+        if key == self._foot_key:
+            return self._foot_cache
+        l1, l2 = self.leg.thigh_length, self.leg.calf_length
+        c0, s0 = np.cos(q0), np.sin(q0)
+        c1, s1 = np.cos(q1), np.sin(q1)
+        c12, s12 = np.cos(q1 + q2), np.sin(q1 + q2)
+        x = -l1 * s1 - l2 * s12
+        y0 = float(self._d[1])
+        z0 = -l1 * c1 - l2 * c12
+        p = self.hip + np.array([x, c0 * y0 - s0 * z0, s0 * y0 + c0 * z0])
+        J = np.array([
+            [0.0, z0, -l2 * c12],
+            [-s0 * y0 - c0 * z0, s0 * x, -s0 * l2 * s12],
+            [c0 * y0 - s0 * z0, -c0 * x, c0 * l2 * s12],
+        ])
+        self._foot_key, self._foot_cache = key, (p, J)
+        return p, J
+
     def forward(self, q: Array) -> Array:
         """Foot centre in B (m), (3,)."""
-        return self._frames(np.asarray(q, float))[3]
+        return self._foot(q)[0]
 
     def jacobian(self, q: Array) -> Array:
-        """Foot Jacobian ``dp/dq`` in B (3, 3) (m/rad)."""
-        _, origins, axes, p = self._frames(np.asarray(q, float))
-        return np.column_stack([cross3(a, p - o) for a, o in zip(axes, origins, strict=True)])
+        """Foot Jacobian ``dp/dq`` in B (3, 3) (m/rad); column ``j`` equals ``a_j x (p - o_j)``."""
+        return self._foot(q)[1]
 
     def foot_velocity(self, q: Array, dq: Array) -> Array:
         """Foot velocity relative to the body, in B (m/s), (3,): ``J dq``."""
