@@ -18,7 +18,7 @@ REQUIRED_METRICS = {"scenario", "world", "observer", "seed", "duration_s", "sett
 
 def test_run_writes_everything_and_reruns_from_its_config(tmp_path, capsys):
     out = tmp_path / "run"
-    assert main(["run", "static", "--duration", "4", "--seed", "3", "--out", str(out)]) == 0
+    assert main(["run", "static", "--world", "kinematic", "--duration", "4", "--seed", "3", "--out", str(out)]) == 0
     metrics = json.loads((out / "metrics.json").read_text())
     assert REQUIRED_METRICS <= set(metrics)
     assert metrics["seed"] == 3 and metrics["settle_s"] == 2.0
@@ -36,7 +36,8 @@ def test_target_file_and_baseline(tmp_path):
     target = tmp_path / "t.yaml"
     target.write_text("start: [1.3, 0, 0.57]\nsegments:\n  - {duration: 100, velocity: [0.2, 0, 0]}\n")
     out = tmp_path / "custom"
-    assert main(["run", "--target", str(target), "--duration", "6", "--out", str(out), "--compare-baseline"]) == 0
+    assert main(["run", "--target", str(target), "--world", "kinematic", "--duration", "6", "--out", str(out),
+                 "--compare-baseline"]) == 0
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["scenario"] == "custom" and "baseline_woSTO" in metrics
     config = json.loads((out / "config.json").read_text())
@@ -51,6 +52,17 @@ def test_target_file_and_baseline(tmp_path):
 def test_bad_input_exits_with_a_clear_message(argv, match, capsys, tmp_path):
     assert main([*argv, "--out", str(tmp_path / "x")]) == 2
     assert match in capsys.readouterr().err
+
+
+def test_dynamic_run_writes_a_video_and_dynamic_metrics(tmp_path):
+    out = tmp_path / "dyn"
+    assert main(["run", "line-0.3", "--duration", "2", "--video", "--no-plots", "--out", str(out)]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["world"] == "dynamic" and metrics["features"] == "image"
+    for key in ("fell", "mpc_solve_ms_median", "mpc_solve_ms_p99", "features_lost_fraction", "grasp_success"):
+        assert key in metrics
+    assert metrics["fell"] is False
+    assert (out / "video.mp4").stat().st_size > 10_000
 
 
 def test_malformed_target_file(tmp_path, capsys):

@@ -40,7 +40,7 @@ def test_observer_restarts_after_a_loss(controller, robot):
 def test_target_leaving_the_view_stops_the_robot():
     # The target dashes 3 m sideways at t = 8 s: out of the field of view.
     wp = [[0, 1.3, 0, 0.57], [8, 1.3, 0, 0.57], [8.5, 1.3, 3.0, 0.57], [15, 1.3, 3.0, 0.57]]
-    config = RunConfig(scenario="custom", duration=15.0, settle=5.0, target={"waypoints": wp})
+    config = RunConfig(scenario="custom", world="kinematic", duration=15.0, settle=5.0, target={"waypoints": wp})
     log, _ = run_kinematic(config)
     m = compute_metrics(log, config.settle)
     d = log.data

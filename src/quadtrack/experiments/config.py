@@ -33,7 +33,7 @@ class RunConfig:
 
     Attributes:
         scenario: a scenario name (``quadtrack scenarios``) or ``"custom"`` with ``target`` given.
-        world: which world runs the loop.
+        world: ``"dynamic"`` (MuJoCo, rendered images; default) or ``"kinematic"``.
         observer: ``"sto"`` or ``"none"`` (woSTO) — also sets ``ibvs.observer``.
         seed: seed of every random number in the run.
         duration: simulated time (s).
@@ -51,7 +51,7 @@ class RunConfig:
     """
 
     scenario: str
-    world: str = "kinematic"
+    world: str = "dynamic"
     observer: str = "sto"
     seed: int = 0
     duration: float = 30.0

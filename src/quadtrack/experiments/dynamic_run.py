@@ -130,9 +130,14 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
             if k % servo_every == 0 and est is not None:
                 base = BaseState(R_I_B=est.R_I_B, omega_B=est.omega_body, v_B=est.velocity)
                 joints = world.read_joints()
-                pixels, image = _features(config, world, detector, camera, outcome)
-                out = servo.step(t, servo_dt, pixels, base, joints.q_arm)
-                if runner.safe_stop is not None or (grasp is not None and grasp.closed):
+                holding = grasp is not None and grasp.closed
+                image = None
+                if holding:  # the servo has done its job: hold still, stop looking
+                    out = _stopped(out)
+                else:
+                    pixels, image = _features(config, world, detector, camera, outcome)
+                    out = servo.step(t, servo_dt, pixels, base, joints.q_arm)
+                if runner.safe_stop is not None:
                     out = _stopped(out)
                 v_body = est.R_I_B.T @ out.command.v_B
                 loco.set_command(float(v_body[0]), float(v_body[1]), 0.0)
@@ -140,9 +145,10 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
                 if grasp is not None:
                     _grasp_tick(t, grasp, out, world, outcome)
                 gt = world.ground_truth
+                # once grasped, "the target" is the object in the hand
+                target = gt.object_position() if holding else gt.target_position()
                 log.record(k_log, t=t, out=out, base=base, q_arm=joints.q_arm, ee=gt.end_effector_position(),
-                           target=gt.target_position(), target_velocity=gt.target_velocity(),
-                           p_B=est.position)
+                           target=target, target_velocity=gt.target_velocity(), p_B=est.position)
                 est_err.append(np.linalg.norm(est.velocity - gt.base_linear_velocity()))
                 k_log += 1
                 if video is not None:

@@ -1,0 +1,61 @@
+"""The paper's loop in full dynamics, from rendered images: short runs with real assertions."""
+
+import os
+
+import numpy as np
+import pytest
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from quadtrack.experiments.config import RunConfig  # noqa: E402
+from quadtrack.experiments.dynamic_run import run_dynamic  # noqa: E402
+from quadtrack.experiments.metrics import compute_metrics  # noqa: E402
+from quadtrack.experiments.scenarios import get_scenario  # noqa: E402
+
+
+def _config(name, duration, **kw):
+    sc = get_scenario(name)
+    return RunConfig(scenario=name, world="dynamic", duration=duration, settle=duration / 2,
+                     target=sc.motion.to_dict(), grasp=sc.grasp, **kw)
+
+
+def test_tracks_a_moving_target_from_images():
+    config = _config("line-0.3", 9.0)
+    log, _, outcome = run_dynamic(config)
+    d = log.data
+    dist = np.linalg.norm(d["ee"] - d["target"], axis=1)
+    assert not outcome.fell and outcome.mpc_failures == 0
+    assert d["lost"].mean() < 0.05  # the detector sees the markers almost every frame
+    assert dist[-1] < 0.08 and dist[-30:].mean() < dist[:30].mean() / 5  # closes the initial gap
+    late = d["t"] > 7.0
+    np.testing.assert_allclose(d["v_T_hat"][late, 0], 0.3, atol=0.06)  # STO estimate from images
+    # the base keeps up with the target
+    assert abs(d["v_B"][late, 0].mean() - 0.3) < 0.08
+
+
+def test_target_leaving_the_view_stops_the_robot_safely():
+    wp = [[0, 1.3, 0, 0.57], [2.5, 1.3, 0, 0.57], [2.8, 1.3, 3.0, 0.57], [10, 1.3, 3.0, 0.57]]
+    config = RunConfig(scenario="custom", world="dynamic", duration=5.0, settle=2.0, target={"waypoints": wp},
+                       features="ground-truth")
+    log, _, outcome = run_dynamic(config)
+    d = log.data
+    m = compute_metrics(log, config.settle)
+    lost = d["lost"] > 0.5
+    assert m["target_lost"] and lost[-30:].all()
+    assert np.all(d["v_B_cmd"][lost] == 0) and np.all(d["q_arm_dot_cmd"][lost] == 0)
+    assert np.all(np.isfinite(d["v_B_cmd"])) and np.all(np.isfinite(d["v_T_hat"]))
+    assert not outcome.fell
+    assert np.linalg.norm(d["v_B"][-10:, :2].mean(axis=0)) < 0.1  # the base has stopped (trotting in place)
+
+
+@pytest.mark.slow
+def test_without_the_observer_the_robot_falls_behind():
+    log, _, _ = run_dynamic(_config("line-0.3", 15.0, observer="none"))
+    m = compute_metrics(log, 8.0)
+    assert m["ee_target_distance_mean_m"] >= 0.10 or m["target_lost"]
+
+
+@pytest.mark.slow
+def test_grasps_a_static_target():
+    _, _, outcome = run_dynamic(_config("grasp-static", 20.0))
+    assert outcome.grasp_success and outcome.grasp_error_m < 0.03
