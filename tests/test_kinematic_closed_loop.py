@@ -14,7 +14,8 @@ from quadtrack.sim.kinematic_world import KinematicWorldConfig
 
 def _run(name, observer="sto", **kinematic):
     sc = get_scenario(name)
-    config = RunConfig(scenario=name, world="kinematic", observer=observer, duration=sc.duration, target=sc.motion.to_dict(),
+    config = RunConfig(scenario=name, world="kinematic", observer=observer,
+                       duration=sc.duration, target=sc.motion.to_dict(),
                        kinematic=dataclasses.replace(KinematicWorldConfig(), **kinematic))
     log, _ = run_kinematic(config)
     return log, compute_metrics(log, config.settle)

@@ -17,7 +17,8 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     from quadtrack.experiments.scenarios import get_scenario
 
     scenario = get_scenario(args.scenario)
-    config = RunConfig(scenario=scenario.name, world="kinematic", duration=scenario.duration, target=scenario.motion.to_dict())
+    config = RunConfig(scenario=scenario.name, world="kinematic", duration=scenario.duration,
+                       target=scenario.motion.to_dict())
     walls = [run_kinematic(config)[1] for _ in range(args.repeats)]
     best = min(walls)
     return {"scenario": scenario.name, "simulated_s": config.duration, "wall_s_best": round(best, 4),

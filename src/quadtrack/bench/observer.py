@@ -54,7 +54,8 @@ def closed_loop(discretization: str) -> dict[str, float]:
     from quadtrack.servo.super_twisting_observer import StoConfig
 
     scenario = get_scenario("line-0.3")
-    config = RunConfig(scenario=scenario.name, world="kinematic", duration=scenario.duration, target=scenario.motion.to_dict(),
+    config = RunConfig(scenario=scenario.name, world="kinematic", duration=scenario.duration,
+                       target=scenario.motion.to_dict(),
                        ibvs=dataclasses.replace(IbvsConfig(), sto=StoConfig(discretization=discretization)))
     log, _ = run_kinematic(config)
     m = compute_metrics(log, config.settle)

@@ -123,6 +123,7 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
     start = time.perf_counter()
     k_log = 0
     est_err = []
+    out: IbvsOutput | None = None
     try:
         for k in range(n_steps):
             t = world.time()

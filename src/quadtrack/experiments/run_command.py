@@ -25,7 +25,8 @@ from quadtrack.experiments.config import (
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("scenario", nargs="?", help="scenario name (see `quadtrack scenarios`)")
-    parser.add_argument("--world", choices=WORLDS, default=None, help="world to run in (default dynamic: MuJoCo, images)")
+    parser.add_argument("--world", choices=WORLDS, default=None,
+                        help="world to run in (default dynamic: MuJoCo, images)")
     parser.add_argument("--observer", choices=OBSERVERS, default=None, help="sto (paper) or none (woSTO)")
     parser.add_argument("--seed", type=int, default=None, help="random seed (default 0)")
     parser.add_argument("--duration", type=float, default=None, help="simulated time in s (default: scenario's)")
