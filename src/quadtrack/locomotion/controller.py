@@ -102,6 +102,7 @@ class LocomotionController:
         self.stand = PhaseGait(STAND)
         self.walk = PhaseGait(c.gait, t0=c.stand_time)
         self._command = np.zeros(3)    # target (vx, vy, yaw rate), body frame
+        self._world_command: Array | None = None  # (vx, vy, yaw rate) in I, when commanded so
         self._command_now = np.zeros(3)  # slew-limited
         self._t_command = None
         self.grf = np.zeros((4, 3))
@@ -117,6 +118,16 @@ class LocomotionController:
     def set_command(self, vx: float, vy: float, yaw_rate: float) -> None:
         """Body-frame planar velocity ``v_B^d`` (m/s) and yaw rate (rad/s)."""
         self._command = np.array([vx, vy, yaw_rate], dtype=float)
+        self._world_command = None
+
+    def set_world_velocity_command(self, v_world: Array, yaw_rate: float = 0.0) -> None:
+        """World-frame base velocity (m/s), (3,) or (2,) — eq:desired_traj's ``v_B^d`` is in I — and yaw
+        rate (rad/s).  The planar part is turned into the body frame with the estimated heading at
+        each MPC tick; the vertical part is ignored (the body keeps its nominal height)."""
+        v = np.asarray(v_world, dtype=float)
+        require(v.shape in ((2,), (3,)) and bool(np.all(np.isfinite(v))), ConfigError,
+                f"world velocity command must be 2 or 3 finite values (m/s), got {v!r}")
+        self._world_command = np.array([v[0], v[1], float(yaw_rate)])
 
     @property
     def command(self) -> Array:
@@ -161,6 +172,10 @@ class LocomotionController:
         require(est is not None and self._joints is not None, ConfigError,
                 "update_estimator must run before update_mpc")
         c = self.config
+        if self._world_command is not None:
+            c_yaw, s_yaw = np.cos(est.rpy[2]), np.sin(est.rpy[2])
+            wx, wy, wr = self._world_command
+            self._command = np.array([c_yaw * wx + s_yaw * wy, -s_yaw * wx + c_yaw * wy, wr])
         # slew-limit the command so a step command does not kick the body
         dt_cmd = 0.0 if self._t_command is None else max(0.0, t - self._t_command)
         self._t_command = t

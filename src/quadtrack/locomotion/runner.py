@@ -82,10 +82,18 @@ class LocomotionRunner:
     """Drive ``controller`` against ``world`` (a ``MujocoWorld``: the ``Robot`` interface plus ``step``).
 
     Ground truth is read only for the log (metrics), never passed to the controller.
+
+    Args:
+        q_arm_hold: arm pose the default PD holds (rad), (dof,); default the ready pose.
+        arm_controller: optional ``f(t, joints, estimate) -> tau_arm (dof,)`` run at the torque rate
+            in place of the PD hold (e.g. the arm's computed-torque law).
+
+    An outer loop (servo at 30 Hz) calls ``step()`` per physics step and changes the command through
+    ``controller.set_command`` / ``set_world_velocity_command`` between steps.
     """
 
     def __init__(self, world, controller: LocomotionController, config: RunnerConfig | None = None,
-                 q_arm_hold: Array | None = None) -> None:
+                 q_arm_hold: Array | None = None, arm_controller=None) -> None:
         self.world = world
         self.ctrl = controller
         self.config = config or RunnerConfig()
@@ -96,6 +104,7 @@ class LocomotionRunner:
         self._tau_period = 1.0 / c.torque_rate_hz
         self._next = {"est": 0.0, "mpc": 0.0, "tau": 0.0}
         self.q_arm_hold = np.asarray(world.desc.arm.ready_pose if q_arm_hold is None else q_arm_hold, float)
+        self.arm_controller = arm_controller
         self.safe_stop: str | None = None
         self.log = RunLog()
         self.mpc_ms: list[float] = []
@@ -138,9 +147,12 @@ class LocomotionRunner:
             else:
                 self._tau = -c.safe_damping * np.asarray(joints.dq_legs)
             w.set_leg_torques(self._tau)
-            q_arm, dq_arm = np.asarray(joints.q_arm), np.asarray(joints.dq_arm)
-            w.set_arm_torques(np.asarray(c.arm_kp) * (self.q_arm_hold - q_arm)
-                              - np.asarray(c.arm_kd) * dq_arm)
+            if self.arm_controller is not None and self.safe_stop is None:
+                w.set_arm_torques(self.arm_controller(t, joints, ctrl.estimate))
+            else:
+                q_arm, dq_arm = np.asarray(joints.q_arm), np.asarray(joints.dq_arm)
+                w.set_arm_torques(np.asarray(c.arm_kp) * (self.q_arm_hold - q_arm)
+                                  - np.asarray(c.arm_kd) * dq_arm)
             self._log(t, joints)
         self._apply_pushes(t)
         self.wall_s += time.perf_counter() - t0

@@ -1,0 +1,68 @@
+"""Controller wiring without a simulator: command handling, slew limit, stance-change trigger."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from quadtrack.geometry import matrix_to_quat, rot_z
+from quadtrack.locomotion.controller import LocomotionConfig, LocomotionController
+from quadtrack.robot.description import RobotDescription
+from quadtrack.sim.robot_interface import ImuReading, JointReading
+
+DESC = RobotDescription()
+
+
+def _standing_readings(t: float, yaw: float):
+    R = rot_z(yaw)
+    imu = ImuReading(t=t, gyro=np.zeros(3), accel=R.T @ np.array([0, 0, 9.81]), quat=matrix_to_quat(R))
+    joints = JointReading(t=t, q_legs=np.array(DESC.standing_leg_pose), dq_legs=np.zeros(12),
+                          q_arm=np.array(DESC.arm.ready_pose), dq_arm=np.zeros(6), gripper_opening=0.0)
+    return imu, joints
+
+
+def _run(ctrl, t_end, yaw=0.0, dt=0.01):
+    t = 0.0
+    while t <= t_end + 1e-9:
+        imu, joints = _standing_readings(t, yaw)
+        ctrl.update_estimator(imu, joints)
+        out = ctrl.update_mpc(t)
+        tau = ctrl.leg_torques(t, joints)
+        t += dt
+    return out, tau
+
+
+def test_world_velocity_command_is_turned_into_the_body_frame():
+    ctrl = LocomotionController(DESC, LocomotionConfig(max_accel=100.0))
+    ctrl.set_world_velocity_command(np.array([0.0, 0.4, 0.0]), 0.1)
+    yaw = 0.5
+    _run(ctrl, ctrl.config.stand_time + 0.05, yaw=yaw)
+    expected = rot_z(yaw).T @ np.array([0.0, 0.4, 0.0])
+    assert np.allclose(ctrl.command[:2], expected[:2], atol=1e-9)
+    assert np.isclose(ctrl.command[2], 0.1)
+
+
+def test_command_is_slew_limited_and_zero_while_standing():
+    ctrl = LocomotionController(DESC, LocomotionConfig(max_accel=1.0, stand_time=0.2))
+    ctrl.set_command(0.5, 0.0, 0.0)
+    _run(ctrl, 0.15)
+    assert np.allclose(ctrl.command, 0.0)
+    t = 0.16
+    while t < 0.295:  # on to 0.1 s after the stand, ticking every 10 ms
+        imu, joints = _standing_readings(t, 0.0)
+        ctrl.update_estimator(imu, joints)
+        ctrl.update_mpc(t)
+        t += 0.01
+    # the ramp started from the last tick inside the stand (t = 0.19): at most 1 m/s^2 * 0.1 s
+    assert 0.0 < ctrl.command[0] <= 0.1 + 1e-9
+
+
+def test_standing_controller_loads_all_feet_and_flags_stance_changes():
+    ctrl = LocomotionController(DESC)
+    out, tau = _run(ctrl, 0.3)
+    assert out.status == "ok"
+    assert np.all(out.forces[:, 2] > 20.0)
+    assert np.isclose(out.forces[:, 2].sum(), ctrl.srb.mass * 9.81, rtol=0.05)
+    assert np.all(np.isfinite(tau)) and tau.shape == (12,)
+    assert not ctrl.mpc_stale(0.3)
+    # the first trot phase lifts two feet: the plan of the stand no longer fits
+    assert ctrl.mpc_stale(ctrl.config.stand_time + 0.01)
