@@ -106,3 +106,23 @@ def test_recovers_from_a_lateral_push():
     push = push_recovery(log, 2.5, 0.1, np.array([0.3, 0.0, 0.0]))
     assert push["push_peak_velocity_error_mps"] > 0.08  # the push was felt
     assert push["push_recovery_time_s"] < 1.0
+
+
+def test_walk_command_writes_config_log_plot_and_metrics(tmp_path):
+    import json
+
+    from quadtrack.cli import main
+
+    out = tmp_path / "walk"
+    rc = main(["walk", "--vx", "0.2", "--duration", "1.2", "--arm-pose", "folded", "--out", str(out)])
+    assert rc == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    for key in ("velocity_tracking_error_mean_mps", "yaw_rate_error_mean_rps", "estimator_velocity_rmse_mps",
+                "fell", "roll_pitch_rms_rad", "mpc_solve_ms_median", "mpc_solve_ms_p99", "mpc_failures"):
+        assert key in metrics
+    assert metrics["fell"] is False
+    config = json.loads((out / "config.json").read_text())
+    assert config["command"]["vx"] == 0.2 and config["arm_pose"] == "folded"
+    log = np.load(out / "log.npz")
+    assert log["t"].shape[0] == log["true_velocity"].shape[0] > 100
+    assert (out / "walk.png").stat().st_size > 10_000
