@@ -78,7 +78,10 @@ def _bbox_offsets(sim_world) -> np.ndarray:
 
 def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
                 out_dir: Path | None = None) -> tuple[RunLog, float, DynamicOutcome]:
-    """Run the closed loop; returns the 30 Hz log, the wall time (s) and the dynamic outcome."""
+    """Run the closed loop; returns the 30 Hz log, the wall time (s) and the dynamic outcome.
+
+    A grasp run ends as soon as the grasp has been judged (``hold_time`` after the release).
+    """
     import dataclasses
 
     from quadtrack.locomotion.controller import LocomotionController
@@ -165,6 +168,8 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
             runner.step()
             if world.ground_truth.base_position()[2] < 0.15:
                 outcome.fell = True
+            if outcome.grasp_success is not None and k % servo_every == 0:
+                break  # the grasp has been judged: nothing left to measure
     finally:
         if video is not None:
             video.close()

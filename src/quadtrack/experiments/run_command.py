@@ -39,6 +39,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--detector", choices=DETECTORS, default=None, help="markers (ArUco) or bbox")
     parser.add_argument("--video", action="store_true", default=None,
                         help="write video.mp4 (onboard + third-person; dynamic world)")
+    parser.add_argument("--latency", type=float, default=None, help="camera latency (s; dynamic world)")
+    parser.add_argument("--drop", type=float, default=None, help="camera frame-drop probability (dynamic world)")
+    parser.add_argument("--pixel-noise", type=float, default=None,
+                        help="image noise (grey levels, dynamic) or feature noise (px, kinematic), std")
     parser.add_argument("--compare-baseline", action="store_true",
                         help="also run woSTO and plot both (paper Fig. 5b / 6a)")
     parser.add_argument("--no-plots", action="store_true", help="skip the figures")
@@ -68,6 +72,15 @@ def resolve_config(args: argparse.Namespace) -> RunConfig:
         value = getattr(args, field)
         if value is not None:
             updates[field] = value
+    sim, kin = config.sim, config.kinematic
+    if args.latency is not None or args.drop is not None:
+        timing = dataclasses.replace(sim.camera_timing, **{k: v for k, v in (
+            ("latency", args.latency), ("drop_probability", args.drop)) if v is not None})
+        sim = dataclasses.replace(sim, camera_timing=timing)
+    if args.pixel_noise is not None:
+        sim = dataclasses.replace(sim, noise=dataclasses.replace(sim.noise, pixel=args.pixel_noise))
+        kin = dataclasses.replace(kin, pixel_noise=args.pixel_noise)
+    updates.update(sim=sim, kinematic=kin)
     if updates.get("duration") is not None and "settle" not in updates:
         updates["settle"] = min(config.settle, 0.5 * updates["duration"])
     return dataclasses.replace(config, **updates)
@@ -107,8 +120,11 @@ def execute(config: RunConfig, out_dir: Path, plots: bool = True, compare_baseli
     metrics: dict[str, Any] = {
         "scenario": config.scenario, "world": config.world, "observer": config.observer, "seed": config.seed,
         "duration_s": config.duration, "settle_s": config.settle, "control_rate_hz": config.control_rate,
-        "wall_time_s": wall, "real_time_factor": config.duration / wall if wall > 0 else float("inf"),
     }
+    # a grasp run may end early: the real-time factor is of the time actually simulated
+    simulated = float(log.data["t"][-1] + 1.0 / config.control_rate) if len(log.data["t"]) else 0.0
+    metrics.update(simulated_s=simulated, wall_time_s=wall,
+                   real_time_factor=simulated / wall if wall > 0 else float("inf"))
     metrics.update(compute_metrics(log, config.settle))
     metrics["features_lost_fraction"] = 1.0 - metrics["target_in_view_fraction"]
     metrics.update(extra)
