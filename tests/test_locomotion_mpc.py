@@ -267,7 +267,9 @@ def test_daqp_matches_an_independent_scipy_solve():
     res = minimize(lambda z: qp.objective(scale * z), np.ones(qp.n),
                    jac=lambda z: scale * (qp.H @ (scale * z) + qp.g), constraints=[cons],
                    bounds=list(zip(qp.lb / scale, qp.ub / scale, strict=True)), method="SLSQP",
-                   options={"ftol": 1e-14, "maxiter": 500})
-    assert res.success, res.message
+                   options={"ftol": 1e-12, "maxiter": 500})
+    # SLSQP may stop with "positive directional derivative" at the limit of its precision; the
+    # comparison below is the test
+    assert res.success or res.status == 8, res.message
     assert np.abs(scale * res.x - ref.x).max() < 1e-3 * (1.0 + np.abs(ref.x).max())
     assert qp.objective(scale * res.x) >= ref.objective - 1e-6 * (1.0 + abs(ref.objective))

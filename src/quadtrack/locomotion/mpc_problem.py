@@ -26,7 +26,7 @@ import numpy as np
 
 from quadtrack.errors import ConfigError, require
 from quadtrack.geometry import rot_z
-from quadtrack.locomotion.srb_model import GRAV, N_LEGS, NU, NX, OMEGA, POS, THETA, VEL, SrbParams, discretize
+from quadtrack.locomotion.srb_model import GRAV, N_LEGS, NU, NX, OMEGA, POS, THETA, VEL, SrbParams
 
 Array = np.ndarray
 
@@ -211,27 +211,32 @@ def build_mpc_qp(
     A_qp = np.zeros((N * NX, NX))
     B_full = np.zeros((N * NX, N * NU))
     I_inv_body = np.linalg.inv(srb.inertia_matrix)
+    # Closed-form zero-order hold of srb_model.discretize for this A_c (A^2 B = 0, A^2 only p_z <- g):
+    #   A_d = I + A dt + A^2 dt^2/2,  B_d rows: omega, v = dt B_c;  Theta = dt^2/2 Rz^T B_omega;  p = dt^2/2 B_v
+    # (the rollout test checks it against srb_model.discrete_dynamics).
+    h2 = 0.5 * dt * dt
+    Ad = np.eye(NX)
+    Ad[POS, VEL] = dt * np.eye(3)
+    Ad[11, GRAV] = -dt
+    Ad[5, GRAV] = -h2
+    Bd = np.zeros((NX, NU))
+    Bd[VEL] = np.tile(np.eye(3) * (dt / srb.mass), (1, N_LEGS))
+    Bd[POS] = Bd[VEL] * (0.5 * dt)
     A_prev = np.eye(NX)
-    eye3 = np.eye(3)
-    Ac = np.zeros((NX, NX))
-    Ac[POS, VEL] = eye3
-    Ac[11, GRAV] = -1.0
-    Bc = np.zeros((NX, NU))
-    Bc[VEL] = np.tile(eye3 / srb.mass, (1, N_LEGS))
     for k in range(N):
         # heading at the start of step k (the linearisation point of A_k)
         yaw = float(x0[THETA][2] if k == 0 else x_ref[k - 1, THETA][2])
         Rz = rot_z(yaw)
-        Ac[THETA, OMEGA] = Rz.T
-        I_world_inv = Rz @ I_inv_body @ Rz.T
+        Ad[THETA, OMEGA] = dt * Rz.T
         r = r_feet[k]
         # [r_i]x for all feet at once, (3, 12)
         skews = np.zeros((3, N_LEGS, 3))
         skews[0, :, 1], skews[0, :, 2] = -r[:, 2], r[:, 1]
         skews[1, :, 0], skews[1, :, 2] = r[:, 2], -r[:, 0]
         skews[2, :, 0], skews[2, :, 1] = -r[:, 1], r[:, 0]
-        Bc[OMEGA] = I_world_inv @ skews.reshape(3, NU)
-        Ad, Bd = discretize(Ac, Bc, dt)
+        B_omega = (Rz @ I_inv_body @ Rz.T) @ skews.reshape(3, NU)
+        Bd[OMEGA] = dt * B_omega
+        Bd[THETA] = h2 * (Rz.T @ B_omega)
         rows = slice(k * NX, (k + 1) * NX)
         A_qp[rows] = Ad @ A_prev
         A_prev = A_qp[rows]
