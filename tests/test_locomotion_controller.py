@@ -66,3 +66,14 @@ def test_standing_controller_loads_all_feet_and_flags_stance_changes():
     assert not ctrl.mpc_stale(0.3)
     # the first trot phase lifts two feet: the plan of the stand no longer fits
     assert ctrl.mpc_stale(ctrl.config.stand_time + 0.01)
+
+
+def test_arm_pose_moves_the_lumped_com():
+    from quadtrack.locomotion.walk_command import ARM_POSES
+
+    ctrl = LocomotionController(DESC)
+    ready_com = ctrl.com_body.copy()
+    ctrl.set_arm_pose(np.asarray(ARM_POSES["folded"]))
+    assert ctrl.mpc.srb is ctrl.srb
+    assert ctrl.com_body[0] < ready_com[0] - 0.02  # folding the arm back moves the CoM back
+    assert np.isclose(ctrl.srb.mass, DESC.total_mass)

@@ -129,6 +129,12 @@ class LocomotionController:
                 f"world velocity command must be 2 or 3 finite values (m/s), got {v!r}")
         self._world_command = np.array([v[0], v[1], float(yaw_rate)])
 
+    def set_arm_pose(self, q_arm: Array) -> None:
+        """Re-derive the SRB mass properties for the arm at ``q_arm`` (rad), (dof,).  The paper uses
+        one nominal arm inertia; call this when the arm moves far from it (a few ms: not per tick)."""
+        self.srb, self.com_body = SrbParams.from_description(self.desc, np.asarray(q_arm, dtype=float))
+        self.mpc.srb = self.srb
+
     @property
     def command(self) -> Array:
         """The slew-limited command now applied, ``(vx, vy, yaw_rate)``."""
