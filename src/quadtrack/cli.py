@@ -28,6 +28,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
 BENCHES: dict[str, tuple[str, str]] = {
     "kinematic": ("quadtrack.bench.kinematic", "real-time factor of the kinematic world"),
     "observer": ("quadtrack.bench.observer", "explicit vs semi-implicit super-twisting observer"),
+    "closed-loop": ("quadtrack.bench.closed_loop", "wall time of the full-dynamics loop (images / ground truth)"),
     "mpc": ("quadtrack.bench.mpc", "MPC update time (build + solve) per QP backend on a trot"),
     "sim": ("quadtrack.bench.sim", "MuJoCo physics steps/s of the full model and onboard-camera frames/s"),
 }

@@ -1,0 +1,45 @@
+"""Run the paper's tracking experiments with and without the STO and print a Markdown table.
+
+    python benchmarks/paper_experiments.py --world dynamic --out runs/paper
+
+Each run is an ordinary ``quadtrack run`` (config, log, plots and metrics in ``OUT/NAME-OBSERVER``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+SCENARIOS = ("static", "line-0.3", "line-0.5", "accel-0.015", "accel-0.03", "s-curve")
+COLUMNS = ("ee_target_distance_mean_m", "ee_target_distance_final_m", "velocity_error_mean_mps",
+           "target_in_view_fraction", "target_lost", "fell", "real_time_factor")
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--world", default="dynamic", choices=("dynamic", "kinematic"))
+    parser.add_argument("--out", type=Path, default=Path("runs/paper"))
+    parser.add_argument("--scenarios", nargs="*", default=list(SCENARIOS))
+    parser.add_argument("--observers", nargs="*", default=["sto", "none"])
+    args = parser.parse_args()
+    rows = []
+    for name in args.scenarios:
+        for observer in args.observers:
+            out = args.out / f"{name}-{args.world}-{observer}"
+            if not (out / "metrics.json").exists():
+                subprocess.run([sys.executable, "-m", "quadtrack.cli", "run", name, "--world", args.world,
+                                "--observer", observer, "--out", str(out)], check=True)
+            rows.append(json.loads((out / "metrics.json").read_text()))
+    print("| scenario | observer | " + " | ".join(COLUMNS) + " |")
+    print("|---|---|" + "---|" * len(COLUMNS))
+    for m in rows:
+        cells = [f"{m.get(c):.3f}" if isinstance(m.get(c), float) else str(m.get(c)) for c in COLUMNS]
+        print(f"| {m['scenario']} | {'STO' if m['observer'] == 'sto' else 'woSTO'} | " + " | ".join(cells) + " |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
