@@ -1,0 +1,67 @@
+"""Check the locomotion targets of issue 4 in the MuJoCo world and write a table.
+
+Runs ``quadtrack.locomotion.walk_command.run_walk`` with the arm folded for each command of the
+operating envelope (forward 0-0.5 m/s, lateral +-0.3 m/s, yaw +-0.5 rad/s), a 60 s run at 0.5 m/s
+and a 50 N / 0.1 s lateral push, and writes ``benchmarks/locomotion_targets.json``.
+
+Targets: steady-state velocity error <= 0.05 m/s, estimator RMSE <= 0.05 m/s, no fall in 60 s,
+recovery from the push.
+
+Usage: ``.venv/bin/python benchmarks/locomotion_targets.py [--quick]`` (``--quick``: 10 s runs only).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+CASES = [
+    ("stand-in-place trot", 0.0, 0.0, 0.0, 10.0, None),
+    ("forward 0.25", 0.25, 0.0, 0.0, 10.0, None),
+    ("forward 0.5", 0.5, 0.0, 0.0, 10.0, None),
+    ("lateral +0.3", 0.0, 0.3, 0.0, 10.0, None),
+    ("lateral -0.3", 0.0, -0.3, 0.0, 10.0, None),
+    ("yaw +0.5", 0.0, 0.0, 0.5, 10.0, None),
+    ("forward 0.3, yaw -0.5", 0.3, 0.0, -0.5, 10.0, None),
+    ("envelope corner 0.5/0.3/0.5", 0.5, 0.3, 0.5, 10.0, None),
+    ("push 50 N lateral at 5 s", 0.3, 0.0, 0.0, 10.0, (50.0, 5.0, 0.1)),
+    ("forward 0.5 for 60 s", 0.5, 0.0, 0.0, 60.0, None),
+]
+
+KEYS = ("velocity_tracking_error_mean_mps", "yaw_rate_error_mean_rps", "estimator_velocity_rmse_mps",
+        "fell", "roll_pitch_rms_rad", "mpc_solve_ms_median", "mpc_solve_ms_p99", "mpc_failures",
+        "real_time_factor", "push_peak_velocity_error_mps", "push_recovery_time_s")
+
+
+def main() -> None:
+    from quadtrack.locomotion.blas_threads import limit_blas_threads
+    from quadtrack.locomotion.runner import Push
+    from quadtrack.locomotion.walk_command import run_walk
+    from quadtrack.locomotion.walk_metrics import push_recovery
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true")
+    args = parser.parse_args()
+    limit_blas_threads(1)
+    rows = []
+    for name, vx, vy, wz, duration, push in CASES:
+        if args.quick and duration > 10:
+            continue
+        pushes = () if push is None else (Push((0.0, push[0], 0.0), push[1], push[2]),)
+        runner, metrics, _ = run_walk(vx, vy, wz, duration, arm_pose="folded", pushes=pushes)
+        if push is not None:
+            metrics.update(push_recovery(runner.log.arrays(), push[1], push[2], np.array([vx, vy, wz])))
+        row = {"case": name, "command": [vx, vy, wz], "duration_s": duration}
+        row.update({k: metrics[k] for k in KEYS if k in metrics})
+        rows.append(row)
+        print(json.dumps(row))
+    out = Path(__file__).with_name("locomotion_targets.json")
+    out.write_text(json.dumps(rows, indent=2))
+    print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main()
