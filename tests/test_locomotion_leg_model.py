@@ -118,3 +118,13 @@ def test_closed_form_jacobian_equals_the_screw_form():
         screw = np.column_stack([np.cross(a, p - o) for a, o in zip(axes, origins, strict=True)])
         assert np.allclose(model.jacobian(q), screw, atol=1e-12)
         assert np.allclose(model.forward(q), p, atol=1e-12)
+
+
+def test_calf_angular_velocity_matches_the_frame_rotation():
+    model = LegModel(LEG, 3)
+    q, dq = random_q(), RNG.normal(0, 2, 3)
+    h = 1e-6
+    R = model._compute_frames(q)[0][2]
+    R_next = model._compute_frames(q + h * dq)[0][2]
+    W = (R_next - R) @ R.T / h  # [w]x to first order
+    assert np.allclose(model.calf_angular_velocity(q, dq), [W[2, 1], W[0, 2], W[1, 0]], atol=1e-5)

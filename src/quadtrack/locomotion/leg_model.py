@@ -130,8 +130,9 @@ class LegModel:
 
     def calf_angular_velocity(self, q: Array, dq: Array) -> Array:
         """Angular velocity of the calf (and foot sphere) relative to the body, in B (rad/s), (3,)."""
-        _, _, axes, _ = self._frames(np.asarray(q, float))
-        return axes[0] * float(dq[0]) + axes[1] * float(dq[1] + dq[2])
+        # axes: x_B for the abduction, Rx(q0) y_B = (0, cos q0, sin q0) for thigh and knee
+        w = float(dq[1] + dq[2])
+        return np.array([float(dq[0]), np.cos(q[0]) * w, np.sin(q[0]) * w])
 
     def jacobian_dot_qdot(self, q: Array, dq: Array, eps: float = 1e-6) -> Array:
         """``Jdot dq`` (3,) (m/s^2): the derivative of ``J`` along ``dq``, by central differences."""

@@ -25,9 +25,10 @@ times, warm started; horizon 10, dt 0.03 s; 2-core CPU, BLAS on one thread)::
     piqp        2.25 / 6.32                0.728 / 1.12              0
     osqp        3.59 / 7.98                2.05  / 6.16              0
 
-All four apply the same forces to within 0.4 mN.  Medians repeat to within 0.1 ms between runs;
-p99 moves with the machine's load (daqp 1.7-3.4 ms over three runs while other jobs ran).  daqp (dual active set, warm started) is the
-fastest in median and tail, so it is the default; the QP build (about 1.0-1.5 ms, numpy) dominates.
+All four apply the same forces to within 0.4 mN.  Medians repeat to within 0.15 ms between runs;
+p99 moves with the machine's load (daqp 1.7-3.4 ms over three runs while other jobs ran).  daqp
+(dual active set, warm started) has the fastest update median and the fastest solve, median and
+p99, in every run, so it is the default; the QP build (about 1.0-1.5 ms, numpy) dominates.
 """
 
 from __future__ import annotations
