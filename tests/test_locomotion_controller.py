@@ -77,3 +77,16 @@ def test_arm_pose_moves_the_lumped_com():
     assert ctrl.mpc.srb is ctrl.srb
     assert ctrl.com_body[0] < ready_com[0] - 0.02  # folding the arm back moves the CoM back
     assert np.isclose(ctrl.srb.mass, DESC.total_mass)
+
+
+def test_config_round_trips_through_json():
+    import json
+
+    from quadtrack.locomotion.mpc import MpcConfig
+
+    config = LocomotionConfig(mpc=MpcConfig(backend="proxsuite"), q_arm=(0.0, 4.8, 0.45, 1.57, 0.0, 0.0))
+    data = json.loads(json.dumps(config.to_dict()))
+    assert data["mpc"]["backend"] == "proxsuite"
+    again = LocomotionConfig(q_arm=data["q_arm"])
+    assert again.q_arm == config.q_arm and isinstance(again.q_arm, tuple)
+    assert hash(again.q_arm) == hash(config.q_arm)

@@ -73,6 +73,9 @@ class LocomotionConfig:
         require(self.max_accel > 0, ConfigError, f"max_accel must be > 0, got {self.max_accel}")
         require(0 <= self.trust_window < 0.5, ConfigError, f"trust_window must be in [0, 0.5), got "
                                                            f"{self.trust_window}")
+        if self.q_arm is not None:
+            # a pose read back from JSON arrives as a list: keep the config hashable and comparable
+            object.__setattr__(self, "q_arm", tuple(float(v) for v in self.q_arm))
 
     def to_dict(self) -> dict:
         return asdict(self)
