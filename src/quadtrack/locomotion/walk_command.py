@@ -31,8 +31,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=float, default=10.0, help="simulated time (s)")
     parser.add_argument("--out", type=Path, default=Path("runs/walk"), help="output directory")
     parser.add_argument("--backend", default=None, help="QP backend (default: qp_solvers.DEFAULT_BACKEND)")
-    parser.add_argument("--arm-pose", default="ready", choices=["ready", *ARM_POSES],
-                        help="arm pose held while walking")
+    parser.add_argument("--arm-pose", default="folded", choices=["ready", *ARM_POSES],
+                        help="arm pose held while walking (default folded; ready: the servo's pose)")
     parser.add_argument("--push-force", type=float, default=0.0, help="lateral push on the base (N), world +y")
     parser.add_argument("--push-time", type=float, default=5.0, help="push start (s)")
     parser.add_argument("--push-duration", type=float, default=0.1, help="push duration (s)")
