@@ -128,3 +128,27 @@ def test_calf_angular_velocity_matches_the_frame_rotation():
     R_next = model._compute_frames(q + h * dq)[0][2]
     W = (R_next - R) @ R.T / h  # [w]x to first order
     assert np.allclose(model.calf_angular_velocity(q, dq), [W[2, 1], W[0, 2], W[1, 0]], atol=1e-5)
+
+
+def test_lumped_com_and_mass_match_the_mujoco_robot():
+    """SrbParams.from_description: total mass and whole-robot CoM (legs at the standing pose)."""
+    mujoco, _, _ = _fixed_base_mujoco()
+    from quadtrack.locomotion.srb_model import SrbParams
+    from quadtrack.sim.scene import build_model
+
+    desc = RobotDescription()
+    m = build_model(desc)
+    d = mujoco.MjData(m)
+    d.qpos[:] = m.qpos0
+    for name in LEG_NAMES:
+        for j, value in zip(("hip", "thigh", "calf"), desc.leg.standing_pose(desc.nominal_height), strict=True):
+            d.qpos[m.jnt_qposadr[m.joint(f"{name}_{j}_joint").id]] = value
+    for i, value in enumerate(desc.arm.ready_pose):
+        d.qpos[m.jnt_qposadr[m.joint(f"arm_joint{i + 1}").id]] = value
+    mujoco.mj_forward(m, d)
+    base = m.body("base").id
+    srb, com_B = SrbParams.from_description(desc)
+    assert np.isclose(srb.mass, m.body_subtreemass[base], rtol=1e-6)
+    R = d.xmat[base].reshape(3, 3)
+    com_mj = R.T @ (d.subtree_com[base] - d.xpos[base])
+    assert np.allclose(com_B, com_mj, atol=5e-3)
