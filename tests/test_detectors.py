@@ -33,6 +33,22 @@ def test_marker_centres_match_the_projection_of_the_feature_points():
         assert np.abs(pixels - truth).max() < 1.5
 
 
+def test_board_homography_recovers_a_hidden_marker():
+    from quadtrack.sim.target_scene import feature_offsets
+
+    with _world("markers") as world:
+        image = world.render_onboard()
+        truth = _project(world, world.ground_truth.feature_points())
+        F = feature_offsets(world.world)
+        det = make_detector("markers", centres=np.column_stack([-F[:, 1], F[:, 2]]),
+                            marker_side=world.world.marker_side)
+        u, v = truth[1].astype(int)
+        image[v - 25:v + 25, u - 25:u + 25] = 0  # the gripper hides marker 1
+        assert make_detector("markers").detect(image) is None  # centres alone: target lost
+        pixels = det.detect(image)
+        assert pixels is not None and np.abs(pixels - truth).max() < 1.5
+
+
 def test_bounding_box_corners_enclose_the_object_face():
     from quadtrack.sim.target_scene import board_side
 

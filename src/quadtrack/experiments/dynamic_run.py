@@ -1,7 +1,7 @@
 """The paper's closed loop in full dynamics: MuJoCo quadruped manipulator, rendered camera images.
 
-Rates (ARCHITECTURE.md): physics 1 kHz; estimator 400 Hz, MPC 100 Hz and leg torques 500 Hz
-(``locomotion.LocomotionRunner``); arm computed torque ``arm_rate`` (500 Hz); camera, detector,
+Rates (ARCHITECTURE.md): physics 1 kHz; estimator 400 Hz, MPC 100 Hz, leg torques and the arm's
+computed torque ``arm_rate`` (500 Hz) (``locomotion.LocomotionRunner``); camera, detector,
 servo and observer ``control_rate`` (30 Hz).  Each loop holds its output until its next tick.
 
 What the controller sees: the rendered onboard image (or, as the named ablation
@@ -38,20 +38,6 @@ RELEASE_DELAY = 0.3
 HELD_DISTANCE = 0.04
 
 
-class _ServoOwnsTheArm:
-    """The world as the locomotion runner sees it: the runner's arm hold is dropped because the
-    servo's computed-torque controller owns the arm's torques."""
-
-    def __init__(self, world):
-        self._world = world
-
-    def __getattr__(self, name):
-        return getattr(self._world, name)
-
-    def set_arm_torques(self, tau: np.ndarray) -> None:
-        pass
-
-
 @dataclass
 class DynamicOutcome:
     """What a dynamic run adds to the kinematic metrics."""
@@ -65,6 +51,17 @@ class DynamicOutcome:
     mpc_failures: int = 0
     frames_missing: int = 0
     estimator_velocity_rmse_mps: float = float("nan")
+
+
+def _detector(config: RunConfig, sim_world):
+    """The feature detector, told the marker board's planar layout (not its depth)."""
+    from quadtrack.sim.target_scene import feature_offsets
+    from quadtrack.vision.detectors import make_detector
+
+    if config.detector == "bbox":
+        return make_detector("bbox")
+    F = feature_offsets(sim_world)  # seen from the robot (-x): image right is -y, up is +z
+    return make_detector("markers", centres=np.column_stack([-F[:, 1], F[:, 2]]), marker_side=sim_world.marker_side)
 
 
 def _bbox_offsets(sim_world) -> np.ndarray:
@@ -84,26 +81,26 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
     """
     import dataclasses
 
+    from quadtrack.locomotion.blas_threads import limit_blas_threads
     from quadtrack.locomotion.controller import LocomotionController
-    from quadtrack.locomotion.runner import LocomotionRunner
+    from quadtrack.locomotion.runner import LocomotionRunner, RunnerConfig
     from quadtrack.servo.virtual_camera import VirtualCamera, VirtualPointsConfig
     from quadtrack.sim.mujoco_world import MujocoWorld
-    from quadtrack.vision.detectors import make_detector
 
+    limit_blas_threads(1)  # small matrices: BLAS threads cost more than they save (locomotion.blas_threads)
     robot = robot or RobotDescription()
     sim_cfg = config.sim
     if config.detector == "bbox" and sim_cfg.target_kind == "markers":
         sim_cfg = dataclasses.replace(sim_cfg, target_kind="object")
     world = MujocoWorld(motion_from_dict(config.target), robot, dataclasses.replace(sim_cfg, seed=config.seed))
     loco = LocomotionController(robot, config.locomotion)
-    runner = LocomotionRunner(_ServoOwnsTheArm(world), loco)
     servo = build_controller(robot, config)
     if config.detector == "bbox":
         arm_kin = ArmKinematics(robot.arm)
         servo.virtual = VirtualCamera(arm_kin, robot.camera, VirtualPointsConfig(
             offsets=tuple(map(tuple, _bbox_offsets(sim_cfg)))))
         servo.n_points = 4
-    detector = make_detector(config.detector) if config.features == "image" else None
+    detector = _detector(config, sim_cfg) if config.features == "image" else None
     camera = PinholeCamera(robot.camera)
     kin = ArmKinematics(robot.arm)
     dyn = ControllerDynamics(robot)
@@ -111,11 +108,20 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
                             np.array(robot.arm_inertial.torque_limits), config.arm)
     grasp = GraspController(config.grasp_config) if config.grasp else None
     outcome = DynamicOutcome()
+    state = {"t": None}
+
+    def arm_torques(t: float, j, est) -> np.ndarray:
+        """The computed-torque law, run by the locomotion runner at its torque rate."""
+        dt_arm = 0.0 if state["t"] is None else t - state["t"]
+        state["t"] = t
+        dyn.update(est.position, est.R_I_B, est.velocity, est.omega_body, j.q_legs, j.dq_legs, j.q_arm, j.dq_arm)
+        return arm.torques(max(dt_arm, world.dt), j.q_arm, j.dq_arm)
+
+    runner = LocomotionRunner(world, loco, RunnerConfig(torque_rate_hz=config.arm_rate), arm_controller=arm_torques)
 
     dt = world.dt
     servo_every = max(1, int(round(1.0 / (config.control_rate * dt))))
-    arm_every = max(1, int(round(1.0 / (config.arm_rate * dt))))
-    servo_dt, arm_dt = servo_every * dt, arm_every * dt
+    servo_dt = servo_every * dt
     n_steps = int(round(config.duration / dt))
     log = RunLog(n_steps // servo_every + 1, robot.arm.dof)
     video = None
@@ -143,8 +149,7 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
                     out = servo.step(t, servo_dt, pixels, base, joints.q_arm)
                 if runner.safe_stop is not None:
                     out = _stopped(out)
-                v_body = est.R_I_B.T @ out.command.v_B
-                loco.set_command(float(v_body[0]), float(v_body[1]), 0.0)
+                loco.set_world_velocity_command(out.command.v_B, 0.0)
                 arm.reference.set_command(out.command.q_arm_dot)
                 if grasp is not None:
                     _grasp_tick(t, grasp, out, world, outcome)
@@ -160,11 +165,6 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
 
                     onboard = image if image is not None else world.render_onboard()
                     video.append(side_by_side(onboard, world.render_third_person()))
-            if k % arm_every == 0 and est is not None:
-                j = world.read_joints()
-                dyn.update(est.position, est.R_I_B, est.velocity, est.omega_body, j.q_legs, j.dq_legs,
-                           j.q_arm, j.dq_arm)
-                world.set_arm_torques(arm.torques(arm_dt, j.q_arm, j.dq_arm))
             runner.step()
             if world.ground_truth.base_position()[2] < 0.15:
                 outcome.fell = True

@@ -43,20 +43,37 @@ def _check_image(image: np.ndarray) -> np.ndarray:
 
 
 class ArucoFeatureDetector(FeatureDetector):
-    """Centres of ArUco markers ``ids`` (sub-pixel corner refinement), in id order.
+    """Feature points from ArUco markers ``ids`` (sub-pixel corner refinement), in id order.
+
+    Without a board layout, feature point k is the centre of marker k and every marker must be
+    seen.  With the layout (``centres``, ``marker_side``), the corners of all the markers that are
+    seen fix the board plane's homography, which gives the image of every feature point — so a
+    marker hidden by the gripper, or cut by the image border, no longer loses the target.  That
+    uses the board's known planar layout only, never its depth.
 
     Args:
         ids: marker ids, one per feature point, in layout order.
         dictionary: an OpenCV predefined dictionary name.
+        centres: the feature points' coordinates in the board plane (m, 2) in m (any 2-D frame of
+            the plane whose first axis points to the image's right and second up, e.g. (y, z) of the
+            target frame seen from -x).
+        marker_side: the side of each marker's black square (m).
+        min_markers: how many markers must be seen to use the homography.
     """
 
-    def __init__(self, ids: tuple[int, ...] = (0, 1, 2, 3), dictionary: str = "DICT_4X4_50"):
+    def __init__(self, ids: tuple[int, ...] = (0, 1, 2, 3), dictionary: str = "DICT_4X4_50",
+                 centres: np.ndarray | None = None, marker_side: float | None = None, min_markers: int = 2):
         import cv2
 
         if not hasattr(cv2.aruco, dictionary):
             raise ConfigError(f"unknown ArUco dictionary {dictionary!r}; e.g. 'DICT_4X4_50'")
         self.ids = tuple(int(i) for i in ids)
         self.n_points = len(self.ids)
+        if (centres is None) != (marker_side is None):
+            raise ConfigError("give both the board layout 'centres' and 'marker_side', or neither")
+        self.centres = None if centres is None else np.asarray(centres, dtype=float).reshape(self.n_points, 2)
+        self.marker_side = marker_side
+        self.min_markers = min_markers
         params = cv2.aruco.DetectorParameters()
         params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
         self._cv2 = cv2
@@ -71,11 +88,25 @@ class ArucoFeatureDetector(FeatureDetector):
             return {}
         return {int(i): c.reshape(4, 2).astype(float) for i, c in zip(np.ravel(ids), corners, strict=True)}
 
+    def _board_corners(self, k: int) -> np.ndarray:
+        """Marker k's corners in the board plane, in OpenCV order (top-left, top-right, ...)."""
+        h = 0.5 * self.marker_side
+        return self.centres[k] + np.array([[-h, h], [h, h], [h, -h], [-h, -h]])
+
     def detect(self, image: np.ndarray) -> np.ndarray | None:
         found = self.marker_corners(image)
-        if not all(i in found for i in self.ids):
+        seen = [k for k, i in enumerate(self.ids) if i in found]
+        if len(seen) == self.n_points and self.centres is None:
+            return np.array([marker_centre(found[i]) for i in self.ids])
+        if self.centres is None or len(seen) < self.min_markers:
             return None
-        return np.array([marker_centre(found[i]) for i in self.ids])
+        board = np.vstack([self._board_corners(k) for k in seen])
+        pixels = np.vstack([found[self.ids[k]] for k in seen])
+        H, _ = self._cv2.findHomography(board, pixels, 0)
+        if H is None:
+            return None
+        uvw = np.column_stack([self.centres, np.ones(self.n_points)]) @ H.T
+        return uvw[:, :2] / uvw[:, 2:3]
 
 
 def marker_centre(corners: np.ndarray) -> np.ndarray:
@@ -207,10 +238,12 @@ class YoloBoxDetector(BoxDetector):
         return out
 
 
-def make_detector(kind: str, n_markers: int = 4) -> FeatureDetector:
-    """``"markers"`` -> :class:`ArucoFeatureDetector`; ``"bbox"`` -> corners of a :class:`ColorBoxDetector` box."""
+def make_detector(kind: str, centres: np.ndarray | None = None, marker_side: float | None = None) -> FeatureDetector:
+    """``"markers"`` -> :class:`ArucoFeatureDetector` (with the board layout when given);
+    ``"bbox"`` -> corners of a :class:`ColorBoxDetector` box."""
     if kind == "markers":
-        return ArucoFeatureDetector(tuple(range(n_markers)))
+        n = 4 if centres is None else len(centres)
+        return ArucoFeatureDetector(tuple(range(n)), centres=centres, marker_side=marker_side)
     if kind == "bbox":
         return BoundingBoxFeatures(ColorBoxDetector())
     raise ConfigError(f"unknown detector {kind!r}; allowed: 'markers', 'bbox'")
