@@ -84,7 +84,6 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
     from quadtrack.locomotion.blas_threads import limit_blas_threads
     from quadtrack.locomotion.controller import LocomotionController
     from quadtrack.locomotion.runner import LocomotionRunner, RunnerConfig
-    from quadtrack.servo.virtual_camera import VirtualCamera, VirtualPointsConfig
     from quadtrack.sim.mujoco_world import MujocoWorld
 
     limit_blas_threads(1)  # small matrices: BLAS threads cost more than they save (locomotion.blas_threads)
@@ -94,12 +93,7 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
         sim_cfg = dataclasses.replace(sim_cfg, target_kind="object")
     world = MujocoWorld(motion_from_dict(config.target), robot, dataclasses.replace(sim_cfg, seed=config.seed))
     loco = LocomotionController(robot, config.locomotion)
-    servo = build_controller(robot, config)
-    if config.detector == "bbox":
-        arm_kin = ArmKinematics(robot.arm)
-        servo.virtual = VirtualCamera(arm_kin, robot.camera, VirtualPointsConfig(
-            offsets=tuple(map(tuple, _bbox_offsets(sim_cfg)))))
-        servo.n_points = 4
+    servo = build_controller(robot, config, _bbox_offsets(sim_cfg) if config.detector == "bbox" else None)
     detector = _detector(config, sim_cfg) if config.features == "image" else None
     camera = PinholeCamera(robot.camera)
     kin = ArmKinematics(robot.arm)

@@ -12,16 +12,22 @@ from quadtrack.experiments.run_log import RunLog
 from quadtrack.robot.arm_kinematics import ArmKinematics
 from quadtrack.robot.description import RobotDescription
 from quadtrack.servo.ibvs_controller import IbvsController
-from quadtrack.servo.virtual_camera import VirtualCamera
+from quadtrack.servo.virtual_camera import VirtualCamera, VirtualPointsConfig
 from quadtrack.sim.kinematic_world import KinematicWorld
 from quadtrack.sim.target_motion import motion_from_dict
 from quadtrack.vision.camera import PinholeCamera
 
 
-def build_controller(robot: RobotDescription, config: RunConfig) -> IbvsController:
-    """The servo from the robot description; the observer choice of the run wins over ``ibvs``."""
+def build_controller(robot: RobotDescription, config: RunConfig,
+                     feature_offsets: np.ndarray | None = None) -> IbvsController:
+    """The servo from the robot description; the observer choice of the run wins over ``ibvs``.
+
+    ``feature_offsets`` (m, 3) replaces the default feature layout of the virtual points (the
+    bounding-box path sees the corners of the object's face, not the marker centres)."""
     ibvs = dataclasses.replace(config.ibvs, observer=config.observer)
-    virtual = VirtualCamera(ArmKinematics(robot.arm), robot.camera)
+    points = VirtualPointsConfig() if feature_offsets is None else VirtualPointsConfig(
+        offsets=tuple(tuple(map(float, p)) for p in feature_offsets))
+    virtual = VirtualCamera(ArmKinematics(robot.arm), robot.camera, points)
     return IbvsController(PinholeCamera(robot.camera), virtual, np.asarray(robot.arm.ready_pose), ibvs)
 
 
