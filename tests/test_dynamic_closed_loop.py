@@ -59,3 +59,10 @@ def test_without_the_observer_the_robot_falls_behind():
 def test_grasps_a_static_target():
     _, _, outcome = run_dynamic(_config("grasp-static", 20.0))
     assert outcome.grasp_success and outcome.grasp_error_m < 0.03
+
+
+@pytest.mark.slow
+def test_grasps_from_bounding_box_corners():
+    """The paper's detector path: the feature points are the corners of the object's box."""
+    _, _, outcome = run_dynamic(_config("grasp-static", 15.0, detector="bbox"))
+    assert outcome.grasp_success and outcome.grasp_error_m < 0.03
