@@ -31,12 +31,13 @@ def main() -> int:
             out = args.out / f"{name}-{args.world}-{observer}"
             if not (out / "metrics.json").exists():
                 subprocess.run([sys.executable, "-m", "quadtrack.cli", "run", name, "--world", args.world,
-                                "--observer", observer, "--out", str(out)], check=True)
+                                "--observer", observer, "--out", str(out)], check=True, stdout=subprocess.DEVNULL)
             rows.append(json.loads((out / "metrics.json").read_text()))
     print("| scenario | observer | " + " | ".join(COLUMNS) + " |")
     print("|---|---|" + "---|" * len(COLUMNS))
     for m in rows:
-        cells = [f"{m.get(c):.3f}" if isinstance(m.get(c), float) else str(m.get(c)) for c in COLUMNS]
+        cells = [f"{m.get(c):.3f}" if isinstance(m.get(c), float) else "–" if m.get(c) is None else str(m.get(c))
+                 for c in COLUMNS]
         print(f"| {m['scenario']} | {'STO' if m['observer'] == 'sto' else 'woSTO'} | " + " | ".join(cells) + " |")
     return 0
 
