@@ -32,7 +32,8 @@ from quadtrack.servo.ibvs_controller import BaseState, IbvsOutput
 from quadtrack.sim.target_motion import motion_from_dict
 from quadtrack.vision.camera import PinholeCamera
 
-#: The object is let go from its carrier this long (s) after the gripper is told to close.
+#: The object is let go from its carrier this long (s) after the gripper is told to close (the
+#: fingers' travel time); until then the servo keeps tracking the moving target.
 RELEASE_DELAY = 0.3
 #: A held object stays within this distance (m) of the end effector.
 HELD_DISTANCE = 0.04
@@ -45,6 +46,7 @@ class DynamicOutcome:
     fell: bool = False
     safe_stop: str | None = None
     grasp_closed_at: float | None = None
+    released_at: float | None = None
     grasp_error_m: float | None = None
     grasp_success: bool | None = None
     mpc_ms: list[float] = field(default_factory=list)
@@ -134,9 +136,11 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
             if k % servo_every == 0 and est is not None:
                 base = BaseState(R_I_B=est.R_I_B, omega_B=est.omega_body, v_B=est.velocity)
                 joints = world.read_joints()
-                holding = grasp is not None and grasp.closed
+                # the servo keeps tracking while the fingers close; once the object is in the hand
+                # (let go from its carrier) it has done its job: hold still, stop looking
+                holding = outcome.released_at is not None
                 image = None
-                if holding:  # the servo has done its job: hold still, stop looking
+                if holding:
                     out = _stopped(out)
                 else:
                     pixels, image = _features(config, world, detector, camera, outcome)
@@ -215,8 +219,9 @@ def _grasp_tick(t: float, grasp: GraspController, out: IbvsOutput, world, outcom
     if outcome.grasp_closed_at is None:
         return
     since = t - outcome.grasp_closed_at
-    if since >= RELEASE_DELAY and world.data.eq_active[world.target_weld]:
+    if since >= RELEASE_DELAY and outcome.released_at is None:
         world.release_target()
+        outcome.released_at = t
     if outcome.grasp_success is None and since >= RELEASE_DELAY + grasp.config.hold_time:
         held = np.linalg.norm(gt.object_position() - gt.end_effector_position()) <= HELD_DISTANCE
         outcome.grasp_success = bool(held)

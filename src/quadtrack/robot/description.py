@@ -363,7 +363,7 @@ class GripperDescription:
     palm_depth: float = 0.045
     palm_size: tuple[float, float, float] = (0.04, 0.07, 0.05)
     finger_length: float = 0.065
-    finger_width: float = 0.016
+    finger_width: float = 0.025
     finger_thickness: float = 0.01
     max_opening: float = 0.09
     force_limit: float = 20.0

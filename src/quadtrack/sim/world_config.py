@@ -82,7 +82,7 @@ class WorldConfig:
     marker_texture_px: int = 180
     feature_side: float = 0.2
     feature_drop: float = 0.15
-    object_size: tuple[float, float, float] = (0.04, 0.04, 0.025)
+    object_size: tuple[float, float, float] = (0.04, 0.04, 0.05)
     third_person_size: tuple[int, int] = (640, 480)
     noise: SensorNoise = field(default_factory=SensorNoise)
     camera_timing: CameraTiming = field(default_factory=CameraTiming)
