@@ -31,10 +31,23 @@ def test_observer_restarts_after_a_loss(controller, robot):
     q = np.array(robot.arm.ready_pose)
     for _ in range(5):
         controller.step(0.0, 1 / 30, GOOD, BASE, q)
-    controller.step(0.0, 1 / 30, None, BASE, q)
+    controller.step(1.0, 1 / 30, None, BASE, q)  # missing for longer than the dropout bridge
     shifted = GOOD + 20.0
-    out = controller.step(0.0, 1 / 30, shifted, BASE, q)
+    out = controller.step(1.1, 1 / 30, shifted, BASE, q)
     np.testing.assert_allclose(controller.observer.h_hat, out.h_o, atol=1e-3)  # re-initialised at h_o
+
+
+def test_a_short_dropout_is_bridged_without_restarting_the_observer(controller, robot):
+    q = np.array(robot.arm.ready_pose)
+    for k in range(5):
+        good = controller.step(k / 30, 1 / 30, GOOD, BASE, q)
+    y_before = controller.observer.y.copy()
+    out = controller.step(5 / 30, 1 / 30, None, BASE, q)
+    assert not out.lost and out.coasting
+    np.testing.assert_array_equal(out.command.v_B, good.command.v_B)  # the last command is held
+    np.testing.assert_array_equal(controller.observer.y, y_before)
+    late = controller.step(5 / 30 + 0.5, 1 / 30, None, BASE, q)
+    assert late.lost and np.all(late.command.v_B == 0)
 
 
 def test_target_leaving_the_view_stops_the_robot():

@@ -1,6 +1,8 @@
 """Metrics of a run, computed from its log against the ground truth.
 
-"mean" metrics average over ``t >= settle``; "final" is the last sample.  The velocity error is
+"mean" metrics average over ``t >= settle``; "final" is the last sample.  ``target_in_view_fraction``
+counts the steps with usable features; ``target_lost`` says whether the servo ever declared the
+target lost (features missing for longer than the dropout it bridges).  The velocity error is
 ``|v_T_hat - v_T|`` with both in the world frame (the estimate is zero while the target is lost).
 """
 
@@ -28,7 +30,8 @@ def compute_metrics(log: RunLog, settle: float) -> dict[str, Any]:
         "ee_target_distance_max_after_settle_m": float(dist[after].max()),
         "velocity_error_mean_mps": float(vel_err[after].mean()),
         "velocity_error_final_mps": float(vel_err[-1]),
-        "target_in_view_fraction": float(1.0 - lost.mean()),
+        "target_in_view_fraction": float(1.0 - np.mean(lost | (d["coasting"] > 0.5))),
+        "dropout_frames": int((d["coasting"] > 0.5).sum()),
         "target_lost": bool(lost.any()),
         "arm_active_fraction": float(d["arm_active"][after].mean()),
         "roll_pitch_rms_rad": float(np.sqrt(np.mean(d["roll"] ** 2 + d["pitch"] ** 2))),

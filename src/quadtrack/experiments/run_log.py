@@ -19,12 +19,14 @@ class RunLog:
     Channels (all world frame unless named otherwise): ``t`` (s); ``ee``, ``target`` (m);
     ``target_velocity``, ``v_T_hat`` (m/s); ``e``, ``h_o``, ``h_t`` (camera frame); ``v_B``, ``v_B_cmd``
     (m/s); ``omega_B`` (rad/s, body frame); ``p_B`` (m); ``roll``, ``pitch`` (rad); ``q_arm`` (rad),
-    ``q_arm_dot_cmd`` (rad/s); ``lost``, ``arm_active`` (0/1).
+    ``q_arm_dot_cmd`` (rad/s); ``lost``, ``coasting`` (features missing, last command held),
+    ``arm_active`` (0/1).
     """
 
     def __init__(self, steps: int, dof: int):
         self.data: dict[str, np.ndarray] = {"t": np.zeros(steps), "roll": np.zeros(steps),
                                             "pitch": np.zeros(steps), "lost": np.zeros(steps),
+                                            "coasting": np.zeros(steps),
                                             "arm_active": np.zeros(steps)}
         for name in CHANNELS_3:
             self.data[name] = np.zeros((steps, 3))
@@ -39,6 +41,7 @@ class RunLog:
         _, pitch, roll = matrix_to_euler_zyx(base.R_I_B)
         d["roll"][k], d["pitch"][k] = roll, pitch
         d["lost"][k] = float(out.lost)
+        d["coasting"][k] = float(out.coasting)
         d["arm_active"][k] = float(out.command.arm_active)
         if ee is not None:
             d["ee"][k] = ee

@@ -9,12 +9,15 @@ The controller is a pure function of its measurements and its own state: image f
 estimated base state and the arm encoders.  It never sees the target's depth or the simulator.
 
 A measurement without a usable feature set (no detection, too few points, NaN, points that do not
-project) is a *lost target*: the commands are zero body velocity and zero arm velocity, the
-observer restarts at the next valid measurement, and the output says so.
+project) is first a *dropout*: for up to ``max_dropout`` s after the last good measurement the servo
+coasts on its last command and keeps the observer's state (one missed frame must not restart the
+velocity estimate).  After that it is a *lost target*: the commands are zero body velocity and zero
+arm velocity, the observer restarts at the next valid measurement, and the output says so.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -37,12 +40,15 @@ class IbvsConfig:
         sto: observer gains and discretisation.
         law: gains and limits of the reference law.
         warmup: time (s) during which the observer runs but the commands stay zero.
+        max_dropout: how long (s) missing features are bridged by the last command before the
+            target counts as lost (0 = lost at the first missing frame).
     """
 
     observer: str = "sto"
     sto: StoConfig = field(default_factory=StoConfig)
     law: ReferenceLawConfig = field(default_factory=ReferenceLawConfig)
     warmup: float = 0.0
+    max_dropout: float = 0.2
 
 
 @dataclass(frozen=True)
@@ -71,6 +77,7 @@ class IbvsOutput:
         v_T_hat_c: observed target velocity in the camera frame (3,) (m/s).
         v_T_hat_world: the same in the world frame (3,) (m/s).
         L_t: interaction matrix of the virtual points (3, 3).
+        coasting: the features were missing and the last command is held (a dropout, not a loss).
     """
 
     command: ReferenceCommand
@@ -82,6 +89,7 @@ class IbvsOutput:
     v_T_hat_c: np.ndarray
     v_T_hat_world: np.ndarray
     L_t: np.ndarray
+    coasting: bool = False
 
 
 class IbvsController:
@@ -97,9 +105,12 @@ class IbvsController:
         self.law = ReferenceLaw(self.config.law)
         self.n_points = len(virtual_camera.offsets)
         self._needs_reset = True
+        self._last: IbvsOutput | None = None
+        self._last_valid_t = -np.inf
 
     def _lost(self, reason: str, dof: int) -> IbvsOutput:
         self._needs_reset = True
+        self._last = None
         self.law.reset()
         nan3 = np.full(3, np.nan)
         cmd = ReferenceCommand(v_B=np.zeros(3), omega_B=np.zeros(3), q_arm_dot=np.zeros(dof), arm_active=False)
@@ -120,6 +131,8 @@ class IbvsController:
         try:
             h_o = self.target_centroid(pixels)
         except FeatureError as exc:
+            if self._last is not None and t - self._last_valid_t <= self.config.max_dropout:
+                return dataclasses.replace(self._last, coasting=True, reason=str(exc))
             return self._lost(str(exc), len(q_arm))
         vf = self.virtual.features(q_arm, base.R_I_B)
         e = h_o - vf.h_t
@@ -137,4 +150,6 @@ class IbvsController:
                                q_arm, self.q_ready, reach)
         if t < self.config.warmup:
             cmd = ReferenceCommand(np.zeros(3), np.zeros(3), np.zeros(len(q_arm)), False)
-        return IbvsOutput(cmd, False, "", e, h_o, vf.h_t, v_T_c, R_I_C @ v_T_c, vf.L_t)
+        self._last = IbvsOutput(cmd, False, "", e, h_o, vf.h_t, v_T_c, R_I_C @ v_T_c, vf.L_t)
+        self._last_valid_t = t
+        return self._last
