@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import types
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -17,6 +18,7 @@ from quadtrack.arm.computed_torque import ArmControlConfig
 from quadtrack.arm.grasp import GraspConfig
 from quadtrack.errors import ConfigError
 from quadtrack.locomotion.controller import LocomotionConfig
+from quadtrack.robot.description import RobotDescription
 from quadtrack.servo.ibvs_controller import IbvsConfig
 from quadtrack.sim.kinematic_world import KinematicWorldConfig
 from quadtrack.sim.world_config import WorldConfig
@@ -48,6 +50,8 @@ class RunConfig:
         arm_rate: rate of the arm's computed-torque loop (Hz).
         ibvs: servo configuration.  kinematic: kinematic-world configuration.
         sim: MuJoCo world.  locomotion: legged controller.  arm: arm torque loop.  grasp_config: grasp.
+        robot: the robot description (every mass, length and limit), so a run records the robot it
+            ran and a robot swap is a change of this file.
     """
 
     scenario: str
@@ -69,6 +73,7 @@ class RunConfig:
     locomotion: LocomotionConfig = field(default_factory=LocomotionConfig)
     arm: ArmControlConfig = field(default_factory=ArmControlConfig)
     grasp_config: GraspConfig = field(default_factory=GraspConfig)
+    robot: RobotDescription = field(default_factory=RobotDescription)
 
     def __post_init__(self) -> None:
         if self.world not in WORLDS:
@@ -109,17 +114,27 @@ def from_dict(cls: type, data: Any, where: str = "config") -> Any:
         raise ConfigError(f"{where}: unknown field(s) {sorted(unknown)}; allowed: {sorted(names)}")
     kwargs = {}
     for name, value in data.items():
-        hint = hints[name]
-        if dataclasses.is_dataclass(hint):
-            kwargs[name] = from_dict(hint, value, f"{where}.{name}")
-        elif typing.get_origin(hint) is tuple and isinstance(value, list):
-            kwargs[name] = tuple(tuple(v) if isinstance(v, list) else v for v in value)
-        else:
-            kwargs[name] = value
+        kwargs[name] = _from_value(hints[name], value, f"{where}.{name}")
     try:
         return cls(**kwargs)
     except TypeError as exc:
         raise ConfigError(f"{where}: {exc}") from None
+
+
+def _from_value(hint: Any, value: Any, where: str) -> Any:
+    """Rebuild one field: nested dataclasses, tuples (of dataclasses or numbers), optionals."""
+    if dataclasses.is_dataclass(hint):
+        return from_dict(hint, value, where)
+    origin, args = typing.get_origin(hint), typing.get_args(hint)
+    if origin in (typing.Union, types.UnionType) and value is not None:
+        inner = [a for a in args if a is not type(None)]
+        return _from_value(inner[0], value, where) if len(inner) == 1 else value
+    if origin is tuple and isinstance(value, list):
+        item = args[0] if args else Any
+        if dataclasses.is_dataclass(item):
+            return tuple(from_dict(item, v, f"{where}[{i}]") for i, v in enumerate(value))
+        return tuple(tuple(v) if isinstance(v, list) else v for v in value)
+    return value
 
 
 def save_config(config: RunConfig, path: Path) -> None:

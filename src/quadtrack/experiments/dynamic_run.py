@@ -89,7 +89,7 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
     from quadtrack.sim.mujoco_world import MujocoWorld
 
     limit_blas_threads(1)  # small matrices: BLAS threads cost more than they save (locomotion.blas_threads)
-    robot = robot or RobotDescription()
+    robot = robot or config.robot
     sim_cfg = config.sim
     if config.detector == "bbox" and sim_cfg.target_kind == "markers":
         sim_cfg = dataclasses.replace(sim_cfg, target_kind="object")

@@ -33,7 +33,7 @@ def build_controller(robot: RobotDescription, config: RunConfig,
 
 def run_kinematic(config: RunConfig, robot: RobotDescription | None = None) -> tuple[RunLog, float]:
     """Run the loop; returns the log and the wall time (s) of the loop itself."""
-    robot = robot or RobotDescription()
+    robot = robot or config.robot
     world = KinematicWorld(robot, motion_from_dict(config.target), config.kinematic, seed=config.seed)
     controller = build_controller(robot, config)
     dt = 1.0 / config.control_rate

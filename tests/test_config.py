@@ -1,0 +1,34 @@
+"""The run configuration round-trips through JSON exactly, robot description included."""
+
+import dataclasses
+import json
+
+import pytest
+
+from quadtrack.errors import ConfigError
+from quadtrack.experiments.config import RunConfig, from_dict, load_config, save_config, to_dict
+
+
+def test_default_config_round_trips(tmp_path):
+    config = RunConfig(scenario="line-0.3")
+    save_config(config, tmp_path / "c.json")
+    assert load_config(tmp_path / "c.json") == config
+
+
+def test_a_robot_swap_is_a_config_change(tmp_path):
+    base = RunConfig(scenario="static")
+    arm = dataclasses.replace(base.robot.arm, mount_position=(0.12, 0.0, 0.1))
+    config = dataclasses.replace(base, robot=dataclasses.replace(base.robot, arm=arm))
+    again = from_dict(RunConfig, json.loads(json.dumps(to_dict(config))))
+    assert again.robot.arm.mount_position == (0.12, 0.0, 0.1) and again == config
+
+
+@pytest.mark.parametrize("data, match", [
+    ({"scenario": "x", "wrld": "dynamic"}, "wrld"),
+    ({"scenario": "x", "world": "moon"}, "world"),
+    ({"scenario": "x", "ibvs": {"sto": {"p": 0.9}}}, "p must"),
+    ({"scenario": "x", "features": "lidar"}, "features"),
+])
+def test_bad_config_is_a_typed_error(data, match):
+    with pytest.raises(ConfigError, match=match):
+        from_dict(RunConfig, data)
