@@ -63,3 +63,39 @@ def test_pd_pulls_towards_the_reference_and_torques_are_limited():
     tau = leg_torques(MODELS, Q, dq, stance, ref, np.zeros((4, 3)), np.eye(3), cfg).reshape(4, 3)
     assert np.all(np.abs(tau[1]) <= MODELS[1].torque_limits + 1e-12)
     assert np.isclose(np.abs(tau[1]).max(), MODELS[1].torque_limits[np.argmax(np.abs(tau[1]))])
+
+
+def _leg_torques_matrix_form(models, q, dq, stance, ref, grf_world, R_I_B, config):
+    """eq:leg_control written with the leg model's matrix API (the form the scalar loop replaced)."""
+    q, dq = q.reshape(4, 3), dq.reshape(4, 3)
+    g_B = R_I_B.T @ np.array([0.0, 0.0, -9.81])
+    tau = np.zeros((4, 3))
+    for i, m in enumerate(models):
+        J, p = m.jacobian(q[i]), m.forward(q[i])
+        v = J @ dq[i]
+        if stance[i]:
+            kp, kd = np.asarray(config.kp_stance), np.asarray(config.kd_stance)
+            ff = J.T @ (R_I_B.T @ -grf_world[i])
+        else:
+            kp, kd = np.asarray(config.kp_swing), np.asarray(config.kd_swing)
+            ff = J.T @ m.operational_inertia(q[i]) @ (ref.a[i] - m.jacobian_dot_qdot(q[i], dq[i])) \
+                + m.nonlinear(q[i], dq[i], g_B)
+        tau[i] = np.clip(J.T @ (kp * (ref.p[i] - p) + kd * (ref.v[i] - v)) + ff,
+                         -config.torque_scale * m.torque_limits, config.torque_scale * m.torque_limits)
+    return tau.reshape(-1)
+
+
+def test_scalar_torque_loop_equals_the_matrix_form():
+    rng = np.random.default_rng(7)
+    cfg = LegControlConfig(torque_scale=0.8)
+    for _ in range(20):
+        q = Q + rng.normal(0, 0.2, 12)
+        dq = rng.normal(0, 3.0, 12)
+        R = euler_zyx_to_matrix(*rng.normal(0, 0.3, 3))
+        ref = LegReference(p=_ref_at(q, dq).p + rng.normal(0, 0.02, (4, 3)), v=rng.normal(0, 0.5, (4, 3)),
+                           a=rng.normal(0, 5.0, (4, 3)))
+        f = rng.normal(0, 20.0, (4, 3)) + [0, 0, 80.0]
+        stance = rng.random(4) < 0.5
+        tau = leg_torques(MODELS, q, dq, stance, ref, f, R, cfg)
+        assert np.allclose(tau, _leg_torques_matrix_form(MODELS, q, dq, stance, ref, f, R, cfg), rtol=1e-9,
+                           atol=1e-9)

@@ -152,3 +152,85 @@ def test_lumped_com_and_mass_match_the_mujoco_robot():
     R = d.xmat[base].reshape(3, 3)
     com_mj = R.T @ (d.subtree_com[base] - d.xpos[base])
     assert np.allclose(com_B, com_mj, atol=5e-3)
+
+
+# ---------------------------------------------------------------------------------------------------
+# The scalar abduction-frame dynamics against the generic screw-form implementation they replaced.
+
+def _screw_link_jacobians(model, q):
+    rots, origins, axes, _ = model._compute_frames(q)
+    out = []
+    for k, (com, inertia, mass) in enumerate(model._links):
+        c = origins[k] + rots[k] @ com
+        Jv, Jw = np.zeros((3, 3)), np.zeros((3, 3))
+        for j in range(k + 1):
+            Jv[:, j] = np.cross(axes[j], c - origins[j])
+            Jw[:, j] = axes[j]
+        out.append((Jv, Jw, rots[k] @ inertia @ rots[k].T, mass))
+    return out
+
+
+def _screw_mass_matrix(model, q):
+    M = np.diag(model._armature)
+    for Jv, Jw, I_B, m in _screw_link_jacobians(model, q):
+        M = M + m * Jv.T @ Jv + Jw.T @ I_B @ Jw
+    return M
+
+
+def _screw_rnea(model, q, dq, gravity_body):
+    rots, origins, axes, _ = model._compute_frames(q)
+    w, dw, acc = np.zeros(3), np.zeros(3), -np.asarray(gravity_body, float)
+    o_prev = origins[0]
+    forces, moments, arms = [], [], []
+    for k, (com, inertia, mass) in enumerate(model._links):
+        r = origins[k] - o_prev
+        acc = acc + np.cross(dw, r) + np.cross(w, np.cross(w, r))
+        wk = w + axes[k] * dq[k]
+        dw = dw + np.cross(w, axes[k] * dq[k])
+        w = wk
+        rc = rots[k] @ com
+        a_c = acc + np.cross(dw, rc) + np.cross(w, np.cross(w, rc))
+        I_B = rots[k] @ inertia @ rots[k].T
+        forces.append(mass * a_c)
+        moments.append(I_B @ dw + np.cross(w, I_B @ w))
+        arms.append(rc)
+        o_prev = origins[k]
+    tau, f_next, n_next = np.zeros(3), np.zeros(3), np.zeros(3)
+    for k in (2, 1, 0):
+        r_next = (origins[k + 1] - origins[k]) if k < 2 else np.zeros(3)
+        n_k = moments[k] + np.cross(arms[k], forces[k]) + n_next + np.cross(r_next, f_next)
+        f_next = forces[k] + f_next
+        n_next = n_k
+        tau[k] = axes[k] @ n_k
+    return tau
+
+
+def _screw_jacobian(model, q):
+    _, origins, axes, p = model._compute_frames(q)
+    return np.column_stack([np.cross(a, p - o) for a, o in zip(axes, origins, strict=True)])
+
+
+def _screw_jdot_qdot(model, q, dq, eps=1e-6):
+    h = eps / np.linalg.norm(dq)
+    return (_screw_jacobian(model, q + h * dq) - _screw_jacobian(model, q - h * dq)) @ dq / (2 * h)
+
+
+@pytest.mark.parametrize("index", range(4))
+def test_scalar_dynamics_equal_the_screw_form(index):
+    model = LegModel(LEG, index)
+    for _ in range(20):
+        q, dq = random_q(), RNG.normal(0, 4, 3)
+        g = RNG.normal(0, 5, 3)
+        assert np.allclose(model.mass_matrix(q), _screw_mass_matrix(model, q), rtol=0, atol=1e-12)
+        assert np.allclose(model.nonlinear(q, dq, g), _screw_rnea(model, q, dq, g), rtol=0, atol=1e-10)
+        assert np.allclose(model.coriolis(q, dq), _screw_rnea(model, q, dq, np.zeros(3)), rtol=0, atol=1e-10)
+        assert np.allclose(model.gravity_torque(q, g), _screw_rnea(model, q, np.zeros(3), g), rtol=0,
+                           atol=1e-10)
+        assert np.allclose(model.jacobian_dot_qdot(q, dq), _screw_jdot_qdot(model, q, dq), rtol=0, atol=1e-7)
+        M, J = _screw_mass_matrix(model, q), model.jacobian(q)
+        Lam = np.linalg.inv(J @ np.linalg.solve(M, J.T) + 1e-6 * np.eye(3))
+        assert np.allclose(model.operational_inertia(q), Lam, rtol=1e-9, atol=1e-9)
+        a_ref = RNG.normal(0, 3, 3)
+        ff = J.T @ Lam @ (a_ref - model.jacobian_dot_qdot(q, dq)) + _screw_rnea(model, q, dq, g)
+        got = model.swing_feedforward(tuple(q), tuple(dq), tuple(a_ref), tuple(g))
+        assert np.allclose(got, ff, rtol=1e-9, atol=1e-9)

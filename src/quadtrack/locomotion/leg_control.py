@@ -80,25 +80,40 @@ def leg_torques(
         ref: foot references in B.  grf_world: MPC ground reaction forces (4, 3), world (N).
         R_I_B: estimated base attitude (3, 3).
     """
-    q = np.asarray(q, float).reshape(4, 3)
-    dq = np.asarray(dq, float).reshape(4, 3)
-    gravity_body = R_I_B.T @ np.array([0.0, 0.0, -9.81])
-    tau = np.zeros((4, 3))
+    # Plain floats per leg: at 3x3 size numpy's per-call overhead dominates (500 Hz loop).
+    q = np.asarray(q, float).reshape(4, 3).tolist()
+    dq = np.asarray(dq, float).reshape(4, 3).tolist()
+    R = np.asarray(R_I_B, float)
+    Rl = R.tolist()
+    # R_I_B^T (0, 0, -9.81): gravity in B
+    gravity_body = (-9.81 * Rl[2][0], -9.81 * Rl[2][1], -9.81 * Rl[2][2])
+    # R_I_B^T (-f_i) for all feet at once: (4, 3)
+    f_body = (np.asarray(grf_world, float) @ -R).tolist()
+    ref_p, ref_v, ref_a = (np.asarray(x, float).tolist() for x in (ref.p, ref.v, ref.a))
+    kp_st, kd_st, kp_sw, kd_sw = config.kp_stance, config.kd_stance, config.kp_swing, config.kd_swing
+    tau = np.empty((4, 3))
     for i, model in enumerate(models):
-        J = model.jacobian(q[i])
-        p = model.forward(q[i])
-        v = J @ dq[i]
+        qi, dqi = q[i], dq[i]
+        p, J = model.foot_terms(qi)
+        d0, d1, d2 = dqi
+        v = (J[0] * d0 + J[1] * d1 + J[2] * d2, J[3] * d0 + J[4] * d1 + J[5] * d2,
+             J[6] * d0 + J[7] * d1 + J[8] * d2)
         if stance[i]:
-            kp, kd = np.asarray(config.kp_stance), np.asarray(config.kd_stance)
-            ff = J.T @ (R_I_B.T @ -np.asarray(grf_world[i], float))
+            kp, kd = kp_st, kd_st
+            ff = f_body[i]
+            # J^T f_B
+            ff = (J[0] * ff[0] + J[3] * ff[1] + J[6] * ff[2], J[1] * ff[0] + J[4] * ff[1] + J[7] * ff[2],
+                  J[2] * ff[0] + J[5] * ff[1] + J[8] * ff[2])
         else:
-            kp, kd = np.asarray(config.kp_swing), np.asarray(config.kd_swing)
-            ff = np.zeros(3)
-            if config.swing_feedforward:
-                Lam = model.operational_inertia(q[i])
-                ff = J.T @ Lam @ (ref.a[i] - model.jacobian_dot_qdot(q[i], dq[i])) + model.nonlinear(
-                    q[i], dq[i], gravity_body)
-        tau[i] = J.T @ (kp * (ref.p[i] - p) + kd * (ref.v[i] - v)) + ff
-        limit = config.torque_scale * model.torque_limits
-        tau[i] = np.clip(tau[i], -limit, limit)
-    return tau.reshape(-1)
+            kp, kd = kp_sw, kd_sw
+            ff = (model.swing_feedforward(qi, dqi, ref_a[i], gravity_body) if config.swing_feedforward
+                  else (0.0, 0.0, 0.0))
+        rp, rv = ref_p[i], ref_v[i]
+        e0 = kp[0] * (rp[0] - p[0]) + kd[0] * (rv[0] - v[0])
+        e1 = kp[1] * (rp[1] - p[1]) + kd[1] * (rv[1] - v[1])
+        e2 = kp[2] * (rp[2] - p[2]) + kd[2] * (rv[2] - v[2])
+        tau[i, 0] = J[0] * e0 + J[3] * e1 + J[6] * e2 + ff[0]
+        tau[i, 1] = J[1] * e0 + J[4] * e1 + J[7] * e2 + ff[1]
+        tau[i, 2] = J[2] * e0 + J[5] * e1 + J[8] * e2 + ff[2]
+    limit = config.torque_scale * np.array([m.torque_limits for m in models])
+    return np.clip(tau, -limit, limit).reshape(-1)
