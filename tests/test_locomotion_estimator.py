@@ -111,3 +111,27 @@ def test_point_feet_without_rolling_bias_the_velocity():
         out = est.update(t, matrix_to_quat(R), np.zeros(3), np.array([0, 0, 9.81]), q.reshape(-1),
                          dq.reshape(-1), np.ones(4))
     assert out.velocity[0] < v_true[0] - 0.01
+
+
+def test_batched_measurement_equals_the_per_leg_formula():
+    """The four-feet vectorised rows equal the per-leg form with the leg models' matrix API."""
+    rng = np.random.default_rng(5)
+    est = LinearKalmanEstimator(LEGS, CFG)
+    for _ in range(10):
+        R = euler_zyx_to_matrix(*rng.normal(0, 0.3, 3))
+        gyro = rng.normal(0, 1.0, 3)
+        q = np.tile([0.05, 0.75, -1.5], (4, 1)) + rng.normal(0, 0.2, (4, 3))
+        dq = rng.normal(0, 3.0, (4, 3))
+        weight = 1.0 + rng.random(4) * CFG.swing_noise
+        y, r = est.measurement(R, gyro, q, dq, weight)
+        for i, leg in enumerate(LEGS):
+            p_B, J = leg.forward(q[i]), leg.jacobian(q[i])
+            w_calf = R @ (gyro + leg.calf_angular_velocity(q[i], dq[i]))
+            rolling = np.cross(w_calf, [0.0, 0.0, CFG.foot_radius])
+            assert np.allclose(y[3 * i:3 * i + 3], R @ p_B, rtol=0, atol=1e-12)
+            assert np.allclose(y[12 + 3 * i:15 + 3 * i], rolling - R @ (np.cross(gyro, p_B) + J @ dq[i]),
+                               rtol=0, atol=1e-12)
+            assert y[24 + i] == CFG.ground_height + CFG.foot_radius
+            assert np.allclose(r[[3 * i, 12 + 3 * i, 24 + i]],
+                               weight[i] * np.array([CFG.foot_position_noise, CFG.foot_velocity_noise,
+                                                     CFG.foot_height_noise]) ** 2, rtol=1e-15)

@@ -30,7 +30,6 @@ import numpy as np
 
 from quadtrack.errors import ConfigError, require
 from quadtrack.geometry import matrix_to_euler_zyx, quat_to_matrix
-from quadtrack.locomotion.leg_model import cross3
 
 Array = np.ndarray
 
@@ -135,6 +134,10 @@ class LinearKalmanEstimator:
             C[12 + 3 * i:15 + 3 * i, 3:6] = np.eye(3)
             C[24 + i, 8 + 3 * i] = 1.0
         self._C = C
+        self._i3 = np.arange(3)
+        self._diag = np.diag_indices(self.NX)
+        self._diag28 = np.diag_indices(28)
+        self._eye = np.eye(self.NX)
 
     def reset(self, position: Array, velocity: Array, R_I_B: Array, q_legs: Array) -> None:
         """Start from a base position and velocity (world), with the feet where the kinematics put them."""
@@ -147,6 +150,45 @@ class LinearKalmanEstimator:
         self.P = np.diag([1e-4] * 3 + [1e-2] * 3 + [1e-3] * 12)
         self._initialised = True
         self._t_prev = None
+
+    def measurement(self, R: Array, gyro: Array, q: Array, dq: Array, weight: Array) -> tuple[Array, Array]:
+        """Leg-kinematics measurement ``y`` (28,) and its noise variances ``r`` (28,).
+
+        Rows: ``R p_i^B`` (12), ``w_calf,i x r e_z - R (omega_B x p_i^B + J_i qd_i)`` (12), foot height (4);
+        ``weight`` (4,) scales each foot's variances (``1 + (1 - trust) k``).  ``q``, ``dq``: (4, 3).
+        """
+        c = self.config
+        # leg kinematics of all four feet at once (the leg models' closed forms, as plain floats)
+        terms = [leg.foot_terms(qi) for leg, qi in zip(self.legs, q.tolist(), strict=True)]
+        p_B = np.array([t[0] for t in terms])                              # (4, 3)
+        J = np.array([t[1] for t in terms]).reshape(4, 3, 3)
+        v_B = np.einsum("ijk,ik->ij", J, dq)                               # (4, 3) J_i qd_i
+        y = np.empty(28)
+        y[0:12] = (p_B @ R.T).reshape(-1)
+        # the foot sphere rolls on the ground: its centre moves at w_calf x (0, 0, r), not at zero.
+        # calf rate relative to B: (qd_0, cos q_0 (qd_1 + qd_2), sin q_0 (qd_1 + qd_2))
+        w_rel = np.empty((4, 3))
+        w_sum = dq[:, 1] + dq[:, 2]
+        w_rel[:, 0] = dq[:, 0]
+        w_rel[:, 1] = np.cos(q[:, 0]) * w_sum
+        w_rel[:, 2] = np.sin(q[:, 0]) * w_sum
+        w_calf = (gyro + w_rel) @ R.T                                      # (4, 3) world
+        rolling = np.zeros((4, 3))
+        rolling[:, 0] = w_calf[:, 1] * c.foot_radius
+        rolling[:, 1] = -w_calf[:, 0] * c.foot_radius
+        # gyro x p_B, row by row
+        g0, g1, g2 = gyro
+        wxp = np.empty((4, 3))
+        wxp[:, 0] = g1 * p_B[:, 2] - g2 * p_B[:, 1]
+        wxp[:, 1] = g2 * p_B[:, 0] - g0 * p_B[:, 2]
+        wxp[:, 2] = g0 * p_B[:, 1] - g1 * p_B[:, 0]
+        y[12:24] = (rolling - (wxp + v_B) @ R.T).reshape(-1)
+        y[24:28] = c.ground_height + c.foot_radius
+        r = np.empty(28)
+        r[0:12] = np.repeat(weight * c.foot_position_noise ** 2, 3)
+        r[12:24] = np.repeat(weight * c.foot_velocity_noise ** 2, 3)
+        r[24:28] = weight * c.foot_height_noise ** 2
+        return y, r
 
     def update(self, t: float, imu_quat: Array, gyro: Array, accel: Array, q_legs: Array, dq_legs: Array,
                trust: Array) -> BaseEstimate:
@@ -169,39 +211,30 @@ class LinearKalmanEstimator:
         if self._t_prev is not None and 0.0 < t - self._t_prev < 5.0 * c.dt:
             dt = t - self._t_prev
         self._t_prev = t
-        self._A[0:3, 3:6] = dt * np.eye(3)
-        self._B[0:3] = 0.5 * dt * dt * np.eye(3)
-        self._B[3:6] = dt * np.eye(3)
-        a_world = R @ np.asarray(accel, float) + np.array([0.0, 0.0, -9.81])
+        # only the diagonals of the dt blocks change (no eye(3) temporaries)
+        self._A[self._i3, self._i3 + 3] = dt
+        self._B[self._i3, self._i3] = 0.5 * dt * dt
+        self._B[self._i3 + 3, self._i3] = dt
+        a_world = R @ np.asarray(accel, float)
+        a_world[2] -= 9.81
         self.x = self._A @ self.x + self._B @ a_world
-        Q = np.zeros(self.NX)
+        # an untrusted (swinging) foot is free to move wherever the kinematics will put it
+        weight = 1.0 + (1.0 - trust) * c.swing_noise                     # (4,)
+        Q = np.empty(self.NX)
         Q[0:3] = dt * c.position_process ** 2
         Q[3:6] = dt * c.accel_noise ** 2
-        for i in range(4):
-            # an untrusted (swinging) foot is free to move wherever the kinematics will put it
-            Q[6 + 3 * i:9 + 3 * i] = dt * c.foot_process ** 2 * (1.0 + (1.0 - trust[i]) * c.swing_noise)
-        self.P = self._A @ self.P @ self._A.T + np.diag(Q)
+        Q[6:] = np.repeat(dt * c.foot_process ** 2 * weight, 3)
+        self.P = self._A @ self.P @ self._A.T
+        self.P[self._diag] += Q
 
-        y = np.zeros(28)
-        r = np.zeros(28)
-        for i, leg in enumerate(self.legs):
-            p_B = leg.forward(q[i])
-            v_B = leg.jacobian(q[i]) @ dq[i]
-            y[3 * i:3 * i + 3] = R @ p_B
-            # the foot sphere rolls on the ground: its centre moves at w_calf x (0, 0, r), not at zero
-            w_calf = R @ (gyro + leg.calf_angular_velocity(q[i], dq[i]))
-            rolling = cross3(w_calf, np.array([0.0, 0.0, c.foot_radius]))
-            y[12 + 3 * i:15 + 3 * i] = rolling - R @ (cross3(gyro, p_B) + v_B)
-            y[24 + i] = c.ground_height + c.foot_radius
-            weight = 1.0 + (1.0 - trust[i]) * c.swing_noise
-            r[3 * i:3 * i + 3] = weight * c.foot_position_noise ** 2
-            r[12 + 3 * i:15 + 3 * i] = weight * c.foot_velocity_noise ** 2
-            r[24 + i] = weight * c.foot_height_noise ** 2
+        y, r = self.measurement(R, gyro, q, dq, weight)
         C = self._C
-        S = C @ self.P @ C.T + np.diag(r)
-        K = np.linalg.solve(S, C @ self.P).T
+        CP = C @ self.P
+        S = CP @ C.T
+        S[self._diag28] += r
+        K = np.linalg.solve(S, CP).T
         self.x = self.x + K @ (y - C @ self.x)
-        self.P = (np.eye(self.NX) - K @ C) @ self.P
+        self.P = (self._eye - K @ C) @ self.P
         self.P = 0.5 * (self.P + self.P.T)
 
         self.estimate = BaseEstimate(
