@@ -273,3 +273,67 @@ def test_daqp_matches_an_independent_scipy_solve():
     assert res.success or res.status == 8, res.message
     assert np.abs(scale * res.x - ref.x).max() < 1e-3 * (1.0 + np.abs(ref.x).max())
     assert qp.objective(scale * res.x) >= ref.objective - 1e-6 * (1.0 + abs(ref.objective))
+
+
+def _step_by_step_condensing(x0, x_ref, r_feet, srb, cfg):
+    """``A_qp``, ``B_full`` by the recursion X_k = A_k X_{k-1} + B_k u_k on srb_model's discretisation
+    (the form the closed-form, vectorised condensing replaced)."""
+    N = cfg.horizon
+    A_qp, B_full = np.zeros((N * NX, NX)), np.zeros((N * NX, N * 12))
+    A_prev = np.eye(NX)
+    for k in range(N):
+        yaw = x0[2] if k == 0 else x_ref[k - 1, 2]
+        Ad, Bd = discrete_dynamics(yaw, r_feet[k], srb, cfg.dt)
+        rows = slice(k * NX, (k + 1) * NX)
+        A_qp[rows] = A_prev = Ad @ A_prev
+        if k > 0:
+            B_full[rows, :k * 12] = Ad @ B_full[(k - 1) * NX:k * NX, :k * 12]
+        B_full[rows, k * 12:(k + 1) * 12] = Bd
+    return A_qp, B_full
+
+
+@pytest.mark.parametrize("horizon", [1, 4, 10])
+def test_vectorised_condensing_equals_the_step_by_step_recursion(horizon):
+    rng = np.random.default_rng(horizon)
+    cfg = MpcProblemConfig(horizon=horizon)
+    for _ in range(5):
+        x0 = state_vector(rng.normal(0, 0.05, 3) + [0, 0, rng.uniform(-3, 3)], [0.1, 0.2, 0.4],
+                          rng.normal(0, 0.3, 3), rng.normal(0, 0.5, 3))
+        x_ref = reference_trajectory(x0, BodyCommand(vx=0.4, vy=-0.1, yaw_rate=rng.normal(0, 1.0)),
+                                     horizon, cfg.dt)
+        r_feet = FEET + rng.normal(0, 0.05, (horizon, 4, 3))
+        contacts = rng.random((horizon, 4)) < 0.6
+        contacts[0, 0] = True
+        qp = build_mpc_qp(x0, x_ref, r_feet, contacts, SRB, cfg)
+        A_qp, B_full = _step_by_step_condensing(x0, x_ref, r_feet, SRB, cfg)
+        B_qp = B_full[:, qp.var_index]
+        assert np.allclose(qp.A_qp, A_qp, rtol=0, atol=1e-12)
+        assert np.allclose(qp.B_qp, B_qp, rtol=0, atol=1e-12)
+        L = np.tile(cfg.weights.state_diagonal(), horizon)
+        H = 2.0 * (B_qp.T @ (B_qp * L[:, None]) + cfg.weights.force * np.eye(qp.n))
+        g = 2.0 * (B_qp * L[:, None]).T @ (A_qp @ x0 - x_ref.reshape(-1))
+        assert np.allclose(qp.H, H, rtol=1e-10, atol=1e-12)
+        assert np.allclose(qp.g, g, rtol=1e-10, atol=1e-9)
+        assert qp.A.shape == (4 * qp.n // 3, qp.n) and qp.lb.shape == qp.ub.shape == (qp.n,)
+
+
+def test_vectorised_reference_equals_the_step_by_step_integration():
+    from quadtrack.geometry import rot_z
+
+    rng = np.random.default_rng(11)
+    for _ in range(10):
+        x0 = state_vector([0.01, -0.02, rng.uniform(-3, 3)], rng.normal(0, 1, 3), [0, 0, 0.1], [0.2, 0, 0])
+        cmd = BodyCommand(vx=rng.normal(0, 0.5), vy=rng.normal(0, 0.3), yaw_rate=rng.normal(0, 1), height=0.42)
+        origin = None if rng.random() < 0.3 else rng.normal(0, 1, 3)
+        yaw, pos = x0[2], x0[3:6].copy()
+        if origin is not None:
+            pos[:2], yaw = origin[:2], origin[2]
+        ref = reference_trajectory(x0, cmd, 10, 0.03, origin)
+        v_body = np.array([cmd.vx, cmd.vy, 0.0])
+        for k in range(10):
+            yaw_next = yaw + cmd.yaw_rate * 0.03
+            pos = pos + rot_z(0.5 * (yaw + yaw_next)) @ v_body * 0.03
+            yaw = yaw_next
+            expected = np.concatenate([[0, 0, yaw], [pos[0], pos[1], 0.42], [0, 0, cmd.yaw_rate],
+                                       rot_z(yaw) @ v_body, [x0[12]]])
+            assert np.allclose(ref[k], expected, rtol=0, atol=1e-12)

@@ -20,12 +20,12 @@ which also halves the problem size in a trot.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from quadtrack.errors import ConfigError, require
-from quadtrack.geometry import rot_z
 from quadtrack.locomotion.srb_model import GRAV, N_LEGS, NU, NX, OMEGA, POS, THETA, VEL, SrbParams
 
 Array = np.ndarray
@@ -160,18 +160,28 @@ def reference_trajectory(x0: Array, command: BodyCommand, horizon: int, dt: floa
     if origin is not None:
         pos[:2] = origin[:2]
         yaw = float(origin[2])
-    v_body = np.array([command.vx, command.vy, 0.0])
-    for k in range(horizon):
-        yaw_next = yaw + command.yaw_rate * dt
-        # midpoint heading: exact for the position of a constant-curvature arc to second order
-        v_world = rot_z(0.5 * (yaw + yaw_next)) @ v_body
-        pos = pos + v_world * dt
-        yaw = yaw_next
-        x_ref[k, THETA] = (0.0, 0.0, yaw)
-        x_ref[k, POS] = (pos[0], pos[1], command.height)
-        x_ref[k, OMEGA] = (0.0, 0.0, command.yaw_rate)
-        x_ref[k, VEL] = rot_z(yaw) @ v_body
-        x_ref[k, GRAV] = x0[GRAV]
+    vx, vy = float(command.vx), float(command.vy)
+    # all steps at once; np.add.accumulate sums left to right, as the step-by-step integration
+    steps = np.empty(horizon + 1)
+    steps[0], steps[1:] = yaw, command.yaw_rate * dt
+    yaws = np.add.accumulate(steps)                                    # psi_0 .. psi_N
+    # midpoint heading: exact for the position of a constant-curvature arc to second order
+    mid = 0.5 * (yaws[:-1] + yaws[1:])
+    cm, sm = np.cos(mid), np.sin(mid)
+    dxy = np.empty((horizon + 1, 2))
+    dxy[0] = pos[:2]
+    dxy[1:, 0] = (cm * vx - sm * vy) * dt
+    dxy[1:, 1] = (sm * vx + cm * vy) * dt
+    xy = np.add.accumulate(dxy, axis=0)[1:]
+    psi = yaws[1:]
+    c, s = np.cos(psi), np.sin(psi)
+    x_ref[:, 2] = psi
+    x_ref[:, 3:5] = xy
+    x_ref[:, 5] = command.height
+    x_ref[:, 8] = command.yaw_rate
+    x_ref[:, 9] = c * vx - s * vy
+    x_ref[:, 10] = s * vx + c * vy
+    x_ref[:, GRAV] = x0[GRAV]
     return x_ref
 
 
@@ -207,63 +217,102 @@ def build_mpc_qp(
     require(r_feet.shape == (N, N_LEGS, 3) and bool(np.all(np.isfinite(r_feet))), ConfigError,
             f"r_feet must be finite (4, 3) or ({N}, 4, 3), got {r_feet.shape}")
 
-    # prediction matrices with step-varying A_k (reference heading) and B_k (lever arms)
-    A_qp = np.zeros((N * NX, NX))
-    B_full = np.zeros((N * NX, N * NU))
-    I_inv_body = np.linalg.inv(srb.inertia_matrix)
-    # Closed-form zero-order hold of srb_model.discretize for this A_c (A^2 B = 0, A^2 only p_z <- g):
-    #   A_d = I + A dt + A^2 dt^2/2,  B_d rows: omega, v = dt B_c;  Theta = dt^2/2 Rz^T B_omega;  p = dt^2/2 B_v
-    # (the rollout test checks it against srb_model.discrete_dynamics).
+    k_ = _constants(srb, config)
+    # headings at the start of each step (the linearisation points of A_k), all steps at once
+    yaws = np.empty(N)
+    yaws[0] = x0[THETA][2]
+    yaws[1:] = x_ref[:-1, 2]
+    cy, sy = np.cos(yaws), np.sin(yaws)
+    RzT = np.zeros((N, 3, 3))
+    RzT[:, 0, 0], RzT[:, 0, 1], RzT[:, 1, 0], RzT[:, 1, 1], RzT[:, 2, 2] = cy, sy, -sy, cy, 1.0
+    Rz = RzT.transpose(0, 2, 1)
+    # [r_i]x of every foot and step, (N, 3, 12); B_omega_k = Rz_k I_B^-1 Rz_k^T [r]x  (N, 3, 12)
+    r = r_feet
+    skews = np.zeros((N, 3, N_LEGS, 3))
+    skews[:, 0, :, 1], skews[:, 0, :, 2] = -r[..., 2], r[..., 1]
+    skews[:, 1, :, 0], skews[:, 1, :, 2] = r[..., 2], -r[..., 0]
+    skews[:, 2, :, 0], skews[:, 2, :, 1] = -r[..., 1], r[..., 0]
+    B_omega = (Rz @ k_.I_inv_body @ RzT) @ skews.reshape(N, 3, NU)
+
+    # A_qp: x_{k+1} = A_k x_k from x_0, with the closed-form zero-order hold of srb_model.discretize
+    # (A^2 B = 0, A^2 only p_z <- g): A_d = I + A dt + A^2 dt^2/2 (the rollout test checks it against
+    # srb_model.discrete_dynamics)
+    A_qp = np.empty((N * NX, NX))
+    Ad = k_.Ad.copy()
+    A_prev = np.eye(NX)
+    for k in range(N):
+        Ad[THETA, OMEGA] = dt * RzT[k]
+        A_prev = A_qp[k * NX:(k + 1) * NX] = Ad @ A_prev
+
+    # B_qp in closed form.  An input at step j enters as B_d,j (rows omega, v = dt B_c; Theta = dt^2/2
+    # Rz_j^T B_omega,j; p = dt^2/2 B_v) and is then carried by A_{j+1} .. A_k, which only add
+    # dt Rz_l^T omega to Theta and dt v to p (B_d has no g row).  So for k >= j, block (k, j) is
+    #   omega, v: those of B_d,j;   p: (1/2 + k - j) dt^2 B_v  (constant, k_.B_const);
+    #   Theta: (dt^2/2 Rz_j^T + dt^2 sum_{l=j+1..k} Rz_l^T) B_omega,j
+    csum = np.cumsum(RzT, axis=0)                                      # sum_{l<=k} Rz_l^T
+    T = (0.5 * dt * dt) * RzT[None, :] + (dt * dt) * (csum[:, None] - csum[None, :])  # (k, j, 3, 3)
+    T *= k_.lower[:, :, None, None]
+    B_blocks = k_.B_const.copy()                                       # (N, 13, N, 12)
+    B_blocks[:, THETA] = np.einsum("kjab,jbc->kajc", T, B_omega)
+    B_blocks[:, OMEGA] = k_.lower_dt[:, None, :, None] * B_omega.transpose(1, 0, 2)[None]
+
+    stance_mask = np.repeat(contacts.reshape(-1), 3)  # (12N,)
+    var_index = np.flatnonzero(stance_mask)
+    B_qp = B_blocks.reshape(N * NX, N * NU)[:, var_index]
+    n = var_index.size
+
+    LB = B_qp * k_.L[:, None]
+    H = 2.0 * (B_qp.T @ LB + config.weights.force * np.eye(n))
+    H = 0.5 * (H + H.T)
+    g = 2.0 * LB.T @ (A_qp @ x0 - x_ref.reshape(-1))
+    A, lbA, ubA, lb, ub = (m.copy() for m in _constraints(n // 3, config.mu, config.f_min, config.f_max))
+    return QpProblem(H=H, g=g, A=A, lbA=lbA, ubA=ubA, lb=lb, ub=ub, var_index=var_index, horizon=N,
+                     A_qp=A_qp, B_qp=B_qp, x0=x0, x_ref=x_ref)
+
+
+@dataclass(frozen=True)
+class _Constants:
+    """What the condensed QP keeps from one call to the next for the same body and problem."""
+
+    I_inv_body: Array   # (3, 3)
+    Ad: Array           # (13, 13) A_d with the Theta <- omega block left to fill
+    B_const: Array      # (N, 13, N, 12): the p and v rows of B_qp's blocks, zero elsewhere
+    lower: Array        # (N, N) 1.0 where k >= j
+    lower_dt: Array     # (N, N) dt where k >= j
+    L: Array            # (13N,) diagonal state weights
+
+
+@functools.lru_cache(maxsize=16)
+def _constants(srb: SrbParams, config: MpcProblemConfig) -> _Constants:
+    N, dt = config.horizon, config.dt
     h2 = 0.5 * dt * dt
     Ad = np.eye(NX)
     Ad[POS, VEL] = dt * np.eye(3)
     Ad[11, GRAV] = -dt
     Ad[5, GRAV] = -h2
-    Bd = np.zeros((NX, NU))
-    Bd[VEL] = np.tile(np.eye(3) * (dt / srb.mass), (1, N_LEGS))
-    Bd[POS] = Bd[VEL] * (0.5 * dt)
-    A_prev = np.eye(NX)
-    for k in range(N):
-        # heading at the start of step k (the linearisation point of A_k)
-        yaw = float(x0[THETA][2] if k == 0 else x_ref[k - 1, THETA][2])
-        Rz = rot_z(yaw)
-        Ad[THETA, OMEGA] = dt * Rz.T
-        r = r_feet[k]
-        # [r_i]x for all feet at once, (3, 12)
-        skews = np.zeros((3, N_LEGS, 3))
-        skews[0, :, 1], skews[0, :, 2] = -r[:, 2], r[:, 1]
-        skews[1, :, 0], skews[1, :, 2] = r[:, 2], -r[:, 0]
-        skews[2, :, 0], skews[2, :, 1] = -r[:, 1], r[:, 0]
-        B_omega = (Rz @ I_inv_body @ Rz.T) @ skews.reshape(3, NU)
-        Bd[OMEGA] = dt * B_omega
-        Bd[THETA] = h2 * (Rz.T @ B_omega)
-        rows = slice(k * NX, (k + 1) * NX)
-        A_qp[rows] = Ad @ A_prev
-        A_prev = A_qp[rows]
-        if k > 0:
-            B_full[rows, :k * NU] = Ad @ B_full[(k - 1) * NX:k * NX, :k * NU]
-        B_full[rows, k * NU:(k + 1) * NU] = Bd
+    B_vel = np.tile(np.eye(3) * (dt / srb.mass), (1, N_LEGS))          # v rows of B_d, (3, 12)
+    lower = np.tril(np.ones((N, N)))
+    B_const = np.zeros((N, NX, N, NU))
+    for j in range(N):
+        pos = B_vel * (0.5 * dt)                                       # p rows of B_d
+        for k in range(j, N):
+            B_const[k, POS, j] = pos
+            B_const[k, VEL, j] = B_vel
+            pos = pos + dt * B_vel                                     # carried by A_{k+1}
+    return _Constants(I_inv_body=np.linalg.inv(srb.inertia_matrix), Ad=Ad, B_const=B_const, lower=lower,
+                      lower_dt=dt * lower, L=np.tile(config.weights.state_diagonal(), N))
 
-    stance_mask = np.repeat(contacts.reshape(-1), 3)  # (12N,)
-    var_index = np.flatnonzero(stance_mask)
-    B_qp = B_full[:, var_index]
-    n = var_index.size
 
-    L = np.tile(config.weights.state_diagonal(), N)
-    LB = B_qp * L[:, None]
-    H = 2.0 * (B_qp.T @ LB + config.weights.force * np.eye(n))
-    H = 0.5 * (H + H.T)
-    g = 2.0 * LB.T @ (A_qp @ x0 - x_ref.reshape(-1))
-
+@functools.lru_cache(maxsize=64)
+def _constraints(n_feet: int, mu: float, f_min: float, f_max: float) -> tuple[Array, ...]:
+    """Friction pyramid rows and force boxes for ``n_feet`` stance feet (the same for every call
+    with as many loaded feet); callers get copies."""
     # per stance foot, variables (fx, fy, fz): rows fx -+ mu fz, fy -+ mu fz
-    n_feet = n // 3
-    mu = config.mu
     pyramid = np.array([[1.0, 0.0, -mu], [1.0, 0.0, mu], [0.0, 1.0, -mu], [0.0, 1.0, mu]])
     A = np.kron(np.eye(n_feet), pyramid)
     lbA = np.tile([-np.inf, 0.0, -np.inf, 0.0], n_feet)
     ubA = np.tile([0.0, np.inf, 0.0, np.inf], n_feet)
-    f_tan = mu * config.f_max
-    lb = np.tile([-f_tan, -f_tan, config.f_min], n_feet)
-    ub = np.tile([f_tan, f_tan, config.f_max], n_feet)
-    return QpProblem(H=H, g=g, A=A, lbA=lbA, ubA=ubA, lb=lb, ub=ub, var_index=var_index, horizon=N,
-                     A_qp=A_qp, B_qp=B_qp, x0=x0, x_ref=x_ref)
+    f_tan = mu * f_max
+    lb = np.tile([-f_tan, -f_tan, f_min], n_feet)
+    ub = np.tile([f_tan, f_tan, f_max], n_feet)
+    return A, lbA, ubA, lb, ub
