@@ -256,19 +256,23 @@ class LocomotionController:
         stance = gait.contact(t)
         R = est.R_I_B
         q = np.asarray(joints.q_legs, float).reshape(4, 3)
-        feet_B = np.array([leg.forward(q[i]) for i, leg in enumerate(self.legs)])
+        feet_B = np.array([leg.foot_terms(qi)[0] for leg, qi in zip(self.legs, q.tolist(), strict=True)])
         feet_W = est.position + feet_B @ R.T
         # lift-off: remember where the swing starts
         lift = self._was_stance & ~stance
         self._swing_start[lift] = feet_W[lift]
         self._was_stance = stance.copy()
-        ref = LegReference(p=feet_B.copy(), v=np.zeros((4, 3)), a=np.zeros((4, 3)))
+        # a stance foot stays where it is in the world: its body-frame velocity follows the base,
+        # -R^T v - omega_B x p_i (all four rows at once; the swing rows are overwritten below)
+        w0, w1, w2 = est.omega_body
+        v_ref = np.empty((4, 3))
+        v_ref[:, 0] = w1 * feet_B[:, 2] - w2 * feet_B[:, 1]
+        v_ref[:, 1] = w2 * feet_B[:, 0] - w0 * feet_B[:, 2]
+        v_ref[:, 2] = w0 * feet_B[:, 1] - w1 * feet_B[:, 0]
+        v_ref = -(R.T @ est.velocity) - v_ref
+        ref = LegReference(p=feet_B.copy(), v=v_ref, a=np.zeros((4, 3)))
         s = gait.swing_progress(t)
-        for i in range(4):
-            if stance[i]:
-                # a stance foot stays where it is in the world: its body-frame velocity follows the base
-                ref.v[i] = -(R.T @ est.velocity) - cross3(est.omega_body, feet_B[i])
-                continue
+        for i in np.flatnonzero(~stance):
             target = self.footholds[i] - np.array([0.0, 0.0, self.config.touchdown_depth])
             traj = SwingTrajectory(self._swing_start[i], target, self.config.gait.swing_duration,
                                    self.config.swing_height)
