@@ -110,3 +110,32 @@ def test_swing_hits_its_targets_and_derivatives_match():
         assert np.allclose(a, (v_plus - v_minus) / (2 * h), atol=1e-3)
     heights = [traj.evaluate(s)[0][2] for s in np.linspace(0, 1, 101)]
     assert max(heights) <= 0.05 + 0.08 + 1e-12 and min(heights) >= 0.03 - 1e-12
+
+
+def _raibert_per_leg(p_body, yaw, v_world, v_cmd_world, r, shoulders, t_td, T_st, cfg):
+    """The per-leg loop the vectorised footholds replaced."""
+    from quadtrack.geometry import rot_z
+
+    v, v_cmd = np.array([*v_world[:2], 0.0]), np.array([*v_cmd_world[:2], 0.0])
+    out = np.zeros((4, 3))
+    for i in range(4):
+        hip = p_body + v * t_td[i] + rot_z(yaw + r * (t_td[i] + 0.5 * T_st)) @ [*shoulders[i][:2], 0.0]
+        offset = 0.5 * T_st * v_cmd + cfg.k * (v - v_cmd)
+        if cfg.centripetal:
+            offset = offset + 0.5 * cfg.height / cfg.gravity * np.cross(v, [0.0, 0.0, r])
+        norm = np.linalg.norm(offset[:2])
+        if norm > cfg.max_offset:
+            offset *= cfg.max_offset / norm
+        out[i, :2] = hip[:2] + offset[:2]
+        out[i, 2] = cfg.ground_height + cfg.foot_radius
+    return out
+
+
+def test_vectorised_footholds_equal_the_per_leg_form():
+    rng = np.random.default_rng(2)
+    for centripetal in (True, False):
+        cfg = FootholdConfig(centripetal=centripetal, max_offset=0.15)
+        for _ in range(20):
+            args = (rng.normal(0, 1, 3), rng.uniform(-3, 3), rng.normal(0, 0.6, 3), rng.normal(0, 0.5, 3),
+                    rng.normal(0, 1.0), SHOULDERS, rng.uniform(0, 0.3, 4), 0.175, cfg)
+            assert np.allclose(raibert_footholds(*args), _raibert_per_leg(*args), rtol=0, atol=1e-12)

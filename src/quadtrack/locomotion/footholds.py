@@ -24,7 +24,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from quadtrack.errors import ConfigError, require
-from quadtrack.geometry import rot_z
 
 Array = np.ndarray
 
@@ -83,19 +82,23 @@ def raibert_footholds(
     """
     v = np.array([v_world[0], v_world[1], 0.0])
     v_cmd = np.array([v_cmd_world[0], v_cmd_world[1], 0.0])
-    omega_cmd = np.array([0.0, 0.0, yaw_rate_cmd])
-    out = np.zeros((4, 3))
-    for i in range(4):
-        t_td = float(time_to_touchdown[i])
-        yaw_td = yaw + yaw_rate_cmd * (t_td + 0.5 * stance_duration)
-        hip = np.asarray(p_body, float) + v * t_td + rot_z(yaw_td) @ np.array(
-            [shoulders_body[i][0], shoulders_body[i][1], 0.0])
-        offset = 0.5 * stance_duration * v_cmd + config.k * (v - v_cmd)
-        if config.centripetal:
-            offset = offset + 0.5 * config.height / config.gravity * np.cross(v, omega_cmd)
-        norm = float(np.linalg.norm(offset[:2]))
-        if norm > config.max_offset:
-            offset *= config.max_offset / norm
-        out[i, :2] = hip[:2] + offset[:2]
-        out[i, 2] = config.ground_height + config.foot_radius
+    # the offset from the hip is the same for every leg
+    offset = 0.5 * stance_duration * v_cmd + config.k * (v - v_cmd)
+    if config.centripetal:
+        # v x (0, 0, omega_cmd), written out
+        offset = offset + 0.5 * config.height / config.gravity * np.array(
+            [v[1] * yaw_rate_cmd, -v[0] * yaw_rate_cmd, 0.0])
+    norm = math.sqrt(offset[0] * offset[0] + offset[1] * offset[1])
+    if norm > config.max_offset:
+        offset *= config.max_offset / norm
+    # the four hips at touchdown: p + v t_td + Rz(yaw_td) (s_x, s_y, 0)
+    t_td = np.asarray(time_to_touchdown, float)
+    yaw_td = yaw + yaw_rate_cmd * (t_td + 0.5 * stance_duration)
+    c, s = np.cos(yaw_td), np.sin(yaw_td)
+    sh = np.asarray(shoulders_body, float)
+    p = np.asarray(p_body, float)
+    out = np.empty((4, 3))
+    out[:, 0] = (p[0] + v[0] * t_td + (c * sh[:, 0] - s * sh[:, 1])) + offset[0]
+    out[:, 1] = (p[1] + v[1] * t_td + (s * sh[:, 0] + c * sh[:, 1])) + offset[1]
+    out[:, 2] = config.ground_height + config.foot_radius
     return out
