@@ -93,16 +93,19 @@ class ComputedTorqueArm:
         self.reference = ArmReference(q0, self.config)
         self.lower, self.upper = lower, upper
         self.torque_limits = np.asarray(torque_limits, dtype=float)
+        # the index grids of the arm and base blocks are fixed by the model: build them once
+        a, b = dynamics.arm_v, dynamics.base_v
+        self._aa, self._ba, self._bb = np.ix_(a, a), np.ix_(b, a), np.ix_(b, b)
 
     def floating_base_terms(self) -> tuple[np.ndarray, np.ndarray]:
         """``(M^fl, n^fl)`` (dof, dof), (dof,) from the dynamics model's current state."""
         M, n = self.dyn.M, self.dyn.n
         a, b = self.dyn.arm_v, self.dyn.base_v
-        M_aa = M[np.ix_(a, a)]
+        M_aa = M[self._aa]
         if not self.config.floating_base:
             return M_aa, n[a].copy()
-        F = M[np.ix_(b, a)]
-        M_B = M[np.ix_(b, b)]
+        F = M[self._ba]
+        M_B = M[self._bb]
         n_B = n[b] if self.config.floating_base_gravity else n[b] - self.dyn.g[b]
         X = np.linalg.solve(M_B, np.column_stack([F, n_B]))  # M_B^-1 [F, n_B]
         return M_aa - F.T @ X[:, :-1], n[a] - F.T @ X[:, -1]

@@ -24,6 +24,7 @@ were first placed, which is the nature of leg odometry.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -158,32 +159,34 @@ class LinearKalmanEstimator:
         ``weight`` (4,) scales each foot's variances (``1 + (1 - trust) k``).  ``q``, ``dq``: (4, 3).
         """
         c = self.config
-        # leg kinematics of all four feet at once (the leg models' closed forms, as plain floats)
-        terms = [leg.foot_terms(qi) for leg, qi in zip(self.legs, q.tolist(), strict=True)]
-        p_B = np.array([t[0] for t in terms])                              # (4, 3)
-        J = np.array([t[1] for t in terms]).reshape(4, 3, 3)
-        v_B = np.einsum("ijk,ik->ij", J, dq)                               # (4, 3) J_i qd_i
-        y = np.empty(28)
-        y[0:12] = (p_B @ R.T).reshape(-1)
-        # the foot sphere rolls on the ground: its centre moves at w_calf x (0, 0, r), not at zero.
-        # calf rate relative to B: (qd_0, cos q_0 (qd_1 + qd_2), sin q_0 (qd_1 + qd_2))
-        w_rel = np.empty((4, 3))
-        w_sum = dq[:, 1] + dq[:, 2]
-        w_rel[:, 0] = dq[:, 0]
-        w_rel[:, 1] = np.cos(q[:, 0]) * w_sum
-        w_rel[:, 2] = np.sin(q[:, 0]) * w_sum
-        w_calf = (gyro + w_rel) @ R.T                                      # (4, 3) world
-        rolling = np.zeros((4, 3))
-        rolling[:, 0] = w_calf[:, 1] * c.foot_radius
-        rolling[:, 1] = -w_calf[:, 0] * c.foot_radius
-        # gyro x p_B, row by row
-        g0, g1, g2 = gyro
-        wxp = np.empty((4, 3))
-        wxp[:, 0] = g1 * p_B[:, 2] - g2 * p_B[:, 1]
-        wxp[:, 1] = g2 * p_B[:, 0] - g0 * p_B[:, 2]
-        wxp[:, 2] = g0 * p_B[:, 1] - g1 * p_B[:, 0]
-        y[12:24] = (rolling - (wxp + v_B) @ R.T).reshape(-1)
-        y[24:28] = c.ground_height + c.foot_radius
+        # Plain floats, foot by foot: at this size each numpy call (about 1-3 us) costs more than the
+        # arithmetic it does, and the filter runs at 400 Hz.
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = np.asarray(R, float).tolist()
+        g0, g1, g2 = (float(v) for v in gyro)
+        rad = c.foot_radius
+        y = [0.0] * 28
+        for i, (leg, qi, dqi) in enumerate(zip(self.legs, np.asarray(q, float).tolist(),
+                                                np.asarray(dq, float).tolist(), strict=True)):
+            (px, py, pz), J = leg.foot_terms(qi)
+            d0, d1, d2 = dqi
+            y[3 * i] = r00 * px + r01 * py + r02 * pz                 # R p_i^B
+            y[3 * i + 1] = r10 * px + r11 * py + r12 * pz
+            y[3 * i + 2] = r20 * px + r21 * py + r22 * pz
+            # the foot sphere rolls on the ground: its centre moves at w_calf x (0, 0, r), not at zero.
+            # calf rate relative to B: (qd_0, cos q_0 (qd_1 + qd_2), sin q_0 (qd_1 + qd_2))
+            ws = d1 + d2
+            wx, wy, wz = g0 + d0, g1 + math.cos(qi[0]) * ws, g2 + math.sin(qi[0]) * ws
+            roll_x = (r10 * wx + r11 * wy + r12 * wz) * rad           # (R w)_y r
+            roll_y = -(r00 * wx + r01 * wy + r02 * wz) * rad          # -(R w)_x r
+            # u = omega_B x p_i^B + J_i qd_i, in B
+            ux = (g1 * pz - g2 * py) + (J[0] * d0 + J[1] * d1 + J[2] * d2)
+            uy = (g2 * px - g0 * pz) + (J[3] * d0 + J[4] * d1 + J[5] * d2)
+            uz = (g0 * py - g1 * px) + (J[6] * d0 + J[7] * d1 + J[8] * d2)
+            y[12 + 3 * i] = roll_x - (r00 * ux + r01 * uy + r02 * uz)
+            y[13 + 3 * i] = roll_y - (r10 * ux + r11 * uy + r12 * uz)
+            y[14 + 3 * i] = 0.0 - (r20 * ux + r21 * uy + r22 * uz)
+            y[24 + i] = c.ground_height + rad
+        y = np.array(y)
         r = np.empty(28)
         r[0:12] = np.repeat(weight * c.foot_position_noise ** 2, 3)
         r[12:24] = np.repeat(weight * c.foot_velocity_noise ** 2, 3)

@@ -58,27 +58,39 @@ class PhaseGait:
         self.config = config
         self.t0 = t0
         self._offsets = np.asarray(config.offsets, dtype=float)
+        # the controller asks for the phase and stance of the same instant several times per physics
+        # step (estimator, MPC staleness, torques, log): keep the last instant's, read-only
+        self._t_last: float | None = None
+        self._phase_last: Array | None = None
+        self._contact_last: Array | None = None
+
+    def _phase(self, t: float) -> Array:
+        if t != self._t_last:
+            phase = np.mod((t - self.t0) / self.config.period + self._offsets, 1.0)
+            contact = np.ones(4, dtype=bool) if self.config.duty >= 1.0 else phase < self.config.duty
+            phase.flags.writeable = contact.flags.writeable = False
+            self._t_last, self._phase_last, self._contact_last = t, phase, contact
+        return self._phase_last
 
     def phase(self, t: float) -> Array:
         """Leg phases ``phi_i`` (4,) in [0, 1)."""
-        return np.mod((t - self.t0) / self.config.period + self._offsets, 1.0)
+        return self._phase(t).copy()
 
     def contact(self, t: float) -> Array:
         """Scheduled stance flags (4,) bool."""
-        if self.config.duty >= 1.0:
-            return np.ones(4, dtype=bool)
-        return self.phase(t) < self.config.duty
+        self._phase(t)
+        return self._contact_last.copy()
 
     def swing_progress(self, t: float) -> Array:
         """Swing progress (4,) in [0, 1) (0 for stance legs)."""
         if self.config.duty >= 1.0:
             return np.zeros(4)
-        phi = self.phase(t)
+        phi = self._phase(t)
         return np.where(phi >= self.config.duty, (phi - self.config.duty) / (1.0 - self.config.duty), 0.0)
 
     def stance_progress(self, t: float) -> Array:
         """Stance progress (4,) in [0, 1) (0 for swing legs)."""
-        phi = self.phase(t)
+        phi = self._phase(t)
         return np.where(phi < self.config.duty, phi / self.config.duty, 0.0)
 
     def time_to_touchdown(self, t: float) -> Array:
