@@ -234,26 +234,23 @@ def build_mpc_qp(
     skews[:, 2, :, 0], skews[:, 2, :, 1] = -r[..., 1], r[..., 0]
     B_omega = (Rz @ k_.I_inv_body @ RzT) @ skews.reshape(N, 3, NU)
 
-    # A_qp: x_{k+1} = A_k x_k from x_0, with the closed-form zero-order hold of srb_model.discretize
-    # (A^2 B = 0, A^2 only p_z <- g): A_d = I + A dt + A^2 dt^2/2 (the rollout test checks it against
-    # srb_model.discrete_dynamics)
-    A_qp = np.empty((N * NX, NX))
-    Ad = k_.Ad.copy()
-    A_prev = np.eye(NX)
-    for k in range(N):
-        Ad[THETA, OMEGA] = dt * RzT[k]
-        A_prev = A_qp[k * NX:(k + 1) * NX] = Ad @ A_prev
+    # A_qp = A_{k} ... A_0 with the closed-form zero-order hold of srb_model.discretize (A^2 B = 0,
+    # A^2 only p_z <- g; the rollout test checks it against srb_model.discrete_dynamics).  Only the
+    # Theta <- omega block varies with the heading: dt sum_{l<=k} Rz_l^T; the rest is k_.A_const.
+    csum = np.cumsum(RzT, axis=0)                                      # sum_{l<=k} Rz_l^T, (N, 3, 3)
+    A_blocks = k_.A_const.copy()                                       # (N, 13, 13)
+    A_blocks[:, THETA, OMEGA] = dt * csum
+    A_qp = A_blocks.reshape(N * NX, NX)
 
     # B_qp in closed form.  An input at step j enters as B_d,j (rows omega, v = dt B_c; Theta = dt^2/2
     # Rz_j^T B_omega,j; p = dt^2/2 B_v) and is then carried by A_{j+1} .. A_k, which only add
     # dt Rz_l^T omega to Theta and dt v to p (B_d has no g row).  So for k >= j, block (k, j) is
     #   omega, v: those of B_d,j;   p: (1/2 + k - j) dt^2 B_v  (constant, k_.B_const);
     #   Theta: (dt^2/2 Rz_j^T + dt^2 sum_{l=j+1..k} Rz_l^T) B_omega,j
-    csum = np.cumsum(RzT, axis=0)                                      # sum_{l<=k} Rz_l^T
     T = (0.5 * dt * dt) * RzT[None, :] + (dt * dt) * (csum[:, None] - csum[None, :])  # (k, j, 3, 3)
     T *= k_.lower[:, :, None, None]
     B_blocks = k_.B_const.copy()                                       # (N, 13, N, 12)
-    B_blocks[:, THETA] = np.einsum("kjab,jbc->kajc", T, B_omega)
+    B_blocks[:, THETA] = (T @ B_omega[None]).transpose(0, 2, 1, 3)
     B_blocks[:, OMEGA] = k_.lower_dt[:, None, :, None] * B_omega.transpose(1, 0, 2)[None]
 
     stance_mask = np.repeat(contacts.reshape(-1), 3)  # (12N,)
@@ -261,10 +258,14 @@ def build_mpc_qp(
     B_qp = B_blocks.reshape(N * NX, N * NU)[:, var_index]
     n = var_index.size
 
-    LB = B_qp * k_.L[:, None]
-    H = 2.0 * (B_qp.T @ LB + config.weights.force * np.eye(n))
+    # H = 2 (B^T L B + alpha I) as W^T W with W = L^(1/2) B: numpy's matmul sees the a.T @ a pattern
+    # and calls BLAS syrk (half the products of a general matmul, and H exactly symmetric)
+    W = B_qp * k_.sqrt_L[:, None]
+    H = W.T @ W
+    H.flat[::n + 1] += config.weights.force                           # + alpha I
+    H *= 2.0
     H = 0.5 * (H + H.T)
-    g = 2.0 * LB.T @ (A_qp @ x0 - x_ref.reshape(-1))
+    g = 2.0 * (B_qp.T @ (k_.L * (A_qp @ x0 - x_ref.reshape(-1))))
     A, lbA, ubA, lb, ub = (m.copy() for m in _constraints(n // 3, config.mu, config.f_min, config.f_max))
     return QpProblem(H=H, g=g, A=A, lbA=lbA, ubA=ubA, lb=lb, ub=ub, var_index=var_index, horizon=N,
                      A_qp=A_qp, B_qp=B_qp, x0=x0, x_ref=x_ref)
@@ -275,21 +276,25 @@ class _Constants:
     """What the condensed QP keeps from one call to the next for the same body and problem."""
 
     I_inv_body: Array   # (3, 3)
-    Ad: Array           # (13, 13) A_d with the Theta <- omega block left to fill
+    A_const: Array      # (N, 13, 13) A_qp's blocks with the Theta <- omega block left to fill
     B_const: Array      # (N, 13, N, 12): the p and v rows of B_qp's blocks, zero elsewhere
     lower: Array        # (N, N) 1.0 where k >= j
     lower_dt: Array     # (N, N) dt where k >= j
     L: Array            # (13N,) diagonal state weights
+    sqrt_L: Array       # (13N,) their square roots
 
 
 @functools.lru_cache(maxsize=16)
 def _constants(srb: SrbParams, config: MpcProblemConfig) -> _Constants:
     N, dt = config.horizon, config.dt
     h2 = 0.5 * dt * dt
-    Ad = np.eye(NX)
-    Ad[POS, VEL] = dt * np.eye(3)
-    Ad[11, GRAV] = -dt
-    Ad[5, GRAV] = -h2
+    # x_{k+1} from x_0 with no input: p += (k+1) dt v, v_z -= (k+1) dt g, p_z -= (k+1)^2 dt^2/2 g
+    A_const = np.zeros((N, NX, NX))
+    for k in range(N):
+        A_const[k] = np.eye(NX)
+        A_const[k, POS, VEL] = (k + 1) * dt * np.eye(3)
+        A_const[k, 11, GRAV] = -(k + 1) * dt
+        A_const[k, 5, GRAV] = -(k + 1) ** 2 * h2
     B_vel = np.tile(np.eye(3) * (dt / srb.mass), (1, N_LEGS))          # v rows of B_d, (3, 12)
     lower = np.tril(np.ones((N, N)))
     B_const = np.zeros((N, NX, N, NU))
@@ -299,8 +304,9 @@ def _constants(srb: SrbParams, config: MpcProblemConfig) -> _Constants:
             B_const[k, POS, j] = pos
             B_const[k, VEL, j] = B_vel
             pos = pos + dt * B_vel                                     # carried by A_{k+1}
-    return _Constants(I_inv_body=np.linalg.inv(srb.inertia_matrix), Ad=Ad, B_const=B_const, lower=lower,
-                      lower_dt=dt * lower, L=np.tile(config.weights.state_diagonal(), N))
+    L = np.tile(config.weights.state_diagonal(), N)
+    return _Constants(I_inv_body=np.linalg.inv(srb.inertia_matrix), A_const=A_const, B_const=B_const,
+                      lower=lower, lower_dt=dt * lower, L=L, sqrt_L=np.sqrt(L))
 
 
 @functools.lru_cache(maxsize=64)
