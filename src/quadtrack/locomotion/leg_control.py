@@ -91,7 +91,8 @@ def leg_torques(
     f_body = (np.asarray(grf_world, float) @ -R).tolist()
     ref_p, ref_v, ref_a = (np.asarray(x, float).tolist() for x in (ref.p, ref.v, ref.a))
     kp_st, kd_st, kp_sw, kd_sw = config.kp_stance, config.kd_stance, config.kp_swing, config.kd_swing
-    tau = np.empty((4, 3))
+    scale = config.torque_scale
+    tau = [0.0] * 12
     for i, model in enumerate(models):
         qi, dqi = q[i], dq[i]
         p, J = model.foot_terms(qi)
@@ -112,8 +113,12 @@ def leg_torques(
         e0 = kp[0] * (rp[0] - p[0]) + kd[0] * (rv[0] - v[0])
         e1 = kp[1] * (rp[1] - p[1]) + kd[1] * (rv[1] - v[1])
         e2 = kp[2] * (rp[2] - p[2]) + kd[2] * (rv[2] - v[2])
-        tau[i, 0] = J[0] * e0 + J[3] * e1 + J[6] * e2 + ff[0]
-        tau[i, 1] = J[1] * e0 + J[4] * e1 + J[7] * e2 + ff[1]
-        tau[i, 2] = J[2] * e0 + J[5] * e1 + J[8] * e2 + ff[2]
-    limit = config.torque_scale * np.array([m.torque_limits for m in models])
-    return np.clip(tau, -limit, limit).reshape(-1)
+        t0 = J[0] * e0 + J[3] * e1 + J[6] * e2 + ff[0]
+        t1 = J[1] * e0 + J[4] * e1 + J[7] * e2 + ff[1]
+        t2 = J[2] * e0 + J[5] * e1 + J[8] * e2 + ff[2]
+        # clip to the actuator limits (as np.clip: min(max(x, -l), l))
+        l0, l1, l2 = (scale * v for v in model.torque_limits_t)
+        tau[3 * i] = min(max(t0, -l0), l0)
+        tau[3 * i + 1] = min(max(t1, -l1), l1)
+        tau[3 * i + 2] = min(max(t2, -l2), l2)
+    return np.array(tau)

@@ -80,6 +80,7 @@ class LegModel:
         self._armature_t = tuple(float(v) for v in self._armature)
         self.torque_limits = np.array([leg.hip_joint.torque_limit, leg.thigh_joint.torque_limit,
                                        leg.calf_joint.torque_limit])
+        self.torque_limits_t = tuple(float(v) for v in self.torque_limits)
 
     # ---------------------------------------------------------------- kinematics
     def _frames(self, q: Array):
