@@ -90,3 +90,54 @@ def test_config_round_trips_through_json():
     again = LocomotionConfig(q_arm=data["q_arm"])
     assert again.q_arm == config.q_arm and isinstance(again.q_arm, tuple)
     assert hash(again.q_arm) == hash(config.q_arm)
+
+
+def _matrix_form_torques(ctrl, t, joints, swing_start):
+    """The torque tick's references written with numpy and SwingTrajectory (the form the float loop
+    replaced), then eq:leg_control."""
+    from quadtrack.locomotion.leg_control import LegReference, leg_torques
+    from quadtrack.locomotion.swing import SwingTrajectory
+
+    est, gait = ctrl.estimate, ctrl.gait_at(t)
+    stance, R = gait.contact(t), est.R_I_B
+    q = np.asarray(joints.q_legs).reshape(4, 3)
+    feet_B = np.array([leg.forward(q[i]) for i, leg in enumerate(ctrl.legs)])
+    ref = LegReference(p=feet_B.copy(), v=np.zeros((4, 3)), a=np.zeros((4, 3)))
+    s = gait.swing_progress(t)
+    for i in range(4):
+        if stance[i]:
+            ref.v[i] = -(R.T @ est.velocity) - np.cross(est.omega_body, feet_B[i])
+            continue
+        traj = SwingTrajectory(swing_start[i], ctrl.footholds[i] - [0, 0, ctrl.config.touchdown_depth],
+                               ctrl.config.gait.swing_duration, ctrl.config.swing_height)
+        p_w, v_w, a_w = traj.evaluate(float(s[i]))
+        ref.p[i] = R.T @ (p_w - est.position)
+        ref.v[i] = R.T @ (v_w - est.velocity) - np.cross(est.omega_body, ref.p[i])
+        ref.a[i] = R.T @ a_w
+    return leg_torques(ctrl.legs, joints.q_legs, joints.dq_legs, stance, ref, ctrl.grf, R, ctrl.config.legs)
+
+
+def test_float_torque_tick_equals_the_matrix_form():
+    rng = np.random.default_rng(4)
+    ctrl = LocomotionController(DESC, LocomotionConfig(max_accel=100.0))
+    ctrl.set_command(0.4, 0.1, 0.2)
+    _run(ctrl, ctrl.config.stand_time + 0.02)
+    for k in range(30):
+        t = ctrl.config.stand_time + 0.03 + 0.011 * k
+        R = rot_z(0.3) @ np.array([[1, 0, 0], [0, np.cos(0.05), -np.sin(0.05)], [0, np.sin(0.05), np.cos(0.05)]])
+        imu = ImuReading(t=t, gyro=rng.normal(0, 0.3, 3), accel=R.T @ np.array([0, 0, 9.81]), quat=matrix_to_quat(R))
+        joints = JointReading(t=t, q_legs=np.array(DESC.standing_leg_pose) + rng.normal(0, 0.05, 12),
+                              dq_legs=rng.normal(0, 2.0, 12), q_arm=np.array(DESC.arm.ready_pose),
+                              dq_arm=np.zeros(6), gripper_opening=0.0)
+        ctrl.update_estimator(imu, joints)
+        ctrl.update_mpc(t)
+        # the swing start as the tick will see it (lift-off stores the current foot)
+        est, stance = ctrl.estimate, ctrl.contact(t)
+        q = joints.q_legs.reshape(4, 3)
+        start = ctrl._swing_start.copy()
+        lift = ctrl._was_stance & ~stance
+        feet_W = est.position + np.array([leg.forward(q[i]) for i, leg in enumerate(ctrl.legs)]) @ est.R_I_B.T
+        start[lift] = feet_W[lift]
+        expected = _matrix_form_torques(ctrl, t, joints, start)
+        assert np.allclose(ctrl.leg_torques(t, joints), expected, rtol=1e-9, atol=1e-9)
+        assert np.allclose(ctrl._swing_start, start, rtol=0, atol=1e-12)

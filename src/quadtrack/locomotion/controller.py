@@ -30,7 +30,7 @@ from quadtrack.locomotion.leg_model import cross3, make_leg_models
 from quadtrack.locomotion.mpc import ConvexMpc, MpcConfig, MpcOutput
 from quadtrack.locomotion.mpc_problem import BodyCommand
 from quadtrack.locomotion.srb_model import SrbParams, state_vector
-from quadtrack.locomotion.swing import SwingTrajectory
+from quadtrack.locomotion.swing import swing_point
 from quadtrack.robot.description import RobotDescription
 
 Array = np.ndarray
@@ -71,6 +71,8 @@ class LocomotionConfig:
     def __post_init__(self) -> None:
         require(self.stand_time >= 0, ConfigError, f"stand_time must be >= 0 s, got {self.stand_time}")
         require(self.max_accel > 0, ConfigError, f"max_accel must be > 0, got {self.max_accel}")
+        # checked here once: the torque loop evaluates the swing without building a SwingTrajectory
+        require(self.swing_height >= 0, ConfigError, f"swing height must be >= 0 m, got {self.swing_height}")
         require(0 <= self.trust_window < 0.5, ConfigError, f"trust_window must be in [0, 0.5), got "
                                                            f"{self.trust_window}")
         if self.q_arm is not None:
@@ -256,29 +258,44 @@ class LocomotionController:
         stance = gait.contact(t)
         R = est.R_I_B
         q = np.asarray(joints.q_legs, float).reshape(4, 3)
-        feet_B = np.array([leg.foot_terms(qi)[0] for leg, qi in zip(self.legs, q.tolist(), strict=True)])
-        feet_W = est.position + feet_B @ R.T
+        feet = [leg.foot_terms(qi)[0] for leg, qi in zip(self.legs, q.tolist(), strict=True)]
         # lift-off: remember where the swing starts
         lift = self._was_stance & ~stance
-        self._swing_start[lift] = feet_W[lift]
+        if lift.any():
+            feet_W = est.position + np.array(feet) @ R.T
+            self._swing_start[lift] = feet_W[lift]
         self._was_stance = stance.copy()
-        # a stance foot stays where it is in the world: its body-frame velocity follows the base,
-        # -R^T v - omega_B x p_i (all four rows at once; the swing rows are overwritten below)
-        w0, w1, w2 = est.omega_body
-        v_ref = np.empty((4, 3))
-        v_ref[:, 0] = w1 * feet_B[:, 2] - w2 * feet_B[:, 1]
-        v_ref[:, 1] = w2 * feet_B[:, 0] - w0 * feet_B[:, 2]
-        v_ref[:, 2] = w0 * feet_B[:, 1] - w1 * feet_B[:, 0]
-        v_ref = -(R.T @ est.velocity) - v_ref
-        ref = LegReference(p=feet_B.copy(), v=v_ref, a=np.zeros((4, 3)))
-        s = gait.swing_progress(t)
-        for i in np.flatnonzero(~stance):
-            target = self.footholds[i] - np.array([0.0, 0.0, self.config.touchdown_depth])
-            traj = SwingTrajectory(self._swing_start[i], target, self.config.gait.swing_duration,
-                                   self.config.swing_height)
-            p_w, v_w, a_w = traj.evaluate(float(s[i]))
-            ref.p[i] = R.T @ (p_w - est.position)
-            ref.v[i] = R.T @ (v_w - est.velocity) - cross3(est.omega_body, ref.p[i])
-            ref.a[i] = R.T @ a_w
+        # the references in plain floats: 3-vectors at 500 Hz cost more in numpy calls than in arithmetic
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R.tolist()
+        px, py, pz = est.position.tolist()
+        vx, vy, vz = est.velocity.tolist()
+        w0, w1, w2 = est.omega_body.tolist()
+        # R^T v: the base velocity in B
+        bx, by, bz = r00 * vx + r10 * vy + r20 * vz, r01 * vx + r11 * vy + r21 * vz, r02 * vx + r12 * vy + r22 * vz
+        ref_p, ref_v, ref_a = list(feet), [None] * 4, [(0.0, 0.0, 0.0)] * 4
+        s = gait.swing_progress(t).tolist()
+        swing_T, depth = self.config.gait.swing_duration, self.config.touchdown_depth
+        for i in range(4):
+            if stance[i]:
+                # a stance foot stays where it is in the world: its body-frame velocity follows the
+                # base, -R^T v - omega_B x p_i
+                fx, fy, fz = feet[i]
+                ref_v[i] = (-bx - (w1 * fz - w2 * fy), -by - (w2 * fx - w0 * fz), -bz - (w0 * fy - w1 * fx))
+                continue
+            target = self.footholds[i].tolist()
+            target[2] -= depth
+            (qx, qy, qz, ux, uy, uz, ax, ay, az) = swing_point(self._swing_start[i].tolist(), target, swing_T,
+                                                               self.config.swing_height, s[i])
+            # R^T (p_w - p), R^T (v_w - v) - omega_B x p_ref, R^T a_w
+            dx, dy, dz = qx - px, qy - py, qz - pz
+            fx, fy, fz = r00 * dx + r10 * dy + r20 * dz, r01 * dx + r11 * dy + r21 * dz, r02 * dx + r12 * dy + r22 * dz
+            ref_p[i] = (fx, fy, fz)
+            dx, dy, dz = ux - vx, uy - vy, uz - vz
+            ref_v[i] = ((r00 * dx + r10 * dy + r20 * dz) - (w1 * fz - w2 * fy),
+                        (r01 * dx + r11 * dy + r21 * dz) - (w2 * fx - w0 * fz),
+                        (r02 * dx + r12 * dy + r22 * dz) - (w0 * fy - w1 * fx))
+            ref_a[i] = (r00 * ax + r10 * ay + r20 * az, r01 * ax + r11 * ay + r21 * az,
+                        r02 * ax + r12 * ay + r22 * az)
+        ref = LegReference(p=np.array(ref_p), v=np.array(ref_v), a=np.array(ref_a))
         return leg_torques(self.legs, joints.q_legs, joints.dq_legs, stance, ref, self.grf, R,
                            self.config.legs)

@@ -47,22 +47,25 @@ class SwingTrajectory:
 
     def evaluate(self, s: float) -> tuple[Array, Array, Array]:
         """Position (m), velocity (m/s), acceleration (m/s^2), each (3,), at progress ``s`` in [0, 1]."""
-        p0, pf, T = np.asarray(self.p0, float), np.asarray(self.pf, float), self.duration
-        s = min(max(s, 0.0), 1.0)
-        b, db, ddb = quintic(s)
-        p = np.empty(3)
-        v = np.empty(3)
-        a = np.empty(3)
-        p[:2] = p0[:2] + (pf[:2] - p0[:2]) * b
-        v[:2] = (pf[:2] - p0[:2]) * db / T
-        a[:2] = (pf[:2] - p0[:2]) * ddb / (T * T)
-        apex = max(p0[2], pf[2]) + self.height
-        if s < 0.5:
-            lo, hi, u = p0[2], apex, 2.0 * s
-        else:
-            lo, hi, u = apex, pf[2], 2.0 * s - 1.0
-        bz, dbz, ddbz = quintic(u)
-        p[2] = lo + (hi - lo) * bz
-        v[2] = (hi - lo) * dbz * 2.0 / T
-        a[2] = (hi - lo) * ddbz * 4.0 / (T * T)
-        return p, v, a
+        p0, pf = np.asarray(self.p0, float).tolist(), np.asarray(self.pf, float).tolist()
+        out = swing_point(p0, pf, self.duration, self.height, s)
+        return np.array(out[0:3]), np.array(out[3:6]), np.array(out[6:9])
+
+
+def swing_point(p0, pf, duration: float, height: float, s: float) -> tuple[float, ...]:
+    """``SwingTrajectory(p0, pf, duration, height).evaluate(s)`` as nine floats ``(p, v, a)``, for the
+    torque loop (``p0``, ``pf``: three floats each, world (m); no numpy at this size)."""
+    T = duration
+    s = min(max(s, 0.0), 1.0)
+    b, db, ddb = quintic(s)
+    dx, dy = pf[0] - p0[0], pf[1] - p0[1]
+    apex = max(p0[2], pf[2]) + height
+    if s < 0.5:
+        lo, hi, u = p0[2], apex, 2.0 * s
+    else:
+        lo, hi, u = apex, pf[2], 2.0 * s - 1.0
+    bz, dbz, ddbz = quintic(u)
+    dz = hi - lo
+    return (p0[0] + dx * b, p0[1] + dy * b, lo + dz * bz,
+            dx * db / T, dy * db / T, dz * dbz * 2.0 / T,
+            dx * ddb / (T * T), dy * ddb / (T * T), dz * ddbz * 4.0 / (T * T))
