@@ -139,3 +139,9 @@ def test_vectorised_footholds_equal_the_per_leg_form():
             args = (rng.normal(0, 1, 3), rng.uniform(-3, 3), rng.normal(0, 0.6, 3), rng.normal(0, 0.5, 3),
                     rng.normal(0, 1.0), SHOULDERS, rng.uniform(0, 0.3, 4), 0.175, cfg)
             assert np.allclose(raibert_footholds(*args), _raibert_per_leg(*args), rtol=0, atol=1e-12)
+
+
+def test_vectorised_contacts_equal_the_per_instant_flags():
+    for gait in (PhaseGait(GaitConfig(period=0.35, duty=0.55), t0=0.5), PhaseGait(STAND)):
+        times = 0.4 + 0.013 * np.arange(200)
+        assert np.array_equal(gait.contacts_at(times), np.array([gait.contact(t) for t in times]))

@@ -202,7 +202,10 @@ class LocomotionController:
         x0 = state_vector(est.rpy, com_world, est.omega_world, v_com, self.srb.gravity)
         gait = self.gait_at(t)
         N, dt = self.mpc.horizon, self.mpc.dt
-        schedule = np.array([self.gait_at(t + k * dt).contact(t + k * dt) for k in range(N)])
+        # the contact table: stand before stand_time, walk after (gait_at of each step's start)
+        times = t + np.arange(N) * dt
+        schedule = self.walk.contacts_at(times)
+        schedule[times < c.stand_time] = True
         feet_now = self._feet_world(est, self._joints.q_legs)
 
         # time to the next touchdown: swing legs finish their swing; stance legs swing once more first
@@ -215,11 +218,8 @@ class LocomotionController:
         self.footholds = raibert_footholds(est.position, yaw, est.velocity, v_cmd_world, wz, self.shoulders,
                                            td, cfg.stance_duration, self.footholds_config)
         # lever arms: a foot on the ground until it lifts off, then its foothold
-        feet_steps = np.empty((N, 4, 3))
-        lifted = ~schedule[0]
-        for k in range(N):
-            lifted = lifted | ~schedule[k]
-            feet_steps[k] = np.where(lifted[:, None], self.footholds, feet_now)
+        lifted = np.logical_or.accumulate(~schedule, axis=0)            # (N, 4): lifted by step k
+        feet_steps = np.where(lifted[:, :, None], self.footholds, feet_now)
         height = self.desc.nominal_height + float(self.com_body[2])
         origin = self._integrate_reference(x0, dt_cmd, vx, vy, wz)
         out = self.mpc.update(t, x0, feet_steps, schedule, BodyCommand(vx, vy, wz, height), origin)

@@ -97,6 +97,14 @@ class PhaseGait:
         """Time (s) until each swinging leg touches down (4,); 0 for stance legs."""
         return (1.0 - self.swing_progress(t)) * self.config.swing_duration * ~self.contact(t)
 
+    def contacts_at(self, times: Array) -> Array:
+        """Scheduled stance flags (len(times), 4) bool at each of ``times`` (s), in one vectorised step."""
+        times = np.asarray(times, float)
+        if self.config.duty >= 1.0:
+            return np.ones((times.size, 4), dtype=bool)
+        phase = np.mod((times[:, None] - self.t0) / self.config.period + self._offsets, 1.0)
+        return phase < self.config.duty
+
     def schedule(self, t: float, horizon: int, dt: float) -> Array:
         """Stance flags (horizon, 4) at ``t + k dt``, k = 0..horizon-1 (the MPC's contact table)."""
         return np.array([self.contact(t + k * dt) for k in range(horizon)])
