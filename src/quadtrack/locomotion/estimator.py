@@ -135,9 +135,11 @@ class LinearKalmanEstimator:
             C[12 + 3 * i:15 + 3 * i, 3:6] = np.eye(3)
             C[24 + i, 8 + 3 * i] = 1.0
         self._C = C
-        self._i3 = np.arange(3)
-        self._diag = np.diag_indices(self.NX)
-        self._diag28 = np.diag_indices(28)
+        # flat indices of the dt-dependent diagonals of A (p <- v) and B (p, v <- a)
+        i3 = np.arange(3)
+        self._A_dt = i3 * self.NX + i3 + 3
+        self._B_h2 = i3 * 3 + i3
+        self._B_dt = (i3 + 3) * 3 + i3
         self._eye = np.eye(self.NX)
 
     def reset(self, position: Array, velocity: Array, R_I_B: Array, q_legs: Array) -> None:
@@ -187,10 +189,11 @@ class LinearKalmanEstimator:
             y[14 + 3 * i] = 0.0 - (r20 * ux + r21 * uy + r22 * uz)
             y[24 + i] = c.ground_height + rad
         y = np.array(y)
-        r = np.empty(28)
-        r[0:12] = np.repeat(weight * c.foot_position_noise ** 2, 3)
-        r[12:24] = np.repeat(weight * c.foot_velocity_noise ** 2, 3)
-        r[24:28] = weight * c.foot_height_noise ** 2
+        weight = np.asarray(weight, float).tolist()
+        sp, sv, sh = c.foot_position_noise ** 2, c.foot_velocity_noise ** 2, c.foot_height_noise ** 2
+        r = [w * sp for w in weight for _ in range(3)] + [w * sv for w in weight for _ in range(3)] \
+            + [w * sh for w in weight]
+        r = np.array(r)
         return y, r
 
     def update(self, t: float, imu_quat: Array, gyro: Array, accel: Array, q_legs: Array, dq_legs: Array,
@@ -202,7 +205,7 @@ class LinearKalmanEstimator:
         gyro = np.asarray(gyro, float)
         q = np.asarray(q_legs, float).reshape(4, 3)
         dq = np.asarray(dq_legs, float).reshape(4, 3)
-        trust = np.clip(np.asarray(trust, float), 0.0, 1.0)
+        trust = np.minimum(np.maximum(np.asarray(trust, float), 0.0), 1.0)  # clip to [0, 1]
         if not self._initialised:
             # stand-in start: base over its feet at the kinematic height, at rest
             feet_B = np.array([leg.forward(q[i]) for i, leg in enumerate(self.legs)])
@@ -215,26 +218,27 @@ class LinearKalmanEstimator:
             dt = t - self._t_prev
         self._t_prev = t
         # only the diagonals of the dt blocks change (no eye(3) temporaries)
-        self._A[self._i3, self._i3 + 3] = dt
-        self._B[self._i3, self._i3] = 0.5 * dt * dt
-        self._B[self._i3 + 3, self._i3] = dt
+        self._A.flat[self._A_dt] = dt
+        self._B.flat[self._B_h2] = 0.5 * dt * dt
+        self._B.flat[self._B_dt] = dt
         a_world = R @ np.asarray(accel, float)
         a_world[2] -= 9.81
         self.x = self._A @ self.x + self._B @ a_world
         # an untrusted (swinging) foot is free to move wherever the kinematics will put it
-        weight = 1.0 + (1.0 - trust) * c.swing_noise                     # (4,)
-        Q = np.empty(self.NX)
-        Q[0:3] = dt * c.position_process ** 2
-        Q[3:6] = dt * c.accel_noise ** 2
-        Q[6:] = np.repeat(dt * c.foot_process ** 2 * weight, 3)
+        weight = [1.0 + (1.0 - w) * c.swing_noise for w in trust.tolist()]   # (4,)
+        qp, qv = dt * c.position_process ** 2, dt * c.accel_noise ** 2
+        qf = dt * c.foot_process ** 2
+        Q = [qp, qp, qp, qv, qv, qv]
+        for w in weight:
+            Q += [qf * w] * 3
         self.P = self._A @ self.P @ self._A.T
-        self.P[self._diag] += Q
+        self.P.flat[::self.NX + 1] += Q                                 # + diag(Q)
 
         y, r = self.measurement(R, gyro, q, dq, weight)
         C = self._C
         CP = C @ self.P
         S = CP @ C.T
-        S[self._diag28] += r
+        S.flat[::29] += r                                               # + diag(r)
         K = np.linalg.solve(S, CP).T
         self.x = self.x + K @ (y - C @ self.x)
         self.P = (self._eye - K @ C) @ self.P
