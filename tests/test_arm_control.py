@@ -84,3 +84,33 @@ def test_computed_torque_tracks_the_servo_reference(world, robot):
 def test_literal_free_floating_gravity_lets_the_arm_sag(world, robot):
     err = _track(world, robot, ArmControlConfig(floating_base_gravity=True), seconds=1.5)
     assert err.mean() > 0.1
+
+
+@pytest.mark.parametrize("gravity", [False, True])
+def test_floating_base_terms_equal_the_index_grid_formula(world, robot, gravity):
+    """The sliced blocks give the literal M^fl = M_aa - F^T M_B^-1 F, n^fl = n_a - F^T M_B^-1 n_B."""
+    world.reset()
+    dyn = ControllerDynamics(robot)
+    rng = np.random.default_rng(1)
+    j = world.read_joints()
+    dyn.update(np.array([0.1, 0.2, 0.45]), np.eye(3), rng.normal(0, 0.3, 3), rng.normal(0, 0.5, 3), j.q_legs,
+               rng.normal(0, 1, 12), j.q_arm + rng.normal(0, 0.2, 6), rng.normal(0, 1, 6))
+    k = ArmKinematics(robot.arm)
+    for floating in (True, False):
+        arm = ComputedTorqueArm(dyn, np.array(robot.arm.ready_pose), k.lower, k.upper,
+                                np.array(robot.arm_inertial.torque_limits),
+                                ArmControlConfig(floating_base=floating, floating_base_gravity=gravity))
+        a, b = dyn.arm_v, dyn.base_v
+        M_aa = dyn.M[np.ix_(a, a)]
+        if floating:
+            F, M_B = dyn.M[np.ix_(b, a)], dyn.M[np.ix_(b, b)]
+            n_B = dyn.n[b] if gravity else dyn.n[b] - dyn.g[b]
+            M_ref = M_aa - F.T @ np.linalg.solve(M_B, F)
+            n_ref = dyn.n[a] - F.T @ np.linalg.solve(M_B, n_B)
+        else:
+            M_ref, n_ref = M_aa, dyn.n[a]
+        M_fl, n_fl = arm.floating_base_terms()
+        np.testing.assert_allclose(M_fl, M_ref, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(n_fl, n_ref, rtol=1e-9, atol=1e-9)
+        M_fl[0, 0] += 1.0  # the caller owns what it gets
+        assert dyn.M[a[0], a[0]] == M_aa[0, 0]

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from quadtrack.arm.dynamics_model import ControllerDynamics
+from quadtrack.arm.dynamics_model import ControllerDynamics, contiguous_index
 from quadtrack.errors import ConfigError
 
 
@@ -93,17 +93,24 @@ class ComputedTorqueArm:
         self.reference = ArmReference(q0, self.config)
         self.lower, self.upper = lower, upper
         self.torque_limits = np.asarray(torque_limits, dtype=float)
-        # the index grids of the arm and base blocks are fixed by the model: build them once
-        a, b = dynamics.arm_v, dynamics.base_v
-        self._aa, self._ba, self._bb = np.ix_(a, a), np.ix_(b, a), np.ix_(b, b)
+        # the arm and base blocks are fixed by the model: index them by slices where they are
+        # contiguous (a view, not a gather), else by index grids built once
+        a, b = contiguous_index(dynamics.arm_v), contiguous_index(dynamics.base_v)
+        self._a, self._b = a, b
+        if isinstance(a, slice) and isinstance(b, slice):
+            self._aa, self._ba, self._bb = (a, a), (b, a), (b, b)
+        else:
+            a, b = np.asarray(dynamics.arm_v), np.asarray(dynamics.base_v)
+            self._a, self._b = a, b
+            self._aa, self._ba, self._bb = np.ix_(a, a), np.ix_(b, a), np.ix_(b, b)
 
     def floating_base_terms(self) -> tuple[np.ndarray, np.ndarray]:
         """``(M^fl, n^fl)`` (dof, dof), (dof,) from the dynamics model's current state."""
         M, n = self.dyn.M, self.dyn.n
-        a, b = self.dyn.arm_v, self.dyn.base_v
+        a, b = self._a, self._b
         M_aa = M[self._aa]
         if not self.config.floating_base:
-            return M_aa, n[a].copy()
+            return M_aa.copy(), n[a].copy()
         F = M[self._ba]
         M_B = M[self._bb]
         n_B = n[b] if self.config.floating_base_gravity else n[b] - self.dyn.g[b]
@@ -120,3 +127,4 @@ class ComputedTorqueArm:
         M_fl, n_fl = self.floating_base_terms()
         tau = M_fl @ qdd_cmd + n_fl
         return np.clip(tau, -self.torque_limits, self.torque_limits)
+

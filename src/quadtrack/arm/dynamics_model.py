@@ -37,6 +37,9 @@ class ControllerDynamics:
         self.arm_q = np.array([m.joint(n).qposadr[0] for n in arm_joint_names(desc.arm.dof)])
         self.arm_v = np.array([m.joint(n).dofadr[0] for n in arm_joint_names(desc.arm.dof)])
         self.base_v = np.arange(6)
+        # the same layout as slices where contiguous: a slice assignment costs less than a scatter
+        self._leg_q, self._leg_v = contiguous_index(self.leg_q), contiguous_index(self.leg_v)
+        self._arm_q, self._arm_v = contiguous_index(self.arm_q), contiguous_index(self.arm_v)
         self._M = np.zeros((m.nv, m.nv))
         self._gravity = np.zeros(m.nv)
 
@@ -47,12 +50,12 @@ class ControllerDynamics:
         d, mj = self.data, self.mujoco
         d.qpos[0:3] = p_B
         d.qpos[3:7] = matrix_to_quat(R_I_B)
-        d.qpos[self.leg_q] = q_legs
-        d.qpos[self.arm_q] = q_arm
+        d.qpos[self._leg_q] = q_legs
+        d.qpos[self._arm_q] = q_arm
         d.qvel[0:3] = v_B
         d.qvel[3:6] = omega_B
-        d.qvel[self.leg_v] = dq_legs
-        d.qvel[self.arm_v] = dq_arm
+        d.qvel[self._leg_v] = dq_legs
+        d.qvel[self._arm_v] = dq_arm
         # Only what M and the bias forces need: kinematics, composite inertia, RNE with zero qacc.
         mj.mj_kinematics(self.model, d)
         mj.mj_comPos(self.model, d)
@@ -81,3 +84,11 @@ class ControllerDynamics:
     def g(self) -> np.ndarray:
         """Gravity part ``g(q)`` of the nonlinear effects (nv,)."""
         return self._gravity
+
+
+def contiguous_index(idx) -> slice | np.ndarray:
+    """``slice(i, j)`` when ``idx`` is the run ``i, i + 1, ..., j - 1``, else ``idx`` as an array."""
+    idx = np.asarray(idx)
+    if idx.ndim == 1 and idx.size and np.array_equal(idx, np.arange(idx[0], idx[0] + idx.size)):
+        return slice(int(idx[0]), int(idx[0]) + idx.size)
+    return idx
