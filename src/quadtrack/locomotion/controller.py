@@ -117,7 +117,7 @@ class LocomotionController:
         self._joints = None
         self.last_mpc: MpcOutput | None = None
         self._ref_origin: Array | None = None  # integrated (x, y, yaw) of the reference
-        self._mpc_stance: Array | None = None
+        self._mpc_stance: list[bool] | None = None
 
     # ----------------------------------------------------------------------------- inputs
     def set_command(self, vx: float, vy: float, yaw_rate: float) -> None:
@@ -225,7 +225,7 @@ class LocomotionController:
         out = self.mpc.update(t, x0, feet_steps, schedule, BodyCommand(vx, vy, wz, height), origin)
         self.grf = out.forces
         self.last_mpc = out
-        self._mpc_stance = schedule[0].copy()
+        self._mpc_stance = schedule[0].tolist()
         return out
 
     def _integrate_reference(self, x0: Array, dt: float, vx: float, vy: float, wz: float) -> Array:
@@ -247,7 +247,8 @@ class LocomotionController:
     def mpc_stale(self, t: float) -> bool:
         """True when the stance set changed since the last plan: its forces load the wrong feet, so the
         MPC should run now rather than at its next periodic tick (the gait switches between ticks)."""
-        return self._mpc_stance is None or not np.array_equal(self._mpc_stance, self.contact(t))
+        # compared as lists of bools: this runs every physics step
+        return self._mpc_stance is None or self._mpc_stance != self.contact(t).tolist()
 
     # ----------------------------------------------------------------------------- leg torques
     def leg_torques(self, t: float, joints) -> Array:

@@ -315,7 +315,7 @@ class LegModel:
         """
         q0, q1, q2 = q
         M, n = self._dynamics(q0, q1, q2, dq, gravity_body)
-        _, J = self._foot_scalar(q0, q1, q2)
+        _, J = self.foot_terms(q)
         L = _operational_inertia(J, M, damping)
         jd = self._jdot_qdot_scalar(q0, q1, q2, dq[0], dq[1], dq[2])
         e0, e1, e2 = a_ref[0] - jd[0], a_ref[1] - jd[1], a_ref[2] - jd[2]
