@@ -28,6 +28,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg.lapack import dposv as _dposv
 
 from quadtrack.errors import ConfigError, require
 from quadtrack.geometry import matrix_to_euler_zyx, quat_to_matrix
@@ -239,7 +240,7 @@ class LinearKalmanEstimator:
         CP = C @ self.P
         S = CP @ C.T
         S.flat[::29] += r                                               # + diag(r)
-        K = np.linalg.solve(S, CP).T
+        K = _spd_solve(S, CP).T
         self.x = self.x + K @ (y - C @ self.x)
         self.P = (self._eye - K @ C) @ self.P
         self.P = 0.5 * (self.P + self.P.T)
@@ -250,3 +251,11 @@ class LinearKalmanEstimator:
             feet=self.x[6:].reshape(4, 3).copy(), velocity_std=np.sqrt(np.diag(self.P)[3:6]),
         )
         return self.estimate
+
+
+def _spd_solve(S: Array, B: Array) -> Array:
+    """``S^-1 B`` for a symmetric positive definite ``S`` (the innovation covariance ``C P C^T + R``)
+    by LAPACK's Cholesky solve, which at 28 x 28 costs about half of ``np.linalg.solve``'s LU with
+    its checks; falls back to the LU solve should ``S`` not be numerically positive definite."""
+    _, x, info = _dposv(S, B, lower=1)
+    return x if info == 0 else np.linalg.solve(S, B)
