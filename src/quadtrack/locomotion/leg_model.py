@@ -17,7 +17,10 @@ eq:swing_leg_control is written in B and neglects the base motion), so
     n = C(q, qd) qd + G(q),      G = -sum_k m_k Jv_k^T g_B
 
 with ``Jv_k, Jw_k`` the Jacobians of link ``k``'s CoM and ``g_B`` gravity in B (from the estimated
-attitude).  ``n`` comes from recursive Newton-Euler with zero joint acceleration.  Mass properties
+attitude).  ``n`` comes from recursive Newton-Euler with zero joint acceleration.  Both are
+evaluated in plain floats in the abduction frame ``A = Rx(q_0)^T B`` (every link rotation there is a
+``Ry``), which the torque loop needs at 500 Hz; the tests check them against the generic screw form
+and MuJoCo.  Mass properties
 are the description's (front-right values; the other legs mirror y, and the rear hips mirror x —
 the same rule as ``robot.mjcf``).
 
