@@ -23,6 +23,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg.lapack import dposv as _dposv
 
 from quadtrack.arm.dynamics_model import ControllerDynamics, contiguous_index
 from quadtrack.errors import ConfigError
@@ -80,7 +81,8 @@ class ArmReference:
         self.qd = qd_new
         cap = self.config.max_tracking_error
         low, high = np.maximum(lower, q_measured - cap), np.minimum(upper, q_measured + cap)
-        self.q = np.clip(self.q + self.qd * dt, low, high)
+        # np.clip's semantics (min(max(x, low), high)) without its per-call overhead
+        self.q = np.minimum(np.maximum(self.q + self.qd * dt, low), high)
 
 
 class ComputedTorqueArm:
@@ -114,7 +116,7 @@ class ComputedTorqueArm:
         F = M[self._ba]
         M_B = M[self._bb]
         n_B = n[b] if self.config.floating_base_gravity else n[b] - self.dyn.g[b]
-        X = np.linalg.solve(M_B, np.column_stack([F, n_B]))  # M_B^-1 [F, n_B]
+        X = _spd_solve(M_B, np.column_stack([F, n_B]))  # M_B^-1 [F, n_B]
         return M_aa - F.T @ X[:, :-1], n[a] - F.T @ X[:, -1]
 
     def torques(self, dt: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
@@ -126,5 +128,13 @@ class ComputedTorqueArm:
         qdd_cmd = ref.qdd + c.kd * (ref.qd - dq) + c.kp * (ref.q - q)
         M_fl, n_fl = self.floating_base_terms()
         tau = M_fl @ qdd_cmd + n_fl
-        return np.clip(tau, -self.torque_limits, self.torque_limits)
+        return np.minimum(np.maximum(tau, -self.torque_limits), self.torque_limits)
 
+
+
+def _spd_solve(M: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """``M^-1 B`` for the base block ``M_B`` of the mass matrix (symmetric positive definite) by
+    LAPACK's Cholesky solve (about half the cost of ``np.linalg.solve`` at 6 x 6 with its checks);
+    the LU solve should ``M`` not be numerically positive definite."""
+    _, x, info = _dposv(M, B, lower=1)
+    return x if info == 0 else np.linalg.solve(M, B)
