@@ -49,6 +49,26 @@ def test_board_homography_recovers_a_hidden_marker():
         assert pixels is not None and np.abs(pixels - truth).max() < 1.5
 
 
+def test_one_large_marker_is_enough_close_up():
+    from quadtrack.sim.mujoco_world import MujocoWorld
+    from quadtrack.sim.target_motion import Segment, SegmentMotion
+    from quadtrack.sim.target_scene import feature_offsets
+
+    close = SegmentMotion((0.72, 0.0, 0.57), [Segment(1e4, velocity=(0.0, 0.0, 0.0))])
+    with MujocoWorld(close) as world:
+        image = world.render_onboard()
+        truth = _project(world, world.ground_truth.feature_points())
+        F = feature_offsets(world.world)
+        det = make_detector("markers", centres=np.column_stack([-F[:, 1], F[:, 2]]),
+                            marker_side=world.world.marker_side)
+        for k in (0, 1, 3):  # only marker 2 remains, as when the board overfills the view
+            u, v = truth[k].astype(int)
+            image[max(v - 45, 0):v + 45, max(u - 45, 0):u + 45] = 255
+        assert sorted(det.marker_corners(image)) == [2]
+        pixels = det.detect(image)
+        assert pixels is not None and np.abs(pixels - truth).max() < 3.0
+
+
 def test_bounding_box_corners_enclose_the_object_face():
     from quadtrack.sim.target_scene import board_side
 

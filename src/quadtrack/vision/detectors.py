@@ -59,10 +59,13 @@ class ArucoFeatureDetector(FeatureDetector):
             target frame seen from -x).
         marker_side: the side of each marker's black square (m).
         min_markers: how many markers must be seen to use the homography.
+        single_marker_px: a single marker whose sides are at least this long (px) is enough on its
+            own (close up, its four refined corners fix the plane well; far away they do not).
     """
 
     def __init__(self, ids: tuple[int, ...] = (0, 1, 2, 3), dictionary: str = "DICT_4X4_50",
-                 centres: np.ndarray | None = None, marker_side: float | None = None, min_markers: int = 2):
+                 centres: np.ndarray | None = None, marker_side: float | None = None, min_markers: int = 2,
+                 single_marker_px: float = 60.0):
         import cv2
 
         if not hasattr(cv2.aruco, dictionary):
@@ -74,6 +77,7 @@ class ArucoFeatureDetector(FeatureDetector):
         self.centres = None if centres is None else np.asarray(centres, dtype=float).reshape(self.n_points, 2)
         self.marker_side = marker_side
         self.min_markers = min_markers
+        self.single_marker_px = single_marker_px
         params = cv2.aruco.DetectorParameters()
         params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
         self._cv2 = cv2
@@ -98,8 +102,12 @@ class ArucoFeatureDetector(FeatureDetector):
         seen = [k for k, i in enumerate(self.ids) if i in found]
         if len(seen) == self.n_points and self.centres is None:
             return np.array([marker_centre(found[i]) for i in self.ids])
-        if self.centres is None or len(seen) < self.min_markers:
+        if self.centres is None or not seen:
             return None
+        if len(seen) < self.min_markers:
+            c = found[self.ids[seen[0]]]
+            if len(seen) > 1 or np.linalg.norm(np.roll(c, -1, axis=0) - c, axis=1).min() < self.single_marker_px:
+                return None
         board = np.vstack([self._board_corners(k) for k in seen])
         pixels = np.vstack([found[self.ids[k]] for k in seen])
         H, _ = self._cv2.findHomography(board, pixels, 0)
