@@ -1,0 +1,66 @@
+"""Write the measured tables into README.md between their markers, from the runs' metrics files.
+
+    python benchmarks/paper_experiments.py --world dynamic --out runs/paper
+    python benchmarks/paper_experiments.py --world kinematic --out runs/paper-kin
+    quadtrack sweep grasp-static --trials 50 --workers 2 --seed 0 --out runs/sweep-grasp-static
+    quadtrack sweep grasp-0.1 --trials 50 --workers 2 --seed 100 --out runs/sweep-grasp-0.1
+    python benchmarks/readme_tables.py
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+SCENARIOS = ("static", "line-0.3", "line-0.5", "accel-0.015", "accel-0.03", "s-curve")
+PAPER = {"grasp-static": "96 %, 0.03 m", "grasp-0.1": "82 %, 0.06 m"}
+
+
+def tracking_table(root: Path, world: str, dynamic: bool) -> str:
+    cols = ["scenario", "observer", "ee–target distance mean (m)", "final (m)", "velocity error mean (m/s)",
+            "in view", "lost"]
+    if dynamic:
+        cols += ["fell", "MPC ms median / p99"]
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for name in SCENARIOS:
+        for observer in ("sto", "none"):
+            f = root / f"{name}-{world}-{observer}" / "metrics.json"
+            if not f.exists():
+                continue
+            m = json.loads(f.read_text())
+            row = [name, "STO" if observer == "sto" else "woSTO", f"{m['ee_target_distance_mean_m']:.3f}",
+                   f"{m['ee_target_distance_final_m']:.3f}", f"{m['velocity_error_mean_mps']:.3f}",
+                   f"{m['target_in_view_fraction']:.3f}", "yes" if m["target_lost"] else "no"]
+            if dynamic:
+                row += ["yes" if m["fell"] else "no", f"{m['mpc_solve_ms_median']:.2f} / {m['mpc_solve_ms_p99']:.2f}"]
+            lines.append("| " + " | ".join(row) + " |")
+    return "\n".join(lines)
+
+
+def grasp_table() -> str:
+    lines = ["| scenario | trials | success | grasp error mean (m) | failures | paper (hardware) |",
+             "|---|---|---|---|---|---|"]
+    for name, paper in PAPER.items():
+        f = Path(f"runs/sweep-{name}/summary.json")
+        if f.exists():
+            m = json.loads(f.read_text())
+            fails = ", ".join(f"seed {x['seed']}: {x['why']}" for x in m["failures"]) or "none"
+            err = "–" if m["grasp_error_mean_m"] is None else f"{m['grasp_error_mean_m']:.4f}"
+            lines.append(f"| {name} | {m['trials']} | {m['success_rate']:.0%} | {err} | {fails} | {paper} |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    readme = Path("README.md")
+    text = readme.read_text()
+    tables = {"KIN": tracking_table(Path("runs/paper-kin"), "kinematic", False),
+              "DYN": tracking_table(Path("runs/paper"), "dynamic", True), "GRASP": grasp_table()}
+    for key, table in tables.items():
+        block = f"<!-- {key} -->\n{table}\n<!-- /{key} -->"
+        text = re.sub(rf"<!-- {key} -->.*?<!-- /{key} -->", block.replace("\\", "\\\\"), text, flags=re.S)
+    readme.write_text(text)
+
+
+if __name__ == "__main__":
+    main()
