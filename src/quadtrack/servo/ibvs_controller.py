@@ -106,6 +106,7 @@ class IbvsController:
         self.n_points = len(virtual_camera.offsets)
         self._needs_reset = True
         self._last: IbvsOutput | None = None
+        self._p_e_ready = virtual_camera.arm.forward(self.q_ready)[0]
         self._last_valid_t = -np.inf
 
     def _lost(self, reason: str, dof: int) -> IbvsOutput:
@@ -146,8 +147,9 @@ class IbvsController:
             self._needs_reset = False
         v_T_c = self.observer.update(h_o, omega_c, v_c, vf.L_t, dt)
         reach = float(np.linalg.norm(vf.p_e))
+        ee_offset_B = self.virtual.arm.R_B_S @ (vf.p_e - self._p_e_ready)
         cmd = self.law.compute(e, v_T_c, vf.L_t, vf.A, R_I_C, base.R_I_B, base.omega_B, self.virtual.t_B_c,
-                               q_arm, self.q_ready, reach)
+                               q_arm, self.q_ready, reach, ee_offset_B)
         if t < self.config.warmup:
             cmd = ReferenceCommand(np.zeros(3), np.zeros(3), np.zeros(len(q_arm)), False)
         self._last = IbvsOutput(cmd, False, "", e, h_o, vf.h_t, v_T_c, R_I_C @ v_T_c, vf.L_t)

@@ -51,6 +51,11 @@ class ReferenceLawConfig:
         hysteresis: the arm disengages at ``hysteresis`` times the engage thresholds.
         ready_gain: rate (1/s) at which an idle arm returns to its ready pose.
         max_body_speed: cap on ``|v_B^d|`` (m/s).  max_joint_speed: cap on each joint rate (rad/s).
+        arm_centering_gain: rate (1/s) at which the body moves to bring the servoing arm's end
+            effector back to its ready position (horizontally).  The law is redundant — body and
+            arm both reduce ``e`` — so without this the arm keeps whatever offset the transient left
+            and the camera can end up too close to the target (line-0.5 in full dynamics: velocity
+            error 0.047 m/s with detector outages at 0; 0.010 m/s, none, at 0.5).  0 is the paper's law.
     """
 
     k_b: float = 1.5
@@ -67,6 +72,7 @@ class ReferenceLawConfig:
     ready_gain: float = 1.0
     max_body_speed: float = 1.0
     max_joint_speed: float = 1.2
+    arm_centering_gain: float = 0.5
 
     def __post_init__(self) -> None:
         if self.body_gain_form not in ("interaction_inverse", "diagonal"):
@@ -75,7 +81,7 @@ class ReferenceLawConfig:
         for name in ("k_b", "k_a", "max_body_speed", "max_joint_speed", "arm_reach", "arm_engage_distance"):
             if not getattr(self, name) > 0:
                 raise ConfigError(f"reference law {name} must be > 0, got {getattr(self, name)}")
-        for name in ("damping", "null_space_gain", "ready_gain"):
+        for name in ("damping", "null_space_gain", "ready_gain", "arm_centering_gain"):
             if getattr(self, name) < 0:
                 raise ConfigError(f"reference law {name} must be >= 0, got {getattr(self, name)}")
         if self.hysteresis < 1.0:
@@ -151,10 +157,14 @@ class ReferenceLaw:
 
     def compute(self, e: np.ndarray, v_T_c: np.ndarray, L_t: np.ndarray, A: np.ndarray, R_I_C: np.ndarray,
                 R_I_B: np.ndarray, omega_B: np.ndarray, t_B_c: np.ndarray, q_arm: np.ndarray,
-                q_ready: np.ndarray, reach: float) -> ReferenceCommand:
-        """Both halves of eq:desired_traj.  ``reach`` is ``|^s t_e|`` (m); ``omega_B`` is in the body frame."""
+                q_ready: np.ndarray, reach: float, ee_offset_B: np.ndarray | None = None) -> ReferenceCommand:
+        """Both halves of eq:desired_traj.  ``reach`` is ``|^s t_e|`` (m); ``omega_B`` is in the body frame;
+        ``ee_offset_B`` is the end effector's displacement from its ready position in the body frame (m)."""
         metric_error = inv3(L_t) @ e
         v_B = self.body_velocity(e, v_T_c, metric_error, R_I_C, R_I_B, omega_B, t_B_c)
         active = self._update_gate(metric_error, R_I_C, reach)
+        if active and self.config.arm_centering_gain > 0 and ee_offset_B is not None:
+            centering = R_I_B @ ee_offset_B * self.config.arm_centering_gain
+            v_B = v_B + np.array([centering[0], centering[1], 0.0])
         qdot = self.arm_velocity(e, A, q_arm, q_ready, active)
         return ReferenceCommand(v_B=v_B, omega_B=np.zeros(3), q_arm_dot=qdot, arm_active=active)
