@@ -126,10 +126,6 @@ class KinematicWorld:
         return pixels if np.all(self.camera.in_image(pixels)) else None
 
     # --- ground truth (metrics only) ----------------------------------------------------------
-    def end_effector_world(self) -> np.ndarray:
-        p_e, _ = self.arm.forward(self.q_arm)
-        return self.p_B + self.R_I_B() @ (self.arm.t_B_S + self.arm.R_B_S @ p_e)
-
     def end_effector_world_batch(self, t: np.ndarray, p_B: np.ndarray, q_arm: np.ndarray) -> np.ndarray:
         """End-effector positions (n, 3) for logged times (n,), body positions (n, 3), joints (n, dof)."""
         p_e = self.arm.forward_batch(q_arm) @ self.arm.R_B_S.T + self.arm.t_B_S[None, :]
