@@ -135,14 +135,3 @@ def test_batched_measurement_equals_the_per_leg_formula():
             assert np.allclose(r[[3 * i, 12 + 3 * i, 24 + i]],
                                weight[i] * np.array([CFG.foot_position_noise, CFG.foot_velocity_noise,
                                                      CFG.foot_height_noise]) ** 2, rtol=1e-15)
-
-
-def test_cholesky_gain_solve_equals_lu_and_falls_back():
-    from quadtrack.locomotion.estimator import _spd_solve
-
-    rng = np.random.default_rng(9)
-    A = rng.normal(size=(28, 28))
-    S, B = A @ A.T + np.eye(28), rng.normal(size=(28, 18))
-    assert np.allclose(_spd_solve(S, B), np.linalg.solve(S, B), rtol=1e-10, atol=1e-12)
-    indefinite = S - 100.0 * np.eye(28)
-    assert np.allclose(_spd_solve(indefinite, B), np.linalg.solve(indefinite, B), rtol=1e-10, atol=1e-12)

@@ -22,15 +22,15 @@ import numpy as np
 
 from quadtrack.errors import ConfigError, require
 from quadtrack.geometry import rot_z
+from quadtrack.locomotion import leg_kernels
 from quadtrack.locomotion.estimator import BaseEstimate, EstimatorConfig, LinearKalmanEstimator
 from quadtrack.locomotion.footholds import FootholdConfig, raibert_footholds
 from quadtrack.locomotion.gait import STAND, TROT, GaitConfig, PhaseGait
-from quadtrack.locomotion.leg_control import LegControlConfig, LegReference, leg_torques
+from quadtrack.locomotion.leg_control import LegControlConfig
 from quadtrack.locomotion.leg_model import cross3, make_leg_models
 from quadtrack.locomotion.mpc import ConvexMpc, MpcConfig, MpcOutput
 from quadtrack.locomotion.mpc_problem import BodyCommand
 from quadtrack.locomotion.srb_model import SrbParams, state_vector
-from quadtrack.locomotion.swing import swing_point
 from quadtrack.robot.description import RobotDescription
 
 Array = np.ndarray
@@ -96,6 +96,8 @@ class LocomotionController:
         self.config = config or LocomotionConfig()
         c = self.config
         self.legs = make_leg_models(self.desc.leg)
+        self._leg_params = np.array([leg.params for leg in self.legs])
+        self._leg_gains = c.legs.gain_rows()
         q_arm = None if c.q_arm is None else np.asarray(c.q_arm, float)
         self.srb, self.com_body = SrbParams.from_description(self.desc, q_arm)
         self.mpc = ConvexMpc(self.srb, c.mpc)
@@ -257,46 +259,17 @@ class LocomotionController:
         require(est is not None, ConfigError, "update_estimator must run before leg_torques")
         gait = self.gait_at(t)
         stance = gait.contact(t)
-        R = est.R_I_B
-        q = np.asarray(joints.q_legs, float).reshape(4, 3)
-        feet = [leg.foot_terms(qi)[0] for leg, qi in zip(self.legs, q.tolist(), strict=True)]
+        q = np.ascontiguousarray(joints.q_legs, dtype=float)
         # lift-off: remember where the swing starts
         lift = self._was_stance & ~stance
         if lift.any():
-            feet_W = est.position + np.array(feet) @ R.T
+            feet_B = np.array([leg.forward(q[3 * i:3 * i + 3]) for i, leg in enumerate(self.legs)])
+            feet_W = est.position + feet_B @ est.R_I_B.T
             self._swing_start[lift] = feet_W[lift]
-        self._was_stance = stance.copy()
-        # the references in plain floats: 3-vectors at 500 Hz cost more in numpy calls than in arithmetic
-        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R.tolist()
-        px, py, pz = est.position.tolist()
-        vx, vy, vz = est.velocity.tolist()
-        w0, w1, w2 = est.omega_body.tolist()
-        # R^T v: the base velocity in B
-        bx, by, bz = r00 * vx + r10 * vy + r20 * vz, r01 * vx + r11 * vy + r21 * vz, r02 * vx + r12 * vy + r22 * vz
-        ref_p, ref_v, ref_a = list(feet), [None] * 4, [(0.0, 0.0, 0.0)] * 4
-        s = gait.swing_progress(t).tolist()
-        swing_T, depth = self.config.gait.swing_duration, self.config.touchdown_depth
-        for i in range(4):
-            if stance[i]:
-                # a stance foot stays where it is in the world: its body-frame velocity follows the
-                # base, -R^T v - omega_B x p_i
-                fx, fy, fz = feet[i]
-                ref_v[i] = (-bx - (w1 * fz - w2 * fy), -by - (w2 * fx - w0 * fz), -bz - (w0 * fy - w1 * fx))
-                continue
-            target = self.footholds[i].tolist()
-            target[2] -= depth
-            (qx, qy, qz, ux, uy, uz, ax, ay, az) = swing_point(self._swing_start[i].tolist(), target, swing_T,
-                                                               self.config.swing_height, s[i])
-            # R^T (p_w - p), R^T (v_w - v) - omega_B x p_ref, R^T a_w
-            dx, dy, dz = qx - px, qy - py, qz - pz
-            fx, fy, fz = r00 * dx + r10 * dy + r20 * dz, r01 * dx + r11 * dy + r21 * dz, r02 * dx + r12 * dy + r22 * dz
-            ref_p[i] = (fx, fy, fz)
-            dx, dy, dz = ux - vx, uy - vy, uz - vz
-            ref_v[i] = ((r00 * dx + r10 * dy + r20 * dz) - (w1 * fz - w2 * fy),
-                        (r01 * dx + r11 * dy + r21 * dz) - (w2 * fx - w0 * fz),
-                        (r02 * dx + r12 * dy + r22 * dz) - (w0 * fy - w1 * fx))
-            ref_a[i] = (r00 * ax + r10 * ay + r20 * az, r01 * ax + r11 * ay + r21 * az,
-                        r02 * ax + r12 * ay + r22 * az)
-        ref = LegReference(p=np.array(ref_p), v=np.array(ref_v), a=np.array(ref_a))
-        return leg_torques(self.legs, joints.q_legs, joints.dq_legs, stance, ref, self.grf, R,
-                           self.config.legs)
+        self._was_stance = stance
+        c = self.config
+        return leg_kernels.torque_tick(
+            self._leg_params, q, np.ascontiguousarray(joints.dq_legs, dtype=float), stance, est.R_I_B,
+            est.position, est.velocity, est.omega_body, self.grf, self._swing_start, self.footholds,
+            gait.swing_progress(t), c.gait.swing_duration, c.swing_height, c.touchdown_depth, self._leg_gains,
+            c.legs.swing_feedforward, c.legs.torque_scale)

@@ -24,14 +24,12 @@ were first placed, which is the nature of leg odometry.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg.lapack import dposv as _dposv
 
 from quadtrack.errors import ConfigError, require
-from quadtrack.geometry import matrix_to_euler_zyx, quat_to_matrix
+from quadtrack.locomotion import estimator_kernels as EK
 
 Array = np.ndarray
 
@@ -74,6 +72,12 @@ class EstimatorConfig:
     @property
     def dt(self) -> float:
         return 1.0 / self.rate_hz
+
+    def kernel_vector(self) -> Array:
+        """The noise model in ``estimator_kernels``' layout (9,)."""
+        return np.array([self.accel_noise, self.position_process, self.foot_process, self.foot_position_noise,
+                         self.foot_velocity_noise, self.foot_height_noise, self.swing_noise, self.ground_height,
+                         self.foot_radius])
 
 
 @dataclass
@@ -122,13 +126,6 @@ class LinearKalmanEstimator:
         self._initialised = False
         self._t_prev: float | None = None
         self.estimate: BaseEstimate | None = None
-        c = self.config
-        dt = c.dt
-        self._A = np.eye(self.NX)
-        self._A[0:3, 3:6] = dt * np.eye(3)
-        self._B = np.zeros((self.NX, 3))
-        self._B[0:3] = 0.5 * dt * dt * np.eye(3)
-        self._B[3:6] = dt * np.eye(3)
         C = np.zeros((28, self.NX))
         for i in range(4):
             C[3 * i:3 * i + 3, 0:3] = -np.eye(3)
@@ -136,12 +133,10 @@ class LinearKalmanEstimator:
             C[12 + 3 * i:15 + 3 * i, 3:6] = np.eye(3)
             C[24 + i, 8 + 3 * i] = 1.0
         self._C = C
-        # flat indices of the dt-dependent diagonals of A (p <- v) and B (p, v <- a)
-        i3 = np.arange(3)
-        self._A_dt = i3 * self.NX + i3 + 3
-        self._B_h2 = i3 * 3 + i3
-        self._B_dt = (i3 + 3) * 3 + i3
-        self._eye = np.eye(self.NX)
+        self._c_cols, self._c_vals = sparse_rows(C)
+        self._params = np.array([leg.params for leg in legs])
+        self._noise = self.config.kernel_vector()
+        self._dt = self.config.dt
 
     def reset(self, position: Array, velocity: Array, R_I_B: Array, q_legs: Array) -> None:
         """Start from a base position and velocity (world), with the feet where the kinematics put them."""
@@ -161,101 +156,49 @@ class LinearKalmanEstimator:
         Rows: ``R p_i^B`` (12), ``w_calf,i x r e_z - R (omega_B x p_i^B + J_i qd_i)`` (12), foot height (4);
         ``weight`` (4,) scales each foot's variances (``1 + (1 - trust) k``).  ``q``, ``dq``: (4, 3).
         """
-        c = self.config
-        # Plain floats, foot by foot: at this size each numpy call (about 1-3 us) costs more than the
-        # arithmetic it does, and the filter runs at 400 Hz.
-        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = np.asarray(R, float).tolist()
-        g0, g1, g2 = (float(v) for v in gyro)
-        rad = c.foot_radius
-        y = [0.0] * 28
-        for i, (leg, qi, dqi) in enumerate(zip(self.legs, np.asarray(q, float).tolist(),
-                                                np.asarray(dq, float).tolist(), strict=True)):
-            (px, py, pz), J = leg.foot_terms(qi)
-            d0, d1, d2 = dqi
-            y[3 * i] = r00 * px + r01 * py + r02 * pz                 # R p_i^B
-            y[3 * i + 1] = r10 * px + r11 * py + r12 * pz
-            y[3 * i + 2] = r20 * px + r21 * py + r22 * pz
-            # the foot sphere rolls on the ground: its centre moves at w_calf x (0, 0, r), not at zero.
-            # calf rate relative to B: (qd_0, cos q_0 (qd_1 + qd_2), sin q_0 (qd_1 + qd_2))
-            ws = d1 + d2
-            wx, wy, wz = g0 + d0, g1 + math.cos(qi[0]) * ws, g2 + math.sin(qi[0]) * ws
-            roll_x = (r10 * wx + r11 * wy + r12 * wz) * rad           # (R w)_y r
-            roll_y = -(r00 * wx + r01 * wy + r02 * wz) * rad          # -(R w)_x r
-            # u = omega_B x p_i^B + J_i qd_i, in B
-            ux = (g1 * pz - g2 * py) + (J[0] * d0 + J[1] * d1 + J[2] * d2)
-            uy = (g2 * px - g0 * pz) + (J[3] * d0 + J[4] * d1 + J[5] * d2)
-            uz = (g0 * py - g1 * px) + (J[6] * d0 + J[7] * d1 + J[8] * d2)
-            y[12 + 3 * i] = roll_x - (r00 * ux + r01 * uy + r02 * uz)
-            y[13 + 3 * i] = roll_y - (r10 * ux + r11 * uy + r12 * uz)
-            y[14 + 3 * i] = 0.0 - (r20 * ux + r21 * uy + r22 * uz)
-            y[24 + i] = c.ground_height + rad
-        y = np.array(y)
-        weight = np.asarray(weight, float).tolist()
-        sp, sv, sh = c.foot_position_noise ** 2, c.foot_velocity_noise ** 2, c.foot_height_noise ** 2
-        r = [w * sp for w in weight for _ in range(3)] + [w * sv for w in weight for _ in range(3)] \
-            + [w * sh for w in weight]
-        r = np.array(r)
-        return y, r
+        return EK.leg_measurement(self._params, np.ascontiguousarray(R, dtype=float), np.asarray(gyro, float),
+                                  np.asarray(q, float).reshape(12), np.asarray(dq, float).reshape(12),
+                                  np.asarray(weight, float), self._noise)
 
     def update(self, t: float, imu_quat: Array, gyro: Array, accel: Array, q_legs: Array, dq_legs: Array,
                trust: Array) -> BaseEstimate:
         """One filter step with IMU ``(quat (w, x, y, z), gyro (rad/s), specific force (m/s^2))`` in B,
         leg joints (12,) and per-foot contact ``trust`` (4,) in [0, 1]."""
         c = self.config
-        R = quat_to_matrix(imu_quat)
         gyro = np.asarray(gyro, float)
-        q = np.asarray(q_legs, float).reshape(4, 3)
-        dq = np.asarray(dq_legs, float).reshape(4, 3)
-        trust = np.minimum(np.maximum(np.asarray(trust, float), 0.0), 1.0)  # clip to [0, 1]
         if not self._initialised:
             # stand-in start: base over its feet at the kinematic height, at rest
+            R = EK.quat_to_rotation(np.asarray(imu_quat, float))
+            q = np.asarray(q_legs, float).reshape(4, 3)
             feet_B = np.array([leg.forward(q[i]) for i, leg in enumerate(self.legs)])
             z0 = c.ground_height + c.foot_radius - float(np.mean((R @ feet_B.T)[2]))
             self.reset(np.array([0.0, 0.0, z0]), np.zeros(3), R, q_legs)
 
         # the measured interval: a 400 Hz clock on a 1 kHz physics step ticks every 2 or 3 ms
-        dt = c.dt
-        if self._t_prev is not None and 0.0 < t - self._t_prev < 5.0 * c.dt:
+        dt = self._dt
+        if self._t_prev is not None and 0.0 < t - self._t_prev < 5.0 * dt:
             dt = t - self._t_prev
         self._t_prev = t
-        # only the diagonals of the dt blocks change (no eye(3) temporaries)
-        self._A.flat[self._A_dt] = dt
-        self._B.flat[self._B_h2] = 0.5 * dt * dt
-        self._B.flat[self._B_dt] = dt
-        a_world = R @ np.asarray(accel, float)
-        a_world[2] -= 9.81
-        self.x = self._A @ self.x + self._B @ a_world
-        # an untrusted (swinging) foot is free to move wherever the kinematics will put it
-        weight = [1.0 + (1.0 - w) * c.swing_noise for w in trust.tolist()]   # (4,)
-        qp, qv = dt * c.position_process ** 2, dt * c.accel_noise ** 2
-        qf = dt * c.foot_process ** 2
-        Q = [qp, qp, qp, qv, qv, qv]
-        for w in weight:
-            Q += [qf * w] * 3
-        self.P = self._A @ self.P @ self._A.T
-        self.P.flat[::self.NX + 1] += Q                                 # + diag(Q)
-
-        y, r = self.measurement(R, gyro, q, dq, weight)
-        C = self._C
-        CP = C @ self.P
-        S = CP @ C.T
-        S.flat[::29] += r                                               # + diag(r)
-        K = _spd_solve(S, CP).T
-        self.x = self.x + K @ (y - C @ self.x)
-        self.P = (self._eye - K @ C) @ self.P
-        self.P = 0.5 * (self.P + self.P.T)
-
+        x, self.P, R, extras = EK.filter_step(
+            self.x, self.P, np.asarray(imu_quat, float), np.asarray(accel, float), gyro,
+            np.asarray(q_legs, float).reshape(12), np.asarray(dq_legs, float).reshape(12),
+            np.asarray(trust, float), dt, self._params, self._noise, self._c_cols, self._c_vals)
+        self.x = x
+        # views of arrays the kernel has just made (self.x is replaced, never written, after a step)
         self.estimate = BaseEstimate(
-            t=t, position=self.x[0:3].copy(), velocity=self.x[3:6].copy(), R_I_B=R,
-            rpy=matrix_to_euler_zyx(R)[::-1].copy(), omega_body=gyro.copy(), omega_world=R @ gyro,
-            feet=self.x[6:].reshape(4, 3).copy(), velocity_std=np.sqrt(np.diag(self.P)[3:6]),
+            t=t, position=x[0:3].copy(), velocity=x[3:6].copy(), R_I_B=R, rpy=extras[0:3],
+            omega_body=gyro.copy(), omega_world=extras[3:6], feet=x[6:].reshape(4, 3).copy(),
+            velocity_std=extras[6:9],
         )
         return self.estimate
 
 
-def _spd_solve(S: Array, B: Array) -> Array:
-    """``S^-1 B`` for a symmetric positive definite ``S`` (the innovation covariance ``C P C^T + R``)
-    by LAPACK's Cholesky solve, which at 28 x 28 costs about half of ``np.linalg.solve``'s LU with
-    its checks; falls back to the LU solve should ``S`` not be numerically positive definite."""
-    _, x, info = _dposv(S, B, lower=1)
-    return x if info == 0 else np.linalg.solve(S, B)
+def sparse_rows(C: Array) -> tuple[Array, Array]:
+    """The nonzeros of each row of ``C``: columns (rows, w) int64 and values (rows, w), zero-padded
+    to the widest row ``w``."""
+    nnz = [np.flatnonzero(row) for row in C]
+    w = max(len(n) for n in nnz)
+    cols, vals = np.zeros((C.shape[0], w), dtype=np.int64), np.zeros((C.shape[0], w))
+    for r, n in enumerate(nnz):
+        cols[r, :len(n)], vals[r, :len(n)] = n, C[r, n]
+    return cols, vals
