@@ -178,7 +178,7 @@ def nonlinear_torques(prm, q0, q1, q2, w0, w1, w2, gx, gy, gz):
     N2x, N2y, N2z = _inertia_moment(c12, s12, I2x, I2y, I2z, w0, wb, 0.0, dz2)
     # backward: moments about each joint origin of everything outboard of it
     t0, t1, t2 = _cross(r2x, r2y, r2z, F2x, F2y, F2z)
-    n2x, n2y, n2z = N2x + t0, N2y + t1, N2z + t2
+    n2x, n2y = N2x + t0, N2y + t1
     t0, t1, t2 = _cross(r1x, r1y, r1z, F1x, F1y, F1z)
     u0, u1, u2 = _cross(ex_, 0.0, ez_, F2x, F2y, F2z)
     # only the x (abduction) and y (thigh) moments are projected onto joint axes below
