@@ -113,7 +113,8 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
         dyn.update(est.position, est.R_I_B, est.velocity, est.omega_body, j.q_legs, j.dq_legs, j.q_arm, j.dq_arm)
         return arm.torques(max(dt_arm, world.dt), j.q_arm, j.dq_arm)
 
-    runner = LocomotionRunner(world, loco, RunnerConfig(torque_rate_hz=config.arm_rate), arm_controller=arm_torques)
+    runner = LocomotionRunner(world, loco, RunnerConfig(torque_rate_hz=config.arm_rate, log=False),
+                              arm_controller=arm_torques)
 
     dt = world.dt
     servo_every = max(1, int(round(1.0 / (config.control_rate * dt))))
@@ -164,10 +165,12 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
                     onboard = image if image is not None else world.render_onboard()
                     video.append(side_by_side(onboard, world.render_third_person()))
             runner.step()
-            if world.ground_truth.base_position()[2] < 0.15:
-                outcome.fell = True
-            if outcome.grasp_success is not None and k % servo_every == 0:
-                break  # the grasp has been judged: nothing left to measure
+            if k % servo_every == 0:
+                # checked at the servo rate: a fallen base stays down for far longer than a tick
+                if world.ground_truth.base_position()[2] < 0.15:
+                    outcome.fell = True
+                if outcome.grasp_success is not None:
+                    break  # the grasp has been judged: nothing left to measure
     finally:
         if video is not None:
             video.close()

@@ -120,6 +120,7 @@ class LocomotionController:
         self.last_mpc: MpcOutput | None = None
         self._ref_origin: Array | None = None  # integrated (x, y, yaw) of the reference
         self._mpc_stance: list[bool] | None = None
+        self._mpc_valid_until = -np.inf  # no stance change before this time (s)
 
     # ----------------------------------------------------------------------------- inputs
     def set_command(self, vx: float, vy: float, yaw_rate: float) -> None:
@@ -157,14 +158,7 @@ class LocomotionController:
     def update_estimator(self, imu, joints) -> BaseEstimate:
         """One estimator step (call at ``config.estimator.rate_hz``)."""
         t = imu.t
-        gait = self.gait_at(t)
-        if gait is self.stand:
-            trust = np.ones(4)
-        else:
-            s = gait.stance_progress(t)
-            w = self.config.trust_window
-            ramp = np.ones(4) if w == 0 else np.clip(np.minimum(s, 1.0 - s) / w, 0.0, 1.0)
-            trust = np.where(gait.contact(t), ramp, 0.0)
+        trust = self.gait_at(t).stance_trust(t, self.config.trust_window)
         self._joints = joints
         return self.estimator.update(t, imu.quat, imu.gyro, imu.accel, joints.q_legs, joints.dq_legs, trust)
 
@@ -228,6 +222,7 @@ class LocomotionController:
         self.grf = out.forces
         self.last_mpc = out
         self._mpc_stance = schedule[0].tolist()
+        self._mpc_valid_until = min(gait.next_switch(t), c.stand_time if t < c.stand_time else np.inf)
         return out
 
     def _integrate_reference(self, x0: Array, dt: float, vx: float, vy: float, wz: float) -> Array:
@@ -249,8 +244,13 @@ class LocomotionController:
     def mpc_stale(self, t: float) -> bool:
         """True when the stance set changed since the last plan: its forces load the wrong feet, so the
         MPC should run now rather than at its next periodic tick (the gait switches between ticks)."""
-        # compared as lists of bools: this runs every physics step
-        return self._mpc_stance is None or self._mpc_stance != self.contact(t).tolist()
+        # this runs every physics step: between the plan and the gait's next phase boundary the stance
+        # set cannot have changed, so the flags are compared only from there on
+        if self._mpc_stance is None:
+            return True
+        if t + 1e-9 < self._mpc_valid_until:
+            return False
+        return self._mpc_stance != self.contact(t).tolist()
 
     # ----------------------------------------------------------------------------- leg torques
     def leg_torques(self, t: float, joints) -> Array:

@@ -97,6 +97,26 @@ class PhaseGait:
         """Time (s) until each swinging leg touches down (4,); 0 for stance legs."""
         return (1.0 - self.swing_progress(t)) * self.config.swing_duration * ~self.contact(t)
 
+    def next_switch(self, t: float) -> float:
+        """The first time after ``t`` (s) at which some leg's stance flag may change (a phase crosses
+        ``duty`` or 1); ``inf`` for a standing gait.  Computed from the phases, so a caller checks the
+        flags again there rather than trusting the float exactly."""
+        if self.config.duty >= 1.0:
+            return float("inf")
+        phi = self._phase(t)
+        to_boundary = np.where(phi < self.config.duty, self.config.duty - phi, 1.0 - phi)
+        return t + float(to_boundary.min()) * self.config.period
+
+    def stance_trust(self, t: float, window: float) -> Array:
+        """Per-leg trust (4,) in [0, 1] in a foot's contact: 0 in swing, ramping from 0 to 1 over the
+        first and back to 0 over the last ``window`` fraction of the stance (1 when standing)."""
+        if self.config.duty >= 1.0:
+            return np.ones(4)
+        phi = self._phase(t)
+        s = phi / self.config.duty
+        ramp = np.ones(4) if window == 0 else np.minimum(np.minimum(s, 1.0 - s) / window, 1.0)
+        return np.where(self._contact_last, np.maximum(ramp, 0.0), 0.0)
+
     def contacts_at(self, times: Array) -> Array:
         """Scheduled stance flags (len(times), 4) bool at each of ``times`` (s), in one vectorised step."""
         times = np.asarray(times, float)

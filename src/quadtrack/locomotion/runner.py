@@ -45,6 +45,8 @@ class RunnerConfig:
         safe_damping: joint damping of the safe stop (N m s/rad).
         arm_kp, arm_kd: arm hold PD gains per joint (N m/rad, N m s/rad), (dof,).
         pushes: disturbances applied to the base.
+        log: keep the per-torque-tick time series (``LocomotionRunner.log``: ground truth and
+            estimate, for walking metrics); a caller that logs on its own turns it off.
     """
 
     torque_rate_hz: float = 500.0
@@ -55,6 +57,7 @@ class RunnerConfig:
     arm_kp: tuple[float, ...] = (150.0, 150.0, 150.0, 20.0, 20.0, 20.0)
     arm_kd: tuple[float, ...] = (6.0, 6.0, 6.0, 0.5, 0.5, 0.5)
     pushes: tuple[Push, ...] = ()
+    log: bool = True
 
     def __post_init__(self) -> None:
         for name in ("torque_rate_hz", "mpc_rate_hz"):
@@ -110,8 +113,10 @@ class LocomotionRunner:
         self.mpc_ms: list[float] = []
         self.mpc_status: list[str] = []
         self._tau = np.zeros(12)
+        self._arm_kp, self._arm_kd = np.asarray(c.arm_kp, float), np.asarray(c.arm_kd, float)
         self._steps = 0
-        self.wall_s = 0.0
+        self.wall_s = 0.0      # controller and physics, s
+        self.physics_s = 0.0   # physics alone, s
 
     def _due(self, name: str, period: float, t: float) -> bool:
         if t + 1e-9 >= self._next[name]:
@@ -126,22 +131,25 @@ class LocomotionRunner:
         w, ctrl, c = self.world, self.ctrl, self.config
         t = w.time()
         t0 = time.perf_counter()
-        joints = w.read_joints()
-        if self._due("est", self._est_period, t):
+        est_due = self._due("est", self._est_period, t)
+        mpc_due = self._due("mpc", self._mpc_period, t)
+        tau_due = self._due("tau", self._tau_period, t)
+        # the encoders are read only on the steps where a loop uses them
+        joints = w.read_joints() if (est_due or tau_due) else None
+        if est_due:
             est = ctrl.update_estimator(w.read_imu(), joints)
             if self.safe_stop is None:
                 roll, pitch = est.rpy[0], est.rpy[1]
                 if max(abs(roll), abs(pitch)) > c.tilt_limit:
                     self.safe_stop = (f"t={t:.3f} s: |roll|={abs(roll):.2f} or |pitch|={abs(pitch):.2f} rad "
                                       f"exceeds {c.tilt_limit} rad; damped safe stop latched")
-                elif not np.all(np.isfinite(est.position)) or not np.all(np.isfinite(est.velocity)):
+                elif not (np.isfinite(est.position).all() and np.isfinite(est.velocity).all()):
                     self.safe_stop = f"t={t:.3f} s: non-finite state estimate; damped safe stop latched"
-        periodic = self._due("mpc", self._mpc_period, t)
-        if self.safe_stop is None and (periodic or ctrl.mpc_stale(t)):
+        if self.safe_stop is None and (mpc_due or ctrl.mpc_stale(t)):
             out = ctrl.update_mpc(t)
             self.mpc_ms.append(out.build_ms + out.solve_ms)
             self.mpc_status.append(out.status)
-        if self._due("tau", self._tau_period, t):
+        if tau_due:
             if self.safe_stop is None:
                 self._tau = ctrl.leg_torques(t, joints)
             else:
@@ -151,14 +159,16 @@ class LocomotionRunner:
                 w.set_arm_torques(self.arm_controller(t, joints, ctrl.estimate))
             else:
                 q_arm, dq_arm = np.asarray(joints.q_arm), np.asarray(joints.dq_arm)
-                w.set_arm_torques(np.asarray(c.arm_kp) * (self.q_arm_hold - q_arm)
-                                  - np.asarray(c.arm_kd) * dq_arm)
-            self._log(t, joints)
-        self._apply_pushes(t)
-        self.wall_s += time.perf_counter() - t0
+                w.set_arm_torques(self._arm_kp * (self.q_arm_hold - q_arm) - self._arm_kd * dq_arm)
+            if c.log:
+                self._log(t, joints)
+        if c.pushes:
+            self._apply_pushes(t)
         t1 = time.perf_counter()
         w.step()
-        self.wall_s += time.perf_counter() - t1
+        t2 = time.perf_counter()
+        self.wall_s += t2 - t0
+        self.physics_s += t2 - t1
         self._steps += 1
 
     def _apply_pushes(self, t: float) -> None:

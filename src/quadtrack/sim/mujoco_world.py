@@ -28,7 +28,7 @@ from collections import deque
 
 import numpy as np
 
-from quadtrack.errors import ConfigError, require
+from quadtrack.errors import ConfigError
 from quadtrack.geometry import quat_to_matrix
 from quadtrack.robot.camera_frames import opencv_from_mujoco
 from quadtrack.robot.description import RobotDescription
@@ -90,6 +90,7 @@ class MujocoWorld(Robot):
         self._grip_act = np.array([m.actuator(f"gripper_{s}_servo").id for s in ("left", "right")])
         self._leg_limit = m.actuator_ctrlrange[self._leg_act, 1].copy()
         self._arm_limit = m.actuator_ctrlrange[self._arm_act, 1].copy()
+        self._arm_shape = (len(self.arm_joints),)
 
         def sensor(name: str) -> slice:
             s = m.sensor(name)
@@ -203,14 +204,16 @@ class MujocoWorld(Robot):
 
     def set_leg_torques(self, tau: np.ndarray) -> None:
         tau = np.asarray(tau, dtype=float)
-        require(tau.shape == (12,), ConfigError, f"leg torques must have shape (12,), got {tau.shape}")
-        self.data.ctrl[self._leg_act] = np.clip(tau, -self._leg_limit, self._leg_limit)
+        if tau.shape != (12,):
+            raise ConfigError(f"leg torques must have shape (12,), got {tau.shape}")
+        # np.clip's semantics without its dispatch overhead (500 Hz)
+        self.data.ctrl[self._leg_act] = np.minimum(np.maximum(tau, -self._leg_limit), self._leg_limit)
 
     def set_arm_torques(self, tau: np.ndarray) -> None:
         tau = np.asarray(tau, dtype=float)
-        n = len(self.arm_joints)
-        require(tau.shape == (n,), ConfigError, f"arm torques must have shape ({n},), got {tau.shape}")
-        self.data.ctrl[self._arm_act] = np.clip(tau, -self._arm_limit, self._arm_limit)
+        if tau.shape != self._arm_shape:
+            raise ConfigError(f"arm torques must have shape {self._arm_shape}, got {tau.shape}")
+        self.data.ctrl[self._arm_act] = np.minimum(np.maximum(tau, -self._arm_limit), self._arm_limit)
 
     def set_gripper(self, opening: float) -> None:
         half = float(np.clip(0.5 * opening, 0.0, 0.5 * self.desc.gripper.max_opening))
