@@ -44,6 +44,27 @@ def test_controller_model_matches_the_simulator(world, robot):
     assert np.linalg.eigvalsh(dyn.M).min() > 0
 
 
+def test_closed_form_base_gravity_equals_the_rne_pass(world, robot):
+    """g_base, the base's gravity wrench from the total mass and CoM, equals MuJoCo's RNE at rest."""
+    import mujoco
+
+    from quadtrack.geometry import euler_zyx_to_matrix
+
+    world.reset()
+    dyn = ControllerDynamics(robot)
+    rng = np.random.default_rng(4)
+    j = world.read_joints()
+    dyn.update(np.array([0.1, -0.2, 0.43]), euler_zyx_to_matrix(0.7, 0.1, -0.15), rng.normal(0, 0.3, 3),
+               rng.normal(0, 0.5, 3), j.q_legs + rng.normal(0, 0.1, 12), rng.normal(0, 1, 12),
+               j.q_arm + rng.normal(0, 0.3, 6), rng.normal(0, 1, 6))
+    d = dyn.data
+    d.qvel[:] = 0.0
+    mujoco.mj_comVel(dyn.model, d)
+    gravity = np.zeros(dyn.model.nv)
+    mujoco.mj_rne(dyn.model, d, 0, gravity)
+    np.testing.assert_allclose(dyn.g_base, gravity[:6], rtol=1e-10, atol=1e-10)
+
+
 def test_floating_base_inertia_is_a_schur_complement(world, robot):
     world.reset()
     dyn = ControllerDynamics(robot)
@@ -104,7 +125,7 @@ def test_floating_base_terms_equal_the_index_grid_formula(world, robot, gravity)
         M_aa = dyn.M[np.ix_(a, a)]
         if floating:
             F, M_B = dyn.M[np.ix_(b, a)], dyn.M[np.ix_(b, b)]
-            n_B = dyn.n[b] if gravity else dyn.n[b] - dyn.g[b]
+            n_B = dyn.n[b] if gravity else dyn.n[b] - dyn.g_base
             M_ref = M_aa - F.T @ np.linalg.solve(M_B, F)
             n_ref = dyn.n[a] - F.T @ np.linalg.solve(M_B, n_B)
         else:

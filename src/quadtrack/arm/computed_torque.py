@@ -23,9 +23,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg.lapack import dposv as _dposv
 
-from quadtrack.arm.dynamics_model import ControllerDynamics, contiguous_index
+from quadtrack.arm import computed_torque_kernels as K
+from quadtrack.arm.dynamics_model import ControllerDynamics
 from quadtrack.errors import ConfigError
 
 
@@ -75,14 +75,9 @@ class ArmReference:
 
     def advance(self, dt: float, q_measured: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
         """First-order filter of the command, integrated within joint limits and near the measurement."""
-        alpha = 1.0 - np.exp(-dt / self.config.reference_tau)
-        qd_new = self.qd + alpha * (self.command - self.qd)
-        self.qdd = (qd_new - self.qd) / dt
-        self.qd = qd_new
-        cap = self.config.max_tracking_error
-        low, high = np.maximum(lower, q_measured - cap), np.minimum(upper, q_measured + cap)
-        # np.clip's semantics (min(max(x, low), high)) without its per-call overhead
-        self.q = np.minimum(np.maximum(self.q + self.qd * dt, low), high)
+        self.q, self.qd, self.qdd = K.advance_reference(self.q, self.qd, self.command, float(dt),
+                                                        self.config.reference_tau, np.asarray(q_measured, float),
+                                                        lower, upper, self.config.max_tracking_error)
 
 
 class ComputedTorqueArm:
@@ -95,46 +90,28 @@ class ComputedTorqueArm:
         self.reference = ArmReference(q0, self.config)
         self.lower, self.upper = lower, upper
         self.torque_limits = np.asarray(torque_limits, dtype=float)
-        # the arm and base blocks are fixed by the model: index them by slices where they are
-        # contiguous (a view, not a gather), else by index grids built once
-        a, b = contiguous_index(dynamics.arm_v), contiguous_index(dynamics.base_v)
-        self._a, self._b = a, b
-        if isinstance(a, slice) and isinstance(b, slice):
-            self._aa, self._ba, self._bb = (a, a), (b, a), (b, b)
-        else:
-            a, b = np.asarray(dynamics.arm_v), np.asarray(dynamics.base_v)
-            self._a, self._b = a, b
-            self._aa, self._ba, self._bb = np.ix_(a, a), np.ix_(b, a), np.ix_(b, b)
+        self.lower, self.upper = np.asarray(lower, float), np.asarray(upper, float)
+        # the compiled law reads the blocks as index ranges: base dofs 0..5, the arm's in one run
+        arm = np.asarray(dynamics.arm_v)
+        if not (np.array_equal(dynamics.base_v, np.arange(6))
+                and np.array_equal(arm, np.arange(arm[0], arm[0] + arm.size))):
+            raise ConfigError("the controller model must have the free base's dofs first and the arm's "
+                              f"contiguous; got base {list(dynamics.base_v)}, arm {list(arm)}")
+        self._a0 = int(arm[0])
 
     def floating_base_terms(self) -> tuple[np.ndarray, np.ndarray]:
         """``(M^fl, n^fl)`` (dof, dof), (dof,) from the dynamics model's current state."""
-        M, n = self.dyn.M, self.dyn.n
-        a, b = self._a, self._b
-        M_aa = M[self._aa]
-        if not self.config.floating_base:
-            return M_aa.copy(), n[a].copy()
-        F = M[self._ba]
-        M_B = M[self._bb]
-        n_B = n[b] if self.config.floating_base_gravity else n[b] - self.dyn.g[b]
-        X = _spd_solve(M_B, np.column_stack([F, n_B]))  # M_B^-1 [F, n_B]
-        return M_aa - F.T @ X[:, :-1], n[a] - F.T @ X[:, -1]
+        c = self.config
+        return K.floating_base_terms(self.dyn.M, self.dyn.n, self.dyn.g_base, self._a0, self.reference.q.size,
+                                     c.floating_base, c.floating_base_gravity)
 
     def torques(self, dt: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """Arm torques (dof,) N m after advancing the reference by ``dt`` s; the dynamics model must
         already hold the current state (``ControllerDynamics.update``)."""
         ref = self.reference
+        q, dq = np.asarray(q, float), np.asarray(dq, float)
         ref.advance(dt, q, self.lower, self.upper)
         c = self.config
-        qdd_cmd = ref.qdd + c.kd * (ref.qd - dq) + c.kp * (ref.q - q)
-        M_fl, n_fl = self.floating_base_terms()
-        tau = M_fl @ qdd_cmd + n_fl
-        return np.minimum(np.maximum(tau, -self.torque_limits), self.torque_limits)
-
-
-
-def _spd_solve(M: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """``M^-1 B`` for the base block ``M_B`` of the mass matrix (symmetric positive definite) by
-    LAPACK's Cholesky solve (about half the cost of ``np.linalg.solve`` at 6 x 6 with its checks);
-    the LU solve should ``M`` not be numerically positive definite."""
-    _, x, info = _dposv(M, B, lower=1)
-    return x if info == 0 else np.linalg.solve(M, B)
+        return K.computed_torque_tick(self.dyn.M, self.dyn.n, self.dyn.g_base, self._a0, ref.q, ref.qd, ref.qdd,
+                                      q, dq, c.kp, c.kd, c.floating_base, c.floating_base_gravity,
+                                      self.torque_limits)

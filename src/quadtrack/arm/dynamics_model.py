@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from quadtrack.geometry import matrix_to_quat
 from quadtrack.robot.description import RobotDescription
 
 
@@ -41,15 +40,22 @@ class ControllerDynamics:
         self._leg_q, self._leg_v = contiguous_index(self.leg_q), contiguous_index(self.leg_v)
         self._arm_q, self._arm_v = contiguous_index(self.arm_q), contiguous_index(self.arm_v)
         self._M = np.zeros((m.nv, m.nv))
-        self._gravity = np.zeros(m.nv)
+        self._root = m.body("base").id
+        self._total_mass = float(m.body_subtreemass[self._root])
+        self._g = -float(m.opt.gravity[2])
+        self._g_base = np.zeros(6)
+        self._quat, self._R_flat = np.zeros(4), np.zeros(9)
 
     def update(self, p_B: np.ndarray, R_I_B: np.ndarray, v_B: np.ndarray, omega_B: np.ndarray,
                q_legs: np.ndarray, dq_legs: np.ndarray, q_arm: np.ndarray, dq_arm: np.ndarray) -> None:
         """Set the state: base position (3,) m, ``R_I_B`` (3, 3), base velocity (3,) m/s in the world,
-        angular velocity (3,) rad/s in the body frame, joint angles and rates; then compute M and n."""
-        d, mj = self.data, self.mujoco
+        angular velocity (3,) rad/s in the body frame, joint angles and rates; then compute M, n and
+        the base's gravity wrench."""
+        d, mj, m = self.data, self.mujoco, self.model
         d.qpos[0:3] = p_B
-        d.qpos[3:7] = matrix_to_quat(R_I_B)
+        self._R_flat[:] = R_I_B.reshape(9)
+        mj.mju_mat2Quat(self._quat, self._R_flat)
+        d.qpos[3:7] = self._quat
         d.qpos[self._leg_q] = q_legs
         d.qpos[self._arm_q] = q_arm
         d.qvel[0:3] = v_B
@@ -57,18 +63,18 @@ class ControllerDynamics:
         d.qvel[self._leg_v] = dq_legs
         d.qvel[self._arm_v] = dq_arm
         # Only what M and the bias forces need: kinematics, composite inertia, RNE with zero qacc.
-        mj.mj_kinematics(self.model, d)
-        mj.mj_comPos(self.model, d)
-        mj.mj_crb(self.model, d)
-        mj.mj_fullM(self.model, d, self._M)
-        # gravity alone first (zero velocity), then the full bias with the measured velocity
-        qvel = d.qvel.copy()
-        d.qvel[:] = 0.0
-        mj.mj_comVel(self.model, d)
-        mj.mj_rne(self.model, d, 0, self._gravity)
-        d.qvel[:] = qvel
-        mj.mj_comVel(self.model, d)
-        mj.mj_rne(self.model, d, 0, d.qfrc_bias)
+        mj.mj_kinematics(m, d)
+        mj.mj_comPos(m, d)
+        mj.mj_crb(m, d)
+        mj.mj_fullM(m, d, self._M)
+        mj.mj_comVel(m, d)
+        mj.mj_rne(m, d, 0, d.qfrc_bias)
+        # gravity's share of the free joint's bias, in closed form (no second RNE pass): the weight
+        # M_tot g at the whole robot's CoM c, as (world force, body-frame moment about p_B)
+        weight = self._total_mass * self._g
+        r = d.subtree_com[self._root] - d.xpos[self._root]
+        self._g_base[2] = weight
+        self._g_base[3:6] = R_I_B.T @ np.array([r[1] * weight, -r[0] * weight, 0.0])
 
     @property
     def M(self) -> np.ndarray:
@@ -81,9 +87,10 @@ class ControllerDynamics:
         return self.data.qfrc_bias
 
     @property
-    def g(self) -> np.ndarray:
-        """Gravity part ``g(q)`` of the nonlinear effects (nv,)."""
-        return self._gravity
+    def g_base(self) -> np.ndarray:
+        """The gravity part of ``n`` on the base's six dofs (6,): ``(0, 0, M_tot g)`` (N, world) and
+        ``R_I_B^T ((c - p_B) x (0, 0, M_tot g))`` (N m, body frame), ``c`` the whole robot's CoM."""
+        return self._g_base
 
 
 def contiguous_index(idx) -> slice | np.ndarray:
