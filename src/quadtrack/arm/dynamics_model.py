@@ -71,10 +71,13 @@ class ControllerDynamics:
         mj.mj_rne(m, d, 0, d.qfrc_bias)
         # gravity's share of the free joint's bias, in closed form (no second RNE pass): the weight
         # M_tot g at the whole robot's CoM c, as (world force, body-frame moment about p_B)
-        weight = self._total_mass * self._g
-        r = d.subtree_com[self._root] - d.xpos[self._root]
-        self._g_base[2] = weight
-        self._g_base[3:6] = R_I_B.T @ np.array([r[1] * weight, -r[0] * weight, 0.0])
+        w = self._total_mass * self._g
+        cx, cy, _ = d.subtree_com[self._root].tolist()
+        px, py, _ = d.xpos[self._root].tolist()
+        mx, my = (cy - py) * w, -(cx - px) * w      # (c - p) x (0, 0, w), its z part is zero
+        (r00, r01, r02), (r10, r11, r12), _ = R_I_B.tolist()
+        g = self._g_base
+        g[2], g[3], g[4], g[5] = w, r00 * mx + r10 * my, r01 * mx + r11 * my, r02 * mx + r12 * my
 
     @property
     def M(self) -> np.ndarray:

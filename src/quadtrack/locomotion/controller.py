@@ -258,7 +258,7 @@ class LocomotionController:
         est = self.estimate
         require(est is not None, ConfigError, "update_estimator must run before leg_torques")
         gait = self.gait_at(t)
-        stance = gait.contact(t)
+        stance = gait.contact_view(t)
         q = np.ascontiguousarray(joints.q_legs, dtype=float)
         # lift-off: remember where the swing starts
         lift = self._was_stance & ~stance
@@ -271,5 +271,5 @@ class LocomotionController:
         return leg_kernels.torque_tick(
             self._leg_params, q, np.ascontiguousarray(joints.dq_legs, dtype=float), stance, est.R_I_B,
             est.position, est.velocity, est.omega_body, self.grf, self._swing_start, self.footholds,
-            gait.swing_progress(t), c.gait.swing_duration, c.swing_height, c.touchdown_depth, self._leg_gains,
-            c.legs.swing_feedforward, c.legs.torque_scale)
+            gait.phase_view(t), gait.config.duty, c.gait.swing_duration, c.swing_height, c.touchdown_depth,
+            self._leg_gains, c.legs.swing_feedforward, c.legs.torque_scale)

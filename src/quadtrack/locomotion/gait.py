@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from quadtrack.errors import ConfigError, require
+from quadtrack.jit import jit
 
 Array = np.ndarray
 
@@ -66,8 +67,8 @@ class PhaseGait:
 
     def _phase(self, t: float) -> Array:
         if t != self._t_last:
-            phase = np.mod((t - self.t0) / self.config.period + self._offsets, 1.0)
-            contact = np.ones(4, dtype=bool) if self.config.duty >= 1.0 else phase < self.config.duty
+            phase, contact = _phase_and_contact(float(t), self.t0, self.config.period, self._offsets,
+                                                self.config.duty)
             phase.flags.writeable = contact.flags.writeable = False
             self._t_last, self._phase_last, self._contact_last = t, phase, contact
         return self._phase_last
@@ -80,6 +81,15 @@ class PhaseGait:
         """Scheduled stance flags (4,) bool."""
         self._phase(t)
         return self._contact_last.copy()
+
+    def phase_view(self, t: float) -> Array:
+        """``phase(t)`` without the copy: read-only, valid until the next query."""
+        return self._phase(t)
+
+    def contact_view(self, t: float) -> Array:
+        """``contact(t)`` without the copy: read-only, valid until the next query."""
+        self._phase(t)
+        return self._contact_last
 
     def swing_progress(self, t: float) -> Array:
         """Swing progress (4,) in [0, 1) (0 for stance legs)."""
@@ -128,3 +138,15 @@ class PhaseGait:
     def schedule(self, t: float, horizon: int, dt: float) -> Array:
         """Stance flags (horizon, 4) at ``t + k dt``, k = 0..horizon-1 (the MPC's contact table)."""
         return np.array([self.contact(t + k * dt) for k in range(horizon)])
+
+
+@jit
+def _phase_and_contact(t, t0, period, offsets, duty):
+    """Phases ``((t - t_0) / T + o_i) mod 1`` (4,) and stance flags ``phi_i < duty`` (all stance when
+    ``duty >= 1``), compiled: the torque loop asks at 500 Hz."""
+    phase = np.empty(4)
+    contact = np.empty(4, dtype=np.bool_)
+    for i in range(4):
+        phase[i] = ((t - t0) / period + offsets[i]) % 1.0
+        contact[i] = duty >= 1.0 or phase[i] < duty
+    return phase, contact

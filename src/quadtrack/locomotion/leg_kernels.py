@@ -264,13 +264,14 @@ def swing_reference(p0, pf, T, height, s):
 
 
 @jit
-def foot_references(q, stance, R, p_base, v_base, w_body, swing_start, footholds, swing_s, swing_T,
+def foot_references(q, stance, R, p_base, v_base, w_body, swing_start, footholds, phase, duty, swing_T,
                     swing_height, depth, params):
     """Foot references in B (position m, velocity m/s, acceleration m/s^2), each (4, 3).
 
     A stance foot stays where it is in the world: its reference is where it is, with velocity
     ``-R^T v - omega_B x p_i``.  A swing foot follows ``swing_reference`` (world) from its lift-off
-    point to ``depth`` (m) below its foothold (so that it lands firmly), mapped into B:
+    point to ``depth`` (m) below its foothold (so that it lands firmly), at swing progress
+    ``(phase - duty) / (1 - duty)`` (``gait``), mapped into B:
     ``R^T (p_w - p)``, ``R^T (v_w - v) - omega_B x p_ref``, ``R^T a_w``.
     """
     ref_p, ref_v, ref_a = np.zeros((4, 3)), np.zeros((4, 3)), np.zeros((4, 3))
@@ -290,7 +291,8 @@ def foot_references(q, stance, R, p_base, v_base, w_body, swing_start, footholds
             continue
         target = (footholds[i, 0], footholds[i, 1], footholds[i, 2] - depth)
         start = (swing_start[i, 0], swing_start[i, 1], swing_start[i, 2])
-        pw, vw, aw = swing_reference(start, target, swing_T, swing_height, swing_s[i])
+        progress = (phase[i] - duty) / (1.0 - duty) if phase[i] >= duty else 0.0
+        pw, vw, aw = swing_reference(start, target, swing_T, swing_height, progress)
         ex, ey, ez = pw[0] - p_base[0], pw[1] - p_base[1], pw[2] - p_base[2]
         r0 = R[0, 0] * ex + R[1, 0] * ey + R[2, 0] * ez
         r1 = R[0, 1] * ex + R[1, 1] * ey + R[2, 1] * ez
@@ -361,9 +363,9 @@ def leg_control_law(params, q, dq, stance, ref_p, ref_v, ref_a, grf, R, gains, f
 
 
 @jit
-def torque_tick(params, q, dq, stance, R, p_base, v_base, w_body, grf, swing_start, footholds, swing_s,
+def torque_tick(params, q, dq, stance, R, p_base, v_base, w_body, grf, swing_start, footholds, phase, duty,
                 swing_T, swing_height, depth, gains, feedforward, scale):
     """``foot_references`` then ``leg_control_law``: one 500 Hz tick, joint torques (12,) (N m)."""
     ref_p, ref_v, ref_a = foot_references(q, stance, R, p_base, v_base, w_body, swing_start, footholds,
-                                          swing_s, swing_T, swing_height, depth, params)
+                                          phase, duty, swing_T, swing_height, depth, params)
     return leg_control_law(params, q, dq, stance, ref_p, ref_v, ref_a, grf, R, gains, feedforward, scale)
