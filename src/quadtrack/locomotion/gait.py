@@ -122,10 +122,7 @@ class PhaseGait:
         first and back to 0 over the last ``window`` fraction of the stance (1 when standing)."""
         if self.config.duty >= 1.0:
             return np.ones(4)
-        phi = self._phase(t)
-        s = phi / self.config.duty
-        ramp = np.ones(4) if window == 0 else np.minimum(np.minimum(s, 1.0 - s) / window, 1.0)
-        return np.where(self._contact_last, np.maximum(ramp, 0.0), 0.0)
+        return _stance_trust(self._phase(t), self._contact_last, self.config.duty, float(window))
 
     def contacts_at(self, times: Array) -> Array:
         """Scheduled stance flags (len(times), 4) bool at each of ``times`` (s), in one vectorised step."""
@@ -150,3 +147,13 @@ def _phase_and_contact(t, t0, period, offsets, duty):
         phase[i] = ((t - t0) / period + offsets[i]) % 1.0
         contact[i] = duty >= 1.0 or phase[i] < duty
     return phase, contact
+
+
+@jit
+def _stance_trust(phase, contact, duty, window):
+    trust = np.zeros(4)
+    for i in range(4):
+        if contact[i]:
+            s = phase[i] / duty
+            trust[i] = 1.0 if window == 0.0 else max(min(min(s, 1.0 - s) / window, 1.0), 0.0)
+    return trust

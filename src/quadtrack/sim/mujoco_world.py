@@ -102,6 +102,12 @@ class MujocoWorld(Robot):
         self._s_arm_pos = np.array([sensor(n + "_pos").start for n in self.arm_joints])
         self._s_arm_vel = np.array([sensor(n + "_vel").start for n in self.arm_joints])
         self._s_grip = np.array([sensor(f"gripper_{s}_pos").start for s in ("left", "right")])
+        # all encoders in one gather (legs q, dq, arm q, dq, fingers), then split by views
+        self._s_joints = np.concatenate([self._s_leg_pos, self._s_leg_vel, self._s_arm_pos, self._s_arm_vel,
+                                         self._s_grip])
+        n_arm = len(self.arm_joints)
+        self._joint_split = (slice(0, 12), slice(12, 24), slice(24, 24 + n_arm), slice(24 + n_arm, 24 + 2 * n_arm),
+                             slice(24 + 2 * n_arm, 26 + 2 * n_arm))
         self.base_body = m.body("base").id
         self.target_mocap = int(m.body_mocapid[m.body("target").id])
         self.ee_site = m.site("end_effector").id
@@ -175,14 +181,13 @@ class MujocoWorld(Robot):
 
     def read_joints(self) -> JointReading:
         s, nz = self.data.sensordata, self.world.noise
-        return JointReading(
-            t=self.time(),
-            q_legs=self._noisy(s[self._s_leg_pos].copy(), nz.joint_pos),
-            dq_legs=self._noisy(s[self._s_leg_vel].copy(), nz.joint_vel),
-            q_arm=self._noisy(s[self._s_arm_pos].copy(), nz.joint_pos),
-            dq_arm=self._noisy(s[self._s_arm_vel].copy(), nz.joint_vel),
-            gripper_opening=float(s[self._s_grip].sum()),
-        )
+        values = s[self._s_joints]
+        q_legs, dq_legs, q_arm, dq_arm, grip = (values[k] for k in self._joint_split)
+        if nz.joint_pos > 0 or nz.joint_vel > 0:
+            q_legs, dq_legs = self._noisy(q_legs, nz.joint_pos), self._noisy(dq_legs, nz.joint_vel)
+            q_arm, dq_arm = self._noisy(q_arm, nz.joint_pos), self._noisy(dq_arm, nz.joint_vel)
+        return JointReading(t=self.time(), q_legs=q_legs, dq_legs=dq_legs, q_arm=q_arm, dq_arm=dq_arm,
+                            gripper_opening=float(grip[0] + grip[1]))
 
     def read_camera(self) -> CameraFrame | None:
         """Expose a frame now; deliver the newest one at least ``camera_timing.latency`` s old.
