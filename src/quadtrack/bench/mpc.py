@@ -4,8 +4,12 @@ The sequence of MPC inputs (state, feet, contact table, command, reference origi
 a closed-loop trot in the MuJoCo world (``--record-seconds`` of walking at ``--vx``), or, with
 ``--synthetic``, generated from the gait schedule with a body moving at ``--vx`` and small
 roll/pitch oscillations.  Every backend then replays the same sequence with a fresh controller
-(warm start as in closed loop).  Reported per backend: median and p99 of build + solve and of
-solve alone (ms), failures, and the largest difference of the applied forces from daqp's (N).
+(warm start as in closed loop).  Reported per backend: median and p99 of one update (build, solve
+and the controller's glue), of the build (reference, lever arms, condensed QP) and of the solve
+(ms), failures, and the largest difference of the applied forces from the first backend's (N).
+
+Before timing, each backend replays the first updates once untimed: the first call of a compiled
+kernel (``quadtrack.jit``) compiles it or loads it from Numba's cache, and backends import lazily.
 """
 
 from __future__ import annotations
@@ -84,13 +88,17 @@ def run(args: argparse.Namespace) -> dict:
                      "blas_single_thread": blas_pinned, "default_backend": DEFAULT_BACKEND}
     reference: list[np.ndarray] = []
     for name in backends:
-        total, solve, forces, failures = [], [], [], 0
+        warm_up = ConvexMpc(srb, MpcConfig(backend=name))
+        for (t, x0, feet, contacts, command, origin) in calls[:20]:
+            warm_up.update(t, x0, feet, contacts, command, origin)
+        total, build, solve, forces, failures = [], [], [], [], 0
         for r in range(args.repeat):
             mpc = ConvexMpc(srb, MpcConfig(backend=name))
             for (t, x0, feet, contacts, command, origin) in calls:
                 t1 = time.perf_counter()
                 out = mpc.update(t, x0, feet, contacts, command, origin)
                 total.append((time.perf_counter() - t1) * 1e3)
+                build.append(out.build_ms)
                 solve.append(out.solve_ms)
                 failures += out.status != "ok"
                 if r == 0:
@@ -100,6 +108,8 @@ def run(args: argparse.Namespace) -> dict:
         diff = max(float(np.abs(a - b).max()) for a, b in zip(forces, reference, strict=True))
         figures[name] = {"update_ms_median": round(float(np.median(total)), 3),
                          "update_ms_p99": round(float(np.percentile(total, 99)), 3),
+                         "build_ms_median": round(float(np.median(build)), 3),
+                         "build_ms_p99": round(float(np.percentile(build, 99)), 3),
                          "solve_ms_median": round(float(np.median(solve)), 3),
                          "solve_ms_p99": round(float(np.percentile(solve, 99)), 3),
                          "failures": int(failures),

@@ -20,6 +20,7 @@ ground exerts on foot ``i``.  The stance torque of eq:stance_leg_control is
 
 from __future__ import annotations
 
+import functools
 import logging
 import time
 from dataclasses import dataclass, field
@@ -27,11 +28,19 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from quadtrack.errors import ConfigError, SolverError, require
+from quadtrack.locomotion.mpc_kernels import (
+    _NO_ORIGIN,
+    LEVER_BAD_ARMS,
+    LEVER_BAD_INPUT,
+    mpc_inputs_kernel,
+    shift_plan_kernel,
+)
 from quadtrack.locomotion.mpc_problem import (
     BodyCommand,
     MpcProblemConfig,
     QpProblem,
     build_mpc_qp,
+    condense,
     reference_trajectory,
 )
 from quadtrack.locomotion.qp_solvers import DEFAULT_BACKEND, QpSolver, make_solver
@@ -75,8 +84,10 @@ class MpcOutput:
         status: ``ok``, ``fallback_last_plan`` or ``fallback_weight_split``.
         build_ms, solve_ms: time spent building and solving the QP (ms).
         plan: the full force plan (N, 4, 3) when ``status == ok``, else ``None``.
-        predicted: predicted states (N, 13) when ``status == ok``, else ``None``.
+        predicted: predicted states (N, 13) when ``status == ok``, else ``None`` (computed on first
+            access from ``problem`` and ``solution``: the controller never reads it).
         message: why a fallback was taken ('' when ok).
+        problem, solution: the QP and its solution (n,) when ``status == ok``.
     """
 
     forces: Array
@@ -84,8 +95,15 @@ class MpcOutput:
     build_ms: float
     solve_ms: float
     plan: Array | None = None
-    predicted: Array | None = None
     message: str = ""
+    problem: QpProblem | None = field(default=None, repr=False)
+    solution: Array | None = field(default=None, repr=False)
+
+    @functools.cached_property
+    def predicted(self) -> Array | None:
+        if self.problem is None or self.solution is None:
+            return None
+        return self.problem.predicted_states(self.solution)
 
 
 class ConvexMpc:
@@ -133,7 +151,8 @@ class ConvexMpc:
             origin: ``(x, y, yaw)`` where the reference starts (``reference_trajectory``); default
                 the current state.
         """
-        N, dt = self.horizon, self.dt
+        problem_config = self.config.problem
+        N, dt = problem_config.horizon, problem_config.dt
         contacts = np.asarray(contacts, dtype=bool)
         require(contacts.shape == (N, N_LEGS), ConfigError,
                 f"contact schedule must be ({N}, 4), got {contacts.shape}")
@@ -142,19 +161,9 @@ class ConvexMpc:
         t_build = time.perf_counter()
         build_ms = solve_ms = 0.0
         try:
-            if x0.shape != (NX,) or not np.all(np.isfinite(x0)) or not np.all(np.isfinite(foot_positions)):
+            if x0.shape != (NX,):
                 raise SolverError("MPC input state or foot positions are not finite")
-            x_ref = reference_trajectory(x0, command, N, dt, origin)
-            # lever arms from the CoM at the start of each step: the current CoM moved by the
-            # reference's displacement (not the reference itself, which may lead the robot)
-            start = x0[POS][:2] if origin is None else np.asarray(origin, float)[:2]
-            shift = np.zeros((N, 3))
-            shift[1:, :2] = x_ref[:-1, 3:5] - start
-            com = x0[POS] + shift                                               # (N, 3)
-            if foot_positions.shape == (N_LEGS, 3):
-                foot_positions = np.broadcast_to(foot_positions, (N, N_LEGS, 3))
-            r_feet = foot_positions - com[:, None, :]
-            problem = build_mpc_qp(x0, x_ref, r_feet, contacts, self.srb, self.config.problem)
+            problem = self._build(x0, foot_positions, contacts, command, origin, N, dt)
             build_ms = (time.perf_counter() - t_build) * 1e3
             warm = self._warm_start(t, problem) if self.config.warm_start else None
             solution = self.solver.solve(problem, warm)
@@ -165,7 +174,48 @@ class ConvexMpc:
         plan = problem.full_input(solution.x)
         self._plan, self._plan_time, self._last_problem = plan, t, problem
         return MpcOutput(forces=plan[0].copy(), status=STATUS_OK, build_ms=build_ms, solve_ms=solve_ms,
-                         plan=plan, predicted=problem.predicted_states(solution.x))
+                         plan=plan, problem=problem, solution=solution.x)
+
+    def _build(self, x0: Array, foot_positions: Array, contacts: Array, command: BodyCommand,
+               origin: Array | None, N: int, dt: float) -> QpProblem:
+        """Reference, lever arms and QP; raises ``SolverError`` for a non-finite state or foot."""
+        feet = foot_positions
+        if feet.shape == (N_LEGS, 3):
+            feet = feet.reshape(1, N_LEGS, 3)
+        plain_origin = origin is None or (isinstance(origin, np.ndarray) and origin.shape == (3,)
+                                          and origin.dtype == np.float64)
+        if not plain_origin or (feet.shape != (N, N_LEGS, 3) and feet.shape != (1, N_LEGS, 3)):
+            return self._build_general(x0, foot_positions, contacts, command, origin, N, dt)
+        origin_arr = _NO_ORIGIN if origin is None else origin
+        # one compiled call: finiteness, x_ref, r_feet (the steps of _build_general)
+        x0 = np.ascontiguousarray(x0)
+        x_ref, r_feet = np.empty((N, NX)), np.empty((N, N_LEGS, 3))
+        status = mpc_inputs_kernel(x0, np.ascontiguousarray(feet), origin is not None,
+                                   np.ascontiguousarray(origin_arr), float(command.vx), float(command.vy),
+                                   float(command.yaw_rate), float(command.height), float(dt), x_ref, r_feet)
+        if status == LEVER_BAD_INPUT:
+            raise SolverError("MPC input state or foot positions are not finite")
+        require(status != LEVER_BAD_ARMS, ConfigError,
+                f"r_feet must be finite (4, 3) or ({N}, 4, 3), got {r_feet.shape}")
+        return condense(x0, x_ref, r_feet, np.ascontiguousarray(contacts), self.srb, self.config.problem)
+
+    def _build_general(self, x0: Array, foot_positions: Array, contacts: Array, command: BodyCommand,
+                       origin: Array | None, N: int, dt: float) -> QpProblem:
+        """``_build`` for other inputs (an origin that is not a (3,) float array, feet of another
+        shape): numpy, with ``build_mpc_qp``'s checks and errors, in the same order."""
+        if not np.all(np.isfinite(x0)) or not np.all(np.isfinite(foot_positions)):
+            raise SolverError("MPC input state or foot positions are not finite")
+        x_ref = reference_trajectory(x0, command, N, dt, origin)
+        # lever arms from the CoM at the start of each step: the current CoM moved by the
+        # reference's displacement (not the reference itself, which may lead the robot)
+        start = x0[POS][:2] if origin is None else np.asarray(origin, float)[:2]
+        shift = np.zeros((N, 3))
+        shift[1:, :2] = x_ref[:-1, 3:5] - start
+        com = x0[POS] + shift                                               # (N, 3)
+        if foot_positions.shape == (N_LEGS, 3):
+            foot_positions = np.broadcast_to(foot_positions, (N, N_LEGS, 3))
+        r_feet = foot_positions - com[:, None, :]
+        return build_mpc_qp(x0, x_ref, r_feet, contacts, self.srb, self.config.problem)
 
     def _warm_start(self, t: float, problem: QpProblem) -> Array | None:
         if self._plan is None:
@@ -173,8 +223,8 @@ class ConvexMpc:
         shift = int(round((t - self._plan_time) / self.dt))
         if shift < 0 or shift >= self.horizon:
             return None
-        shifted = np.concatenate([self._plan[shift:], np.repeat(self._plan[-1:], shift, axis=0)])
-        return shifted.reshape(-1)[problem.var_index]
+        # the plan advanced by shift steps, its last step repeated, at the QP's variables
+        return shift_plan_kernel(self._plan, shift, problem.var_index)
 
     def _fallback(self, t: float, stance: Array, reason: str, build_ms: float) -> MpcOutput:
         self.failures += 1

@@ -16,16 +16,22 @@ Constraints per stance foot and step (world axes, flat ground): the friction pyr
 bounds ``f_min <= f_z <= f_max`` as box bounds.  Swing feet carry no force: their variables are
 eliminated from the QP (``QpProblem.var_index`` says which full-input entry each QP variable is),
 which also halves the problem size in a trot.
+
+``H`` and ``g`` come from the compiled kernels of ``mpc_kernels`` (block sums over the lower
+triangular structure of ``B_qp``, which is never formed); ``QpProblem.A_qp`` and ``B_qp`` are built
+on first access, for diagnostics and tests.
 """
 
 from __future__ import annotations
 
 import functools
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
 from quadtrack.errors import ConfigError, require
+from quadtrack.locomotion.mpc_kernels import condense_kernel, predict_kernel, reference_kernel
 from quadtrack.locomotion.srb_model import GRAV, N_LEGS, NU, NX, OMEGA, POS, THETA, VEL, SrbParams
 
 Array = np.ndarray
@@ -87,6 +93,16 @@ class MpcProblemConfig:
                 f"normal force bounds must satisfy 0 <= f_min < f_max, got [{self.f_min}, {self.f_max}] N")
 
 
+class Linearisation(NamedTuple):
+    """What the prediction of a built QP needs: per-step ``Rz_k^T`` (N, 3, 3) and ``B_omega,k``
+    (N, 3, 12) (``mpc_kernels``), the body and the problem settings."""
+
+    rzt: Array
+    b_omega: Array
+    srb: SrbParams
+    config: MpcProblemConfig
+
+
 @dataclass
 class QpProblem:
     """``min 0.5 x^T H x + g^T x  s.t.  lbA <= A x <= ubA,  lb <= x <= ub`` — plain arrays.
@@ -97,8 +113,9 @@ class QpProblem:
         lb, ub: (n,) box bounds.
         var_index: (n,) index of each QP variable in the full stacked input ``U`` (12N,).
         horizon: ``N``.
-        A_qp: (13N, 13), B_qp: (13N, n) — the prediction, kept for diagnostics and tests.
         x0: (13,), x_ref: (N, 13).
+        linearisation: per-step dynamics behind ``predicted_states``, ``A_qp`` and ``B_qp``.
+        A_qp: (13N, 13), B_qp: (13N, n) — the prediction, built on first access (diagnostics, tests).
     """
 
     H: Array
@@ -110,10 +127,9 @@ class QpProblem:
     ub: Array
     var_index: Array
     horizon: int
-    A_qp: Array
-    B_qp: Array
     x0: Array
     x_ref: Array
+    linearisation: Linearisation = field(repr=False)
 
     @property
     def n(self) -> int:
@@ -126,8 +142,25 @@ class QpProblem:
         return U.reshape(self.horizon, N_LEGS, 3)
 
     def predicted_states(self, x: Array) -> Array:
-        """Predicted ``x_1 .. x_N`` (N, 13) for the QP solution ``x``."""
-        return (self.A_qp @ self.x0 + self.B_qp @ x).reshape(self.horizon, NX)
+        """Predicted ``x_1 .. x_N`` (N, 13) for the QP solution ``x``: ``A_qp x0 + B_qp x``, by the
+        step recursion (``mpc_kernels.predict_kernel``; no (13N, n) product)."""
+        lin = self.linearisation
+        X = np.empty((self.horizon, NX))
+        predict_kernel(self.x0, lin.rzt, lin.b_omega, float(lin.srb.mass), float(lin.config.dt),
+                       self.full_input(x).reshape(self.horizon, NU), X)
+        return X
+
+    @functools.cached_property
+    def _prediction(self) -> tuple[Array, Array]:
+        return _prediction_matrices(self.linearisation, self.var_index)
+
+    @property
+    def A_qp(self) -> Array:
+        return self._prediction[0]
+
+    @property
+    def B_qp(self) -> Array:
+        return self._prediction[1]
 
     def objective(self, x: Array) -> float:
         return float(0.5 * x @ self.H @ x + self.g @ x)
@@ -155,33 +188,14 @@ def reference_trajectory(x0: Array, command: BodyCommand, horizon: int, dt: floa
     ``psi_0 + k dt r`` and planar velocity ``Rz(psi_k) [vx, vy]`` (sec:mpc: "the desired position and
     Euler angles can be obtained by integrating").
     """
-    x_ref = np.zeros((horizon, NX))
-    yaw, pos = float(x0[THETA][2]), np.array(x0[POS], dtype=float)
-    if origin is not None:
-        pos[:2] = origin[:2]
-        yaw = float(origin[2])
-    vx, vy = float(command.vx), float(command.vy)
-    # all steps at once; np.add.accumulate sums left to right, as the step-by-step integration
-    steps = np.empty(horizon + 1)
-    steps[0], steps[1:] = yaw, command.yaw_rate * dt
-    yaws = np.add.accumulate(steps)                                    # psi_0 .. psi_N
-    # midpoint heading: exact for the position of a constant-curvature arc to second order
-    mid = 0.5 * (yaws[:-1] + yaws[1:])
-    cm, sm = np.cos(mid), np.sin(mid)
-    dxy = np.empty((horizon + 1, 2))
-    dxy[0] = pos[:2]
-    dxy[1:, 0] = (cm * vx - sm * vy) * dt
-    dxy[1:, 1] = (sm * vx + cm * vy) * dt
-    xy = np.add.accumulate(dxy, axis=0)[1:]
-    psi = yaws[1:]
-    c, s = np.cos(psi), np.sin(psi)
-    x_ref[:, 2] = psi
-    x_ref[:, 3:5] = xy
-    x_ref[:, 5] = command.height
-    x_ref[:, 8] = command.yaw_rate
-    x_ref[:, 9] = c * vx - s * vy
-    x_ref[:, 10] = s * vx + c * vy
-    x_ref[:, GRAV] = x0[GRAV]
+    x0 = np.ascontiguousarray(x0, dtype=float)
+    x_ref = np.empty((horizon, NX))
+    has_origin = origin is not None
+    ox = oy = oyaw = 0.0
+    if has_origin:
+        ox, oy, oyaw = float(origin[0]), float(origin[1]), float(origin[2])
+    reference_kernel(x0, float(command.vx), float(command.vy), float(command.yaw_rate), float(command.height),
+                     has_origin, ox, oy, oyaw, float(dt), x_ref)
     return x_ref
 
 
@@ -203,8 +217,8 @@ def build_mpc_qp(
         contacts: (N, 4) bool, stance flag of each foot at each step.
         srb: lumped body.  config: horizon, dt, friction, bounds, weights.
     """
-    N, dt = config.horizon, config.dt
-    x0 = np.asarray(x0, dtype=float)
+    N = config.horizon
+    x0 = np.ascontiguousarray(x0, dtype=float)
     x_ref = np.asarray(x_ref, dtype=float)
     contacts = np.asarray(contacts, dtype=bool)
     r_feet = np.asarray(r_feet, dtype=float)
@@ -217,23 +231,34 @@ def build_mpc_qp(
     require(r_feet.shape == (N, N_LEGS, 3) and bool(np.all(np.isfinite(r_feet))), ConfigError,
             f"r_feet must be finite (4, 3) or ({N}, 4, 3), got {r_feet.shape}")
 
-    k_ = _constants(srb, config)
-    # headings at the start of each step (the linearisation points of A_k), all steps at once
-    yaws = np.empty(N)
-    yaws[0] = x0[THETA][2]
-    yaws[1:] = x_ref[:-1, 2]
-    cy, sy = np.cos(yaws), np.sin(yaws)
-    RzT = np.zeros((N, 3, 3))
-    RzT[:, 0, 0], RzT[:, 0, 1], RzT[:, 1, 0], RzT[:, 1, 1], RzT[:, 2, 2] = cy, sy, -sy, cy, 1.0
-    Rz = RzT.transpose(0, 2, 1)
-    # [r_i]x of every foot and step, (N, 3, 12); B_omega_k = Rz_k I_B^-1 Rz_k^T [r]x  (N, 3, 12)
-    r = r_feet
-    skews = np.zeros((N, 3, N_LEGS, 3))
-    skews[:, 0, :, 1], skews[:, 0, :, 2] = -r[..., 2], r[..., 1]
-    skews[:, 1, :, 0], skews[:, 1, :, 2] = r[..., 2], -r[..., 0]
-    skews[:, 2, :, 0], skews[:, 2, :, 1] = -r[..., 1], r[..., 0]
-    B_omega = (Rz @ k_.I_inv_body @ RzT) @ skews.reshape(N, 3, NU)
+    return condense(x0, np.ascontiguousarray(x_ref), np.ascontiguousarray(r_feet),
+                    np.ascontiguousarray(contacts), srb, config)
 
+
+def condense(x0: Array, x_ref: Array, r_feet: Array, contacts: Array, srb: SrbParams,
+             config: MpcProblemConfig) -> QpProblem:
+    """``build_mpc_qp`` without its input checks, for a caller that made them: C-contiguous float64
+    ``x0`` (13,) finite, ``x_ref`` (N, 13), ``r_feet`` (N, 4, 3) finite, bool ``contacts`` (N, 4)."""
+    k_ = _constants(srb, config)
+    N = config.horizon
+    n = 3 * int(np.count_nonzero(contacts))
+    H, g, var_index = np.empty((n, n)), np.empty(n), np.empty(n, dtype=np.int64)
+    rzt, b_omega = np.empty((N, 3, 3)), np.empty((N, 3, NU))
+    condense_kernel(x0, x_ref, r_feet, contacts, k_.I_inv_body, k_.mass, k_.dt, k_.w, k_.alpha,
+                    H, g, var_index, rzt, b_omega)
+    A, lbA, ubA, lb, ub = (m.copy() for m in _constraints(var_index.size // 3, config.mu, config.f_min,
+                                                          config.f_max))
+    return QpProblem(H=H, g=g, A=A, lbA=lbA, ubA=ubA, lb=lb, ub=ub, var_index=var_index, horizon=N,
+                     x0=x0, x_ref=x_ref, linearisation=Linearisation(rzt, b_omega, srb, config))
+
+
+def _prediction_matrices(lin: Linearisation, var_index: Array) -> tuple[Array, Array]:
+    """``A_qp`` (13N, 13) and ``B_qp`` (13N, n) in closed form, from the per-step ``Rz_k^T`` and
+    ``B_omega,k`` (numpy; diagnostics and tests only)."""
+    config = lin.config
+    N, dt = config.horizon, config.dt
+    k_ = _constants(lin.srb, config)
+    RzT, B_omega = lin.rzt, lin.b_omega
     # A_qp = A_{k} ... A_0 with the closed-form zero-order hold of srb_model.discretize (A^2 B = 0,
     # A^2 only p_z <- g; the rollout test checks it against srb_model.discrete_dynamics).  Only the
     # Theta <- omega block varies with the heading: dt sum_{l<=k} Rz_l^T; the rest is k_.A_const.
@@ -252,23 +277,8 @@ def build_mpc_qp(
     B_blocks = k_.B_const.copy()                                       # (N, 13, N, 12)
     B_blocks[:, THETA] = (T @ B_omega[None]).transpose(0, 2, 1, 3)
     B_blocks[:, OMEGA] = k_.lower_dt[:, None, :, None] * B_omega.transpose(1, 0, 2)[None]
-
-    stance_mask = np.repeat(contacts.reshape(-1), 3)  # (12N,)
-    var_index = np.flatnonzero(stance_mask)
     B_qp = B_blocks.reshape(N * NX, N * NU)[:, var_index]
-    n = var_index.size
-
-    # H = 2 (B^T L B + alpha I) as W^T W with W = L^(1/2) B: numpy's matmul sees the a.T @ a pattern
-    # and calls BLAS syrk (half the products of a general matmul, and H exactly symmetric)
-    W = B_qp * k_.sqrt_L[:, None]
-    H = W.T @ W
-    H.flat[::n + 1] += config.weights.force                           # + alpha I
-    H *= 2.0
-    H = 0.5 * (H + H.T)
-    g = 2.0 * (B_qp.T @ (k_.L * (A_qp @ x0 - x_ref.reshape(-1))))
-    A, lbA, ubA, lb, ub = (m.copy() for m in _constraints(n // 3, config.mu, config.f_min, config.f_max))
-    return QpProblem(H=H, g=g, A=A, lbA=lbA, ubA=ubA, lb=lb, ub=ub, var_index=var_index, horizon=N,
-                     A_qp=A_qp, B_qp=B_qp, x0=x0, x_ref=x_ref)
+    return A_qp, B_qp
 
 
 @dataclass(frozen=True)
@@ -280,8 +290,10 @@ class _Constants:
     B_const: Array      # (N, 13, N, 12): the p and v rows of B_qp's blocks, zero elsewhere
     lower: Array        # (N, N) 1.0 where k >= j
     lower_dt: Array     # (N, N) dt where k >= j
-    L: Array            # (13N,) diagonal state weights
-    sqrt_L: Array       # (13N,) their square roots
+    w: Array            # (13,) one step's diagonal state weights
+    mass: float         # (kg)
+    dt: float           # (s)
+    alpha: float        # force weight (1/N^2)
 
 
 @functools.lru_cache(maxsize=16)
@@ -304,9 +316,10 @@ def _constants(srb: SrbParams, config: MpcProblemConfig) -> _Constants:
             B_const[k, POS, j] = pos
             B_const[k, VEL, j] = B_vel
             pos = pos + dt * B_vel                                     # carried by A_{k+1}
-    L = np.tile(config.weights.state_diagonal(), N)
-    return _Constants(I_inv_body=np.linalg.inv(srb.inertia_matrix), A_const=A_const, B_const=B_const,
-                      lower=lower, lower_dt=dt * lower, L=L, sqrt_L=np.sqrt(L))
+    return _Constants(I_inv_body=np.ascontiguousarray(np.linalg.inv(srb.inertia_matrix)), A_const=A_const,
+                      B_const=B_const, lower=lower, lower_dt=dt * lower,
+                      w=np.ascontiguousarray(config.weights.state_diagonal(), dtype=float),
+                      mass=float(srb.mass), dt=float(dt), alpha=float(config.weights.force))
 
 
 @functools.lru_cache(maxsize=64)

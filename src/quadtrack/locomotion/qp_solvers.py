@@ -33,13 +33,15 @@ p99, in every run, so it is the default; the QP build (about 1.0-1.5 ms, numpy) 
 
 from __future__ import annotations
 
+import functools
 import time
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from quadtrack.errors import ConfigError, SolverError
+from quadtrack.jit import jit
 from quadtrack.locomotion.mpc_problem import QpProblem
 
 Array = np.ndarray
@@ -53,16 +55,55 @@ class QpSolution:
     """A backend's optimal solution.
 
     Attributes:
-        x: primal solution (n,).  objective: ``0.5 x^T H x + g^T x``.
+        x: primal solution (n,).
         iterations: backend iterations (-1 where not reported).  solve_time_s: wall time of the call (s).
         backend: which backend solved it.
+        problem: the QP solved.
+        objective: ``0.5 x^T H x + g^T x``, computed on first access (the MPC never reads it).
     """
 
     x: Array
-    objective: float
     iterations: int
     solve_time_s: float
     backend: str
+    problem: QpProblem = field(repr=False)
+
+    @functools.cached_property
+    def objective(self) -> float:
+        return self.problem.objective(self.x)
+
+
+@jit
+def bounds_crossed(lb, ub, lbA, ubA):
+    """Whether some ``lb > ub`` or ``lbA > ubA`` (NaN compares false, as in numpy)."""
+    for i in range(lb.size):
+        if lb[i] > ub[i]:
+            return True
+    for i in range(lbA.size):
+        if lbA[i] > ubA[i]:
+            return True
+    return False
+
+
+@jit
+def all_finite(x):
+    """Whether every entry of the vector ``x`` is finite."""
+    for i in range(x.size):
+        if not np.isfinite(x[i]):
+            return False
+    return True
+
+
+@jit
+def stack_bounds(lb, ub, lbA, ubA, big, bl, bu):
+    """``bl = [lb; max(lbA, -big)]``, ``bu = [ub; min(ubA, big)]`` (daqp's bound layout)."""
+    n = lb.size
+    for i in range(n):
+        bl[i] = lb[i]
+        bu[i] = ub[i]
+    for i in range(lbA.size):
+        bl[n + i] = max(lbA[i], -big)
+        bu[n + i] = min(ubA[i], big)
 
 
 class QpSolver(ABC):
@@ -74,7 +115,7 @@ class QpSolver(ABC):
     def solve(self, problem: QpProblem, warm_start: Array | None = None) -> QpSolution:
         if warm_start is not None and warm_start.shape != (problem.n,):
             warm_start = None
-        if np.any(problem.lb > problem.ub) or np.any(problem.lbA > problem.ubA):
+        if bounds_crossed(problem.lb, problem.ub, problem.lbA, problem.ubA):
             # some backends (proxsuite) iterate for tens of seconds on crossed bounds
             raise SolverError(f"{self.name}: a lower bound exceeds its upper bound; the QP is infeasible")
         t0 = time.perf_counter()
@@ -85,14 +126,20 @@ class QpSolver(ABC):
         except (ValueError, RuntimeError, ArithmeticError) as exc:
             raise SolverError(f"{self.name}: backend error {type(exc).__name__}: {exc}") from exc
         elapsed = time.perf_counter() - t0
-        if x is None or x.shape != (problem.n,) or not np.all(np.isfinite(x)):
+        if x is None or x.shape != (problem.n,) or not all_finite(x):
             raise SolverError(f"{self.name}: returned no finite solution for a QP with n={problem.n}")
-        return QpSolution(x=x, objective=problem.objective(x), iterations=iterations,
-                          solve_time_s=elapsed, backend=self.name)
+        return QpSolution(x=x, iterations=iterations, solve_time_s=elapsed, backend=self.name, problem=problem)
 
     @abstractmethod
     def _solve(self, problem: QpProblem, warm_start: Array | None) -> tuple[Array | None, int]:
         """Return ``(x, iterations)``; raise ``SolverError`` on a non-optimal status."""
+
+
+def _vector(a: Array) -> Array:
+    """``a`` as C-contiguous float64, without a call when it already is (the usual case)."""
+    if a.dtype == np.float64 and a.flags.c_contiguous:
+        return a
+    return np.ascontiguousarray(a, dtype=np.float64)
 
 
 class DaqpSolver(QpSolver):
@@ -108,15 +155,19 @@ class DaqpSolver(QpSolver):
 
     def _solve(self, problem, warm_start):
         # daqp reads leading bound entries beyond A's rows as simple bounds on x
-        bu = np.concatenate([problem.ub, np.minimum(problem.ubA, _INF)])
-        bl = np.concatenate([problem.lb, np.maximum(problem.lbA, -_INF)])
-        sense = np.zeros(bu.size, dtype=np.int32)
-        kwargs = dict(primal_tol=self.primal_tol, iter_limit=self.iter_limit)
-        if warm_start is not None:
-            kwargs["primal_start"] = np.ascontiguousarray(warm_start, dtype=float)
-        x, _fval, exitflag, info = self._daqp.solve(
-            np.ascontiguousarray(problem.H), np.ascontiguousarray(problem.g),
-            np.ascontiguousarray(problem.A), bu, bl, sense, **kwargs)
+        size = problem.lb.size + problem.lbA.size
+        bl, bu = np.empty(size), np.empty(size)
+        stack_bounds(_vector(problem.lb), _vector(problem.ub), _vector(problem.lbA), _vector(problem.ubA),
+                     _INF, bl, bu)
+        sense = np.zeros(size, dtype=np.int32)
+        if warm_start is None:
+            x, _fval, exitflag, info = self._daqp.solve(
+                _vector(problem.H), _vector(problem.g), _vector(problem.A), bu, bl, sense,
+                primal_tol=self.primal_tol, iter_limit=self.iter_limit)
+        else:
+            x, _fval, exitflag, info = self._daqp.solve(
+                _vector(problem.H), _vector(problem.g), _vector(problem.A), bu, bl, sense,
+                primal_tol=self.primal_tol, iter_limit=self.iter_limit, primal_start=_vector(warm_start))
         if exitflag != 1:
             raise SolverError(f"daqp: exit flag {exitflag} (1 = optimal; -1 infeasible, -2 cycling, "
                               f"-4 iteration limit)")
