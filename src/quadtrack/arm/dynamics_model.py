@@ -11,8 +11,11 @@ base angular velocity in the body frame (3), then the joints in ``robot_interfac
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from quadtrack.jit import jit
 from quadtrack.robot.description import RobotDescription
 
 
@@ -44,7 +47,9 @@ class ControllerDynamics:
         self._total_mass = float(m.body_subtreemass[self._root])
         self._g = -float(m.opt.gravity[2])
         self._g_base = np.zeros(6)
-        self._quat, self._R_flat = np.zeros(4), np.zeros(9)
+        # MjData's arrays are allocated once: keep views, and write the state through one kernel
+        self._qpos, self._qvel = self.data.qpos, self.data.qvel
+        self._idx = tuple(np.asarray(i, dtype=np.int64) for i in (self.leg_q, self.leg_v, self.arm_q, self.arm_v))
 
     def update(self, p_B: np.ndarray, R_I_B: np.ndarray, v_B: np.ndarray, omega_B: np.ndarray,
                q_legs: np.ndarray, dq_legs: np.ndarray, q_arm: np.ndarray, dq_arm: np.ndarray) -> None:
@@ -52,16 +57,8 @@ class ControllerDynamics:
         angular velocity (3,) rad/s in the body frame, joint angles and rates; then compute M, n and
         the base's gravity wrench."""
         d, mj, m = self.data, self.mujoco, self.model
-        d.qpos[0:3] = p_B
-        self._R_flat[:] = R_I_B.reshape(9)
-        mj.mju_mat2Quat(self._quat, self._R_flat)
-        d.qpos[3:7] = self._quat
-        d.qpos[self._leg_q] = q_legs
-        d.qpos[self._arm_q] = q_arm
-        d.qvel[0:3] = v_B
-        d.qvel[3:6] = omega_B
-        d.qvel[self._leg_v] = dq_legs
-        d.qvel[self._arm_v] = dq_arm
+        set_floating_state(self._qpos, self._qvel, p_B, R_I_B, v_B, omega_B, q_legs, dq_legs, q_arm, dq_arm,
+                           *self._idx)
         # Only what M and the bias forces need: kinematics, composite inertia, RNE with zero qacc.
         mj.mj_kinematics(m, d)
         mj.mj_comPos(m, d)
@@ -102,3 +99,41 @@ def contiguous_index(idx) -> slice | np.ndarray:
     if idx.ndim == 1 and idx.size and np.array_equal(idx, np.arange(idx[0], idx[0] + idx.size)):
         return slice(int(idx[0]), int(idx[0]) + idx.size)
     return idx
+
+
+@jit
+def set_floating_state(qpos, qvel, p, R, v, w, q_legs, dq_legs, q_arm, dq_arm, leg_q, leg_v, arm_q, arm_v):
+    """Write the free base (position, ``R_I_B`` as a unit quaternion ``(w, x, y, z)`` with ``w >= 0``,
+    Shepperd's method as ``geometry.matrix_to_quat``; world velocity, body rate) and the joints into
+    MuJoCo's ``qpos`` / ``qvel``."""
+    for k in range(3):
+        qpos[k] = p[k]
+        qvel[k] = v[k]
+        qvel[3 + k] = w[k]
+    t = R[0, 0] + R[1, 1] + R[2, 2]
+    q = np.empty(4)
+    if t > 0.0:
+        s = 2.0 * math.sqrt(t + 1.0)
+        q[0], q[1], q[2], q[3] = 0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s
+    else:
+        i = 0
+        if R[1, 1] > R[i, i]:
+            i = 1
+        if R[2, 2] > R[i, i]:
+            i = 2
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2.0 * math.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k])
+        q[0] = (R[k, j] - R[j, k]) / s
+        q[1 + i] = 0.25 * s
+        q[1 + j] = (R[j, i] + R[i, j]) / s
+        q[1 + k] = (R[k, i] + R[i, k]) / s
+    sign = -1.0 if q[0] < 0.0 else 1.0
+    n = math.sqrt(q[0] ** 2 + q[1] ** 2 + q[2] ** 2 + q[3] ** 2)
+    for k in range(4):
+        qpos[3 + k] = sign * q[k] / n
+    for k in range(leg_q.shape[0]):
+        qpos[leg_q[k]] = q_legs[k]
+        qvel[leg_v[k]] = dq_legs[k]
+    for k in range(arm_q.shape[0]):
+        qpos[arm_q[k]] = q_arm[k]
+        qvel[arm_v[k]] = dq_arm[k]
