@@ -1,0 +1,153 @@
+"""The compiled kernels against their Python source, and against independent formulas.
+
+``quadtrack.jit`` compiles plain Python functions with Numba; the same source run by the
+interpreter (``quadtrack.jit.reference``) must give the same numbers.  Where a kernel restates a
+formula written elsewhere (batch Kalman update, quaternion of a rotation), it is checked against
+that form too.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from quadtrack.arm import computed_torque_kernels as AK
+from quadtrack.arm.dynamics_model import set_floating_state
+from quadtrack.geometry import euler_zyx_to_matrix, matrix_to_euler_zyx, matrix_to_quat, quat_to_matrix
+from quadtrack.jit import ENABLED, reference
+from quadtrack.locomotion import estimator_kernels as EK
+from quadtrack.locomotion import leg_kernels as LK
+from quadtrack.locomotion.estimator import EstimatorConfig, LinearKalmanEstimator, sparse_rows
+from quadtrack.locomotion.leg_control import LegControlConfig
+from quadtrack.locomotion.leg_model import make_leg_models
+from quadtrack.robot.description import LegDescription
+
+LEGS = make_leg_models(LegDescription())
+PARAMS = np.array([leg.params for leg in LEGS])
+RNG = np.random.default_rng(11)
+
+
+def _both(kernel, *args):
+    """(compiled result, Python result) of one kernel."""
+    return kernel(*args), reference(kernel)(*args)
+
+
+def _close(a, b, tol=1e-12):
+    if isinstance(a, tuple):
+        assert len(a) == len(b)
+        for x, y in zip(a, b, strict=True):
+            _close(x, y, tol)
+    else:
+        np.testing.assert_allclose(np.asarray(a, float), np.asarray(b, float), rtol=tol, atol=tol)
+
+
+def test_numba_is_in_use():
+    """The default install compiles (``numba`` is a dependency); QUADTRACK_NO_JIT=1 turns it off."""
+    import os
+
+    assert ENABLED or os.environ.get("QUADTRACK_NO_JIT")
+
+
+def _state():
+    q = np.tile([0.05, 0.75, -1.5], 4) + RNG.normal(0, 0.2, 12)
+    dq = RNG.normal(0, 3.0, 12)
+    R = euler_zyx_to_matrix(*RNG.normal(0, 0.3, 3))
+    return q, dq, R
+
+
+@pytest.mark.parametrize("trial", range(5))
+def test_leg_kernels_equal_their_python_source(trial):
+    q, dq, R = _state()
+    stance = RNG.random(4) < 0.5
+    phase = np.where(stance, RNG.uniform(0, 0.5, 4), RNG.uniform(0.5, 1.0, 4))
+    start, footholds = RNG.normal(0, 0.3, (4, 3)), RNG.normal(0, 0.3, (4, 3))
+    grf = RNG.normal(0, 30, (4, 3)) + [0, 0, 80]
+    gains = LegControlConfig().gain_rows()
+    args = (PARAMS, q, dq, stance, R, RNG.normal(0, 0.1, 3), RNG.normal(0, 0.5, 3), RNG.normal(0, 0.5, 3), grf,
+            start, footholds, phase, 0.5, 0.175, 0.08, 0.02, gains, True, 0.9)
+    _close(*_both(LK.torque_tick, *args), tol=1e-10)
+    _close(*_both(LK.swing_feedforward, PARAMS[1], *q[:3], *dq[:3], 1.0, -2.0, 3.0, 0.5, -1.0, -9.7, 1e-6), 1e-10)
+    _close(*_both(LK.nonlinear_torques, PARAMS[2], *q[3:6], *dq[3:6], 0.1, 0.2, -9.8), 1e-10)
+    _close(*_both(LK.jdot_qdot, PARAMS[3], *q[6:9], *dq[6:9], 1e-6), 1e-7)
+
+
+def test_estimator_kernels_equal_their_python_source():
+    cfg = EstimatorConfig()
+    est = LinearKalmanEstimator(LEGS, cfg)
+    q, dq, R = _state()
+    quat = matrix_to_quat(R)
+    A = RNG.normal(size=(18, 18))
+    P = A @ A.T * 1e-3 + 1e-4 * np.eye(18)
+    args = (RNG.normal(0, 0.3, 18), P, quat, RNG.normal(0, 1, 3) + [0, 0, 9.81], RNG.normal(0, 1, 3), q, dq,
+            RNG.random(4), 0.0025, est._params, cfg.kernel_vector(), est._c_cols, est._c_vals)
+    _close(*_both(EK.filter_step, *args), tol=1e-10)
+    np.testing.assert_allclose(EK.quat_to_rotation(quat), quat_to_matrix(quat), atol=1e-14)
+    np.testing.assert_allclose(EK.roll_pitch_yaw(R), matrix_to_euler_zyx(R)[::-1], atol=1e-14)
+
+
+def test_row_by_row_update_equals_the_batch_kalman_update():
+    """With independent measurement noises the 28 scalar updates give the batch posterior."""
+    cfg = EstimatorConfig()
+    est = LinearKalmanEstimator(LEGS, cfg)
+    q, dq, R = _state()
+    x0 = RNG.normal(0, 0.3, 18)
+    A = RNG.normal(size=(18, 18))
+    P0 = A @ A.T * 1e-3 + 1e-4 * np.eye(18)
+    accel, gyro, trust, dt = RNG.normal(0, 1, 3) + [0, 0, 9.81], RNG.normal(0, 1, 3), RNG.random(4), 0.0025
+    x, P, R_out, _ = EK.filter_step(x0, P0, matrix_to_quat(R), accel, gyro, q, dq, trust, dt, est._params,
+                                    cfg.kernel_vector(), est._c_cols, est._c_vals)
+    # the batch form, written out in NumPy
+    Am = np.eye(18)
+    Am[0:3, 3:6] = dt * np.eye(3)
+    a = R @ accel - [0, 0, 9.81]
+    xp = Am @ x0
+    xp[0:3] += 0.5 * dt * dt * a
+    xp[3:6] += dt * a
+    weight = 1.0 + (1.0 - trust) * cfg.swing_noise
+    Q = np.concatenate([[dt * cfg.position_process ** 2] * 3, [dt * cfg.accel_noise ** 2] * 3,
+                        np.repeat(dt * cfg.foot_process ** 2 * weight, 3)])
+    Pp = Am @ P0 @ Am.T + np.diag(Q)
+    y, r = est.measurement(R, gyro, q.reshape(4, 3), dq.reshape(4, 3), weight)
+    C = est._C
+    K = Pp @ C.T @ np.linalg.inv(C @ Pp @ C.T + np.diag(r))
+    np.testing.assert_allclose(R_out, R, atol=1e-12)
+    np.testing.assert_allclose(x, xp + K @ (y - C @ xp), rtol=1e-8, atol=1e-10)
+    np.testing.assert_allclose(P, (np.eye(18) - K @ C) @ Pp, rtol=1e-6, atol=1e-12)
+
+
+def test_sparse_rows_rebuild_the_matrix():
+    C = LinearKalmanEstimator(LEGS)._C
+    cols, vals = sparse_rows(C)
+    rebuilt = np.zeros_like(C)
+    for r in range(C.shape[0]):
+        for c, v in zip(cols[r], vals[r], strict=True):
+            rebuilt[r, c] += v
+    np.testing.assert_array_equal(rebuilt, C)
+
+
+def test_arm_kernels_equal_their_python_source():
+    nv, a0, dof = 26, 18, 6
+    A = RNG.normal(size=(nv, nv))
+    M = A @ A.T + nv * np.eye(nv)
+    n, g_base = RNG.normal(size=nv), RNG.normal(size=6)
+    for floating, keep in ((True, False), (True, True), (False, False)):
+        _close(*_both(AK.floating_base_terms, M, n, g_base, a0, dof, floating, keep), tol=1e-10)
+    q, dq = RNG.normal(size=dof), RNG.normal(size=dof)
+    args = (M, n, g_base, a0, q + 0.1, RNG.normal(size=dof), RNG.normal(size=dof), q, dq, 150.0, 25.0, True, False,
+            np.full(dof, 30.0))
+    _close(*_both(AK.computed_torque_tick, *args), tol=1e-10)
+    lo, hi = -np.ones(dof), np.ones(dof)
+    _close(*_both(AK.advance_reference, q, dq, RNG.normal(size=dof), 0.002, 0.05, q, lo, hi, 0.2), tol=1e-12)
+
+
+@pytest.mark.parametrize("angles", [(0.3, 0.1, -0.2), (3.0, 0.0, 0.0), (0.0, 1.5, 0.0), (0.2, 0.0, 3.1)])
+def test_floating_state_quaternion_matches_geometry(angles):
+    R = euler_zyx_to_matrix(*angles)
+    qpos, qvel = np.zeros(7 + 18), np.zeros(6 + 18)
+    idx = np.arange(12, dtype=np.int64)
+    set_floating_state(qpos, qvel, np.ones(3), R, np.full(3, 2.0), np.full(3, 3.0), np.arange(12.0), -np.arange(12.0),
+                       np.zeros(6), np.zeros(6), idx + 7, idx + 6, np.arange(6, dtype=np.int64) + 19,
+                       np.arange(6, dtype=np.int64) + 18)
+    np.testing.assert_allclose(qpos[3:7], matrix_to_quat(R), atol=1e-12)
+    np.testing.assert_allclose(quat_to_matrix(qpos[3:7]), R, atol=1e-12)
+    assert qpos[7 + 5] == 5.0 and qvel[6 + 5] == -5.0 and qvel[2] == 2.0 and qvel[5] == 3.0
