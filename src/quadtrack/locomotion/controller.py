@@ -16,6 +16,7 @@ Start-up: the robot stands (all feet loaded, MPC balancing) for ``stand_time`` s
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -118,7 +119,7 @@ class LocomotionController:
         self._was_stance = np.ones(4, dtype=bool)
         self._joints = None
         self.last_mpc: MpcOutput | None = None
-        self._ref_origin: Array | None = None  # integrated (x, y, yaw) of the reference
+        self._ref_origin: tuple[float, float, float] | None = None  # integrated (x, y, yaw) of the reference
         self._mpc_stance: list[bool] | None = None
         self._mpc_valid_until = -np.inf  # no stance change before this time (s)
 
@@ -168,8 +169,8 @@ class LocomotionController:
         return self.estimator.estimate
 
     def _feet_world(self, est: BaseEstimate, q_legs: Array) -> Array:
-        q = np.asarray(q_legs, float).reshape(4, 3)
-        feet_B = np.array([leg.forward(q[i]) for i, leg in enumerate(self.legs)])
+        q = np.asarray(q_legs, float)
+        feet_B = np.array([leg.foot_terms(q[3 * i:3 * i + 3])[0] for i, leg in enumerate(self.legs)])
         return est.position + feet_B @ est.R_I_B.T
 
     # ----------------------------------------------------------------------------- MPC
@@ -206,10 +207,7 @@ class LocomotionController:
 
         # time to the next touchdown: swing legs finish their swing; stance legs swing once more first
         cfg = c.gait
-        td = gait.time_to_touchdown(t)
-        if gait is self.walk:
-            stance_left = (1.0 - gait.stance_progress(t)) * cfg.stance_duration
-            td = np.where(gait.contact(t), stance_left + cfg.swing_duration, td)
+        td = gait.next_touchdown(t)
         v_cmd_world = rot_z(yaw) @ np.array([vx, vy, 0.0])
         self.footholds = raibert_footholds(est.position, yaw, est.velocity, v_cmd_world, wz, self.shoulders,
                                            td, cfg.stance_duration, self.footholds_config)
@@ -226,20 +224,25 @@ class LocomotionController:
         return out
 
     def _integrate_reference(self, x0: Array, dt: float, vx: float, vy: float, wz: float) -> Array:
-        here = np.array([x0[3], x0[4], x0[2]])
+        # plain floats: a handful of 2-vectors at 100 Hz
+        hx, hy, hyaw = float(x0[3]), float(x0[4]), float(x0[2])
         if self._ref_origin is None:
-            self._ref_origin = here
-        o = self._ref_origin
-        o[:2] += (rot_z(o[2] + 0.5 * wz * dt) @ np.array([vx, vy, 0.0]))[:2] * dt
-        o[2] += wz * dt
+            self._ref_origin = (hx, hy, hyaw)
+        ox, oy, oyaw = self._ref_origin
+        mid = oyaw + 0.5 * wz * dt
+        c, s = math.cos(mid), math.sin(mid)
+        ox, oy, oyaw = ox + (c * vx - s * vy) * dt, oy + (s * vx + c * vy) * dt, oyaw + wz * dt
         # the reference leads the robot by a bounded amount: integral action without wind-up
-        lead = o[:2] - here[:2]
-        n = float(np.linalg.norm(lead))
-        if n > self.config.max_position_lead:
-            o[:2] = here[:2] + lead * self.config.max_position_lead / n
-        dyaw = (o[2] - here[2] + np.pi) % (2 * np.pi) - np.pi
-        o[2] = here[2] + float(np.clip(dyaw, -self.config.max_yaw_lead, self.config.max_yaw_lead))
-        return o.copy()
+        lx, ly = ox - hx, oy - hy
+        n = math.hypot(lx, ly)
+        lead_max = self.config.max_position_lead
+        if n > lead_max:
+            ox, oy = hx + lx * lead_max / n, hy + ly * lead_max / n
+        dyaw = (oyaw - hyaw + math.pi) % (2 * math.pi) - math.pi
+        yaw_max = self.config.max_yaw_lead
+        oyaw = hyaw + min(max(dyaw, -yaw_max), yaw_max)
+        self._ref_origin = (ox, oy, oyaw)
+        return np.array(self._ref_origin)
 
     def mpc_stale(self, t: float) -> bool:
         """True when the stance set changed since the last plan: its forces load the wrong feet, so the

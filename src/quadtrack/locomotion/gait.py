@@ -124,6 +124,13 @@ class PhaseGait:
             return np.ones(4)
         return _stance_trust(self._phase(t), self._contact_last, self.config.duty, float(window))
 
+    def next_touchdown(self, t: float) -> Array:
+        """Time (s) until each leg's next touchdown (4,): a swinging leg finishes its swing, a stance
+        leg first finishes its stance and swings once more; zeros when standing."""
+        if self.config.duty >= 1.0:
+            return np.zeros(4)
+        return _next_touchdown(self._phase(t), self._contact_last, self.config.duty, self.config.period)
+
     def contacts_at(self, times: Array) -> Array:
         """Scheduled stance flags (len(times), 4) bool at each of ``times`` (s), in one vectorised step."""
         times = np.asarray(times, float)
@@ -157,3 +164,15 @@ def _stance_trust(phase, contact, duty, window):
             s = phase[i] / duty
             trust[i] = 1.0 if window == 0.0 else max(min(min(s, 1.0 - s) / window, 1.0), 0.0)
     return trust
+
+
+@jit
+def _next_touchdown(phase, contact, duty, period):
+    out = np.empty(4)
+    stance_T, swing_T = duty * period, (1.0 - duty) * period
+    for i in range(4):
+        if contact[i]:
+            out[i] = (1.0 - phase[i] / duty) * stance_T + swing_T
+        else:
+            out[i] = (1.0 - (phase[i] - duty) / (1.0 - duty)) * swing_T
+    return out
