@@ -29,9 +29,9 @@ import numpy as np
 
 from quadtrack.errors import ConfigError, SolverError, require
 from quadtrack.locomotion.mpc_kernels import (
-    _NO_ORIGIN,
     LEVER_BAD_ARMS,
     LEVER_BAD_INPUT,
+    NO_ORIGIN,
     mpc_inputs_kernel,
     shift_plan_kernel,
 )
@@ -154,8 +154,8 @@ class ConvexMpc:
         problem_config = self.config.problem
         N, dt = problem_config.horizon, problem_config.dt
         contacts = np.asarray(contacts, dtype=bool)
-        require(contacts.shape == (N, N_LEGS), ConfigError,
-                f"contact schedule must be ({N}, 4), got {contacts.shape}")
+        if contacts.shape != (N, N_LEGS):  # (not require: its message would be formatted every call)
+            raise ConfigError(f"contact schedule must be ({N}, 4), got {contacts.shape}")
         x0 = np.asarray(x0, dtype=float)
         foot_positions = np.asarray(foot_positions, dtype=float)
         t_build = time.perf_counter()
@@ -186,7 +186,7 @@ class ConvexMpc:
                                           and origin.dtype == np.float64)
         if not plain_origin or (feet.shape != (N, N_LEGS, 3) and feet.shape != (1, N_LEGS, 3)):
             return self._build_general(x0, foot_positions, contacts, command, origin, N, dt)
-        origin_arr = _NO_ORIGIN if origin is None else origin
+        origin_arr = NO_ORIGIN if origin is None else origin
         # one compiled call: finiteness, x_ref, r_feet (the steps of _build_general)
         x0 = np.ascontiguousarray(x0)
         x_ref, r_feet = np.empty((N, NX)), np.empty((N, N_LEGS, 3))
@@ -195,8 +195,8 @@ class ConvexMpc:
                                    float(command.yaw_rate), float(command.height), float(dt), x_ref, r_feet)
         if status == LEVER_BAD_INPUT:
             raise SolverError("MPC input state or foot positions are not finite")
-        require(status != LEVER_BAD_ARMS, ConfigError,
-                f"r_feet must be finite (4, 3) or ({N}, 4, 3), got {r_feet.shape}")
+        if status == LEVER_BAD_ARMS:  # build_mpc_qp's check of its r_feet
+            raise ConfigError(f"r_feet must be finite (4, 3) or ({N}, 4, 3), got {r_feet.shape}")
         return condense(x0, x_ref, r_feet, np.ascontiguousarray(contacts), self.srb, self.config.problem)
 
     def _build_general(self, x0: Array, foot_positions: Array, contacts: Array, command: BodyCommand,

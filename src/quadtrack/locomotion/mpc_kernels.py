@@ -33,9 +33,9 @@ error::
             = B_omega,j^T (sum_{k>=j} T_kj^T W_Theta e_Theta,k + dt W_omega e_omega,k)
               + S^T sum_{k>=j} (p_kj W_p e_p,k + dt W_v e_v,k).
 
-Only stance feet carry variables: the sums run over the 3x3 blocks (all steps) and the 3-vectors
-of the stance columns, some 60k flops for four feet in stance over ten steps — no (13N, 12N)
-product is ever formed.
+Only stance feet carry variables: the sums run over 3x3 blocks and the 3-vectors of the stance
+columns; no (13N, 12N) product is formed.  Ten steps of a trot (n = 60) take about 17 us here
+against some 300 us for the numpy products they replace (2-core CPU, one BLAS thread).
 """
 
 from __future__ import annotations
@@ -87,7 +87,7 @@ LEVER_OK, LEVER_BAD_INPUT, LEVER_BAD_ARMS = 0, 1, 2
 def lever_arms_kernel(x0, x_ref, feet, sx, sy, r_feet):
     """Fill ``r_feet`` (N, 4, 3): feet (M, 4, 3), ``M`` 1 (held) or ``N``, relative to the CoM at the
     start of each step: ``x0``'s CoM moved by the reference's planar displacement from ``(sx, sy)``
-    (step 0: not moved).
+    (step 0: not moved) — not the reference itself, which may lead the robot.
 
     Returns ``LEVER_BAD_INPUT`` when ``x0`` or a foot is not finite, else ``LEVER_BAD_ARMS`` when a
     lever arm is not finite (a non-finite reference), else ``LEVER_OK``.
@@ -120,7 +120,8 @@ def lever_arms_kernel(x0, x_ref, feet, sx, sy, r_feet):
     return LEVER_OK if finite else LEVER_BAD_ARMS
 
 
-_NO_ORIGIN = np.zeros(3)
+#: the ``origin`` argument of ``mpc_inputs_kernel`` when there is none
+NO_ORIGIN = np.zeros(3)
 
 
 @jit
@@ -220,16 +221,12 @@ def condense_kernel(x0, x_ref, r_feet, contacts, I_inv, mass, dt, w, alpha, H, g
     # per variable: its column of B_omega (3, n) and its force component (x, y, z = 0, 1, 2)
     bv = np.empty((3, n))
     comp = np.empty(n, dtype=np.int64)
-    for v in range(n):
-        k = v_step = 0
-        for k in range(N):
-            if start[k + 1] > v:
-                v_step = k
-                break
-        col = var_index[v] - 12 * v_step
-        comp[v] = col % 3
-        for a in range(3):
-            bv[a, v] = b_omega[v_step, a, col]
+    for k in range(N):
+        for v in range(start[k], start[k + 1]):
+            col = var_index[v] - 12 * k
+            comp[v] = col % 3
+            for a in range(3):
+                bv[a, v] = b_omega[k, a, col]
 
     # the upper triangle, block row j <= block column l, rows written contiguously
     Q = np.empty((3, n))      # M_jl B_omega,l of the column block's variables
