@@ -134,8 +134,8 @@ class LocomotionController:
         rate (rad/s).  The planar part is turned into the body frame with the estimated heading at
         each MPC tick; the vertical part is ignored (the body keeps its nominal height)."""
         v = np.asarray(v_world, dtype=float)
-        require(v.shape in ((2,), (3,)) and bool(np.all(np.isfinite(v))), ConfigError,
-                f"world velocity command must be 2 or 3 finite values (m/s), got {v!r}")
+        if v.shape not in ((2,), (3,)) or not np.isfinite(v).all():  # the message only when raised (30 Hz)
+            raise ConfigError(f"world velocity command must be 2 or 3 finite values (m/s), got {v!r}")
         self._world_command = np.array([v[0], v[1], float(yaw_rate)])
 
     def set_arm_pose(self, q_arm: Array) -> None:

@@ -16,6 +16,7 @@ External pushes (``Push``) are a disturbance of the simulated world, applied on 
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -143,7 +144,7 @@ class LocomotionRunner:
                 if max(abs(roll), abs(pitch)) > c.tilt_limit:
                     self.safe_stop = (f"t={t:.3f} s: |roll|={abs(roll):.2f} or |pitch|={abs(pitch):.2f} rad "
                                       f"exceeds {c.tilt_limit} rad; damped safe stop latched")
-                elif not (np.isfinite(est.position).all() and np.isfinite(est.velocity).all()):
+                elif not math.isfinite(float(est.position.sum() + est.velocity.sum())):  # NaN/inf propagate
                     self.safe_stop = f"t={t:.3f} s: non-finite state estimate; damped safe stop latched"
         if self.safe_stop is None and (mpc_due or ctrl.mpc_stale(t)):
             out = ctrl.update_mpc(t)

@@ -65,6 +65,7 @@ class SegmentMotion(TargetMotion):
         self.segments = list(segments)
         # Pre-integrate the state at each segment boundary, so a query is a local closed form.
         self._t0, self._p0, self._v0 = [0.0], [self.start.copy()], [np.zeros(3)]
+        self._velocity = [None if s.velocity is None else np.asarray(s.velocity, dtype=float) for s in self.segments]
         for seg in self.segments:
             p, v = self._advance(seg, self._p0[-1], self._v0[-1], seg.duration)
             self._t0.append(self._t0[-1] + seg.duration)
@@ -97,6 +98,8 @@ class SegmentMotion(TargetMotion):
         i, tau = self._locate(t)
         if i >= len(self.segments):
             return self._p0[-1] + self._v0[-1] * tau
+        if self._velocity[i] is not None:  # the common case, and the simulator asks at 1 kHz
+            return self._p0[i] + self._velocity[i] * tau
         return self._advance(self.segments[i], self._p0[i], self._v0[i], tau)[0]
 
     def velocity(self, t: float) -> np.ndarray:
