@@ -102,6 +102,7 @@ class LocomotionController:
         q_arm = None if c.q_arm is None else np.asarray(c.q_arm, float)
         self.srb, self.com_body = SrbParams.from_description(self.desc, q_arm)
         self.mpc = ConvexMpc(self.srb, c.mpc)
+        self._mpc_steps = np.arange(self.mpc.horizon, dtype=float)
         self.estimator = LinearKalmanEstimator(self.legs, c.estimator)
         self.footholds_config = FootholdConfig(**{**asdict(c.footholds),
                                                   "foot_radius": self.desc.leg.foot_radius,
@@ -169,9 +170,7 @@ class LocomotionController:
         return self.estimator.estimate
 
     def _feet_world(self, est: BaseEstimate, q_legs: Array) -> Array:
-        q = np.asarray(q_legs, float)
-        feet_B = np.array([leg.foot_terms(q[3 * i:3 * i + 3])[0] for i, leg in enumerate(self.legs)])
-        return est.position + feet_B @ est.R_I_B.T
+        return leg_kernels.feet_in_world(self._leg_params, np.asarray(q_legs, float), est.position, est.R_I_B)
 
     # ----------------------------------------------------------------------------- MPC
     def update_mpc(self, t: float) -> MpcOutput:
@@ -188,7 +187,9 @@ class LocomotionController:
         dt_cmd = 0.0 if self._t_command is None else max(0.0, t - self._t_command)
         self._t_command = t
         step = c.max_accel * dt_cmd
-        self._command_now += np.clip(self._command - self._command_now, -step, step)
+        self._command_now = np.array([now + min(max(target - now, -step), step)
+                                      for target, now in zip(self._command.tolist(), self._command_now.tolist(),
+                                                             strict=True)])
         if t < c.stand_time:
             self._command_now[:] = 0.0
         vx, vy, wz = self._command_now
@@ -198,11 +199,11 @@ class LocomotionController:
         v_com = est.velocity + cross3(est.omega_world, R @ self.com_body)
         x0 = state_vector(est.rpy, com_world, est.omega_world, v_com, self.srb.gravity)
         gait = self.gait_at(t)
-        N, dt = self.mpc.horizon, self.mpc.dt
+        dt = self.mpc.dt
         # the contact table: stand before stand_time, walk after (gait_at of each step's start)
-        times = t + np.arange(N) * dt
-        schedule = self.walk.contacts_at(times)
-        schedule[times < c.stand_time] = True
+        schedule = self.walk.contacts_at(t + self._mpc_steps * dt)
+        if t < c.stand_time:
+            schedule[t + self._mpc_steps * dt < c.stand_time] = True
         feet_now = self._feet_world(est, self._joints.q_legs)
 
         # time to the next touchdown: swing legs finish their swing; stance legs swing once more first

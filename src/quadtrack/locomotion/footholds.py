@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from quadtrack.errors import ConfigError, require
+from quadtrack.jit import jit
 
 Array = np.ndarray
 
@@ -80,25 +81,29 @@ def raibert_footholds(
         time_to_touchdown: (4,) time until each leg lands (s).
         stance_duration: ``T_st`` (s).
     """
-    v = np.array([v_world[0], v_world[1], 0.0])
-    v_cmd = np.array([v_cmd_world[0], v_cmd_world[1], 0.0])
-    # the offset from the hip is the same for every leg
-    offset = 0.5 * stance_duration * v_cmd + config.k * (v - v_cmd)
-    if config.centripetal:
-        # v x (0, 0, omega_cmd), written out
-        offset = offset + 0.5 * config.height / config.gravity * np.array(
-            [v[1] * yaw_rate_cmd, -v[0] * yaw_rate_cmd, 0.0])
-    norm = math.sqrt(offset[0] * offset[0] + offset[1] * offset[1])
-    if norm > config.max_offset:
-        offset *= config.max_offset / norm
+    return _footholds(np.asarray(p_body, float), float(yaw), np.asarray(v_world, float),
+                      np.asarray(v_cmd_world, float), float(yaw_rate_cmd), np.asarray(shoulders_body, float),
+                      np.asarray(time_to_touchdown, float), float(stance_duration), float(config.k),
+                      0.5 * config.height / config.gravity if config.centripetal else 0.0, float(config.max_offset),
+                      float(config.ground_height + config.foot_radius))
+
+
+@jit
+def _footholds(p, yaw, v_world, v_cmd_world, yaw_rate, shoulders, t_td, stance_T, k, turn_gain, max_offset, z):
+    # the offset from the hip is the same for every leg; turn_gain = h / (2 g), 0 without the turning term
+    vx, vy = v_world[0], v_world[1]
+    cx, cy = v_cmd_world[0], v_cmd_world[1]
+    ox = 0.5 * stance_T * cx + k * (vx - cx) + turn_gain * vy * yaw_rate     # v x (0, 0, omega_cmd)
+    oy = 0.5 * stance_T * cy + k * (vy - cy) - turn_gain * vx * yaw_rate
+    norm = math.sqrt(ox * ox + oy * oy)
+    if norm > max_offset:
+        ox, oy = ox * max_offset / norm, oy * max_offset / norm
     # the four hips at touchdown: p + v t_td + Rz(yaw_td) (s_x, s_y, 0)
-    t_td = np.asarray(time_to_touchdown, float)
-    yaw_td = yaw + yaw_rate_cmd * (t_td + 0.5 * stance_duration)
-    c, s = np.cos(yaw_td), np.sin(yaw_td)
-    sh = np.asarray(shoulders_body, float)
-    p = np.asarray(p_body, float)
     out = np.empty((4, 3))
-    out[:, 0] = (p[0] + v[0] * t_td + (c * sh[:, 0] - s * sh[:, 1])) + offset[0]
-    out[:, 1] = (p[1] + v[1] * t_td + (s * sh[:, 0] + c * sh[:, 1])) + offset[1]
-    out[:, 2] = config.ground_height + config.foot_radius
+    for i in range(4):
+        yaw_td = yaw + yaw_rate * (t_td[i] + 0.5 * stance_T)
+        c, s = math.cos(yaw_td), math.sin(yaw_td)
+        out[i, 0] = (p[0] + vx * t_td[i] + (c * shoulders[i, 0] - s * shoulders[i, 1])) + ox
+        out[i, 1] = (p[1] + vy * t_td[i] + (s * shoulders[i, 0] + c * shoulders[i, 1])) + oy
+        out[i, 2] = z
     return out

@@ -136,8 +136,7 @@ class PhaseGait:
         times = np.asarray(times, float)
         if self.config.duty >= 1.0:
             return np.ones((times.size, 4), dtype=bool)
-        phase = np.mod((times[:, None] - self.t0) / self.config.period + self._offsets, 1.0)
-        return phase < self.config.duty
+        return _contacts_at(times, self.t0, self.config.period, self._offsets, self.config.duty)
 
     def schedule(self, t: float, horizon: int, dt: float) -> Array:
         """Stance flags (horizon, 4) at ``t + k dt``, k = 0..horizon-1 (the MPC's contact table)."""
@@ -175,4 +174,13 @@ def _next_touchdown(phase, contact, duty, period):
             out[i] = (1.0 - phase[i] / duty) * stance_T + swing_T
         else:
             out[i] = (1.0 - (phase[i] - duty) / (1.0 - duty)) * swing_T
+    return out
+
+
+@jit
+def _contacts_at(times, t0, period, offsets, duty):
+    out = np.empty((times.shape[0], 4), dtype=np.bool_)
+    for k in range(times.shape[0]):
+        for i in range(4):
+            out[k, i] = ((times[k] - t0) / period + offsets[i]) % 1.0 < duty
     return out

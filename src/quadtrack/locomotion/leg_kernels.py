@@ -369,3 +369,14 @@ def torque_tick(params, q, dq, stance, R, p_base, v_base, w_body, grf, swing_sta
     ref_p, ref_v, ref_a = foot_references(q, stance, R, p_base, v_base, w_body, swing_start, footholds,
                                           phase, duty, swing_T, swing_height, depth, params)
     return leg_control_law(params, q, dq, stance, ref_p, ref_v, ref_a, grf, R, gains, feedforward, scale)
+
+
+@jit
+def feet_in_world(params, q, p_base, R):
+    """World foot centres (4, 3) (m): ``p + R p_i^B(q_i)``."""
+    out = np.empty((4, 3))
+    for i in range(4):
+        f, _ = foot_kinematics(params[i], q[3 * i], q[3 * i + 1], q[3 * i + 2])
+        for k in range(3):
+            out[i, k] = p_base[k] + R[k, 0] * f[0] + R[k, 1] * f[1] + R[k, 2] * f[2]
+    return out
