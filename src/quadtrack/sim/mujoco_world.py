@@ -91,6 +91,11 @@ class MujocoWorld(Robot):
         self._leg_limit = m.actuator_ctrlrange[self._leg_act, 1].copy()
         self._arm_limit = m.actuator_ctrlrange[self._arm_act, 1].copy()
         self._arm_shape = (len(self.arm_joints),)
+        # the torque setters run at 500 Hz: write through views of ctrl (MjData's arrays stay put)
+        self._ctrl_legs = self.data.ctrl[self._leg_act[0]:self._leg_act[-1] + 1] \
+            if np.array_equal(self._leg_act, np.arange(self._leg_act[0], self._leg_act[-1] + 1)) else None
+        self._ctrl_arm = self.data.ctrl[self._arm_act[0]:self._arm_act[-1] + 1] \
+            if np.array_equal(self._arm_act, np.arange(self._arm_act[0], self._arm_act[-1] + 1)) else None
 
         def sensor(name: str) -> slice:
             s = m.sensor(name)
@@ -212,13 +217,21 @@ class MujocoWorld(Robot):
         if tau.shape != (12,):
             raise ConfigError(f"leg torques must have shape (12,), got {tau.shape}")
         # np.clip's semantics without its dispatch overhead (500 Hz)
-        self.data.ctrl[self._leg_act] = np.minimum(np.maximum(tau, -self._leg_limit), self._leg_limit)
+        clipped = np.minimum(np.maximum(tau, -self._leg_limit), self._leg_limit)
+        if self._ctrl_legs is not None:
+            self._ctrl_legs[:] = clipped
+        else:
+            self.data.ctrl[self._leg_act] = clipped
 
     def set_arm_torques(self, tau: np.ndarray) -> None:
         tau = np.asarray(tau, dtype=float)
         if tau.shape != self._arm_shape:
             raise ConfigError(f"arm torques must have shape {self._arm_shape}, got {tau.shape}")
-        self.data.ctrl[self._arm_act] = np.minimum(np.maximum(tau, -self._arm_limit), self._arm_limit)
+        clipped = np.minimum(np.maximum(tau, -self._arm_limit), self._arm_limit)
+        if self._ctrl_arm is not None:
+            self._ctrl_arm[:] = clipped
+        else:
+            self.data.ctrl[self._arm_act] = clipped
 
     def set_gripper(self, opening: float) -> None:
         half = float(np.clip(0.5 * opening, 0.0, 0.5 * self.desc.gripper.max_opening))
