@@ -1,6 +1,11 @@
 """``quadtrack bench closed-loop``: wall time of the full-dynamics loop, from images and from
 ground-truth features (targets: a 20 s scenario with 30 Hz images in <= 40 s; >= 5x real time with
-ground-truth features), with a breakdown of where the time goes."""
+ground-truth features), with a breakdown of where the time goes.
+
+Each mode first runs a short warm-up (``warmup_s`` of wall, reported): it loads the compiled
+kernels (``quadtrack.jit``; on a machine's very first run it compiles them, about 30 s) and the
+renderer, a once-per-process cost that is not the loop's speed.  The timed figure is the
+closed loop itself (``run_dynamic``'s wall time, model building excluded)."""
 
 from __future__ import annotations
 
@@ -46,9 +51,15 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
 
     scenario = get_scenario(args.scenario)
     figures: dict[str, Any] = {"scenario": scenario.name, "simulated_s": args.duration}
+    import dataclasses
+    import time
+
     for features in ("image", "ground-truth"):
         config = RunConfig(scenario=scenario.name, duration=args.duration, settle=args.duration / 2,
                            target=scenario.motion.to_dict(), features=features)
+        t0 = time.perf_counter()
+        run_dynamic(dataclasses.replace(config, duration=0.6, settle=0.3))
+        figures[f"{features}.warmup_s"] = round(time.perf_counter() - t0, 2)
         if args.profile:
             prof = cProfile.Profile()
             _, wall, _ = prof.runcall(run_dynamic, config)
