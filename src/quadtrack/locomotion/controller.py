@@ -117,7 +117,12 @@ class LocomotionController:
         self.grf = np.zeros((4, 3))
         self.footholds = np.zeros((4, 3))
         self._swing_start = np.zeros((4, 3))
-        self._was_stance = np.ones(4, dtype=bool)
+        self._was_stance = np.ones(4, dtype=bool)  # written by the torque kernel
+        lc = c.legs
+        # the torque tick's scalar arguments, per gait (stand, walk)
+        self._tick_constants = tuple(
+            (gait.duty, c.gait.swing_duration, c.swing_height, c.touchdown_depth, self._leg_gains,
+             bool(lc.swing_feedforward), float(lc.torque_scale)) for gait in (STAND, c.gait))
         self._joints = None
         self.last_mpc: MpcOutput | None = None
         self._ref_origin: tuple[float, float, float] | None = None  # integrated (x, y, yaw) of the reference
@@ -259,21 +264,14 @@ class LocomotionController:
     # ----------------------------------------------------------------------------- leg torques
     def leg_torques(self, t: float, joints) -> Array:
         """Joint torques (12,) (N m) by eq:leg_control (call at the torque-loop rate)."""
-        est = self.estimate
-        require(est is not None, ConfigError, "update_estimator must run before leg_torques")
-        gait = self.gait_at(t)
-        stance = gait.contact_view(t)
-        q = np.ascontiguousarray(joints.q_legs, dtype=float)
-        # lift-off: remember where the swing starts
-        lift = self._was_stance & ~stance
-        if lift.any():
-            feet_B = np.array([leg.forward(q[3 * i:3 * i + 3]) for i, leg in enumerate(self.legs)])
-            feet_W = est.position + feet_B @ est.R_I_B.T
-            self._swing_start[lift] = feet_W[lift]
-        self._was_stance = stance
-        c = self.config
-        return leg_kernels.torque_tick(
-            self._leg_params, q, np.ascontiguousarray(joints.dq_legs, dtype=float), stance, est.R_I_B,
-            est.position, est.velocity, est.omega_body, self.grf, self._swing_start, self.footholds,
-            gait.phase_view(t), gait.config.duty, c.gait.swing_duration, c.swing_height, c.touchdown_depth,
-            self._leg_gains, c.legs.swing_feedforward, c.legs.torque_scale)
+        est = self.estimator.estimate
+        if est is None:
+            raise ConfigError("update_estimator must run before leg_torques")
+        gait = self.stand if t < self.config.stand_time else self.walk
+        phase = gait.phase_view(t)
+        k = self._tick_constants[gait is self.walk]
+        # the kernel also records lift-offs: a foot that leaves the ground starts its swing where it is
+        return leg_kernels.torque_tick_with_liftoff(
+            self._leg_params, np.asarray(joints.q_legs, float), np.asarray(joints.dq_legs, float),
+            gait.contact_view(t), self._was_stance, est.R_I_B,
+            est.position, est.velocity, est.omega_body, self.grf, self._swing_start, self.footholds, phase, *k)

@@ -372,6 +372,22 @@ def torque_tick(params, q, dq, stance, R, p_base, v_base, w_body, grf, swing_sta
 
 
 @jit
+def torque_tick_with_liftoff(params, q, dq, stance, was_stance, R, p_base, v_base, w_body, grf, swing_start,
+                             footholds, phase, duty, swing_T, swing_height, depth, gains, feedforward, scale):
+    """``torque_tick`` after recording lift-offs: a leg in ``was_stance`` and not in ``stance`` starts
+    its swing at its current world foot position (written into ``swing_start``); ``was_stance`` is
+    then set to ``stance``.  Both arrays are updated in place."""
+    for i in range(4):
+        if was_stance[i] and not stance[i]:
+            f, _ = foot_kinematics(params[i], q[3 * i], q[3 * i + 1], q[3 * i + 2])
+            for k in range(3):
+                swing_start[i, k] = p_base[k] + R[k, 0] * f[0] + R[k, 1] * f[1] + R[k, 2] * f[2]
+        was_stance[i] = stance[i]
+    return torque_tick(params, q, dq, stance, R, p_base, v_base, w_body, grf, swing_start, footholds, phase, duty,
+                       swing_T, swing_height, depth, gains, feedforward, scale)
+
+
+@jit
 def feet_in_world(params, q, p_base, R):
     """World foot centres (4, 3) (m): ``p + R p_i^B(q_i)``."""
     out = np.empty((4, 3))
