@@ -108,10 +108,8 @@ class ComputedTorqueArm:
     def torques(self, dt: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """Arm torques (dof,) N m after advancing the reference by ``dt`` s; the dynamics model must
         already hold the current state (``ControllerDynamics.update``)."""
-        ref = self.reference
-        q, dq = np.asarray(q, float), np.asarray(dq, float)
-        ref.advance(dt, q, self.lower, self.upper)
-        c = self.config
-        return K.computed_torque_tick(self.dyn.M, self.dyn.n, self.dyn.g_base, self._a0, ref.q, ref.qd, ref.qdd,
-                                      q, dq, c.kp, c.kd, c.floating_base, c.floating_base_gravity,
-                                      self.torque_limits)
+        ref, c = self.reference, self.config
+        return K.reference_and_torques(self.dyn.M, self.dyn.n, self.dyn.g_base, self._a0, ref.q, ref.qd, ref.qdd,
+                                       ref.command, float(dt), c.reference_tau, self.lower, self.upper,
+                                       c.max_tracking_error, np.asarray(q, float), np.asarray(dq, float), c.kp, c.kd,
+                                       c.floating_base, c.floating_base_gravity, self.torque_limits)

@@ -130,3 +130,16 @@ def computed_torque_tick(M, n, g_base, a0, q_d, qd_d, qdd_d, q, dq, kp, kd, floa
         qdd_cmd[i] = qdd_d[i] + kd * (qd_d[i] - dq[i]) + kp * (q_d[i] - q[i])
     M_fl, n_fl = floating_base_terms(M, n, g_base, a0, dof, floating_base, keep_gravity)
     return arm_torques(M_fl, n_fl, qdd_cmd, limits)
+
+
+@jit
+def reference_and_torques(M, n, g_base, a0, q_d, qd_d, qdd_d, command, dt, tau_ref, lower, upper, cap, q, dq, kp, kd,
+                          floating_base, keep_gravity, limits):
+    """``advance_reference`` (written into ``q_d, qd_d, qdd_d`` in place) then
+    ``computed_torque_tick``: one 500 Hz tick of the arm, torques (dof,) (N m)."""
+    q_new, qd_new, qdd_new = advance_reference(q_d, qd_d, command, dt, tau_ref, q, lower, upper, cap)
+    q_d[:] = q_new
+    qd_d[:] = qd_new
+    qdd_d[:] = qdd_new
+    return computed_torque_tick(M, n, g_base, a0, q_d, qd_d, qdd_d, q, dq, kp, kd, floating_base, keep_gravity,
+                                limits)

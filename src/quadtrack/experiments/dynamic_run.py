@@ -106,12 +106,14 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
     outcome = DynamicOutcome()
     state = {"t": None}
 
+    physics_dt = world.dt
+
     def arm_torques(t: float, j, est) -> np.ndarray:
         """The computed-torque law, run by the locomotion runner at its torque rate."""
         dt_arm = 0.0 if state["t"] is None else t - state["t"]
         state["t"] = t
         dyn.update(est.position, est.R_I_B, est.velocity, est.omega_body, j.q_legs, j.dq_legs, j.q_arm, j.dq_arm)
-        return arm.torques(max(dt_arm, world.dt), j.q_arm, j.dq_arm)
+        return arm.torques(max(dt_arm, physics_dt), j.q_arm, j.dq_arm)
 
     runner = LocomotionRunner(world, loco, RunnerConfig(torque_rate_hz=config.arm_rate, log=False),
                               arm_controller=arm_torques)

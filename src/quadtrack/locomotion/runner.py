@@ -106,7 +106,7 @@ class LocomotionRunner:
         self._est_period = 1.0 / controller.config.estimator.rate_hz
         self._mpc_period = 1.0 / c.mpc_rate_hz
         self._tau_period = 1.0 / c.torque_rate_hz
-        self._next = {"est": 0.0, "mpc": 0.0, "tau": 0.0}
+        self._next_est = self._next_mpc = self._next_tau = 0.0  # next tick of each loop (s)
         self.q_arm_hold = np.asarray(world.desc.arm.ready_pose if q_arm_hold is None else q_arm_hold, float)
         self.arm_controller = arm_controller
         self.safe_stop: str | None = None
@@ -119,22 +119,26 @@ class LocomotionRunner:
         self.wall_s = 0.0      # controller and physics, s
         self.physics_s = 0.0   # physics alone, s
 
-    def _due(self, name: str, period: float, t: float) -> bool:
-        if t + 1e-9 >= self._next[name]:
-            self._next[name] += period
-            if self._next[name] <= t:  # never fall behind by more than one period
-                self._next[name] = t + period
-            return True
-        return False
+    @staticmethod
+    def _advance_tick(next_t: float, period: float, t: float) -> float:
+        """The loop's next tick after the one due now at ``t``: one period on, but never behind ``t``
+        by more than a period."""
+        next_t += period
+        return t + period if next_t <= t else next_t
 
     def step(self) -> None:
         """One physics step with every loop that is due."""
         w, ctrl, c = self.world, self.ctrl, self.config
         t = w.time()
         t0 = time.perf_counter()
-        est_due = self._due("est", self._est_period, t)
-        mpc_due = self._due("mpc", self._mpc_period, t)
-        tau_due = self._due("tau", self._tau_period, t)
+        # which loops are due (``_due``, written out: this runs every physics step)
+        est_due, mpc_due, tau_due = t + 1e-9 >= self._next_est, t + 1e-9 >= self._next_mpc, t + 1e-9 >= self._next_tau
+        if est_due:
+            self._next_est = self._advance_tick(self._next_est, self._est_period, t)
+        if mpc_due:
+            self._next_mpc = self._advance_tick(self._next_mpc, self._mpc_period, t)
+        if tau_due:
+            self._next_tau = self._advance_tick(self._next_tau, self._tau_period, t)
         # the encoders are read only on the steps where a loop uses them
         joints = w.read_joints() if (est_due or tau_due) else None
         if est_due:

@@ -12,13 +12,13 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 
-@dataclass(frozen=True)
-class ImuReading:
-    """One IMU sample at the base.
+class ImuReading(NamedTuple):
+    """One IMU sample at the base (an immutable record: a named tuple, cheap at 400 Hz).
 
     Attributes:
         t: time of the sample (s).
@@ -33,9 +33,8 @@ class ImuReading:
     quat: np.ndarray
 
 
-@dataclass(frozen=True)
-class JointReading:
-    """Joint encoders.
+class JointReading(NamedTuple):
+    """Joint encoders (an immutable record: a named tuple, cheap at 500 Hz).
 
     Attributes:
         t: time (s).
