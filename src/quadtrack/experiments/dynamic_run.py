@@ -134,9 +134,10 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
     out: IbvsOutput | None = None
     try:
         for k in range(n_steps):
-            t = world.time()
-            est = loco.estimate
-            if k % servo_every == 0 and est is not None:
+            servo_tick = k % servo_every == 0
+            est = loco.estimate if servo_tick else None
+            if est is not None:
+                t = world.time()
                 base = BaseState(R_I_B=est.R_I_B, omega_B=est.omega_body, v_B=est.velocity)
                 joints = world.read_joints()
                 # the servo keeps tracking while the fingers close; once the object is in the hand
@@ -167,7 +168,7 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
                     onboard = image if image is not None else world.render_onboard()
                     video.append(side_by_side(onboard, world.render_third_person()))
             runner.step()
-            if k % servo_every == 0:
+            if servo_tick:
                 # checked at the servo rate: a fallen base stays down for far longer than a tick
                 if world.ground_truth.base_position()[2] < 0.15:
                     outcome.fell = True

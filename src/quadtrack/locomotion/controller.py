@@ -165,9 +165,10 @@ class LocomotionController:
     def update_estimator(self, imu, joints) -> BaseEstimate:
         """One estimator step (call at ``config.estimator.rate_hz``)."""
         t = imu.t
-        trust = self.gait_at(t).stance_trust(t, self.config.trust_window)
+        gait = self.stand if t < self.config.stand_time else self.walk
         self._joints = joints
-        return self.estimator.update(t, imu.quat, imu.gyro, imu.accel, joints.q_legs, joints.dq_legs, trust)
+        return self.estimator.update(t, imu.quat, imu.gyro, imu.accel, joints.q_legs, joints.dq_legs,
+                                     gait.stance_trust(t, self.config.trust_window))
 
     @property
     def estimate(self) -> BaseEstimate | None:

@@ -80,7 +80,7 @@ class EstimatorConfig:
                          self.foot_radius])
 
 
-@dataclass
+@dataclass(slots=True)
 class BaseEstimate:
     """The estimated base state.
 
@@ -181,8 +181,8 @@ class LinearKalmanEstimator:
         self._t_prev = t
         x, self.P, R, extras = EK.filter_step(
             self.x, self.P, np.asarray(imu_quat, float), np.asarray(accel, float), gyro,
-            np.asarray(q_legs, float).reshape(12), np.asarray(dq_legs, float).reshape(12),
-            np.asarray(trust, float), dt, self._params, self._noise, self._c_cols, self._c_vals)
+            _flat12(q_legs), _flat12(dq_legs), np.asarray(trust, float), dt, self._params, self._noise,
+            self._c_cols, self._c_vals)
         self.x = x
         # views of arrays the kernel has just made (self.x is replaced, never written, after a step)
         self.estimate = BaseEstimate(
@@ -191,6 +191,11 @@ class LinearKalmanEstimator:
             velocity_std=extras[6:9],
         )
         return self.estimate
+
+
+def _flat12(x) -> Array:
+    x = np.asarray(x, float)
+    return x if x.shape == (12,) else x.reshape(12)
 
 
 def sparse_rows(C: Array) -> tuple[Array, Array]:
