@@ -62,15 +62,15 @@ class PhaseGait:
         # the controller asks for the phase and stance of the same instant several times per physics
         # step (estimator, MPC staleness, torques, log): keep the last instant's, read-only
         self._t_last: float | None = None
-        self._phase_last: Array | None = None
-        self._contact_last: Array | None = None
+        self._phase_last = np.zeros(4)
+        self._contact_last = np.ones(4, dtype=bool)
 
     def _phase(self, t: float) -> Array:
         if t != self._t_last:
-            phase, contact = _phase_and_contact(float(t), self.t0, self.config.period, self._offsets,
-                                                self.config.duty)
-            phase.flags.writeable = contact.flags.writeable = False
-            self._t_last, self._phase_last, self._contact_last = t, phase, contact
+            # into the same two buffers every time: the views handed out are valid until the next query
+            _phase_and_contact(float(t), self.t0, self.config.period, self._offsets, self.config.duty,
+                               self._phase_last, self._contact_last)
+            self._t_last = t
         return self._phase_last
 
     def phase(self, t: float) -> Array:
@@ -83,11 +83,11 @@ class PhaseGait:
         return self._contact_last.copy()
 
     def phase_view(self, t: float) -> Array:
-        """``phase(t)`` without the copy: read-only, valid until the next query."""
+        """``phase(t)`` without the copy: not to be modified, valid until the next query."""
         return self._phase(t)
 
     def contact_view(self, t: float) -> Array:
-        """``contact(t)`` without the copy: read-only, valid until the next query."""
+        """``contact(t)`` without the copy: not to be modified, valid until the next query."""
         self._phase(t)
         return self._contact_last
 
@@ -144,15 +144,12 @@ class PhaseGait:
 
 
 @jit
-def _phase_and_contact(t, t0, period, offsets, duty):
+def _phase_and_contact(t, t0, period, offsets, duty, phase, contact):
     """Phases ``((t - t_0) / T + o_i) mod 1`` (4,) and stance flags ``phi_i < duty`` (all stance when
-    ``duty >= 1``), compiled: the torque loop asks at 500 Hz."""
-    phase = np.empty(4)
-    contact = np.empty(4, dtype=np.bool_)
+    ``duty >= 1``), written into ``phase`` and ``contact``; compiled: the torque loop asks at 500 Hz."""
     for i in range(4):
         phase[i] = ((t - t0) / period + offsets[i]) % 1.0
         contact[i] = duty >= 1.0 or phase[i] < duty
-    return phase, contact
 
 
 @jit

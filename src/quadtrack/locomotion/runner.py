@@ -148,7 +148,8 @@ class LocomotionRunner:
                 if max(abs(roll), abs(pitch)) > c.tilt_limit:
                     self.safe_stop = (f"t={t:.3f} s: |roll|={abs(roll):.2f} or |pitch|={abs(pitch):.2f} rad "
                                       f"exceeds {c.tilt_limit} rad; damped safe stop latched")
-                elif not math.isfinite(float(est.position.sum() + est.velocity.sum())):  # NaN/inf propagate
+                elif not math.isfinite(float(est.position @ est.position + est.velocity @ est.velocity)):
+                    # (a sum of squares is finite exactly when every entry is)
                     self.safe_stop = f"t={t:.3f} s: non-finite state estimate; damped safe stop latched"
         if self.safe_stop is None and (mpc_due or ctrl.mpc_stale(t)):
             out = ctrl.update_mpc(t)
