@@ -91,6 +91,7 @@ class MujocoWorld(Robot):
         self._leg_limit = m.actuator_ctrlrange[self._leg_act, 1].copy()
         self._arm_limit = m.actuator_ctrlrange[self._arm_act, 1].copy()
         self._arm_shape = (len(self.arm_joints),)
+        self._mj_step1, self._mj_step2 = mj.mj_step1, mj.mj_step2
         # the torque setters run at 500 Hz: write through views of ctrl (MjData's arrays stay put)
         self._ctrl_legs = self.data.ctrl[self._leg_act[0]:self._leg_act[-1] + 1] \
             if np.array_equal(self._leg_act, np.arange(self._leg_act[0], self._leg_act[-1] + 1)) else None
@@ -115,6 +116,7 @@ class MujocoWorld(Robot):
                              slice(24 + 2 * n_arm, 26 + 2 * n_arm))
         self.base_body = m.body("base").id
         self.target_mocap = int(m.body_mocapid[m.body("target").id])
+        self._carrier_pos = self.data.mocap_pos[self.target_mocap]  # a view: MjData's arrays stay put
         self.ee_site = m.site("end_effector").id
         self.arm_base_body = m.body("arm_base").id
         self.onboard_camera = m.camera("onboard").id
@@ -157,11 +159,13 @@ class MujocoWorld(Robot):
     def step(self, n: int = 1) -> None:
         """Advance ``n`` physics steps with the commands currently set."""
         m, d = self.model, self.data
-        step1, step2, position = self.mujoco.mj_step1, self.mujoco.mj_step2, self.motion.position
-        mocap, k = d.mocap_pos, self.target_mocap
+        step1, step2, position = self._mj_step1, self._mj_step2, self.motion.position
+        carrier = self._carrier_pos
+        # step2 integrates to t + dt, the carrier moves there, step1 computes positions and sensors at
+        # t + dt: what is read between steps is consistent with data.time
         for _ in range(n):
             step2(m, d)
-            mocap[k] = position(d.time)
+            carrier[:] = position(d.time)
             step1(m, d)
 
     def release_target(self) -> None:
@@ -185,14 +189,15 @@ class MujocoWorld(Robot):
         )
 
     def read_joints(self) -> JointReading:
-        s, nz = self.data.sensordata, self.world.noise
-        values = s[self._s_joints]
-        q_legs, dq_legs, q_arm, dq_arm, grip = (values[k] for k in self._joint_split)
+        nz = self.world.noise
+        v = self.data.sensordata[self._s_joints]
+        a, b, c, e, g = self._joint_split
+        q_legs, dq_legs, q_arm, dq_arm = v[a], v[b], v[c], v[e]
         if nz.joint_pos > 0 or nz.joint_vel > 0:
             q_legs, dq_legs = self._noisy(q_legs, nz.joint_pos), self._noisy(dq_legs, nz.joint_vel)
             q_arm, dq_arm = self._noisy(q_arm, nz.joint_pos), self._noisy(dq_arm, nz.joint_vel)
-        return JointReading(t=self.time(), q_legs=q_legs, dq_legs=dq_legs, q_arm=q_arm, dq_arm=dq_arm,
-                            gripper_opening=float(grip[0] + grip[1]))
+        grip = v[g]
+        return JointReading(float(self.data.time), q_legs, dq_legs, q_arm, dq_arm, float(grip[0] + grip[1]))
 
     def read_camera(self) -> CameraFrame | None:
         """Expose a frame now; deliver the newest one at least ``camera_timing.latency`` s old.

@@ -95,11 +95,13 @@ class SegmentMotion(TargetMotion):
         return max(i, 0), max(t - self._t0[max(i, 0)], 0.0)
 
     def position(self, t: float) -> np.ndarray:
+        i = bisect.bisect_right(self._t0, t) - 1
+        if 0 <= i < len(self.segments) and self._velocity[i] is not None:
+            # the common case, and the simulator asks at 1 kHz
+            return self._p0[i] + self._velocity[i] * (t - self._t0[i])
         i, tau = self._locate(t)
         if i >= len(self.segments):
             return self._p0[-1] + self._v0[-1] * tau
-        if self._velocity[i] is not None:  # the common case, and the simulator asks at 1 kHz
-            return self._p0[i] + self._velocity[i] * tau
         return self._advance(self.segments[i], self._p0[i], self._v0[i], tau)[0]
 
     def velocity(self, t: float) -> np.ndarray:
