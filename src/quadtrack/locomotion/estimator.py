@@ -140,7 +140,7 @@ class LinearKalmanEstimator:
 
     def reset(self, position: Array, velocity: Array, R_I_B: Array, q_legs: Array) -> None:
         """Start from a base position and velocity (world), with the feet where the kinematics put them."""
-        self.x[:] = 0.0
+        self.x = np.zeros(self.NX)  # a new array: earlier estimates keep views of the old one
         self.x[0:3] = position
         self.x[3:6] = velocity
         q = np.asarray(q_legs, float).reshape(4, 3)
@@ -184,12 +184,9 @@ class LinearKalmanEstimator:
             _flat12(q_legs), _flat12(dq_legs), np.asarray(trust, float), dt, self._params, self._noise,
             self._c_cols, self._c_vals)
         self.x = x
-        # views of arrays the kernel has just made (self.x is replaced, never written, after a step)
-        self.estimate = BaseEstimate(
-            t=t, position=x[0:3].copy(), velocity=x[3:6].copy(), R_I_B=R, rpy=extras[0:3],
-            omega_body=gyro.copy(), omega_world=extras[3:6], feet=x[6:].reshape(4, 3).copy(),
-            velocity_std=extras[6:9],
-        )
+        # views of arrays the kernel has just made: self.x is replaced, never written in place
+        self.estimate = BaseEstimate(t, x[0:3], x[3:6], R, extras[0:3], gyro.copy(), extras[3:6],
+                                     x[6:].reshape(4, 3), extras[6:9])
         return self.estimate
 
 

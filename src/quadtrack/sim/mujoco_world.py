@@ -181,12 +181,10 @@ class MujocoWorld(Robot):
 
     def read_imu(self) -> ImuReading:
         s, nz = self.data.sensordata, self.world.noise
-        return ImuReading(
-            t=self.time(),
-            gyro=self._noisy(s[self._s_gyro].copy(), nz.gyro),
-            accel=self._noisy(s[self._s_acc].copy(), nz.accel),
-            quat=s[self._s_quat].copy(),
-        )
+        gyro, accel = s[self._s_gyro].copy(), s[self._s_acc].copy()
+        if nz.gyro > 0 or nz.accel > 0:
+            gyro, accel = self._noisy(gyro, nz.gyro), self._noisy(accel, nz.accel)
+        return ImuReading(float(self.data.time), gyro, accel, s[self._s_quat].copy())
 
     def read_joints(self) -> JointReading:
         nz = self.world.noise
