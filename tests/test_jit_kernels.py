@@ -151,3 +151,45 @@ def test_floating_state_quaternion_matches_geometry(angles):
     np.testing.assert_allclose(qpos[3:7], matrix_to_quat(R), atol=1e-12)
     np.testing.assert_allclose(quat_to_matrix(qpos[3:7]), R, atol=1e-12)
     assert qpos[7 + 5] == 5.0 and qvel[6 + 5] == -5.0 and qvel[2] == 2.0 and qvel[5] == 3.0
+
+
+@pytest.mark.parametrize("t", [0.2, 0.61, 1.234, 2.0])
+def test_plan_inputs_equal_the_numpy_composition(t):
+    """plan_inputs (one compiled call) against the gait, footholds and SRB functions it fuses."""
+    from quadtrack.geometry import rot_z
+    from quadtrack.locomotion.controller import LocomotionController
+    from quadtrack.locomotion.footholds import raibert_footholds
+    from quadtrack.locomotion.plan_inputs import plan_inputs
+    from quadtrack.locomotion.srb_model import state_vector
+
+    ctrl = LocomotionController()
+    c, walk, fc = ctrl.config, ctrl.walk, ctrl.footholds_config
+    q, _, R = _state()
+    rpy = matrix_to_euler_zyx(R)[::-1].copy()
+    p, v, w = RNG.normal(0, 0.3, 3) + [0, 0, 0.4], RNG.normal(0, 0.3, 3), RNG.normal(0, 0.5, 3)
+    target, now, dt_cmd = RNG.normal(0, 0.3, 3), RNG.normal(0, 0.3, 3), 0.01
+    cmd, x0, schedule, footholds, feet, valid = plan_inputs(
+        t, target, now, dt_cmd, c.max_accel, c.stand_time, p, v, R, rpy, w, ctrl.com_body, ctrl.srb.gravity, q,
+        ctrl._leg_params, walk.t0, walk.config.period, walk._offsets, walk.config.duty, ctrl.mpc.horizon,
+        ctrl.mpc.dt, ctrl.shoulders, c.gait.stance_duration, fc.k, 0.5 * fc.height / fc.gravity, fc.max_offset,
+        fc.ground_height + fc.foot_radius)
+    standing = t < c.stand_time
+    step = c.max_accel * dt_cmd
+    expect_cmd = np.zeros(3) if standing else now + np.clip(target - now, -step, step)
+    np.testing.assert_allclose(cmd, expect_cmd, atol=1e-15)
+    rc = R @ ctrl.com_body
+    np.testing.assert_allclose(x0, state_vector(rpy, p + rc, w, v + np.cross(w, rc), ctrl.srb.gravity), atol=1e-14)
+    times = t + np.arange(ctrl.mpc.horizon) * ctrl.mpc.dt
+    expect_schedule = walk.contacts_at(times)
+    expect_schedule[times < c.stand_time] = True
+    np.testing.assert_array_equal(schedule, expect_schedule)
+    gait = ctrl.gait_at(t)
+    td = gait.next_touchdown(t)
+    v_cmd = rot_z(rpy[2]) @ np.array([cmd[0], cmd[1], 0.0])
+    expect_footholds = raibert_footholds(p, rpy[2], v, v_cmd, cmd[2], ctrl.shoulders, td, c.gait.stance_duration, fc)
+    np.testing.assert_allclose(footholds, expect_footholds, atol=1e-14)
+    now_feet = p + np.array([leg.forward(q[3 * i:3 * i + 3]) for i, leg in enumerate(ctrl.legs)]) @ R.T
+    lifted = np.logical_or.accumulate(~expect_schedule, axis=0)
+    np.testing.assert_allclose(feet, np.where(lifted[:, :, None], expect_footholds, now_feet), atol=1e-14)
+    expected_valid = min(gait.next_switch(t), c.stand_time if standing else np.inf)
+    assert valid == pytest.approx(expected_valid, abs=1e-12)

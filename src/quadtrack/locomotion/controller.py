@@ -22,16 +22,16 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from quadtrack.errors import ConfigError, require
-from quadtrack.geometry import rot_z
 from quadtrack.locomotion import leg_kernels
 from quadtrack.locomotion.estimator import BaseEstimate, EstimatorConfig, LinearKalmanEstimator
-from quadtrack.locomotion.footholds import FootholdConfig, raibert_footholds
+from quadtrack.locomotion.footholds import FootholdConfig
 from quadtrack.locomotion.gait import STAND, TROT, GaitConfig, PhaseGait
 from quadtrack.locomotion.leg_control import LegControlConfig
-from quadtrack.locomotion.leg_model import cross3, make_leg_models
+from quadtrack.locomotion.leg_model import make_leg_models
 from quadtrack.locomotion.mpc import ConvexMpc, MpcConfig, MpcOutput
 from quadtrack.locomotion.mpc_problem import BodyCommand
-from quadtrack.locomotion.srb_model import SrbParams, state_vector
+from quadtrack.locomotion.plan_inputs import plan_inputs
+from quadtrack.locomotion.srb_model import SrbParams
 from quadtrack.robot.description import RobotDescription
 
 Array = np.ndarray
@@ -175,9 +175,6 @@ class LocomotionController:
         """The latest estimated base state (world position, velocity, attitude, rates)."""
         return self.estimator.estimate
 
-    def _feet_world(self, est: BaseEstimate, q_legs: Array) -> Array:
-        return leg_kernels.feet_in_world(self._leg_params, np.asarray(q_legs, float), est.position, est.R_I_B)
-
     # ----------------------------------------------------------------------------- MPC
     def update_mpc(self, t: float) -> MpcOutput:
         """Plan ground reaction forces and footholds (call at the MPC rate)."""
@@ -186,48 +183,28 @@ class LocomotionController:
                 "update_estimator must run before update_mpc")
         c = self.config
         if self._world_command is not None:
-            c_yaw, s_yaw = np.cos(est.rpy[2]), np.sin(est.rpy[2])
-            wx, wy, wr = self._world_command
+            yaw = float(est.rpy[2])
+            c_yaw, s_yaw = math.cos(yaw), math.sin(yaw)
+            wx, wy, wr = self._world_command.tolist()
             self._command = np.array([c_yaw * wx + s_yaw * wy, -s_yaw * wx + c_yaw * wy, wr])
         # slew-limit the command so a step command does not kick the body
         dt_cmd = 0.0 if self._t_command is None else max(0.0, t - self._t_command)
         self._t_command = t
-        step = c.max_accel * dt_cmd
-        self._command_now = np.array([now + min(max(target - now, -step), step)
-                                      for target, now in zip(self._command.tolist(), self._command_now.tolist(),
-                                                             strict=True)])
-        if t < c.stand_time:
-            self._command_now[:] = 0.0
-        vx, vy, wz = self._command_now
-        yaw = float(est.rpy[2])
-        R = est.R_I_B
-        com_world = est.position + R @ self.com_body
-        v_com = est.velocity + cross3(est.omega_world, R @ self.com_body)
-        x0 = state_vector(est.rpy, com_world, est.omega_world, v_com, self.srb.gravity)
-        gait = self.gait_at(t)
-        dt = self.mpc.dt
-        # the contact table: stand before stand_time, walk after (gait_at of each step's start)
-        schedule = self.walk.contacts_at(t + self._mpc_steps * dt)
-        if t < c.stand_time:
-            schedule[t + self._mpc_steps * dt < c.stand_time] = True
-        feet_now = self._feet_world(est, self._joints.q_legs)
-
-        # time to the next touchdown: swing legs finish their swing; stance legs swing once more first
-        cfg = c.gait
-        td = gait.next_touchdown(t)
-        v_cmd_world = rot_z(yaw) @ np.array([vx, vy, 0.0])
-        self.footholds = raibert_footholds(est.position, yaw, est.velocity, v_cmd_world, wz, self.shoulders,
-                                           td, cfg.stance_duration, self.footholds_config)
-        # lever arms: a foot on the ground until it lifts off, then its foothold
-        lifted = np.logical_or.accumulate(~schedule, axis=0)            # (N, 4): lifted by step k
-        feet_steps = np.where(lifted[:, :, None], self.footholds, feet_now)
+        walk, fc = self.walk, self.footholds_config
+        self._command_now, x0, schedule, self.footholds, feet_steps, valid_until = plan_inputs(
+            float(t), self._command, self._command_now, dt_cmd, c.max_accel, c.stand_time, est.position, est.velocity,
+            est.R_I_B, est.rpy, est.omega_world, self.com_body, self.srb.gravity,
+            np.asarray(self._joints.q_legs, float), self._leg_params, walk.t0, walk.config.period, walk._offsets,
+            walk.config.duty, self.mpc.horizon, self.mpc.dt, self.shoulders, c.gait.stance_duration, fc.k,
+            0.5 * fc.height / fc.gravity if fc.centripetal else 0.0, fc.max_offset, fc.ground_height + fc.foot_radius)
+        vx, vy, wz = self._command_now.tolist()
         height = self.desc.nominal_height + float(self.com_body[2])
         origin = self._integrate_reference(x0, dt_cmd, vx, vy, wz)
         out = self.mpc.update(t, x0, feet_steps, schedule, BodyCommand(vx, vy, wz, height), origin)
         self.grf = out.forces
         self.last_mpc = out
         self._mpc_stance = schedule[0].tolist()
-        self._mpc_valid_until = min(gait.next_switch(t), c.stand_time if t < c.stand_time else np.inf)
+        self._mpc_valid_until = valid_until
         return out
 
     def _integrate_reference(self, x0: Array, dt: float, vx: float, vy: float, wz: float) -> Array:
