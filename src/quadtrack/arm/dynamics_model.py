@@ -49,6 +49,7 @@ class ControllerDynamics:
         self._g_base = np.zeros(6)
         # MjData's arrays are allocated once: keep views, and write the state through one kernel
         self._qpos, self._qvel = self.data.qpos, self.data.qvel
+        self._subtree_com, self._xpos = self.data.subtree_com, self.data.xpos
         self._idx = tuple(np.asarray(i, dtype=np.int64) for i in (self.leg_q, self.leg_v, self.arm_q, self.arm_v))
 
     def update(self, p_B: np.ndarray, R_I_B: np.ndarray, v_B: np.ndarray, omega_B: np.ndarray,
@@ -68,13 +69,8 @@ class ControllerDynamics:
         mj.mj_rne(m, d, 0, d.qfrc_bias)
         # gravity's share of the free joint's bias, in closed form (no second RNE pass): the weight
         # M_tot g at the whole robot's CoM c, as (world force, body-frame moment about p_B)
-        w = self._total_mass * self._g
-        cx, cy, _ = d.subtree_com[self._root].tolist()
-        px, py, _ = d.xpos[self._root].tolist()
-        mx, my = (cy - py) * w, -(cx - px) * w      # (c - p) x (0, 0, w), its z part is zero
-        (r00, r01, r02), (r10, r11, r12), _ = R_I_B.tolist()
-        g = self._g_base
-        g[2], g[3], g[4], g[5] = w, r00 * mx + r10 * my, r01 * mx + r11 * my, r02 * mx + r12 * my
+        _base_gravity(self._g_base, self._total_mass * self._g, self._subtree_com[self._root], self._xpos[self._root],
+                      R_I_B)
 
     @property
     def M(self) -> np.ndarray:
@@ -137,3 +133,14 @@ def set_floating_state(qpos, qvel, p, R, v, w, q_legs, dq_legs, q_arm, dq_arm, l
     for k in range(arm_q.shape[0]):
         qpos[arm_q[k]] = q_arm[k]
         qvel[arm_v[k]] = dq_arm[k]
+
+
+@jit
+def _base_gravity(out, weight, com, p, R):
+    """``out = (0, 0, w, R^T ((c - p) x (0, 0, w)))``: gravity's share of the free joint's bias, the
+    weight ``w = M_tot g`` (N) at the whole robot's CoM ``c``, as a world force and a body-frame
+    moment about the base origin ``p``."""
+    mx, my = (com[1] - p[1]) * weight, -(com[0] - p[0]) * weight   # the z part of the moment is zero
+    out[0], out[1], out[2] = 0.0, 0.0, weight
+    for k in range(3):
+        out[3 + k] = R[0, k] * mx + R[1, k] * my

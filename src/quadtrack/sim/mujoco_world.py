@@ -30,6 +30,7 @@ import numpy as np
 
 from quadtrack.errors import ConfigError
 from quadtrack.geometry import quat_to_matrix
+from quadtrack.jit import jit
 from quadtrack.robot.camera_frames import opencv_from_mujoco
 from quadtrack.robot.description import RobotDescription
 from quadtrack.robot.mjcf import ARM_GROUP, arm_joint_names, leg_joint_names
@@ -92,11 +93,8 @@ class MujocoWorld(Robot):
         self._arm_limit = m.actuator_ctrlrange[self._arm_act, 1].copy()
         self._arm_shape = (len(self.arm_joints),)
         self._mj_step1, self._mj_step2 = mj.mj_step1, mj.mj_step2
-        # the torque setters run at 500 Hz: write through views of ctrl (MjData's arrays stay put)
-        self._ctrl_legs = self.data.ctrl[self._leg_act[0]:self._leg_act[-1] + 1] \
-            if np.array_equal(self._leg_act, np.arange(self._leg_act[0], self._leg_act[-1] + 1)) else None
-        self._ctrl_arm = self.data.ctrl[self._arm_act[0]:self._arm_act[-1] + 1] \
-            if np.array_equal(self._arm_act, np.arange(self._arm_act[0], self._arm_act[-1] + 1)) else None
+        # the torque setters run at 500 Hz: write through a view of ctrl (MjData's arrays stay put)
+        self._ctrl = self.data.ctrl
 
         def sensor(name: str) -> slice:
             s = m.sensor(name)
@@ -219,22 +217,13 @@ class MujocoWorld(Robot):
         tau = np.asarray(tau, dtype=float)
         if tau.shape != (12,):
             raise ConfigError(f"leg torques must have shape (12,), got {tau.shape}")
-        # np.clip's semantics without its dispatch overhead (500 Hz)
-        clipped = np.minimum(np.maximum(tau, -self._leg_limit), self._leg_limit)
-        if self._ctrl_legs is not None:
-            self._ctrl_legs[:] = clipped
-        else:
-            self.data.ctrl[self._leg_act] = clipped
+        _clip_into(self._ctrl, self._leg_act, tau, self._leg_limit)
 
     def set_arm_torques(self, tau: np.ndarray) -> None:
         tau = np.asarray(tau, dtype=float)
         if tau.shape != self._arm_shape:
             raise ConfigError(f"arm torques must have shape {self._arm_shape}, got {tau.shape}")
-        clipped = np.minimum(np.maximum(tau, -self._arm_limit), self._arm_limit)
-        if self._ctrl_arm is not None:
-            self._ctrl_arm[:] = clipped
-        else:
-            self.data.ctrl[self._arm_act] = clipped
+        _clip_into(self._ctrl, self._arm_act, tau, self._arm_limit)
 
     def set_gripper(self, opening: float) -> None:
         half = float(np.clip(0.5 * opening, 0.0, 0.5 * self.desc.gripper.max_opening))
@@ -361,3 +350,15 @@ class GroundTruth:
                 if other in feet:
                     out[self._sim.foot_geoms.tolist().index(other)] = True
         return out
+
+
+@jit
+def _clip_into(ctrl, index, tau, limit):
+    """``ctrl[index] = clip(tau, -limit, limit)`` (a NaN stays NaN, as with ``np.clip``)."""
+    for i in range(tau.shape[0]):
+        v = tau[i]
+        if v > limit[i]:
+            v = limit[i]
+        elif v < -limit[i]:
+            v = -limit[i]
+        ctrl[index[i]] = v
