@@ -6,10 +6,13 @@ eq:arm_joint.  All quantities are in the arm base frame ``S`` unless a name says
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from quadtrack.errors import ModelError
 from quadtrack.geometry import euler_zyx_to_matrix
+from quadtrack.jit import jit
 from quadtrack.robot.description import ArmDescription, DHLink
 
 
@@ -26,15 +29,6 @@ def dh_transform(link: DHLink, q: float) -> np.ndarray:
             [0.0, 0.0, 0.0, 1.0],
         ]
     )
-
-
-def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross product of (n, 3) arrays (``np.cross`` costs more than the arithmetic here)."""
-    out = np.empty_like(a)
-    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
-    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
-    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
-    return out
 
 
 class ArmKinematics:
@@ -57,7 +51,6 @@ class ArmKinematics:
         self.upper = np.array([np.inf if lk.upper is None else lk.upper for lk in self.links])
         self._signs = np.array([lk.sign for lk in self.links])
         self._offsets = np.array([lk.theta_offset for lk in self.links])
-        self._identity = np.eye(4)
         self._constant = np.stack([dh_transform(DHLink(lk.alpha, lk.a, lk.d), 0.0) for lk in self.links])
 
     def _check(self, q: np.ndarray) -> np.ndarray:
@@ -68,19 +61,7 @@ class ArmKinematics:
 
     def frames(self, q: np.ndarray) -> np.ndarray:
         """Transforms (dof + 1, 4, 4) of DH frames 0..dof in S; frame 0 is S itself, the last is E."""
-        q = self._check(q)
-        theta = self._signs * q + self._offsets
-        cos, sin = np.cos(theta)[:, None], np.sin(theta)[:, None]
-        # Rz(theta_i) @ C_i with C_i = Tz(d) Tx(a) Rx(alpha) precomputed: only rows 0 and 1 change.
-        C = self._constant
-        local = C.copy()
-        local[:, 0] = cos * C[:, 0] - sin * C[:, 1]
-        local[:, 1] = sin * C[:, 0] + cos * C[:, 1]
-        out = np.empty((self.dof + 1, 4, 4))
-        out[0] = self._identity
-        for i in range(self.dof):
-            np.matmul(out[i], local[i], out=out[i + 1])
-        return out
+        return _dh_frames(self._constant, self._signs, self._offsets, self._check(q))
 
     def forward(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """End-effector position ``^s t_e`` (3,) (m) and orientation ``R_S_E`` (3, 3)."""
@@ -110,14 +91,52 @@ class ArmKinematics:
 
     def forward_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(^s t_e, R_S_E, J_e)`` from one pass over the chain (the servo needs all three)."""
-        frames = self.frames(q)
-        z = frames[:-1, :3, 2] * self._signs[:, None]
-        p_e = frames[-1, :3, 3]
-        J = np.empty((6, self.dof))
-        J[:3] = cross_rows(z, p_e[None, :] - frames[:-1, :3, 3]).T
-        J[3:] = z.T
-        return p_e.copy(), frames[-1, :3, :3].copy(), J
+        return _dh_forward_jacobian(self._constant, self._signs, self._offsets, self._check(q))
 
     def clamp(self, q: np.ndarray) -> np.ndarray:
         """Joint angles clipped to the limits."""
         return np.clip(q, self.lower, self.upper)
+
+
+@jit
+def _dh_frames(constant, signs, offsets, q):
+    """DH frames 0..dof (dof + 1, 4, 4): ``T_i = T_{i-1} Rz(theta_i) C_i`` with the constant part
+    ``C_i = Tz(d) Tx(a) Rx(alpha)`` precomputed (``Rz`` changes only rows 0 and 1 of ``C_i``) and
+    ``theta_i = sign_i q_i + offset_i``."""
+    dof = q.shape[0]
+    out = np.zeros((dof + 1, 4, 4))
+    for r in range(4):
+        out[0, r, r] = 1.0
+    local = np.empty((4, 4))
+    for i in range(dof):
+        theta = signs[i] * q[i] + offsets[i]
+        c, s = math.cos(theta), math.sin(theta)
+        C = constant[i]
+        for col in range(4):
+            local[0, col] = c * C[0, col] - s * C[1, col]
+            local[1, col] = s * C[0, col] + c * C[1, col]
+            local[2, col] = C[2, col]
+            local[3, col] = C[3, col]
+        for r in range(4):
+            for col in range(4):
+                v = 0.0
+                for k in range(4):
+                    v += out[i, r, k] * local[k, col]
+                out[i + 1, r, col] = v
+    return out
+
+
+@jit
+def _dh_forward_jacobian(constant, signs, offsets, q):
+    """``(p_e (3,), R_S_E (3, 3), J_e (6, dof))``; column i of ``J_e`` is
+    ``[sign_i z_{i-1} x (p_e - p_{i-1}); sign_i z_{i-1}]``."""
+    frames = _dh_frames(constant, signs, offsets, q)
+    dof = q.shape[0]
+    p_e = frames[dof, :3, 3].copy()
+    J = np.empty((6, dof))
+    for i in range(dof):
+        zx, zy, zz = signs[i] * frames[i, 0, 2], signs[i] * frames[i, 1, 2], signs[i] * frames[i, 2, 2]
+        dx, dy, dz = p_e[0] - frames[i, 0, 3], p_e[1] - frames[i, 1, 3], p_e[2] - frames[i, 2, 3]
+        J[0, i], J[1, i], J[2, i] = zy * dz - zz * dy, zz * dx - zx * dz, zx * dy - zy * dx
+        J[3, i], J[4, i], J[5, i] = zx, zy, zz
+    return p_e, frames[dof, :3, :3].copy(), J
