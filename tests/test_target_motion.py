@@ -83,3 +83,22 @@ def test_unreadable_or_invalid_file(tmp_path):
     (tmp_path / "bad.json").write_text("{not json")
     with pytest.raises(ConfigError, match="not valid JSON"):
         load_motion(tmp_path / "bad.json")
+
+
+def test_closed_form_position_equals_the_segment_integration():
+    """position() (one closed form per segment, for the 1 kHz simulator) against _advance."""
+    from quadtrack.sim.target_motion import Segment, SegmentMotion
+
+    motion = SegmentMotion(np.array([1.0, 0.5, 0.6]), [
+        Segment(2.0, velocity=(0.1, 0.0, 0.0)),
+        Segment(15.0, acceleration=(0.03, 0.01, 0.0), max_speed=0.25),
+        Segment(3.0, acceleration=(0.0, 0.0, 0.0)),
+        Segment(4.0, acceleration=(-0.02, 0.0, 0.0)),
+    ])
+    for t in np.linspace(-0.5, 30.0, 700):
+        i, tau = motion._locate(t)
+        if i < len(motion.segments):
+            expected = motion._advance(motion.segments[i], motion._p0[i], motion._v0[i], tau)[0]
+        else:
+            expected = motion._p0[-1] + motion._v0[-1] * tau
+        np.testing.assert_allclose(motion.position(t), expected, rtol=0, atol=1e-12)

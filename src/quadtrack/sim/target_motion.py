@@ -65,12 +65,29 @@ class SegmentMotion(TargetMotion):
         self.segments = list(segments)
         # Pre-integrate the state at each segment boundary, so a query is a local closed form.
         self._t0, self._p0, self._v0 = [0.0], [self.start.copy()], [np.zeros(3)]
-        self._velocity = [None if s.velocity is None else np.asarray(s.velocity, dtype=float) for s in self.segments]
         for seg in self.segments:
             p, v = self._advance(seg, self._p0[-1], self._v0[-1], seg.duration)
             self._t0.append(self._t0[-1] + seg.duration)
             self._p0.append(p)
             self._v0.append(v)
+        self._closed_form = [self._coefficients(seg, self._t0[i], self._p0[i], self._v0[i])
+                             for i, seg in enumerate(self.segments)]
+        # after the last segment: constant velocity from its end state
+        self._closed_form.append((self._t0[-1], *self._p0[-1].tolist(), *self._v0[-1].tolist(), 0.0, 0.0, 0.0,
+                                  float("inf")))
+
+    @staticmethod
+    def _coefficients(seg: Segment, t0: float, p: np.ndarray, v: np.ndarray) -> tuple[float, ...]:
+        """``(t0, p0, v0, a, t_cap)`` of one segment as floats (``_advance``'s motion in closed form)."""
+        if seg.velocity is not None:
+            return (t0, *p.tolist(), *(float(x) for x in seg.velocity), 0.0, 0.0, 0.0, float("inf"))
+        a = np.asarray(seg.acceleration, dtype=float)
+        a_norm = float(np.linalg.norm(a))
+        if a_norm == 0.0:
+            return (t0, *p.tolist(), *v.tolist(), 0.0, 0.0, 0.0, float("inf"))
+        cap = np.inf if seg.max_speed is None else seg.max_speed
+        t_cap = max(0.0, (cap - float(v @ (a / a_norm))) / a_norm)
+        return (t0, *p.tolist(), *v.tolist(), *a.tolist(), float(t_cap))
 
     @staticmethod
     def _advance(seg: Segment, p: np.ndarray, v: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray]:
@@ -95,14 +112,17 @@ class SegmentMotion(TargetMotion):
         return max(i, 0), max(t - self._t0[max(i, 0)], 0.0)
 
     def position(self, t: float) -> np.ndarray:
-        i = bisect.bisect_right(self._t0, t) - 1
-        if 0 <= i < len(self.segments) and self._velocity[i] is not None:
-            # the common case, and the simulator asks at 1 kHz
-            return self._p0[i] + self._velocity[i] * (t - self._t0[i])
-        i, tau = self._locate(t)
-        if i >= len(self.segments):
-            return self._p0[-1] + self._v0[-1] * tau
-        return self._advance(self.segments[i], self._p0[i], self._v0[i], tau)[0]
+        # the simulator asks at 1 kHz: one closed form in floats for every kind of segment,
+        # p = p0 + v0 t_a + a t_a^2 / 2 + (v0 + a t_a) (tau - t_a) with t_a = min(tau, t_cap)
+        i = max(bisect.bisect_right(self._t0, t) - 1, 0)
+        t0, px, py, pz, vx, vy, vz, ax, ay, az, t_cap = self._closed_form[min(i, len(self._closed_form) - 1)]
+        tau = max(t - t0, 0.0)
+        ta = min(tau, t_cap)
+        rest = tau - ta
+        h = 0.5 * ta * ta
+        return np.array([px + vx * ta + ax * h + (vx + ax * ta) * rest,
+                         py + vy * ta + ay * h + (vy + ay * ta) * rest,
+                         pz + vz * ta + az * h + (vz + az * ta) * rest])
 
     def velocity(self, t: float) -> np.ndarray:
         i, tau = self._locate(t)
