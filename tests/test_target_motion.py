@@ -102,3 +102,13 @@ def test_closed_form_position_equals_the_segment_integration():
         else:
             expected = motion._p0[-1] + motion._v0[-1] * tau
         np.testing.assert_allclose(motion.position(t), expected, rtol=0, atol=1e-12)
+
+
+def test_waypoint_position_equals_numpy_interp():
+    from quadtrack.sim.target_motion import WaypointMotion
+
+    w = np.array([[0.0, 1.0, 0.0, 0.5], [2.0, 1.5, 0.2, 0.5], [2.0, 1.6, 0.2, 0.5], [5.0, 1.0, -0.4, 0.7]])
+    motion = WaypointMotion(w)
+    for t in np.linspace(-1.0, 7.0, 400):
+        expected = [np.interp(t, w[:, 0], w[:, k]) for k in (1, 2, 3)]
+        np.testing.assert_allclose(motion.position(t), expected, rtol=0, atol=1e-12)

@@ -149,10 +149,21 @@ class WaypointMotion(TargetMotion):
 
     def __init__(self, waypoints: np.ndarray):
         self.waypoints = np.asarray(waypoints, dtype=float)
+        self._times = self.waypoints[:, 0].tolist()
+        self._points = self.waypoints[:, 1:].tolist()
 
     def position(self, t: float) -> np.ndarray:
-        w = self.waypoints
-        return np.array([np.interp(t, w[:, 0], w[:, k]) for k in (1, 2, 3)])
+        """``np.interp`` of each coordinate (held at the ends), in floats: the simulator asks at 1 kHz."""
+        times, points = self._times, self._points
+        i = bisect.bisect_right(times, t)
+        if i == 0:
+            return np.array(points[0])
+        if i == len(times):
+            return np.array(points[-1])
+        t0, t1 = times[i - 1], times[i]
+        u = (t - t0) / (t1 - t0)
+        (x0, y0, z0), (x1, y1, z1) = points[i - 1], points[i]
+        return np.array([x0 + u * (x1 - x0), y0 + u * (y1 - y0), z0 + u * (z1 - z0)])
 
     def velocity(self, t: float) -> np.ndarray:
         w = self.waypoints
