@@ -19,6 +19,7 @@ import math
 import numpy as np
 
 from quadtrack.jit import jit
+from quadtrack.locomotion.swing import swing_point
 
 Array = np.ndarray
 
@@ -90,6 +91,21 @@ def _inertia_moment(c, s, ix, iy, iz, wx, wy, wz, dwz):
 
 
 @jit
+def _link_geometry(prm, q1, q2):
+    """Link CoMs of thigh and calf relative to their joint origins in A (``r1 = Ry(q1) com1``,
+    ``r2 = Ry(q1 + q2) com2``), the knee origin relative to the thigh joint (``Ry(q1) (0, 0, -l1)``,
+    its x and z) and the cosines and sines of ``q1`` and ``q1 + q2``."""
+    k1x, k1y, k1z = prm[COM + 3], prm[COM + 4], prm[COM + 5]
+    k2x, k2y, k2z = prm[COM + 6], prm[COM + 7], prm[COM + 8]
+    l1 = prm[L1]
+    c1, s1 = math.cos(q1), math.sin(q1)
+    c12, s12 = math.cos(q1 + q2), math.sin(q1 + q2)
+    r1 = (c1 * k1x + s1 * k1z, k1y, -s1 * k1x + c1 * k1z)
+    r2 = (c12 * k2x + s12 * k2z, k2y, -s12 * k2x + c12 * k2z)
+    return r1, r2, -l1 * s1, -l1 * c1, c1, s1, c12, s12
+
+
+@jit
 def mass_matrix(prm, q1, q2):
     """Joint-space inertia ``M(q)`` (row-major 9-tuple, kg m^2), armature included (independent of
     the abduction angle ``q0``)::
@@ -98,19 +114,11 @@ def mass_matrix(prm, q1, q2):
     """
     m0, m1, m2 = prm[MASS], prm[MASS + 1], prm[MASS + 2]
     c0y, c0z = prm[COM + 1], prm[COM + 2]
-    k1x, k1y, k1z = prm[COM + 3], prm[COM + 4], prm[COM + 5]
-    k2x, k2y, k2z = prm[COM + 6], prm[COM + 7], prm[COM + 8]
     I0x = prm[INERTIA]
     I1x, I1y, I1z = prm[INERTIA + 3], prm[INERTIA + 4], prm[INERTIA + 5]
     I2x, I2y, I2z = prm[INERTIA + 6], prm[INERTIA + 7], prm[INERTIA + 8]
-    l1, y0 = prm[L1], prm[D_Y]
-    c1, s1 = math.cos(q1), math.sin(q1)
-    c12, s12 = math.cos(q1 + q2), math.sin(q1 + q2)
-    # link CoMs relative to their joint origins, in A: r1 = Ry(q1) com1, r2 = Ry(q1 + q2) com2
-    r1x, r1y, r1z = c1 * k1x + s1 * k1z, k1y, -s1 * k1x + c1 * k1z
-    r2x, r2y, r2z = c12 * k2x + s12 * k2z, k2y, -s12 * k2x + c12 * k2z
-    # knee origin relative to the thigh joint: Ry(q1) (0, 0, -l1)
-    ex_, ez_ = -l1 * s1, -l1 * c1
+    y0 = prm[D_Y]
+    (r1x, r1y, r1z), (r2x, r2y, r2z), ex_, ez_, c1, s1, c12, s12 = _link_geometry(prm, q1, q2)
     # CoMs relative to the hip (o_0 = 0 in A); o_1 = (0, y0, 0), o_2 = o_1 + (ex_, 0, ez_)
     c1y, c1z = y0 + r1y, r1z
     c2x, c2y, c2z = ex_ + r2x, y0 + r2y, ez_ + r2z
@@ -134,16 +142,10 @@ def nonlinear_torques(prm, q0, q1, q2, w0, w1, w2, gx, gy, gz):
     ``-g`` stands in for gravity)."""
     m0, m1, m2 = prm[MASS], prm[MASS + 1], prm[MASS + 2]
     c0x, c0y, c0z = prm[COM], prm[COM + 1], prm[COM + 2]
-    k1x, k1y, k1z = prm[COM + 3], prm[COM + 4], prm[COM + 5]
-    k2x, k2y, k2z = prm[COM + 6], prm[COM + 7], prm[COM + 8]
     I1x, I1y, I1z = prm[INERTIA + 3], prm[INERTIA + 4], prm[INERTIA + 5]
     I2x, I2y, I2z = prm[INERTIA + 6], prm[INERTIA + 7], prm[INERTIA + 8]
-    l1, y0 = prm[L1], prm[D_Y]
-    c1, s1 = math.cos(q1), math.sin(q1)
-    c12, s12 = math.cos(q1 + q2), math.sin(q1 + q2)
-    r1x, r1y, r1z = c1 * k1x + s1 * k1z, k1y, -s1 * k1x + c1 * k1z
-    r2x, r2y, r2z = c12 * k2x + s12 * k2z, k2y, -s12 * k2x + c12 * k2z
-    ex_, ez_ = -l1 * s1, -l1 * c1
+    y0 = prm[D_Y]
+    (r1x, r1y, r1z), (r2x, r2y, r2z), ex_, ez_, c1, s1, c12, s12 = _link_geometry(prm, q1, q2)
     c0_, s0_ = math.cos(q0), math.sin(q0)
     # -g in A: Rx(q0)^T (-g_B)
     ax, ay, az = -gx, -(c0_ * gy + s0_ * gz), -(-s0_ * gy + c0_ * gz)
@@ -235,41 +237,12 @@ def swing_feedforward(prm, q0, q1, q2, d0, d1, d2, ax, ay, az, gx, gy, gz, dampi
 
 
 @jit
-def _quintic(s):
-    """``(b, b', b'')`` of the minimum-jerk blend ``b = 10 s^3 - 15 s^4 + 6 s^5`` (``swing.quintic``)."""
-    s = min(max(s, 0.0), 1.0)
-    b = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
-    db = 30.0 * s * s * (1.0 - s) ** 2
-    ddb = 60.0 * s * (1.0 - s) * (1.0 - 2.0 * s)
-    return b, db, ddb
-
-
-@jit
-def swing_reference(p0, pf, T, height, s):
-    """World position, velocity, acceleration (three 3-tuples) of ``swing.swing_point`` at progress
-    ``s``: quintic blend in the plane, quintic rise to ``max(z0, zf) + height`` and fall."""
-    s = min(max(s, 0.0), 1.0)
-    b, db, ddb = _quintic(s)
-    dx, dy = pf[0] - p0[0], pf[1] - p0[1]
-    apex = max(p0[2], pf[2]) + height
-    if s < 0.5:
-        lo, hi, u = p0[2], apex, 2.0 * s
-    else:
-        lo, hi, u = apex, pf[2], 2.0 * s - 1.0
-    bz, dbz, ddbz = _quintic(u)
-    dz = hi - lo
-    return ((p0[0] + dx * b, p0[1] + dy * b, lo + dz * bz),
-            (dx * db / T, dy * db / T, dz * dbz * 2.0 / T),
-            (dx * ddb / (T * T), dy * ddb / (T * T), dz * ddbz * 4.0 / (T * T)))
-
-
-@jit
 def foot_references(q, stance, R, p_base, v_base, w_body, swing_start, footholds, phase, duty, swing_T,
                     swing_height, depth, params):
     """Foot references in B (position m, velocity m/s, acceleration m/s^2), each (4, 3).
 
     A stance foot stays where it is in the world: its reference is where it is, with velocity
-    ``-R^T v - omega_B x p_i``.  A swing foot follows ``swing_reference`` (world) from its lift-off
+    ``-R^T v - omega_B x p_i``.  A swing foot follows ``swing.swing_point`` (world) from its lift-off
     point to ``depth`` (m) below its foothold (so that it lands firmly), at swing progress
     ``(phase - duty) / (1 - duty)`` (``gait``), mapped into B:
     ``R^T (p_w - p)``, ``R^T (v_w - v) - omega_B x p_ref``, ``R^T a_w``.
@@ -292,18 +265,18 @@ def foot_references(q, stance, R, p_base, v_base, w_body, swing_start, footholds
         target = (footholds[i, 0], footholds[i, 1], footholds[i, 2] - depth)
         start = (swing_start[i, 0], swing_start[i, 1], swing_start[i, 2])
         progress = (phase[i] - duty) / (1.0 - duty) if phase[i] >= duty else 0.0
-        pw, vw, aw = swing_reference(start, target, swing_T, swing_height, progress)
-        ex, ey, ez = pw[0] - p_base[0], pw[1] - p_base[1], pw[2] - p_base[2]
+        pwx, pwy, pwz, vwx, vwy, vwz, awx, awy, awz = swing_point(start, target, swing_T, swing_height, progress)
+        ex, ey, ez = pwx - p_base[0], pwy - p_base[1], pwz - p_base[2]
         r0 = R[0, 0] * ex + R[1, 0] * ey + R[2, 0] * ez
         r1 = R[0, 1] * ex + R[1, 1] * ey + R[2, 1] * ez
         r2 = R[0, 2] * ex + R[1, 2] * ey + R[2, 2] * ez
         ref_p[i, 0], ref_p[i, 1], ref_p[i, 2] = r0, r1, r2
-        ex, ey, ez = vw[0] - vx, vw[1] - vy, vw[2] - vz
+        ex, ey, ez = vwx - vx, vwy - vy, vwz - vz
         ref_v[i, 0] = (R[0, 0] * ex + R[1, 0] * ey + R[2, 0] * ez) - (w1 * r2 - w2 * r1)
         ref_v[i, 1] = (R[0, 1] * ex + R[1, 1] * ey + R[2, 1] * ez) - (w2 * r0 - w0 * r2)
         ref_v[i, 2] = (R[0, 2] * ex + R[1, 2] * ey + R[2, 2] * ez) - (w0 * r1 - w1 * r0)
         for j in range(3):
-            ref_a[i, j] = R[0, j] * aw[0] + R[1, j] * aw[1] + R[2, j] * aw[2]
+            ref_a[i, j] = R[0, j] * awx + R[1, j] * awy + R[2, j] * awz
     return ref_p, ref_v, ref_a
 
 

@@ -19,10 +19,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from quadtrack.errors import ConfigError, require
+from quadtrack.jit import jit
 
 Array = np.ndarray
 
 
+@jit
 def quintic(s: float) -> tuple[float, float, float]:
     """``(b, b', b'')`` of the minimum-jerk blend at ``s`` (clipped to [0, 1])."""
     s = min(max(s, 0.0), 1.0)
@@ -47,14 +49,16 @@ class SwingTrajectory:
 
     def evaluate(self, s: float) -> tuple[Array, Array, Array]:
         """Position (m), velocity (m/s), acceleration (m/s^2), each (3,), at progress ``s`` in [0, 1]."""
-        p0, pf = np.asarray(self.p0, float).tolist(), np.asarray(self.pf, float).tolist()
-        out = swing_point(p0, pf, self.duration, self.height, s)
+        p0, pf = tuple(np.asarray(self.p0, float).tolist()), tuple(np.asarray(self.pf, float).tolist())
+        out = swing_point(p0, pf, float(self.duration), float(self.height), float(s))
         return np.array(out[0:3]), np.array(out[3:6]), np.array(out[6:9])
 
 
+@jit
 def swing_point(p0, pf, duration: float, height: float, s: float) -> tuple[float, ...]:
     """``SwingTrajectory(p0, pf, duration, height).evaluate(s)`` as nine floats ``(p, v, a)``, for the
-    torque loop (``p0``, ``pf``: three floats each, world (m); no numpy at this size)."""
+    torque loop (``p0``, ``pf``: three floats each as tuples, world (m); compiled, ``leg_kernels``
+    calls it)."""
     T = duration
     s = min(max(s, 0.0), 1.0)
     b, db, ddb = quintic(s)
