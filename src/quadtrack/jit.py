@@ -9,14 +9,24 @@ fast path.  ``jit(fn)`` returns the compiled function when Numba is importable a
 Why Numba and not a C extension: the controller loops are small dense linear algebra (3x3 legs,
 18-state filter, a 10-step condensed QP) whose cost in Python is the interpreter's per-operation
 overhead, not arithmetic.  Numba removes that overhead with a wheel on every platform MuJoCo has,
-needs no compiler at install time, and caches the machine code next to the source
-(``cache=True``), so only the first run on a machine pays the compilation (a few seconds).
+needs no compiler at install time, and caches the machine code (``cache=True``), so only the
+first run on a machine pays the compilation (about 30 s for all kernels).
+
+The cache lives in ``$XDG_CACHE_HOME/quadtrack/numba/<digest>`` (``~/.cache`` by default), the
+digest taken over the source of every module that defines kernels.  Numba by itself re-checks only
+the file of the function it loads, so a kernel that inlines one from another file (the torque
+kernel calls ``swing.swing_point``) would keep stale machine code after that other file changed;
+a new digest after any such change means a clean compile instead.  ``NUMBA_CACHE_DIR``, when set,
+is used as it is.
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
+import tempfile
 from collections.abc import Callable
+from pathlib import Path
 from typing import TypeVar
 
 F = TypeVar("F", bound=Callable)
@@ -30,6 +40,34 @@ except ImportError:  # the kernels still run, as plain Python
     _numba = None
 
 ENABLED = _numba is not None and not DISABLED
+
+
+def cache_dir() -> Path | None:
+    """Where the compiled kernels are cached (module docstring); ``None`` leaves it to Numba (the
+    user set ``NUMBA_CACHE_DIR``, or the cache root is not writable)."""
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return None
+    package = Path(__file__).resolve().parent
+    digest = hashlib.sha256()
+    for path in sorted(package.rglob("*.py")):
+        text = path.read_bytes()
+        if b"quadtrack.jit import" in text:
+            digest.update(path.relative_to(package).as_posix().encode() + b"\0" + text)
+    root = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "quadtrack" / "numba"
+    target = root / digest.hexdigest()[:16]
+    try:
+        target.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=target):
+            pass
+    except OSError:
+        return None
+    return target
+
+
+if ENABLED:
+    _dir = cache_dir()
+    if _dir is not None:
+        _numba.config.CACHE_DIR = str(_dir)
 
 
 def jit(fn: F) -> F:
