@@ -193,3 +193,15 @@ def test_plan_inputs_equal_the_numpy_composition(t):
     np.testing.assert_allclose(feet, np.where(lifted[:, :, None], expect_footholds, now_feet), atol=1e-14)
     expected_valid = min(gait.next_switch(t), c.stand_time if standing else np.inf)
     assert valid == pytest.approx(expected_valid, abs=1e-12)
+
+
+def test_cache_dir_is_keyed_by_the_kernel_sources(tmp_path, monkeypatch):
+    from quadtrack.jit import cache_dir
+
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    first = cache_dir()
+    assert first is not None and first.is_dir() and first.parent == tmp_path / "quadtrack" / "numba"
+    assert cache_dir() == first  # the same sources, the same place
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "mine"))
+    assert cache_dir() is None  # the user's own setting wins
