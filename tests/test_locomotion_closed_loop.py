@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from quadtrack.robot.description import RobotDescription
+
 pytest.importorskip("mujoco")
 
 
@@ -49,11 +51,10 @@ def test_tilt_latches_the_damped_safe_stop():
 
 def _walking_world(vx: float):
     from quadtrack.locomotion.controller import LocomotionConfig, LocomotionController
-    from quadtrack.locomotion.walk_command import ARM_POSES
     from quadtrack.sim.mujoco_world import MujocoWorld
     from quadtrack.sim.target_motion import SegmentMotion
 
-    q_arm = np.asarray(ARM_POSES["folded"])
+    q_arm = np.asarray(RobotDescription().arm.folded_pose)
     world = MujocoWorld(SegmentMotion(np.array([-30.0, 30.0, 3.0]), []))
     world.reset(q_arm=q_arm)
     ctrl = LocomotionController(world.desc, LocomotionConfig(q_arm=tuple(q_arm)))

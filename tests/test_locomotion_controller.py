@@ -69,11 +69,10 @@ def test_standing_controller_loads_all_feet_and_flags_stance_changes():
 
 
 def test_arm_pose_moves_the_lumped_com():
-    from quadtrack.locomotion.walk_command import ARM_POSES
 
     ctrl = LocomotionController(DESC)
     ready_com = ctrl.com_body.copy()
-    ctrl.set_arm_pose(np.asarray(ARM_POSES["folded"]))
+    ctrl.set_arm_pose(np.asarray(RobotDescription().arm.folded_pose))
     assert ctrl.mpc.srb is ctrl.srb
     assert ctrl.com_body[0] < ready_com[0] - 0.02  # folding the arm back moves the CoM back
     assert np.isclose(ctrl.srb.mass, DESC.total_mass)

@@ -97,7 +97,7 @@ def test_zero_length_leg_link_is_a_model_error(field):
 
 
 def test_zero_length_arm_link_is_a_model_error():
-    arm = ArmDescription(links=(DHLink(alpha=0.0, a=0.0, d=0.0),), ready_pose=(0.0,))
+    arm = ArmDescription(links=(DHLink(alpha=0.0, a=0.0, d=0.0),), ready_pose=(0.0,), folded_pose=(0.0,))
     inertial = ArmInertialDescription(link_masses=(1.0,), link_radii=(0.03,), torque_limits=(5.0,),
                                       nominal_torques=(2.0,), damping=(0.1,), frictionloss=(0.1,),
                                       armature=(0.01,))

@@ -15,13 +15,10 @@ from pathlib import Path
 import numpy as np
 
 from quadtrack.errors import ConfigError, require
+from quadtrack.robot.description import RobotDescription
 
-#: arm poses the walk can hold (rad).  "folded": upper arm back along the trunk, forearm folded
-#: forward over it, end effector 0.15 m ahead of and 0.2 m above the body origin (all links above
-#: the trunk, no point more than 0.31 m from the mount)
-ARM_POSES = {
-    "folded": (0.0, 4.817, 0.45, 1.571, 0.0, 0.0),
-}
+#: arm poses the walk can hold, by name: ``ArmDescription.ready_pose`` / ``folded_pose``
+ARM_POSES = ("ready", "folded")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -31,7 +28,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=float, default=10.0, help="simulated time (s)")
     parser.add_argument("--out", type=Path, default=Path("runs/walk"), help="output directory")
     parser.add_argument("--backend", default=None, help="QP backend (default: qp_solvers.DEFAULT_BACKEND)")
-    parser.add_argument("--arm-pose", default="folded", choices=["ready", *ARM_POSES],
+    parser.add_argument("--arm-pose", default="folded", choices=ARM_POSES,
                         help="arm pose held while walking (default folded; ready: the servo's pose)")
     parser.add_argument("--push-force", type=float, default=0.0, help="lateral push on the base (N), world +y")
     parser.add_argument("--push-time", type=float, default=5.0, help="push start (s)")
@@ -53,7 +50,8 @@ def run_walk(vx: float, vy: float, yaw_rate: float, duration: float, *, backend:
 
     require(duration > 0, ConfigError, f"--duration must be > 0 s, got {duration}")
     mpc = MpcConfig() if backend is None else MpcConfig(backend=backend)
-    q_arm = None if arm_pose == "ready" else ARM_POSES[arm_pose]
+    require(arm_pose in ARM_POSES, ConfigError, f"arm pose must be one of {ARM_POSES}, got {arm_pose!r}")
+    q_arm = None if arm_pose == "ready" else RobotDescription().arm.folded_pose
     config = LocomotionConfig(mpc=mpc, q_arm=q_arm)
     runner_config = RunnerConfig(pushes=tuple(pushes))
     # the target is parked out of the way: locomotion alone

@@ -90,17 +90,24 @@ class ArmDescription:
             pointing forward (found by damped least-squares IK; ``tests/test_arm_kinematics.py``).
             The height keeps the hand above the onboard camera's view of the target's upper
             markers while the target is far (at the height of S the wrist hid them).
+        folded_pose: joint angles (rad) of the transport pose the walk holds (``quadtrack walk``):
+            upper arm back along the trunk, forearm folded forward over it, end effector 0.15 m
+            ahead of and 0.2 m above the body origin (all links above the trunk, no point more than
+            0.31 m from the mount), (6,).
     """
 
     links: tuple[DHLink, ...] = field(default_factory=kinova_j2n6s300_links)
     mount_position: tuple[float, float, float] = (0.10, 0.0, 0.09)
     mount_rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
     ready_pose: tuple[float, ...] = (-0.1845, 1.8168, 5.1147, -2.5892, -2.1381, 2.2810)
+    folded_pose: tuple[float, ...] = (0.0, 4.817, 0.45, 1.571, 0.0, 0.0)
 
     def __post_init__(self) -> None:
         require(len(self.links) >= 1, ModelError, "the arm needs at least one DH link")
-        require(len(self.ready_pose) == len(self.links), ModelError,
-                f"ready_pose has {len(self.ready_pose)} angles; the arm has {len(self.links)} joints")
+        for name in ("ready_pose", "folded_pose"):
+            pose = getattr(self, name)
+            require(len(pose) == len(self.links), ModelError,
+                    f"{name} has {len(pose)} angles; the arm has {len(self.links)} joints")
 
     @property
     def dof(self) -> int:
