@@ -205,3 +205,41 @@ def test_cache_dir_is_keyed_by_the_kernel_sources(tmp_path, monkeypatch):
     assert cache_dir() == first  # the same sources, the same place
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "mine"))
     assert cache_dir() is None  # the user's own setting wins
+
+
+def _features_numpy(vc, q_arm, R_I_B):
+    """The virtual-camera features in NumPy (the form the compiled ``_features`` replaced)."""
+    c, s = R_I_B[0, 0], R_I_B[1, 0]
+    n = np.hypot(c, s)
+    Rz_T = np.array([[c / n, s / n, 0.0], [-s / n, c / n, 0.0], [0.0, 0.0, 1.0]])
+    R_Cp_C = vc.R_B_C.T @ (Rz_T @ R_I_B) @ vc.R_B_C
+    p_e, R_S_E, J_e = vc.arm.forward_jacobian(q_arm)
+    rho = vc.offsets @ R_S_E.T if vc.config.frame == "end_effector" else vc.offsets
+    M_C = R_Cp_C.T @ vc.R_C_S
+    Q = (p_e[None, :] + rho) @ M_C.T + R_Cp_C.T @ vc.t_C_S
+    r = np.linalg.norm(Q, axis=1)
+    S = Q / r[:, None]
+    L_t = np.mean([(np.eye(3) - np.outer(si, si)) / ri for si, ri in zip(S, r, strict=True)], axis=0)
+    J_lin = M_C @ J_e[:3]
+    if vc.config.frame == "end_effector":
+        A = np.mean([(np.eye(3) - np.outer(si, si)) / ri @ (J_lin + M_C @ np.cross(-rho_i[:, None], J_e[3:], axis=0))
+                     for si, ri, rho_i in zip(S, r, rho, strict=True)], axis=0)
+    else:
+        A = L_t @ J_lin
+    return S.mean(axis=0), L_t, A, Q, R_Cp_C
+
+
+@pytest.mark.parametrize("frame", ["arm_base", "end_effector"])
+def test_virtual_features_kernel_equals_numpy(frame):
+    from quadtrack.robot.arm_kinematics import ArmKinematics
+    from quadtrack.robot.description import RobotDescription
+    from quadtrack.servo.virtual_camera import VirtualCamera, VirtualPointsConfig
+
+    desc = RobotDescription()
+    vc = VirtualCamera(ArmKinematics(desc.arm), desc.camera, VirtualPointsConfig(frame=frame))
+    for _ in range(5):
+        q = np.array(desc.arm.ready_pose) + RNG.normal(0, 0.3, 6)
+        R = euler_zyx_to_matrix(*RNG.normal(0, 0.3, 3))
+        f = vc.features(q, R)
+        for got, expected in zip((f.h_t, f.L_t, f.A, f.Q_prime, f.R_Cp_C), _features_numpy(vc, q, R), strict=True):
+            np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12)

@@ -21,6 +21,7 @@ end-effector position moves them, so ``e = 0`` pins the end-effector position, n
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -28,6 +29,7 @@ import numpy as np
 
 from quadtrack.errors import ConfigError, FeatureError
 from quadtrack.geometry import camera_rotation_in_body, skew
+from quadtrack.jit import jit
 from quadtrack.robot.arm_kinematics import ArmKinematics
 from quadtrack.robot.description import CameraDescription
 from quadtrack.vision.spherical_features import MIN_POINTS
@@ -113,31 +115,13 @@ class VirtualCamera:
 
     def features(self, q_arm: np.ndarray, R_I_B: np.ndarray) -> VirtualFeatures:
         """``h_t, L_t, A, Q'_ti`` at arm joints ``q_arm`` (dof,) and base attitude ``R_I_B`` (3, 3)."""
-        R_Cp_C = self.R_Cp_C(R_I_B)
-        R_C_Cp = R_Cp_C.T
         p_e, R_S_E, J_e = self.arm.forward_jacobian(q_arm)
-        rho_S = self._offsets_in_S(R_S_E)
-        M_C = R_C_Cp @ self.R_C_S  # maps S-frame vectors into C, through the virtual camera
-        # eq:visual_manipulator: Q'_ti = R_C'_C^T Q_ti with Q_ti = R_C_S (p_e + drho_i) + t_C_S
-        Q_prime = (p_e[None, :] + rho_S) @ M_C.T + R_C_Cp @ self.t_C_S
-        r = np.linalg.norm(Q_prime, axis=1)
-        if np.any(r < 1e-6):
+        h_t, L_t, A, Q_prime, R_Cp_C, ok = _features(np.ascontiguousarray(R_I_B, dtype=float), self.R_B_C,
+                                                     self.R_C_S, self.t_C_S, self.offsets,
+                                                     self.config.frame == "end_effector", p_e, R_S_E, J_e)
+        if not ok:
             raise FeatureError("a virtual point coincides with the camera centre")
-        s = Q_prime / r[:, None]
-        m = len(s)
-        # L_t = (1/m) sum (I - s_i s_i^T) / r_i  (eq:ht), as one product instead of m outer products
-        inv_r = 1.0 / r
-        L_t = (inv_r.sum() * np.eye(3) - (s * inv_r[:, None]).T @ s) / m
-        J_lin = M_C @ J_e[:3]
-        if self.config.frame == "end_effector":
-            # J_ti J_e = R_C_S (J_v - [R_S_E drho_i]x J_w), eq:arm_joint; each point has its own P_i
-            P = (np.eye(3)[None] - s[:, :, None] * s[:, None, :]) * inv_r[:, None, None]
-            rot = np.einsum("ij,mjk->mik", M_C, np.cross(-rho_S[:, :, None], J_e[None, 3:], axis=1))
-            A = np.einsum("mij,mjk->ik", P, J_lin[None] + rot) / m
-        else:
-            A = L_t @ J_lin  # offsets fixed in S: every J_ti J_e is the same, and the sum factors exactly
-        return VirtualFeatures(h_t=s.mean(axis=0), L_t=L_t, A=A, Q_prime=Q_prime, R_Cp_C=R_Cp_C,
-                               p_e=p_e)
+        return VirtualFeatures(h_t=h_t, L_t=L_t, A=A, Q_prime=Q_prime, R_Cp_C=R_Cp_C, p_e=p_e)
 
     def ht_rate(self, q_arm: np.ndarray, q_arm_dot: np.ndarray, R_I_B: np.ndarray, omega_c: np.ndarray,
                 yaw_rate: float = 0.0) -> np.ndarray:
@@ -150,3 +134,80 @@ class VirtualCamera:
         R_C_I = (R_I_B @ self.R_B_C).T
         omega_eff = np.asarray(omega_c) - yaw_rate * R_C_I[:, 2]
         return -skew(omega_eff) @ f.h_t + f.A @ np.asarray(q_arm_dot)
+
+
+@jit
+def _matmul(A, B):
+    out = np.zeros((A.shape[0], B.shape[1]))
+    for i in range(A.shape[0]):
+        for k in range(A.shape[1]):
+            a = A[i, k]
+            for j in range(B.shape[1]):
+                out[i, j] += a * B[k, j]
+    return out
+
+
+@jit
+def _features(R_I_B, R_B_C, R_C_S, t_C_S, offsets, end_effector_frame, p_e, R_S_E, J_e):
+    """``(h_t, L_t, A, Q', R_C'_C, ok)`` of ``VirtualCamera.features`` (the module's equations),
+    compiled: the servo evaluates them every 30 Hz tick.  ``ok`` is False when a virtual point
+    coincides with the camera centre."""
+    # R_C'_C = R_B_C^T (Rz(yaw)^T R_I_B) R_B_C; Rz(yaw) has cos = R00 / n, sin = R10 / n
+    c, s = R_I_B[0, 0], R_I_B[1, 0]
+    n = math.sqrt(c * c + s * s)
+    Rz_T = np.array([[c / n, s / n, 0.0], [-s / n, c / n, 0.0], [0.0, 0.0, 1.0]])
+    R_Cp_C = _matmul(_matmul(R_B_C.T.copy(), _matmul(Rz_T, R_I_B)), R_B_C)
+    R_C_Cp = R_Cp_C.T.copy()
+    m = offsets.shape[0]
+    rho = _matmul(offsets, R_S_E.T.copy()) if end_effector_frame else offsets.copy()
+    M_C = _matmul(R_C_Cp, R_C_S)  # S-frame vectors into C, through the virtual camera
+    # eq:visual_manipulator: Q'_ti = R_C'_C^T Q_ti with Q_ti = R_C_S (p_e + drho_i) + t_C_S
+    Q = np.empty((m, 3))
+    for i in range(m):
+        for k in range(3):
+            v = R_C_Cp[k, 0] * t_C_S[0] + R_C_Cp[k, 1] * t_C_S[1] + R_C_Cp[k, 2] * t_C_S[2]
+            for j in range(3):
+                v += M_C[k, j] * (p_e[j] + rho[i, j])
+            Q[i, k] = v
+    r = np.empty(m)
+    S = np.empty((m, 3))
+    h_t = np.zeros(3)
+    ok = True
+    for i in range(m):
+        r[i] = math.sqrt(Q[i, 0] ** 2 + Q[i, 1] ** 2 + Q[i, 2] ** 2)
+        if r[i] < 1e-6:
+            ok = False
+            r[i] = 1e-6
+        for k in range(3):
+            S[i, k] = Q[i, k] / r[i]
+            h_t[k] += S[i, k] / m
+    # L_t = (1/m) sum (I - s_i s_i^T) / r_i  (eq:ht); P_i = (I - s_i s_i^T) / r_i
+    L_t = np.zeros((3, 3))
+    for i in range(m):
+        for a in range(3):
+            for b in range(3):
+                L_t[a, b] += ((1.0 if a == b else 0.0) - S[i, a] * S[i, b]) / (r[i] * m)
+    J_lin = _matmul(M_C, J_e[:3].copy())
+    dof = J_e.shape[1]
+    if not end_effector_frame:
+        # offsets fixed in S: every J_ti J_e is the same, and the sum factors exactly
+        return h_t, L_t, _matmul(L_t, J_lin), Q, R_Cp_C, ok
+    # J_ti J_e = R_C_S (J_v - [R_S_E drho_i]x J_w), eq:arm_joint; each point has its own P_i
+    A = np.zeros((3, dof))
+    cols = np.empty((3, dof))
+    for i in range(m):
+        for j in range(dof):
+            wx, wy, wz = J_e[3, j], J_e[4, j], J_e[5, j]
+            # -rho_i x w
+            cols[0, j] = -(rho[i, 1] * wz - rho[i, 2] * wy)
+            cols[1, j] = -(rho[i, 2] * wx - rho[i, 0] * wz)
+            cols[2, j] = -(rho[i, 0] * wy - rho[i, 1] * wx)
+        G = _matmul(M_C, cols)
+        for a in range(3):
+            for j in range(dof):
+                v = 0.0
+                for b in range(3):
+                    P_ab = ((1.0 if a == b else 0.0) - S[i, a] * S[i, b]) / r[i]
+                    v += P_ab * (J_lin[b, j] + G[b, j])
+                A[a, j] += v / m
+    return h_t, L_t, A, Q, R_Cp_C, ok
