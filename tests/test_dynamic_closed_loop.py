@@ -66,3 +66,28 @@ def test_grasps_from_bounding_box_corners():
     """The paper's detector path: the feature points are the corners of the object's box."""
     _, _, outcome = run_dynamic(_config("grasp-static", 15.0, detector="bbox"))
     assert outcome.grasp_success and outcome.grasp_error_m < 0.03
+
+
+def test_kernel_warm_up_leaves_the_world_as_it_was():
+    """warm_up_kernels only reads the world: state, commands and the noise generator are unchanged."""
+    import dataclasses
+
+    from quadtrack.experiments.config import RunConfig
+    from quadtrack.experiments.dynamic_run import warm_up_kernels
+    from quadtrack.experiments.scenarios import get_scenario
+    from quadtrack.sim.mujoco_world import MujocoWorld
+    from quadtrack.sim.target_motion import motion_from_dict
+    from quadtrack.sim.world_config import SensorNoise
+
+    scenario = get_scenario("line-0.3")
+    config = RunConfig(scenario=scenario.name, duration=2.0, settle=1.0, target=scenario.motion.to_dict(),
+                       features="ground-truth")
+    sim = dataclasses.replace(config.sim, noise=SensorNoise(gyro=0.01, accel=0.05, joint_pos=1e-3, joint_vel=0.01))
+    world = MujocoWorld(motion_from_dict(config.target), config.robot, sim)
+    qpos, ctrl = world.data.qpos.copy(), world.data.ctrl.copy()
+    rng = world._rng.bit_generator.state
+    assert warm_up_kernels(config, config.robot, world) > 0
+    np.testing.assert_array_equal(world.data.qpos, qpos)
+    np.testing.assert_array_equal(world.data.ctrl, ctrl)
+    assert world._rng.bit_generator.state == rng
+    world.close()

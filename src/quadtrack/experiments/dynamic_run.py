@@ -53,6 +53,7 @@ class DynamicOutcome:
     mpc_failures: int = 0
     frames_missing: int = 0
     estimator_velocity_rmse_mps: float = float("nan")
+    warmup_s: float = 0.0
 
 
 def _detector(config: RunConfig, sim_world):
@@ -117,6 +118,7 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
 
     runner = LocomotionRunner(world, loco, RunnerConfig(torque_rate_hz=config.arm_rate, log=False),
                               arm_controller=arm_torques)
+    outcome.warmup_s = warm_up_kernels(config, robot, world)
 
     dt = world.dt
     servo_every = max(1, int(round(1.0 / (config.control_rate * dt))))
@@ -188,6 +190,38 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
         outcome.grasp_success = False
     world.close()
     return log, wall, outcome
+
+
+def warm_up_kernels(config: RunConfig, robot: RobotDescription, world) -> float:
+    """Run every controller loop once on throwaway copies (fresh estimator, MPC, arm model and
+    servo, fed the world's readings at t = 0), so that the compiled kernels are loaded — or, on a
+    machine's first run, compiled — before the timed loop starts.  The world is only read; the
+    run itself starts from the same state as without it.  Returns the wall time it took (s)."""
+    from quadtrack.locomotion.controller import LocomotionController
+
+    t0 = time.perf_counter()
+    ctrl_before, rng_before = world.data.ctrl.copy(), world._rng.bit_generator.state  # (noisy readings draw)
+    loco = LocomotionController(robot, config.locomotion)
+    imu, joints = world.read_imu(), world.read_joints()
+    est = loco.update_estimator(imu, joints)
+    loco.update_mpc(0.0)
+    loco.leg_torques(0.0, joints)
+    loco.walk.stance_trust(loco.walk.t0 + 0.01, loco.config.trust_window)  # the walking gait's kernels
+    dyn = ControllerDynamics(robot)
+    kin = ArmKinematics(robot.arm)
+    arm = ComputedTorqueArm(dyn, np.array(robot.arm.ready_pose), kin.lower, kin.upper,
+                            np.array(robot.arm_inertial.torque_limits), config.arm)
+    dyn.update(est.position, est.R_I_B, est.velocity, est.omega_body, joints.q_legs, joints.dq_legs, joints.q_arm,
+               joints.dq_arm)
+    world.set_arm_torques(arm.torques(world.dt, joints.q_arm, joints.dq_arm))
+    world.set_leg_torques(np.zeros(12))
+    servo = build_controller(robot, config)
+    base = BaseState(R_I_B=est.R_I_B, omega_B=est.omega_body, v_B=est.velocity)
+    servo.virtual.features(joints.q_arm, est.R_I_B)
+    servo.step(0.0, 1.0 / config.control_rate, None, base, joints.q_arm)
+    world.data.ctrl[:] = ctrl_before
+    world._rng.bit_generator.state = rng_before
+    return time.perf_counter() - t0
 
 
 def _features(config: RunConfig, world, detector, camera: PinholeCamera, outcome: DynamicOutcome):

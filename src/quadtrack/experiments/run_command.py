@@ -105,6 +105,8 @@ def _simulate(config: RunConfig, out_dir: Path | None = None):
         "mpc_failures": outcome.mpc_failures, "camera_frames_missing": outcome.frames_missing,
         "estimator_velocity_rmse_mps": outcome.estimator_velocity_rmse_mps,
         "features": config.features, "detector": config.detector,
+        # loading (or, on a machine's first run, compiling) the kernels, before the timed loop
+        "kernel_warmup_s": outcome.warmup_s,
     }
     return log, wall, extra
 
