@@ -127,3 +127,30 @@ def test_walk_command_writes_config_log_plot_and_metrics(tmp_path):
     log = np.load(out / "log.npz")
     assert log["t"].shape[0] == log["true_velocity"].shape[0] > 100
     assert (out / "walk.png").stat().st_size > 10_000
+
+
+def test_a_nan_encoder_latches_the_safe_stop_with_finite_torques():
+    """A faulty reading (NaN joint rate) stops the robot safely: recorded, and nothing NaN reaches
+    the actuators (MuJoCo would reset the simulation on a NaN control)."""
+    from quadtrack.locomotion.controller import LocomotionController
+    from quadtrack.locomotion.runner import LocomotionRunner
+    from quadtrack.sim.mujoco_world import MujocoWorld
+    from quadtrack.sim.target_motion import SegmentMotion
+
+    world = MujocoWorld(SegmentMotion(np.array([-30.0, 30.0, 3.0]), []))
+    runner = LocomotionRunner(world, LocomotionController(world.desc))
+    runner.run(0.6)
+    assert runner.safe_stop is None
+    read = world.read_joints
+
+    def faulty():
+        j = read()
+        dq = j.dq_legs.copy()
+        dq[4] = np.nan
+        return j._replace(dq_legs=dq)
+
+    world.read_joints = faulty
+    runner.run(0.1)
+    assert runner.safe_stop is not None and "non-finite" in runner.safe_stop
+    assert np.all(np.isfinite(world.data.ctrl))
+    assert np.all(np.isfinite(world.data.qpos)) and world.data.time > 0.69  # no simulator reset

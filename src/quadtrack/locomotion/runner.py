@@ -7,8 +7,10 @@ gait's stance set changes between its ticks, so the forces never load a foot tha
 Rates are rounded to whole physics steps (400 Hz at 1 kHz physics: on the steps where the 400 Hz
 clock has ticked, alternately every 2 and 3 steps).
 
-Safety: when the estimated |roll| or |pitch| exceeds ``tilt_limit`` the runner latches a safe stop —
-leg torques become joint damping ``-k_d qd`` and the MPC no longer runs — and records why.
+Safety: when the estimated |roll| or |pitch| exceeds ``tilt_limit``, or the estimate or a torque
+command is not finite (a faulty reading), the runner latches a safe stop — leg torques become joint
+damping ``-k_d qd`` (zero on a joint whose reading is not finite), the arm holds its pose, the MPC
+no longer runs — and records why.
 
 The arm is held at a fixed pose by a joint PD (the arm's own controller is not part of locomotion).
 External pushes (``Push``) are a disturbance of the simulated world, applied on the base body.
@@ -158,14 +160,22 @@ class LocomotionRunner:
         if tau_due:
             if self.safe_stop is None:
                 self._tau = ctrl.leg_torques(t, joints)
-            else:
-                self._tau = -c.safe_damping * np.asarray(joints.dq_legs)
+                if not math.isfinite(float(self._tau @ self._tau)):
+                    self.safe_stop = f"t={t:.3f} s: non-finite leg torques; damped safe stop latched"
+            if self.safe_stop is not None:
+                # a faulty encoder must not turn the damping itself into NaN: no torque on that joint
+                self._tau = _finite(-c.safe_damping * np.asarray(joints.dq_legs, float))
             w.set_leg_torques(self._tau)
+            tau_arm = None
             if self.arm_controller is not None and self.safe_stop is None:
-                w.set_arm_torques(self.arm_controller(t, joints, ctrl.estimate))
-            else:
-                q_arm, dq_arm = np.asarray(joints.q_arm), np.asarray(joints.dq_arm)
-                w.set_arm_torques(self._arm_kp * (self.q_arm_hold - q_arm) - self._arm_kd * dq_arm)
+                tau_arm = self.arm_controller(t, joints, ctrl.estimate)
+                if not math.isfinite(float(tau_arm @ tau_arm)):
+                    self.safe_stop = f"t={t:.3f} s: non-finite arm torques; damped safe stop latched"
+                    tau_arm = None
+            if tau_arm is None:
+                q_arm, dq_arm = np.asarray(joints.q_arm, float), np.asarray(joints.dq_arm, float)
+                tau_arm = _finite(self._arm_kp * (self.q_arm_hold - q_arm) - self._arm_kd * dq_arm)
+            w.set_arm_torques(tau_arm)
             if c.log:
                 self._log(t, joints)
         if c.pushes:
@@ -206,6 +216,11 @@ class LocomotionRunner:
         n = int(round(duration / self.dt))
         for _ in range(n):
             self.step()
+
+
+def _finite(tau: Array) -> Array:
+    """``tau`` with non-finite entries set to zero (the safe stop's torques from faulty readings)."""
+    return np.where(np.isfinite(tau), tau, 0.0)
 
 
 def _rpy(R: Array) -> Array:
