@@ -29,6 +29,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TypeVar
 
+import numpy as np
+
 F = TypeVar("F", bound=Callable)
 
 #: Set ``QUADTRACK_NO_JIT=1`` to run the reference Python of every kernel (debugging, coverage).
@@ -81,3 +83,13 @@ def jit(fn: F) -> F:
 def reference(fn: Callable) -> Callable:
     """The Python original of a kernel made by :func:`jit` (the function itself when not compiled)."""
     return getattr(fn, "py_func", fn)
+
+
+@jit
+def all_finite(x):
+    """Whether every entry of the vector ``x`` is finite (the hot loops' fault check: a compiled
+    loop costs a third of NumPy's ``isfinite(x).all()`` at these sizes)."""
+    for i in range(x.size):
+        if not np.isfinite(x[i]):
+            return False
+    return True

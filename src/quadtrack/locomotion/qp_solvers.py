@@ -42,7 +42,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from quadtrack.errors import ConfigError, SolverError
-from quadtrack.jit import jit
+from quadtrack.jit import all_finite, jit
 from quadtrack.locomotion.mpc_problem import QpProblem
 
 Array = np.ndarray
@@ -84,15 +84,6 @@ def bounds_crossed(lb, ub, lbA, ubA):
         if lbA[i] > ubA[i]:
             return True
     return False
-
-
-@jit
-def all_finite(x):
-    """Whether every entry of the vector ``x`` is finite."""
-    for i in range(x.size):
-        if not np.isfinite(x[i]):
-            return False
-    return True
 
 
 @jit

@@ -18,13 +18,13 @@ External pushes (``Push``) are a disturbance of the simulated world, applied on 
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from quadtrack.errors import ConfigError, require
+from quadtrack.jit import all_finite
 from quadtrack.locomotion.controller import LocomotionController
 
 Array = np.ndarray
@@ -150,8 +150,7 @@ class LocomotionRunner:
                 if max(abs(roll), abs(pitch)) > c.tilt_limit:
                     self.safe_stop = (f"t={t:.3f} s: |roll|={abs(roll):.2f} or |pitch|={abs(pitch):.2f} rad "
                                       f"exceeds {c.tilt_limit} rad; damped safe stop latched")
-                elif not math.isfinite(float(est.position @ est.position + est.velocity @ est.velocity)):
-                    # (a sum of squares is finite exactly when every entry is)
+                elif not (all_finite(est.position) and all_finite(est.velocity)):
                     self.safe_stop = f"t={t:.3f} s: non-finite state estimate; damped safe stop latched"
         if self.safe_stop is None and (mpc_due or ctrl.mpc_stale(t)):
             out = ctrl.update_mpc(t)
@@ -160,7 +159,7 @@ class LocomotionRunner:
         if tau_due:
             if self.safe_stop is None:
                 self._tau = ctrl.leg_torques(t, joints)
-                if not math.isfinite(float(self._tau @ self._tau)):
+                if not all_finite(self._tau):
                     self.safe_stop = f"t={t:.3f} s: non-finite leg torques; damped safe stop latched"
             if self.safe_stop is not None:
                 # a faulty encoder must not turn the damping itself into NaN: no torque on that joint
@@ -169,7 +168,7 @@ class LocomotionRunner:
             tau_arm = None
             if self.arm_controller is not None and self.safe_stop is None:
                 tau_arm = self.arm_controller(t, joints, ctrl.estimate)
-                if not math.isfinite(float(tau_arm @ tau_arm)):
+                if not all_finite(tau_arm):
                     self.safe_stop = f"t={t:.3f} s: non-finite arm torques; damped safe stop latched"
                     tau_arm = None
             if tau_arm is None:
