@@ -50,7 +50,11 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     from quadtrack.experiments.scenarios import get_scenario
 
     scenario = get_scenario(args.scenario)
-    figures: dict[str, Any] = {"scenario": scenario.name, "simulated_s": args.duration}
+    import os
+
+    # the machine's load when the bench started: wall times on a shared machine are upper bounds
+    figures: dict[str, Any] = {"scenario": scenario.name, "simulated_s": args.duration,
+                               "load_average_1min": round(os.getloadavg()[0], 2)}
     import dataclasses
     import time
 
