@@ -63,3 +63,21 @@ def test_target_leaving_the_view_stops_the_robot():
     assert np.all(np.isfinite(d["v_B_cmd"])) and np.all(np.isfinite(d["q_arm_dot_cmd"]))
     assert np.linalg.norm(d["v_B"][-1]) < 1e-3  # the body has stopped
     assert any("no detection" in r for _, r in log.reasons)
+
+
+def test_start_up_before_the_first_detection_is_acquisition_not_a_loss():
+    """Camera latency at start-up: the servo has nothing yet.  That is acquisition (timed by
+    target_acquired_at_s), not target_lost; a loss after the target was seen still counts."""
+    from quadtrack.experiments.run_log import RunLog
+
+    n = 60
+    log = RunLog(n, 6)
+    log.data["t"][:] = np.arange(n) / 30.0
+    log.data["lost"][:2] = 1.0           # the first two frames had not arrived
+    m = compute_metrics(log, settle=0.5)
+    assert not m["target_lost"] and m["target_acquired_at_s"] == pytest.approx(2 / 30.0)
+    log.data["lost"][40:50] = 1.0        # then gone for longer than the dropout it bridges
+    assert compute_metrics(log, settle=0.5)["target_lost"]
+    log.data["lost"][:] = 1.0            # never seen at all
+    m = compute_metrics(log, settle=0.5)
+    assert m["target_lost"] and m["target_acquired_at_s"] is None
