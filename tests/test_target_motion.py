@@ -102,6 +102,9 @@ def test_closed_form_position_equals_the_segment_integration():
         else:
             expected = motion._p0[-1] + motion._v0[-1] * tau
         np.testing.assert_allclose(motion.position(t), expected, rtol=0, atol=1e-12)
+        out = np.zeros(3)
+        motion.position_into(t, out)  # the compiled path the simulator uses
+        np.testing.assert_allclose(out, expected, rtol=0, atol=1e-12)
 
 
 def test_waypoint_position_equals_numpy_interp():

@@ -157,13 +157,13 @@ class MujocoWorld(Robot):
     def step(self, n: int = 1) -> None:
         """Advance ``n`` physics steps with the commands currently set."""
         m, d = self.model, self.data
-        step1, step2, position = self._mj_step1, self._mj_step2, self.motion.position
+        step1, step2, position_into = self._mj_step1, self._mj_step2, self.motion.position_into
         carrier = self._carrier_pos
         # step2 integrates to t + dt, the carrier moves there, step1 computes positions and sensors at
         # t + dt: what is read between steps is consistent with data.time
         for _ in range(n):
             step2(m, d)
-            carrier[:] = position(d.time)
+            position_into(d.time, carrier)
             step1(m, d)
 
     def release_target(self) -> None:

@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from quadtrack.errors import ConfigError
+from quadtrack.jit import jit
 
 
 @dataclass(frozen=True)
@@ -52,6 +53,10 @@ class TargetMotion:
     def velocity(self, t: float) -> np.ndarray:
         raise NotImplementedError
 
+    def position_into(self, t: float, out: np.ndarray) -> None:
+        """``out[:] = position(t)`` (the simulator moves the target's carrier at every physics step)."""
+        out[:] = self.position(t)
+
     def to_dict(self) -> dict[str, Any]:
         """The motion as a re-loadable mapping (the ``--target FILE`` format)."""
         raise NotImplementedError
@@ -75,6 +80,10 @@ class SegmentMotion(TargetMotion):
         # after the last segment: constant velocity from its end state
         self._closed_form.append((self._t0[-1], *self._p0[-1].tolist(), *self._v0[-1].tolist(), 0.0, 0.0, 0.0,
                                   float("inf")))
+        self._coefficients_array = np.array(self._closed_form)   # (segments + 1, 11) for the kernel
+
+    def position_into(self, t: float, out: np.ndarray) -> None:
+        _closed_form_position(float(t), self._coefficients_array, out)
 
     @staticmethod
     def _coefficients(seg: Segment, t0: float, p: np.ndarray, v: np.ndarray) -> tuple[float, ...]:
@@ -271,3 +280,17 @@ def load_motion(path: str | Path) -> TargetMotion:
     except (json.JSONDecodeError, yaml.YAMLError) as exc:
         raise ConfigError(f"target file {path} is not valid {path.suffix[1:].upper() or 'YAML'}: {exc}") from None
     return motion_from_dict(spec, source=str(path))
+
+
+@jit
+def _closed_form_position(t, coefficients, out):
+    """``SegmentMotion.position`` from its coefficient rows ``(t0, p0, v0, a, t_cap)``, into ``out``."""
+    i = np.searchsorted(coefficients[:, 0], t, side="right") - 1
+    i = min(max(i, 0), coefficients.shape[0] - 1)
+    c = coefficients[i]
+    tau = max(t - c[0], 0.0)
+    ta = min(tau, c[10])
+    rest = tau - ta
+    for k in range(3):
+        v, a = c[4 + k], c[7 + k]
+        out[k] = c[1 + k] + v * ta + a * 0.5 * ta * ta + (v + a * ta) * rest
