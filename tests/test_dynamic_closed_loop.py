@@ -85,9 +85,9 @@ def test_kernel_warm_up_leaves_the_world_as_it_was():
     sim = dataclasses.replace(config.sim, noise=SensorNoise(gyro=0.01, accel=0.05, joint_pos=1e-3, joint_vel=0.01))
     world = MujocoWorld(motion_from_dict(config.target), config.robot, sim)
     qpos, ctrl = world.data.qpos.copy(), world.data.ctrl.copy()
-    rng = world._rng.bit_generator.state
+    noise = world.noise_state
     assert warm_up_kernels(config, config.robot, world) > 0
     np.testing.assert_array_equal(world.data.qpos, qpos)
     np.testing.assert_array_equal(world.data.ctrl, ctrl)
-    assert world._rng.bit_generator.state == rng
+    assert world.noise_state == noise
     world.close()

@@ -200,7 +200,7 @@ def warm_up_kernels(config: RunConfig, robot: RobotDescription, world) -> float:
     from quadtrack.locomotion.controller import LocomotionController
 
     t0 = time.perf_counter()
-    ctrl_before, rng_before = world.data.ctrl.copy(), world._rng.bit_generator.state  # (noisy readings draw)
+    ctrl_before, noise_before = world.data.ctrl.copy(), world.noise_state  # (noisy readings draw)
     loco = LocomotionController(robot, config.locomotion)
     imu, joints = world.read_imu(), world.read_joints()
     est = loco.update_estimator(imu, joints)
@@ -220,7 +220,7 @@ def warm_up_kernels(config: RunConfig, robot: RobotDescription, world) -> float:
     servo.virtual.features(joints.q_arm, est.R_I_B)
     servo.step(0.0, 1.0 / config.control_rate, None, base, joints.q_arm)
     world.data.ctrl[:] = ctrl_before
-    world._rng.bit_generator.state = rng_before
+    world.noise_state = noise_before
     return time.perf_counter() - t0
 
 

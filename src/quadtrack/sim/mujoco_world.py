@@ -174,6 +174,16 @@ class MujocoWorld(Robot):
     def time(self) -> float:
         return float(self.data.time)
 
+    @property
+    def noise_state(self) -> dict:
+        """The state of the sensor-noise and frame-drop generator (restore it by assigning it back),
+        for a caller that reads the sensors without wanting to change the run's noise sequence."""
+        return self._rng.bit_generator.state
+
+    @noise_state.setter
+    def noise_state(self, state: dict) -> None:
+        self._rng.bit_generator.state = state
+
     def _noisy(self, x: np.ndarray, std: float) -> np.ndarray:
         return x + self._rng.normal(0.0, std, size=x.shape) if std > 0 else x
 
