@@ -10,7 +10,7 @@ Why Numba and not a C extension: the controller loops are small dense linear alg
 18-state filter, a 10-step condensed QP) whose cost in Python is the interpreter's per-operation
 overhead, not arithmetic.  Numba removes that overhead with a wheel on every platform MuJoCo has,
 needs no compiler at install time, and caches the machine code (``cache=True``), so only the
-first run on a machine pays the compilation (about 30 s for all kernels).
+first run on a machine pays the compilation (30–45 s for all kernels on two cores).
 
 The cache lives in ``$XDG_CACHE_HOME/quadtrack/numba/<digest>`` (``~/.cache`` by default), the
 digest taken over the source of every module that defines kernels.  Numba by itself re-checks only
@@ -53,7 +53,7 @@ def cache_dir() -> Path | None:
     digest = hashlib.sha256()
     for path in sorted(package.rglob("*.py")):
         text = path.read_bytes()
-        if b"quadtrack.jit import" in text:
+        if b"quadtrack.jit import" in text or path.name == "jit.py":  # (this file has a kernel too)
             digest.update(path.relative_to(package).as_posix().encode() + b"\0" + text)
     root = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "quadtrack" / "numba"
     target = root / digest.hexdigest()[:16]
