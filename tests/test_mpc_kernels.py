@@ -193,10 +193,21 @@ def _update_inputs(rng, N=10):
     return x0, feet
 
 
+def _build_numpy(mpc, x0, foot_positions, contacts, command, origin, N, dt):
+    """The NumPy steps ``ConvexMpc._build`` replaced: reference, lever arms from the CoM moved by the
+    reference's displacement, then ``build_mpc_qp``."""
+    x_ref = reference_trajectory(x0, command, N, dt, origin)
+    start = x0[3:5] if origin is None else np.asarray(origin, float)[:2]
+    shift = np.zeros((N, 3))
+    shift[1:, :2] = x_ref[:-1, 3:5] - start
+    com = x0[3:6] + shift
+    feet = np.broadcast_to(foot_positions, (N, 4, 3)) if foot_positions.shape == (4, 3) else foot_positions
+    return build_mpc_qp(x0, x_ref, feet - com[:, None, :], contacts, mpc.srb, mpc.config.problem)
+
+
 def test_update_fast_path_equals_the_numpy_path():
     """``ConvexMpc._build`` (one compiled call for reference and lever arms) builds the same QP as
-    the numpy steps it replaced (``_build_general``), for held and per-step feet, with and without
-    a reference origin."""
+    the numpy steps it replaced, for held and per-step feet, with and without a reference origin."""
     rng = np.random.default_rng(5)
     mpc = ConvexMpc(SRB, MpcConfig())
     cmd = BodyCommand(vx=0.4, vy=0.1, yaw_rate=0.5, height=0.42)
@@ -205,7 +216,7 @@ def test_update_fast_path_equals_the_numpy_path():
         for f in (feet, np.ascontiguousarray(feet[0])):
             for origin in (None, x0[[3, 4, 2]] + [0.05, -0.02, 0.1]):
                 fast = mpc._build(x0, f, contacts, cmd, origin, 10, 0.03)
-                slow = mpc._build_general(x0, f, contacts, cmd, origin, 10, 0.03)
+                slow = _build_numpy(mpc, x0, f, contacts, cmd, origin, 10, 0.03)
                 assert_close(fast.x_ref, slow.x_ref, rtol=1e-13)
                 assert_close(fast.H, slow.H, rtol=1e-12)
                 assert_close(fast.g, slow.g, rtol=1e-12)
@@ -229,7 +240,11 @@ def test_update_keeps_its_fallbacks_and_errors():
     # a non-finite reference origin makes non-finite lever arms: build_mpc_qp's ConfigError, as before
     with pytest.raises(ConfigError):
         ConvexMpc(SRB, MpcConfig()).update(0.0, x0, feet, contacts, cmd, np.array([np.nan, 0.0, 0.0]))
-    # other input forms take the numpy path and give the same forces
+    with pytest.raises(ConfigError, match="origin"):
+        ConvexMpc(SRB, MpcConfig()).update(0.0, x0, feet, contacts, cmd, np.zeros(2))
+    with pytest.raises(ConfigError, match="foot positions"):
+        ConvexMpc(SRB, MpcConfig()).update(0.0, x0, feet[:3], contacts, cmd)
+    # an origin given as a list is the same origin
     out_list = ConvexMpc(SRB, MpcConfig()).update(0.0, x0, feet, contacts, cmd, [0.3, -0.2, 0.05])
     out_arr = ConvexMpc(SRB, MpcConfig()).update(0.0, x0, feet, contacts, cmd, np.array([0.3, -0.2, 0.05]))
     assert_close(out_list.forces, out_arr.forces, rtol=1e-9)

@@ -55,7 +55,9 @@ class ArmControlConfig:
 
 
 class ArmReference:
-    """``q^d, q_dot^d, q_ddot^d`` (dof,) from a piecewise-constant joint-velocity command."""
+    """``q^d, q_dot^d, q_ddot^d`` (dof,) from a piecewise-constant joint-velocity command; advanced in
+    place at each torque tick by ``computed_torque_kernels.reference_and_torques`` (first-order
+    filter of the command, integrated within the joint limits and near the measurement)."""
 
     def __init__(self, q0: np.ndarray, config: ArmControlConfig):
         self.config = config
@@ -72,12 +74,6 @@ class ArmReference:
 
     def set_command(self, q_dot_des: np.ndarray) -> None:
         self.command = np.asarray(q_dot_des, dtype=float).copy()
-
-    def advance(self, dt: float, q_measured: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
-        """First-order filter of the command, integrated within joint limits and near the measurement."""
-        self.q, self.qd, self.qdd = K.advance_reference(self.q, self.qd, self.command, float(dt),
-                                                        self.config.reference_tau, np.asarray(q_measured, float),
-                                                        lower, upper, self.config.max_tracking_error)
 
 
 class ComputedTorqueArm:

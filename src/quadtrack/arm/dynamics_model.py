@@ -39,9 +39,6 @@ class ControllerDynamics:
         self.arm_q = np.array([m.joint(n).qposadr[0] for n in arm_joint_names(desc.arm.dof)])
         self.arm_v = np.array([m.joint(n).dofadr[0] for n in arm_joint_names(desc.arm.dof)])
         self.base_v = np.arange(6)
-        # the same layout as slices where contiguous: a slice assignment costs less than a scatter
-        self._leg_q, self._leg_v = contiguous_index(self.leg_q), contiguous_index(self.leg_v)
-        self._arm_q, self._arm_v = contiguous_index(self.arm_q), contiguous_index(self.arm_v)
         self._M = np.zeros((m.nv, m.nv))
         self._root = m.body("base").id
         self._total_mass = float(m.body_subtreemass[self._root])
@@ -87,14 +84,6 @@ class ControllerDynamics:
         """The gravity part of ``n`` on the base's six dofs (6,): ``(0, 0, M_tot g)`` (N, world) and
         ``R_I_B^T ((c - p_B) x (0, 0, M_tot g))`` (N m, body frame), ``c`` the whole robot's CoM."""
         return self._g_base
-
-
-def contiguous_index(idx) -> slice | np.ndarray:
-    """``slice(i, j)`` when ``idx`` is the run ``i, i + 1, ..., j - 1``, else ``idx`` as an array."""
-    idx = np.asarray(idx)
-    if idx.ndim == 1 and idx.size and np.array_equal(idx, np.arange(idx[0], idx[0] + idx.size)):
-        return slice(int(idx[0]), int(idx[0]) + idx.size)
-    return idx
 
 
 @jit

@@ -85,7 +85,6 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
     import dataclasses
 
     from quadtrack.locomotion.blas_threads import limit_blas_threads
-    from quadtrack.locomotion.controller import LocomotionController
     from quadtrack.locomotion.runner import LocomotionRunner, RunnerConfig
     from quadtrack.sim.mujoco_world import MujocoWorld
 
@@ -95,14 +94,9 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
     if config.detector == "bbox" and sim_cfg.target_kind == "markers":
         sim_cfg = dataclasses.replace(sim_cfg, target_kind="object")
     world = MujocoWorld(motion_from_dict(config.target), robot, dataclasses.replace(sim_cfg, seed=config.seed))
-    loco = LocomotionController(robot, config.locomotion)
-    servo = build_controller(robot, config, _bbox_offsets(sim_cfg) if config.detector == "bbox" else None)
+    loco, servo, dyn, arm = _controllers(config, robot, sim_cfg)
     detector = _detector(config, sim_cfg) if config.features == "image" else None
     camera = PinholeCamera(robot.camera)
-    kin = ArmKinematics(robot.arm)
-    dyn = ControllerDynamics(robot)
-    arm = ComputedTorqueArm(dyn, np.array(robot.arm.ready_pose), kin.lower, kin.upper,
-                            np.array(robot.arm_inertial.torque_limits), config.arm)
     grasp = GraspController(config.grasp_config) if config.grasp else None
     outcome = DynamicOutcome()
     state = {"t": None}
@@ -118,7 +112,7 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
 
     runner = LocomotionRunner(world, loco, RunnerConfig(torque_rate_hz=config.arm_rate, log=False),
                               arm_controller=arm_torques)
-    outcome.warmup_s = warm_up_kernels(config, robot, world)
+    outcome.warmup_s = warm_up_kernels(config, robot, world, sim_cfg)
 
     dt = world.dt
     servo_every = max(1, int(round(1.0 / (config.control_rate * dt))))
@@ -192,30 +186,37 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
     return log, wall, outcome
 
 
-def warm_up_kernels(config: RunConfig, robot: RobotDescription, world) -> float:
+def _controllers(config: RunConfig, robot: RobotDescription, sim_cfg):
+    """The controller stack of a run: locomotion, visual servo, the arm's dynamics model and its
+    computed-torque law."""
+    from quadtrack.locomotion.controller import LocomotionController
+
+    loco = LocomotionController(robot, config.locomotion)
+    servo = build_controller(robot, config, _bbox_offsets(sim_cfg) if config.detector == "bbox" else None)
+    kin = ArmKinematics(robot.arm)
+    dyn = ControllerDynamics(robot)
+    arm = ComputedTorqueArm(dyn, np.array(robot.arm.ready_pose), kin.lower, kin.upper,
+                            np.array(robot.arm_inertial.torque_limits), config.arm)
+    return loco, servo, dyn, arm
+
+
+def warm_up_kernels(config: RunConfig, robot: RobotDescription, world, sim_cfg=None) -> float:
     """Run every controller loop once on throwaway copies (fresh estimator, MPC, arm model and
     servo, fed the world's readings at t = 0), so that the compiled kernels are loaded — or, on a
     machine's first run, compiled — before the timed loop starts.  The world is only read; the
     run itself starts from the same state as without it.  Returns the wall time it took (s)."""
-    from quadtrack.locomotion.controller import LocomotionController
-
     t0 = time.perf_counter()
     ctrl_before, noise_before = world.data.ctrl.copy(), world.noise_state  # (noisy readings draw)
-    loco = LocomotionController(robot, config.locomotion)
+    loco, servo, dyn, arm = _controllers(config, robot, config.sim if sim_cfg is None else sim_cfg)
     imu, joints = world.read_imu(), world.read_joints()
     est = loco.update_estimator(imu, joints)
     loco.update_mpc(0.0)
     loco.leg_torques(0.0, joints)
     loco.walk.stance_trust(loco.walk.t0 + 0.01, loco.config.trust_window)  # the walking gait's kernels
-    dyn = ControllerDynamics(robot)
-    kin = ArmKinematics(robot.arm)
-    arm = ComputedTorqueArm(dyn, np.array(robot.arm.ready_pose), kin.lower, kin.upper,
-                            np.array(robot.arm_inertial.torque_limits), config.arm)
     dyn.update(est.position, est.R_I_B, est.velocity, est.omega_body, joints.q_legs, joints.dq_legs, joints.q_arm,
                joints.dq_arm)
     world.set_arm_torques(arm.torques(world.dt, joints.q_arm, joints.dq_arm))
     world.set_leg_torques(np.zeros(12))
-    servo = build_controller(robot, config)
     base = BaseState(R_I_B=est.R_I_B, omega_B=est.omega_body, v_B=est.velocity)
     servo.virtual.features(joints.q_arm, est.R_I_B)
     servo.step(0.0, 1.0 / config.control_rate, None, base, joints.q_arm)

@@ -102,7 +102,6 @@ class LocomotionController:
         q_arm = None if c.q_arm is None else np.asarray(c.q_arm, float)
         self.srb, self.com_body = SrbParams.from_description(self.desc, q_arm)
         self.mpc = ConvexMpc(self.srb, c.mpc)
-        self._mpc_steps = np.arange(self.mpc.horizon, dtype=float)
         self.estimator = LinearKalmanEstimator(self.legs, c.estimator)
         self.footholds_config = FootholdConfig(**{**asdict(c.footholds),
                                                   "foot_radius": self.desc.leg.foot_radius,
@@ -165,7 +164,7 @@ class LocomotionController:
     def update_estimator(self, imu, joints) -> BaseEstimate:
         """One estimator step (call at ``config.estimator.rate_hz``)."""
         t = imu.t
-        gait = self.stand if t < self.config.stand_time else self.walk
+        gait = self.gait_at(t)
         self._joints = joints
         return self.estimator.update(t, imu.quat, imu.gyro, imu.accel, joints.q_legs, joints.dq_legs,
                                      gait.stance_trust(t, self.config.trust_window))
@@ -245,7 +244,7 @@ class LocomotionController:
         est = self.estimator.estimate
         if est is None:
             raise ConfigError("update_estimator must run before leg_torques")
-        gait = self.stand if t < self.config.stand_time else self.walk
+        gait = self.gait_at(t)
         phase = gait.phase_view(t)
         k = self._tick_constants[gait is self.walk]
         # the kernel also records lift-offs: a foot that leaves the ground starts its swing where it is

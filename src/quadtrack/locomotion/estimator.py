@@ -157,7 +157,7 @@ class LinearKalmanEstimator:
         ``weight`` (4,) scales each foot's variances (``1 + (1 - trust) k``).  ``q``, ``dq``: (4, 3).
         """
         return EK.leg_measurement(self._params, np.ascontiguousarray(R, dtype=float), np.asarray(gyro, float),
-                                  np.asarray(q, float).reshape(12), np.asarray(dq, float).reshape(12),
+                                  _flat12(q), _flat12(dq),
                                   np.asarray(weight, float), self._noise)
 
     def update(self, t: float, imu_quat: Array, gyro: Array, accel: Array, q_legs: Array, dq_legs: Array,

@@ -113,9 +113,7 @@ class PhaseGait:
         flags again there rather than trusting the float exactly."""
         if self.config.duty >= 1.0:
             return float("inf")
-        phi = self._phase(t)
-        to_boundary = np.where(phi < self.config.duty, self.config.duty - phi, 1.0 - phi)
-        return t + float(to_boundary.min()) * self.config.period
+        return t + _time_to_next_switch(self._phase(t), self.config.duty, self.config.period)
 
     def stance_trust(self, t: float, window: float) -> Array:
         """Per-leg trust (4,) in [0, 1] in a foot's contact: 0 in swing, ramping from 0 to 1 over the
@@ -150,6 +148,15 @@ def _phase_and_contact(t, t0, period, offsets, duty, phase, contact):
     for i in range(4):
         phase[i] = ((t - t0) / period + offsets[i]) % 1.0
         contact[i] = duty >= 1.0 or phase[i] < duty
+
+
+@jit
+def _time_to_next_switch(phase, duty, period):
+    """Time (s) until the first phase crosses ``duty`` or 1 (``duty < 1``)."""
+    to_boundary = 1.0
+    for i in range(4):
+        to_boundary = min(to_boundary, duty - phase[i] if phase[i] < duty else 1.0 - phase[i])
+    return to_boundary * period
 
 
 @jit

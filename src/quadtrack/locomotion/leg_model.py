@@ -41,14 +41,6 @@ _EX = np.array([1.0, 0.0, 0.0])
 _EY = np.array([0.0, 1.0, 0.0])
 
 
-def cross3(a: Array, b: Array) -> Array:
-    """``a x b`` of two (3,) vectors; ``np.cross`` costs about 30x more on one pair, and the torque
-    loop calls this thousands of times per simulated second."""
-    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
-    b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
-    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
-
-
 class LegModel:
     """Kinematics and dynamics of leg ``index`` (``LEG_NAMES`` order) in the body frame."""
 
@@ -71,11 +63,8 @@ class LegModel:
         self._armature = np.array([leg.hip_joint.armature, leg.thigh_joint.armature, leg.calf_joint.armature])
         self._cache_key: tuple[float, float, float] | None = None
         self._cache = None
-        self._foot_key: tuple[float, float, float] | None = None
-        self._foot_terms: tuple[tuple, tuple] | None = None
         self.torque_limits = np.array([leg.hip_joint.torque_limit, leg.thigh_joint.torque_limit,
                                        leg.calf_joint.torque_limit])
-        self.torque_limits_t = tuple(float(v) for v in self.torque_limits)
         self.params = leg_params(self)
 
     # ---------------------------------------------------------------- kinematics
@@ -99,16 +88,8 @@ class LegModel:
         a1 = R0 @ _EY
         return (R0, R1, R2), (o0, o1, o2), (_EX, a1, a1), p
 
-    def foot_terms(self, q) -> tuple[tuple, tuple]:
-        """``(p, J)`` as tuples (3-tuple, row-major 9-tuple) for joint angles ``q`` (three floats),
-        cached on ``q``: the torque loop and the estimator ask for the same pose several times."""
-        key = (float(q[0]), float(q[1]), float(q[2]))
-        if key != self._foot_key:
-            self._foot_key, self._foot_terms = key, K.foot_kinematics(self.params, *key)
-        return self._foot_terms
-
     def _foot(self, q: Array) -> tuple[Array, Array]:
-        p, J = self.foot_terms(q)
+        p, J = K.foot_kinematics(self.params, float(q[0]), float(q[1]), float(q[2]))
         return np.array(p), np.array(J).reshape(3, 3)
 
     def forward(self, q: Array) -> Array:

@@ -39,12 +39,10 @@ from quadtrack.locomotion.mpc_problem import (
     BodyCommand,
     MpcProblemConfig,
     QpProblem,
-    build_mpc_qp,
     condense,
-    reference_trajectory,
 )
 from quadtrack.locomotion.qp_solvers import DEFAULT_BACKEND, QpSolver, make_solver
-from quadtrack.locomotion.srb_model import N_LEGS, NX, POS, SrbParams
+from quadtrack.locomotion.srb_model import N_LEGS, NX, SrbParams
 
 Array = np.ndarray
 log = logging.getLogger(__name__)
@@ -182,40 +180,22 @@ class ConvexMpc:
         feet = foot_positions
         if feet.shape == (N_LEGS, 3):
             feet = feet.reshape(1, N_LEGS, 3)
-        plain_origin = origin is None or (isinstance(origin, np.ndarray) and origin.shape == (3,)
-                                          and origin.dtype == np.float64)
-        if not plain_origin or (feet.shape != (N, N_LEGS, 3) and feet.shape != (1, N_LEGS, 3)):
-            return self._build_general(x0, foot_positions, contacts, command, origin, N, dt)
-        origin_arr = NO_ORIGIN if origin is None else origin
-        # one compiled call: finiteness, x_ref, r_feet (the steps of _build_general)
+        if feet.shape != (N, N_LEGS, 3) and feet.shape != (1, N_LEGS, 3):
+            raise ConfigError(f"foot positions must be (4, 3) or ({N}, 4, 3), got {foot_positions.shape}")
+        origin_arr = NO_ORIGIN if origin is None else np.ascontiguousarray(origin, dtype=float)
+        if origin_arr.shape != (3,):
+            raise ConfigError(f"reference origin must be (x, y, yaw), got shape {origin_arr.shape}")
+        # one compiled call: finiteness, x_ref (reference_trajectory), r_feet (the lever arms)
         x0 = np.ascontiguousarray(x0)
         x_ref, r_feet = np.empty((N, NX)), np.empty((N, N_LEGS, 3))
-        status = mpc_inputs_kernel(x0, np.ascontiguousarray(feet), origin is not None,
-                                   np.ascontiguousarray(origin_arr), float(command.vx), float(command.vy),
-                                   float(command.yaw_rate), float(command.height), float(dt), x_ref, r_feet)
+        status = mpc_inputs_kernel(x0, np.ascontiguousarray(feet), origin is not None, origin_arr,
+                                   float(command.vx), float(command.vy), float(command.yaw_rate),
+                                   float(command.height), float(dt), x_ref, r_feet)
         if status == LEVER_BAD_INPUT:
             raise SolverError("MPC input state or foot positions are not finite")
         if status == LEVER_BAD_ARMS:  # build_mpc_qp's check of its r_feet
             raise ConfigError(f"r_feet must be finite (4, 3) or ({N}, 4, 3), got {r_feet.shape}")
         return condense(x0, x_ref, r_feet, np.ascontiguousarray(contacts), self.srb, self.config.problem)
-
-    def _build_general(self, x0: Array, foot_positions: Array, contacts: Array, command: BodyCommand,
-                       origin: Array | None, N: int, dt: float) -> QpProblem:
-        """``_build`` for other inputs (an origin that is not a (3,) float array, feet of another
-        shape): numpy, with ``build_mpc_qp``'s checks and errors, in the same order."""
-        if not np.all(np.isfinite(x0)) or not np.all(np.isfinite(foot_positions)):
-            raise SolverError("MPC input state or foot positions are not finite")
-        x_ref = reference_trajectory(x0, command, N, dt, origin)
-        # lever arms from the CoM at the start of each step: the current CoM moved by the
-        # reference's displacement (not the reference itself, which may lead the robot)
-        start = x0[POS][:2] if origin is None else np.asarray(origin, float)[:2]
-        shift = np.zeros((N, 3))
-        shift[1:, :2] = x_ref[:-1, 3:5] - start
-        com = x0[POS] + shift                                               # (N, 3)
-        if foot_positions.shape == (N_LEGS, 3):
-            foot_positions = np.broadcast_to(foot_positions, (N, N_LEGS, 3))
-        r_feet = foot_positions - com[:, None, :]
-        return build_mpc_qp(x0, x_ref, r_feet, contacts, self.srb, self.config.problem)
 
     def _warm_start(self, t: float, problem: QpProblem) -> Array | None:
         if self._plan is None:

@@ -22,7 +22,7 @@ import numpy as np
 
 from quadtrack.jit import jit
 from quadtrack.locomotion.footholds import _footholds
-from quadtrack.locomotion.gait import _next_touchdown
+from quadtrack.locomotion.gait import _contacts_at, _next_touchdown, _phase_and_contact, _time_to_next_switch
 from quadtrack.locomotion.leg_kernels import feet_in_world
 
 
@@ -51,17 +51,13 @@ def plan_inputs(t, target, command_now, dt_cmd, max_accel, stand_time, position,
     x0[10] = velocity[1] + (w[2] * rc[0] - w[0] * rc[2])
     x0[11] = velocity[2] + (w[0] * rc[1] - w[1] * rc[0])
     x0[12] = gravity
-    # contact table and the walking gait's phase now
-    schedule = np.empty((horizon, 4), dtype=np.bool_)
+    # contact table: the walking gait's, all stance before the walk starts
+    times = t + np.arange(horizon) * dt
+    schedule = np.ones((horizon, 4), dtype=np.bool_) if duty >= 1.0 else _contacts_at(times, t0, period, offsets,
+                                                                                        duty)
     for k in range(horizon):
-        tk = t + k * dt
-        for i in range(4):
-            schedule[k, i] = tk < stand_time or ((tk - t0) / period + offsets[i]) % 1.0 < duty
-    phase = np.empty(4)
-    contact = np.empty(4, dtype=np.bool_)
-    for i in range(4):
-        phase[i] = ((t - t0) / period + offsets[i]) % 1.0
-        contact[i] = phase[i] < duty
+        if times[k] < stand_time:
+            schedule[k, :] = True
     if duty >= 1.0:    # a walking gait that never lifts a foot
         td = np.zeros(4)
         valid_until = stand_time if standing else np.inf
@@ -69,11 +65,10 @@ def plan_inputs(t, target, command_now, dt_cmd, max_accel, stand_time, position,
         td = np.zeros(4)
         valid_until = stand_time
     else:
+        phase, contact = np.empty(4), np.empty(4, dtype=np.bool_)
+        _phase_and_contact(t, t0, period, offsets, duty, phase, contact)
         td = _next_touchdown(phase, contact, duty, period)
-        to_boundary = 1.0
-        for i in range(4):
-            to_boundary = min(to_boundary, duty - phase[i] if phase[i] < duty else 1.0 - phase[i])
-        valid_until = t + to_boundary * period
+        valid_until = t + _time_to_next_switch(phase, duty, period)
     yaw = rpy[2]
     c, s = math.cos(yaw), math.sin(yaw)
     v_cmd = np.array([c * cmd[0] - s * cmd[1], s * cmd[0] + c * cmd[1], 0.0])

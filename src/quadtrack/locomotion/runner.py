@@ -118,8 +118,7 @@ class LocomotionRunner:
         self._tau = np.zeros(12)
         self._arm_kp, self._arm_kd = np.asarray(c.arm_kp, float), np.asarray(c.arm_kd, float)
         self._steps = 0
-        self.wall_s = 0.0      # controller and physics, s
-        self.physics_s = 0.0   # physics alone, s
+        self.wall_s = 0.0  # controller and physics, s
 
     @staticmethod
     def _advance_tick(next_t: float, period: float, t: float) -> float:
@@ -179,11 +178,8 @@ class LocomotionRunner:
                 self._log(t, joints)
         if c.pushes:
             self._apply_pushes(t)
-        t1 = time.perf_counter()
         w.step()
-        t2 = time.perf_counter()
-        self.wall_s += t2 - t0
-        self.physics_s += t2 - t1
+        self.wall_s += time.perf_counter() - t0
         self._steps += 1
 
     def _apply_pushes(self, t: float) -> None:

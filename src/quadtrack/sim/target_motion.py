@@ -75,12 +75,10 @@ class SegmentMotion(TargetMotion):
             self._t0.append(self._t0[-1] + seg.duration)
             self._p0.append(p)
             self._v0.append(v)
-        self._closed_form = [self._coefficients(seg, self._t0[i], self._p0[i], self._v0[i])
-                             for i, seg in enumerate(self.segments)]
+        rows = [self._coefficients(seg, self._t0[i], self._p0[i], self._v0[i]) for i, seg in enumerate(self.segments)]
         # after the last segment: constant velocity from its end state
-        self._closed_form.append((self._t0[-1], *self._p0[-1].tolist(), *self._v0[-1].tolist(), 0.0, 0.0, 0.0,
-                                  float("inf")))
-        self._coefficients_array = np.array(self._closed_form)   # (segments + 1, 11) for the kernel
+        rows.append((self._t0[-1], *self._p0[-1].tolist(), *self._v0[-1].tolist(), 0.0, 0.0, 0.0, float("inf")))
+        self._coefficients_array = np.array(rows)   # (segments + 1, 11): one closed form per segment
 
     def position_into(self, t: float, out: np.ndarray) -> None:
         _closed_form_position(float(t), self._coefficients_array, out)
@@ -121,17 +119,9 @@ class SegmentMotion(TargetMotion):
         return max(i, 0), max(t - self._t0[max(i, 0)], 0.0)
 
     def position(self, t: float) -> np.ndarray:
-        # the simulator asks at 1 kHz: one closed form in floats for every kind of segment,
-        # p = p0 + v0 t_a + a t_a^2 / 2 + (v0 + a t_a) (tau - t_a) with t_a = min(tau, t_cap)
-        i = max(bisect.bisect_right(self._t0, t) - 1, 0)
-        t0, px, py, pz, vx, vy, vz, ax, ay, az, t_cap = self._closed_form[min(i, len(self._closed_form) - 1)]
-        tau = max(t - t0, 0.0)
-        ta = min(tau, t_cap)
-        rest = tau - ta
-        h = 0.5 * ta * ta
-        return np.array([px + vx * ta + ax * h + (vx + ax * ta) * rest,
-                         py + vy * ta + ay * h + (vy + ay * ta) * rest,
-                         pz + vz * ta + az * h + (vz + az * ta) * rest])
+        out = np.empty(3)
+        self.position_into(t, out)
+        return out
 
     def velocity(self, t: float) -> np.ndarray:
         i, tau = self._locate(t)
@@ -284,7 +274,8 @@ def load_motion(path: str | Path) -> TargetMotion:
 
 @jit
 def _closed_form_position(t, coefficients, out):
-    """``SegmentMotion.position`` from its coefficient rows ``(t0, p0, v0, a, t_cap)``, into ``out``."""
+    """``SegmentMotion.position`` from its coefficient rows ``(t0, p0, v0, a, t_cap)``, into ``out``:
+    ``p = p0 + v0 t_a + a t_a^2 / 2 + (v0 + a t_a) (tau - t_a)`` with ``t_a = min(tau, t_cap)``."""
     i = np.searchsorted(coefficients[:, 0], t, side="right") - 1
     i = min(max(i, 0), coefficients.shape[0] - 1)
     c = coefficients[i]
