@@ -74,14 +74,12 @@ def test_coriolis_is_consistent_with_energy():
 
 def _fixed_base_mujoco():
     mujoco = pytest.importorskip("mujoco")
-    mjcf = pytest.importorskip("quadtrack.robot.mjcf")
-    desc = RobotDescription()
-    parts = mjcf.robot_parts(desc)
-    body = "".join(parts.worldbody).replace('<freejoint name="base_free"/>', "")
-    xml = f"""<mujoco><compiler angle="radian" autolimits="true"/>
-      <option gravity="0 0 -9.81"/><worldbody>{body}</worldbody>
-      <equality>{"".join(parts.equality)}</equality></mujoco>"""
-    model = mujoco.MjModel.from_xml_string(xml, assets=parts.assets)
+    from quadtrack.robot.mjcf import robot_spec
+
+    spec = robot_spec(RobotDescription())
+    spec.delete(spec.joint("base_free"))
+    spec.option.gravity = (0.0, 0.0, -9.81)
+    model = spec.compile()
     return mujoco, model, mujoco.MjData(model)
 
 

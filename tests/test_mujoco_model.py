@@ -11,9 +11,10 @@ from quadtrack.errors import ModelError
 from quadtrack.geometry import camera_rotation_in_body
 from quadtrack.robot.arm_kinematics import ArmKinematics
 from quadtrack.robot.camera_frames import R_OPENCV_MUJOCO, mujoco_from_opencv, opencv_from_mujoco
+from quadtrack.robot.catalog import default_robot
 from quadtrack.robot.description import LEG_NAMES, RobotDescription
 from quadtrack.sim.mujoco_runtime import import_mujoco
-from quadtrack.sim.scene import build_model, load_model_file, world_xml
+from quadtrack.sim.scene import build_model, load_model_file, world_spec
 from quadtrack.sim.world_config import WorldConfig
 
 mujoco = import_mujoco()
@@ -30,10 +31,12 @@ def model(desc):
 
 
 def test_model_is_self_contained(desc):
-    xml, assets = world_xml(desc, WorldConfig())
-    # The only file the XML names is the texture generated in memory: nothing is read from disk.
-    assert xml.count('file="') == len(assets) == 1
-    assert all(isinstance(v, bytes) and v[:4] == b"\x89PNG" for v in assets.values())
+    spec = world_spec(default_robot(), desc, WorldConfig())
+    # The only file the model names is the texture generated in memory: nothing is read from disk.
+    files = [t.file for t in spec.textures if t.file]
+    assert files == list(spec.assets) and len(files) == 1
+    assert all(isinstance(v, bytes) and v[:4] == b"\x89PNG" for v in spec.assets.values())
+    assert spec.to_xml().count('file="') == 1
 
 
 def test_total_and_link_masses_match_the_description(model, desc):

@@ -1,5 +1,6 @@
 """The controller's own rigid-body model of the robot (the paper uses Pinocchio; we use MuJoCo's
-dynamics functions on a separate, robot-only model built from the same description).
+dynamics functions on a separate, robot-only model: the robot's own MjSpec, compiled from the
+description the controller was given).
 
 It is fed the *estimated* base state and the joint encoders — never the simulator's state — and
 gives the joint-space mass matrix ``M(q)`` and the nonlinear effects ``n(q, v)`` (Coriolis,
@@ -17,30 +18,33 @@ import numpy as np
 
 from quadtrack.jit import jit
 from quadtrack.robot.description import RobotDescription
+from quadtrack.robot.model import RobotModel
 
 
 class ControllerDynamics:
     """Robot-only MuJoCo model with the state set from measurements."""
 
-    def __init__(self, desc: RobotDescription):
-        from quadtrack.robot.mjcf import arm_joint_names, leg_joint_names, robot_parts
+    def __init__(self, desc: RobotDescription, robot: RobotModel | None = None):
+        """Args:
+            desc: the description the model is built from.
+            robot: the robot whose spec and names to use (default the default robot).
+        """
+        from quadtrack.robot.catalog import default_robot
         from quadtrack.sim.mujoco_runtime import import_mujoco
 
         self.mujoco = import_mujoco()
-        parts = robot_parts(desc)
-        xml = (f'<mujoco model="quadtrack_controller"><compiler angle="radian" autolimits="true"/>'
-               f'<asset>{"".join(parts.asset)}</asset><worldbody>{"".join(parts.worldbody)}</worldbody>'
-               f'</mujoco>')
-        self.model = self.mujoco.MjModel.from_xml_string(xml, assets=parts.assets)
+        robot = robot or default_robot()
+        names = robot.names
+        self.model = robot.spec(desc).compile()
         self.data = self.mujoco.MjData(self.model)
         m = self.model
-        self.leg_q = np.array([m.joint(n).qposadr[0] for n in leg_joint_names()])
-        self.leg_v = np.array([m.joint(n).dofadr[0] for n in leg_joint_names()])
-        self.arm_q = np.array([m.joint(n).qposadr[0] for n in arm_joint_names(desc.arm.dof)])
-        self.arm_v = np.array([m.joint(n).dofadr[0] for n in arm_joint_names(desc.arm.dof)])
+        self.leg_q = np.array([m.joint(n).qposadr[0] for n in names.leg_joints])
+        self.leg_v = np.array([m.joint(n).dofadr[0] for n in names.leg_joints])
+        self.arm_q = np.array([m.joint(n).qposadr[0] for n in names.arm_joints])
+        self.arm_v = np.array([m.joint(n).dofadr[0] for n in names.arm_joints])
         self.base_v = np.arange(6)
         self._M = np.zeros((m.nv, m.nv))
-        self._root = m.body("base").id
+        self._root = m.body(names.base_body).id
         self._total_mass = float(m.body_subtreemass[self._root])
         self._g = -float(m.opt.gravity[2])
         self._g_base = np.zeros(6)

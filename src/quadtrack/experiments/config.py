@@ -19,6 +19,7 @@ from quadtrack.arm.computed_torque import ArmControlConfig
 from quadtrack.arm.grasp import GraspConfig
 from quadtrack.errors import ConfigError
 from quadtrack.locomotion.controller import LocomotionConfig
+from quadtrack.robot.catalog import DEFAULT_ROBOT, check_robot
 from quadtrack.robot.description import RobotDescription
 from quadtrack.servo.behaviours import BehaviourConfig
 from quadtrack.servo.ibvs_controller import IbvsConfig
@@ -73,8 +74,12 @@ class RunConfig:
         arm_rate: rate of the arm's computed-torque loop (Hz).
         ibvs: servo configuration.  kinematic: kinematic-world configuration.
         sim: MuJoCo world.  locomotion: legged controller.  arm: arm torque loop.  grasp_config: grasp.
-        robot: the robot description (every mass, length and limit), so a run records the robot it
-            ran and a robot swap is a change of this file.
+        robot_model: the robot (``--robot``): a built-in robot's name (``quadtrack robots``) or a
+            mapping file (``.yaml``) of a user's MJCF; it gives the simulated model and the
+            default of ``robot``.
+        robot: the robot description (every mass, length and limit) the controller's models come
+            from, so a run records the robot it ran; :func:`resolve` sets it from ``robot_model``
+            before applying the layers' own ``robot`` fields.
         faults: faults injected into the run (``sim.faults``; dynamic world; ``quadtrack faults``).
     """
 
@@ -100,6 +105,7 @@ class RunConfig:
     locomotion: LocomotionConfig = field(default_factory=LocomotionConfig)
     arm: ArmControlConfig = field(default_factory=ArmControlConfig)
     grasp_config: GraspConfig = field(default_factory=GraspConfig)
+    robot_model: str = DEFAULT_ROBOT
     robot: RobotDescription = field(default_factory=RobotDescription)
     faults: tuple[FaultSpec, ...] = ()
 
@@ -138,6 +144,7 @@ class RunConfig:
             raise ConfigError(f"arm_rate must lie in [1, 10000] Hz, got {self.arm_rate}")
         if self.world == "kinematic":
             self._check_kinematic()
+        check_robot(self.robot_model, "robot_model")
         if self.faults and self.world != "dynamic":
             raise ConfigError("faults: fault injection needs the dynamic world (world = dynamic)")
 
@@ -164,6 +171,13 @@ def with_sensors(config: RunConfig, sensors: str) -> RunConfig:
     """``config`` with the sensing profile ``sensors`` (:data:`SENSORS`) applied to its world."""
     data = _with_sensor_profile(to_dict(config), sensors)
     return dataclasses.replace(config, sensors=sensors, sim=from_dict(WorldConfig, data["sim"], "config.sim"))
+
+
+def with_robot(config: RunConfig, robot_model: str) -> RunConfig:
+    """``config`` running the robot ``robot_model`` (``robot.catalog``), with its description."""
+    data = _with_robot(to_dict(config), robot_model)
+    return dataclasses.replace(config, robot_model=robot_model,
+                               robot=from_dict(RobotDescription, data["robot"], "config.robot"))
 
 
 def to_dict(obj: Any) -> Any:
@@ -285,6 +299,8 @@ def resolve(layers: list[dict[str, Any]], scenario: str | None = None) -> RunCon
     for layer in layers:
         if "sensors" in layer:  # the profile first: the layer's own sim fields (--latency ...) refine it
             data = _with_sensor_profile(data, layer["sensors"])
+        if "robot_model" in layer:  # likewise the robot's description, refined by the layer's robot fields
+            data = _with_robot(data, layer["robot_model"])
         if ("observer" in layer or "world" in layer) and "behaviours" not in layer:
             data = {**data, "behaviours": "auto"}  # resolved again for the layer's observer and world
         data = merge(data, layer)
@@ -299,6 +315,14 @@ def _with_sensor_profile(data: dict[str, Any], sensors: Any) -> dict[str, Any]:
 
     sim = from_dict(WorldConfig, data["sim"], "config.sim")
     return {**data, "sim": to_dict(realistic_world(sim) if sensors == "realistic" else ideal_world(sim))}
+
+
+def _with_robot(data: dict[str, Any], robot_model: Any) -> dict[str, Any]:
+    """``data`` (a resolved config as a dict) running ``robot_model``, with its description."""
+    from quadtrack.robot.catalog import resolve_robot
+
+    robot = resolve_robot(check_robot(robot_model, "config.robot_model"))
+    return {**data, "robot_model": robot_model, "robot": to_dict(robot.description)}
 
 
 #: Placeholder target of a custom run until its layers give one (always replaced: ``resolve``

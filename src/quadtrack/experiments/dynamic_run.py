@@ -29,7 +29,9 @@ from quadtrack.geometry import inv3
 from quadtrack.interrupt import requested as interrupt_requested
 from quadtrack.locomotion.walk_metrics import position_drift_fraction
 from quadtrack.robot.arm_kinematics import ArmKinematics
+from quadtrack.robot.catalog import resolve_robot
 from quadtrack.robot.description import RobotDescription
+from quadtrack.robot.model import RobotModel
 from quadtrack.servo.behaviours import Supervisor
 from quadtrack.servo.ibvs_controller import BaseState, IbvsOutput
 from quadtrack.sim.target_motion import motion_from_dict
@@ -102,8 +104,9 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
     if config.detector == "bbox" and sim_cfg.target_kind == "markers":
         sim_cfg = dataclasses.replace(sim_cfg, target_kind="object")
     motion = motion_from_dict(config.target)
-    world = MujocoWorld(motion, robot, dataclasses.replace(sim_cfg, seed=config.seed))
-    loco, servo, dyn, arm = _controllers(config, robot, sim_cfg)
+    model = resolve_robot(config.robot_model)
+    world = MujocoWorld(motion, robot, dataclasses.replace(sim_cfg, seed=config.seed), robot=model)
+    loco, servo, dyn, arm = _controllers(config, robot, sim_cfg, model)
     supervisor = _supervisor(config, robot, servo)
     injector = None
     if config.faults:  # at the robot's interface and through hooks on the controllers (sim.faults)
@@ -230,15 +233,15 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
     return log, wall, outcome
 
 
-def _controllers(config: RunConfig, robot: RobotDescription, sim_cfg):
-    """The controller stack of a run: locomotion, visual servo, the arm's dynamics model and its
-    computed-torque law."""
+def _controllers(config: RunConfig, robot: RobotDescription, sim_cfg, model: RobotModel | None = None):
+    """The controller stack of a run: locomotion, visual servo, the arm's dynamics model (from
+    ``model``'s spec, default the run's robot) and its computed-torque law."""
     from quadtrack.locomotion.controller import LocomotionController
 
     loco = LocomotionController(robot, config.locomotion)
     servo = build_controller(robot, config, _bbox_offsets(sim_cfg) if config.detector == "bbox" else None)
     kin = ArmKinematics(robot.arm)
-    dyn = ControllerDynamics(robot)
+    dyn = ControllerDynamics(robot, model or resolve_robot(config.robot_model))
     arm = ComputedTorqueArm(dyn, np.array(robot.arm.ready_pose), kin.lower, kin.upper,
                             np.array(robot.arm_inertial.torque_limits), config.arm)
     return loco, servo, dyn, arm

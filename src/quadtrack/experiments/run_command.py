@@ -31,6 +31,8 @@ from quadtrack.output_dir import AtomicOutputDir
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("scenario", nargs="?", help="scenario name (see `quadtrack scenarios`)")
+    parser.add_argument("--robot", type=validation.robot, default=None, metavar="NAME|FILE.yaml",
+                        help=validation.ROBOT_HELP)
     parser.add_argument("--world", choices=WORLDS, default=None,
                         help="world to run in (default dynamic: MuJoCo, images)")
     parser.add_argument("--observer", choices=OBSERVERS, default=None,
@@ -78,6 +80,8 @@ def command_line_layer(args: argparse.Namespace) -> dict[str, Any]:
     layer: dict[str, Any] = {}
     if args.target is not None:
         layer["target"] = load_motion(args.target).to_dict()
+    if args.robot is not None:
+        layer["robot_model"] = args.robot
     if (args.observer is not None or args.world is not None) and args.behaviours is None:
         layer["behaviours"] = "auto"  # resolved again for the observer and world asked for
     for name in ("world", "observer", "behaviours", "seed", "duration", "settle", "features", "detector", "sensors",

@@ -30,6 +30,7 @@ from quadtrack.experiments.config import (
     WORLDS,
     RunConfig,
     resolve,
+    with_robot,
     with_sensors,
 )
 from quadtrack.experiments.sweep_backends import BACKENDS, run_trials
@@ -52,6 +53,8 @@ def _offset(text: str) -> float:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("scenario", help="scenario name (see `quadtrack scenarios`), or the motion-family "
                         "benchmarks `motions` and `grasp-motions` (experiments.motion_sweep)")
+    parser.add_argument("--robot", type=validation.robot, default=None, metavar="NAME|FILE.yaml",
+                        help=validation.ROBOT_HELP)
     parser.add_argument("--trials", type=validation.bounded_int(1, MAX_TRIALS), default=10)
     parser.add_argument("--workers", type=validation.bounded_int(1, MAX_WORKERS), default=2,
                         help="parallel trials (local processes, or a private Ray instance's CPUs; with "
@@ -160,6 +163,8 @@ def main(args: argparse.Namespace) -> int:
         layer |= {k: v for k, v in (("duration", args.duration), ("settle", args.settle)) if v is not None}
         base = resolve([layer], scenario.name)
         configs = [trial_config(base, i, args.offset) for i in range(args.trials)]
+    if args.robot is not None:
+        configs = [with_robot(c, args.robot) for c in configs]
     out = args.out or Path("runs") / f"sweep-{name}-{args.world}-seed{args.seed}"
     ensure_dir(out)  # a sweep resumes in an existing folder
     trials = [Trial(c) for c in configs]

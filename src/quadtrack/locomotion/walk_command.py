@@ -16,7 +16,6 @@ from pathlib import Path
 import numpy as np
 
 from quadtrack.errors import ConfigError, require
-from quadtrack.robot.description import RobotDescription
 
 #: arm poses the walk can hold, by name: ``ArmDescription.ready_pose`` / ``folded_pose``
 ARM_POSES = ("ready", "folded")
@@ -25,6 +24,8 @@ ARM_POSES = ("ready", "folded")
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from quadtrack import validation
 
+    parser.add_argument("--robot", type=validation.robot, default="aliengo-kinova", metavar="NAME|FILE.yaml",
+                        help=validation.ROBOT_HELP)
     parser.add_argument("--vx", type=validation.finite_float, default=0.3, help="forward body velocity (m/s)")
     parser.add_argument("--vy", type=validation.finite_float, default=0.0, help="lateral body velocity (m/s)")
     parser.add_argument("--yaw-rate", type=validation.finite_float, default=0.0, help="yaw rate (rad/s)")
@@ -51,23 +52,26 @@ MAX_YAW_RATE = 3.0
 
 
 def run_walk(vx: float, vy: float, yaw_rate: float, duration: float, *, backend: str | None = None,
-             arm_pose: str = "ready", pushes=(), settle: float = 2.0, world_config=None):
+             arm_pose: str = "ready", pushes=(), settle: float = 2.0, world_config=None,
+             robot: str = "aliengo-kinova"):
     """Simulate and return ``(runner, metrics, resolved config dict)``."""
     from quadtrack.locomotion.controller import LocomotionConfig, LocomotionController
     from quadtrack.locomotion.mpc import MpcConfig
     from quadtrack.locomotion.runner import LocomotionRunner, RunnerConfig
     from quadtrack.locomotion.walk_metrics import walk_metrics
+    from quadtrack.robot.catalog import resolve_robot
     from quadtrack.sim.mujoco_world import MujocoWorld
     from quadtrack.sim.target_motion import SegmentMotion
 
     require(duration > 0, ConfigError, f"--duration must be > 0 s, got {duration}")
     mpc = MpcConfig() if backend is None else MpcConfig(backend=backend)
     require(arm_pose in ARM_POSES, ConfigError, f"arm pose must be one of {ARM_POSES}, got {arm_pose!r}")
-    q_arm = None if arm_pose == "ready" else RobotDescription().arm.folded_pose
+    model = resolve_robot(robot)
+    q_arm = None if arm_pose == "ready" else model.description.arm.folded_pose
     config = LocomotionConfig(mpc=mpc, q_arm=q_arm)
     runner_config = RunnerConfig(pushes=tuple(pushes))
     # the target is parked out of the way: locomotion alone
-    world = MujocoWorld(SegmentMotion(np.array([-30.0, 30.0, 3.0]), []), world=world_config)
+    world = MujocoWorld(SegmentMotion(np.array([-30.0, 30.0, 3.0]), []), world=world_config, robot=model)
     if q_arm is not None:
         world.reset(q_arm=np.asarray(q_arm))
     ctrl = LocomotionController(world.desc, config)
@@ -85,7 +89,7 @@ def run_walk(vx: float, vy: float, yaw_rate: float, duration: float, *, backend:
                            mpc_ms=runner.mpc_ms, mpc_status=runner.mpc_status, wall_s=wall,
                            sim_s=world.time())
     metrics["mpc_backend"] = ctrl.mpc.solver.name
-    resolved = {"command": {"vx": vx, "vy": vy, "yaw_rate": yaw_rate}, "duration_s": duration,
+    resolved = {"robot": robot, "command": {"vx": vx, "vy": vy, "yaw_rate": yaw_rate}, "duration_s": duration,
                 "arm_pose": arm_pose, "q_arm_hold": list(runner.q_arm_hold),
                 "locomotion": config.to_dict(), "runner": asdict(runner_config),
                 "srb": {"mass_kg": ctrl.srb.mass, "inertia_kgm2": ctrl.srb.inertia,
@@ -146,7 +150,8 @@ def main(args: argparse.Namespace) -> int:
         pushes = (Push(force=(0.0, args.push_force, 0.0), start=args.push_time, duration=args.push_duration),)
     with interrupt.stop_on_sigint():
         runner, metrics, resolved = run_walk(args.vx, args.vy, args.yaw_rate, args.duration, backend=args.backend,
-                                             arm_pose=args.arm_pose, pushes=pushes, settle=args.settle)
+                                             arm_pose=args.arm_pose, pushes=pushes, settle=args.settle,
+                                             robot=args.robot)
         status = "interrupted" if interrupt.requested() else "complete"
     metrics = {"status": status, **metrics}
     log = runner.log.arrays()

@@ -1,13 +1,15 @@
-"""MJCF of the quadruped manipulator, generated from the :class:`RobotDescription`.
+"""The robot alone as a ``mujoco.MjSpec``, built from the :class:`RobotDescription`.
 
 Nothing here is a third-party model file: every body, joint and inertia is written from the
-description, so a change of parameters there is a change of the simulated robot.
+description, so a change of parameters there is a change of the simulated robot.  The world
+(``sim.scene``) adds the ground, lights and target to this spec; the controller's own dynamics
+model (``arm.dynamics_model``) compiles it as it is.
 
-Names in the model (used by :mod:`quadtrack.sim.mujoco_world`):
+Names in the model are those of :meth:`RobotNames.builtin` (``robot.model``):
 
 * body ``base`` with free joint ``base_free``, site ``imu``, cameras ``onboard`` and ``third_person``;
 * legs in :data:`LEG_NAMES` order, bodies ``{leg}_hip|_thigh|_calf``, joints ``{leg}_hip_joint``,
-  ``{leg}_thigh_joint``, ``{leg}_calf_joint``, foot geoms ``{leg}_foot``;
+  ``{leg}_thigh_joint``, ``{leg}_calf_joint``, foot geoms ``{leg}_foot`` and sites ``{leg}_foot_site``;
 * arm bodies ``arm_base``, ``arm_link1..6``, joints ``arm_joint1..6``, body ``gripper`` (DH frame E)
   with site ``end_effector`` and finger slide joints ``gripper_left``/``gripper_right``;
 * actuators: 12 leg motors, 6 arm motors (torque, N m), 2 finger position servos (m);
@@ -20,117 +22,94 @@ local z with direction ``sign_i``, and the fixed part ``Tz(d) Tx(a) Rx(alpha)`` 
 
 from __future__ import annotations
 
-from collections.abc import Iterable
-from dataclasses import dataclass, field
-
 import numpy as np
 
 from quadtrack.geometry import camera_rotation_in_body, euler_zyx_to_matrix, matrix_to_quat, rot_x, rot_z
-from quadtrack.robot.camera_frames import mujoco_camera_attributes, mujoco_from_opencv
-from quadtrack.robot.description import LEG_NAMES, LEG_SIDES, LinkInertial, RobotDescription
+from quadtrack.robot.camera_frames import PIXEL_PITCH, mujoco_from_opencv, mujoco_principal_offset
+from quadtrack.robot.description import LEG_NAMES, LEG_SIDES, JointActuation, LinkInertial, RobotDescription
 from quadtrack.robot.mass_properties import arm_link_inertials, cylinder_inertia, gripper_inertial
+from quadtrack.robot.model import RobotNames
 
-#: Collision bits: robot geoms touch the ground and the graspable object but not each other.
-ROBOT_CONTACT = 'contype="1" conaffinity="0"'
-FINGER_CONTACT = 'contype="3" conaffinity="2"'
-#: Arm and gripper geoms are in this visual group, so a camera can be rendered without them (ablation).
-ARM_GROUP = 2
-
-LEG_JOINTS = ("hip", "thigh", "calf")
+#: Collision bits (contype, conaffinity): robot geoms touch the ground and the graspable object but
+#: not each other; the fingers also touch the object's own bit.
+ROBOT_CONTACT = (1, 0)
+FINGER_CONTACT = (3, 2)
 
 
-def leg_joint_names() -> list[str]:
-    """The 12 leg joint names in :data:`LEG_NAMES` order, (hip, thigh, calf) per leg."""
-    return [f"{leg}_{j}_joint" for leg in LEG_NAMES for j in LEG_JOINTS]
+def _mujoco():
+    from quadtrack.sim.mujoco_runtime import import_mujoco
+
+    return import_mujoco()
 
 
-def arm_joint_names(dof: int = 6) -> list[str]:
-    return [f"arm_joint{i + 1}" for i in range(dof)]
-
-
-def fmt(values: Iterable[float]) -> str:
-    """Space-separated numbers with enough digits for 1e-9 m agreement."""
-    return " ".join(f"{float(v):.12g}" for v in values)
-
-
-def quat_attr(R: np.ndarray) -> str:
-    return f'quat="{fmt(matrix_to_quat(R))}"'
-
-
-def _inertial(mass: float, com: Iterable[float], inertia: np.ndarray) -> str:
+def _inertial(body, mass: float, com, inertia) -> None:
+    """An explicit inertial: principal moments (3,) or a full tensor (3, 3) about the CoM (kg m^2)."""
+    body.explicitinertial = True
+    body.mass = float(mass)
+    body.ipos = np.asarray(com, dtype=float)
     inertia = np.asarray(inertia, dtype=float)
     if inertia.ndim == 1:
-        return f'<inertial pos="{fmt(com)}" mass="{mass:.12g}" diaginertia="{fmt(inertia)}"/>'
-    I = inertia
-    full = (I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2])
-    return f'<inertial pos="{fmt(com)}" mass="{mass:.12g}" fullinertia="{fmt(full)}"/>'
+        body.inertia = inertia
+    else:
+        I = inertia
+        body.fullinertia = (I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2])
 
 
-def _joint(name: str, kind: str, axis: Iterable[float], act, limited: bool = True) -> str:
-    rng = f'range="{act.lower:.12g} {act.upper:.12g}"' if limited else 'limited="false"'
-    return (f'<joint name="{name}" type="{kind}" axis="{fmt(axis)}" {rng} damping="{act.damping:.6g}" '
-            f'frictionloss="{act.frictionloss:.6g}" armature="{act.armature:.6g}"/>')
+def _hinge(mj, body, name: str, axis, lower: float | None, upper: float | None, damping: float,
+           frictionloss: float, armature: float, kind=None):
+    joint = body.add_joint(name=name, type=mj.mjtJoint.mjJNT_HINGE if kind is None else kind,
+                           axis=np.asarray(axis, dtype=float), damping=damping, frictionloss=frictionloss,
+                           armature=armature)
+    if lower is None:
+        joint.limited = mj.mjtLimited.mjLIMITED_FALSE
+    else:
+        joint.limited = mj.mjtLimited.mjLIMITED_TRUE
+        joint.range = (lower, upper)
+    return joint
 
 
-@dataclass
-class MjcfParts:
-    """Pieces of an MJCF document that the world assembles.
-
-    Attributes:
-        worldbody: XML inside ``<worldbody>``.  actuator, sensor, asset, equality: likewise.
-        assets: file name -> bytes for textures referenced by ``asset``.
-    """
-
-    worldbody: list[str] = field(default_factory=list)
-    actuator: list[str] = field(default_factory=list)
-    sensor: list[str] = field(default_factory=list)
-    asset: list[str] = field(default_factory=list)
-    equality: list[str] = field(default_factory=list)
-    assets: dict[str, bytes] = field(default_factory=dict)
-
-    def extend(self, other: MjcfParts) -> None:
-        for name in ("worldbody", "actuator", "sensor", "asset", "equality"):
-            getattr(self, name).extend(getattr(other, name))
-        self.assets.update(other.assets)
+def _leg_joint(mj, body, name: str, axis, act: JointActuation):
+    return _hinge(mj, body, name, axis, act.lower, act.upper, act.damping, act.frictionloss, act.armature)
 
 
-def _mirror(link: LinkInertial, sx: float, sy: float,
-            flip_x: bool) -> tuple[tuple[float, ...], tuple[float, ...]]:
+def _geom(mj, body, name: str, kind: str, size, rgba, contact=ROBOT_CONTACT, **attrs):
+    geom = body.add_geom(name=name, type=getattr(mj.mjtGeom, f"mjGEOM_{kind.upper()}"), rgba=rgba, **attrs)
+    s = np.zeros(3)
+    s[:len(size)] = size
+    geom.size = s
+    geom.contype, geom.conaffinity = contact
+    return geom
+
+
+def _mirror(link: LinkInertial, sx: float, sy: float, flip_x: bool) -> tuple[float, float, float]:
     # Published CoMs are for the front-right leg (sy = -1); other legs mirror y, and the hip's
     # inboard motor housing also mirrors x for the rear legs.
     cx, cy, cz = link.com
-    return ((sx * cx if flip_x else cx), -sy * cy, cz), link.inertia
+    return ((sx * cx if flip_x else cx), -sy * cy, cz)
 
 
-def _leg_xml(desc: RobotDescription, k: int) -> str:
+def _add_leg(mj, base, desc: RobotDescription, names: RobotNames, k: int) -> None:
     leg, name = desc.leg, LEG_NAMES[k]
+    hip_joint, thigh_joint, calf_joint = names.leg_joints[3 * k:3 * k + 3]
     sx, sy = LEG_SIDES[k]
-    hip_com, hip_I = _mirror(leg.hip, sx, sy, flip_x=True)
-    th_com, th_I = _mirror(leg.thigh, sx, sy, flip_x=False)
-    ca_com, ca_I = _mirror(leg.calf, sx, sy, flip_x=False)
     r = leg.foot_radius
-    return f"""
-<body name="{name}_hip" pos="{fmt(leg.hip_position(k))}">
-  {_inertial(leg.hip.mass, hip_com, hip_I)}
-  {_joint(f"{name}_hip_joint", "hinge", (1, 0, 0), leg.hip_joint)}
-  <geom name="{name}_hip_geom" type="cylinder" size="0.045 0.04" quat="0.7071068 0 0.7071068 0"
-        rgba="0.25 0.25 0.28 1" {ROBOT_CONTACT}/>
-  <body name="{name}_thigh" pos="0 {sy * leg.thigh_offset:.12g} 0">
-    {_inertial(leg.thigh.mass, th_com, th_I)}
-    {_joint(f"{name}_thigh_joint", "hinge", (0, 1, 0), leg.thigh_joint)}
-    <geom name="{name}_thigh_geom" type="capsule" fromto="0 0 0 0 0 {-leg.thigh_length:.12g}" size="0.022"
-          rgba="0.85 0.65 0.1 1" {ROBOT_CONTACT}/>
-    <body name="{name}_calf" pos="0 0 {-leg.thigh_length:.12g}">
-      {_inertial(leg.calf.mass, ca_com, ca_I)}
-      {_joint(f"{name}_calf_joint", "hinge", (0, 1, 0), leg.calf_joint)}
-      <geom name="{name}_calf_geom" type="capsule" fromto="0 0 0 0 0 {-(leg.calf_length - r):.12g}"
-            size="0.015" rgba="0.2 0.2 0.22 1" {ROBOT_CONTACT}/>
-      <geom name="{name}_foot" type="sphere" pos="0 0 {-leg.calf_length:.12g}" size="{r:.12g}"
-            rgba="0.1 0.1 0.1 1" {ROBOT_CONTACT} condim="3"/>
-      <site name="{name}_foot_site" pos="0 0 {-leg.calf_length:.12g}" size="0.005"/>
-    </body>
-  </body>
-</body>"""
+    hip = base.add_body(name=f"{name}_hip", pos=leg.hip_position(k))
+    _inertial(hip, leg.hip.mass, _mirror(leg.hip, sx, sy, flip_x=True), leg.hip.inertia)
+    _leg_joint(mj, hip, hip_joint, (1, 0, 0), leg.hip_joint)
+    _geom(mj, hip, f"{name}_hip_geom", "cylinder", (0.045, 0.04), (0.25, 0.25, 0.28, 1),
+          quat=(0.7071068, 0, 0.7071068, 0))
+    thigh = hip.add_body(name=f"{name}_thigh", pos=(0, sy * leg.thigh_offset, 0))
+    _inertial(thigh, leg.thigh.mass, _mirror(leg.thigh, sx, sy, flip_x=False), leg.thigh.inertia)
+    _leg_joint(mj, thigh, thigh_joint, (0, 1, 0), leg.thigh_joint)
+    _geom(mj, thigh, f"{name}_thigh_geom", "capsule", (0.022,), (0.85, 0.65, 0.1, 1),
+          fromto=(0, 0, 0, 0, 0, -leg.thigh_length))
+    calf = thigh.add_body(name=f"{name}_calf", pos=(0, 0, -leg.thigh_length))
+    _inertial(calf, leg.calf.mass, _mirror(leg.calf, sx, sy, flip_x=False), leg.calf.inertia)
+    _leg_joint(mj, calf, calf_joint, (0, 1, 0), leg.calf_joint)
+    _geom(mj, calf, f"{name}_calf_geom", "capsule", (0.015,), (0.2, 0.2, 0.22, 1),
+          fromto=(0, 0, 0, 0, 0, -(leg.calf_length - r)))
+    _geom(mj, calf, names.foot_geoms[k], "sphere", (r,), (0.1, 0.1, 0.1, 1), pos=(0, 0, -leg.calf_length), condim=3)
+    calf.add_site(name=f"{name}_foot_site", pos=(0, 0, -leg.calf_length), size=(0.005, 0.005, 0.005))
 
 
 def _dh_fixed(link) -> np.ndarray:
@@ -141,103 +120,54 @@ def _dh_fixed(link) -> np.ndarray:
     return T
 
 
-def _arm_xml(desc: RobotDescription) -> tuple[str, list[str]]:
-    ai, links = desc.arm_inertial, desc.arm.links
+def _add_arm(mj, base, desc: RobotDescription, names: RobotNames) -> None:
+    ai, links, group = desc.arm_inertial, desc.arm.links, names.arm_geom_group
     roll, pitch, yaw = desc.arm.mount_rpy
-    R_B_S = euler_zyx_to_matrix(yaw, pitch, roll)
-    base_I = cylinder_inertia(ai.base_mass, ai.base_radius, ai.base_height)
-    head = (f'<body name="arm_base" pos="{fmt(desc.arm.mount_position)}" {quat_attr(R_B_S)}>\n'
-            f'  {_inertial(ai.base_mass, (0, 0, -0.5 * ai.base_height), base_I)}\n'
-            f'  <geom name="arm_base_geom" type="cylinder" '
-            f'size="{ai.base_radius:.6g} {0.5 * ai.base_height:.6g}" '
-            f'pos="0 0 {-0.5 * ai.base_height:.6g}" rgba="0.15 0.15 0.15 1" {ROBOT_CONTACT}/>\n')
-    parts, closes = [head], ["</body>"]
+    body = base.add_body(name=names.arm_base_body, pos=desc.arm.mount_position,
+                         quat=matrix_to_quat(euler_zyx_to_matrix(yaw, pitch, roll)))
+    _inertial(body, ai.base_mass, (0, 0, -0.5 * ai.base_height),
+              cylinder_inertia(ai.base_mass, ai.base_radius, ai.base_height))
+    _geom(mj, body, "arm_base_geom", "cylinder", (ai.base_radius, 0.5 * ai.base_height), (0.15, 0.15, 0.15, 1),
+          pos=(0, 0, -0.5 * ai.base_height))
     inertials = arm_link_inertials(desc)
-    names = arm_joint_names(len(links))
     prev_fixed = np.eye(4)  # fixed transform from the previous body to DH frame i-1
     for i, link in enumerate(links):
-        T_body = prev_fixed.copy()
-        T_body[:3, :3] = T_body[:3, :3] @ rot_z(link.theta_offset)
+        R_body = prev_fixed[:3, :3] @ rot_z(link.theta_offset)
         fixed = _dh_fixed(link)  # body frame -> DH frame i
         # Link inertia is given in DH frame i; the body frame differs by the fixed part.
         R_f, p_f = fixed[:3, :3], fixed[:3, 3]
-        com = p_f + R_f @ inertials[i].com
-        inertia = R_f @ inertials[i].inertia @ R_f.T
-        act = _ArmJoint(link, ai, i)
         tip = p_f
         if i == len(links) - 1:
             # The last link's DH segment ends at E, between the fingertips: its shell stops at the palm.
             g = desc.gripper
             tip = p_f - (g.palm_depth + g.palm_size[2]) * R_f[:, 2]
-        parts.append(
-            f'<body name="arm_link{i + 1}" pos="{fmt(T_body[:3, 3])}" {quat_attr(T_body[:3, :3])}>\n'
-            f'  {_inertial(inertials[i].mass, com, inertia)}\n'
-            f'  {_joint(names[i], "hinge", (0, 0, link.sign), act, limited=link.lower is not None)}\n'
-            f'  <geom name="arm_link{i + 1}_geom" type="capsule" fromto="0 0 0 {fmt(tip)}" '
-            f'size="{ai.link_radii[i]:.6g}" rgba="0.12 0.12 0.14 1" {ROBOT_CONTACT} group="{ARM_GROUP}"/>\n')
-        closes.append("</body>")
+        body = body.add_body(name=f"arm_link{i + 1}", pos=prev_fixed[:3, 3], quat=matrix_to_quat(R_body))
+        _inertial(body, inertials[i].mass, p_f + R_f @ inertials[i].com, R_f @ inertials[i].inertia @ R_f.T)
+        _hinge(mj, body, names.arm_joints[i], (0, 0, link.sign), link.lower, link.upper, ai.damping[i],
+               ai.frictionloss[i], ai.armature[i])
+        _geom(mj, body, f"arm_link{i + 1}_geom", "capsule", (ai.link_radii[i],), (0.12, 0.12, 0.14, 1),
+              fromto=(0, 0, 0, *tip), group=group)
         prev_fixed = fixed
-    parts.append(_gripper_xml(desc, prev_fixed))
-    return "".join(parts) + "".join(reversed(closes)), names
+    _add_gripper(mj, body, desc, prev_fixed, names)
 
 
-@dataclass(frozen=True)
-class _ArmJoint:
-    """Adapter giving one arm joint the fields :func:`_joint` reads."""
-
-    link: object
-    ai: object
-    i: int
-
-    @property
-    def lower(self) -> float:
-        return self.link.lower if self.link.lower is not None else -np.inf
-
-    @property
-    def upper(self) -> float:
-        return self.link.upper if self.link.upper is not None else np.inf
-
-    @property
-    def damping(self) -> float:
-        return self.ai.damping[self.i]
-
-    @property
-    def frictionloss(self) -> float:
-        return self.ai.frictionloss[self.i]
-
-    @property
-    def armature(self) -> float:
-        return self.ai.armature[self.i]
-
-
-def _gripper_xml(desc: RobotDescription, T_last_E: np.ndarray) -> str:
-    g = desc.gripper
+def _add_gripper(mj, last, desc: RobotDescription, T_last_E: np.ndarray, names: RobotNames) -> None:
+    g, group = desc.gripper, names.arm_geom_group
     gi = gripper_inertial(desc)
     palm = gi.mass - 2 * g.finger_mass
-    palm_I = np.diag(gi.inertia) * palm / gi.mass
-    zc = -g.palm_depth + 0.5 * g.finger_length
+    body = last.add_body(name="gripper", pos=T_last_E[:3, 3], quat=matrix_to_quat(T_last_E[:3, :3]))
+    _inertial(body, palm, gi.com, np.diag(gi.inertia) * palm / gi.mass)
+    body.add_site(name=names.end_effector_site, size=(0.008, 0.005, 0.005), rgba=(1, 0, 0, 1))
+    _geom(mj, body, "palm_geom", "box", 0.5 * np.asarray(g.palm_size), (0.2, 0.2, 0.22, 1), pos=gi.com, group=group)
     half = (0.5 * g.finger_width, 0.5 * g.finger_thickness, 0.5 * g.finger_length)
-    stroke = 0.5 * g.max_opening
-    fingers = []
-    for side, s in (("left", 1.0), ("right", -1.0)):
-        fingers.append(f"""
-  <body name="finger_{side}" pos="0 0 {zc:.12g}">
-    <inertial pos="0 {s * half[1]:.12g} 0" mass="{g.finger_mass:.12g}"
-              diaginertia="{fmt(np.full(3, g.finger_mass * g.finger_length**2 / 12))}"/>
-    <joint name="gripper_{side}" type="slide" axis="0 {s:g} 0" range="0 {stroke:.12g}" damping="2"
-           armature="0.001"/>
-    <geom name="finger_{side}_geom" type="box" pos="0 {s * half[1]:.12g} 0" size="{fmt(half)}"
-          rgba="0.6 0.6 0.65 1" {FINGER_CONTACT} friction="1.5 0.02 0.001" condim="4" solref="0.004 1"
-          solimp="0.95 0.99 0.001"
-          group="{ARM_GROUP}"/>
-  </body>""")
-    return f"""
-<body name="gripper" pos="{fmt(T_last_E[:3, 3])}" {quat_attr(T_last_E[:3, :3])}>
-  <inertial pos="{fmt(gi.com)}" mass="{palm:.12g}" diaginertia="{fmt(palm_I)}"/>
-  <site name="end_effector" pos="0 0 0" size="0.008" rgba="1 0 0 1"/>
-  <geom name="palm_geom" type="box" pos="{fmt(gi.com)}" size="{fmt(0.5 * np.asarray(g.palm_size))}"
-        rgba="0.2 0.2 0.22 1" {ROBOT_CONTACT} group="{ARM_GROUP}"/>{"".join(fingers)}
-</body>"""
+    for side, s, joint in (("left", 1.0, names.gripper_joints[0]), ("right", -1.0, names.gripper_joints[1])):
+        finger = body.add_body(name=f"finger_{side}", pos=(0, 0, -g.palm_depth + 0.5 * g.finger_length))
+        _inertial(finger, g.finger_mass, (0, s * half[1], 0), np.full(3, g.finger_mass * g.finger_length**2 / 12))
+        _hinge(mj, finger, joint, (0, s, 0), 0.0, 0.5 * g.max_opening, 2.0, 0.0, 0.001,
+               kind=mj.mjtJoint.mjJNT_SLIDE)
+        _geom(mj, finger, f"finger_{side}_geom", "box", half, (0.6, 0.6, 0.65, 1), FINGER_CONTACT,
+              pos=(0, s * half[1], 0), friction=(1.5, 0.02, 0.001), condim=4, solref=(0.004, 1),
+              solimp=(0.95, 0.99, 0.001, 0.5, 2), group=group)
 
 
 def look_at(eye: np.ndarray, target: np.ndarray,
@@ -250,50 +180,78 @@ def look_at(eye: np.ndarray, target: np.ndarray,
     return np.column_stack([right, np.cross(back, right), back])
 
 
-def _base_xml(desc: RobotDescription, legs: str, arm: str) -> str:
-    b, cam = desc.base, desc.camera
-    R_B_M = mujoco_from_opencv(camera_rotation_in_body(cam.pitch_down))
+def add_onboard_camera(body, desc: RobotDescription, name: str) -> None:
+    """The onboard camera on ``body`` (the base) with the pinhole intrinsics of ``desc.camera``.
+
+    MuJoCo derives the projection from the sensor size and the focal length in pixels when they
+    are given (``fovy`` is then ignored), which also allows ``fx != fy``; the principal point is
+    placed by ``camera_frames.mujoco_principal_offset``.
+    """
+    cam = desc.camera
+    body.add_camera(name=name, pos=cam.mount_position,
+                    quat=matrix_to_quat(mujoco_from_opencv(camera_rotation_in_body(cam.pitch_down))),
+                    resolution=(cam.width, cam.height),
+                    sensor_size=(cam.width * PIXEL_PITCH, cam.height * PIXEL_PITCH),
+                    focal_pixel=(cam.fx, cam.fy), principal_pixel=mujoco_principal_offset(cam))
+
+
+def add_third_person_camera(mj, body, name: str) -> None:
+    """A camera that follows ``body`` (the base) from behind and to the right, for videos."""
     eye = np.array([-0.6, -1.9, 0.55])
-    R_tp = look_at(eye, np.array([0.75, 0.0, -0.1]))
-    return f"""
-<body name="base" pos="0 0 {desc.nominal_height:.12g}">
-  <freejoint name="base_free"/>
-  {_inertial(b.mass, b.com, np.asarray(b.inertia))}
-  <geom name="base_geom" type="box" size="{fmt(0.5 * np.asarray(b.size))}" rgba="0.85 0.65 0.1 1"
-        {ROBOT_CONTACT}/>
-  <geom name="camera_housing" type="box" pos="{fmt(np.asarray(cam.mount_position) - (0.012, 0, 0))}"
-        size="0.0125 0.045 0.0125" rgba="0.1 0.1 0.1 1" contype="0" conaffinity="0"/>
-  <site name="imu" pos="0 0 0" size="0.01"/>
-  <camera name="onboard" pos="{fmt(cam.mount_position)}" {quat_attr(R_B_M)}
-          {mujoco_camera_attributes(cam)}/>
-  <camera name="third_person" mode="track" pos="{fmt(eye)}" {quat_attr(R_tp)} fovy="50"/>
-  {legs}
-  {arm}
-</body>"""
+    body.add_camera(name=name, mode=mj.mjtCamLight.mjCAMLIGHT_TRACK, pos=eye,
+                    quat=matrix_to_quat(look_at(eye, np.array([0.75, 0.0, -0.1]))), fovy=50.0)
 
 
-def robot_parts(desc: RobotDescription) -> MjcfParts:
-    """The robot's bodies, actuators and sensors as MJCF fragments."""
-    legs = "".join(_leg_xml(desc, k) for k in range(len(LEG_NAMES)))
-    arm, arm_names = _arm_xml(desc)
-    parts = MjcfParts(worldbody=[_base_xml(desc, legs, arm)])
+def add_actuators_and_sensors(spec, desc: RobotDescription, names: RobotNames) -> None:
+    """Motors (torque limits of ``desc``), finger servos, IMU and joint sensors, named by ``names``,
+    on a spec whose joints and IMU site exist."""
+    mj = _mujoco()
     leg = desc.leg
     limits = [leg.hip_joint.torque_limit, leg.thigh_joint.torque_limit, leg.calf_joint.torque_limit] * 4
-    for name, lim in zip(leg_joint_names(), limits, strict=True):
-        parts.actuator.append(f'<motor name="{name.removesuffix("_joint")}_motor" joint="{name}" '
-                              f'ctrlrange="{-lim:.6g} {lim:.6g}" ctrllimited="true"/>')
-    for name, lim in zip(arm_names, desc.arm_inertial.torque_limits, strict=True):
-        parts.actuator.append(f'<motor name="{name}_motor" joint="{name}" ctrlrange="{-lim:.6g} {lim:.6g}" '
-                              'ctrllimited="true"/>')
+    motors = zip((*names.leg_motors, *names.arm_motors), (*names.leg_joints, *names.arm_joints),
+                 (*limits, *desc.arm_inertial.torque_limits), strict=True)
+    for motor, joint, lim in motors:
+        spec.add_actuator(name=motor, target=joint, trntype=mj.mjtTrn.mjTRN_JOINT, ctrlrange=(-lim, lim),
+                          ctrllimited=mj.mjtLimited.mjLIMITED_TRUE)
     g = desc.gripper
-    for side in ("left", "right"):
-        parts.actuator.append(
-            f'<position name="gripper_{side}_servo" joint="gripper_{side}" kp="{g.kp:.6g}" '
-            f'ctrlrange="0 {0.5 * g.max_opening:.6g}" forcerange="{-g.force_limit:.6g} {g.force_limit:.6g}" '
-            'forcelimited="true"/>')
-    parts.sensor += ['<gyro name="imu_gyro" site="imu"/>', '<accelerometer name="imu_acc" site="imu"/>',
-                     '<framequat name="imu_quat" objtype="site" objname="imu"/>']
-    for name in [*leg_joint_names(), *arm_names, "gripper_left", "gripper_right"]:
-        parts.sensor.append(f'<jointpos name="{name}_pos" joint="{name}"/>')
-        parts.sensor.append(f'<jointvel name="{name}_vel" joint="{name}"/>')
-    return parts
+    for servo, joint in zip(names.gripper_servos, names.gripper_joints, strict=True):
+        act = spec.add_actuator(name=servo, target=joint, trntype=mj.mjtTrn.mjTRN_JOINT,
+                                ctrlrange=(0, 0.5 * g.max_opening), forcerange=(-g.force_limit, g.force_limit),
+                                forcelimited=mj.mjtLimited.mjLIMITED_TRUE)
+        act.set_to_position(kp=g.kp)
+    site = mj.mjtObj.mjOBJ_SITE
+    spec.add_sensor(name=names.gyro_sensor, type=mj.mjtSensor.mjSENS_GYRO, objtype=site, objname=names.imu_site)
+    spec.add_sensor(name=names.accelerometer_sensor, type=mj.mjtSensor.mjSENS_ACCELEROMETER, objtype=site,
+                    objname=names.imu_site)
+    spec.add_sensor(name=names.orientation_sensor, type=mj.mjtSensor.mjSENS_FRAMEQUAT, objtype=site,
+                    objname=names.imu_site)
+    for joint, pos, vel in zip(names.joints, names.position_sensors, names.velocity_sensors, strict=True):
+        spec.add_sensor(name=pos, type=mj.mjtSensor.mjSENS_JOINTPOS, objtype=mj.mjtObj.mjOBJ_JOINT, objname=joint)
+        spec.add_sensor(name=vel, type=mj.mjtSensor.mjSENS_JOINTVEL, objtype=mj.mjtObj.mjOBJ_JOINT, objname=joint)
+
+
+def robot_spec(desc: RobotDescription) -> object:
+    """The robot alone (no ground, light or target) as a fresh ``mujoco.MjSpec``, its names those of
+    :meth:`RobotNames.builtin`."""
+    mj = _mujoco()
+    names = RobotNames.builtin(desc.arm.dof)
+    spec = mj.MjSpec()
+    spec.modelname = "quadtrack"
+    spec.compiler.degree = False
+    spec.compiler.autolimits = True
+    b = desc.base
+    base = spec.worldbody.add_body(name=names.base_body, pos=(0, 0, desc.nominal_height))
+    base.add_freejoint(name="base_free")
+    _inertial(base, b.mass, b.com, np.asarray(b.inertia))
+    _geom(mj, base, "base_geom", "box", 0.5 * np.asarray(b.size), (0.85, 0.65, 0.1, 1))
+    _geom(mj, base, "camera_housing", "box", (0.0125, 0.045, 0.0125), (0.1, 0.1, 0.1, 1), (0, 0),
+          pos=np.asarray(desc.camera.mount_position) - (0.012, 0, 0))
+    base.add_site(name=names.imu_site, size=(0.01, 0.005, 0.005))
+    add_onboard_camera(base, desc, names.onboard_camera)
+    add_third_person_camera(mj, base, names.third_person_camera)
+    for k in range(len(LEG_NAMES)):
+        _add_leg(mj, base, desc, names, k)
+    _add_arm(mj, base, desc, names)
+    add_actuators_and_sensors(spec, desc, names)
+    return spec
+

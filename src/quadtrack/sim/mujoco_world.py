@@ -33,7 +33,7 @@ from quadtrack.geometry import quat_to_matrix, rot_z
 from quadtrack.jit import jit
 from quadtrack.robot.camera_frames import opencv_from_mujoco
 from quadtrack.robot.description import RobotDescription
-from quadtrack.robot.mjcf import ARM_GROUP, arm_joint_names, leg_joint_names
+from quadtrack.robot.model import RobotModel
 from quadtrack.sim.mujoco_runtime import import_mujoco
 from quadtrack.sim.robot_interface import CameraFrame, ImuReading, JointReading, Robot
 from quadtrack.sim.scene import build_model
@@ -48,20 +48,26 @@ class MujocoWorld(Robot):
 
     Args:
         motion: the target's grasp-point motion (world frame).
-        desc: robot description (default the nominal robot).
+        desc: robot description (default the robot's own).
         world: world configuration (default :class:`WorldConfig`).
         onboard_sees_arm: render the arm in the onboard camera (physical; ``False`` is an ablation
             that removes arm occlusions from the image).
+        robot: the robot (its MjSpec and the names of its elements; default ``robot.catalog``'s
+            default robot).
     """
 
     def __init__(self, motion: TargetMotion, desc: RobotDescription | None = None,
-                 world: WorldConfig | None = None, onboard_sees_arm: bool = True):
+                 world: WorldConfig | None = None, onboard_sees_arm: bool = True, robot: RobotModel | None = None):
+        from quadtrack.robot.catalog import default_robot
+
         self.mujoco = import_mujoco()
-        self.desc = desc or RobotDescription()
+        self.robot = robot or default_robot()
+        self.names = self.robot.names
+        self.desc = desc or self.robot.description
         self.world = world or WorldConfig()
         self.motion = motion
         self.onboard_sees_arm = onboard_sees_arm
-        self.model = build_model(self.desc, self.world, motion.position(0.0))
+        self.model = build_model(self.desc, self.world, motion.position(0.0), self.robot)
         self._index()
         #: the mismatch drawn for this world (empty for the nominal one): ``sensor_models.apply_mismatch``
         self.mismatch = apply_mismatch(self.model, self.world, self._robot_bodies, self._object_body,
@@ -85,18 +91,17 @@ class MujocoWorld(Robot):
 
     # ----------------------------------------------------------------------------- model indices
     def _index(self) -> None:
-        m, mj = self.model, self.mujoco
-        self.leg_joints = leg_joint_names()
-        self.arm_joints = arm_joint_names(self.desc.arm.dof)
+        m, mj, names = self.model, self.mujoco, self.names
+        self.leg_joints = list(names.leg_joints)
+        self.arm_joints = list(names.arm_joints)
         self._leg_qadr = np.array([m.joint(n).qposadr[0] for n in self.leg_joints])
         self._leg_vadr = np.array([m.joint(n).dofadr[0] for n in self.leg_joints])
         self._arm_qadr = np.array([m.joint(n).qposadr[0] for n in self.arm_joints])
         self._arm_vadr = np.array([m.joint(n).dofadr[0] for n in self.arm_joints])
-        self._grip_qadr = np.array([m.joint(f"gripper_{s}").qposadr[0] for s in ("left", "right")])
-        self._leg_act = np.array([m.actuator(n.removesuffix("_joint") + "_motor").id
-                                  for n in self.leg_joints])
-        self._arm_act = np.array([m.actuator(n + "_motor").id for n in self.arm_joints])
-        self._grip_act = np.array([m.actuator(f"gripper_{s}_servo").id for s in ("left", "right")])
+        self._grip_qadr = np.array([m.joint(n).qposadr[0] for n in names.gripper_joints])
+        self._leg_act = np.array([m.actuator(n).id for n in names.leg_motors])
+        self._arm_act = np.array([m.actuator(n).id for n in names.arm_motors])
+        self._grip_act = np.array([m.actuator(n).id for n in names.gripper_servos])
         self._leg_limit = m.actuator_ctrlrange[self._leg_act, 1].copy()
         self._arm_limit = m.actuator_ctrlrange[self._arm_act, 1].copy()
         self._arm_shape = (len(self.arm_joints),)
@@ -106,31 +111,32 @@ class MujocoWorld(Robot):
             s = m.sensor(name)
             return slice(int(s.adr[0]), int(s.adr[0] + s.dim[0]))
 
-        self._s_gyro, self._s_acc, self._s_quat = sensor("imu_gyro"), sensor("imu_acc"), sensor("imu_quat")
-        self._s_leg_pos = np.array([sensor(n + "_pos").start for n in self.leg_joints])
-        self._s_leg_vel = np.array([sensor(n + "_vel").start for n in self.leg_joints])
-        self._s_arm_pos = np.array([sensor(n + "_pos").start for n in self.arm_joints])
-        self._s_arm_vel = np.array([sensor(n + "_vel").start for n in self.arm_joints])
-        self._s_grip = np.array([sensor(f"gripper_{s}_pos").start for s in ("left", "right")])
+        self._s_gyro, self._s_acc = sensor(names.gyro_sensor), sensor(names.accelerometer_sensor)
+        self._s_quat = sensor(names.orientation_sensor)
+        n_arm = len(self.arm_joints)
+        pos = np.array([sensor(n).start for n in names.position_sensors])  # legs, arm, gripper
+        vel = np.array([sensor(n).start for n in names.velocity_sensors])
+        self._s_leg_pos, self._s_leg_vel = pos[:12], vel[:12]
+        self._s_arm_pos, self._s_arm_vel = pos[12:12 + n_arm], vel[12:12 + n_arm]
+        self._s_grip = pos[12 + n_arm:]
         # all encoders in one gather (legs q, dq, arm q, dq, fingers), then split by views
         self._s_joints = np.concatenate([self._s_leg_pos, self._s_leg_vel, self._s_arm_pos, self._s_arm_vel,
                                          self._s_grip])
-        n_arm = len(self.arm_joints)
         self._joint_split = (slice(0, 12), slice(12, 24), slice(24, 24 + n_arm), slice(24 + n_arm, 24 + 2 * n_arm),
                              slice(24 + 2 * n_arm, 26 + 2 * n_arm))
-        self.base_body = m.body("base").id
+        self.base_body = m.body(names.base_body).id
         self.target_mocap = int(m.body_mocapid[m.body("target").id])
-        base = m.body("base").id
+        base = self.base_body
         self._robot_bodies = [b for b in range(m.nbody) if int(m.body_rootid[b]) == base]
         self._object_body = m.body("target_object").id
         self._object_geom = m.geom("target_object_geom").id
         self._ground_geom = m.geom("ground").id
-        self.ee_site = m.site("end_effector").id
-        self.arm_base_body = m.body("arm_base").id
-        self.onboard_camera = m.camera("onboard").id
-        self.third_person_camera = m.camera("third_person").id
+        self.ee_site = m.site(names.end_effector_site).id
+        self.arm_base_body = m.body(names.arm_base_body).id
+        self.onboard_camera = m.camera(names.onboard_camera).id
+        self.third_person_camera = m.camera(names.third_person_camera).id
         self.target_weld = m.equality("target_hold").id
-        self.foot_geoms = np.array([m.geom(f"{leg}_foot").id for leg in ("FR", "FL", "RR", "RL")])
+        self.foot_geoms = np.array([m.geom(n).id for n in names.foot_geoms])
         del mj
 
     # ----------------------------------------------------------------------------- simulation
@@ -277,7 +283,7 @@ class MujocoWorld(Robot):
         cam = self.desc.camera
         r = self._renderer(cam.width, cam.height)
         option = self.mujoco.MjvOption()
-        option.geomgroup[ARM_GROUP] = int(self.onboard_sees_arm)
+        option.geomgroup[self.names.arm_geom_group] = int(self.onboard_sees_arm)
         r.update_scene(self.data, camera=self.onboard_camera, scene_option=option)
         return r.render().copy()
 

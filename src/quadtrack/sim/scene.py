@@ -1,7 +1,8 @@
-"""Assemble the whole MuJoCo world (ground, lights, robot, target) and compile it.
+"""Assemble the whole MuJoCo world (ground, lights, robot, target) as one ``mujoco.MjSpec`` and compile it.
 
-The model is generated as an MJCF string with in-memory texture assets, so it loads headless and
-offline from nothing but the robot description and the world configuration.
+The world is added to the robot's own spec (``RobotModel.spec``), so the robot's names stay as its
+:class:`~quadtrack.robot.model.RobotNames` say; textures are in-memory assets, so the model loads
+headless and offline from nothing but the robot and the world configuration.
 """
 
 from __future__ import annotations
@@ -12,71 +13,64 @@ import numpy as np
 
 from quadtrack.errors import ModelError
 from quadtrack.robot.description import RobotDescription
+from quadtrack.robot.model import RobotModel
 from quadtrack.sim.world_config import WorldConfig
 
 DEFAULT_TARGET_START = (1.30, 0.0, 0.57)
 
 
-def world_xml(desc: RobotDescription, world: WorldConfig,
-              target_start: np.ndarray = DEFAULT_TARGET_START) -> tuple[str, dict[str, bytes]]:
-    """The MJCF document (str) and its assets (file name -> bytes).
+def world_spec(robot: RobotModel, desc: RobotDescription, world: WorldConfig,
+               target_start: np.ndarray = DEFAULT_TARGET_START):
+    """The world's ``mujoco.MjSpec``: the robot's spec from ``desc``, with the physics options, the
+    ground, the light and the target added.
 
     Args:
         target_start: initial grasp point of the target in the world (m), (3,).
     """
-    from quadtrack.robot.mjcf import fmt, robot_parts
-    from quadtrack.sim.target_scene import target_parts
+    from quadtrack.sim.mujoco_runtime import import_mujoco
+    from quadtrack.sim.target_scene import add_target
 
-    parts = robot_parts(desc)
-    parts.extend(target_parts(world, np.asarray(target_start, dtype=float)))
+    mj = import_mujoco()
+    spec = robot.spec(desc)
+    spec.modelname = "quadtrack"
+    spec.option.timestep = world.timestep
+    spec.option.integrator = mj.mjtIntegrator.mjINT_IMPLICITFAST
     w, h = world.third_person_size
-    off_w, off_h = max(w, desc.camera.width), max(h, desc.camera.height)
-    mu = world.ground_friction
-    xml = f"""<mujoco model="quadtrack">
-  <compiler angle="radian" autolimits="true"/>
-  <option timestep="{world.timestep:.9g}" integrator="implicitfast"/>
-  <visual>
-    <global offwidth="{off_w}" offheight="{off_h}"/>
-    <quality shadowsize="0" offsamples="0"/>
-    <headlight ambient="0.35 0.35 0.35" diffuse="0.5 0.5 0.5" specular="0 0 0"/>
-    <map znear="0.01"/>
-  </visual>
-  <asset>
-    <texture name="grid" type="2d" builtin="checker" width="256" height="256" rgb1="0.42 0.45 0.48"
-             rgb2="0.32 0.35 0.38"/>
-    <material name="grid" texture="grid" texrepeat="1 1" texuniform="true"/>
-    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.6 0.75 0.9" rgb2="0.9 0.92 0.95"
-             width="64" height="64"/>
-    {"".join(parts.asset)}
-  </asset>
-  <worldbody>
-    <light name="sun" directional="true" pos="0 0 5" dir="-0.3 0.2 -1" diffuse="0.5 0.5 0.5"
-           castshadow="false"/>
-    <geom name="ground" type="plane" size="0 0 1" material="grid" priority="1"
-          friction="{fmt((mu, 0.005, 0.0001))}" contype="1" conaffinity="1"/>
-    {"".join(parts.worldbody)}
-  </worldbody>
-  <equality>{"".join(parts.equality)}</equality>
-  <actuator>{"".join(parts.actuator)}</actuator>
-  <sensor>{"".join(parts.sensor)}</sensor>
-</mujoco>"""
-    return xml, parts.assets
+    spec.visual.global_.offwidth = max(w, desc.camera.width)
+    spec.visual.global_.offheight = max(h, desc.camera.height)
+    spec.visual.quality.shadowsize = 0
+    spec.visual.quality.offsamples = 0
+    spec.visual.headlight.ambient = (0.35, 0.35, 0.35)
+    spec.visual.headlight.diffuse = (0.5, 0.5, 0.5)
+    spec.visual.headlight.specular = (0.0, 0.0, 0.0)
+    spec.visual.map.znear = 0.01
+    spec.add_texture(name="grid", type=mj.mjtTexture.mjTEXTURE_2D, builtin=mj.mjtBuiltin.mjBUILTIN_CHECKER,
+                     width=256, height=256, rgb1=(0.42, 0.45, 0.48), rgb2=(0.32, 0.35, 0.38))
+    grid = spec.add_material(name="grid", texrepeat=(1, 1), texuniform=True)
+    grid.textures[mj.mjtTextureRole.mjTEXROLE_RGB] = "grid"
+    spec.add_texture(name="sky", type=mj.mjtTexture.mjTEXTURE_SKYBOX, builtin=mj.mjtBuiltin.mjBUILTIN_GRADIENT,
+                     width=64, height=64, rgb1=(0.6, 0.75, 0.9), rgb2=(0.9, 0.92, 0.95))
+    spec.worldbody.add_light(name="sun", type=mj.mjtLightType.mjLIGHT_DIRECTIONAL, pos=(0, 0, 5),
+                             dir=(-0.3, 0.2, -1), diffuse=(0.5, 0.5, 0.5), castshadow=False)
+    spec.worldbody.add_geom(name="ground", type=mj.mjtGeom.mjGEOM_PLANE, size=(0, 0, 1), material="grid",
+                            priority=1, friction=(world.ground_friction, 0.005, 0.0001), contype=1, conaffinity=1)
+    add_target(spec, world, np.asarray(target_start, dtype=float))
+    return spec
 
 
 def build_model(desc: RobotDescription | None = None, world: WorldConfig | None = None,
-                target_start: np.ndarray = DEFAULT_TARGET_START):
-    """Compiled ``mujoco.MjModel`` of the robot in its world (defaults: the nominal robot and world)."""
-    from quadtrack.sim.mujoco_runtime import import_mujoco
+                target_start: np.ndarray = DEFAULT_TARGET_START, robot: RobotModel | None = None):
+    """Compiled ``mujoco.MjModel`` of the robot in its world (defaults: the default robot, its own
+    description and the nominal world)."""
+    from quadtrack.robot.catalog import default_robot
 
-    mujoco = import_mujoco()
-
-    desc = desc or RobotDescription()
-    world = world or WorldConfig()
-    xml, assets = world_xml(desc, world, target_start)
+    robot = robot or default_robot()
+    desc = desc or robot.description
+    spec = world_spec(robot, desc, world or WorldConfig(), target_start)
     try:
-        return mujoco.MjModel.from_xml_string(xml, assets=assets)
+        return spec.compile()
     except ValueError as exc:
-        raise ModelError(f"MuJoCo rejected the generated model: {exc}") from None
+        raise ModelError(f"MuJoCo rejected the generated model: {' '.join(str(exc).split())}") from None
 
 
 def load_model_file(path: str | Path):

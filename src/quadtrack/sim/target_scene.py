@@ -92,56 +92,50 @@ def face_png(world: WorldConfig) -> bytes:
     return buf.tobytes()
 
 
-def target_parts(world: WorldConfig, start: np.ndarray):
-    """MJCF fragments of the target (mocap ``target``, free body ``target_object`` welded to it).
+def add_target(spec, world: WorldConfig, start: np.ndarray) -> None:
+    """Add the target to ``spec``: mocap body ``target`` (the board, its face texture, a pole, site
+    ``grasp_point``), free body ``target_object`` (the graspable box) and the weld ``target_hold``
+    between them.
 
     Args:
         start: initial grasp point in the world (m), (3,).
     """
-    from quadtrack.robot.mjcf import MjcfParts, fmt
+    from quadtrack.geometry import matrix_to_quat
+    from quadtrack.sim.mujoco_runtime import import_mujoco
 
+    mj = import_mujoco()
     start = np.asarray(start, dtype=float)
     B = board_side(world)
     drop = world.feature_drop
     # A plane's texture lies in its local x-y with the normal +z: local x -> T -y (image columns),
     # local y -> T +z (image rows upwards), normal -> T -x (towards the robot).
     R_T_plane = np.array([[0.0, 0.0, -1.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
-    from quadtrack.geometry import matrix_to_quat
-
-    q_plane = fmt(matrix_to_quat(R_T_plane))
     pole_top = -drop - 0.5 * B
     pole_len = max(start[2] + pole_top, 0.01)
-    parts = MjcfParts()
-    parts.assets[TEXTURE_FILE] = face_png(world)
-    parts.asset.append(f'<texture name="target_face" type="2d" file="{TEXTURE_FILE}"/>')
-    parts.asset.append('<material name="target_face" texture="target_face" texrepeat="1 1" '
-                       'texuniform="false"/>')
+    spec.assets[TEXTURE_FILE] = face_png(world)
+    spec.add_texture(name="target_face", type=mj.mjtTexture.mjTEXTURE_2D, file=TEXTURE_FILE)
+    face = spec.add_material(name="target_face", texrepeat=(1, 1), texuniform=False)
+    face.textures[mj.mjtTextureRole.mjTEXROLE_RGB] = "target_face"
+    box, off = mj.mjtGeom.mjGEOM_BOX, dict(contype=0, conaffinity=0)
+    half = 0.5 * B
+    carrier = spec.worldbody.add_body(name="target", mocap=True, pos=start)
+    carrier.add_geom(name="target_face", type=mj.mjtGeom.mjGEOM_PLANE, pos=(0, 0, -drop),
+                     quat=matrix_to_quat(R_T_plane), size=(half, half, 0.1), material="target_face", **off)
     if world.target_kind == "markers":
-        body_geom = (f'<geom name="target_backing" type="box" pos="0.006 0 {-drop:.9g}" '
-                     f'size="0.005 {0.5 * B:.9g} '
-                     f'{0.5 * B:.9g}" rgba="0.3 0.3 0.3 1" contype="0" conaffinity="0"/>')
-        face_half = 0.5 * B
+        carrier.add_geom(name="target_backing", type=box, pos=(0.006, 0, -drop), size=(0.005, half, half),
+                         rgba=(0.3, 0.3, 0.3, 1), **off)
     else:
-        face_half = 0.5 * B
-        body_geom = (f'<geom name="target_backing" type="box" pos="0.038 0 {-drop:.9g}" '
-                     f'size="0.035 {face_half:.9g} '
-                     f'{face_half:.9g}" rgba="0.78 0.16 0.12 1" contype="0" conaffinity="0"/>')
-    ox, oy, oz = (0.5 * s for s in world.object_size)
-    parts.worldbody.append(f"""
-<body name="target" mocap="true" pos="{fmt(start)}">
-  <geom name="target_face" type="plane" pos="0 0 {-drop:.9g}" quat="{q_plane}"
-        size="{face_half:.9g} {face_half:.9g} 0.1"
-        material="target_face" contype="0" conaffinity="0"/>
-  {body_geom}
-  <geom name="target_pole" type="cylinder" pos="0.03 0 {pole_top - 0.5 * pole_len:.9g}"
-        size="0.012 {0.5 * pole_len:.9g}"
-        rgba="0.5 0.5 0.5 1" contype="0" conaffinity="0"/>
-  <site name="grasp_point" pos="0 0 0" size="0.005" rgba="0 1 0 1"/>
-</body>
-<body name="target_object" pos="{fmt(start)}">
-  <freejoint name="target_object_free"/>
-  <geom name="target_object_geom" type="box" size="{ox:.9g} {oy:.9g} {oz:.9g}" mass="0.05"
-        rgba="0.1 0.55 0.2 1" contype="2" conaffinity="3" friction="1.5 0.02 0.001" condim="4"/>
-</body>""")
-    parts.equality.append('<weld name="target_hold" body1="target" body2="target_object" solref="0.005 1"/>')
-    return parts
+        carrier.add_geom(name="target_backing", type=box, pos=(0.038, 0, -drop), size=(0.035, half, half),
+                         rgba=(0.78, 0.16, 0.12, 1), **off)
+    carrier.add_geom(name="target_pole", type=mj.mjtGeom.mjGEOM_CYLINDER, pos=(0.03, 0, pole_top - 0.5 * pole_len),
+                     size=(0.012, 0.5 * pole_len, 0), rgba=(0.5, 0.5, 0.5, 1), **off)
+    carrier.add_site(name="grasp_point", size=(0.005, 0.005, 0.005), rgba=(0, 1, 0, 1))
+    obj = spec.worldbody.add_body(name="target_object", pos=start)
+    obj.add_freejoint(name="target_object_free")
+    obj.add_geom(name="target_object_geom", type=box, size=0.5 * np.asarray(world.object_size), mass=0.05,
+                 rgba=(0.1, 0.55, 0.2, 1), contype=2, conaffinity=3, friction=(1.5, 0.02, 0.001), condim=4)
+    weld = spec.add_equality(name="target_hold", type=mj.mjtEq.mjEQ_WELD, objtype=mj.mjtObj.mjOBJ_BODY, name1="target",
+                      name2="target_object", solref=(0.005, 1))
+    # no anchor and no relative pose given: the weld holds the pose the two bodies have at qpos0;
+    # torque scale 1 (an MjSpec equality starts with a connect's anchor, not a weld's defaults)
+    weld.data = np.array([0.0] * 10 + [1.0, 0.0])

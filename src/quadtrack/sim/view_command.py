@@ -13,6 +13,8 @@ MAX_TIME = 600.0
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("scenario", help="scenario name (see `quadtrack scenarios`)")
+    parser.add_argument("--robot", type=validation.robot, default="aliengo-kinova", metavar="NAME|FILE.yaml",
+                        help=validation.ROBOT_HELP)
     parser.add_argument("--out", default="view.png", help="output PNG (default view.png)")
     parser.add_argument("--time", type=validation.non_negative_float, default=0.0,
                         help="seconds to simulate (standing still under a joint hold) before the picture")
@@ -27,6 +29,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def main(args: argparse.Namespace) -> int:
     from quadtrack.errors import ConfigError
     from quadtrack.output_dir import check_output_file
+    from quadtrack.robot.catalog import resolve_robot
     from quadtrack.sim.mujoco_world import MujocoWorld
     from quadtrack.sim.standing import hold_standing
     from quadtrack.sim.video import VideoWriter, side_by_side, write_png
@@ -38,7 +41,7 @@ def main(args: argparse.Namespace) -> int:
         if name is not None:
             check_output_file(Path(name), flag, suffix)
     world = MujocoWorld.from_scenario(args.scenario, world=WorldConfig(target_kind=args.target),
-                                      onboard_sees_arm=not args.hide_arm)
+                                      onboard_sees_arm=not args.hide_arm, robot=resolve_robot(args.robot))
     with world:
         per_frame = max(1, int(round(1.0 / (30.0 * world.dt))))
         frames = int(round(args.time / (per_frame * world.dt)))

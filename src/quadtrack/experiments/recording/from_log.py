@@ -29,7 +29,10 @@ def world_of(config: RunConfig):
     sim = config.sim
     if config.detector == "bbox" and sim.target_kind == "markers":
         sim = dataclasses.replace(sim, target_kind="object")
-    return MujocoWorld(motion_from_dict(config.target), config.robot, dataclasses.replace(sim, seed=config.seed))
+    from quadtrack.robot.catalog import resolve_robot
+
+    return MujocoWorld(motion_from_dict(config.target), config.robot, dataclasses.replace(sim, seed=config.seed),
+                       robot=resolve_robot(config.robot_model))
 
 
 def restore(world, log: dict, k: int) -> None:

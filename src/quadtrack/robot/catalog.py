@@ -1,0 +1,85 @@
+"""The built-in robots and the one resolver from ``--robot VALUE`` to a :class:`RobotModel`.
+
+``VALUE`` is a catalog name (``quadtrack robots`` lists them) or the path of a mapping file
+(``.yaml`` / ``.yml``) that maps a user's own MJCF onto the controller
+(``quadtrack.robot.mapping.load_robot_file``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from functools import cache
+
+from quadtrack.errors import ConfigError
+from quadtrack.robot.description import RobotDescription
+from quadtrack.robot.model import RobotModel, RobotNames
+
+#: The robot every run uses unless told otherwise (the paper's class of robot).
+DEFAULT_ROBOT = "aliengo-kinova"
+#: Suffixes of a mapping file.
+MAPPING_SUFFIXES = (".yaml", ".yml")
+
+
+def _aliengo_kinova() -> RobotModel:
+    return RobotModel(
+        name="aliengo-kinova",
+        summary="Unitree Aliengo-class quadruped, Kinova Gen2 j2n6s300-class 6-DOF arm, 2-finger gripper",
+        description=RobotDescription(), names=RobotNames.builtin(6),
+        sources="robot.description (Unitree Aliengo model, Kinova j2n6s300 DH table)")
+
+
+#: name -> factory of the built-in robot's record, in the order ``quadtrack robots`` lists them.
+BUILTIN: dict[str, Callable[[], RobotModel]] = {
+    "aliengo-kinova": _aliengo_kinova,
+}
+
+
+@cache
+def builtin_robot(name: str) -> RobotModel:
+    """The built-in robot ``name`` (one of :data:`BUILTIN`)."""
+    if name not in BUILTIN:
+        raise ConfigError(f"unknown robot {name!r}; allowed: {', '.join(BUILTIN)} or a mapping file "
+                          f"(FILE{'/'.join(MAPPING_SUFFIXES)})")
+    return BUILTIN[name]()
+
+
+def default_robot() -> RobotModel:
+    """The robot of :data:`DEFAULT_ROBOT`."""
+    return builtin_robot(DEFAULT_ROBOT)
+
+
+def is_mapping_file(value: str) -> bool:
+    """Whether ``--robot value`` names a mapping file rather than a built-in robot."""
+    return value.lower().endswith(MAPPING_SUFFIXES)
+
+
+def check_robot(value: object, where: str = "robot") -> str:
+    """``value`` if it is a built-in robot name or a mapping file's path, else a one-line ConfigError."""
+    if not isinstance(value, str) or not (value in BUILTIN or is_mapping_file(value)):
+        raise ConfigError(f"{where}: unknown robot {value!r}; allowed: {', '.join(BUILTIN)} or a mapping file "
+                          f"(FILE{'/'.join(MAPPING_SUFFIXES)})")
+    return value
+
+
+def resolve_robot(value: str) -> RobotModel:
+    """The robot ``--robot value`` selects: a built-in robot by name, or a user's MJCF through its
+    mapping file (``.yaml`` / ``.yml``)."""
+    check_robot(value)
+    if value in BUILTIN:
+        return builtin_robot(value)
+    try:
+        from quadtrack.robot.mapping import load_robot_file
+    except ImportError:
+        raise ConfigError(f"robot {value!r}: mapping files are not supported yet; allowed: "
+                          f"{', '.join(BUILTIN)}") from None
+    return load_robot_file(value)
+
+
+def catalog_lines() -> list[str]:
+    """One line per built-in robot, name first: ``NAME  summary, total mass``."""
+    width = max(len(n) for n in BUILTIN)
+    lines = []
+    for name in BUILTIN:
+        robot = builtin_robot(name)
+        lines.append(f"{name:<{width}}  {robot.summary}; {robot.description.total_mass:.1f} kg")
+    return lines

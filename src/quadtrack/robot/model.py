@@ -1,0 +1,146 @@
+"""A robot the simulator can run: its description, the names in its MuJoCo model, its MjSpec.
+
+:class:`RobotModel` is what selecting a robot (``--robot NAME`` or ``--robot FILE.yaml``) gives.
+The world (``sim.mujoco_world``) looks up every body, joint, site, camera, actuator and sensor of
+the robot through :class:`RobotNames`, never by a fixed string, and the controller's models come
+from :attr:`RobotModel.description` alone.
+
+What a record must provide (a built-in robot in ``robot.catalog``, or a user's MJCF and its mapping
+file, ``robot.mapping.load_robot_file``):
+
+* ``description``: a :class:`~quadtrack.robot.description.RobotDescription` that the controller's
+  models are built from (leg lengths, masses and inertias, the arm's DH chain with its ready and
+  folded poses, camera intrinsics and mount, nominal height, torque limits).  For a user's MJCF it
+  must describe that file's robot (the controller never reads the simulator's model).
+* ``build_spec(description)``: a fresh ``mujoco.MjSpec`` of the robot alone (no ground, light or
+  target), with ``compiler.angle = radian``, whose root body is the floating base with a free joint
+  as its first joint, and which contains every name in ``names``:
+
+  - ``base_body`` (the free body; the body frame B), ``imu_site`` on it with the sensors
+    ``gyro_sensor`` (gyro), ``accelerometer_sensor`` (accelerometer) and ``orientation_sensor``
+    (framequat of the IMU site); cameras ``onboard_camera`` (the camera of ``description.camera``,
+    fixed on the base) and ``third_person_camera`` (for videos; any pose);
+  - ``leg_joints``: 12 hinges in the order FR, FL, RR, RL x (hip abduction, thigh, calf), with the
+    signs and zeros of :class:`~quadtrack.robot.description.LegDescription`; ``leg_motors``: one
+    torque motor (N m, gear 1, ctrlrange the torque limit) per leg joint, same order;
+    ``foot_geoms``: the 4 foot spheres (FR, FL, RR, RL), the only leg geoms meant to touch the ground;
+  - ``arm_base_body`` (frame S of the DH chain), ``arm_joints`` (dof hinges whose angle is the DH
+    joint variable q), ``arm_motors`` (torque motors, same order), ``end_effector_site`` (DH frame E);
+  - ``gripper_joints`` (left, right finger slides, m, 0 = closed) and ``gripper_servos`` (position
+    actuators on them);
+  - ``position_sensors`` / ``velocity_sensors``: jointpos / jointvel sensors of the leg, arm and
+    gripper joints, in that order (12 + dof + 2 each);
+  - geoms of the arm and gripper in visual group ``arm_geom_group`` (so the onboard view can be
+    rendered without them, an ablation).
+
+  :func:`quadtrack.robot.mjcf.add_actuators_and_sensors` adds the motors, servos and sensors to a
+  spec that has the bodies, joints and sites, so a user's MJCF needs only its kinematic tree.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from quadtrack.errors import ModelError, require
+from quadtrack.robot.description import LEG_NAMES, RobotDescription
+
+#: The leg joints of one leg, in order.
+LEG_JOINTS: tuple[str, str, str] = ("hip", "thigh", "calf")
+
+
+@dataclass(frozen=True)
+class RobotNames:
+    """The names of the robot's elements in its MuJoCo model (see the module docstring).
+
+    The defaults are those of the built-in robots (``robot.mjcf``) with a 6-joint arm.
+    """
+
+    base_body: str = "base"
+    imu_site: str = "imu"
+    gyro_sensor: str = "imu_gyro"
+    accelerometer_sensor: str = "imu_acc"
+    orientation_sensor: str = "imu_quat"
+    onboard_camera: str = "onboard"
+    third_person_camera: str = "third_person"
+    leg_joints: tuple[str, ...] = tuple(f"{leg}_{j}_joint" for leg in LEG_NAMES for j in LEG_JOINTS)
+    leg_motors: tuple[str, ...] = tuple(f"{leg}_{j}_motor" for leg in LEG_NAMES for j in LEG_JOINTS)
+    foot_geoms: tuple[str, ...] = tuple(f"{leg}_foot" for leg in LEG_NAMES)
+    arm_base_body: str = "arm_base"
+    arm_joints: tuple[str, ...] = tuple(f"arm_joint{i + 1}" for i in range(6))
+    arm_motors: tuple[str, ...] = tuple(f"arm_joint{i + 1}_motor" for i in range(6))
+    end_effector_site: str = "end_effector"
+    gripper_joints: tuple[str, str] = ("gripper_left", "gripper_right")
+    gripper_servos: tuple[str, str] = ("gripper_left_servo", "gripper_right_servo")
+    position_sensors: tuple[str, ...] = ()
+    velocity_sensors: tuple[str, ...] = ()
+    arm_geom_group: int = 2
+
+    def __post_init__(self) -> None:
+        joints = self.joints
+        # the built-in convention for the joint sensors: the joint's name with _pos / _vel
+        if not self.position_sensors:
+            object.__setattr__(self, "position_sensors", tuple(f"{j}_pos" for j in joints))
+        if not self.velocity_sensors:
+            object.__setattr__(self, "velocity_sensors", tuple(f"{j}_vel" for j in joints))
+        for name, n in (("leg_joints", 12), ("leg_motors", 12), ("foot_geoms", 4), ("gripper_joints", 2),
+                        ("gripper_servos", 2)):
+            require(len(getattr(self, name)) == n, ModelError,
+                    f"robot names: {name} needs {n} names, got {len(getattr(self, name))}")
+        require(len(self.arm_motors) == len(self.arm_joints), ModelError,
+                f"robot names: arm_motors needs one motor per arm joint ({len(self.arm_joints)}), "
+                f"got {len(self.arm_motors)}")
+        for name in ("position_sensors", "velocity_sensors"):
+            require(len(getattr(self, name)) == len(joints), ModelError,
+                    f"robot names: {name} needs one sensor per leg, arm and gripper joint ({len(joints)}), "
+                    f"got {len(getattr(self, name))}")
+        require(0 <= self.arm_geom_group <= 5, ModelError,
+                f"robot names: arm_geom_group must lie in [0, 5] (MuJoCo's visual groups), got {self.arm_geom_group}")
+
+    @property
+    def joints(self) -> tuple[str, ...]:
+        """Leg, arm and gripper joints, in the order of the joint sensors."""
+        return (*self.leg_joints, *self.arm_joints, *self.gripper_joints)
+
+    @classmethod
+    def builtin(cls, arm_dof: int = 6) -> RobotNames:
+        """The names the built-in robots use, for an arm of ``arm_dof`` joints."""
+        return cls(arm_joints=tuple(f"arm_joint{i + 1}" for i in range(arm_dof)),
+                   arm_motors=tuple(f"arm_joint{i + 1}_motor" for i in range(arm_dof)))
+
+
+def _builtin_spec(desc: RobotDescription):
+    from quadtrack.robot.mjcf import robot_spec
+
+    return robot_spec(desc)
+
+
+@dataclass(frozen=True)
+class RobotModel:
+    """One robot the simulator can run.
+
+    Attributes:
+        name: what ``--robot`` takes (a catalog name, or the mapping file's path).
+        summary: one line for ``quadtrack robots`` (quadruped, arm).
+        description: the typed description the controller's models (and, for a built-in robot,
+            the MJCF) come from.
+        names: the names of the robot's elements in its MuJoCo model.
+        build_spec: ``description -> mujoco.MjSpec`` of the robot alone (a fresh spec each call).
+        sources: where the parameters come from (for the docs and ``quadtrack robots``).
+    """
+
+    name: str
+    summary: str
+    description: RobotDescription = field(default_factory=RobotDescription)
+    names: RobotNames = field(default_factory=RobotNames)
+    build_spec: Callable[[RobotDescription], object] = _builtin_spec
+    sources: str = ""
+
+    def __post_init__(self) -> None:
+        require(len(self.names.arm_joints) == self.description.arm.dof, ModelError,
+                f"robot {self.name}: names.arm_joints has {len(self.names.arm_joints)} joints; the description's "
+                f"arm has {self.description.arm.dof}")
+
+    def spec(self, description: RobotDescription | None = None):
+        """A fresh ``mujoco.MjSpec`` of the robot alone, from ``description`` (default its own)."""
+        return self.build_spec(self.description if description is None else description)
