@@ -123,11 +123,20 @@ def test_arm_link_com_is_midway_along_its_dh_segment_for_any_pose():
     links = arm_link_inertials(d)
     rng = np.random.default_rng(1)
     for _ in range(3):
-        frames = kin.frames(rng.uniform(-np.pi, np.pi, 6))
+        q = rng.uniform(-np.pi, np.pi, 6)
+        # DH frames from the chain's joint frames: frame i is joint i+1's turned back by its offset
+        chain = kin.frames(q)
+        frames = [chain[i] @ _rz4(-link.theta_offset) for i, link in enumerate(d.arm.links)] + [chain[-1]]
         for i, li in enumerate(links):
             com_S = frames[i + 1][:3, :3] @ li.com + frames[i + 1][:3, 3]
             np.testing.assert_allclose(com_S, 0.5 * (frames[i][:3, 3] + frames[i + 1][:3, 3]), atol=1e-12)
         assert [li.mass for li in links] == list(d.arm_inertial.link_masses)
+
+
+def _rz4(angle):
+    T = np.eye(4)
+    T[:2, :2] = [[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]]
+    return T
 
 
 def _is_physical_inertia(I):

@@ -1,40 +1,62 @@
-"""Forward kinematics and geometric Jacobian of a DH arm (the controller's arm model).
+"""Forward kinematics and geometric Jacobian of the arm as a serial chain of hinges (the controller's
+arm model).
 
-Used for the virtual points ``Q_ti`` (eq:visual_manipulator) and the arm Jacobian ``J_e`` of
-eq:arm_joint.  All quantities are in the arm base frame ``S`` unless a name says otherwise.
+Used for the virtual points ``Q_ti`` (eq:visual_manipulator), the arm Jacobian ``J_e`` of
+eq:arm_joint, the computed-torque arm's limits, the grasp and the kinematic world.  The chain is
+:class:`~quadtrack.robot.description.SerialChain`: a DH table converts to it exactly
+(``description.chain_from_dh``) and an MJCF arm is one as it stands (body pos/quat, hinge axis/pos),
+so both go through the one kernel here.  All quantities are in the arm base frame ``S`` unless a
+name says otherwise.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
 from quadtrack.errors import ModelError
-from quadtrack.geometry import euler_zyx_to_matrix
+from quadtrack.geometry import euler_zyx_to_matrix, quat_to_matrix
 from quadtrack.jit import jit
-from quadtrack.robot.description import ArmDescription, DHLink
+from quadtrack.robot.description import ArmDescription, SerialChain
 
 
-def dh_transform(link: DHLink, q: float) -> np.ndarray:
-    """Homogeneous transform (4, 4) ``Rz(theta) Tz(d) Tx(a) Rx(alpha)`` of one DH link at joint angle q."""
-    theta = link.sign * q + link.theta_offset
-    ct, st = np.cos(theta), np.sin(theta)
-    ca, sa = np.cos(link.alpha), np.sin(link.alpha)
-    return np.array(
-        [
-            [ct, -st * ca, st * sa, link.a * ct],
-            [st, ct * ca, -ct * sa, link.a * st],
-            [0.0, sa, ca, link.d],
-            [0.0, 0.0, 0.0, 1.0],
-        ]
-    )
+class ArmChain(NamedTuple):
+    """The chain's constants as arrays for the compiled kernels.
+
+    Attributes:
+        fixed: ``F_1 .. F_n, F_E`` (dof + 1, 4, 4): joint i's placement in the previous joint's frame
+            (S for the first), then the end effector's in the last joint's frame.
+        axis: hinge directions in the joints' frames (dof, 3), unit.
+        pivot: a point on each hinge in its joint's frame (dof, 3) (m).
+    """
+
+    fixed: np.ndarray
+    axis: np.ndarray
+    pivot: np.ndarray
+
+
+def _placement(pos, quat) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = quat_to_matrix(np.asarray(quat, dtype=float))
+    T[:3, 3] = pos
+    return T
+
+
+def arm_chain(chain: SerialChain) -> ArmChain:
+    """The arrays of a :class:`SerialChain`."""
+    fixed = np.stack([_placement(j.pos, j.quat) for j in chain.joints] + [_placement(chain.ee_pos, chain.ee_quat)])
+    axis = np.array([j.axis for j in chain.joints], dtype=float)
+    pivot = np.array([j.pivot for j in chain.joints], dtype=float)
+    return ArmChain(fixed, axis, pivot)
 
 
 class ArmKinematics:
-    """Kinematics of the arm described by an :class:`ArmDescription`.
+    """Kinematics of the arm described by an :class:`ArmDescription` (its ``serial_chain``).
 
     Attributes:
+        chain: the kernels' constants (:class:`ArmChain`).
         R_B_S: orientation of the arm base S in the body frame (3, 3).
         t_B_S: origin of S in the body frame (3,) (m).
         lower, upper: joint limits (dof,), ``-inf``/``inf`` for continuous joints.
@@ -42,16 +64,14 @@ class ArmKinematics:
 
     def __init__(self, arm: ArmDescription):
         self.arm = arm
-        self.links = arm.links
-        self.dof = arm.dof
+        serial = arm.serial_chain
+        self.dof = serial.dof
         roll, pitch, yaw = arm.mount_rpy
         self.R_B_S = euler_zyx_to_matrix(yaw, pitch, roll)
         self.t_B_S = np.asarray(arm.mount_position, dtype=float)
-        self.lower = np.array([-np.inf if lk.lower is None else lk.lower for lk in self.links])
-        self.upper = np.array([np.inf if lk.upper is None else lk.upper for lk in self.links])
-        self._signs = np.array([lk.sign for lk in self.links])
-        self._offsets = np.array([lk.theta_offset for lk in self.links])
-        self._constant = np.stack([dh_transform(DHLink(lk.alpha, lk.a, lk.d), 0.0) for lk in self.links])
+        self.lower = np.array([-np.inf if j.lower is None else j.lower for j in serial.joints])
+        self.upper = np.array([np.inf if j.upper is None else j.upper for j in serial.joints])
+        self.chain = arm_chain(serial)
 
     def _check(self, q: np.ndarray) -> np.ndarray:
         q = np.asarray(q, dtype=float)
@@ -60,8 +80,9 @@ class ArmKinematics:
         return q
 
     def frames(self, q: np.ndarray) -> np.ndarray:
-        """Transforms (dof + 1, 4, 4) of DH frames 0..dof in S; frame 0 is S itself, the last is E."""
-        return _dh_frames(self._constant, self._signs, self._offsets, self._check(q))
+        """Transforms (dof + 1, 4, 4) in S: frame i < dof is joint i+1's frame (where its axis and
+        pivot are given; for a DH arm, DH frame i turned about its z), the last is E."""
+        return _chain_frames(*self.chain, self._check(q))
 
     def forward(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """End-effector position ``^s t_e`` (3,) (m) and orientation ``R_S_E`` (3, 3)."""
@@ -69,29 +90,22 @@ class ArmKinematics:
         return T[:3, 3].copy(), T[:3, :3].copy()
 
     def forward_batch(self, Q: np.ndarray) -> np.ndarray:
-        """End-effector positions (n, 3) in S for joint vectors Q (n, dof), vectorised over n."""
+        """End-effector positions (n, 3) in S for joint vectors Q (n, dof)."""
         Q = np.asarray(Q, dtype=float)
-        theta = Q * self._signs[None, :] + self._offsets[None, :]
-        cos, sin = np.cos(theta)[..., None], np.sin(theta)[..., None]
-        C = self._constant[None]
-        local = np.repeat(C, len(Q), axis=0)
-        local[:, :, 0] = cos * C[:, :, 0] - sin * C[:, :, 1]
-        local[:, :, 1] = sin * C[:, :, 0] + cos * C[:, :, 1]
-        T = local[:, 0]
-        for i in range(1, self.dof):
-            T = T @ local[:, i]
-        return T[:, :3, 3].copy()
+        if Q.ndim != 2 or Q.shape[1] != self.dof:
+            raise ModelError(f"arm joint vectors must have shape (n, {self.dof}), got {Q.shape}")
+        return _chain_positions(*self.chain, Q)
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
         """Geometric Jacobian ``J_e`` (6, dof) in S: ``[^s t_dot_e; ^s w_e] = J_e @ q_dot``.
 
-        Column i is ``[sign_i z_{i-1} x (p_e - p_{i-1}); sign_i z_{i-1}]``.
+        Column i is ``[a_i x (p_e - o_i); a_i]`` with ``a_i`` joint i's axis and ``o_i`` its pivot in S.
         """
         return self.forward_jacobian(q)[2]
 
     def forward_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(^s t_e, R_S_E, J_e)`` from one pass over the chain (the servo needs all three)."""
-        return _dh_forward_jacobian(self._constant, self._signs, self._offsets, self._check(q))
+        return _chain_forward_jacobian(*self.chain, self._check(q))
 
     def clamp(self, q: np.ndarray) -> np.ndarray:
         """Joint angles clipped to the limits."""
@@ -99,44 +113,76 @@ class ArmKinematics:
 
 
 @jit
-def _dh_frames(constant, signs, offsets, q):
-    """DH frames 0..dof (dof + 1, 4, 4): ``T_i = T_{i-1} Rz(theta_i) C_i`` with the constant part
-    ``C_i = Tz(d) Tx(a) Rx(alpha)`` precomputed (``Rz`` changes only rows 0 and 1 of ``C_i``) and
-    ``theta_i = sign_i q_i + offset_i``."""
-    dof = q.shape[0]
-    out = np.zeros((dof + 1, 4, 4))
+def _hinge(axis, pivot, angle, out):
+    """``out`` (4, 4) = the motion of a hinge: rotation ``R = c I + s [a]x + (1 - c) a a^T`` (Rodrigues)
+    about unit axis ``a`` through ``pivot`` ``o``, translation ``o - R o``."""
+    c, s = math.cos(angle), math.sin(angle)
+    ax, ay, az = axis[0], axis[1], axis[2]
+    t = 1.0 - c
+    out[0, 0], out[0, 1], out[0, 2] = c + t * ax * ax, t * ax * ay - s * az, t * ax * az + s * ay
+    out[1, 0], out[1, 1], out[1, 2] = t * ax * ay + s * az, c + t * ay * ay, t * ay * az - s * ax
+    out[2, 0], out[2, 1], out[2, 2] = t * ax * az - s * ay, t * ay * az + s * ax, c + t * az * az
+    for r in range(3):
+        out[r, 3] = pivot[r] - (out[r, 0] * pivot[0] + out[r, 1] * pivot[1] + out[r, 2] * pivot[2])
+        out[3, r] = 0.0
+    out[3, 3] = 1.0
+
+
+@jit
+def _matmul4(A, B, out):
     for r in range(4):
-        out[0, r, r] = 1.0
-    local = np.empty((4, 4))
-    for i in range(dof):
-        theta = signs[i] * q[i] + offsets[i]
-        c, s = math.cos(theta), math.sin(theta)
-        C = constant[i]
         for col in range(4):
-            local[0, col] = c * C[0, col] - s * C[1, col]
-            local[1, col] = s * C[0, col] + c * C[1, col]
-            local[2, col] = C[2, col]
-            local[3, col] = C[3, col]
-        for r in range(4):
-            for col in range(4):
-                v = 0.0
-                for k in range(4):
-                    v += out[i, r, k] * local[k, col]
-                out[i + 1, r, col] = v
+            v = 0.0
+            for k in range(4):
+                v += A[r, k] * B[k, col]
+            out[r, col] = v
+
+
+@jit
+def _chain_frames(fixed, axis, pivot, q):
+    """Joint frames and E (dof + 1, 4, 4) in S: ``T_i = T_{i-1}' F_i`` with ``T_{i-1}'`` the frame of
+    joint i-1 after its hinge motion ``H_{i-1}(q_{i-1})`` (S for i = 1), and ``T_E = T_n' F_E``."""
+    dof = q.shape[0]
+    out = np.empty((dof + 1, 4, 4))
+    moved = np.eye(4)
+    hinge = np.empty((4, 4))
+    for i in range(dof):
+        _matmul4(moved, fixed[i], out[i])
+        _hinge(axis[i], pivot[i], q[i], hinge)
+        _matmul4(out[i], hinge, moved)
+    _matmul4(moved, fixed[dof], out[dof])
     return out
 
 
 @jit
-def _dh_forward_jacobian(constant, signs, offsets, q):
-    """``(p_e (3,), R_S_E (3, 3), J_e (6, dof))``; column i of ``J_e`` is
-    ``[sign_i z_{i-1} x (p_e - p_{i-1}); sign_i z_{i-1}]``."""
-    frames = _dh_frames(constant, signs, offsets, q)
+def _chain_positions(fixed, axis, pivot, Q):
+    """End-effector positions (n, 3) in S for the joint vectors Q (n, dof)."""
+    n, dof = Q.shape
+    out = np.empty((n, 3))
+    for k in range(n):
+        T = _chain_frames(fixed, axis, pivot, Q[k])
+        for r in range(3):
+            out[k, r] = T[dof, r, 3]
+    return out
+
+
+@jit
+def _chain_forward_jacobian(fixed, axis, pivot, q):
+    """``(p_e (3,), R_S_E (3, 3), J_e (6, dof))``; column i of ``J_e`` is ``[a_i x (p_e - o_i); a_i]``
+    with ``a_i = R_i axis_i`` and ``o_i = T_i pivot_i`` (the hinge motion leaves both in place)."""
+    frames = _chain_frames(fixed, axis, pivot, q)
     dof = q.shape[0]
     p_e = frames[dof, :3, 3].copy()
     J = np.empty((6, dof))
     for i in range(dof):
-        zx, zy, zz = signs[i] * frames[i, 0, 2], signs[i] * frames[i, 1, 2], signs[i] * frames[i, 2, 2]
-        dx, dy, dz = p_e[0] - frames[i, 0, 3], p_e[1] - frames[i, 1, 3], p_e[2] - frames[i, 2, 3]
+        F = frames[i]
+        zx = F[0, 0] * axis[i, 0] + F[0, 1] * axis[i, 1] + F[0, 2] * axis[i, 2]
+        zy = F[1, 0] * axis[i, 0] + F[1, 1] * axis[i, 1] + F[1, 2] * axis[i, 2]
+        zz = F[2, 0] * axis[i, 0] + F[2, 1] * axis[i, 1] + F[2, 2] * axis[i, 2]
+        ox = F[0, 0] * pivot[i, 0] + F[0, 1] * pivot[i, 1] + F[0, 2] * pivot[i, 2] + F[0, 3]
+        oy = F[1, 0] * pivot[i, 0] + F[1, 1] * pivot[i, 1] + F[1, 2] * pivot[i, 2] + F[1, 3]
+        oz = F[2, 0] * pivot[i, 0] + F[2, 1] * pivot[i, 1] + F[2, 2] * pivot[i, 2] + F[2, 3]
+        dx, dy, dz = p_e[0] - ox, p_e[1] - oy, p_e[2] - oz
         J[0, i], J[1, i], J[2, i] = zy * dz - zz * dy, zz * dx - zx * dz, zx * dy - zy * dx
         J[3, i], J[4, i], J[5, i] = zx, zy, zz
     return p_e, frames[dof, :3, :3].copy(), J

@@ -78,11 +78,89 @@ def kinova_j2n6s300_links(
 
 
 @dataclass(frozen=True)
+class ChainJoint:
+    """One hinge of a serial chain, in MJCF's terms (the body that carries the joint).
+
+    The joint's frame sits at ``pos`` with orientation ``quat`` in the frame of the previous joint's
+    body after that joint turned (or in the arm base S for the first joint); the hinge turns about
+    ``axis`` through ``pivot``, both in the joint's frame.
+
+    Attributes:
+        pos: (m), (3,).  quat: unit quaternion (w, x, y, z), (4,).
+        axis: hinge direction (unit), (3,).  pivot: a point on the hinge (m), (3,).
+        lower, upper: joint limits (rad); ``None`` for a continuous joint.
+    """
+
+    pos: tuple[float, float, float]
+    quat: tuple[float, float, float, float]
+    axis: tuple[float, float, float]
+    pivot: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    lower: float | None = None
+    upper: float | None = None
+
+    def __post_init__(self) -> None:
+        require(len(self.pos) == 3 and len(self.pivot) == 3 and len(self.axis) == 3 and len(self.quat) == 4,
+                ModelError, "a chain joint needs pos (3), quat (4), axis (3) and pivot (3)")
+        require(abs(math.hypot(*self.axis) - 1.0) < 1e-9, ModelError,
+                f"a chain joint's axis must be a unit vector, got {self.axis}")
+        require(abs(math.sqrt(sum(v * v for v in self.quat)) - 1.0) < 1e-9, ModelError,
+                f"a chain joint's quat must be a unit quaternion (w, x, y, z), got {self.quat}")
+        if self.lower is not None and self.upper is not None:
+            require(self.lower < self.upper, ModelError,
+                    f"joint limits must satisfy lower < upper, got [{self.lower}, {self.upper}]")
+
+
+@dataclass(frozen=True)
+class SerialChain:
+    """An arm as a serial chain of hinges from the arm base S to the end-effector frame E.
+
+    ``T_S_E(q) = F_1 H_1(q_1) F_2 H_2(q_2) ... F_n H_n(q_n) F_E``: ``F_i`` is joint i's fixed placement
+    (:class:`ChainJoint` ``pos``/``quat``), ``H_i`` its rotation about its axis through its pivot, and
+    ``F_E`` the fixed end-effector placement in the last joint's frame.
+
+    Attributes:
+        joints: the hinges in order from S.
+        ee_pos: (m), (3,).  ee_quat: (w, x, y, z), (4,).
+    """
+
+    joints: tuple[ChainJoint, ...]
+    ee_pos: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    ee_quat: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        require(len(self.joints) >= 1, ModelError, "an arm chain needs at least one joint")
+        require(abs(math.sqrt(sum(v * v for v in self.ee_quat)) - 1.0) < 1e-9, ModelError,
+                f"the end effector's quat must be a unit quaternion (w, x, y, z), got {self.ee_quat}")
+
+    @property
+    def dof(self) -> int:
+        return len(self.joints)
+
+
+def chain_from_dh(links: tuple[DHLink, ...]) -> SerialChain:
+    """The serial chain of a DH table, exactly: joint i's frame is DH frame i-1 turned by
+    ``Rz(theta_offset_i)``, its hinge is local z with direction ``sign_i``, and the fixed part
+    ``Tz(d) Tx(a) Rx(alpha)`` of link i places joint i+1 (the last one places E)."""
+    from quadtrack.geometry import matrix_to_quat, rot_x, rot_z
+
+    def quat(R) -> tuple[float, ...]:
+        return tuple(float(v) for v in matrix_to_quat(R))
+
+    joints, pos, R = [], (0.0, 0.0, 0.0), rot_x(0.0)
+    for link in links:
+        joints.append(ChainJoint(pos=pos, quat=quat(R @ rot_z(link.theta_offset)), axis=(0.0, 0.0, link.sign),
+                                 lower=link.lower, upper=link.upper))
+        pos, R = (float(link.a), 0.0, float(link.d)), rot_x(link.alpha)
+    return SerialChain(tuple(joints), ee_pos=pos, ee_quat=quat(R))
+
+
+@dataclass(frozen=True)
 class ArmDescription:
     """The manipulator and where it sits on the base.
 
     Attributes:
-        links: DH chain from the arm base frame S to the end-effector frame E.
+        links: DH chain from the arm base frame S to the end-effector frame E (what the model builder
+            writes; may be empty when ``chain`` is given).
         mount_position: origin of S in the body frame B (m), (3,).
         mount_rpy: orientation of S in B as roll, pitch, yaw (rad); ``R_B_S = Rz Ry Rx``.
         ready_pose: joint angles (rad) of the pose the arm holds while it is not servoing, (6,).
@@ -94,6 +172,8 @@ class ArmDescription:
             upper arm back along the trunk, forearm folded forward over it, end effector 0.15 m
             ahead of and 0.2 m above the body origin (all links above the trunk, no point more than
             0.31 m from the mount), (6,).
+        chain: the arm's kinematics as a general serial chain (an arm read from an MJCF model);
+            ``None``: the DH table's (:func:`chain_from_dh`).
     """
 
     links: tuple[DHLink, ...] = field(default_factory=kinova_j2n6s300_links)
@@ -101,17 +181,27 @@ class ArmDescription:
     mount_rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
     ready_pose: tuple[float, ...] = (-0.1845, 1.8168, 5.1147, -2.5892, -2.1381, 2.2810)
     folded_pose: tuple[float, ...] = (0.0, 4.817, 0.45, 1.571, 0.0, 0.0)
+    chain: SerialChain | None = None
 
     def __post_init__(self) -> None:
-        require(len(self.links) >= 1, ModelError, "the arm needs at least one DH link")
+        require(len(self.links) >= 1 or self.chain is not None, ModelError,
+                "the arm needs at least one DH link or a serial chain")
+        if self.chain is not None and self.links:
+            require(len(self.links) == self.chain.dof, ModelError,
+                    f"the arm's DH table has {len(self.links)} links; its chain has {self.chain.dof} joints")
         for name in ("ready_pose", "folded_pose"):
             pose = getattr(self, name)
-            require(len(pose) == len(self.links), ModelError,
-                    f"{name} has {len(pose)} angles; the arm has {len(self.links)} joints")
+            require(len(pose) == self.dof, ModelError,
+                    f"{name} has {len(pose)} angles; the arm has {self.dof} joints")
 
     @property
     def dof(self) -> int:
-        return len(self.links)
+        return self.chain.dof if self.chain is not None else len(self.links)
+
+    @property
+    def serial_chain(self) -> SerialChain:
+        """The kinematic chain: ``chain`` when given (an arm read from a model), else the DH table's."""
+        return self.chain if self.chain is not None else chain_from_dh(self.links)
 
 
 @dataclass(frozen=True)

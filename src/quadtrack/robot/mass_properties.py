@@ -15,8 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from quadtrack.errors import ModelError, require
-from quadtrack.geometry import euler_zyx_to_matrix
-from quadtrack.robot.arm_kinematics import ArmKinematics, dh_transform
+from quadtrack.geometry import euler_zyx_to_matrix, rot_x, rot_z
+from quadtrack.robot.arm_kinematics import ArmKinematics
 from quadtrack.robot.description import RobotDescription
 
 
@@ -64,9 +64,9 @@ def arm_link_inertials(desc: RobotDescription) -> list[RigidInertia]:
     out = []
     for link, mass, radius in zip(desc.arm.links, desc.arm_inertial.link_masses, desc.arm_inertial.link_radii,
                                   strict=True):
-        # The segment is fixed in frame i whatever q: the joint turns frame i-1 about z_{i-1}.
-        T = dh_transform(link, 0.0)
-        p_prev_in_i = -T[:3, :3].T @ T[:3, 3]
+        # The segment is fixed in frame i whatever q: the joint turns frame i-1 about z_{i-1}, and
+        # frame i-1's origin is at -R^T p in frame i for the fixed part Tz(d) Tx(a) Rx(alpha) = (R, p).
+        p_prev_in_i = -rot_x(link.alpha).T @ np.array([link.a, 0.0, link.d])
         out.append(_segment_inertia(mass, radius, p_prev_in_i, np.zeros(3)))
     return out
 
@@ -92,6 +92,12 @@ def _combine(parts: list[RigidInertia]) -> RigidInertia:
     return RigidInertia(mass, com, inertia)
 
 
+def _rz4(angle: float) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = rot_z(angle)
+    return T
+
+
 def arm_inertia_in_body(desc: RobotDescription, q: np.ndarray | None = None) -> RigidInertia:
     """The arm (base ring, links, gripper) as one rigid body in the body frame B at joint angles q.
 
@@ -100,7 +106,10 @@ def arm_inertia_in_body(desc: RobotDescription, q: np.ndarray | None = None) -> 
     """
     kin = ArmKinematics(desc.arm)
     q = np.asarray(desc.arm.ready_pose if q is None else q, dtype=float)
-    frames = kin.frames(q)
+    # DH frame i is joint i+1's chain frame turned back by its offset (chain_from_dh); DH frame n is E
+    chain_frames = kin.frames(q)
+    frames = [chain_frames[i] @ _rz4(-link.theta_offset) for i, link in enumerate(desc.arm.links)]
+    frames.append(chain_frames[-1])
     roll, pitch, yaw = desc.arm.mount_rpy
     R_B_S = euler_zyx_to_matrix(yaw, pitch, roll)
     t_B_S = np.asarray(desc.arm.mount_position, dtype=float)
