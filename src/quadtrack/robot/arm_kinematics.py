@@ -84,6 +84,11 @@ class ArmKinematics:
         pivot are given; for a DH arm, DH frame i turned about its z), the last is E."""
         return _chain_frames(*self.chain, self._check(q))
 
+    def link_frames(self, q: np.ndarray) -> np.ndarray:
+        """Transforms (dof, 4, 4) in S of the links, each its joint's frame after the joint's motion
+        (the MJCF body frame of the link)."""
+        return _chain_link_frames(*self.chain, self._check(q))
+
     def forward(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """End-effector position ``^s t_e`` (3,) (m) and orientation ``R_S_E`` (3, 3)."""
         T = self.frames(q)[-1]
@@ -151,6 +156,19 @@ def _chain_frames(fixed, axis, pivot, q):
         _hinge(axis[i], pivot[i], q[i], hinge)
         _matmul4(out[i], hinge, moved)
     _matmul4(moved, fixed[dof], out[dof])
+    return out
+
+
+@jit
+def _chain_link_frames(fixed, axis, pivot, q):
+    """Link frames (dof, 4, 4) in S: joint i's frame after its hinge motion, ``T_i H_i(q_i)``."""
+    dof = q.shape[0]
+    frames = _chain_frames(fixed, axis, pivot, q)
+    out = np.empty((dof, 4, 4))
+    hinge = np.empty((4, 4))
+    for i in range(dof):
+        _hinge(axis[i], pivot[i], q[i], hinge)
+        _matmul4(frames[i], hinge, out[i])
     return out
 
 

@@ -539,6 +539,45 @@ class ArmInertialDescription:
 
 
 @dataclass(frozen=True)
+class BodyInertia:
+    """Mass properties of a rigid group of bodies in some frame F (one of :class:`MassModel`'s).
+
+    Attributes:
+        mass: (kg).  com: centre of mass in F (m), (3,).
+        inertia: about the CoM in F axes, ``(Ixx, Iyy, Izz, Ixy, Ixz, Iyz)`` (kg m^2), (6,).
+    """
+
+    mass: float
+    com: tuple[float, float, float]
+    inertia: tuple[float, float, float, float, float, float]
+
+    def __post_init__(self) -> None:
+        _require_nonnegative("body mass", self.mass, "kg")
+        require(len(self.com) == 3 and len(self.inertia) == 6, ModelError,
+                "a body inertia needs com (3) and inertia (Ixx, Iyy, Izz, Ixy, Ixz, Iyz) (6)")
+
+
+@dataclass(frozen=True)
+class MassModel:
+    """The robot's mass as read from its compiled model, for the single-rigid-body model.
+
+    Attributes:
+        trunk: every body rigidly fixed to the base (trunk, arm mount, camera), in the body frame B.
+        arm_links: per arm joint, the bodies that joint moves rigidly (fingers at their reference
+            position included), each in its joint's frame after the joint's motion (the MJCF body
+            frame), (dof,).
+        total_mass: the whole robot, legs included (kg).
+    """
+
+    trunk: BodyInertia
+    arm_links: tuple[BodyInertia, ...]
+    total_mass: float
+
+    def __post_init__(self) -> None:
+        _require_positive("total mass", self.total_mass, "kg")
+
+
+@dataclass(frozen=True)
 class RobotDescription:
     """The whole quadruped manipulator.
 
@@ -550,6 +589,9 @@ class RobotDescription:
         leg: one leg (all four are mirror images; order :data:`LEG_NAMES`).
         arm_inertial: the arm's masses, torque limits and joint parameters.
         gripper: the 2-finger gripper on the arm.
+        mass_model: the mass properties read from a compiled model (``robot.model_reading``); when
+            given, the single-rigid-body model and :attr:`total_mass` come from it, not from
+            ``base``, ``arm_inertial`` and ``gripper`` (which then only build a model).
     """
 
     arm: ArmDescription = field(default_factory=ArmDescription)
@@ -559,6 +601,7 @@ class RobotDescription:
     leg: LegDescription = field(default_factory=LegDescription)
     arm_inertial: ArmInertialDescription = field(default_factory=ArmInertialDescription)
     gripper: GripperDescription = field(default_factory=GripperDescription)
+    mass_model: MassModel | None = None
 
     def __post_init__(self) -> None:
         require(self.nominal_height > 0, ModelError,
@@ -566,6 +609,9 @@ class RobotDescription:
         require(len(self.arm_inertial.link_masses) == self.arm.dof, ModelError,
                 f"arm_inertial describes {len(self.arm_inertial.link_masses)} links; the DH chain has "
                 f"{self.arm.dof}")
+        if self.mass_model is not None:
+            require(len(self.mass_model.arm_links) == self.arm.dof, ModelError,
+                    f"mass_model has {len(self.mass_model.arm_links)} arm links; the arm has {self.arm.dof} joints")
         for i, link in enumerate(self.arm.links):
             require(math.hypot(link.a, link.d) > 1e-6, ModelError,
                     f"arm link {i + 1} has zero length (a = d = 0); each DH link needs |a| or |d| > 0 m "
@@ -575,6 +621,8 @@ class RobotDescription:
     @property
     def total_mass(self) -> float:
         """Trunk, four legs, arm and gripper (kg)."""
+        if self.mass_model is not None:
+            return self.mass_model.total_mass
         return self.base.mass + 4 * self.leg.mass + self.arm_inertial.mass + self.gripper.mass
 
     @property

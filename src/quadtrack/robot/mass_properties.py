@@ -17,7 +17,7 @@ import numpy as np
 from quadtrack.errors import ModelError, require
 from quadtrack.geometry import euler_zyx_to_matrix, rot_x, rot_z
 from quadtrack.robot.arm_kinematics import ArmKinematics
-from quadtrack.robot.description import RobotDescription
+from quadtrack.robot.description import BodyInertia, RobotDescription
 
 
 @dataclass(frozen=True)
@@ -106,6 +106,8 @@ def arm_inertia_in_body(desc: RobotDescription, q: np.ndarray | None = None) -> 
     """
     kin = ArmKinematics(desc.arm)
     q = np.asarray(desc.arm.ready_pose if q is None else q, dtype=float)
+    if desc.mass_model is not None:
+        return _arm_from_mass_model(desc, kin, q)
     # DH frame i is joint i+1's chain frame turned back by its offset (chain_from_dh); DH frame n is E
     chain_frames = kin.frames(q)
     frames = [chain_frames[i] @ _rz4(-link.theta_offset) for i, link in enumerate(desc.arm.links)]
@@ -125,6 +127,24 @@ def arm_inertia_in_body(desc: RobotDescription, q: np.ndarray | None = None) -> 
         p = t_B_S + R_B_S @ T_S_i[:3, 3]
         in_body.append(RigidInertia(part.mass, p + R @ part.com, R @ part.inertia @ R.T))
     return _combine(in_body)
+
+
+def body_inertia(part: BodyInertia) -> RigidInertia:
+    """A :class:`BodyInertia` (tuples) as a :class:`RigidInertia` (arrays)."""
+    xx, yy, zz, xy, xz, yz = part.inertia
+    return RigidInertia(part.mass, np.asarray(part.com, dtype=float),
+                        np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]]))
+
+
+def _arm_from_mass_model(desc: RobotDescription, kin: ArmKinematics, q: np.ndarray) -> RigidInertia:
+    """The arm's links of ``desc.mass_model`` at q as one rigid body in B."""
+    parts = []
+    for T_S_i, link in zip(kin.link_frames(q), desc.mass_model.arm_links, strict=True):
+        part = body_inertia(link)
+        R = kin.R_B_S @ T_S_i[:3, :3]
+        p = kin.t_B_S + kin.R_B_S @ T_S_i[:3, 3]
+        parts.append(RigidInertia(part.mass, p + R @ part.com, R @ part.inertia @ R.T))
+    return _combine(parts)
 
 
 def arm_inertia_about_base_com(desc: RobotDescription, q_arm: np.ndarray | None = None) -> np.ndarray:
@@ -148,6 +168,9 @@ def composite_inertia(desc: RobotDescription, q_arm: np.ndarray | None = None) -
     (kg m^2), (3, 3).  The legs' inertia is neglected, as in the paper (about 20 % of the mass).
     """
     b = desc.base
-    trunk = RigidInertia(b.mass, np.asarray(b.com, dtype=float), np.diag(b.inertia))
+    if desc.mass_model is not None:
+        trunk = body_inertia(desc.mass_model.trunk)
+    else:
+        trunk = RigidInertia(b.mass, np.asarray(b.com, dtype=float), np.diag(b.inertia))
     body = _combine([trunk, arm_inertia_in_body(desc, q_arm)])
     return RigidInertia(desc.total_mass, body.com, body.inertia)

@@ -1,0 +1,420 @@
+"""The controller's description of a robot, read from its compiled MuJoCo model.
+
+Every controller model (leg kinematics and dynamics, the single-rigid-body model, the arm chain,
+the camera, the joint and torque limits) is built from a :class:`RobotDescription`;
+:func:`read_description` fills one from a compiled ``MjModel`` and the names of its parts, so a
+user's MJCF and the built-in robot's own model give their controller models the same way.
+
+What is read, all at the model's reference configuration (``qpos0``, base at the origin):
+
+* legs: joint anchors, axes and the foot sphere, which must have the topology of
+  :class:`~quadtrack.robot.description.LegDescription` (hip abduction about body x at height 0,
+  thigh offset along y, thigh and calf about y, foot straight below the knee, four mirror images);
+  link masses, CoMs and inertias (the diagonal in body axes: the leg model has no products of
+  inertia), joint ranges, damping, friction, armature and torque limits;
+* arm: the serial chain from the arm base S to the end effector (each joint's placement, axis and
+  pivot), joint limits, torque limits;
+* mass: the trunk (every body fixed to the base), each arm link (the bodies its joint moves
+  rigidly, fingers at their reference position) and the total (:class:`MassModel`);
+* camera: pose on the base and intrinsics (from ``sensorsize``/``focalpixel``/``principalpixel``,
+  else ``fovy`` and ``resolution``);
+* gripper: opening range and servo gains.
+
+The ready and folded arm poses, the nominal height and the parts a model cannot carry come from a
+template description (the mapping file's values, or the built-in robot's own).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+import numpy as np
+
+from quadtrack.errors import ModelError, require
+from quadtrack.geometry import camera_rotation_in_body, matrix_to_euler_zyx, matrix_to_quat
+from quadtrack.robot.camera_frames import R_OPENCV_MUJOCO
+from quadtrack.robot.description import (
+    LEG_NAMES,
+    LEG_SIDES,
+    ArmDescription,
+    ArmInertialDescription,
+    BaseDescription,
+    BodyInertia,
+    CameraDescription,
+    ChainJoint,
+    JointActuation,
+    LegDescription,
+    LinkInertial,
+    MassModel,
+    RobotDescription,
+    SerialChain,
+)
+
+#: Geometry the leg model assumes holds to this (m, and unit vectors' components).
+LEG_TOLERANCE = 1e-6
+
+_LEG_LINKS = ("hip", "thigh", "calf")
+
+
+def _mujoco():
+    import mujoco
+
+    return mujoco
+
+
+def element_id(model, kind: str, name: str, role: str) -> int:
+    """The id of the ``kind`` ("body", "joint", "geom", "site", "camera", "actuator") named ``name``,
+    or a one-line ModelError naming ``role`` and the missing element."""
+    mj = _mujoco()
+    obj = getattr(mj.mjtObj, f"mjOBJ_{kind.upper()}")
+    i = mj.mj_name2id(model, obj, name) if isinstance(name, str) else -1
+    require(i >= 0, ModelError, f"{role}: the model has no {kind} {name!r}")
+    return int(i)
+
+
+class _Reference:
+    """Poses at the reference configuration, relative to the base body frame B."""
+
+    def __init__(self, model, base_body: str):
+        mj = _mujoco()
+        self.model = model
+        self.base = element_id(model, "body", base_body, "base body")
+        jnt = int(model.body_jntadr[self.base])
+        require(int(model.body_jntnum[self.base]) >= 1 and int(model.jnt_type[jnt]) == mj.mjtJoint.mjJNT_FREE,
+                ModelError, f"base body {base_body!r} must have a free joint")
+        data = mj.MjData(model)
+        data.qpos[:] = model.qpos0
+        adr = int(model.jnt_qposadr[jnt])
+        data.qpos[adr:adr + 7] = (0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0)
+        mj.mj_kinematics(model, data)
+        mj.mj_camlight(model, data)  # camera poses are not part of mj_kinematics
+        self.data = data
+        R_W_B = data.xmat[self.base].reshape(3, 3)
+        self._R, self._p = R_W_B, data.xpos[self.base].copy()
+
+    def point(self, p_W) -> np.ndarray:
+        return self._R.T @ (np.asarray(p_W) - self._p)
+
+    def vector(self, v_W) -> np.ndarray:
+        return self._R.T @ np.asarray(v_W)
+
+    def rotation(self, R_W_X) -> np.ndarray:
+        return self._R.T @ np.asarray(R_W_X).reshape(3, 3)
+
+    def body(self, b: int) -> np.ndarray:
+        """``T_B_b`` (4, 4) of body b's frame."""
+        T = np.eye(4)
+        T[:3, :3] = self.rotation(self.data.xmat[b])
+        T[:3, 3] = self.point(self.data.xpos[b])
+        return T
+
+    def inertia(self, bodies: list[int]) -> tuple[float, np.ndarray, np.ndarray]:
+        """Mass (kg), CoM (3,) and inertia about it (3, 3), in B, of the rigid group ``bodies``."""
+        m = self.model
+        mass, moment = 0.0, np.zeros(3)
+        parts = []
+        for b in bodies:
+            mb = float(m.body_mass[b])
+            R = self.rotation(self.data.ximat[b])
+            c = self.point(self.data.xipos[b])
+            parts.append((mb, c, R @ np.diag(m.body_inertia[b]) @ R.T))
+            mass += mb
+            moment += mb * c
+        com = moment / mass if mass > 0 else np.zeros(3)
+        inertia = np.zeros((3, 3))
+        for mb, c, I in parts:
+            r = c - com
+            inertia += I + mb * (np.dot(r, r) * np.eye(3) - np.outer(r, r))
+        return mass, com, inertia
+
+
+def _in_frame(T: np.ndarray, mass: float, com_B: np.ndarray, inertia_B: np.ndarray) -> BodyInertia:
+    """A group's mass properties (given in B) in the frame ``T`` = ``T_B_F``."""
+    R, p = T[:3, :3], T[:3, 3]
+    com = R.T @ (com_B - p)
+    I = R.T @ inertia_B @ R
+    I = 0.5 * (I + I.T)
+    return BodyInertia(mass=mass, com=tuple(float(v) for v in com),
+                       inertia=(float(I[0, 0]), float(I[1, 1]), float(I[2, 2]), float(I[0, 1]), float(I[0, 2]),
+                                float(I[1, 2])))
+
+
+def _hinge(model, joint: str, role: str) -> int:
+    mj = _mujoco()
+    j = element_id(model, "joint", joint, role)
+    require(int(model.jnt_type[j]) == mj.mjtJoint.mjJNT_HINGE, ModelError,
+            f"{role}: joint {joint!r} must be a hinge")
+    require(abs(float(model.qpos0[model.jnt_qposadr[j]])) < 1e-12, ModelError,
+            f"{role}: joint {joint!r} has a nonzero reference (ref); the controller's angle is MuJoCo's qpos")
+    require(int(model.body_jntnum[model.jnt_bodyid[j]]) == 1, ModelError,
+            f"{role}: joint {joint!r} must be the only joint of its body")
+    return j
+
+
+def _groups(model, base: int, owners: dict[int, str]) -> dict[str, list[int]]:
+    """Bodies of the base's subtree by the nearest ancestor-or-self body in ``owners`` (body id ->
+    group name), the others in ``"trunk"``."""
+    out: dict[str, list[int]] = {"trunk": []}
+    for b in range(model.nbody):
+        a, group = b, None
+        while True:
+            if a in owners:
+                group = owners[a]
+                break
+            if a == base or a == 0:
+                break
+            a = int(model.body_parentid[a])
+        if a != base and group is None:
+            continue  # not part of the robot
+        out.setdefault(group or "trunk", []).append(b)
+    return out
+
+
+def torque_limit(model, joint_id: int, role: str, given: float | None = None) -> float:
+    """Peak torque (N m) of hinge ``joint_id``: ``given`` when the mapping names one, else the
+    smallest of its actuators' limits (``ctrlrange`` times the gear of a torque motor, or
+    ``forcerange``) and the joint's ``actuatorfrcrange``."""
+    if given is not None:
+        return float(given)
+    mj = _mujoco()
+    limits = []
+    for a in range(model.nu):
+        if int(model.actuator_trntype[a]) != mj.mjtTrn.mjTRN_JOINT or int(model.actuator_trnid[a, 0]) != joint_id:
+            continue
+        gear = abs(float(model.actuator_gear[a, 0]))
+        if bool(model.actuator_forcelimited[a]):
+            limits.append(float(np.max(np.abs(model.actuator_forcerange[a]))))
+        elif (bool(model.actuator_ctrllimited[a]) and int(model.actuator_biastype[a]) == mj.mjtBias.mjBIAS_NONE
+              and int(model.actuator_gaintype[a]) == mj.mjtGain.mjGAIN_FIXED):
+            limits.append(float(np.max(np.abs(model.actuator_ctrlrange[a]))) * gear
+                          * abs(float(model.actuator_gainprm[a, 0])))
+    if bool(model.jnt_actfrclimited[joint_id]):
+        limits.append(float(np.max(np.abs(model.jnt_actfrcrange[joint_id]))))
+    require(bool(limits), ModelError, f"{role}: no torque limit (no torque motor with a ctrlrange or forcerange, "
+            "no actuatorfrcrange); give torque_limits in the mapping file")
+    return min(limits)
+
+
+def _leg_geometry(ref: _Reference, k: int, joints: tuple[int, int, int], foot: int, name: str) -> dict[str, float]:
+    """The leg model's lengths of leg ``k`` (m), or a one-line ModelError saying which assumption fails."""
+    model, data = ref.model, ref.data
+    sx, sy = LEG_SIDES[k]
+    o = [ref.point(data.xanchor[j]) for j in joints]
+    a = [ref.vector(data.xaxis[j]) for j in joints]
+    p = ref.point(data.geom_xpos[foot])
+    tol = LEG_TOLERANCE
+
+    def need(cond: bool, what: str) -> None:
+        require(bool(cond), ModelError, f"leg {name}: {what} (the controller's leg model: hip abduction about body x "
+                "at the body's height, thigh offset along y, thigh and calf about y, foot straight below the knee)")
+
+    need(np.allclose(a[0], (1, 0, 0), atol=tol), f"the hip joint's axis is {np.round(a[0], 6).tolist()}, not +x")
+    for i in (1, 2):
+        need(np.allclose(a[i], (0, 1, 0), atol=tol),
+             f"the {_LEG_LINKS[i]} joint's axis is {np.round(a[i], 6).tolist()}, not +y")
+    need(abs(o[0][2]) < tol, f"the hip joint is {o[0][2]:.6g} m above the body origin, not at its height")
+    need(o[0][0] * sx > 0 and o[0][1] * sy > 0, f"the hip joint at {np.round(o[0], 6).tolist()} is not on the "
+         f"{'front' if sx > 0 else 'rear'} {'left' if sy > 0 else 'right'}")
+    d = o[1] - o[0]
+    need(abs(d[0]) < tol and abs(d[2]) < tol and d[1] * sy >= -tol, "the thigh joint is not offset from the hip "
+         "along y, outwards")
+    l1 = o[2] - o[1]
+    need(abs(l1[0]) < tol and abs(l1[1]) < tol and l1[2] < 0, "the knee is not straight below the thigh joint")
+    l2 = p - o[2]
+    need(abs(l2[0]) < tol and abs(l2[1]) < tol and l2[2] < 0, "the foot is not straight below the knee")
+    mj = _mujoco()
+    need(int(model.geom_type[foot]) == mj.mjtGeom.mjGEOM_SPHERE, "the foot geom must be a sphere")
+    return {"hip_x": abs(float(o[0][0])), "hip_y": abs(float(o[0][1])), "thigh_offset": abs(float(d[1])),
+            "thigh_length": float(-l1[2]), "calf_length": float(-l2[2]), "foot_radius": float(model.geom_size[foot, 0])}
+
+
+def _actuation(model, j: int, role: str, given: float | None) -> JointActuation:
+    require(bool(model.jnt_limited[j]), ModelError, f"{role}: the joint must have a range (limited)")
+    lo, hi = (float(v) for v in model.jnt_range[j])
+    dof = int(model.jnt_dofadr[j])
+    return JointActuation(lower=lo, upper=hi, torque_limit=torque_limit(model, j, role, given),
+                          damping=float(model.dof_damping[dof]), frictionloss=float(model.dof_frictionloss[dof]),
+                          armature=float(model.dof_armature[dof]))
+
+
+def _camera(ref: _Reference, name: str, owner_group: list[int], intrinsics: dict[str, Any] | None,
+            template: CameraDescription) -> CameraDescription:
+    model, data = ref.model, ref.data
+    c = element_id(model, "camera", name, "camera")
+    require(int(model.cam_bodyid[c]) in owner_group, ModelError,
+            f"camera {name!r} must be fixed to the base body (it is on body "
+            f"{model.body(int(model.cam_bodyid[c])).name!r}, which moves)")
+    R_B_C = ref.rotation(data.cam_xmat[c]) @ R_OPENCV_MUJOCO
+    pitch = math.atan2(-R_B_C[2, 2], R_B_C[0, 2])
+    require(np.allclose(R_B_C, camera_rotation_in_body(pitch), atol=LEG_TOLERANCE), ModelError,
+            f"camera {name!r}: the controller's camera looks along body +x tilted about body y only (no roll or yaw); "
+            f"this one's optical axis is {np.round(R_B_C[:, 2], 6).tolist()} in the body frame")
+    if intrinsics is None:
+        intrinsics = _model_intrinsics(model, c, name)
+    fields = {f.name: getattr(template, f.name) for f in dataclasses.fields(CameraDescription)}
+    fields.update(intrinsics)
+    fields.update(mount_position=tuple(float(v) for v in ref.point(data.cam_xpos[c])), pitch_down=float(pitch))
+    return CameraDescription(**fields)
+
+
+def _model_intrinsics(model, c: int, name: str) -> dict[str, Any]:
+    """Pinhole intrinsics (px) of MuJoCo camera c, in OpenCV's pixel convention (pixel centres at
+    integers: MuJoCo's principal point offset p puts ``cx = W/2 - 1/2 - p_x``, see ``camera_frames``)."""
+    W, H = (int(v) for v in model.cam_resolution[c])
+    require(W > 1 and H > 1, ModelError, f"camera {name!r} has no resolution; give camera.intrinsics (width, height, "
+            "fx, fy, cx, cy) in the mapping file")
+    sensor = np.asarray(model.cam_sensorsize[c], dtype=float)
+    if np.all(sensor > 0):
+        f = np.asarray(model.cam_intrinsic[c], dtype=float)
+        fx, fy = f[0] / sensor[0] * W, f[1] / sensor[1] * H
+        px, py = f[2] / sensor[0] * W, f[3] / sensor[1] * H
+    else:
+        fy = 0.5 * H / math.tan(math.radians(float(model.cam_fovy[c])) / 2)
+        fx, px, py = fy, 0.0, 0.0
+    return {"width": W, "height": H, "fx": float(fx), "fy": float(fy), "cx": 0.5 * W - 0.5 - float(px),
+            "cy": 0.5 * H - 0.5 - float(py)}
+
+
+def read_description(model, names, template: RobotDescription | None = None, *,
+                     camera_intrinsics: dict[str, Any] | None = None,
+                     leg_torque_limits: tuple[float, float, float] | None = None,
+                     arm_torque_limits: tuple[float, ...] | None = None) -> RobotDescription:
+    """The controller's description of the robot in the compiled ``model``.
+
+    Args:
+        names: the robot's element names (``robot.model.RobotNames``: ``base_body``, ``leg_joints``,
+            ``foot_geoms``, ``arm_base_body``, ``arm_joints``, ``end_effector_site``,
+            ``gripper_joints``, ``gripper_servos``, ``onboard_camera``).
+        template: ready/folded arm poses, nominal height and what a model does not carry (the
+            builder's sizes); its arm must have the model's number of joints.
+        camera_intrinsics: ``width, height, fx, fy, cx, cy`` to use instead of the model camera's.
+        leg_torque_limits: (hip, thigh, calf) (N m) instead of the model's actuators'.
+        arm_torque_limits: (dof,) (N m) instead of the model's actuators'.
+
+    Raises:
+        ModelError: a named element is missing, or the robot is not one the controller models.
+    """
+    template = template or RobotDescription()
+    ref = _Reference(model, names.base_body)
+    base = ref.base
+    require(len(names.leg_joints) == 12 and len(names.foot_geoms) == 4, ModelError,
+            "legs: 4 legs of 3 joints (hip, thigh, calf) and a foot each are needed")
+    leg_j = [[_hinge(model, names.leg_joints[3 * k + i], f"leg {LEG_NAMES[k]} {_LEG_LINKS[i]} joint")
+              for i in range(3)] for k in range(4)]
+    arm_j = [_hinge(model, n, f"arm joint {i + 1}") for i, n in enumerate(names.arm_joints)]
+    require(len(arm_j) == template.arm.dof, ModelError,
+            f"arm: the model's arm has {len(arm_j)} joints; the ready and folded poses have {template.arm.dof}")
+    owners = {int(model.jnt_bodyid[j]): f"{LEG_NAMES[k]}:{i}" for k in range(4) for i, j in enumerate(leg_j[k])}
+    owners.update({int(model.jnt_bodyid[j]): f"arm:{i}" for i, j in enumerate(arm_j)})
+    groups = _groups(model, base, owners)
+
+    # legs
+    geometry, feet = [], []
+    for k, leg in enumerate(LEG_NAMES):
+        foot = element_id(model, "geom", names.foot_geoms[k], f"leg {leg} foot")
+        require(int(model.geom_bodyid[foot]) in groups[f"{leg}:2"], ModelError,
+                f"leg {leg} has no foot: geom {names.foot_geoms[k]!r} is not on its calf")
+        feet.append(foot)
+        geometry.append(_leg_geometry(ref, k, tuple(leg_j[k]), foot, leg))
+    for k in range(1, 4):
+        for key, v in geometry[k].items():
+            require(abs(v - geometry[0][key]) < LEG_TOLERANCE, ModelError,
+                    f"leg {LEG_NAMES[k]}: {key} {v:.6g} m differs from leg FR's {geometry[0][key]:.6g} m; the controller's "
+                    "leg model needs four mirror-image legs")
+    links = {}
+    for i, link in enumerate(_LEG_LINKS):
+        mass, com, inertia = ref.inertia(groups[f"FR:{i}"])
+        anchor = ref.point(ref.data.xanchor[leg_j[0][i]])
+        links[link] = LinkInertial(mass, tuple(float(v) for v in com - anchor),
+                                   tuple(float(v) for v in np.diag(inertia)))
+    acts = {f"{link}_joint": _actuation(model, leg_j[0][i], f"leg FR {link} joint",
+                                        None if leg_torque_limits is None else leg_torque_limits[i])
+            for i, link in enumerate(_LEG_LINKS)}
+    leg = LegDescription(**geometry[0], **links, **acts, foot_friction=template.leg.foot_friction)
+
+    # arm chain
+    s_body = element_id(model, "body", names.arm_base_body, "arm base body")
+    T_B_S = ref.body(s_body)
+    prev_body, T_prev = s_body, T_B_S
+    joints, inertials = [], []
+    for i, j in enumerate(arm_j):
+        b = int(model.jnt_bodyid[j])
+        a = int(model.body_parentid[b])
+        while a != prev_body:
+            require(a != 0 and int(model.body_jntnum[a]) == 0, ModelError,
+                    f"arm joint {i + 1} {names.arm_joints[i]!r}: its body does not hang from "
+                    f"{model.body(prev_body).name!r} through fixed bodies only")
+            a = int(model.body_parentid[a])
+        T_b = ref.body(b)
+        F = np.linalg.solve(T_prev, T_b)
+        limited = bool(model.jnt_limited[j])
+        joints.append(ChainJoint(pos=tuple(float(v) for v in F[:3, 3]),
+                                 quat=tuple(float(v) for v in matrix_to_quat(F[:3, :3])),
+                                 axis=tuple(float(v) for v in model.jnt_axis[j]),
+                                 pivot=tuple(float(v) for v in model.jnt_pos[j]),
+                                 lower=float(model.jnt_range[j, 0]) if limited else None,
+                                 upper=float(model.jnt_range[j, 1]) if limited else None))
+        inertials.append(_in_frame(T_b, *ref.inertia(groups[f"arm:{i}"])))
+        prev_body, T_prev = b, T_b
+    ee = element_id(model, "site", names.end_effector_site, "end effector site")
+    require(int(model.site_bodyid[ee]) in groups[f"arm:{len(arm_j) - 1}"], ModelError,
+            f"end effector site {names.end_effector_site!r} must be fixed to the last arm joint's body")
+    T_E = np.eye(4)
+    T_E[:3, :3] = ref.rotation(ref.data.site_xmat[ee])
+    T_E[:3, 3] = ref.point(ref.data.site_xpos[ee])
+    F_E = np.linalg.solve(T_prev, T_E)
+    chain = SerialChain(tuple(joints), ee_pos=tuple(float(v) for v in F_E[:3, 3]),
+                        ee_quat=tuple(float(v) for v in matrix_to_quat(F_E[:3, :3])))
+    yaw, pitch, roll = matrix_to_euler_zyx(T_B_S[:3, :3])
+    arm = ArmDescription(links=(), chain=chain, mount_position=tuple(float(v) for v in T_B_S[:3, 3]),
+                         mount_rpy=(float(roll), float(pitch), float(yaw)), ready_pose=template.arm.ready_pose,
+                         folded_pose=template.arm.folded_pose)
+
+    # mass
+    trunk = _in_frame(np.eye(4), *ref.inertia(groups["trunk"]))
+    mass_model = MassModel(trunk=trunk, arm_links=tuple(inertials), total_mass=float(model.body_subtreemass[base]))
+    t = trunk.inertia
+    base_desc = BaseDescription(mass=trunk.mass, inertia=(t[0], t[1], t[2]), com=trunk.com, size=template.base.size)
+    dof = len(arm_j)
+    ti = template.arm_inertial
+    same = len(ti.link_masses) == dof
+    peaks = tuple(torque_limit(model, j, f"arm joint {i + 1} {names.arm_joints[i]!r}",
+                               None if arm_torque_limits is None else arm_torque_limits[i])
+                  for i, j in enumerate(arm_j))
+    dofs = [int(model.jnt_dofadr[j]) for j in arm_j]
+    arm_inertial = ArmInertialDescription(
+        base_mass=ti.base_mass, base_radius=ti.base_radius, base_height=ti.base_height,
+        link_masses=tuple(li.mass for li in inertials), link_radii=ti.link_radii if same else (0.03,) * dof,
+        torque_limits=peaks,
+        nominal_torques=tuple(min(n, p) for n, p in zip(ti.nominal_torques, peaks, strict=True)) if same else peaks,
+        damping=tuple(float(model.dof_damping[d]) for d in dofs),
+        frictionloss=tuple(float(model.dof_frictionloss[d]) for d in dofs),
+        armature=tuple(float(model.dof_armature[d]) for d in dofs))
+
+    gripper = _gripper(model, names, template)
+    camera = _camera(ref, names.onboard_camera, groups["trunk"], camera_intrinsics, template.camera)
+    return RobotDescription(arm=arm, camera=camera, nominal_height=template.nominal_height, base=base_desc, leg=leg,
+                            arm_inertial=arm_inertial, gripper=gripper, mass_model=mass_model)
+
+
+def _gripper(model, names, template: RobotDescription):
+    """The template's gripper with the model's opening range and servo gains."""
+    g = template.gripper
+    fields: dict[str, Any] = {}
+    joints = [element_id(model, "joint", n, f"gripper joint {n!r}") for n in names.gripper_joints]
+    uppers = [float(model.jnt_range[j, 1]) for j in joints if bool(model.jnt_limited[j])]
+    if uppers:
+        fields["max_opening"] = 2.0 * min(uppers)
+    mj = _mujoco()
+    for n in names.gripper_servos:
+        a = mj.mj_name2id(model, mj.mjtObj.mjOBJ_ACTUATOR, n)
+        if a < 0:
+            continue  # added to the model by the world's spec builder with the template's gains
+        if int(model.actuator_gaintype[a]) == mj.mjtGain.mjGAIN_FIXED and float(model.actuator_gainprm[a, 0]) > 0:
+            fields["kp"] = float(model.actuator_gainprm[a, 0])
+        if bool(model.actuator_forcelimited[a]):
+            fields["force_limit"] = float(np.max(np.abs(model.actuator_forcerange[a])))
+        break
+    return dataclasses.replace(g, **fields)
