@@ -81,7 +81,8 @@ def test_mass_model_matches_mujoco_at_any_arm_pose(model, read):
     for _ in range(3):
         q_arm = rng.uniform(-np.pi, np.pi, 6)
         data.qpos[:] = model.qpos0
-        data.qpos[base and model.jnt_qposadr[model.body_jntadr[base]]:][:7] = (0, 0, 0, 1, 0, 0, 0)
+        adr = model.jnt_qposadr[model.body_jntadr[base]]
+        data.qpos[adr:adr + 7] = (0, 0, 0, 1, 0, 0, 0)
         data.qpos[legs] = RobotDescription().standing_leg_pose
         data.qpos[arm] = q_arm
         mujoco.mj_kinematics(model, data)
@@ -102,7 +103,8 @@ def test_mass_model_matches_mujoco_at_any_arm_pose(model, read):
         inertia = np.zeros((3, 3))
         for b in upper:
             R, r = data.ximat[b].reshape(3, 3), data.xipos[b] - c
-            inertia += R @ np.diag(model.body_inertia[b]) @ R.T + model.body_mass[b] * (r @ r * np.eye(3) - np.outer(r, r))
+            inertia += R @ np.diag(model.body_inertia[b]) @ R.T
+            inertia += model.body_mass[b] * (r @ r * np.eye(3) - np.outer(r, r))
         np.testing.assert_allclose(np.asarray(srb.inertia), 0.5 * (inertia + inertia.T), rtol=0, atol=1e-12)
 
 

@@ -321,8 +321,8 @@ def read_description(model, names, template: RobotDescription | None = None, *,
     for k in range(1, 4):
         for key, v in geometry[k].items():
             require(abs(v - geometry[0][key]) < LEG_TOLERANCE, ModelError,
-                    f"leg {LEG_NAMES[k]}: {key} {v:.6g} m differs from leg FR's {geometry[0][key]:.6g} m; the controller's "
-                    "leg model needs four mirror-image legs")
+                    f"leg {LEG_NAMES[k]}: {key} {v:.6g} m differs from leg FR's {geometry[0][key]:.6g} m; "
+                    "the controller's leg model needs four mirror-image legs")
     links = {}
     for i, link in enumerate(_LEG_LINKS):
         mass, com, inertia = ref.inertia(groups[f"FR:{i}"])
