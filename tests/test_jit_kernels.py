@@ -81,8 +81,11 @@ def test_estimator_kernels_equal_their_python_source():
     args = (RNG.normal(0, 0.3, 18), P, quat, RNG.normal(0, 1, 3) + [0, 0, 9.81], RNG.normal(0, 1, 3), q, dq,
             RNG.random(4), 0.0025, est._params, cfg.kernel_vector(), est._c_cols, est._c_vals)
     _close(*_both(EK.filter_step, *args), tol=1e-10)
-    np.testing.assert_allclose(EK.quat_to_rotation(quat), quat_to_matrix(quat), atol=1e-14)
-    np.testing.assert_allclose(EK.roll_pitch_yaw(R), matrix_to_euler_zyx(R)[::-1], atol=1e-14)
+    # the attitude through geometry's one quaternion and Euler convention: back to the rotation it came
+    # from, and its (roll, pitch, yaw) the ZYX angles of that rotation
+    _, _, R_out, extras = EK.filter_step(*args)
+    np.testing.assert_allclose(R_out, R, atol=1e-14)
+    np.testing.assert_allclose(euler_zyx_to_matrix(extras[2], extras[1], extras[0]), R, atol=1e-14)
 
 
 def test_row_by_row_update_equals_the_batch_kalman_update():

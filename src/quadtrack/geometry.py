@@ -1,131 +1,197 @@
-"""Rotations and frame conventions — the only module where conventions live.
+"""Rotations, frame conventions and the small linear-algebra primitives — the only module where
+conventions live, compiled once (``quadtrack.jit``) for the loops and the readable code alike.
 
 Conventions (see ARCHITECTURE.md):
 
-* World frame ``I``: z up.  Body frame ``B``: x forward, z up.
+* World frame ``I``: z up; gravity is ``-GRAVITY e_z``.  Body frame ``B``: x forward, z up.
 * Camera frame ``C``: z along the optical axis, x right, y down (OpenCV).
 * ``R_a_b`` maps coordinates in frame ``b`` to frame ``a``: ``p_a = R_a_b @ p_b``.
 * Quaternions are MuJoCo's ``(w, x, y, z)``.
-* Euler angles are ZYX: ``R = Rz(yaw) @ Ry(pitch) @ Rx(roll)``, as the paper's ``Phi_B``.
+* Euler angles are ZYX: ``R = Rz(yaw) @ Ry(pitch) @ Rx(roll)``, as the paper's ``Phi_B``, and come
+  as ``(yaw, pitch, roll)``.  (The SRB state of the MPC stores the same three angles in the order
+  ``(roll, pitch, yaw)`` of Di Carlo 2018: ``srb_model.THETA``.)
+
+Every function takes and returns float64 NumPy arrays (or floats); the kernels of the other modules
+call them from compiled code.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+from quadtrack.jit import jit
 
 Array = np.ndarray
 
-
-def skew(v: Array) -> Array:
-    """Skew-symmetric matrix ``[v]x`` (3, 3) such that ``[v]x @ w == cross(v, w)``."""
-    x, y, z = v
-    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+#: Magnitude of gravity (m/s^2); world gravity is ``(0, 0, -GRAVITY)``.
+GRAVITY = 9.81
 
 
-def inv3(M: Array) -> Array:
-    """Inverse of a (3, 3) matrix by its adjugate (several times faster than ``np.linalg.inv`` at
-    this size, which matters in the 30 Hz servo loop)."""
-    a, b, c = M[0]
-    d, e, f = M[1]
-    g, h, i = M[2]
-    co = np.array([[e * i - f * h, c * h - b * i, b * f - c * e],
-                   [f * g - d * i, a * i - c * g, c * d - a * f],
-                   [d * h - e * g, b * g - a * h, a * e - b * d]])
+@jit
+def skew(v):
+    """Skew-symmetric matrix ``[v]x`` (3, 3) such that ``[v]x @ w == cross(v, w)``; ``v`` (3,)."""
+    x, y, z = v[0], v[1], v[2]
+    S = np.empty((3, 3))
+    S[0, 0], S[0, 1], S[0, 2] = 0.0, -z, y
+    S[1, 0], S[1, 1], S[1, 2] = z, 0.0, -x
+    S[2, 0], S[2, 1], S[2, 2] = -y, x, 0.0
+    return S
+
+
+@jit
+def inv3(M):
+    """Inverse (3, 3) of a (3, 3) matrix by its adjugate, ``adj(M) / det(M)`` (several times faster
+    than ``np.linalg.inv`` at this size); raises ``LinAlgError`` when ``|det M| < 1e-300``."""
+    a, b, c = M[0, 0], M[0, 1], M[0, 2]
+    d, e, f = M[1, 0], M[1, 1], M[1, 2]
+    g, h, i = M[2, 0], M[2, 1], M[2, 2]
+    co = np.empty((3, 3))
+    co[0, 0], co[0, 1], co[0, 2] = e * i - f * h, c * h - b * i, b * f - c * e
+    co[1, 0], co[1, 1], co[1, 2] = f * g - d * i, a * i - c * g, c * d - a * f
+    co[2, 0], co[2, 1], co[2, 2] = d * h - e * g, b * g - a * h, a * e - b * d
     det = a * co[0, 0] + b * co[1, 0] + c * co[2, 0]
     if abs(det) < 1e-300:
         raise np.linalg.LinAlgError("singular 3x3 matrix")
-    return co / det
+    for r in range(3):
+        for k in range(3):
+            co[r, k] = co[r, k] / det
+    return co
 
 
-def rot_x(angle: float) -> Array:
+@jit
+def rot_x(angle):
     """Rotation (3, 3) about x by ``angle`` rad."""
-    c, s = np.cos(angle), np.sin(angle)
-    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+    c, s = math.cos(angle), math.sin(angle)
+    R = np.zeros((3, 3))
+    R[0, 0], R[1, 1], R[1, 2], R[2, 1], R[2, 2] = 1.0, c, -s, s, c
+    return R
 
 
-def rot_y(angle: float) -> Array:
+@jit
+def rot_y(angle):
     """Rotation (3, 3) about y by ``angle`` rad."""
-    c, s = np.cos(angle), np.sin(angle)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+    c, s = math.cos(angle), math.sin(angle)
+    R = np.zeros((3, 3))
+    R[0, 0], R[0, 2], R[1, 1], R[2, 0], R[2, 2] = c, s, 1.0, -s, c
+    return R
 
 
-def rot_z(angle: float) -> Array:
+@jit
+def rot_z(angle):
     """Rotation (3, 3) about z by ``angle`` rad."""
-    c, s = np.cos(angle), np.sin(angle)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    c, s = math.cos(angle), math.sin(angle)
+    R = np.zeros((3, 3))
+    R[0, 0], R[0, 1], R[1, 0], R[1, 1], R[2, 2] = c, -s, s, c, 1.0
+    return R
 
 
-def euler_zyx_to_matrix(yaw: float, pitch: float, roll: float) -> Array:
-    """``R_I_B = Rz(yaw) Ry(pitch) Rx(roll)`` (3, 3)."""
-    return rot_z(yaw) @ rot_y(pitch) @ rot_x(roll)
+@jit
+def _mul3(A, B):
+    """``A @ B`` of two (3, 3) matrices, summed in index order."""
+    C = np.empty((3, 3))
+    for r in range(3):
+        for k in range(3):
+            C[r, k] = A[r, 0] * B[0, k] + A[r, 1] * B[1, k] + A[r, 2] * B[2, k]
+    return C
 
 
-def matrix_to_euler_zyx(R: Array) -> Array:
-    """Inverse of :func:`euler_zyx_to_matrix`: returns ``(yaw, pitch, roll)`` in rad."""
-    pitch = -np.arcsin(np.clip(R[2, 0], -1.0, 1.0))
-    roll = np.arctan2(R[2, 1], R[2, 2])
-    yaw = np.arctan2(R[1, 0], R[0, 0])
-    return np.array([yaw, pitch, roll])
+@jit
+def euler_zyx_to_matrix(yaw, pitch, roll):
+    """``R_I_B = Rz(yaw) Ry(pitch) Rx(roll)`` (3, 3); angles in rad."""
+    return _mul3(_mul3(rot_z(yaw), rot_y(pitch)), rot_x(roll))
 
 
-def yaw_only(R: Array) -> Array:
-    """The heading part ``Rz(yaw)`` of ``R = Rz(yaw) Ry(pitch) Rx(roll)``."""
-    return rot_z(matrix_to_euler_zyx(R)[0])
+@jit
+def matrix_to_euler_zyx(R):
+    """Inverse of :func:`euler_zyx_to_matrix`: ``(yaw, pitch, roll)`` (3,) in rad, pitch in
+    ``[-pi/2, pi/2]``: ``pitch = -asin(R_20)``, ``roll = atan2(R_21, R_22)``, ``yaw = atan2(R_10, R_00)``."""
+    out = np.empty(3)
+    out[0] = math.atan2(R[1, 0], R[0, 0])
+    out[1] = -math.asin(min(max(R[2, 0], -1.0), 1.0))
+    out[2] = math.atan2(R[2, 1], R[2, 2])
+    return out
 
 
-def quat_to_matrix(q: Array) -> Array:
-    """Rotation (3, 3) of a unit quaternion ``(w, x, y, z)``."""
-    w, x, y, z = np.asarray(q, dtype=float) / np.linalg.norm(q)
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
+@jit
+def yaw_only(R):
+    """The heading part ``Rz(yaw)`` (3, 3) of ``R = Rz(yaw) Ry(pitch) Rx(roll)``."""
+    return rot_z(math.atan2(R[1, 0], R[0, 0]))
 
 
-def matrix_to_quat(R: Array) -> Array:
-    """Unit quaternion ``(w, x, y, z)`` with ``w >= 0`` of a rotation matrix (Shepperd's method)."""
-    t = np.trace(R)
+@jit
+def quat_to_matrix(q):
+    """Rotation (3, 3) of the quaternion ``q = (w, x, y, z)`` (4,), normalised first."""
+    n = math.sqrt(q[0] ** 2 + q[1] ** 2 + q[2] ** 2 + q[3] ** 2)
+    w, x, y, z = q[0] / n, q[1] / n, q[2] / n, q[3] / n
+    R = np.empty((3, 3))
+    R[0, 0], R[0, 1], R[0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)
+    R[1, 0], R[1, 1], R[1, 2] = 2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)
+    R[2, 0], R[2, 1], R[2, 2] = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
+    return R
+
+
+@jit
+def matrix_to_quat(R):
+    """Unit quaternion ``(w, x, y, z)`` (4,) with ``w >= 0`` of a rotation matrix (3, 3), by
+    Shepperd's method (the largest of ``w, x, y, z`` first, so no division by a small number)."""
+    q = np.empty(4)
+    t = R[0, 0] + R[1, 1] + R[2, 2]
     if t > 0:
-        s = 2.0 * np.sqrt(t + 1.0)
-        q = np.array([0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s])
+        s = 2.0 * math.sqrt(t + 1.0)
+        q[0] = 0.25 * s
+        q[1] = (R[2, 1] - R[1, 2]) / s
+        q[2] = (R[0, 2] - R[2, 0]) / s
+        q[3] = (R[1, 0] - R[0, 1]) / s
     else:
-        i = int(np.argmax(np.diag(R)))
+        i = 0
+        if R[1, 1] > R[i, i]:
+            i = 1
+        if R[2, 2] > R[i, i]:
+            i = 2
         j, k = (i + 1) % 3, (i + 2) % 3
-        s = 2.0 * np.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k])
-        q = np.empty(4)
+        s = 2.0 * math.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k])
         q[0] = (R[k, j] - R[j, k]) / s
         q[1 + i] = 0.25 * s
         q[1 + j] = (R[j, i] + R[i, j]) / s
         q[1 + k] = (R[k, i] + R[i, k]) / s
-    return q if q[0] >= 0 else -q
+    if q[0] < 0:
+        for c in range(4):
+            q[c] = -q[c]
+    return q
 
 
-def exp_so3(w: Array) -> Array:
-    """Rotation ``exp([w]x)`` (3, 3) of a rotation vector ``w`` (rad), by Rodrigues' formula."""
-    angle = float(np.linalg.norm(w))
+@jit
+def exp_so3(w):
+    """Rotation ``exp([w]x)`` (3, 3) of a rotation vector ``w`` (3,) (rad), by Rodrigues' formula
+    ``I + sin(a) K + (1 - cos(a)) K^2``, ``K = [w / a]x``, ``a = |w|`` (``I + [w]x`` below 1e-12 rad)."""
+    angle = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
     if angle < 1e-12:
-        return np.eye(3) + skew(w)
-    K = skew(np.asarray(w) / angle)
-    return np.eye(3) + np.sin(angle) * K + (1.0 - np.cos(angle)) * K @ K
+        R = skew(w)
+        for r in range(3):
+            R[r, r] += 1.0
+        return R
+    K = skew(w / angle)
+    K2 = _mul3(K, K)
+    sa, ca = math.sin(angle), 1.0 - math.cos(angle)
+    R = np.empty((3, 3))
+    for r in range(3):
+        for c in range(3):
+            R[r, c] = ((1.0 if r == c else 0.0) + sa * K[r, c]) + ca * K2[r, c]
+    return R
 
 
-def transform(R: Array, p: Array) -> Array:
-    """Homogeneous transform (4, 4) from rotation ``R`` (3, 3) and translation ``p`` (3,)."""
-    T = np.eye(4)
-    T[:3, :3] = R
-    T[:3, 3] = p
-    return T
-
-
-def camera_rotation_in_body(pitch_down: float) -> Array:
+@jit
+def camera_rotation_in_body(pitch_down):
     """``R_B_C`` (3, 3) of a camera looking along body +x, tilted down by ``pitch_down`` rad.
 
-    Camera axes in body coordinates: x_c = right = -y_B, z_c = forward and down, y_c = z_c x x_c.
+    Camera axes in body coordinates (the columns): x_c = right = -y_B, z_c = forward and down
+    ``(cos, 0, -sin)``, y_c = z_c x x_c.
     """
-    z_c = np.array([np.cos(pitch_down), 0.0, -np.sin(pitch_down)])
-    x_c = np.array([0.0, -1.0, 0.0])
-    y_c = np.cross(z_c, x_c)
-    return np.column_stack([x_c, y_c, z_c])
+    c, s = math.cos(pitch_down), math.sin(pitch_down)
+    R = np.zeros((3, 3))
+    R[1, 0] = -1.0                                # x_c
+    R[0, 1], R[2, 1] = -s, -c                     # y_c = z_c x x_c = (-s, 0, -c)
+    R[0, 2], R[2, 2] = c, -s                      # z_c
+    return R

@@ -27,10 +27,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from quadtrack.errors import ConfigError, require
+from quadtrack.geometry import GRAVITY
 from quadtrack.jit import jit
 
 Array = np.ndarray
-GRAVITY = 9.81
 
 
 @dataclass(frozen=True)

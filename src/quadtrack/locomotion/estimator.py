@@ -37,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from quadtrack.errors import ConfigError, require
+from quadtrack.geometry import quat_to_matrix
 from quadtrack.locomotion import estimator_kernels as EK
 
 Array = np.ndarray
@@ -176,7 +177,7 @@ class LinearKalmanEstimator:
         gyro = np.asarray(gyro, float)
         if not self._initialised:
             # stand-in start: base over its feet at the kinematic height, at rest
-            R = EK.quat_to_rotation(np.asarray(imu_quat, float))
+            R = quat_to_matrix(np.asarray(imu_quat, float))
             q = np.asarray(q_legs, float).reshape(4, 3)
             feet_B = np.array([leg.forward(q[i]) for i, leg in enumerate(self.legs)])
             z0 = c.ground_height + c.foot_radius - float(np.mean((R @ feet_B.T)[2]))

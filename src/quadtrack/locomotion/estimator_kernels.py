@@ -12,33 +12,12 @@ import math
 
 import numpy as np
 
+from quadtrack.geometry import GRAVITY, matrix_to_euler_zyx, quat_to_matrix
 from quadtrack.jit import jit
 from quadtrack.locomotion.leg_kernels import foot_kinematics
 
 #: Layout of the noise vector ``noise`` (``EstimatorConfig.kernel_vector``).
 ACCEL, POSITION_PROCESS, FOOT_PROCESS, FOOT_POSITION, FOOT_VELOCITY, FOOT_HEIGHT, SWING, GROUND, RADIUS = range(9)
-
-
-@jit
-def quat_to_rotation(quat):
-    """``R_I_B`` (3, 3) of the quaternion ``(w, x, y, z)``, normalised first."""
-    n = math.sqrt(quat[0] ** 2 + quat[1] ** 2 + quat[2] ** 2 + quat[3] ** 2)
-    w, x, y, z = quat[0] / n, quat[1] / n, quat[2] / n, quat[3] / n
-    R = np.empty((3, 3))
-    R[0, 0], R[0, 1], R[0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)
-    R[1, 0], R[1, 1], R[1, 2] = 2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)
-    R[2, 0], R[2, 1], R[2, 2] = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
-    return R
-
-
-@jit
-def roll_pitch_yaw(R):
-    """``(roll, pitch, yaw)`` (3,) (rad) of ``R = Rz(yaw) Ry(pitch) Rx(roll)``."""
-    out = np.empty(3)
-    out[0] = math.atan2(R[2, 1], R[2, 2])
-    out[1] = -math.asin(min(max(R[2, 0], -1.0), 1.0))
-    out[2] = math.atan2(R[1, 0], R[0, 0])
-    return out
 
 
 @jit
@@ -106,14 +85,15 @@ def filter_step(x, P, quat, accel, gyro, q, dq, trust, dt, params, noise, c_cols
     processed one measurement row at a time.
 
     ``C`` (28, 18) comes as its nonzeros per row: columns ``c_cols`` (28, w) and values ``c_vals``
-    (28, w), zero-padded — every row has one or two (``estimator.measurement_matrix``).
+    (28, w), zero-padded — every row has one or two (``estimator.sparse_rows`` of the estimator's
+    ``C``).
     """
     nx, ny, w = x.shape[0], c_cols.shape[0], c_cols.shape[1]
-    R = quat_to_rotation(quat)
+    R = quat_to_matrix(quat)
     a = np.empty(3)
     for k in range(3):
         a[k] = R[k, 0] * accel[0] + R[k, 1] * accel[1] + R[k, 2] * accel[2]
-    a[2] -= 9.81
+    a[2] -= GRAVITY
     weight = np.empty(4)
     for i in range(4):
         t = min(max(trust[i], 0.0), 1.0)
@@ -177,7 +157,8 @@ def filter_step(x, P, quat, accel, gyro, q, dq, trust, dt, params, noise, c_cols
             out[i, j] = m
             out[j, i] = m
     extras = np.empty(9)
-    extras[0:3] = roll_pitch_yaw(R)
+    ypr = matrix_to_euler_zyx(R)
+    extras[0], extras[1], extras[2] = ypr[2], ypr[1], ypr[0]
     for k in range(3):
         extras[3 + k] = R[k, 0] * gyro[0] + R[k, 1] * gyro[1] + R[k, 2] * gyro[2]
         extras[6 + k] = math.sqrt(max(out[3 + k, 3 + k], 0.0))

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from quadtrack.errors import ConfigError, require
+from quadtrack.geometry import GRAVITY
 from quadtrack.jit import jit
 
 Array = np.ndarray
@@ -42,7 +43,7 @@ class FootholdConfig:
 
     k_capture: float | None = None
     height: float = 0.40
-    gravity: float = 9.81
+    gravity: float = GRAVITY
     max_offset: float = 0.20
     ground_height: float = 0.0
     foot_radius: float = 0.0265

@@ -18,6 +18,7 @@ import math
 
 import numpy as np
 
+from quadtrack.geometry import GRAVITY
 from quadtrack.jit import jit
 from quadtrack.locomotion.swing import swing_point
 
@@ -294,8 +295,8 @@ def leg_control_law(params, q, dq, stance, ref_p, ref_v, ref_a, grf, R, gains, f
         feedforward: add eq:swing_leg_control's ``J^T Lambda (a - Jdot dq) + n`` for swing legs.
     """
     tau = np.empty(12)
-    # gravity in B: R^T (0, 0, -9.81)
-    gx, gy, gz = -9.81 * R[2, 0], -9.81 * R[2, 1], -9.81 * R[2, 2]
+    # gravity in B: R^T (0, 0, -GRAVITY)
+    gx, gy, gz = -GRAVITY * R[2, 0], -GRAVITY * R[2, 1], -GRAVITY * R[2, 2]
     for i in range(4):
         prm = params[i]
         q0, q1, q2 = q[3 * i], q[3 * i + 1], q[3 * i + 2]

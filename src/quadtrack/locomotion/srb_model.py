@@ -29,14 +29,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from quadtrack.errors import ModelError, require
-from quadtrack.geometry import rot_z, skew
+from quadtrack.geometry import GRAVITY, rot_z, skew
 
 Array = np.ndarray
 
 NX = 13  #: state dimension
 NU = 12  #: input dimension (4 feet x 3 force components)
 N_LEGS = 4
-GRAVITY = 9.81
 
 # Slices into the state vector, so no code downstream types an index.
 THETA = slice(0, 3)
