@@ -21,7 +21,7 @@ Start-up: the robot stands (all feet loaded, MPC balancing) for ``stand_time`` s
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
@@ -114,7 +114,8 @@ class LocomotionController:
         q_arm = None if c.q_arm is None else np.asarray(c.q_arm, float)
         self.srb, self.com_body = SrbParams.from_description(self.desc, q_arm)
         self.mpc = ConvexMpc(self.srb, c.mpc)
-        self.estimator = LinearKalmanEstimator(self.legs, c.estimator)
+        # the feet's contact height is the robot's, as for the footholds below
+        self.estimator = LinearKalmanEstimator(self.legs, replace(c.estimator, foot_radius=self.desc.leg.foot_radius))
         self.attitude = AttitudeFilter(c.attitude)
         self.footholds_config = FootholdConfig(**{**asdict(c.footholds),
                                                   "foot_radius": self.desc.leg.foot_radius,

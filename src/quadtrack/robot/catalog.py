@@ -28,9 +28,19 @@ def _aliengo_kinova() -> RobotModel:
         sources="robot.description (Unitree Aliengo model, Kinova j2n6s300 DH table)")
 
 
+def _b1_z1() -> RobotModel:
+    from quadtrack.robot.unitree_b1_z1 import b1_z1_description
+
+    return RobotModel(
+        name="b1-z1", summary="Unitree B1-class quadruped, Unitree Z1-class 6-DOF arm, 2-finger gripper",
+        description=b1_z1_description(), names=RobotNames.builtin(6),
+        sources="robot.unitree_b1_z1 (unitree_ros b1_description; Menagerie unitree_z1)")
+
+
 #: name -> factory of the built-in robot's record, in the order ``quadtrack robots`` lists them.
 BUILTIN: dict[str, Callable[[], RobotModel]] = {
     "aliengo-kinova": _aliengo_kinova,
+    "b1-z1": _b1_z1,
 }
 
 

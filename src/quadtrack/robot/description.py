@@ -613,9 +613,11 @@ class RobotDescription:
             require(len(self.mass_model.arm_links) == self.arm.dof, ModelError,
                     f"mass_model has {len(self.mass_model.arm_links)} arm links; the arm has {self.arm.dof} joints")
         for i, link in enumerate(self.arm.links):
-            require(math.hypot(link.a, link.d) > 1e-6, ModelError,
-                    f"arm link {i + 1} has zero length (a = d = 0); each DH link needs |a| or |d| > 0 m "
-                    "to carry its mass")
+            # a = d = 0 is a wrist whose next axis crosses this one (its mass a ball at the crossing);
+            # without a twist as well, the two joints would be one axis
+            require(math.hypot(link.a, link.d) > 1e-6 or abs(math.sin(link.alpha)) > 1e-6, ModelError,
+                    f"arm link {i + 1} has zero length (a = d = 0) and no twist (alpha = 0 or pi): joints "
+                    f"{i + 1} and {i + 2} would share one axis; give |a| or |d| > 0 m, or a twist")
         self.leg.standing_pose(self.nominal_height)  # raises if the legs cannot reach it
 
     @property

@@ -14,7 +14,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from quadtrack.errors import ModelError, require
 from quadtrack.geometry import euler_zyx_to_matrix, rot_x, rot_z
 from quadtrack.robot.arm_kinematics import ArmKinematics
 from quadtrack.robot.description import BodyInertia, RobotDescription
@@ -42,10 +41,12 @@ def cylinder_inertia(mass: float, radius: float, length: float) -> np.ndarray:
 
 
 def _segment_inertia(mass: float, radius: float, p0: np.ndarray, p1: np.ndarray) -> RigidInertia:
-    """A uniform cylinder from p0 to p1 (m, (3,)) as a :class:`RigidInertia` in their frame."""
+    """A uniform cylinder from p0 to p1 (m, (3,)) as a :class:`RigidInertia` in their frame; a
+    zero-length segment (a wrist whose axes cross) is a solid ball of that radius, ``I = 2/5 m r^2``."""
     axis = p1 - p0
     length = float(np.linalg.norm(axis))
-    require(length > 1e-9, ModelError, "an arm link has zero length; its DH a or d must be non-zero")
+    if length <= 1e-9:
+        return RigidInertia(mass, 0.5 * (p0 + p1), np.eye(3) * 0.4 * mass * radius**2)
     z = axis / length
     helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
     x = np.cross(helper, z)

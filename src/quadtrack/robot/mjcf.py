@@ -145,8 +145,12 @@ def _add_arm(mj, base, desc: RobotDescription, names: RobotNames) -> None:
         _inertial(body, inertials[i].mass, p_f + R_f @ inertials[i].com, R_f @ inertials[i].inertia @ R_f.T)
         _hinge(mj, body, names.arm_joints[i], (0, 0, link.sign), link.lower, link.upper, ai.damping[i],
                ai.frictionloss[i], ai.armature[i])
-        _geom(mj, body, f"arm_link{i + 1}_geom", "capsule", (ai.link_radii[i],), (0.12, 0.12, 0.14, 1),
-              fromto=(0, 0, 0, *tip), group=group)
+        if np.linalg.norm(tip) > 1e-9:
+            _geom(mj, body, f"arm_link{i + 1}_geom", "capsule", (ai.link_radii[i],), (0.12, 0.12, 0.14, 1),
+                  fromto=(0, 0, 0, *tip), group=group)
+        else:  # a wrist whose next axis crosses this one: a ball, as its mass (mass_properties)
+            _geom(mj, body, f"arm_link{i + 1}_geom", "sphere", (ai.link_radii[i],), (0.12, 0.12, 0.14, 1),
+                  group=group)
         prev_fixed = fixed
     _add_gripper(mj, body, desc, prev_fixed, names)
 
