@@ -132,3 +132,35 @@ def test_the_controller_stands_and_trots_in_place_on_it():
     # the massless-leg stance map lifts the body a little (its legs are 47 % of its mass)
     assert np.all(np.abs(z[len(z) // 2:] - DESC.nominal_height) < 0.025)
     assert metrics["roll_pitch_rms_rad"] < 0.04
+
+
+def _b1_config(scenario: str, duration: float):
+    from quadtrack.experiments.config import resolve
+
+    return resolve([{"robot_model": "b1-z1", "duration": duration}], scenario)
+
+
+@pytest.mark.slow
+def test_tracks_the_moving_target_on_the_b1_z1():
+    """``quadtrack run line-0.3 --robot b1-z1``, 12 s (the full 30 s run: README)."""
+    from quadtrack.experiments.dynamic_run import run_dynamic
+    from quadtrack.experiments.metrics import compute_metrics
+
+    config = _b1_config("line-0.3", 12.0)
+    assert config.robot == DESC and config.behaviours == "full"
+    log, _, outcome = run_dynamic(config)
+    m = compute_metrics(log, config.settle)
+    assert not outcome.fell and outcome.mpc_failures == 0
+    # measured 0.0108 m and 0.0115 m/s over t >= 6 s
+    assert m["ee_target_distance_mean_m"] < 0.015
+    assert m["velocity_error_mean_mps"] < 0.015
+    assert m["target_in_view_fraction"] == 1.0
+
+
+@pytest.mark.slow
+def test_grasps_a_static_target_on_the_b1_z1():
+    from quadtrack.experiments.dynamic_run import run_dynamic
+
+    _, _, outcome = run_dynamic(_b1_config("grasp-static", 25.0))
+    # measured: closed at 0.012 m from the grasp point, held
+    assert outcome.grasp_success and outcome.grasp_error_m < 0.025 and not outcome.fell
