@@ -2,7 +2,6 @@
 robot's model gives back its description; mass properties against MuJoCo's own; one-line refusals."""
 
 import dataclasses
-import types
 
 import mujoco
 import numpy as np
@@ -11,16 +10,12 @@ import pytest
 from quadtrack.errors import ModelError
 from quadtrack.locomotion.srb_model import SrbParams
 from quadtrack.robot.arm_kinematics import ArmKinematics
-from quadtrack.robot.description import LEG_NAMES, RobotDescription
+from quadtrack.robot.description import RobotDescription
+from quadtrack.robot.model import RobotNames
 from quadtrack.robot.model_reading import read_description
 from quadtrack.sim.scene import build_model
 
-NAMES = types.SimpleNamespace(
-    base_body="base", leg_joints=tuple(f"{leg}_{j}_joint" for leg in LEG_NAMES for j in ("hip", "thigh", "calf")),
-    foot_geoms=tuple(f"{leg}_foot" for leg in LEG_NAMES), arm_base_body="arm_base",
-    arm_joints=tuple(f"arm_joint{i + 1}" for i in range(6)), end_effector_site="end_effector",
-    gripper_joints=("gripper_left", "gripper_right"), gripper_servos=("gripper_left_servo", "gripper_right_servo"),
-    onboard_camera="onboard")
+NAMES = RobotNames.builtin(6)
 INTRINSICS = {k: getattr(RobotDescription().camera, k) for k in ("width", "height", "fx", "fy", "cx", "cy")}
 
 
@@ -50,7 +45,7 @@ def _close(a, b, atol):
 def test_legs_camera_and_limits_come_back_from_the_model(read):
     desc = RobotDescription()
     _close(read.leg, desc.leg, 1e-12)
-    _close(read.camera, desc.camera, 1e-9)
+    _close(read.camera, desc.camera, 1e-12)
     assert read.arm_inertial.torque_limits == desc.arm_inertial.torque_limits
     assert read.arm.mount_position == pytest.approx(desc.arm.mount_position, abs=1e-12)
     assert read.gripper.max_opening == pytest.approx(desc.gripper.max_opening, abs=1e-12)
@@ -60,13 +55,13 @@ def test_legs_camera_and_limits_come_back_from_the_model(read):
 
 def test_arm_chain_from_the_model_is_the_dh_arm(read):
     dh, chain = ArmKinematics(RobotDescription().arm), ArmKinematics(read.arm)
-    np.testing.assert_allclose(chain.lower, dh.lower, rtol=0, atol=1e-9)
-    np.testing.assert_allclose(chain.upper, dh.upper, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(chain.lower, dh.lower, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(chain.upper, dh.upper, rtol=0, atol=1e-12)
     rng = np.random.default_rng(3)
     for _ in range(20):
         q = rng.uniform(-np.pi, np.pi, 6)
         for a, b in zip(chain.forward_jacobian(q), dh.forward_jacobian(q), strict=True):
-            np.testing.assert_allclose(a, b, rtol=0, atol=1e-9)
+            np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
 
 
 def test_mass_model_matches_mujoco_at_any_arm_pose(model, read):
@@ -119,7 +114,7 @@ def test_srb_of_the_read_model_is_close_to_the_description(read):
 
 def _refusal(model, match, **names):
     with pytest.raises(ModelError, match=match) as info:
-        read_description(model, types.SimpleNamespace(**{**vars(NAMES), **names}), RobotDescription())
+        read_description(model, dataclasses.replace(NAMES, **names), RobotDescription())
     assert "\n" not in str(info.value)
 
 
@@ -139,5 +134,5 @@ def test_robots_the_controller_cannot_model_are_refused(model):
              leg_joints=(*NAMES.leg_joints[3:6], *NAMES.leg_joints[0:3], *NAMES.leg_joints[6:]),
              foot_geoms=("FL_foot", "FR_foot", *NAMES.foot_geoms[2:]))
     _refusal(model, r"^leg FR: the foot geom must be a sphere", foot_geoms=("FR_calf_geom", *NAMES.foot_geoms[1:]))
-    _refusal(model, r"^arm: the model's arm has 5 joints; the ready and folded poses have 6$",
-             arm_joints=NAMES.arm_joints[:5])
+    with pytest.raises(ModelError, match=r"^arm: the model's arm has 5 joints; the ready and folded poses have 6$"):
+        read_description(model, RobotNames.builtin(5), RobotDescription())
