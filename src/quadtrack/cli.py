@@ -20,6 +20,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "run": ("quadtrack.experiments.run_command", "run a scenario and write its metrics, log, plots"),
     "scenarios": ("quadtrack.experiments.scenarios_command", "list the named scenarios"),
     "robots": ("quadtrack.experiments.robots_command", "list the built-in robots (for --robot NAME)"),
+    "robot": ("quadtrack.experiments.robot_command", "robot export --out DIR: a robot as MJCF plus its mapping file"),
     "sweep": ("quadtrack.experiments.sweep_command", "many trials of a scenario in parallel, with a summary"),
     "walk": ("quadtrack.locomotion.walk_command", "trot at a commanded body velocity; write log, plot, metrics"),
     "view": ("quadtrack.sim.view_command", "picture of a scenario's onboard and third-person views (MuJoCo)"),

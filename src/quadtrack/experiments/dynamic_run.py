@@ -237,13 +237,17 @@ def _controllers(config: RunConfig, robot: RobotDescription, sim_cfg, model: Rob
     """The controller stack of a run: locomotion, visual servo, the arm's dynamics model (from
     ``model``'s spec, default the run's robot) and its computed-torque law."""
     from quadtrack.locomotion.controller import LocomotionController
+    from quadtrack.robot.model_reading import controller_description
 
-    loco = LocomotionController(robot, config.locomotion)
-    servo = build_controller(robot, config, _bbox_offsets(sim_cfg) if config.detector == "bbox" else None)
-    kin = ArmKinematics(robot.arm)
-    dyn = ControllerDynamics(robot, model or resolve_robot(config.robot_model))
-    arm = ComputedTorqueArm(dyn, np.array(robot.arm.ready_pose), kin.lower, kin.upper,
-                            np.array(robot.arm_inertial.torque_limits), config.arm)
+    model = model or resolve_robot(config.robot_model)
+    # the controller's models from the robot's compiled model, the same way for a built-in robot and a user's MJCF
+    ctrl = controller_description(model, robot)
+    loco = LocomotionController(ctrl, config.locomotion)
+    servo = build_controller(ctrl, config, _bbox_offsets(sim_cfg) if config.detector == "bbox" else None)
+    kin = ArmKinematics(ctrl.arm)
+    dyn = ControllerDynamics(robot, model)
+    arm = ComputedTorqueArm(dyn, np.array(ctrl.arm.ready_pose), kin.lower, kin.upper,
+                            np.array(ctrl.arm_inertial.torque_limits), config.arm)
     return loco, servo, dyn, arm
 
 

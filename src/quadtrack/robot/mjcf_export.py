@@ -11,6 +11,7 @@ with the shortest decimal that parses back to the same double (Python's ``repr``
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
+from pathlib import Path
 
 import numpy as np
 
@@ -92,3 +93,23 @@ def exact_xml(spec) -> str:
             element.set(attr, " ".join(tokens))
     ET.indent(root, space="  ")
     return ET.tostring(root, encoding="unicode") + "\n"
+
+
+def export_robot(robot, out_dir) -> tuple[Path, Path]:
+    """Write ``robot`` (a :class:`~quadtrack.robot.model.RobotModel`) as ``DIR/<name>.xml`` (exact
+    MJCF of its spec, actuators and sensors included) and ``DIR/<name>.yaml`` (its mapping file, for
+    ``--robot DIR/<name>.yaml``); returns both paths."""
+    import yaml
+
+    from quadtrack.robot.mapping import mapping_dict
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    stem = Path(robot.name).stem
+    xml_path, yaml_path = out / f"{stem}.xml", out / f"{stem}.yaml"
+    xml_path.write_text(exact_xml(robot.spec()), encoding="utf-8")
+    header = (f"# quadtrack robot mapping of {stem}.xml: `quadtrack run SCENARIO --robot {yaml_path.name}`\n"
+              "# (fields: the docstring of quadtrack.robot.mapping)\n")
+    yaml_path.write_text(header + yaml.safe_dump(mapping_dict(robot, xml_path.name), sort_keys=False, width=1000),
+                         encoding="utf-8")
+    return xml_path, yaml_path

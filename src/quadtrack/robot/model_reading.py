@@ -27,6 +27,7 @@ template description (the mapping file's values, or the built-in robot's own).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from typing import Any
 
@@ -278,7 +279,8 @@ def _model_intrinsics(model, c: int, name: str) -> dict[str, Any]:
 
 
 def read_description(model, names, template: RobotDescription | None = None, *,
-                     camera_intrinsics: dict[str, Any] | None = None,
+                     ready_pose: tuple[float, ...] | None = None, folded_pose: tuple[float, ...] | None = None,
+                     nominal_height: float | None = None, camera_intrinsics: dict[str, Any] | None = None,
                      leg_torque_limits: tuple[float, float, float] | None = None,
                      arm_torque_limits: tuple[float, ...] | None = None) -> RobotDescription:
     """The controller's description of the robot in the compiled ``model``.
@@ -288,7 +290,10 @@ def read_description(model, names, template: RobotDescription | None = None, *,
             ``foot_geoms``, ``arm_base_body``, ``arm_joints``, ``end_effector_site``,
             ``gripper_joints``, ``gripper_servos``, ``onboard_camera``).
         template: ready/folded arm poses, nominal height and what a model does not carry (the
-            builder's sizes); its arm must have the model's number of joints.
+            builder's sizes).
+        ready_pose, folded_pose: arm joint angles (rad), (dof,), instead of the template's (which
+            must then have the model's number of arm joints).
+        nominal_height: standing height (m) instead of the template's.
         camera_intrinsics: ``width, height, fx, fy, cx, cy`` to use instead of the model camera's.
         leg_torque_limits: (hip, thigh, calf) (N m) instead of the model's actuators'.
         arm_torque_limits: (dof,) (N m) instead of the model's actuators'.
@@ -297,6 +302,9 @@ def read_description(model, names, template: RobotDescription | None = None, *,
         ModelError: a named element is missing, or the robot is not one the controller models.
     """
     template = template or RobotDescription()
+    ready = tuple(template.arm.ready_pose if ready_pose is None else ready_pose)
+    folded = tuple(template.arm.folded_pose if folded_pose is None else folded_pose)
+    height = template.nominal_height if nominal_height is None else float(nominal_height)
     ref = _Reference(model, names.base_body)
     base = ref.base
     require(len(names.leg_joints) == 12 and len(names.foot_geoms) == 4, ModelError,
@@ -304,8 +312,9 @@ def read_description(model, names, template: RobotDescription | None = None, *,
     leg_j = [[_hinge(model, names.leg_joints[3 * k + i], f"leg {LEG_NAMES[k]} {_LEG_LINKS[i]} joint")
               for i in range(3)] for k in range(4)]
     arm_j = [_hinge(model, n, f"arm joint {i + 1}") for i, n in enumerate(names.arm_joints)]
-    require(len(arm_j) == template.arm.dof, ModelError,
-            f"arm: the model's arm has {len(arm_j)} joints; the ready and folded poses have {template.arm.dof}")
+    require(len(arm_j) == len(ready) == len(folded), ModelError,
+            f"arm: the model's arm has {len(arm_j)} joints; the ready and folded poses have {len(ready)} and "
+            f"{len(folded)}")
     owners = {int(model.jnt_bodyid[j]): f"{LEG_NAMES[k]}:{i}" for k in range(4) for i, j in enumerate(leg_j[k])}
     owners.update({int(model.jnt_bodyid[j]): f"arm:{i}" for i, j in enumerate(arm_j)})
     groups = _groups(model, base, owners)
@@ -369,8 +378,7 @@ def read_description(model, names, template: RobotDescription | None = None, *,
                         ee_quat=tuple(float(v) for v in matrix_to_quat(F_E[:3, :3])))
     yaw, pitch, roll = matrix_to_euler_zyx(T_B_S[:3, :3])
     arm = ArmDescription(links=(), chain=chain, mount_position=tuple(float(v) for v in T_B_S[:3, 3]),
-                         mount_rpy=(float(roll), float(pitch), float(yaw)), ready_pose=template.arm.ready_pose,
-                         folded_pose=template.arm.folded_pose)
+                         mount_rpy=(float(roll), float(pitch), float(yaw)), ready_pose=ready, folded_pose=folded)
 
     # mass
     trunk = _in_frame(np.eye(4), *ref.inertia(groups["trunk"]))
@@ -395,7 +403,7 @@ def read_description(model, names, template: RobotDescription | None = None, *,
 
     gripper = _gripper(model, names, template)
     camera = _camera(ref, names.onboard_camera, groups["trunk"], camera_intrinsics, template.camera)
-    return RobotDescription(arm=arm, camera=camera, nominal_height=template.nominal_height, base=base_desc, leg=leg,
+    return RobotDescription(arm=arm, camera=camera, nominal_height=height, base=base_desc, leg=leg,
                             arm_inertial=arm_inertial, gripper=gripper, mass_model=mass_model)
 
 
@@ -418,3 +426,27 @@ def _gripper(model, names, template: RobotDescription):
             fields["force_limit"] = float(np.max(np.abs(model.actuator_forcerange[a])))
         break
     return dataclasses.replace(g, **fields)
+
+
+#: Intrinsics read back from a model agree with the description's to this (relative): MuJoCo keeps a
+#: camera's sensor size and focal length in single precision.
+INTRINSICS_TOLERANCE = 1e-6
+
+
+@functools.lru_cache(maxsize=16)
+def controller_description(robot, desc: RobotDescription | None = None) -> RobotDescription:
+    """The description the controller's models are built from: ``robot``'s model (a
+    :class:`~quadtrack.robot.model.RobotModel`, its spec compiled from ``desc``, default its own
+    description) read back by :func:`read_description`, with ``desc``'s poses and nominal height.
+
+    One path for every robot: a built-in robot's controller models come from its compiled model as a
+    user's MJCF's do.  The camera's intrinsics are ``desc``'s where the model's agree with them to
+    :data:`INTRINSICS_TOLERANCE` (the model's are single precision), else the model's.
+    """
+    desc = robot.description if desc is None else desc
+    model = robot.spec(desc).compile()
+    c = element_id(model, "camera", robot.names.onboard_camera, "camera")
+    given = {k: getattr(desc.camera, k) for k in ("width", "height", "fx", "fy", "cx", "cy")}
+    found = _model_intrinsics(model, c, robot.names.onboard_camera)
+    agree = all(abs(found[k] - v) <= INTRINSICS_TOLERANCE * max(abs(v), 1.0) for k, v in given.items())
+    return read_description(model, robot.names, desc, camera_intrinsics=given if agree else found)

@@ -1,0 +1,307 @@
+"""A user's own MJCF as a robot quadtrack runs: the mapping file behind ``--robot FILE.yaml``.
+
+The mapping file (YAML) names, in the user's MJCF, the parts the controller and the world need::
+
+    mjcf: my_robot.xml                # relative to this file
+    summary: my quadruped with my arm # one line for listings (optional)
+    nominal_height: 0.40              # standing height of the base body's origin (m)
+    base: {body: trunk, imu_site: imu}            # the free body; imu_site optional (added at its origin)
+    legs:                                         # FR, FL, RR, RL: hip abduction, thigh, calf joints and foot sphere
+      FR: {hip: FR_hip_joint, thigh: FR_thigh_joint, calf: FR_calf_joint, foot: FR_foot}
+      FL: {...}
+      RR: {...}
+      RL: {...}
+      torque_limits: [35.3, 35.3, 44.4]           # (hip, thigh, calf) N m, optional: else the model's actuators'
+    arm:
+      base_body: arm_base                         # the arm's base frame S
+      joints: [joint1, joint2, joint3, joint4, joint5, joint6]
+      end_effector_site: tool                     # or end_effector_body: hand (a site is added at its origin)
+      ready_pose: [...]                           # rad, the pose the arm holds while not servoing
+      folded_pose: [...]                          # rad, optional (default the ready pose)
+      torque_limits: [...]                        # N m, optional: else the model's actuators'
+    gripper: {joints: [left_finger, right_finger], actuators: [left_servo, right_servo]}   # actuators optional
+    camera:
+      name: head_camera                           # an MJCF camera fixed to the base
+      intrinsics: {width: 640, height: 480, fx: 462.14, fy: 462.14, cx: 320.0, cy: 240.0}  # optional
+      third_person: chase                         # optional: a camera for videos (one is added)
+
+Every controller model comes from the compiled MJCF (``robot.model_reading``): masses, inertias,
+CoMs, joint and torque limits, leg geometry and the arm's serial chain.  What the world needs and
+the MJCF lacks is added with ``mujoco.MjSpec``: torque motors on the leg and arm joints and position
+servos on the fingers (replacing the model's own actuators on those joints), the IMU sensors, joint
+sensors, the end-effector and IMU sites, the camera's intrinsics, a third-person camera.  The arm's
+and gripper's visible geoms are put in visual group ``RobotNames.arm_geom_group`` (the onboard
+view's arm ablation).  Validation is pydantic's strict mode (no type coercion, no unknown keys);
+a missing element or a robot the controller cannot model is a one-line error naming it.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+from pathlib import Path
+from typing import Annotated, Any
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from quadtrack.errors import ConfigError, ModelError, require
+from quadtrack.robot.description import LEG_NAMES, RobotDescription
+from quadtrack.robot.model import LEG_JOINTS, RobotModel, RobotNames
+
+#: Prefix of every element the mapping adds to a user's model (so no name collides with theirs).
+PREFIX = "quadtrack_"
+
+_Name = Annotated[str, Field(min_length=1)]
+_Number = Annotated[float, Field(allow_inf_nan=False)]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(strict=True, extra="forbid", allow_inf_nan=False, frozen=True)
+
+
+class LegMap(_Strict):
+    """One leg: its hip abduction, thigh and calf hinges and its foot (a sphere geom on the calf)."""
+
+    hip: _Name
+    thigh: _Name
+    calf: _Name
+    foot: _Name
+
+
+class LegsMap(_Strict):
+    FR: LegMap
+    FL: LegMap
+    RR: LegMap
+    RL: LegMap
+    torque_limits: tuple[_Number, _Number, _Number] | None = None
+
+
+class ArmMap(_Strict):
+    base_body: _Name
+    joints: Annotated[tuple[_Name, ...], Field(min_length=1)]
+    end_effector_site: _Name | None = None
+    end_effector_body: _Name | None = None
+    ready_pose: tuple[_Number, ...]
+    folded_pose: tuple[_Number, ...] | None = None
+    torque_limits: tuple[_Number, ...] | None = None
+
+    @model_validator(mode="after")
+    def _check(self) -> ArmMap:
+        if (self.end_effector_site is None) == (self.end_effector_body is None):
+            raise ValueError("give exactly one of end_effector_site and end_effector_body")
+        for name in ("ready_pose", "folded_pose", "torque_limits"):
+            value = getattr(self, name)
+            if value is not None and len(value) != len(self.joints):
+                raise ValueError(f"{name} has {len(value)} values; the arm has {len(self.joints)} joints")
+        return self
+
+
+class GripperMap(_Strict):
+    joints: tuple[_Name, _Name]
+    actuators: tuple[_Name, _Name] | None = None
+
+
+class Intrinsics(_Strict):
+    width: Annotated[int, Field(gt=0, le=8192)]
+    height: Annotated[int, Field(gt=0, le=8192)]
+    fx: Annotated[float, Field(gt=0, allow_inf_nan=False)]
+    fy: Annotated[float, Field(gt=0, allow_inf_nan=False)]
+    cx: _Number
+    cy: _Number
+
+
+class CameraMap(_Strict):
+    name: _Name
+    intrinsics: Intrinsics | None = None
+    third_person: _Name | None = None
+
+
+class BaseMap(_Strict):
+    body: _Name
+    imu_site: _Name | None = None
+
+
+class RobotMapping(_Strict):
+    """The mapping file (see the module docstring)."""
+
+    mjcf: _Name
+    summary: str = "a user's MJCF robot"
+    nominal_height: Annotated[float, Field(gt=0, allow_inf_nan=False)]
+    base: BaseMap
+    legs: LegsMap
+    arm: ArmMap
+    gripper: GripperMap
+    camera: CameraMap
+
+
+def read_mapping(path: str | Path) -> RobotMapping:
+    """The validated mapping file at ``path`` (one-line ConfigError otherwise)."""
+    from quadtrack.validation import format_validation_error, read_data_file
+
+    data = read_data_file(path, "robot file")
+    if not isinstance(data, dict):
+        raise ConfigError(f"robot file {path} must be a mapping of fields (mjcf, base, legs, arm, gripper, camera, "
+                          f"nominal_height), got {type(data).__name__}")
+    try:  # through JSON, as the run configuration: strict types, and JSON arrays for the tuples
+        return RobotMapping.model_validate_json(json.dumps(data))
+    except ValidationError as exc:
+        raise ConfigError(f"robot file {path}: {format_validation_error(exc, '', RobotMapping)}") from None
+
+
+def robot_names(mapping: RobotMapping) -> RobotNames:
+    """The names the world uses: the user's for what the MJCF has, ``quadtrack_...`` for what is added."""
+    legs = [getattr(mapping.legs, leg) for leg in LEG_NAMES]
+    leg_joints = tuple(getattr(leg, j) for leg in legs for j in LEG_JOINTS)
+    joints = (*leg_joints, *mapping.arm.joints, *mapping.gripper.joints)
+    return RobotNames(
+        base_body=mapping.base.body, imu_site=mapping.base.imu_site or f"{PREFIX}imu",
+        gyro_sensor=f"{PREFIX}imu_gyro", accelerometer_sensor=f"{PREFIX}imu_acc", orientation_sensor=f"{PREFIX}imu_quat",
+        onboard_camera=mapping.camera.name, third_person_camera=mapping.camera.third_person or f"{PREFIX}third_person",
+        leg_joints=leg_joints, leg_motors=tuple(f"{PREFIX}{j}_motor" for j in leg_joints),
+        foot_geoms=tuple(leg.foot for leg in legs), arm_base_body=mapping.arm.base_body,
+        arm_joints=mapping.arm.joints, arm_motors=tuple(f"{PREFIX}{j}_motor" for j in mapping.arm.joints),
+        end_effector_site=mapping.arm.end_effector_site or f"{PREFIX}end_effector",
+        gripper_joints=mapping.gripper.joints, gripper_servos=tuple(f"{PREFIX}{j}_servo" for j in mapping.gripper.joints),
+        position_sensors=tuple(f"{PREFIX}{j}_pos" for j in joints),
+        velocity_sensors=tuple(f"{PREFIX}{j}_vel" for j in joints))
+
+
+def _find(spec, kind: str, name: str, field: str):
+    element = getattr(spec, kind)(name)
+    require(element is not None, ModelError, f"{field}: the model has no {kind} {name!r}")
+    return element
+
+
+def _subtree(body) -> list:
+    out, stack = [], [body]
+    while stack:
+        b = stack.pop()
+        out.append(b)
+        stack.extend(b.bodies)
+    return out
+
+
+def user_spec(mjcf: Path, mapping: RobotMapping, names: RobotNames, desc: RobotDescription | None = None):
+    """The user's MJCF as a ``mujoco.MjSpec`` with the sites and cameras the world needs; with
+    ``desc``, also the world's actuators (replacing the model's own on the mapped joints) and
+    sensors, with ``desc``'s torque limits and gripper."""
+    import mujoco
+
+    from quadtrack.robot.camera_frames import PIXEL_PITCH, mujoco_principal_offset
+    from quadtrack.robot.description import CameraDescription
+    from quadtrack.robot.mjcf import add_actuators_and_sensors, add_third_person_camera
+
+    try:
+        spec = mujoco.MjSpec.from_file(str(mjcf))
+    except ValueError as exc:
+        raise ModelError(f"mjcf: MuJoCo cannot load {mjcf}: {' '.join(str(exc).split())}") from None
+    base = _find(spec, "body", mapping.base.body, "base.body")
+    if mapping.base.imu_site is None:
+        base.add_site(name=names.imu_site, size=(0.01, 0.01, 0.01))
+    if mapping.arm.end_effector_body is not None:
+        _find(spec, "body", mapping.arm.end_effector_body, "arm.end_effector_body").add_site(
+            name=names.end_effector_site, size=(0.008, 0.008, 0.008))
+    camera = _find(spec, "camera", mapping.camera.name, "camera.name")
+    if mapping.camera.intrinsics is not None:
+        cam = CameraDescription(**mapping.camera.intrinsics.model_dump())
+        camera.resolution = (cam.width, cam.height)
+        camera.sensor_size = (cam.width * PIXEL_PITCH, cam.height * PIXEL_PITCH)
+        camera.focal_pixel = (cam.fx, cam.fy)
+        camera.principal_pixel = mujoco_principal_offset(cam)
+    if mapping.camera.third_person is None:
+        add_third_person_camera(mujoco, base, names.third_person_camera)
+    arm_body = _find(spec, "joint", mapping.arm.joints[0], "arm.joints[0]").parent
+    for body in _subtree(arm_body):
+        for geom in body.geoms:
+            if geom.group <= 2:  # visible by default: what the onboard camera's arm ablation hides
+                geom.group = names.arm_geom_group
+    if desc is not None:
+        mapped = set(names.joints)
+        for actuator in list(spec.actuators):
+            if actuator.target in mapped:
+                spec.delete(actuator)
+        add_actuators_and_sensors(spec, desc, names)
+    return spec
+
+
+def _compile(spec, where: str):
+    try:
+        return spec.compile()
+    except ValueError as exc:
+        raise ModelError(f"{where}: MuJoCo cannot compile the model: {' '.join(str(exc).split())}") from None
+
+
+@functools.cache
+def _load(path: str, stamp: tuple[int, ...]) -> RobotModel:
+    del stamp  # part of the cache key only: an edited file is read again
+    from quadtrack.robot.model_reading import read_description
+
+    mapping = read_mapping(path)
+    mjcf = (Path(path).parent / mapping.mjcf).resolve()
+    require(mjcf.is_file(), ConfigError, f"robot file {path}: mjcf: {mjcf} is not a file; give the MJCF's path "
+            "relative to the robot file")
+    names = robot_names(mapping)
+    intrinsics = None if mapping.camera.intrinsics is None else mapping.camera.intrinsics.model_dump()
+    try:
+        model = _compile(user_spec(mjcf, mapping, names), "mjcf")
+        reading = names if mapping.gripper.actuators is None else _with_gripper_servos(names, mapping.gripper.actuators)
+        desc = read_description(model, reading, RobotDescription(), ready_pose=mapping.arm.ready_pose,
+                                folded_pose=mapping.arm.folded_pose or mapping.arm.ready_pose,
+                                nominal_height=mapping.nominal_height, camera_intrinsics=intrinsics,
+                                leg_torque_limits=mapping.legs.torque_limits,
+                                arm_torque_limits=mapping.arm.torque_limits)
+        robot = RobotModel(name=path, summary=mapping.summary, description=desc, names=names,
+                           build_spec=functools.partial(_build, mjcf, mapping, names), sources=str(mjcf))
+        _compile(robot.spec(), "mjcf")
+    except ModelError as exc:
+        raise ModelError(f"robot file {path}: {exc}") from None
+    return robot
+
+
+def _with_gripper_servos(names: RobotNames, servos: tuple[str, str]) -> RobotNames:
+    import dataclasses
+
+    return dataclasses.replace(names, gripper_servos=servos)
+
+
+def _build(mjcf: Path, mapping: RobotMapping, names: RobotNames, desc: RobotDescription):
+    return user_spec(mjcf, mapping, names, desc)
+
+
+def load_robot_file(path: str | Path) -> RobotModel:
+    """The robot of mapping file ``path`` (see the module docstring).
+
+    Raises:
+        ConfigError: the file is unreadable or malformed.
+        ModelError: it names an element the MJCF lacks, or the robot is not one the controller models.
+    """
+    p = Path(path)
+    require(p.is_file(), ConfigError, f"robot file {path} does not exist or is not a file")
+    stamp = [p.stat().st_mtime_ns]
+    try:
+        mjcf = p.parent / str(read_mapping(p).mjcf)
+        if mjcf.is_file():
+            stamp.append(mjcf.stat().st_mtime_ns)
+    except ConfigError:
+        pass  # _load reports it
+    return _load(str(path), tuple(stamp))
+
+
+def mapping_dict(robot: RobotModel, mjcf_name: str) -> dict[str, Any]:
+    """The mapping file (plain data) of ``robot`` with its MJCF written as ``mjcf_name`` next to it."""
+    d, n = robot.description, robot.names
+    legs: dict[str, Any] = {leg: {"hip": n.leg_joints[3 * k], "thigh": n.leg_joints[3 * k + 1],
+                                  "calf": n.leg_joints[3 * k + 2], "foot": n.foot_geoms[k]}
+                            for k, leg in enumerate(LEG_NAMES)}
+    cam = d.camera
+    return {
+        "mjcf": mjcf_name, "summary": robot.summary, "nominal_height": d.nominal_height,
+        "base": {"body": n.base_body, "imu_site": n.imu_site},
+        "legs": legs,
+        "arm": {"base_body": n.arm_base_body, "joints": list(n.arm_joints), "end_effector_site": n.end_effector_site,
+                "ready_pose": list(d.arm.ready_pose), "folded_pose": list(d.arm.folded_pose)},
+        "gripper": {"joints": list(n.gripper_joints), "actuators": list(n.gripper_servos)},
+        "camera": {"name": n.onboard_camera, "third_person": n.third_person_camera,
+                   "intrinsics": {"width": cam.width, "height": cam.height, "fx": cam.fx, "fy": cam.fy, "cx": cam.cx,
+                                  "cy": cam.cy}},
+    }

@@ -1,0 +1,151 @@
+"""A user's MJCF through its mapping file (robot.mapping), export of the built-in robot
+(robot.mjcf_export) and the round trip: exported robot == built-in robot, to the bit."""
+
+import os
+
+import numpy as np
+import pytest
+import yaml
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import mujoco  # noqa: E402
+
+from quadtrack.cli import main  # noqa: E402
+from quadtrack.errors import ConfigError, ModelError  # noqa: E402
+from quadtrack.robot.catalog import default_robot, resolve_robot  # noqa: E402
+from quadtrack.robot.mapping import load_robot_file  # noqa: E402
+from quadtrack.robot.mjcf_export import exact_xml, export_robot  # noqa: E402
+from quadtrack.robot.model_reading import controller_description  # noqa: E402
+
+
+def _arrays(model) -> dict[str, np.ndarray]:
+    return {k: getattr(model, k) for k in dir(model) if not k.startswith("_")
+            and isinstance(getattr(model, k), np.ndarray)}
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory):
+    out = tmp_path_factory.mktemp("export")
+    xml, mapping = export_robot(default_robot(), out)
+    return xml, mapping
+
+
+def test_exact_xml_compiles_to_the_same_model_bit_for_bit():
+    spec = default_robot().spec()
+    a, b = _arrays(spec.compile()), _arrays(mujoco.MjModel.from_xml_string(exact_xml(spec)))
+    assert a.keys() == b.keys()
+    differ = [k for k in a if a[k].shape != b[k].shape or not np.array_equal(a[k], b[k], equal_nan=True)]
+    assert differ == []
+    # MuJoCo's own writer rounds (what exact_xml is for)
+    plain = mujoco.MjModel.from_xml_string(spec.to_xml())
+    assert not np.array_equal(plain.body_pos, a["body_pos"])
+
+
+def test_export_writes_an_mjcf_and_a_mapping_that_load_back_to_the_same_robot(exported):
+    xml, path = exported
+    assert xml.name == "aliengo-kinova.xml" and path.name == "aliengo-kinova.yaml"
+    data = yaml.safe_load(path.read_text())
+    assert data["mjcf"] == "aliengo-kinova.xml" and data["legs"]["RL"]["foot"] == "RL_foot"
+    robot = resolve_robot(str(path))
+    builtin = default_robot()
+    # the controller's description: equal, field by field and number by number
+    assert robot.description == controller_description(builtin)
+    assert controller_description(robot, robot.description) == robot.description
+    # the simulated robot: same bodies, joints, geoms, masses; the world's motors on the same joints
+    a, b = builtin.spec().compile(), robot.spec().compile()
+    for field in ("body_pos", "body_quat", "body_ipos", "body_iquat", "body_mass", "body_inertia", "jnt_axis",
+                  "jnt_pos", "jnt_range", "dof_damping", "dof_armature", "dof_frictionloss", "geom_size", "geom_pos",
+                  "geom_quat", "geom_friction", "cam_pos", "cam_quat", "cam_intrinsic"):
+        np.testing.assert_array_equal(getattr(a, field), getattr(b, field), err_msg=field)
+    for name, motor in zip(builtin.names.leg_joints, robot.names.leg_motors, strict=True):
+        assert b.actuator_trnid[b.actuator(motor).id, 0] == b.joint(name).id
+        np.testing.assert_array_equal(b.actuator_ctrlrange[b.actuator(motor).id],
+                                      a.actuator_ctrlrange[a.actuator(name.removesuffix("_joint") + "_motor").id])
+
+
+def test_round_trip_run_gives_the_builtin_metrics(exported):
+    """``quadtrack robot export`` then ``--robot DIR/aliengo-kinova.yaml``: the same run (short)."""
+    from quadtrack.experiments.config import resolve
+    from quadtrack.experiments.dynamic_run import run_dynamic
+    from quadtrack.experiments.metrics import compute_metrics
+
+    _, path = exported
+    metrics = []
+    for layer in ({}, {"robot_model": str(path)}):
+        config = resolve([{"duration": 1.5, "settle": 0.5, **layer}], "line-0.3")
+        log, _, outcome = run_dynamic(config)
+        assert not outcome.fell
+        metrics.append(compute_metrics(log, config.settle))
+    a, b = metrics
+    for key in ("ee_target_distance_mean_m", "ee_target_distance_final_m", "velocity_error_mean_mps",
+                "velocity_error_final_mps", "roll_pitch_rms_rad", "target_in_view_fraction"):
+        assert b[key] == pytest.approx(a[key], rel=0, abs=1e-6), key
+
+
+def _mapping(tmp_path, exported, edit) -> str:
+    xml, path = exported
+    data = yaml.safe_load(path.read_text())
+    data["mjcf"] = str(xml)
+    edit(data)
+    out = tmp_path / "robot.yaml"
+    out.write_text(yaml.safe_dump(data))
+    return str(out)
+
+
+def _set(keys, value):
+    def edit(data):
+        d = data
+        for k in keys[:-1]:
+            d = d[k]
+        d[keys[-1]] = value
+    return edit
+
+
+@pytest.mark.parametrize("keys, value, match", [
+    (("legs", "RR", "thigh"), "RR_thigh", "robot file .*: leg RR thigh joint: the model has no joint 'RR_thigh'"),
+    (("legs", "FL", "foot"), "FL_toe", "robot file .*: leg FL foot: the model has no geom 'FL_toe'"),
+    (("legs", "FL", "foot"), "FR_foot", "robot file .*: leg FL has no foot: geom 'FR_foot' is not on its calf"),
+    (("legs", "RL", "foot"), "RL_calf_geom", "robot file .*: leg RL: the foot geom must be a sphere"),
+    (("base", "body"), "trunk", "robot file .*: base.body: the model has no body 'trunk'"),
+    (("arm", "base_body"), "shoulder", "robot file .*: arm base body: the model has no body 'shoulder'"),
+    (("camera", "name"), "head", "robot file .*: camera.name: the model has no camera 'head'"),
+    (("arm", "ready_pose"), [0.0, 1.0], "robot file .*: arm: ready_pose has 2 values; the arm has 6 joints$"),
+    (("legs", "RL", "knee"), "x", r"robot file .*: legs.RL.knee: unknown field; allowed: hip, thigh, calf, foot"),
+    (("nominal_height",), "0.4", "robot file .*: nominal_height: Input should be a valid number"),
+])
+def test_bad_mapping_exits_2_with_one_line_naming_it(tmp_path, exported, capsys, keys, value, match):
+    path = _mapping(tmp_path, exported, _set(keys, value))
+    assert main(["run", "line-0.3", "--robot", path, "--duration", "0.5", "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    import re
+    assert re.search(match, err), err
+
+
+def test_mapping_errors_are_typed(tmp_path, exported):
+    with pytest.raises(ConfigError, match="does not exist"):
+        load_robot_file(tmp_path / "none.yaml")
+    with pytest.raises(ModelError, match="leg RR calf joint: the model has no joint 'x'"):
+        load_robot_file(_mapping(tmp_path, exported, _set(("legs", "RR", "calf"), "x")))
+
+
+def test_an_end_effector_body_and_missing_imu_get_sites(tmp_path, exported):
+    def edit(data):
+        data["arm"].pop("end_effector_site")
+        data["arm"]["end_effector_body"] = "gripper"
+        data["base"].pop("imu_site")
+        data["camera"].pop("third_person")
+    robot = load_robot_file(_mapping(tmp_path, exported, edit))
+    model = robot.spec().compile()
+    assert model.site("quadtrack_end_effector").bodyid == model.body("gripper").id
+    assert model.site("quadtrack_imu").bodyid == model.body("base").id
+    assert model.camera("quadtrack_third_person").id >= 0
+    # the built-in's end-effector site sits at the gripper body's origin: the same chain
+    assert robot.description.arm == controller_description(default_robot()).arm
+
+
+def test_export_command_writes_both_files(tmp_path, capsys):
+    assert main(["robot", "export", "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "aliengo-kinova.xml").is_file() and (tmp_path / "aliengo-kinova.yaml").is_file()
+    assert "aliengo-kinova.yaml" in capsys.readouterr().out
