@@ -155,13 +155,15 @@ def robot_names(mapping: RobotMapping) -> RobotNames:
     joints = (*leg_joints, *mapping.arm.joints, *mapping.gripper.joints)
     return RobotNames(
         base_body=mapping.base.body, imu_site=mapping.base.imu_site or f"{PREFIX}imu",
-        gyro_sensor=f"{PREFIX}imu_gyro", accelerometer_sensor=f"{PREFIX}imu_acc", orientation_sensor=f"{PREFIX}imu_quat",
+        gyro_sensor=f"{PREFIX}imu_gyro", accelerometer_sensor=f"{PREFIX}imu_acc",
+        orientation_sensor=f"{PREFIX}imu_quat",
         onboard_camera=mapping.camera.name, third_person_camera=mapping.camera.third_person or f"{PREFIX}third_person",
         leg_joints=leg_joints, leg_motors=tuple(f"{PREFIX}{j}_motor" for j in leg_joints),
         foot_geoms=tuple(leg.foot for leg in legs), arm_base_body=mapping.arm.base_body,
         arm_joints=mapping.arm.joints, arm_motors=tuple(f"{PREFIX}{j}_motor" for j in mapping.arm.joints),
         end_effector_site=mapping.arm.end_effector_site or f"{PREFIX}end_effector",
-        gripper_joints=mapping.gripper.joints, gripper_servos=tuple(f"{PREFIX}{j}_servo" for j in mapping.gripper.joints),
+        gripper_joints=mapping.gripper.joints,
+        gripper_servos=tuple(f"{PREFIX}{j}_servo" for j in mapping.gripper.joints),
         position_sensors=tuple(f"{PREFIX}{j}_pos" for j in joints),
         velocity_sensors=tuple(f"{PREFIX}{j}_vel" for j in joints))
 
