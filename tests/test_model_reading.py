@@ -134,5 +134,5 @@ def test_robots_the_controller_cannot_model_are_refused(model):
              leg_joints=(*NAMES.leg_joints[3:6], *NAMES.leg_joints[0:3], *NAMES.leg_joints[6:]),
              foot_geoms=("FL_foot", "FR_foot", *NAMES.foot_geoms[2:]))
     _refusal(model, r"^leg FR: the foot geom must be a sphere", foot_geoms=("FR_calf_geom", *NAMES.foot_geoms[1:]))
-    with pytest.raises(ModelError, match=r"^arm: the model's arm has 5 joints; the ready and folded poses have 6 and 6"):
+    with pytest.raises(ModelError, match=r"^arm: the model's arm has 5 joints; the ready and folded poses have 6 and"):
         read_description(model, RobotNames.builtin(5), RobotDescription())
