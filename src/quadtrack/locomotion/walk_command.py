@@ -74,7 +74,9 @@ def run_walk(vx: float, vy: float, yaw_rate: float, duration: float, *, backend:
     world = MujocoWorld(SegmentMotion(np.array([-30.0, 30.0, 3.0]), []), world=world_config, robot=model)
     if q_arm is not None:
         world.reset(q_arm=np.asarray(q_arm))
-    ctrl = LocomotionController(world.desc, config)
+    from quadtrack.robot.model_reading import controller_description
+
+    ctrl = LocomotionController(controller_description(model, world.desc), config)
     ctrl.set_command(vx, vy, yaw_rate)
     runner = LocomotionRunner(world, ctrl, runner_config, q_arm_hold=q_arm)
     t0 = time.perf_counter()
