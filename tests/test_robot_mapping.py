@@ -149,3 +149,47 @@ def test_export_command_writes_both_files(tmp_path, capsys):
     assert main(["robot", "export", "--out", str(tmp_path)]) == 0
     assert (tmp_path / "aliengo-kinova.xml").is_file() and (tmp_path / "aliengo-kinova.yaml").is_file()
     assert "aliengo-kinova.yaml" in capsys.readouterr().out
+
+
+def test_a_non_dh_arm_is_read_as_its_chain(tmp_path, exported):
+    """Hinges off their body's origin and oblique axes (no DH table writes them), angles in degrees
+    (the legs' ranges then mean other angles: only the arm is checked): the controller's chain
+    equals MuJoCo's own kinematics of the file at any pose."""
+    xml, path = exported
+    text = xml.read_text()
+    text = text.replace('<compiler angle="radian" />', '<compiler angle="degree" />')
+    text = text.replace('<joint name="arm_joint3" range="0.33161255787892263 5.951572749300664"',
+                        '<joint name="arm_joint3" pos="0.01 -0.02 0.03" range="19 341"')
+    text = text.replace('<joint name="arm_joint4" ', '<joint name="arm_joint4" axis="0.6 0 0.8" pos="0 0.015 0" ')
+    text = text.replace('axis="0 0 -1"', 'axis="0 0.6 -0.8"')  # arm_joint1's
+    other = tmp_path / "other.xml"
+    other.write_text(text)
+    data = yaml.safe_load(path.read_text())
+    data["mjcf"] = str(other)
+    data["legs"]["torque_limits"] = [35.278, 35.278, 44.4]
+    mapping = tmp_path / "other.yaml"
+    mapping.write_text(yaml.safe_dump(data))
+    robot = load_robot_file(mapping)
+    from quadtrack.robot.arm_kinematics import ArmKinematics
+
+    kin = ArmKinematics(robot.description.arm)
+    assert kin.lower[2] == pytest.approx(np.radians(19), abs=1e-12)
+    model = robot.spec().compile()
+    d = mujoco.MjData(model)
+    qadr = [model.joint(n).qposadr[0] for n in robot.names.arm_joints]
+    site, base = model.site(robot.names.end_effector_site).id, model.body(robot.names.arm_base_body).id
+    rng = np.random.default_rng(11)
+    for _ in range(10):
+        q = rng.uniform(-np.pi, np.pi, 6)
+        d.qpos[qadr] = q
+        mujoco.mj_kinematics(model, d)
+        mujoco.mj_comPos(model, d)  # the Jacobian's motion axes
+        R_I_S = d.xmat[base].reshape(3, 3)
+        p, R, J = kin.forward_jacobian(q)
+        np.testing.assert_allclose(p, R_I_S.T @ (d.site_xpos[site] - d.xpos[base]), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(R, R_I_S.T @ d.site_xmat[site].reshape(3, 3), rtol=0, atol=1e-12)
+        jacp, jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
+        mujoco.mj_jacSite(model, d, jacp, jacr, site)
+        dofs = [model.joint(n).dofadr[0] for n in robot.names.arm_joints]
+        np.testing.assert_allclose(J[:3], R_I_S.T @ jacp[:, dofs], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(J[3:], R_I_S.T @ jacr[:, dofs], rtol=0, atol=1e-12)
