@@ -63,8 +63,9 @@ def test_leg_kernels_equal_their_python_source(trial):
     start, footholds = RNG.normal(0, 0.3, (4, 3)), RNG.normal(0, 0.3, (4, 3))
     grf = RNG.normal(0, 30, (4, 3)) + [0, 0, 80]
     gains = LegControlConfig().gain_rows()
-    args = (PARAMS, q, dq, stance, R, RNG.normal(0, 0.1, 3), RNG.normal(0, 0.5, 3), RNG.normal(0, 0.5, 3), grf,
-            start, footholds, phase, 0.5, 0.175, 0.08, 0.02, gains, True, 0.9)
+    model = LK.LegTickModel(PARAMS, gains, 0.5, 0.175, 0.08, 0.02, True, 0.9)
+    args = (model, q, dq, stance, R, RNG.normal(0, 0.1, 3), RNG.normal(0, 0.5, 3), RNG.normal(0, 0.5, 3), grf,
+            start, footholds, phase)
     _close(*_both(LK.torque_tick, *args), tol=1e-10)
     _close(*_both(LK.swing_feedforward, PARAMS[1], *q[:3], *dq[:3], 1.0, -2.0, 3.0, 0.5, -1.0, -9.7, 1e-6), 1e-10)
     _close(*_both(LK.nonlinear_torques, PARAMS[2], *q[3:6], *dq[3:6], 0.1, 0.2, -9.8), 1e-10)
@@ -78,8 +79,8 @@ def test_estimator_kernels_equal_their_python_source():
     quat = matrix_to_quat(R)
     A = RNG.normal(size=(18, 18))
     P = A @ A.T * 1e-3 + 1e-4 * np.eye(18)
-    args = (RNG.normal(0, 0.3, 18), P, quat, RNG.normal(0, 1, 3) + [0, 0, 9.81], RNG.normal(0, 1, 3), q, dq,
-            RNG.random(4), 0.0025, est._params, cfg.kernel_vector(), est._c_cols, est._c_vals)
+    args = (est.model, RNG.normal(0, 0.3, 18), P, quat, RNG.normal(0, 1, 3) + [0, 0, 9.81], RNG.normal(0, 1, 3), q,
+            dq, RNG.random(4), 0.0025)
     _close(*_both(EK.filter_step, *args), tol=1e-10)
     # the attitude through geometry's one quaternion and Euler convention: back to the rotation it came
     # from, and its (roll, pitch, yaw) the ZYX angles of that rotation
@@ -97,8 +98,7 @@ def test_row_by_row_update_equals_the_batch_kalman_update():
     A = RNG.normal(size=(18, 18))
     P0 = A @ A.T * 1e-3 + 1e-4 * np.eye(18)
     accel, gyro, trust, dt = RNG.normal(0, 1, 3) + [0, 0, 9.81], RNG.normal(0, 1, 3), RNG.random(4), 0.0025
-    x, P, R_out, _ = EK.filter_step(x0, P0, matrix_to_quat(R), accel, gyro, q, dq, trust, dt, est._params,
-                                    cfg.kernel_vector(), est._c_cols, est._c_vals)
+    x, P, R_out, _ = EK.filter_step(est.model, x0, P0, matrix_to_quat(R), accel, gyro, q, dq, trust, dt)
     # the batch form, written out in NumPy
     Am = np.eye(18)
     Am[0:3, 3:6] = dt * np.eye(3)
@@ -177,11 +177,8 @@ def test_plan_inputs_equal_the_numpy_composition(t):
     rpy = matrix_to_euler_zyx(R)[::-1].copy()
     p, v, w = RNG.normal(0, 0.3, 3) + [0, 0, 0.4], RNG.normal(0, 0.3, 3), RNG.normal(0, 0.5, 3)
     target, now, dt_cmd = RNG.normal(0, 0.3, 3), RNG.normal(0, 0.3, 3), 0.01
-    cmd, x0, schedule, footholds, feet, valid = plan_inputs(
-        t, target, now, dt_cmd, c.max_accel, c.stand_time, p, v, R, rpy, w, ctrl.com_body, ctrl.srb.gravity, q,
-        ctrl._leg_params, walk.t0, walk.config.period, walk._offsets, walk.config.duty, ctrl.mpc.horizon,
-        ctrl.mpc.dt, ctrl.shoulders, c.gait.stance_duration, fc.k, 0.5 * fc.height / fc.gravity, fc.max_offset,
-        fc.ground_height + fc.foot_radius)
+    cmd, x0, schedule, footholds, feet, valid = plan_inputs(ctrl._plan_model, t, target, now, dt_cmd, p, v, R, rpy,
+                                                            w, q)
     standing = t < c.stand_time
     step = c.max_accel * dt_cmd
     expect_cmd = np.zeros(3) if standing else now + np.clip(target - now, -step, step)
@@ -195,7 +192,8 @@ def test_plan_inputs_equal_the_numpy_composition(t):
     gait = ctrl.gait_at(t)
     td = gait.next_touchdown(t)
     v_cmd = rot_z(rpy[2]) @ np.array([cmd[0], cmd[1], 0.0])
-    expect_footholds = raibert_footholds(p, rpy[2], v, v_cmd, cmd[2], ctrl.shoulders, td, c.gait.stance_duration, fc)
+    expect_footholds = raibert_footholds(p, rpy[2], v, v_cmd, cmd[2], ctrl.shoulders, td, c.gait.stance_duration,
+                                        fc.params())
     np.testing.assert_allclose(footholds, expect_footholds, atol=1e-14)
     now_feet = p + np.array([leg.forward(q[3 * i:3 * i + 3]) for i, leg in enumerate(ctrl.legs)]) @ R.T
     lifted = np.logical_or.accumulate(~expect_schedule, axis=0)

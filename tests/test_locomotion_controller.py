@@ -154,10 +154,10 @@ def test_float_torque_tick_equals_the_matrix_form():
         # the swing start as the tick will see it (lift-off stores the current foot)
         est, stance = ctrl.estimate, ctrl.contact(t)
         q = joints.q_legs.reshape(4, 3)
-        start = ctrl._swing_start.copy()
-        lift = ctrl._was_stance & ~stance
+        start = ctrl._tick_work.swing_start.copy()
+        lift = ctrl._tick_work.was_stance & ~stance
         feet_W = est.position + np.array([leg.forward(q[i]) for i, leg in enumerate(ctrl.legs)]) @ est.R_I_B.T
         start[lift] = feet_W[lift]
         expected = _matrix_form_torques(ctrl, t, joints, start)
         assert np.allclose(ctrl.leg_torques(t, joints), expected, rtol=1e-9, atol=1e-9)
-        assert np.allclose(ctrl._swing_start, start, rtol=0, atol=1e-12)
+        assert np.allclose(ctrl._tick_work.swing_start, start, rtol=0, atol=1e-12)

@@ -60,7 +60,7 @@ def test_neutral_foothold_lies_under_the_shoulder_at_mid_stance():
     p = np.array([1.0, 2.0, 0.4])
     t_td = np.array([0.1, 0.0, 0.0, 0.1])
     T_st = 0.2
-    f = raibert_footholds(p, 0.0, v, v, 0.0, SHOULDERS, t_td, T_st, cfg)
+    f = raibert_footholds(p, 0.0, v, v, 0.0, SHOULDERS, t_td, T_st, cfg.params())
     body_mid_stance = p[:, None].T + v * (t_td[:, None] + T_st / 2)
     assert np.allclose(f[:, :2], body_mid_stance[:, :2] + SHOULDERS[:, :2])
     assert np.allclose(f[:, 2], cfg.foot_radius)
@@ -69,9 +69,9 @@ def test_neutral_foothold_lies_under_the_shoulder_at_mid_stance():
 def test_capture_point_term_steps_into_the_velocity_error():
     cfg = FootholdConfig(k_capture=0.15, centripetal=False)
     v_cmd = np.array([0.3, 0.0, 0.0])
-    base = raibert_footholds(np.zeros(3), 0.3, v_cmd, v_cmd, 0.0, SHOULDERS, np.zeros(4), 0.2, cfg)
+    base = raibert_footholds(np.zeros(3), 0.3, v_cmd, v_cmd, 0.0, SHOULDERS, np.zeros(4), 0.2, cfg.params())
     v = np.array([0.4, 0.1, 0.0])
-    pushed = raibert_footholds(np.zeros(3), 0.3, v, v_cmd, 0.0, SHOULDERS, np.zeros(4), 0.2, cfg)
+    pushed = raibert_footholds(np.zeros(3), 0.3, v, v_cmd, 0.0, SHOULDERS, np.zeros(4), 0.2, cfg.params())
     assert np.allclose(pushed[:, :2] - base[:, :2], 0.15 * (v - v_cmd)[:2])
     assert np.isclose(FootholdConfig().k, np.sqrt(0.4 / 9.81))
 
@@ -79,7 +79,7 @@ def test_capture_point_term_steps_into_the_velocity_error():
 def test_foothold_offset_is_capped():
     cfg = FootholdConfig(max_offset=0.1, centripetal=False)
     f = raibert_footholds(np.zeros(3), 0.0, np.array([5.0, 0, 0]), np.zeros(3), 0.0, SHOULDERS,
-                          np.zeros(4), 0.2, cfg)
+                          np.zeros(4), 0.2, cfg.params())
     assert np.allclose(np.linalg.norm(f[:, :2] - SHOULDERS[:, :2], axis=1), 0.1)
 
 
@@ -138,7 +138,7 @@ def test_vectorised_footholds_equal_the_per_leg_form():
         for _ in range(20):
             args = (rng.normal(0, 1, 3), rng.uniform(-3, 3), rng.normal(0, 0.6, 3), rng.normal(0, 0.5, 3),
                     rng.normal(0, 1.0), SHOULDERS, rng.uniform(0, 0.3, 4), 0.175, cfg)
-            assert np.allclose(raibert_footholds(*args), _raibert_per_leg(*args), rtol=0, atol=1e-12)
+            assert np.allclose(raibert_footholds(*args[:-1], cfg.params()), _raibert_per_leg(*args), rtol=0, atol=1e-12)
 
 
 def test_vectorised_contacts_equal_the_per_instant_flags():

@@ -5,11 +5,42 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from quadtrack.geometry import rot_x, rot_y
+from quadtrack.locomotion import leg_kernels as K
 from quadtrack.locomotion.leg_model import LegModel, make_leg_models
 from quadtrack.robot.description import LEG_NAMES, LegDescription, RobotDescription
 
 LEG = LegDescription()
 RNG = np.random.default_rng(3)
+_EX = np.array([1.0, 0.0, 0.0])
+_EY = np.array([0.0, 1.0, 0.0])
+
+
+def _frames(model, q):
+    """The chain written out with rotation matrices (an oracle independent of ``leg_kernels``'
+    abduction-frame scalars): link rotations ``(R_0, R_1, R_2)``, joint origins ``(o_0, o_1, o_2)``,
+    joint axes and the foot centre, all in B::
+
+        o_0 = hip, o_1 = o_0 + Rx(q_0) (0, s_y d, 0), o_2 = o_1 + Rx(q_0) Ry(q_1) (0, 0, -l_1),
+        p = o_2 + Rx(q_0) Ry(q_1 + q_2) (0, 0, -l_2)
+    """
+    prm = model.params
+    R0 = rot_x(q[0])
+    R1 = R0 @ rot_y(q[1])
+    R2 = R0 @ rot_y(q[1] + q[2])
+    o0 = prm[K.HIP:K.HIP + 3]
+    o1 = o0 + R0 @ np.array([0.0, prm[K.D_Y], 0.0])
+    o2 = o1 + R1 @ np.array([0.0, 0.0, -prm[K.L1]])
+    p = o2 + R2 @ np.array([0.0, 0.0, -prm[K.L2]])
+    a1 = R0 @ _EY
+    return (R0, R1, R2), (o0, o1, o2), (_EX, a1, a1), p
+
+
+def _links(model):
+    """``(com in the link's joint frame (3,), inertia (3, 3), mass)`` of the three links."""
+    prm = model.params
+    return [(prm[K.COM + 3 * k:K.COM + 3 * k + 3], np.diag(prm[K.INERTIA + 3 * k:K.INERTIA + 3 * k + 3]),
+             prm[K.MASS + k]) for k in range(3)]
 
 
 def random_q():
@@ -114,7 +145,7 @@ def test_closed_form_jacobian_equals_the_screw_form():
     for index in range(4):
         model = LegModel(LEG, index)
         q = random_q()
-        _, origins, axes, p = model._compute_frames(q)
+        _, origins, axes, p = _frames(model, q)
         screw = np.column_stack([np.cross(a, p - o) for a, o in zip(axes, origins, strict=True)])
         assert np.allclose(model.jacobian(q), screw, atol=1e-12)
         assert np.allclose(model.forward(q), p, atol=1e-12)
@@ -124,8 +155,8 @@ def test_calf_angular_velocity_matches_the_frame_rotation():
     model = LegModel(LEG, 3)
     q, dq = random_q(), RNG.normal(0, 2, 3)
     h = 1e-6
-    R = model._compute_frames(q)[0][2]
-    R_next = model._compute_frames(q + h * dq)[0][2]
+    R = _frames(model, q)[0][2]
+    R_next = _frames(model, q + h * dq)[0][2]
     W = (R_next - R) @ R.T / h  # [w]x to first order
     assert np.allclose(model.calf_angular_velocity(q, dq), [W[2, 1], W[0, 2], W[1, 0]], atol=1e-5)
 
@@ -158,9 +189,9 @@ def test_lumped_com_and_mass_match_the_mujoco_robot():
 # The scalar abduction-frame dynamics against the generic screw-form implementation they replaced.
 
 def _screw_link_jacobians(model, q):
-    rots, origins, axes, _ = model._compute_frames(q)
+    rots, origins, axes, _ = _frames(model, q)
     out = []
-    for k, (com, inertia, mass) in enumerate(model._links):
+    for k, (com, inertia, mass) in enumerate(_links(model)):
         c = origins[k] + rots[k] @ com
         Jv, Jw = np.zeros((3, 3)), np.zeros((3, 3))
         for j in range(k + 1):
@@ -171,18 +202,18 @@ def _screw_link_jacobians(model, q):
 
 
 def _screw_mass_matrix(model, q):
-    M = np.diag(model._armature)
+    M = np.diag(model.params[K.ARMATURE:K.ARMATURE + 3])
     for Jv, Jw, I_B, m in _screw_link_jacobians(model, q):
         M = M + m * Jv.T @ Jv + Jw.T @ I_B @ Jw
     return M
 
 
 def _screw_rnea(model, q, dq, gravity_body):
-    rots, origins, axes, _ = model._compute_frames(q)
+    rots, origins, axes, _ = _frames(model, q)
     w, dw, acc = np.zeros(3), np.zeros(3), -np.asarray(gravity_body, float)
     o_prev = origins[0]
     forces, moments, arms = [], [], []
-    for k, (com, inertia, mass) in enumerate(model._links):
+    for k, (com, inertia, mass) in enumerate(_links(model)):
         r = origins[k] - o_prev
         acc = acc + np.cross(dw, r) + np.cross(w, np.cross(w, r))
         wk = w + axes[k] * dq[k]
@@ -206,7 +237,7 @@ def _screw_rnea(model, q, dq, gravity_body):
 
 
 def _screw_jacobian(model, q):
-    _, origins, axes, p = model._compute_frames(q)
+    _, origins, axes, p = _frames(model, q)
     return np.column_stack([np.cross(a, p - o) for a, o in zip(axes, origins, strict=True)])
 
 
@@ -222,6 +253,9 @@ def test_scalar_dynamics_equal_the_screw_form(index):
         q, dq = random_q(), RNG.normal(0, 4, 3)
         g = RNG.normal(0, 5, 3)
         assert np.allclose(model.mass_matrix(q), _screw_mass_matrix(model, q), rtol=0, atol=1e-12)
+        rots, origins, _, _ = _frames(model, q)
+        moment = sum(m * (origins[k] + rots[k] @ com) for k, (com, _I, m) in enumerate(_links(model)))
+        assert np.allclose(model.mass_moment(q), moment, rtol=0, atol=1e-13)
         assert np.allclose(model.nonlinear(q, dq, g), _screw_rnea(model, q, dq, g), rtol=0, atol=1e-10)
         assert np.allclose(model.coriolis(q, dq), _screw_rnea(model, q, dq, np.zeros(3)), rtol=0, atol=1e-10)
         assert np.allclose(model.gravity_torque(q, g), _screw_rnea(model, q, np.zeros(3), g), rtol=0,

@@ -7,6 +7,7 @@ import pytest
 from scipy.linalg import expm
 
 from quadtrack.errors import ConfigError, SolverError
+from quadtrack.geometry import rot_z, skew
 from quadtrack.locomotion.mpc import (
     STATUS_LAST_PLAN,
     STATUS_OK,
@@ -22,13 +23,7 @@ from quadtrack.locomotion.mpc_problem import (
     reference_trajectory,
 )
 from quadtrack.locomotion.qp_solvers import QpSolver, available_backends, kkt_residuals, make_solver
-from quadtrack.locomotion.srb_model import (
-    NX,
-    SrbParams,
-    continuous_dynamics,
-    discrete_dynamics,
-    state_vector,
-)
+from quadtrack.locomotion.srb_model import GRAV, NU, NX, OMEGA, POS, THETA, VEL, SrbParams, state_vector
 
 FEET = np.array([[0.24, 0.134, -0.38], [0.24, -0.134, -0.38], [-0.24, 0.134, -0.38], [-0.24, -0.134, -0.38]])
 SRB = SrbParams()
@@ -40,6 +35,30 @@ def trot_contacts(horizon: int, phase_steps: int = 5, offset: int = 0) -> np.nda
         a = ((k + offset) // phase_steps) % 2 == 0
         contacts[k] = [a, not a, not a, a]
     return contacts
+
+
+def continuous_dynamics(yaw: float, r_feet: np.ndarray, params: SrbParams) -> tuple[np.ndarray, np.ndarray]:
+    """An oracle of ``srb_model``'s equations written as matrices: ``(A_c (13, 13), B_c (13, 12))``
+    about heading ``yaw`` (rad), ``r_feet`` (4, 3) the feet relative to the CoM, world axes (m)."""
+    Rz = rot_z(yaw)
+    A = np.zeros((NX, NX))
+    A[THETA, OMEGA] = Rz.T
+    A[POS, VEL] = np.eye(3)
+    A[11, GRAV] = -1.0
+    I_world_inv = Rz @ np.linalg.inv(params.inertia_matrix) @ Rz.T
+    B = np.zeros((NX, NU))
+    for i in range(4):
+        B[OMEGA, 3 * i:3 * i + 3] = I_world_inv @ skew(np.asarray(r_feet[i], float))
+        B[VEL, 3 * i:3 * i + 3] = np.eye(3) / params.mass
+    return A, B
+
+
+def discrete_dynamics(yaw: float, r_feet: np.ndarray, params: SrbParams, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Zero-order hold of :func:`continuous_dynamics` (``A^3 = 0``): ``A_d = I + A dt + A^2 dt^2 / 2``,
+    ``B_d = (I dt + A dt^2 / 2 + A^2 dt^3 / 6) B``."""
+    A, B = continuous_dynamics(yaw, r_feet, params)
+    A2, eye = A @ A, np.eye(NX)
+    return eye + A * dt + A2 * (dt * dt / 2.0), (eye * dt + A * (dt * dt / 2.0) + A2 * (dt ** 3 / 6.0)) @ B
 
 
 def make_problem(mu: float = 0.6, vy: float = 0.0, roll: float = 0.03, horizon: int = 10):

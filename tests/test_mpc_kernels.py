@@ -18,12 +18,12 @@ from quadtrack.locomotion.mpc import STATUS_OK, STATUS_WEIGHT_SPLIT, ConvexMpc, 
 from quadtrack.locomotion.mpc_problem import (
     BodyCommand,
     MpcProblemConfig,
-    _constants,
     build_mpc_qp,
+    mpc_model,
     reference_trajectory,
 )
 from quadtrack.locomotion.qp_solvers import bounds_crossed, stack_bounds
-from quadtrack.locomotion.srb_model import NU, NX, OMEGA, THETA, SrbParams, state_vector
+from quadtrack.locomotion.srb_model import GRAV, NU, NX, OMEGA, POS, THETA, VEL, SrbParams, state_vector
 
 FEET = np.array([[0.24, 0.134, -0.38], [0.24, -0.134, -0.38], [-0.24, 0.134, -0.38], [-0.24, -0.134, -0.38]])
 SRB = SrbParams(mass=26.3, inertia=((0.12, 0.003, -0.01), (0.003, 0.45, 0.002), (-0.01, 0.002, 0.47)))
@@ -60,10 +60,35 @@ def numpy_reference(x0, command, horizon, dt, origin=None):
     return x_ref
 
 
+def numpy_constants(srb, cfg):
+    """The prediction's constant blocks: ``A_const`` (N, 13, 13) (``A_qp``'s blocks with the
+    ``Theta <- omega`` block left to fill), ``B_const`` (N, 13, N, 12) (the p and v rows of
+    ``B_qp``'s blocks), ``lower`` (N, N) (1 where k >= j) and ``lower_dt`` (dt where k >= j)."""
+    N, dt = cfg.horizon, cfg.dt
+    h2 = 0.5 * dt * dt
+    # x_{k+1} from x_0 with no input: p += (k+1) dt v, v_z -= (k+1) dt g, p_z -= (k+1)^2 dt^2/2 g
+    A_const = np.zeros((N, NX, NX))
+    for k in range(N):
+        A_const[k] = np.eye(NX)
+        A_const[k, POS, VEL] = (k + 1) * dt * np.eye(3)
+        A_const[k, 11, GRAV] = -(k + 1) * dt
+        A_const[k, 5, GRAV] = -(k + 1) ** 2 * h2
+    B_vel = np.tile(np.eye(3) * (dt / srb.mass), (1, 4))              # v rows of B_d, (3, 12)
+    lower = np.tril(np.ones((N, N)))
+    B_const = np.zeros((N, NX, N, NU))
+    for j in range(N):
+        pos = B_vel * (0.5 * dt)                                       # p rows of B_d
+        for k in range(j, N):
+            B_const[k, POS, j] = pos
+            B_const[k, VEL, j] = B_vel
+            pos = pos + dt * B_vel                                     # carried by A_{k+1}
+    return A_const, B_const, lower, dt * lower
+
+
 def numpy_condensed(x0, x_ref, r_feet, contacts, srb, cfg):
     """The previous numpy ``build_mpc_qp``: ``(A_qp, B_qp, H, g, var_index)``."""
     N, dt = cfg.horizon, cfg.dt
-    k_ = _constants(srb, cfg)
+    A_const, B_const, lower, lower_dt = numpy_constants(srb, cfg)
     r = np.broadcast_to(np.asarray(r_feet, float), (N, 4, 3))
     yaws = np.empty(N)
     yaws[0] = x0[2]
@@ -78,14 +103,14 @@ def numpy_condensed(x0, x_ref, r_feet, contacts, srb, cfg):
     skews[:, 2, :, 0], skews[:, 2, :, 1] = -r[..., 1], r[..., 0]
     B_omega = (Rz @ np.linalg.inv(srb.inertia_matrix) @ RzT) @ skews.reshape(N, 3, NU)
     csum = np.cumsum(RzT, axis=0)
-    A_blocks = k_.A_const.copy()
+    A_blocks = A_const.copy()
     A_blocks[:, THETA, OMEGA] = dt * csum
     A_qp = A_blocks.reshape(N * NX, NX)
     T = (0.5 * dt * dt) * RzT[None, :] + (dt * dt) * (csum[:, None] - csum[None, :])
-    T *= k_.lower[:, :, None, None]
-    B_blocks = k_.B_const.copy()
+    T *= lower[:, :, None, None]
+    B_blocks = B_const.copy()
     B_blocks[:, THETA] = (T @ B_omega[None]).transpose(0, 2, 1, 3)
-    B_blocks[:, OMEGA] = k_.lower_dt[:, None, :, None] * B_omega.transpose(1, 0, 2)[None]
+    B_blocks[:, OMEGA] = lower_dt[:, None, :, None] * B_omega.transpose(1, 0, 2)[None]
     var_index = np.flatnonzero(np.repeat(np.asarray(contacts, bool).reshape(-1), 3))
     B_qp = B_blocks.reshape(N * NX, N * NU)[:, var_index]
     L = np.tile(cfg.weights.state_diagonal(), N)
@@ -156,15 +181,14 @@ def test_compiled_qp_equals_the_numpy_construction(horizon):
 def test_compiled_kernels_equal_their_python_reference():
     rng = np.random.default_rng(7)
     cfg, x0, x_ref, r_feet = random_case(rng, 10)
-    k_ = _constants(SRB, cfg)
+    model = mpc_model(SRB, cfg)
     for contacts in schedules(10, rng).values():
         outs = []
         for fn in (mpc_kernels.condense_kernel, reference(mpc_kernels.condense_kernel)):
             n = 3 * int(contacts.sum())
             out = (np.empty((n, n)), np.empty(n), np.empty(n, dtype=np.int64), np.empty((10, 3, 3)),
                    np.empty((10, 3, 12)))
-            fn(x0, np.ascontiguousarray(x_ref), np.ascontiguousarray(r_feet), contacts, k_.I_inv_body, k_.mass,
-               k_.dt, k_.w, k_.alpha, *out)
+            fn(x0, np.ascontiguousarray(x_ref), np.ascontiguousarray(r_feet), contacts, model, *out)
             outs.append(out)
         for a, b in zip(*outs, strict=True):
             assert_close(a, b, rtol=1e-12)

@@ -85,8 +85,26 @@ def test_unreadable_or_invalid_file(tmp_path):
         load_motion(tmp_path / "bad.json")
 
 
+def _advance(seg, p, v, tau):
+    """An oracle: ``tau`` s of segment ``seg`` from ``(p, v)``, integrated piece by piece (accelerate
+    until the speed along ``a`` hits its cap, then coast)."""
+    if seg.velocity is not None:
+        vel = np.asarray(seg.velocity, dtype=float)
+        return p + vel * tau, vel
+    a = np.asarray(seg.acceleration, dtype=float)
+    a_norm = float(np.linalg.norm(a))
+    if a_norm == 0.0:
+        return p + v * tau, v.copy()
+    along = float(v @ (a / a_norm))
+    cap = np.inf if seg.max_speed is None else seg.max_speed
+    t_acc = min(tau, max(0.0, (cap - along) / a_norm))
+    v_new = v + a * t_acc
+    return p + v * t_acc + 0.5 * a * t_acc**2 + v_new * (tau - t_acc), v_new
+
+
 def test_closed_form_position_equals_the_segment_integration():
-    """position() (one closed form per segment, for the 1 kHz simulator) against _advance."""
+    """position() and velocity() (one closed form per segment, for the 1 kHz simulator) against the
+    segments integrated one after the other."""
     from quadtrack.sim.target_motion import Segment, SegmentMotion
 
     motion = SegmentMotion(np.array([1.0, 0.5, 0.6]), [
@@ -95,13 +113,21 @@ def test_closed_form_position_equals_the_segment_integration():
         Segment(3.0, acceleration=(0.0, 0.0, 0.0)),
         Segment(4.0, acceleration=(-0.02, 0.0, 0.0)),
     ])
+    starts, p, v = [0.0], [motion.start.copy()], [np.zeros(3)]
+    for seg in motion.segments:
+        p_end, v_end = _advance(seg, p[-1], v[-1], seg.duration)
+        starts.append(starts[-1] + seg.duration)
+        p.append(p_end)
+        v.append(v_end)
     for t in np.linspace(-0.5, 30.0, 700):
-        i, tau = motion._locate(t)
+        i = max(int(np.searchsorted(starts, t, side="right")) - 1, 0)
+        tau = max(t - starts[i], 0.0)
         if i < len(motion.segments):
-            expected = motion._advance(motion.segments[i], motion._p0[i], motion._v0[i], tau)[0]
+            expected, expected_v = _advance(motion.segments[i], p[i], v[i], tau)
         else:
-            expected = motion._p0[-1] + motion._v0[-1] * tau
+            expected, expected_v = p[-1] + v[-1] * tau, v[-1]
         np.testing.assert_allclose(motion.position(t), expected, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(motion.velocity(t), expected_v, rtol=0, atol=1e-12)
         out = np.zeros(3)
         motion.position_into(t, out)  # the compiled path the simulator uses
         np.testing.assert_allclose(out, expected, rtol=0, atol=1e-12)

@@ -37,7 +37,7 @@ from quadtrack.locomotion.qp_solvers import (
     make_solver,
 )
 from quadtrack.locomotion.runner import LocomotionRunner, Push, RunnerConfig
-from quadtrack.locomotion.srb_model import SrbParams, discrete_dynamics, state_vector
+from quadtrack.locomotion.srb_model import SrbParams, state_vector
 from quadtrack.locomotion.swing import SwingTrajectory
 
 __all__ = [
@@ -46,6 +46,6 @@ __all__ = [
     "LocomotionConfig", "LocomotionController", "LocomotionRunner", "MpcConfig", "MpcOutput",
     "MpcProblemConfig", "MpcWeights", "PhaseGait", "Push", "QpProblem", "QpSolution", "QpSolver",
     "RunnerConfig", "STAND", "SrbParams", "SwingTrajectory", "TROT", "available_backends",
-    "build_mpc_qp", "discrete_dynamics", "kkt_residuals", "leg_torques", "make_leg_models",
+    "build_mpc_qp", "kkt_residuals", "leg_torques", "make_leg_models",
     "make_solver", "raibert_footholds", "reference_trajectory", "state_vector", "weight_split_forces",
 ]

@@ -1,11 +1,11 @@
 """Run numpy's BLAS single-threaded for the real-time loops.
 
-The MPC's matrices are small (about 130 x 120); OpenBLAS splits such products over threads, and on a
-loaded 2-core machine the threads' hand-off costs ten times the arithmetic (measured: the standing
-QP build took 15.6 ms with the default threads and 1.7 ms with one).  A real-time controller pins its
-BLAS to one thread for the same reason.  The environment variable ``OPENBLAS_NUM_THREADS=1`` does
-this only before numpy loads; this module does it at run time through OpenBLAS's own setter, when
-numpy's bundled OpenBLAS exports one, and does nothing otherwise.
+The loops' matrices are small (the MPC's QP is at most 120 x 120): OpenBLAS splits even such
+products over threads, and on a loaded machine the threads' hand-off costs more than the arithmetic
+(``benchmarks/locomotion.md``), so a real-time controller pins its BLAS to one thread.  The
+environment variable ``OPENBLAS_NUM_THREADS=1`` does this only before numpy loads; this module does
+it at run time through OpenBLAS's own setter when numpy's bundled OpenBLAS exports one, and does
+nothing otherwise.
 """
 
 from __future__ import annotations

@@ -34,8 +34,9 @@ from quadtrack.locomotion.gait import STAND, TROT, GaitConfig, PhaseGait
 from quadtrack.locomotion.leg_control import LegControlConfig
 from quadtrack.locomotion.leg_model import make_leg_models
 from quadtrack.locomotion.mpc import ConvexMpc, MpcConfig, MpcOutput
+from quadtrack.locomotion.mpc_kernels import integrate_command
 from quadtrack.locomotion.mpc_problem import BodyCommand
-from quadtrack.locomotion.plan_inputs import plan_inputs
+from quadtrack.locomotion.plan_inputs import PlanModel, plan_inputs
 from quadtrack.locomotion.srb_model import SrbParams
 from quadtrack.robot.description import RobotDescription
 
@@ -122,6 +123,7 @@ class LocomotionController:
         self.shoulders = np.array([leg.shoulder for leg in self.legs])
         self.stand = PhaseGait(STAND)
         self.walk = PhaseGait(c.gait, t0=c.stand_time)
+        self._plan_model = self._make_plan_model()
         self._command = np.zeros(3)    # target (vx, vy, yaw rate), body frame
         self._world_command: Array | None = None  # (vx, vy, yaw rate) in I, when commanded so
         self._command_now = np.zeros(3)  # slew-limited
@@ -129,13 +131,14 @@ class LocomotionController:
         self._posture = (0.0, 0.0)  # (height offset (m), pitch (rad)) about the nominal stance
         self.grf = np.zeros((4, 3))
         self.footholds = np.zeros((4, 3))
-        self._swing_start = np.zeros((4, 3))
-        self._was_stance = np.ones(4, dtype=bool)  # written by the torque kernel
+        # written by the torque kernel: lift-off points and the last stance flags
+        self._tick_work = leg_kernels.LegTickWork(np.zeros((4, 3)), np.ones(4, dtype=bool))
         lc = c.legs
-        # the torque tick's scalar arguments, per gait (stand, walk)
-        self._tick_constants = tuple(
-            (gait.duty, c.gait.swing_duration, c.swing_height, c.touchdown_depth, self._leg_gains,
-             bool(lc.swing_feedforward), float(lc.torque_scale)) for gait in (STAND, c.gait))
+        # the torque tick's constants, per gait (stand, walk)
+        self._tick_models = tuple(
+            leg_kernels.LegTickModel(self._leg_params, self._leg_gains, float(gait.duty), float(c.gait.swing_duration),
+                                     float(c.swing_height), float(c.touchdown_depth), bool(lc.swing_feedforward),
+                                     float(lc.torque_scale)) for gait in (STAND, c.gait))
         self._joints = None
         self.last_imu = None  # the IMU reading the estimator last used (for the run's log)
         self.last_mpc: MpcOutput | None = None
@@ -179,6 +182,16 @@ class LocomotionController:
         one nominal arm inertia; call this when the arm moves far from it (a few ms: not per tick)."""
         self.srb, self.com_body = SrbParams.from_description(self.desc, np.asarray(q_arm, dtype=float))
         self.mpc.srb = self.srb
+        self._plan_model = self._make_plan_model()
+
+    def _make_plan_model(self) -> PlanModel:
+        """``plan_inputs``' constants: the walking gait, the MPC's horizon, the body, the feet."""
+        c, walk = self.config, self.walk
+        return PlanModel(float(c.max_accel), float(c.stand_time), np.ascontiguousarray(self.com_body, dtype=float),
+                         float(self.srb.gravity), self._leg_params, float(walk.t0), float(walk.config.period),
+                         np.asarray(walk.config.offsets, dtype=float), float(walk.config.duty), int(self.mpc.horizon),
+                         float(self.mpc.dt), self.shoulders, float(c.gait.stance_duration),
+                         self.footholds_config.params())
 
     @property
     def command(self) -> Array:
@@ -217,7 +230,6 @@ class LocomotionController:
         est = self.estimate
         require(est is not None and self._joints is not None, ConfigError,
                 "update_estimator must run before update_mpc")
-        c = self.config
         if self._world_command is not None:
             yaw = float(est.rpy[2])
             c_yaw, s_yaw = math.cos(yaw), math.sin(yaw)
@@ -226,13 +238,9 @@ class LocomotionController:
         # slew-limit the command so a step command does not kick the body
         dt_cmd = 0.0 if self._t_command is None else max(0.0, t - self._t_command)
         self._t_command = t
-        walk, fc = self.walk, self.footholds_config
         self._command_now, x0, schedule, self.footholds, feet_steps, valid_until = plan_inputs(
-            float(t), self._command, self._command_now, dt_cmd, c.max_accel, c.stand_time, est.position, est.velocity,
-            est.R_I_B, est.rpy, est.omega_world, self.com_body, self.srb.gravity,
-            np.asarray(self._joints.q_legs, float), self._leg_params, walk.t0, walk.config.period, walk._offsets,
-            walk.config.duty, self.mpc.horizon, self.mpc.dt, self.shoulders, c.gait.stance_duration, fc.k,
-            0.5 * fc.height / fc.gravity if fc.centripetal else 0.0, fc.max_offset, fc.ground_height + fc.foot_radius)
+            self._plan_model, float(t), self._command, self._command_now, dt_cmd, est.position, est.velocity,
+            est.R_I_B, est.rpy, est.omega_world, np.asarray(self._joints.q_legs, float))
         vx, vy, wz = self._command_now.tolist()
         height = self.desc.nominal_height + self._posture[0] + float(self.com_body[2])
         origin = self._integrate_reference(x0, dt_cmd, vx, vy, wz)
@@ -244,14 +252,12 @@ class LocomotionController:
         return out
 
     def _integrate_reference(self, x0: Array, dt: float, vx: float, vy: float, wz: float) -> Array:
-        # plain floats: a handful of 2-vectors at 100 Hz
+        """The MPC reference's origin ``(x, y, yaw)`` advanced by the command over ``dt`` (s), as the
+        reference itself is (``mpc_kernels.integrate_command``), then held within the lead limits."""
         hx, hy, hyaw = float(x0[3]), float(x0[4]), float(x0[2])
         if self._ref_origin is None:
             self._ref_origin = (hx, hy, hyaw)
-        ox, oy, oyaw = self._ref_origin
-        mid = oyaw + 0.5 * wz * dt
-        c, s = math.cos(mid), math.sin(mid)
-        ox, oy, oyaw = ox + (c * vx - s * vy) * dt, oy + (s * vx + c * vy) * dt, oyaw + wz * dt
+        ox, oy, oyaw = integrate_command(*self._ref_origin, vx, vy, wz, dt)
         # the reference leads the robot by a bounded amount: integral action without wind-up
         lx, ly = ox - hx, oy - hy
         n = math.hypot(lx, ly)
@@ -283,9 +289,8 @@ class LocomotionController:
             raise ConfigError("update_estimator must run before leg_torques")
         gait = self.gait_at(t)
         phase = gait.phase_view(t)
-        k = self._tick_constants[gait is self.walk]
         # the kernel also records lift-offs: a foot that leaves the ground starts its swing where it is
         return leg_kernels.torque_tick_with_liftoff(
-            self._leg_params, np.asarray(joints.q_legs, float), np.asarray(joints.dq_legs, float),
-            gait.contact_view(t), self._was_stance, est.R_I_B,
-            est.position, est.velocity, est.omega_body, self.grf, self._swing_start, self.footholds, phase, *k)
+            self._tick_models[gait is self.walk], self._tick_work, np.asarray(joints.q_legs, float),
+            np.asarray(joints.dq_legs, float), gait.contact_view(t), est.R_I_B, est.position, est.velocity,
+            est.omega_body, self.grf, self.footholds, phase)

@@ -145,6 +145,7 @@ class LinearKalmanEstimator:
         self._c_cols, self._c_vals = sparse_rows(C)
         self._params = np.array([leg.params for leg in legs])
         self._noise = self.config.kernel_vector()
+        self.model = EK.FilterModel(self._params, self._noise, self._c_cols, self._c_vals)
         self._dt = self.config.dt
 
     def reset(self, position: Array, velocity: Array, R_I_B: Array, q_legs: Array) -> None:
@@ -189,9 +190,8 @@ class LinearKalmanEstimator:
             dt = t - self._t_prev
         self._t_prev = t
         x, self.P, R, extras = EK.filter_step(
-            self.x, self.P, np.asarray(imu_quat, float), np.asarray(accel, float), gyro,
-            _flat12(q_legs), _flat12(dq_legs), np.asarray(trust, float), dt, self._params, self._noise,
-            self._c_cols, self._c_vals)
+            self.model, self.x, self.P, np.asarray(imu_quat, float), np.asarray(accel, float), gyro,
+            _flat12(q_legs), _flat12(dq_legs), np.asarray(trust, float), dt)
         self.x = x
         # views of arrays the kernel has just made: self.x is replaced, never written in place
         self.estimate = BaseEstimate(t, x[0:3], x[3:6], R, extras[0:3], gyro.copy(), extras[3:6],

@@ -9,12 +9,15 @@ are the module docstring's of ``estimator``.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
 from quadtrack.geometry import GRAVITY, matrix_to_euler_zyx, quat_to_matrix
 from quadtrack.jit import jit
 from quadtrack.locomotion.leg_kernels import foot_kinematics
+
+Array = np.ndarray
 
 #: Layout of the noise vector ``noise`` (``EstimatorConfig.kernel_vector``).
 ACCEL, POSITION_PROCESS, FOOT_PROCESS, FOOT_POSITION, FOOT_VELOCITY, FOOT_HEIGHT, SWING, GROUND, RADIUS = range(9)
@@ -71,11 +74,28 @@ def leg_measurement(params, R, gyro, q, dq, weight, noise):
     return y, r
 
 
+class FilterModel(NamedTuple):
+    """The filter's constants (built once from the legs and ``EstimatorConfig``).
+
+    Attributes:
+        params: (4, N_PARAMS) leg parameter rows (``leg_kernels``).
+        noise: the noise model (9,) in this module's layout (``EstimatorConfig.kernel_vector``).
+        c_cols, c_vals: the measurement matrix ``C`` (28, 18) as its nonzeros per row: columns
+            (28, w) int64 and values (28, w), zero-padded (``estimator.sparse_rows``).
+    """
+
+    params: Array
+    noise: Array
+    c_cols: Array
+    c_vals: Array
+
+
 @jit
-def filter_step(x, P, quat, accel, gyro, q, dq, trust, dt, params, noise, c_cols, c_vals):
+def filter_step(model, x, P, quat, accel, gyro, q, dq, trust, dt):
     """One predict/update from the IMU (quaternion ``(w, x, y, z)``, specific force, gyro, in B) and
-    the leg joints; returns the new state (18,), covariance (18, 18), ``R_I_B`` (3, 3) and
-    ``(roll, pitch, yaw, omega_world (3), velocity std (3))`` (9,).
+    the leg joints (12,) with per-foot ``trust`` (4,), over ``dt`` (s); returns the new state (18,),
+    covariance (18, 18), ``R_I_B`` (3, 3) and ``(roll, pitch, yaw, omega_world (3), velocity std
+    (3))`` (9,).  ``model``: a :class:`FilterModel`.
 
     Predict with the IMU acceleration ``a = R a_imu + g``: ``p += v dt + a dt^2 / 2``, ``v += a dt``,
     each foot ``p_f += (w_calf x r e_z + (1 - trust) (v + R u_i - w_calf x r e_z)) dt`` (its rolling
@@ -84,10 +104,10 @@ def filter_step(x, P, quat, accel, gyro, q, dq, trust, dt, params, noise, c_cols
     ``x += K (y - C x)``, ``P = (I - K C) P`` (symmetrised),
     processed one measurement row at a time.
 
-    ``C`` (28, 18) comes as its nonzeros per row: columns ``c_cols`` (28, w) and values ``c_vals``
-    (28, w), zero-padded — every row has one or two (``estimator.sparse_rows`` of the estimator's
-    ``C``).
+    ``C`` (28, 18) comes as its nonzeros per row (``model.c_cols``, ``model.c_vals``): every row has
+    one or two.
     """
+    params, noise, c_cols, c_vals = model.params, model.noise, model.c_cols, model.c_vals
     nx, ny, w = x.shape[0], c_cols.shape[0], c_cols.shape[1]
     R = quat_to_matrix(quat)
     a = np.empty(3)

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -59,19 +60,28 @@ class FootholdConfig:
     def k(self) -> float:
         return math.sqrt(self.height / self.gravity) if self.k_capture is None else self.k_capture
 
+    def params(self) -> FootholdParams:
+        """The record :func:`raibert_footholds` takes."""
+        return FootholdParams(k=float(self.k),
+                              turn_gain=0.5 * self.height / self.gravity if self.centripetal else 0.0,
+                              max_offset=float(self.max_offset), z=float(self.ground_height + self.foot_radius))
 
-def raibert_footholds(
-    p_body: Array,
-    yaw: float,
-    v_world: Array,
-    v_cmd_world: Array,
-    yaw_rate_cmd: float,
-    shoulders_body: Array,
-    time_to_touchdown: Array,
-    stance_duration: float,
-    config: FootholdConfig,
-) -> Array:
-    """Footholds (4, 3), world frame (m).
+
+class FootholdParams(NamedTuple):
+    """The foothold law's constants (``FootholdConfig.params``): capture gain ``k`` (s), turning
+    gain ``turn_gain = h / (2 g)`` (s^2; 0 without the turning term), ``max_offset`` (m) and the
+    foothold height ``z`` (m, ground plus foot radius)."""
+
+    k: float
+    turn_gain: float
+    max_offset: float
+    z: float
+
+
+@jit
+def raibert_footholds(p_body, yaw, v_world, v_cmd_world, yaw_rate_cmd, shoulders_body, time_to_touchdown,
+                      stance_duration, params):
+    """Footholds (4, 3), world frame (m), by the module docstring's law.
 
     Args:
         p_body: body frame origin, world (m), (3,).  yaw: heading (rad).
@@ -80,31 +90,24 @@ def raibert_footholds(
         yaw_rate_cmd: commanded yaw rate (rad/s).
         shoulders_body: (4, 3) shoulder positions in the body frame (m) — hip joint plus thigh offset.
         time_to_touchdown: (4,) time until each leg lands (s).
-        stance_duration: ``T_st`` (s).
+        stance_duration: ``T_st`` (s).  params: :class:`FootholdParams`.
     """
-    return _footholds(np.asarray(p_body, float), float(yaw), np.asarray(v_world, float),
-                      np.asarray(v_cmd_world, float), float(yaw_rate_cmd), np.asarray(shoulders_body, float),
-                      np.asarray(time_to_touchdown, float), float(stance_duration), float(config.k),
-                      0.5 * config.height / config.gravity if config.centripetal else 0.0, float(config.max_offset),
-                      float(config.ground_height + config.foot_radius))
-
-
-@jit
-def _footholds(p, yaw, v_world, v_cmd_world, yaw_rate, shoulders, t_td, stance_T, k, turn_gain, max_offset, z):
-    # the offset from the hip is the same for every leg; turn_gain = h / (2 g), 0 without the turning term
+    # the offset from the hip is the same for every leg
+    k, turn_gain, max_offset = params.k, params.turn_gain, params.max_offset
     vx, vy = v_world[0], v_world[1]
     cx, cy = v_cmd_world[0], v_cmd_world[1]
-    ox = 0.5 * stance_T * cx + k * (vx - cx) + turn_gain * vy * yaw_rate     # v x (0, 0, omega_cmd)
-    oy = 0.5 * stance_T * cy + k * (vy - cy) - turn_gain * vx * yaw_rate
+    ox = 0.5 * stance_duration * cx + k * (vx - cx) + turn_gain * vy * yaw_rate_cmd     # v x (0, 0, omega_cmd)
+    oy = 0.5 * stance_duration * cy + k * (vy - cy) - turn_gain * vx * yaw_rate_cmd
     norm = math.sqrt(ox * ox + oy * oy)
     if norm > max_offset:
         ox, oy = ox * max_offset / norm, oy * max_offset / norm
     # the four hips at touchdown: p + v t_td + Rz(yaw_td) (s_x, s_y, 0)
     out = np.empty((4, 3))
     for i in range(4):
-        yaw_td = yaw + yaw_rate * (t_td[i] + 0.5 * stance_T)
+        t_td = time_to_touchdown[i]
+        yaw_td = yaw + yaw_rate_cmd * (t_td + 0.5 * stance_duration)
         c, s = math.cos(yaw_td), math.sin(yaw_td)
-        out[i, 0] = (p[0] + vx * t_td[i] + (c * shoulders[i, 0] - s * shoulders[i, 1])) + ox
-        out[i, 1] = (p[1] + vy * t_td[i] + (s * shoulders[i, 0] + c * shoulders[i, 1])) + oy
-        out[i, 2] = z
+        out[i, 0] = (p_body[0] + vx * t_td + (c * shoulders_body[i, 0] - s * shoulders_body[i, 1])) + ox
+        out[i, 1] = (p_body[1] + vy * t_td + (s * shoulders_body[i, 0] + c * shoulders_body[i, 1])) + oy
+        out[i, 2] = params.z
     return out

@@ -68,7 +68,7 @@ class PhaseGait:
     def _phase(self, t: float) -> Array:
         if t != self._t_last:
             # into the same two buffers every time: the views handed out are valid until the next query
-            _phase_and_contact(float(t), self.t0, self.config.period, self._offsets, self.config.duty,
+            phase_and_contact(float(t), self.t0, self.config.period, self._offsets, self.config.duty,
                                self._phase_last, self._contact_last)
             self._t_last = t
         return self._phase_last
@@ -113,7 +113,7 @@ class PhaseGait:
         flags again there rather than trusting the float exactly."""
         if self.config.duty >= 1.0:
             return float("inf")
-        return t + _time_to_next_switch(self._phase(t), self.config.duty, self.config.period)
+        return t + time_to_next_switch(self._phase(t), self.config.duty, self.config.period)
 
     def stance_trust(self, t: float, window: float) -> Array:
         """Per-leg trust (4,) in [0, 1] in a foot's contact: 0 in swing, ramping from 0 to 1 over the
@@ -127,7 +127,7 @@ class PhaseGait:
         leg first finishes its stance and swings once more; zeros when standing."""
         if self.config.duty >= 1.0:
             return np.zeros(4)
-        return _next_touchdown(self._phase(t), self._contact_last, self.config.duty, self.config.period)
+        return touchdown_times(self._phase(t), self._contact_last, self.config.duty, self.config.period)
 
     def contacts_at(self, times: Array) -> Array:
         """Scheduled stance flags (len(times), 4) bool at each of ``times`` (s), in one vectorised step."""
@@ -137,12 +137,14 @@ class PhaseGait:
         return _contacts_at(times, self.t0, self.config.period, self._offsets, self.config.duty)
 
     def schedule(self, t: float, horizon: int, dt: float) -> Array:
-        """Stance flags (horizon, 4) at ``t + k dt``, k = 0..horizon-1 (the MPC's contact table)."""
-        return np.array([self.contact(t + k * dt) for k in range(horizon)])
+        """Stance flags (horizon, 4) at ``t + k dt``, k = 0..horizon-1: the MPC's contact table
+        (``contact_table``, as the controller's ``plan_inputs`` builds it)."""
+        return contact_table(float(t), self.t0, self.config.period, self._offsets, self.config.duty, int(horizon),
+                             float(dt))
 
 
 @jit
-def _phase_and_contact(t, t0, period, offsets, duty, phase, contact):
+def phase_and_contact(t, t0, period, offsets, duty, phase, contact):
     """Phases ``((t - t_0) / T + o_i) mod 1`` (4,) and stance flags ``phi_i < duty`` (all stance when
     ``duty >= 1``), written into ``phase`` and ``contact``; compiled: the torque loop asks at 500 Hz."""
     for i in range(4):
@@ -151,7 +153,7 @@ def _phase_and_contact(t, t0, period, offsets, duty, phase, contact):
 
 
 @jit
-def _time_to_next_switch(phase, duty, period):
+def time_to_next_switch(phase, duty, period):
     """Time (s) until the first phase crosses ``duty`` or 1 (``duty < 1``)."""
     to_boundary = 1.0
     for i in range(4):
@@ -170,7 +172,7 @@ def _stance_trust(phase, contact, duty, window):
 
 
 @jit
-def _next_touchdown(phase, contact, duty, period):
+def touchdown_times(phase, contact, duty, period):
     out = np.empty(4)
     stance_T, swing_T = duty * period, (1.0 - duty) * period
     for i in range(4):
@@ -179,6 +181,15 @@ def _next_touchdown(phase, contact, duty, period):
         else:
             out[i] = (1.0 - (phase[i] - duty) / (1.0 - duty)) * swing_T
     return out
+
+
+@jit
+def contact_table(t, t0, period, offsets, duty, horizon, dt):
+    """Stance flags (horizon, 4) bool at ``t + k dt`` (s), k = 0..horizon-1 (all stance when
+    ``duty >= 1``)."""
+    if duty >= 1.0:
+        return np.ones((horizon, 4), dtype=np.bool_)
+    return _contacts_at(t + np.arange(horizon) * dt, t0, period, offsets, duty)
 
 
 @jit

@@ -15,10 +15,11 @@ there the thigh and calf turn about ``y_A``, every link rotation is ``Ry(.)``, a
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
-from quadtrack.geometry import GRAVITY
+from quadtrack.geometry import GRAVITY, inv3
 from quadtrack.jit import jit
 from quadtrack.locomotion.swing import swing_point
 
@@ -104,6 +105,22 @@ def _link_geometry(prm, q1, q2):
     r1 = (c1 * k1x + s1 * k1z, k1y, -s1 * k1x + c1 * k1z)
     r2 = (c12 * k2x + s12 * k2z, k2y, -s12 * k2x + c12 * k2z)
     return r1, r2, -l1 * s1, -l1 * c1, c1, s1, c12, s12
+
+
+@jit
+def mass_moment(prm, q0, q1, q2):
+    """First mass moment ``sum_k m_k c_k`` (3-tuple, kg m) of the leg's three links in B, with the
+    link CoMs ``c_k`` of ``_link_geometry`` (abduction link: its CoM in A; thigh: ``o_1 + r_1``;
+    calf: ``o_2 + r_2``) rotated by ``Rx(q_0)`` and moved to the hip."""
+    m0, m1, m2 = prm[MASS], prm[MASS + 1], prm[MASS + 2]
+    y0 = prm[D_Y]
+    (r1x, r1y, r1z), (r2x, r2y, r2z), ex_, ez_, _, _, _, _ = _link_geometry(prm, q1, q2)
+    ax = m0 * prm[COM] + m1 * r1x + m2 * (ex_ + r2x)
+    ay = m0 * prm[COM + 1] + m1 * (y0 + r1y) + m2 * (y0 + r2y)
+    az = m0 * prm[COM + 2] + m1 * r1z + m2 * (ez_ + r2z)
+    c0, s0 = math.cos(q0), math.sin(q0)
+    m = m0 + m1 + m2
+    return (m * prm[HIP] + ax, m * prm[HIP + 1] + (c0 * ay - s0 * az), m * prm[HIP + 2] + (s0 * ay + c0 * az))
 
 
 @jit
@@ -194,29 +211,23 @@ def nonlinear_torques(prm, q0, q1, q2, w0, w1, w2, gx, gy, gz):
 
 
 @jit
-def inv3(m):
-    """Inverse of a row-major (3, 3) 9-tuple by its adjugate (the caller keeps it regular)."""
-    a, b, c, d, e, f, g, h, i = m
-    A, B, C = e * i - f * h, f * g - d * i, d * h - e * g
-    r = 1.0 / (a * A + b * B + c * C)
-    return (A * r, (c * h - b * i) * r, (b * f - c * e) * r,
-            B * r, (a * i - c * g) * r, (c * d - a * f) * r,
-            C * r, (b * g - a * h) * r, (a * e - b * d) * r)
-
-
-@jit
 def operational_inertia(J, M, damping):
-    """``Lambda = (J M^-1 J^T + damping I)^-1`` (row-major 9-tuple, kg) from row-major 9-tuples."""
-    Mi = inv3(M)
+    """``Lambda = (J M^-1 J^T + damping I)^-1`` (3, 3) (kg) from the row-major 9-tuples ``J``, ``M``."""
+    Mm = np.empty((3, 3))
+    for r in range(3):
+        for c in range(3):
+            Mm[r, c] = M[3 * r + c]
+    Mi = inv3(Mm)
     X = np.empty(9)
     for r in range(3):
         for c in range(3):
-            X[3 * r + c] = J[3 * r] * Mi[c] + J[3 * r + 1] * Mi[3 + c] + J[3 * r + 2] * Mi[6 + c]
-    S = np.empty(9)
+            X[3 * r + c] = J[3 * r] * Mi[0, c] + J[3 * r + 1] * Mi[1, c] + J[3 * r + 2] * Mi[2, c]
+    S = np.empty((3, 3))
     for r in range(3):
         for c in range(3):
-            S[3 * r + c] = X[3 * r] * J[3 * c] + X[3 * r + 1] * J[3 * c + 1] + X[3 * r + 2] * J[3 * c + 2]
-    return inv3((S[0] + damping, S[1], S[2], S[3], S[4] + damping, S[5], S[6], S[7], S[8] + damping))
+            S[r, c] = X[3 * r] * J[3 * c] + X[3 * r + 1] * J[3 * c + 1] + X[3 * r + 2] * J[3 * c + 2]
+        S[r, r] += damping
+    return inv3(S)
 
 
 @jit
@@ -229,9 +240,9 @@ def swing_feedforward(prm, q0, q1, q2, d0, d1, d2, ax, ay, az, gx, gy, gz, dampi
     L = operational_inertia(J, M, damping)
     j0, j1, j2 = jdot_qdot(prm, q0, q1, q2, d0, d1, d2, 1e-6)
     e0, e1, e2 = ax - j0, ay - j1, az - j2
-    f0 = L[0] * e0 + L[1] * e1 + L[2] * e2
-    f1 = L[3] * e0 + L[4] * e1 + L[5] * e2
-    f2 = L[6] * e0 + L[7] * e1 + L[8] * e2
+    f0 = L[0, 0] * e0 + L[0, 1] * e1 + L[0, 2] * e2
+    f1 = L[1, 0] * e0 + L[1, 1] * e1 + L[1, 2] * e2
+    f2 = L[2, 0] * e0 + L[2, 1] * e1 + L[2, 2] * e2
     return (J[0] * f0 + J[3] * f1 + J[6] * f2 + n0,
             J[1] * f0 + J[4] * f1 + J[7] * f2 + n1,
             J[2] * f0 + J[5] * f1 + J[8] * f2 + n2)
@@ -336,29 +347,63 @@ def leg_control_law(params, q, dq, stance, ref_p, ref_v, ref_a, grf, R, gains, f
     return tau
 
 
+class LegTickModel(NamedTuple):
+    """The torque tick's constants for one gait (built once from the description and the config).
+
+    Attributes:
+        params: (4, N_PARAMS) leg parameter rows.  gains: (4, 3) rows ``kp_stance, kd_stance,
+        kp_swing, kd_swing`` (N/m, N s/m).  duty: the gait's stance fraction.  swing_T: swing
+        duration (s).  swing_height: apex of the swing (m).  depth: how far below its foothold a
+        swing aims (m).  feedforward: add eq:swing_leg_control's feed-forward.  scale: fraction of
+        the torque limits the torques are clipped to.
+    """
+
+    params: Array
+    gains: Array
+    duty: float
+    swing_T: float
+    swing_height: float
+    depth: float
+    feedforward: bool
+    scale: float
+
+
+class LegTickWork(NamedTuple):
+    """What the torque tick writes in place: the world lift-off points ``swing_start`` (4, 3) (m),
+    each written when its leg lifts off, and the last tick's stance flags ``was_stance`` (4,) bool."""
+
+    swing_start: Array
+    was_stance: Array
+
+
 @jit
-def torque_tick(params, q, dq, stance, R, p_base, v_base, w_body, grf, swing_start, footholds, phase, duty,
-                swing_T, swing_height, depth, gains, feedforward, scale):
-    """``foot_references`` then ``leg_control_law``: one 500 Hz tick, joint torques (12,) (N m)."""
+def torque_tick(model, q, dq, stance, R, p_base, v_base, w_body, grf, swing_start, footholds, phase):
+    """``foot_references`` then ``leg_control_law``: one 500 Hz tick, joint torques (12,) (N m).
+
+    ``model``: a :class:`LegTickModel`.  q, dq: leg joints (12,).  stance: (4,) bool.  R: ``R_I_B``
+    (3, 3).  p_base, v_base: base position and velocity, world (3,).  w_body: body rate in B (3,).
+    grf: MPC forces (4, 3), world (N).  swing_start, footholds: (4, 3), world (m).  phase: (4,).
+    """
     ref_p, ref_v, ref_a = foot_references(q, stance, R, p_base, v_base, w_body, swing_start, footholds,
-                                          phase, duty, swing_T, swing_height, depth, params)
-    return leg_control_law(params, q, dq, stance, ref_p, ref_v, ref_a, grf, R, gains, feedforward, scale)
+                                          phase, model.duty, model.swing_T, model.swing_height, model.depth,
+                                          model.params)
+    return leg_control_law(model.params, q, dq, stance, ref_p, ref_v, ref_a, grf, R, model.gains,
+                           model.feedforward, model.scale)
 
 
 @jit
-def torque_tick_with_liftoff(params, q, dq, stance, was_stance, R, p_base, v_base, w_body, grf, swing_start,
-                             footholds, phase, duty, swing_T, swing_height, depth, gains, feedforward, scale):
-    """``torque_tick`` after recording lift-offs: a leg in ``was_stance`` and not in ``stance`` starts
-    its swing at its current world foot position (written into ``swing_start``); ``was_stance`` is
-    then set to ``stance``.  Both arrays are updated in place."""
+def torque_tick_with_liftoff(model, work, q, dq, stance, R, p_base, v_base, w_body, grf, footholds, phase):
+    """``torque_tick`` after recording lift-offs in ``work`` (:class:`LegTickWork`): a leg in
+    ``was_stance`` and not in ``stance`` starts its swing at its current world foot position
+    (written into ``swing_start``); ``was_stance`` is then set to ``stance``."""
+    swing_start, was_stance = work.swing_start, work.was_stance
     for i in range(4):
         if was_stance[i] and not stance[i]:
-            f, _ = foot_kinematics(params[i], q[3 * i], q[3 * i + 1], q[3 * i + 2])
+            f, _ = foot_kinematics(model.params[i], q[3 * i], q[3 * i + 1], q[3 * i + 2])
             for k in range(3):
                 swing_start[i, k] = p_base[k] + R[k, 0] * f[0] + R[k, 1] * f[1] + R[k, 2] * f[2]
         was_stance[i] = stance[i]
-    return torque_tick(params, q, dq, stance, R, p_base, v_base, w_body, grf, swing_start, footholds, phase, duty,
-                       swing_T, swing_height, depth, gains, feedforward, scale)
+    return torque_tick(model, q, dq, stance, R, p_base, v_base, w_body, grf, swing_start, footholds, phase)
 
 
 @jit

@@ -32,17 +32,18 @@ from __future__ import annotations
 
 import numpy as np
 
-from quadtrack.geometry import rot_x, rot_y
 from quadtrack.locomotion import leg_kernels as K
 from quadtrack.robot.description import LEG_SIDES, LegDescription
 
 Array = np.ndarray
-_EX = np.array([1.0, 0.0, 0.0])
-_EY = np.array([0.0, 1.0, 0.0])
 
 
 class LegModel:
-    """Kinematics and dynamics of leg ``index`` (``LEG_NAMES`` order) in the body frame."""
+    """Kinematics and dynamics of leg ``index`` (``LEG_NAMES`` order) in the body frame.
+
+    The formulas are ``leg_kernels``' (scalar, in the abduction frame ``A = Rx(q_0)^T B``, compiled);
+    this class builds the leg's parameter row ``params`` once and wraps the kernels in arrays.
+    """
 
     def __init__(self, leg: LegDescription, index: int) -> None:
         self.leg = leg
@@ -51,43 +52,11 @@ class LegModel:
         self.sx, self.sy = sx, sy
         self.hip = np.array([sx * leg.hip_x, sy * leg.hip_y, 0.0])
         self.shoulder = self.hip + np.array([0.0, sy * leg.thigh_offset, 0.0])
-        self._d = np.array([0.0, sy * leg.thigh_offset, 0.0])
-        self._l1 = np.array([0.0, 0.0, -leg.thigh_length])
-        self._l2 = np.array([0.0, 0.0, -leg.calf_length])
-
-        def mirrored(link, flip_x):
-            cx, cy, cz = link.com
-            return np.array([sx * cx if flip_x else cx, -sy * cy, cz]), np.diag(link.inertia), link.mass
-
-        self._links = [mirrored(leg.hip, True), mirrored(leg.thigh, False), mirrored(leg.calf, False)]
-        self._armature = np.array([leg.hip_joint.armature, leg.thigh_joint.armature, leg.calf_joint.armature])
-        self._cache_key: tuple[float, float, float] | None = None
-        self._cache = None
         self.torque_limits = np.array([leg.hip_joint.torque_limit, leg.thigh_joint.torque_limit,
                                        leg.calf_joint.torque_limit])
-        self.params = leg_params(self)
+        self.params = leg_params(leg, index)
 
     # ---------------------------------------------------------------- kinematics
-    def _frames(self, q: Array):
-        # the torque loop asks for FK, J, M and n at the same q: compute the frames once
-        key = (float(q[0]), float(q[1]), float(q[2]))
-        if key == self._cache_key:
-            return self._cache
-        self._cache_key = key
-        self._cache = self._compute_frames(q)
-        return self._cache
-
-    def _compute_frames(self, q: Array):
-        R0 = rot_x(q[0])
-        R1 = R0 @ rot_y(q[1])
-        R2 = R0 @ rot_y(q[1] + q[2])
-        o0 = self.hip
-        o1 = o0 + R0 @ self._d
-        o2 = o1 + R1 @ self._l1
-        p = o2 + R2 @ self._l2
-        a1 = R0 @ _EY
-        return (R0, R1, R2), (o0, o1, o2), (_EX, a1, a1), p
-
     def _foot(self, q: Array) -> tuple[Array, Array]:
         p, J = K.foot_kinematics(self.params, float(q[0]), float(q[1]), float(q[2]))
         return np.array(p), np.array(J).reshape(3, 3)
@@ -128,13 +97,9 @@ class LegModel:
         return q
 
     # ---------------------------------------------------------------- dynamics
-    # The formulas are ``leg_kernels``' (scalar, in the abduction frame A = Rx(q_0)^T B, compiled);
-    # these methods wrap them in arrays.
-
     def mass_moment(self, q: Array) -> Array:
         """``sum_k m_k c_k`` (3,) (kg m): the first mass moment of the leg's links in B."""
-        rots, origins, _, _ = self._frames(np.asarray(q, float))
-        return sum(m * (origins[k] + rots[k] @ com) for k, (com, _I, m) in enumerate(self._links))
+        return np.array(K.mass_moment(self.params, float(q[0]), float(q[1]), float(q[2])))
 
     def mass_matrix(self, q: Array) -> Array:
         """Joint-space inertia ``M(q)`` (3, 3) (kg m^2), armature included::
@@ -162,7 +127,7 @@ class LegModel:
         """``Lambda = (J M^-1 J^T)^-1`` (3, 3) (kg), regularised near singular (straight-leg) poses."""
         q0, q1, q2 = float(q[0]), float(q[1]), float(q[2])
         _, J = K.foot_kinematics(self.params, q0, q1, q2)
-        return np.array(K.operational_inertia(J, K.mass_matrix(self.params, q1, q2), float(damping))).reshape(3, 3)
+        return K.operational_inertia(J, K.mass_matrix(self.params, q1, q2), float(damping))
 
     def swing_feedforward(self, q, dq, a_ref, gravity_body, damping: float = 1e-6):
         """``J^T Lambda (a_ref - Jdot dq) + n`` (3-tuple, N m) of eq:swing_leg_control, all in scalars.
@@ -178,18 +143,22 @@ class LegModel:
                                    float(damping))
 
 
-def leg_params(model: LegModel) -> Array:
-    """The leg's parameter row for ``leg_kernels`` (layout ``leg_kernels.N_PARAMS``)."""
+def leg_params(leg: LegDescription, index: int) -> Array:
+    """Leg ``index``'s parameter row for ``leg_kernels`` (layout ``leg_kernels.N_PARAMS``): the
+    description's front-right values, mirrored in y for the left legs and in x for the rear hips."""
+    sx, sy = LEG_SIDES[index]
     prm = np.zeros(K.N_PARAMS)
-    prm[K.HIP:K.HIP + 3] = model.hip
-    prm[K.D_Y] = model._d[1]
-    prm[K.L1], prm[K.L2] = model.leg.thigh_length, model.leg.calf_length
-    for k, (com, inertia, mass) in enumerate(model._links):
-        prm[K.MASS + k] = mass
-        prm[K.COM + 3 * k:K.COM + 3 * k + 3] = com
-        prm[K.INERTIA + 3 * k:K.INERTIA + 3 * k + 3] = np.diag(inertia)
-    prm[K.ARMATURE:K.ARMATURE + 3] = model._armature
-    prm[K.LIMITS:K.LIMITS + 3] = model.torque_limits
+    prm[K.HIP:K.HIP + 3] = (sx * leg.hip_x, sy * leg.hip_y, 0.0)
+    prm[K.D_Y] = sy * leg.thigh_offset
+    prm[K.L1], prm[K.L2] = leg.thigh_length, leg.calf_length
+    for k, (link, flip_x) in enumerate(((leg.hip, True), (leg.thigh, False), (leg.calf, False))):
+        cx, cy, cz = link.com
+        prm[K.MASS + k] = link.mass
+        prm[K.COM + 3 * k:K.COM + 3 * k + 3] = (sx * cx if flip_x else cx, -sy * cy, cz)
+        prm[K.INERTIA + 3 * k:K.INERTIA + 3 * k + 3] = link.inertia
+    prm[K.ARMATURE:K.ARMATURE + 3] = (leg.hip_joint.armature, leg.thigh_joint.armature, leg.calf_joint.armature)
+    prm[K.LIMITS:K.LIMITS + 3] = (leg.hip_joint.torque_limit, leg.thigh_joint.torque_limit,
+                                  leg.calf_joint.torque_limit)
     return prm
 
 

@@ -1,8 +1,9 @@
 """The convex MPC controller: state, feet, contact schedule, command -> ground reaction forces.
 
-Each ``update`` builds the condensed QP of ``mpc_problem`` (Di Carlo et al. 2018; sec:mpc of the
-paper: mass and inertia of base plus arm) and solves it with a ``qp_solvers`` backend, warm started
-from the previous plan shifted by the elapsed time.  Only the first step's forces are applied.
+Each ``update`` builds the condensed QP with ``mpc_problem.build_mpc_qp`` (Di Carlo et al. 2018;
+sec:mpc of the paper: mass and inertia of base plus arm) and solves it with a ``qp_solvers``
+backend, warm started from the previous plan shifted by the elapsed time.  Only the first step's
+forces are applied.
 
 When the QP fails (``SolverError``: infeasible, iteration limit, non-finite), its solve took longer
 than ``solve_budget_ms`` (a real-time loop cannot wait for it: its forces would be applied late), or
@@ -30,7 +31,6 @@ import numpy as np
 
 from quadtrack.errors import ConfigError, SolverError, require
 from quadtrack.locomotion.mpc_kernels import (
-    LEVER_BAD_ARMS,
     LEVER_BAD_INPUT,
     NO_ORIGIN,
     mpc_inputs_kernel,
@@ -40,7 +40,7 @@ from quadtrack.locomotion.mpc_problem import (
     BodyCommand,
     MpcProblemConfig,
     QpProblem,
-    condense,
+    build_mpc_qp,
 )
 from quadtrack.locomotion.qp_solvers import DEFAULT_BACKEND, QpSolver, make_solver
 from quadtrack.locomotion.srb_model import N_LEGS, NX, SrbParams
@@ -202,9 +202,8 @@ class ConvexMpc:
                                    float(command.height), float(command.pitch), float(dt), x_ref, r_feet)
         if status == LEVER_BAD_INPUT:
             raise SolverError("MPC input state or foot positions are not finite")
-        if status == LEVER_BAD_ARMS:  # build_mpc_qp's check of its r_feet
-            raise ConfigError(f"r_feet must be finite (4, 3) or ({N}, 4, 3), got {r_feet.shape}")
-        return condense(x0, x_ref, r_feet, np.ascontiguousarray(contacts), self.srb, self.config.problem)
+        # (non-finite lever arms, LEVER_BAD_ARMS, come from a non-finite origin: build_mpc_qp's ConfigError)
+        return build_mpc_qp(x0, x_ref, r_feet, contacts, self.srb, self.config.problem)
 
     def _warm_start(self, t: float, problem: QpProblem) -> Array | None:
         if self._plan is None:

@@ -1,8 +1,9 @@
 """Compiled kernels of the convex SRB MPC: reference, lever arms, condensed ``H, g``, prediction.
 
 Plain loops over float64 arrays, compiled by ``quadtrack.jit.jit`` (Numba) and readable as the
-reference Python (``quadtrack.jit.reference``).  ``mpc_problem`` builds the QP with them; the numpy
-construction of the full prediction ``A_qp, B_qp`` is kept there for diagnostics and tests.
+reference Python (``quadtrack.jit.reference``).  ``mpc_problem.build_mpc_qp`` builds the QP with
+them; they are the one implementation of the MPC's dynamics (``srb_model``'s equations, discretised
+by the exact zero-order hold), its reference and its prediction.
 
 Notation (``srb_model``, ``mpc_problem``): ``N`` steps of ``dt``; step ``k`` is linearised about the
 heading ``psi_k`` (``psi_0`` of ``x0``, then the reference's), ``Rz_k^T = Rz(psi_k)^T``;
@@ -34,8 +35,7 @@ error::
               + S^T sum_{k>=j} (p_kj W_p e_p,k + dt W_v e_v,k).
 
 Only stance feet carry variables: the sums run over 3x3 blocks and the 3-vectors of the stance
-columns; no (13N, 12N) product is formed.  Ten steps of a trot (n = 60) take about 17 us here
-against some 300 us for the numpy products they replace (2-core CPU, one BLAS thread).
+columns; no (13N, 12N) product is formed (``benchmarks/locomotion.md`` has the build times).
 """
 
 from __future__ import annotations
@@ -46,25 +46,31 @@ from quadtrack.jit import jit
 
 
 @jit
+def integrate_command(x, y, yaw, vx, vy, yaw_rate, dt):
+    """One step ``dt`` (s) of the body-frame command ``(vx, vy)`` (m/s), ``yaw_rate`` (rad/s) from the
+    planar pose ``(x, y, yaw)`` (m, m, rad), at the midpoint heading: ``psi+ = psi + dt r``,
+    ``(x, y)+ = (x, y) + dt Rz((psi + psi+) / 2) [vx, vy]``.  Returns ``(x+, y+, psi+)``."""
+    yaw_next = yaw + yaw_rate * dt
+    mid = 0.5 * (yaw + yaw_next)
+    cm, sm = np.cos(mid), np.sin(mid)
+    return x + (cm * vx - sm * vy) * dt, y + (sm * vx + cm * vy) * dt, yaw_next
+
+
+@jit
 def reference_kernel(x0, vx, vy, yaw_rate, height, pitch, has_origin, ox, oy, oyaw, dt, x_ref):
     """Fill ``x_ref`` (N, 13) with the command integrated from ``(x, y, yaw)`` of ``x0`` (or the
     origin when ``has_origin``), as ``mpc_problem.reference_trajectory`` documents.
 
-    Step ``k`` (1..N): ``psi_k = psi_{k-1} + dt r``; ``(x, y)_k = (x, y)_{k-1} + dt Rz(mid)[vx, vy]``
-    with the midpoint heading ``mid = (psi_{k-1} + psi_k) / 2``; velocity ``Rz(psi_k) [vx, vy]``;
+    Step ``k`` (1..N): ``(x, y, psi)_k`` is ``integrate_command`` of ``(x, y, psi)_{k-1}``; velocity
+    ``Rz(psi_k) [vx, vy]``;
     roll zero, pitch ``pitch`` (rad, ZYX: positive lowers the nose), height ``height`` (m).
     """
     N = x_ref.shape[0]
     yaw, px, py = x0[2], x0[3], x0[4]
     if has_origin:
         px, py, yaw = ox, oy, oyaw
-    step = yaw_rate * dt
     for k in range(N):
-        yaw_next = yaw + step
-        mid = 0.5 * (yaw + yaw_next)
-        cm, sm = np.cos(mid), np.sin(mid)
-        px += (cm * vx - sm * vy) * dt
-        py += (sm * vx + cm * vy) * dt
+        px, py, yaw_next = integrate_command(px, py, yaw, vx, vy, yaw_rate, dt)
         c, s = np.cos(yaw_next), np.sin(yaw_next)
         row = x_ref[k]
         for i in range(13):
@@ -148,19 +154,21 @@ def mpc_inputs_kernel(x0, feet, has_origin, origin, vx, vy, yaw_rate, height, pi
 
 
 @jit
-def condense_kernel(x0, x_ref, r_feet, contacts, I_inv, mass, dt, w, alpha, H, g, var_index, rzt, b_omega):
+def condense_kernel(x0, x_ref, r_feet, contacts, model, H, g, var_index, rzt, b_omega):
     """Fill the condensed QP's ``H`` (n, n) and ``g`` (n,) (module docstring), and what the
     prediction needs: ``var_index`` (n,), ``Rz_k^T`` (N, 3, 3), ``B_omega,k`` (N, 3, 12).
 
     Args:
         x0: (13,).  x_ref: (N, 13).  r_feet: (N, 4, 3) lever arms, world axes (m).
-        contacts: (N, 4) bool; ``n`` is 3 x its count.  I_inv: body inverse inertia (3, 3)
-        (1/(kg m^2)).  mass (kg).  dt (s).  w: one step's 13 diagonal state weights.
-        alpha: force weight (1/N^2).
+        contacts: (N, 4) bool; ``n`` is 3 x its count.
+        model: ``mpc_problem.MpcModel``: body inverse inertia ``I_inv`` (3, 3) (1/(kg m^2)), one
+            step's 13 diagonal state weights ``w``, ``mass`` (kg), ``dt`` (s), force weight
+            ``alpha`` (1/N^2).
 
     The outputs are the caller's arrays (Numba returns arrays to Python at a cost of about 1 us
     each, more than some of the sums below).
     """
+    I_inv, w, mass, dt, alpha = model.I_inv, model.w, model.mass, model.dt, model.alpha
     N = x_ref.shape[0]
     h = 0.5 * dt * dt
     dt2 = dt * dt
@@ -315,7 +323,7 @@ def condense_kernel(x0, x_ref, r_feet, contacts, I_inv, mass, dt, w, alpha, H, g
 @jit
 def predict_kernel(x0, rzt, b_omega, mass, dt, U, X):
     """Fill ``X`` (N, 13) with ``x_1 .. x_N`` under the forces ``U`` (N, 12) by the exact zero-order
-    hold of ``srb_model.discretize`` (``A^2`` only ``p_z <- g``, ``A^2 B = 0``)::
+    hold of ``srb_model``'s dynamics (``A^2`` only ``p_z <- g``, ``A^2 B = 0``)::
 
         Theta+ = Theta + dt Rz_k^T omega + h Rz_k^T B_omega,k u_k
         p+     = p + dt v + h (S u_k - g e_z)

@@ -18,8 +18,10 @@ eliminated from the QP (``QpProblem.var_index`` says which full-input entry each
 which also halves the problem size in a trot.
 
 ``H`` and ``g`` come from the compiled kernels of ``mpc_kernels`` (block sums over the lower
-triangular structure of ``B_qp``, which is never formed); ``QpProblem.A_qp`` and ``B_qp`` are built
-on first access, for diagnostics and tests.
+triangular structure of ``B_qp``, which is never formed); ``QpProblem.A_qp`` and ``B_qp`` are read
+off the same kernels' prediction on first access, for diagnostics and tests.  ``build_mpc_qp`` is
+the one front door: ``ConvexMpc`` and the tests both build their QPs with it, and no solver is
+involved (``qp_solvers`` solves what it returns).
 """
 
 from __future__ import annotations
@@ -31,8 +33,9 @@ from typing import NamedTuple
 import numpy as np
 
 from quadtrack.errors import ConfigError, require
+from quadtrack.jit import all_finite
 from quadtrack.locomotion.mpc_kernels import condense_kernel, predict_kernel, reference_kernel
-from quadtrack.locomotion.srb_model import GRAV, N_LEGS, NU, NX, OMEGA, POS, THETA, VEL, SrbParams
+from quadtrack.locomotion.srb_model import N_LEGS, NU, NX, SrbParams
 
 Array = np.ndarray
 
@@ -115,7 +118,8 @@ class QpProblem:
         horizon: ``N``.
         x0: (13,), x_ref: (N, 13).
         linearisation: per-step dynamics behind ``predicted_states``, ``A_qp`` and ``B_qp``.
-        A_qp: (13N, 13), B_qp: (13N, n) — the prediction, built on first access (diagnostics, tests).
+        A_qp: (13N, 13), B_qp: (13N, n) — the prediction ``X = A_qp x0 + B_qp x``, from the
+            kernels on first access (diagnostics, tests).
     """
 
     H: Array
@@ -152,7 +156,22 @@ class QpProblem:
 
     @functools.cached_property
     def _prediction(self) -> tuple[Array, Array]:
-        return _prediction_matrices(self.linearisation, self.var_index)
+        # the prediction is linear in (x0, U) (gravity is the state x0[12]): its columns under unit
+        # states and unit inputs are A_qp and B_qp
+        lin = self.linearisation
+        N, mass, dt = self.horizon, float(lin.srb.mass), float(lin.config.dt)
+        X = np.empty((N, NX))
+        A_qp, B_qp = np.empty((N * NX, NX)), np.empty((N * NX, self.n))
+        zero_u, zero_x = np.zeros((N, NU)), np.zeros(NX)
+        for i in range(NX):
+            predict_kernel(np.eye(NX)[i], lin.rzt, lin.b_omega, mass, dt, zero_u, X)
+            A_qp[:, i] = X.reshape(-1)
+        for v, col in enumerate(self.var_index):
+            U = np.zeros(N * NU)
+            U[col] = 1.0
+            predict_kernel(zero_x, lin.rzt, lin.b_omega, mass, dt, U.reshape(N, NU), X)
+            B_qp[:, v] = X.reshape(-1)
+        return A_qp, B_qp
 
     @property
     def A_qp(self) -> Array:
@@ -209,7 +228,7 @@ def build_mpc_qp(
     srb: SrbParams,
     config: MpcProblemConfig,
 ) -> QpProblem:
-    """Build the condensed QP.
+    """Build the condensed QP (module docstring; ``mpc_kernels.condense_kernel``).
 
     Args:
         x0: current state (13,).
@@ -218,110 +237,60 @@ def build_mpc_qp(
             horizon, or (N, 4, 3) per step (e.g. planned footholds for legs that touch down).
         contacts: (N, 4) bool, stance flag of each foot at each step.
         srb: lumped body.  config: horizon, dt, friction, bounds, weights.
+
+    Raises ``ConfigError`` naming the input that has the wrong shape or is not finite.
     """
     N = config.horizon
     x0 = np.ascontiguousarray(x0, dtype=float)
-    x_ref = np.asarray(x_ref, dtype=float)
-    contacts = np.asarray(contacts, dtype=bool)
+    x_ref = np.ascontiguousarray(x_ref, dtype=float)
+    contacts = np.ascontiguousarray(contacts, dtype=bool)
     r_feet = np.asarray(r_feet, dtype=float)
     if r_feet.shape == (N_LEGS, 3):
         r_feet = np.broadcast_to(r_feet, (N, N_LEGS, 3))
-    require(x0.shape == (NX,) and bool(np.all(np.isfinite(x0))), ConfigError,
-            f"MPC state must be 13 finite values, got shape {x0.shape}")
-    require(x_ref.shape == (N, NX), ConfigError, f"x_ref must be ({N}, {NX}), got {x_ref.shape}")
-    require(contacts.shape == (N, N_LEGS), ConfigError, f"contacts must be ({N}, 4), got {contacts.shape}")
-    require(r_feet.shape == (N, N_LEGS, 3) and bool(np.all(np.isfinite(r_feet))), ConfigError,
-            f"r_feet must be finite (4, 3) or ({N}, 4, 3), got {r_feet.shape}")
-
-    return condense(x0, np.ascontiguousarray(x_ref), np.ascontiguousarray(r_feet),
-                    np.ascontiguousarray(contacts), srb, config)
-
-
-def condense(x0: Array, x_ref: Array, r_feet: Array, contacts: Array, srb: SrbParams,
-             config: MpcProblemConfig) -> QpProblem:
-    """``build_mpc_qp`` without its input checks, for a caller that made them: C-contiguous float64
-    ``x0`` (13,) finite, ``x_ref`` (N, 13), ``r_feet`` (N, 4, 3) finite, bool ``contacts`` (N, 4)."""
-    k_ = _constants(srb, config)
-    N = config.horizon
+    r_feet = np.ascontiguousarray(r_feet)
+    # (if-raise rather than require: the messages are formatted only when raised, at 100 Hz)
+    if x0.shape != (NX,) or not all_finite(x0):
+        raise ConfigError(f"MPC state must be 13 finite values, got shape {x0.shape}")
+    if x_ref.shape != (N, NX):
+        raise ConfigError(f"x_ref must be ({N}, {NX}), got {x_ref.shape}")
+    if contacts.shape != (N, N_LEGS):
+        raise ConfigError(f"contacts must be ({N}, 4), got {contacts.shape}")
+    if r_feet.shape != (N, N_LEGS, 3) or not all_finite(r_feet.reshape(-1)):
+        raise ConfigError(f"r_feet must be finite (4, 3) or ({N}, 4, 3), got {r_feet.shape}")
+    model = mpc_model(srb, config)
     n = 3 * int(np.count_nonzero(contacts))
     H, g, var_index = np.empty((n, n)), np.empty(n), np.empty(n, dtype=np.int64)
     rzt, b_omega = np.empty((N, 3, 3)), np.empty((N, 3, NU))
-    condense_kernel(x0, x_ref, r_feet, contacts, k_.I_inv_body, k_.mass, k_.dt, k_.w, k_.alpha,
-                    H, g, var_index, rzt, b_omega)
+    condense_kernel(x0, x_ref, r_feet, contacts, model, H, g, var_index, rzt, b_omega)
     A, lbA, ubA, lb, ub = (m.copy() for m in _constraints(var_index.size // 3, config.mu, config.f_min,
                                                           config.f_max))
     return QpProblem(H=H, g=g, A=A, lbA=lbA, ubA=ubA, lb=lb, ub=ub, var_index=var_index, horizon=N,
                      x0=x0, x_ref=x_ref, linearisation=Linearisation(rzt, b_omega, srb, config))
 
 
-def _prediction_matrices(lin: Linearisation, var_index: Array) -> tuple[Array, Array]:
-    """``A_qp`` (13N, 13) and ``B_qp`` (13N, n) in closed form, from the per-step ``Rz_k^T`` and
-    ``B_omega,k`` (numpy; diagnostics and tests only)."""
-    config = lin.config
-    N, dt = config.horizon, config.dt
-    k_ = _constants(lin.srb, config)
-    RzT, B_omega = lin.rzt, lin.b_omega
-    # A_qp = A_{k} ... A_0 with the closed-form zero-order hold of srb_model.discretize (A^2 B = 0,
-    # A^2 only p_z <- g; the rollout test checks it against srb_model.discrete_dynamics).  Only the
-    # Theta <- omega block varies with the heading: dt sum_{l<=k} Rz_l^T; the rest is k_.A_const.
-    csum = np.cumsum(RzT, axis=0)                                      # sum_{l<=k} Rz_l^T, (N, 3, 3)
-    A_blocks = k_.A_const.copy()                                       # (N, 13, 13)
-    A_blocks[:, THETA, OMEGA] = dt * csum
-    A_qp = A_blocks.reshape(N * NX, NX)
+class MpcModel(NamedTuple):
+    """The condensed QP's constants for one body and problem (built once, ``mpc_model``): the
+    parameter record of ``mpc_kernels.condense_kernel``.
 
-    # B_qp in closed form.  An input at step j enters as B_d,j (rows omega, v = dt B_c; Theta = dt^2/2
-    # Rz_j^T B_omega,j; p = dt^2/2 B_v) and is then carried by A_{j+1} .. A_k, which only add
-    # dt Rz_l^T omega to Theta and dt v to p (B_d has no g row).  So for k >= j, block (k, j) is
-    #   omega, v: those of B_d,j;   p: (1/2 + k - j) dt^2 B_v  (constant, k_.B_const);
-    #   Theta: (dt^2/2 Rz_j^T + dt^2 sum_{l=j+1..k} Rz_l^T) B_omega,j
-    T = (0.5 * dt * dt) * RzT[None, :] + (dt * dt) * (csum[:, None] - csum[None, :])  # (k, j, 3, 3)
-    T *= k_.lower[:, :, None, None]
-    B_blocks = k_.B_const.copy()                                       # (N, 13, N, 12)
-    B_blocks[:, THETA] = (T @ B_omega[None]).transpose(0, 2, 1, 3)
-    B_blocks[:, OMEGA] = k_.lower_dt[:, None, :, None] * B_omega.transpose(1, 0, 2)[None]
-    B_qp = B_blocks.reshape(N * NX, N * NU)[:, var_index]
-    return A_qp, B_qp
+    Attributes:
+        I_inv: body-frame inverse inertia ``I_B^-1`` (3, 3) (1/(kg m^2)).
+        w: one step's diagonal state weights (13,) (``MpcWeights.state_diagonal``).
+        mass: (kg).  dt: step (s).  alpha: force weight (1/N^2).
+    """
 
-
-@dataclass(frozen=True)
-class _Constants:
-    """What the condensed QP keeps from one call to the next for the same body and problem."""
-
-    I_inv_body: Array   # (3, 3)
-    A_const: Array      # (N, 13, 13) A_qp's blocks with the Theta <- omega block left to fill
-    B_const: Array      # (N, 13, N, 12): the p and v rows of B_qp's blocks, zero elsewhere
-    lower: Array        # (N, N) 1.0 where k >= j
-    lower_dt: Array     # (N, N) dt where k >= j
-    w: Array            # (13,) one step's diagonal state weights
-    mass: float         # (kg)
-    dt: float           # (s)
-    alpha: float        # force weight (1/N^2)
+    I_inv: Array
+    w: Array
+    mass: float
+    dt: float
+    alpha: float
 
 
 @functools.lru_cache(maxsize=16)
-def _constants(srb: SrbParams, config: MpcProblemConfig) -> _Constants:
-    N, dt = config.horizon, config.dt
-    h2 = 0.5 * dt * dt
-    # x_{k+1} from x_0 with no input: p += (k+1) dt v, v_z -= (k+1) dt g, p_z -= (k+1)^2 dt^2/2 g
-    A_const = np.zeros((N, NX, NX))
-    for k in range(N):
-        A_const[k] = np.eye(NX)
-        A_const[k, POS, VEL] = (k + 1) * dt * np.eye(3)
-        A_const[k, 11, GRAV] = -(k + 1) * dt
-        A_const[k, 5, GRAV] = -(k + 1) ** 2 * h2
-    B_vel = np.tile(np.eye(3) * (dt / srb.mass), (1, N_LEGS))          # v rows of B_d, (3, 12)
-    lower = np.tril(np.ones((N, N)))
-    B_const = np.zeros((N, NX, N, NU))
-    for j in range(N):
-        pos = B_vel * (0.5 * dt)                                       # p rows of B_d
-        for k in range(j, N):
-            B_const[k, POS, j] = pos
-            B_const[k, VEL, j] = B_vel
-            pos = pos + dt * B_vel                                     # carried by A_{k+1}
-    return _Constants(I_inv_body=np.ascontiguousarray(np.linalg.inv(srb.inertia_matrix)), A_const=A_const,
-                      B_const=B_const, lower=lower, lower_dt=dt * lower,
-                      w=np.ascontiguousarray(config.weights.state_diagonal(), dtype=float),
-                      mass=float(srb.mass), dt=float(dt), alpha=float(config.weights.force))
+def mpc_model(srb: SrbParams, config: MpcProblemConfig) -> MpcModel:
+    """The :class:`MpcModel` of a body and a problem (cached: both are frozen)."""
+    return MpcModel(I_inv=np.ascontiguousarray(np.linalg.inv(srb.inertia_matrix)),
+                    w=np.ascontiguousarray(config.weights.state_diagonal(), dtype=float),
+                    mass=float(srb.mass), dt=float(config.dt), alpha=float(config.weights.force))
 
 
 @functools.lru_cache(maxsize=64)

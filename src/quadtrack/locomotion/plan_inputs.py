@@ -6,10 +6,10 @@ For ``LocomotionController.update_mpc``:
 
 * the slew-limited command ``(v_x, v_y, omega_z)`` (body frame), each component moving at most
   ``max_accel dt`` towards its target, zero while standing;
-* the SRB state ``x_0`` (13,) (``srb_model.state_vector``) at the whole robot's CoM:
-  ``c = p + R c_B``, ``c_dot = v + omega x (R c_B)``;
-* the contact table (N, 4): the walking gait's flags at ``t + k dt``, all stance before the walk;
-* the Raibert footholds (``footholds``) with the time to each leg's next touchdown (``gait``);
+* the SRB state ``x_0`` (13,) at the whole robot's CoM (``srb_model.com_state``);
+* the contact table (N, 4): the walking gait's (``gait.contact_table``), all stance before the walk;
+* the Raibert footholds (``footholds.raibert_footholds``) with the time to each leg's next
+  touchdown (``gait``);
 * the lever-arm feet (N, 4, 3): where a foot is now until the table lifts it, then its foothold;
 * the time until which the stance set cannot change (the gait's next phase boundary).
 """
@@ -17,44 +17,71 @@ For ``LocomotionController.update_mpc``:
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
 from quadtrack.jit import jit
-from quadtrack.locomotion.footholds import _footholds
-from quadtrack.locomotion.gait import _contacts_at, _next_touchdown, _phase_and_contact, _time_to_next_switch
+from quadtrack.locomotion.footholds import FootholdParams, raibert_footholds
+from quadtrack.locomotion.gait import contact_table, phase_and_contact, time_to_next_switch, touchdown_times
 from quadtrack.locomotion.leg_kernels import feet_in_world
+from quadtrack.locomotion.srb_model import com_state
+
+Array = np.ndarray
+
+
+class PlanModel(NamedTuple):
+    """The constants of ``plan_inputs`` (built from the description and the config; again when the
+    arm's pose changes the CoM).
+
+    Attributes:
+        max_accel: slew limit of the command (m/s^2, rad/s^2).  stand_time: standing phase (s).
+        com_body: the robot's CoM in B (m), (3,).  gravity: (m/s^2).
+        leg_params: (4, N_PARAMS) leg parameter rows.
+        t0, period, offsets, duty: the walking gait (s, s, (4,), stance fraction).
+        horizon: MPC steps ``N``.  dt: MPC step (s).
+        shoulders: (4, 3) shoulders in B (m).  stance_T: the walking gait's stance duration (s).
+        footholds: the foothold law's :class:`footholds.FootholdParams`.
+    """
+
+    max_accel: float
+    stand_time: float
+    com_body: Array
+    gravity: float
+    leg_params: Array
+    t0: float
+    period: float
+    offsets: Array
+    duty: float
+    horizon: int
+    dt: float
+    shoulders: Array
+    stance_T: float
+    footholds: FootholdParams
 
 
 @jit
-def plan_inputs(t, target, command_now, dt_cmd, max_accel, stand_time, position, velocity, R, rpy, omega_world,
-                com_body, gravity, q_legs, leg_params, t0, period, offsets, duty, horizon, dt, shoulders, stance_T,
-                k_capture, turn_gain, max_offset, foot_z):
+def plan_inputs(model, t, target, command_now, dt_cmd, position, velocity, R, rpy, omega_world, q_legs):
     """Returns ``(command (3,), x0 (13,), schedule (N, 4), footholds (4, 3), feet (N, 4, 3),
-    stance_valid_until (s))``; see the module docstring."""
+    stance_valid_until (s))``; see the module docstring.
+
+    Args:
+        model: :class:`PlanModel`.  t: controller time (s).  target: the commanded ``(v_x, v_y,
+        omega_z)`` (3,).  command_now: the slew-limited command so far (3,).  dt_cmd: time since
+        the last call (s).  position, velocity: the base estimate, world (3,).  R: ``R_I_B`` (3, 3).
+        rpy: roll, pitch, yaw (3,).  omega_world: (3,).  q_legs: leg joints (12,).
+    """
+    m = model
+    horizon, duty, period, offsets, t0, stand_time = m.horizon, m.duty, m.period, m.offsets, m.t0, m.stand_time
     standing = t < stand_time
-    step = max_accel * dt_cmd
+    step = m.max_accel * dt_cmd
     cmd = np.empty(3)
     for i in range(3):
         cmd[i] = 0.0 if standing else command_now[i] + min(max(target[i] - command_now[i], -step), step)
-    # SRB state at the CoM
-    x0 = np.empty(13)
-    rc = np.empty(3)
-    for i in range(3):
-        rc[i] = R[i, 0] * com_body[0] + R[i, 1] * com_body[1] + R[i, 2] * com_body[2]
-    w = omega_world
-    x0[0:3] = rpy
-    for i in range(3):
-        x0[3 + i] = position[i] + rc[i]
-        x0[6 + i] = w[i]
-    x0[9] = velocity[0] + (w[1] * rc[2] - w[2] * rc[1])
-    x0[10] = velocity[1] + (w[2] * rc[0] - w[0] * rc[2])
-    x0[11] = velocity[2] + (w[0] * rc[1] - w[1] * rc[0])
-    x0[12] = gravity
+    x0 = com_state(rpy, position, velocity, R, omega_world, m.com_body, m.gravity)
     # contact table: the walking gait's, all stance before the walk starts
-    times = t + np.arange(horizon) * dt
-    schedule = np.ones((horizon, 4), dtype=np.bool_) if duty >= 1.0 else _contacts_at(times, t0, period, offsets,
-                                                                                        duty)
+    times = t + np.arange(horizon) * m.dt
+    schedule = contact_table(t, t0, period, offsets, duty, horizon, m.dt)
     for k in range(horizon):
         if times[k] < stand_time:
             schedule[k, :] = True
@@ -66,15 +93,14 @@ def plan_inputs(t, target, command_now, dt_cmd, max_accel, stand_time, position,
         valid_until = stand_time
     else:
         phase, contact = np.empty(4), np.empty(4, dtype=np.bool_)
-        _phase_and_contact(t, t0, period, offsets, duty, phase, contact)
-        td = _next_touchdown(phase, contact, duty, period)
-        valid_until = t + _time_to_next_switch(phase, duty, period)
+        phase_and_contact(t, t0, period, offsets, duty, phase, contact)
+        td = touchdown_times(phase, contact, duty, period)
+        valid_until = t + time_to_next_switch(phase, duty, period)
     yaw = rpy[2]
     c, s = math.cos(yaw), math.sin(yaw)
     v_cmd = np.array([c * cmd[0] - s * cmd[1], s * cmd[0] + c * cmd[1], 0.0])
-    footholds = _footholds(position, yaw, velocity, v_cmd, cmd[2], shoulders, td, stance_T, k_capture, turn_gain,
-                           max_offset, foot_z)
-    now = feet_in_world(leg_params, q_legs, position, R)
+    footholds = raibert_footholds(position, yaw, velocity, v_cmd, cmd[2], m.shoulders, td, m.stance_T, m.footholds)
+    now = feet_in_world(m.leg_params, q_legs, position, R)
     feet = np.empty((horizon, 4, 3))
     for i in range(4):
         lifted = False

@@ -15,21 +15,9 @@ one, so the caller (``mpc.ConvexMpc``) has one failure path.  Backends:
 * qpOASES (the paper's solver) has no package on the index this project installs from
   (``pip download qpoases`` finds none), so it is not offered.
 
-Default: ``DEFAULT_BACKEND`` is chosen by ``quadtrack bench mpc`` (per backend, median and p99 of one
-MPC update, build + solve + glue, replaying 316 updates recorded from a 3 s MuJoCo trot at 0.4 m/s,
-three times, warm started; horizon 10, dt 0.03 s; 2-core CPU, BLAS on one thread; the compiled
-build of ``mpc_kernels``, 0.05 ms median)::
-
-    backend     update median / p99 (ms)   solve median / p99 (ms)   failures
-    daqp        0.151 / 0.296              0.064 / 0.205             0
-    proxsuite   0.385 / 0.610              0.298 / 0.521             0
-    piqp        0.797 / 0.968              0.714 / 0.866             0
-    osqp        2.14  / 2.57               2.04  / 2.46              0
-
-All four apply the same forces to within 0.4 mN.  daqp (dual active set, warm started) has the
-fastest update and the fastest solve, median and p99, so it is the default; most of its solve is
-its setup (Cholesky of ``H``, ``A R^-1``), not its iterations.  (With the earlier numpy build,
-0.4 ms, the update medians were daqp 0.59, proxsuite 0.81, piqp 1.23, osqp 2.61 ms.)
+``DEFAULT_BACKEND`` is the backend with the fastest MPC update, median and p99, in
+``quadtrack bench mpc`` (all four apply the same forces); the figures per backend are in
+``benchmarks/locomotion.md``.
 """
 
 from __future__ import annotations

@@ -7,7 +7,8 @@ State (13,), as in Di Carlo 2018 (note: the Euler angles are stored roll, pitch,
 with ``g = 9.81`` m/s^2 carried as a constant state so the dynamics are linear, not affine.
 Input (12,): the ground reaction forces ``f_i`` (world frame, N) of the four feet, stacked.
 
-Continuous dynamics, linearised about zero roll and pitch (Di Carlo 2018, eq. 16)::
+Continuous dynamics, linearised about zero roll and pitch (Di Carlo 2018, eq. 16; the one
+implementation is ``mpc_kernels``' zero-order hold of them)::
 
     Theta_dot = Rz(yaw)^T omega
     p_dot     = v
@@ -19,7 +20,8 @@ Continuous dynamics, linearised about zero roll and pitch (Di Carlo 2018, eq. 16
 inertia plus the arm's nominal inertia (``SrbParams``).
 
 The continuous ``A`` is nilpotent (``A^3 = 0``: g -> v -> p, omega -> Theta), so the zero-order-hold
-discretisation is exact with three Taylor terms; no matrix exponential is needed.
+discretisation ``A_d = I + A dt + A^2 dt^2 / 2``, ``B_d = (I dt + A dt^2 / 2 + A^2 dt^3 / 6) B`` is
+exact with three Taylor terms; no matrix exponential is needed.
 """
 
 from __future__ import annotations
@@ -29,7 +31,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from quadtrack.errors import ModelError, require
-from quadtrack.geometry import GRAVITY, rot_z, skew
+from quadtrack.geometry import GRAVITY
+from quadtrack.jit import jit
 
 Array = np.ndarray
 
@@ -106,45 +109,34 @@ class SrbParams:
         return cls(mass=float(body.mass), inertia=rows), com
 
 
-def continuous_dynamics(yaw: float, r_feet: Array, params: SrbParams) -> tuple[Array, Array]:
-    """Continuous-time ``(A_c (13, 13), B_c (13, 12))`` about heading ``yaw`` (rad).
+@jit
+def com_state(rpy, position, velocity, R, omega_world, com_body, gravity):
+    """The SRB state ``x`` (13,) at the robot's CoM from the base frame's estimate:
+    ``c = p + R c_B``, ``c_dot = v + omega x (R c_B)``.
 
-    ``r_feet`` (4, 3): foot positions relative to the centre of mass, world axes (m).
+    Args:
+        rpy: roll, pitch, yaw (rad), (3,).  position, velocity: base frame origin and its velocity,
+            world (m, m/s), (3,).  R: ``R_I_B`` (3, 3).  omega_world: angular velocity, world (rad/s),
+            (3,).  com_body: the CoM in B (m), (3,).  gravity: (m/s^2).
     """
-    r_feet = np.asarray(r_feet, dtype=float)
-    Rz = rot_z(yaw)
-    A = np.zeros((NX, NX))
-    A[THETA, OMEGA] = Rz.T
-    A[POS, VEL] = np.eye(3)
-    A[11, GRAV] = -1.0
-    I_world_inv = Rz @ np.linalg.inv(params.inertia_matrix) @ Rz.T
-    B = np.zeros((NX, NU))
-    for i in range(N_LEGS):
-        B[OMEGA, 3 * i:3 * i + 3] = I_world_inv @ skew(r_feet[i])
-        B[VEL, 3 * i:3 * i + 3] = np.eye(3) / params.mass
-    return A, B
-
-
-def discretize(A: Array, B: Array, dt: float) -> tuple[Array, Array]:
-    """Exact zero-order hold of a continuous pair with ``A^3 = 0``.
-
-    ``A_d = I + A dt + A^2 dt^2 / 2``,  ``B_d = (I dt + A dt^2 / 2 + A^2 dt^3 / 6) B``.
-    """
-    require(dt > 0, ModelError, f"dt must be > 0 s, got {dt}")
-    A2 = A @ A
-    eye = np.eye(A.shape[0])
-    Ad = eye + A * dt + A2 * (dt * dt / 2.0)
-    Bd = (eye * dt + A * (dt * dt / 2.0) + A2 * (dt ** 3 / 6.0)) @ B
-    return Ad, Bd
-
-
-def discrete_dynamics(yaw: float, r_feet: Array, params: SrbParams, dt: float) -> tuple[Array, Array]:
-    """``(A_d (13, 13), B_d (13, 12))`` with ``x_{k+1} = A_d x_k + B_d u_k``."""
-    return discretize(*continuous_dynamics(yaw, r_feet, params), dt)
+    x0 = np.empty(NX)
+    rc = np.empty(3)
+    for i in range(3):
+        rc[i] = R[i, 0] * com_body[0] + R[i, 1] * com_body[1] + R[i, 2] * com_body[2]
+    w = omega_world
+    x0[0:3] = rpy
+    for i in range(3):
+        x0[3 + i] = position[i] + rc[i]
+        x0[6 + i] = w[i]
+    x0[9] = velocity[0] + (w[1] * rc[2] - w[2] * rc[1])
+    x0[10] = velocity[1] + (w[2] * rc[0] - w[0] * rc[2])
+    x0[11] = velocity[2] + (w[0] * rc[1] - w[1] * rc[0])
+    x0[12] = gravity
+    return x0
 
 
 def state_vector(rpy: Array, p: Array, omega_world: Array, v_world: Array, gravity: float = GRAVITY) -> Array:
-    """Stack ``x`` (13,) from roll-pitch-yaw (rad), CoM position (m), world angular velocity (rad/s)
-    and world linear velocity (m/s)."""
-    return np.concatenate([np.asarray(rpy, float), np.asarray(p, float), np.asarray(omega_world, float),
-                           np.asarray(v_world, float), [gravity]])
+    """``x`` (13,) from roll-pitch-yaw (rad), CoM position (m), world angular velocity (rad/s) and
+    world CoM velocity (m/s): :func:`com_state` with the CoM at the frame's origin."""
+    f = lambda v: np.ascontiguousarray(v, dtype=float)  # noqa: E731
+    return com_state(f(rpy), f(p), f(v_world), np.eye(3), f(omega_world), np.zeros(3), float(gravity))

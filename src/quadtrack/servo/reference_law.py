@@ -37,8 +37,8 @@ class ReferenceLawConfig:
     """Gains and limits of eq:desired_traj.
 
     Attributes:
-        k_b: body gain (1/s for ``interaction_inverse``, m/s for ``diagonal``).  1.5 settles
-            ``line-0.5`` within the 10 s the metrics allow; 1.0 does not (README, tuning).
+        k_b: body gain (1/s for ``interaction_inverse``, m/s for ``diagonal``); the default's
+            reason is in the README ("Choices where the paper is silent").
         body_gain_form: ``"interaction_inverse"`` or ``"diagonal"``.
         k_a: arm gain (1/s).
         damping: damping of the pseudo-inverse (1/rad).
@@ -54,8 +54,8 @@ class ReferenceLawConfig:
         arm_centering_gain: rate (1/s) at which the body moves to bring the servoing arm's end
             effector back to its ready position (horizontally).  The law is redundant — body and
             arm both reduce ``e`` — so without this the arm keeps whatever offset the transient left
-            and the camera can end up too close to the target (line-0.5 in full dynamics: velocity
-            error 0.047 m/s with detector outages at 0; 0.010 m/s, none, at 0.5).  0 is the paper's law.
+            and the camera can end up too close to the target (README, "Arm centering").  0 is the
+            paper's law.
     """
 
     k_b: float = 1.5

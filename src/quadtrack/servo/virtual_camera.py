@@ -99,10 +99,7 @@ class VirtualCamera:
 
     def R_Cp_C(self, R_I_B: np.ndarray) -> np.ndarray:
         """``R_C'_C = R_B_C^T R_rp R_B_C`` (3, 3), with ``R_rp = Rz(yaw)^T R_I_B`` the roll-pitch part."""
-        c, s = R_I_B[0, 0], R_I_B[1, 0]
-        n = np.hypot(c, s)  # Rz(yaw) has cos(yaw) = c / n, sin(yaw) = s / n
-        Rz_T = np.array([[c / n, s / n, 0.0], [-s / n, c / n, 0.0], [0.0, 0.0, 1.0]])
-        return self.R_B_C.T @ (Rz_T @ R_I_B) @ self.R_B_C
+        return virtual_camera_rotation(np.ascontiguousarray(R_I_B, dtype=float), self.R_B_C)
 
     def _offsets_in_S(self, R_S_E: np.ndarray) -> np.ndarray:
         return self.offsets @ R_S_E.T if self.config.frame == "end_effector" else self.offsets
@@ -158,15 +155,22 @@ def _matmul(A, B):
 
 
 @jit
+def virtual_camera_rotation(R_I_B, R_B_C):
+    """``R_C'_C = R_B_C^T (Rz(yaw)^T R_I_B) R_B_C`` (3, 3): the base's roll and pitch seen in the
+    camera frame (eq:visual_manipulator), with ``Rz(yaw)`` read off ``R_I_B`` (3, 3) as
+    ``cos = R_00 / n``, ``sin = R_10 / n``, ``n = hypot(R_00, R_10)``."""
+    c, s = R_I_B[0, 0], R_I_B[1, 0]
+    n = math.sqrt(c * c + s * s)
+    Rz_T = np.array([[c / n, s / n, 0.0], [-s / n, c / n, 0.0], [0.0, 0.0, 1.0]])
+    return _matmul(_matmul(R_B_C.T.copy(), _matmul(Rz_T, R_I_B)), R_B_C)
+
+
+@jit
 def _features(R_I_B, R_B_C, R_C_S, t_C_S, offsets, end_effector_frame, p_e, R_S_E, J_e):
     """``(h_t, L_t, A, Q', R_C'_C, ok)`` of ``VirtualCamera.features`` (the module's equations),
     compiled: the servo evaluates them every 30 Hz tick.  ``ok`` is False when a virtual point
     coincides with the camera centre."""
-    # R_C'_C = R_B_C^T (Rz(yaw)^T R_I_B) R_B_C; Rz(yaw) has cos = R00 / n, sin = R10 / n
-    c, s = R_I_B[0, 0], R_I_B[1, 0]
-    n = math.sqrt(c * c + s * s)
-    Rz_T = np.array([[c / n, s / n, 0.0], [-s / n, c / n, 0.0], [0.0, 0.0, 1.0]])
-    R_Cp_C = _matmul(_matmul(R_B_C.T.copy(), _matmul(Rz_T, R_I_B)), R_B_C)
+    R_Cp_C = virtual_camera_rotation(R_I_B, R_B_C)
     R_C_Cp = R_Cp_C.T.copy()
     m = offsets.shape[0]
     rho = _matmul(offsets, R_S_E.T.copy()) if end_effector_frame else offsets.copy()

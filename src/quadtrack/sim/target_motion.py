@@ -94,24 +94,26 @@ class SegmentMotion(TargetMotion):
         self.start = np.asarray(start, dtype=float)
         self.segments = list(segments)
         self.hidden = tuple((float(t0), float(t1)) for t0, t1 in hidden)
-        # Pre-integrate the state at each segment boundary, so a query is a local closed form.
-        self._t0, self._p0, self._v0 = [0.0], [self.start.copy()], [np.zeros(3)]
+        # one closed form per segment (``_segment_at``), each starting from where the previous one ends
+        t0, p, v = 0.0, self.start.copy(), np.zeros(3)
+        rows = []
         for seg in self.segments:
-            p, v = self._advance(seg, self._p0[-1], self._v0[-1], seg.duration)
-            self._t0.append(self._t0[-1] + seg.duration)
-            self._p0.append(p)
-            self._v0.append(v)
-        rows = [self._coefficients(seg, self._t0[i], self._p0[i], self._v0[i]) for i, seg in enumerate(self.segments)]
+            row = np.array(self._coefficients(seg, t0, p, v))
+            rows.append(row)
+            p, v = np.empty(3), np.empty(3)
+            _segment_at(row, seg.duration, p, v)
+            t0 += seg.duration
         # after the last segment: constant velocity from its end state
-        rows.append((self._t0[-1], *self._p0[-1].tolist(), *self._v0[-1].tolist(), 0.0, 0.0, 0.0, float("inf")))
-        self._coefficients_array = np.array(rows)   # (segments + 1, 11): one closed form per segment
+        rows.append(np.array([t0, *p.tolist(), *v.tolist(), 0.0, 0.0, 0.0, float("inf")]))
+        self._coefficients_array = np.array(rows)   # (segments + 1, 11)
 
     def position_into(self, t: float, out: np.ndarray) -> None:
-        _closed_form_position(float(t), self._coefficients_array, out)
+        _segment_state(float(t), self._coefficients_array, out, np.empty(3))
 
     @staticmethod
     def _coefficients(seg: Segment, t0: float, p: np.ndarray, v: np.ndarray) -> tuple[float, ...]:
-        """``(t0, p0, v0, a, t_cap)`` of one segment as floats (``_advance``'s motion in closed form)."""
+        """``(t0, p0, v0, a, t_cap)`` of one segment starting at ``t0`` (s) in the state ``p, v``;
+        ``t_cap`` (s) is when the velocity component along ``a`` reaches ``max_speed``."""
         if seg.velocity is not None:
             return (t0, *p.tolist(), *(float(x) for x in seg.velocity), 0.0, 0.0, 0.0, float("inf"))
         a = np.asarray(seg.acceleration, dtype=float)
@@ -122,38 +124,15 @@ class SegmentMotion(TargetMotion):
         t_cap = max(0.0, (cap - float(v @ (a / a_norm))) / a_norm)
         return (t0, *p.tolist(), *v.tolist(), *a.tolist(), float(t_cap))
 
-    @staticmethod
-    def _advance(seg: Segment, p: np.ndarray, v: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray]:
-        if seg.velocity is not None:
-            vel = np.asarray(seg.velocity, dtype=float)
-            return p + vel * tau, vel
-        a = np.asarray(seg.acceleration, dtype=float)
-        a_norm = float(np.linalg.norm(a))
-        if a_norm == 0.0:
-            return p + v * tau, v.copy()
-        direction = a / a_norm
-        along = float(v @ direction)
-        cap = np.inf if seg.max_speed is None else seg.max_speed
-        t_cap = max(0.0, (cap - along) / a_norm)  # time until the component along a hits the cap
-        t_acc = min(tau, t_cap)
-        p_new = p + v * t_acc + 0.5 * a * t_acc**2
-        v_new = v + a * t_acc
-        return p_new + v_new * (tau - t_acc), v_new
-
-    def _locate(self, t: float) -> tuple[int, float]:
-        i = bisect.bisect_right(self._t0, t) - 1
-        return max(i, 0), max(t - self._t0[max(i, 0)], 0.0)
-
     def position(self, t: float) -> np.ndarray:
         out = np.empty(3)
         self.position_into(t, out)
         return out
 
     def velocity(self, t: float) -> np.ndarray:
-        i, tau = self._locate(t)
-        if i >= len(self.segments):
-            return self._v0[-1].copy()
-        return self._advance(self.segments[i], self._p0[i], self._v0[i], tau)[1]
+        p, v = np.empty(3), np.empty(3)
+        _segment_state(float(t), self._coefficients_array, p, v)
+        return v
 
     def to_dict(self) -> dict[str, Any]:
         segs = []
@@ -309,15 +288,23 @@ def load_motion(path: str | Path) -> TargetMotion:
 
 
 @jit
-def _closed_form_position(t, coefficients, out):
-    """``SegmentMotion.position`` from its coefficient rows ``(t0, p0, v0, a, t_cap)``, into ``out``:
-    ``p = p0 + v0 t_a + a t_a^2 / 2 + (v0 + a t_a) (tau - t_a)`` with ``t_a = min(tau, t_cap)``."""
-    i = np.searchsorted(coefficients[:, 0], t, side="right") - 1
-    i = min(max(i, 0), coefficients.shape[0] - 1)
-    c = coefficients[i]
-    tau = max(t - c[0], 0.0)
+def _segment_at(c, tau, p, v):
+    """Position ``p`` and velocity ``v`` (3,) ``tau`` s into the segment of coefficients
+    ``c = (t0, p0, v0, a, t_cap)`` (11,): with ``t_a = min(tau, t_cap)``,
+    ``p = p0 + v0 t_a + a t_a^2 / 2 + (v0 + a t_a) (tau - t_a)``, ``v = v0 + a t_a``."""
     ta = min(tau, c[10])
     rest = tau - ta
     for k in range(3):
-        v, a = c[4 + k], c[7 + k]
-        out[k] = c[1 + k] + v * ta + a * 0.5 * ta * ta + (v + a * ta) * rest
+        v0, a = c[4 + k], c[7 + k]
+        p[k] = c[1 + k] + v0 * ta + a * 0.5 * ta * ta + (v0 + a * ta) * rest
+        v[k] = v0 + a * ta
+
+
+@jit
+def _segment_state(t, coefficients, p, v):
+    """``SegmentMotion``'s position and velocity at ``t`` (s), into ``p`` and ``v``: the row of the
+    segment that contains ``t`` (the first before it starts), ``_segment_at`` from its start."""
+    i = np.searchsorted(coefficients[:, 0], t, side="right") - 1
+    i = min(max(i, 0), coefficients.shape[0] - 1)
+    c = coefficients[i]
+    _segment_at(c, max(t - c[0], 0.0), p, v)
