@@ -10,7 +10,7 @@ Why Numba and not a C extension: the controller loops are small dense linear alg
 18-state filter, a 10-step condensed QP) whose cost in Python is the interpreter's per-operation
 overhead, not arithmetic.  Numba removes that overhead with a wheel on every platform MuJoCo has,
 needs no compiler at install time, and caches the machine code (``cache=True``), so only the
-first run on a machine pays the compilation (30–45 s for all kernels on two cores).
+first run on a machine (or after a kernel's source changed) pays the compilation.
 
 The cache lives in ``$XDG_CACHE_HOME/quadtrack/numba/<digest>`` (``~/.cache`` by default), the
 digest taken over the source of every module that defines kernels.  Numba by itself re-checks only

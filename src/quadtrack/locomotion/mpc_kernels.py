@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from quadtrack.geometry import skew
 from quadtrack.jit import jit
 
 
@@ -188,7 +189,6 @@ def condense_kernel(x0, x_ref, r_feet, contacts, model, H, g, var_index, rzt, b_
     # B_omega,k = (Rz_k I_B^-1) Rz_k^T [r_i]x, (N, 3, 12)
     RI = np.empty((3, 3))
     Iw = np.empty((3, 3))
-    sk = np.empty((3, 3))
     for k in range(N):
         for a in range(3):
             for b in range(3):
@@ -197,10 +197,7 @@ def condense_kernel(x0, x_ref, r_feet, contacts, model, H, g, var_index, rzt, b_
             for b in range(3):
                 Iw[a, b] = RI[a, 0] * rzt[k, 0, b] + RI[a, 1] * rzt[k, 1, b] + RI[a, 2] * rzt[k, 2, b]
         for i in range(4):
-            rx, ry, rz = r_feet[k, i, 0], r_feet[k, i, 1], r_feet[k, i, 2]
-            sk[0, 0], sk[0, 1], sk[0, 2] = 0.0, -rz, ry
-            sk[1, 0], sk[1, 1], sk[1, 2] = rz, 0.0, -rx
-            sk[2, 0], sk[2, 1], sk[2, 2] = -ry, rx, 0.0
+            sk = skew(r_feet[k, i])
             for a in range(3):
                 for b in range(3):
                     b_omega[k, a, 3 * i + b] = Iw[a, 0] * sk[0, b] + Iw[a, 1] * sk[1, b] + Iw[a, 2] * sk[2, b]
