@@ -90,11 +90,11 @@ def test_the_world_finds_every_name_of_the_record():
     assert m.jnt_type[0] == 0 and m.body(n.base_body).id == 1  # the free joint first, the base the root
 
 
-def test_a_mapping_file_goes_to_the_mapping_loader(tmp_path):
-    path = tmp_path / "mine.yaml"
-    path.write_text("robot: {}\n")
-    try:
-        import quadtrack.robot.mapping  # noqa: F401
-    except ImportError:
-        with pytest.raises(ConfigError, match="mapping files"):
-            resolve_robot(str(path))
+def test_a_mapping_file_goes_to_the_mapping_loader(tmp_path, monkeypatch):
+    import quadtrack.robot.mapping as mapping
+
+    path = str(tmp_path / "mine.yml")
+    seen = []
+    monkeypatch.setattr(mapping, "load_robot_file", lambda value: seen.append(value) or "record")
+    assert resolve_robot(path) == "record" and seen == [path]
+    assert check_robot("ROBOT.YAML") == "ROBOT.YAML"
