@@ -13,11 +13,9 @@ spreads the runs out.
 | ``fig8-grasp-0.1`` | grasp at 0.1 m/s: centroids, ``e``, joint and base velocities (Fig. 8a–f) | Fig. 8 |
 | ``wosto-line-0.5`` | line at 0.5 m/s, STO and woSTO (woSTO loses the target) | text |
 | ``table-grasp-static``, ``table-grasp-0.1`` | the 50-trial grasp tables | text |
-| ``ablation-*`` | ground-truth features, explicit STO, arm centering off | beyond the paper |
+| ``ablation-*`` | ground-truth features, no virtual camera, explicit STO, arm centering off | beyond the paper |
 | ``realistic-line-0.3`` | line at 0.3 m/s with the realistic sensing profile | beyond the paper |
 | ``motions`` | the motion-family sweep (``experiments.motion_sweep``) | beyond the paper |
-
-No-virtual-camera is not among the ablations: the servo has no switch for it.
 """
 
 from __future__ import annotations
@@ -85,38 +83,46 @@ def build_plan(grasp_trials: int = 50, motion_trials: int = 6, duration: float |
     cap = "" if duration is None else f" --duration {duration:g}"
     parts = [
         _run("fig5-line-0.3", "Fig. 5a/b — straight line at 0.3 m/s", _config("line-0.3", duration),
-             f"quadtrack run line-0.3 --compare-baseline{cap}",
+             f"quadtrack run line-0.3 --observer sto --compare-baseline{cap}",
              [("velocity.png", "Fig. 5a: estimated vs true target velocity (STO)"),
               ("distance.png", "Fig. 5b: end-effector–target distance, STO and woSTO")],
              "The STO estimates the unknown 0.3 m/s accurately (Fig. 5a); with it the end effector tracks "
              "the target, while woSTO fails to keep up (Fig. 5b).", baseline=True),
         _run("fig5-accel-0.03", "Fig. 5c — straight line accelerating at 0.03 m/s²",
-             _config("accel-0.03", duration), f"quadtrack run accel-0.03 --compare-baseline{cap}",
+             _config("accel-0.03", duration), f"quadtrack run accel-0.03 --observer sto --compare-baseline{cap}",
              [("velocity.png", "Fig. 5c: estimated vs true target velocity under 0.03 m/s² (STO)"),
               ("distance.png", "distance, STO and woSTO")],
              "The STO follows the changing velocity accurately (Fig. 5c).", baseline=True),
         _run("fig6-s-curve", "Fig. 6 — S-shaped path", _config("s-curve", duration),
-             f"quadtrack run s-curve --compare-baseline{cap}",
+             f"quadtrack run s-curve --observer sto --compare-baseline{cap}",
              [("trajectory_xy.png", "Fig. 6a: ground-plane paths of the target and the end effector, STO and "
                "woSTO"), ("distance.png", "Fig. 6b: end-effector–target distance"),
               ("velocity.png", "Fig. 6c: estimated vs true target velocity")],
              "With the STO the robot tracks the S-shaped path with the smaller error (Fig. 6a/b) and "
              "estimates its velocity (Fig. 6c).", baseline=True),
         _run("fig8-grasp-0.1", "Fig. 8 — grasping a target moving at 0.1 m/s", _config("grasp-0.1", duration),
-             f"quadtrack run grasp-0.1{cap}",
+             f"quadtrack run grasp-0.1 --observer sto{cap}",
              [("centroids.png", "Fig. 8a/b: h_o and h_t on the sphere"),
               ("visual_error.png", "Fig. 8c: visual error e"),
               ("commands.png", "Fig. 8d–f: arm joint velocities, base linear and angular velocity")],
              "h_o and h_t converge, e goes to zero and the grasp is made (Fig. 8, on hardware with YOLO)."),
         _run("wosto-line-0.5", "woSTO at 0.5 m/s", _config("line-0.5", duration),
-             f"quadtrack run line-0.5 --compare-baseline{cap}",
+             f"quadtrack run line-0.5 --observer sto --compare-baseline{cap}",
              [("distance.png", "distance at 0.5 m/s, STO and woSTO")],
              "woSTO fails at 0.5 m/s: the visual error diverges and the target leaves the camera's view.",
              baseline=True),
         _run("ablation-ground-truth", "Ablation — ground-truth features (no detector)",
              _config("line-0.3", duration, features="ground-truth"),
-             f"quadtrack run line-0.3 --features ground-truth{cap}", [("distance.png", "distance, ground-truth "
-                                                                      "features")], ""),
+             f"quadtrack run line-0.3 --observer sto --features ground-truth{cap}",
+             [("distance.png", "distance, ground-truth features")], ""),
+        _run("ablation-no-virtual-camera", "Ablation — no virtual camera (h_t in the trotting camera's frame)",
+             _config("line-0.3", duration, ibvs={"virtual_camera": False}),
+             f"quadtrack run line-0.3 --observer sto --no-virtual-camera{cap}",
+             [("distance.png", "distance without the virtual camera"),
+              ("visual_error.png", "visual error e without the virtual camera")],
+             "The paper builds the virtual camera because under a trot the base's roll and pitch are "
+             "uncontrollable and \"seriously affect the operation accuracy of the manipulator's end-effector\" "
+             "(Sec. I, III-B); it reports no run without it."),
         _run("ablation-explicit-sto", "Ablation — explicit STO discretisation",
              _config("line-0.3", duration, ibvs={"sto": {"discretization": "explicit"}}),
              f"quadtrack run --config DIR/ablation-explicit-sto/config.json{cap}",
@@ -127,7 +133,7 @@ def build_plan(grasp_trials: int = 50, motion_trials: int = 6, duration: float |
              [("distance.png", "distance at 0.5 m/s without arm centering")], ""),
         _run("realistic-line-0.3", "Realistic sensing profile — line at 0.3 m/s",
              with_sensors(_config("line-0.3", duration), "realistic"),
-             f"quadtrack run line-0.3 --sensors realistic{cap}",
+             f"quadtrack run line-0.3 --observer sto --sensors realistic{cap}",
              [("velocity.png", "velocity estimate with realistic sensors")], ""),
     ]
     for name in ("grasp-static", "grasp-0.1") if grasp_trials > 0 else ():
@@ -137,7 +143,8 @@ def build_plan(grasp_trials: int = 50, motion_trials: int = 6, duration: float |
                        for i in range(grasp_trials))
         rate, err = PAPER_GRASP[name]
         parts.append(Part(key, "grasp", f"Grasp table — {name}, {grasp_trials} trials", trials,
-                          f"quadtrack sweep {name} --trials {grasp_trials} --workers 2 --seed {seed}{cap}",
+                          f"quadtrack sweep {name} --trials {grasp_trials} --workers 2 --seed {seed} "
+                          f"--observer sto{cap}",
                           (("summary.png", f"{name}: grasp error per trial (green: success)"),),
                           f"On hardware: success {rate:.0%}, grasp error mean {err} m.", name))
     if motion_trials > 0:

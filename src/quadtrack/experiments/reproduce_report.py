@@ -76,6 +76,19 @@ def _comparison(parts: dict[str, Part], out: Path) -> list[tuple[str, str, str, 
                      f"woSTO target lost: {_fmt(b.get('target_lost'))}, in view "
                      f"{_fmt(b.get('target_in_view_fraction'))}; STO distance mean "
                      f"{_fmt(m['wosto-line-0.5']['ee_target_distance_mean_m'], ' m')}", "wosto-line-0.5"))
+    ref = m.get("fig5-line-0.3")
+    for key, what, paper, field, unit in (
+            ("ablation-ground-truth", "Line 0.3 m/s, ground-truth features", "–", "ee_target_distance_mean_m", " m"),
+            ("ablation-no-virtual-camera", "Line 0.3 m/s, no virtual camera",
+             "roll/pitch seriously affect the end effector (no experiment)", "ee_target_distance_mean_m", " m"),
+            ("ablation-explicit-sto", "Line 0.3 m/s, explicit STO", "–", "velocity_error_mean_mps", " m/s")):
+        if m.get(key) and ref:
+            rows.append((f"{what} (vs the Fig. 5 run)", paper, f"{field}: {_fmt(m[key][field], unit)} vs "
+                         f"{_fmt(ref[field], unit)}", key))
+    if m.get("ablation-no-arm-centering") and m.get("wosto-line-0.5"):
+        rows.append(("Line 0.5 m/s, arm centering off (the paper's law) vs on", "–",
+                     f"distance mean {_fmt(m['ablation-no-arm-centering']['ee_target_distance_mean_m'], ' m')} vs "
+                     f"{_fmt(m['wosto-line-0.5']['ee_target_distance_mean_m'], ' m')}", "ablation-no-arm-centering"))
     for name, (rate, err) in PAPER_GRASP.items():
         s = _read(out / f"table-{name}" / "summary.json")
         if s:

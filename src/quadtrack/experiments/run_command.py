@@ -51,6 +51,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--overwrite", action="store_true", help="replace a non-empty --out folder")
     parser.add_argument("--features", choices=FEATURES, default=None,
                         help="image (detector on the rendered image, default) or ground-truth (ablation)")
+    parser.add_argument("--no-virtual-camera", action="store_true", default=None,
+                        help="ablation: h_t in the real, trotting camera frame (roll and pitch not removed; "
+                             "ibvs.virtual_camera = false)")
     parser.add_argument("--detector", choices=DETECTORS, default=None, help="markers (ArUco) or bbox")
     parser.add_argument("--video", action="store_true", default=None,
                         help="write video.mp4 (onboard + third-person; dynamic world)")
@@ -88,6 +91,8 @@ def command_line_layer(args: argparse.Namespace) -> dict[str, Any]:
     timing = {k: v for k, v in (("latency", args.latency), ("drop_probability", args.drop)) if v is not None}
     if timing:
         layer["sim"] = {"camera_timing": timing}
+    if args.no_virtual_camera:
+        layer["ibvs"] = {"virtual_camera": False}
     if args.pixel_noise is not None:
         layer.setdefault("sim", {})["noise"] = {"pixel": args.pixel_noise}
         layer["kinematic"] = {"pixel_noise": args.pixel_noise}

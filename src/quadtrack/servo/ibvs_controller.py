@@ -28,8 +28,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from quadtrack.errors import FeatureError
-from quadtrack.geometry import skew
+from quadtrack.errors import ConfigError, FeatureError
+from quadtrack.geometry import rot_y, skew
 from quadtrack.servo.reference_law import ReferenceCommand, ReferenceLaw, ReferenceLawConfig
 from quadtrack.servo.states import LOST, TRACKING
 from quadtrack.servo.super_twisting_observer import StoConfig, VelocityObserver, make_observer
@@ -54,6 +54,10 @@ class IbvsConfig:
         warmup: time (s) during which the observer runs but the commands stay zero.
         max_dropout: how long (s) missing features are bridged by the last command before the
             target counts as lost (0 = lost at the first missing frame).
+        virtual_camera: express ``h_t`` (and ``L_t``, ``A``) in the virtual camera ``C'`` (the paper,
+            eq:visual_manipulator).  ``False`` is the *no virtual camera* ablation: the virtual points
+            are taken as the real, trotting camera sees them (``R_C'_C = I``, the base's roll and pitch
+            not removed); the law is otherwise the same.
     """
 
     observer: str = "sto"
@@ -63,6 +67,11 @@ class IbvsConfig:
     law: ReferenceLawConfig = field(default_factory=ReferenceLawConfig)
     warmup: float = 0.0
     max_dropout: float = 0.2
+    virtual_camera: bool = True
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.virtual_camera, bool):
+            raise ConfigError(f"ibvs.virtual_camera must be true or false, got {self.virtual_camera!r}")
 
 
 @dataclass(frozen=True)
@@ -181,6 +190,18 @@ class IbvsController:
                 self.track.correct(fix)
         self._last_track_t = t
 
+    def _virtual_attitude(self, R_I_B: np.ndarray, reference_pitch: float) -> np.ndarray:
+        """The base attitude the virtual camera removes roll and pitch from (3, 3).
+
+        The virtual camera levels the camera about the commanded attitude ``Rz(yaw) Ry(reference_pitch)``.
+        Without it (``virtual_camera=False``) the measured attitude is taken to be the commanded one,
+        ``Ry(reference_pitch)``: ``R_C'_C = I``, so ``Q'_ti = Q_ti``, the points in the real camera
+        frame.  A commanded pitch still turns the arm-base offsets (the target stands upright; that
+        is the layout, not the virtual camera)."""
+        if self.config.virtual_camera:
+            return R_I_B
+        return rot_y(reference_pitch)
+
     def step(self, t: float, dt: float, pixels: np.ndarray | None, base: BaseState, q_arm: np.ndarray,
              reference_pitch: float = 0.0, ready_shift: float = 0.0) -> IbvsOutput:
         """One servo update at time ``t`` (s) after ``dt`` (s) since the last one.
@@ -200,7 +221,7 @@ class IbvsController:
             return self._lost(str(exc), len(q_arm))
         h_o = centroid(rays_c)
         self._update_track(t, rays_c, R_I_C, v_c_world)
-        vf = self.virtual.features(q_arm, base.R_I_B, reference_pitch)
+        vf = self.virtual.features(q_arm, self._virtual_attitude(base.R_I_B, reference_pitch), reference_pitch)
         e = h_o - vf.h_t
         v_c = R_I_C.T @ v_c_world
         if self._needs_reset:
