@@ -32,3 +32,17 @@ def test_a_robot_swap_is_a_config_change(tmp_path):
 def test_bad_config_is_a_typed_error(data, match):
     with pytest.raises(ConfigError, match=match):
         from_dict(RunConfig, data)
+
+
+def test_the_no_virtual_camera_ablation_round_trips(tmp_path):
+    from quadtrack.cli import build_parser
+    from quadtrack.experiments.run_command import resolve_config
+
+    config = resolve_config(build_parser().parse_args(["run", "line-0.3", "--no-virtual-camera"]))
+    assert config.ibvs.virtual_camera is False
+    assert resolve_config(build_parser().parse_args(["run", "line-0.3"])).ibvs.virtual_camera is True
+    save_config(config, tmp_path / "c.json")
+    assert json.loads((tmp_path / "c.json").read_text())["ibvs"]["virtual_camera"] is False
+    assert load_config(tmp_path / "c.json") == config
+    with pytest.raises(ConfigError, match="virtual_camera"):
+        from_dict(RunConfig, {"scenario": "line-0.3", "ibvs": {"virtual_camera": "false"}})

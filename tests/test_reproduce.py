@@ -13,8 +13,8 @@ from quadtrack.experiments.reproduce_plan import build_plan
 def test_the_plan_runs_the_paper_s_setting_with_its_seeds():
     parts = {p.key: p for p in build_plan(grasp_trials=50, motion_trials=0)}
     assert {"fig5-line-0.3", "fig5-accel-0.03", "fig6-s-curve", "fig8-grasp-0.1", "wosto-line-0.5",
-            "table-grasp-static", "table-grasp-0.1", "ablation-ground-truth", "ablation-explicit-sto",
-            "ablation-no-arm-centering", "realistic-line-0.3"} == set(parts)
+            "table-grasp-static", "table-grasp-0.1", "ablation-ground-truth", "ablation-no-virtual-camera",
+            "ablation-explicit-sto", "ablation-no-arm-centering", "realistic-line-0.3"} == set(parts)
     assert all(t.config.observer == "sto" for p in parts.values() for t in p.trials)
     seeds = [t.config.seed for t in parts["table-grasp-0.1"].trials]
     assert seeds == list(range(100, 150))  # the README's `quadtrack sweep grasp-0.1 --seed 100`
@@ -22,6 +22,9 @@ def test_the_plan_runs_the_paper_s_setting_with_its_seeds():
     assert parts["ablation-explicit-sto"].trials[0].config.ibvs.sto.discretization == "explicit"
     assert parts["ablation-no-arm-centering"].trials[0].config.ibvs.law.arm_centering_gain == 0.0
     assert parts["ablation-ground-truth"].trials[0].config.features == "ground-truth"
+    assert parts["ablation-no-virtual-camera"].trials[0].config.ibvs.virtual_camera is False
+    assert all(t.config.ibvs.virtual_camera for k, p in parts.items() if k != "ablation-no-virtual-camera"
+               for t in p.trials)
     assert parts["fig5-line-0.3"].trials[0].compare_baseline
 
 
