@@ -132,3 +132,55 @@ def test_resume_reruns_only_unfinished_or_changed_trials(tmp_path):
 def test_address_without_ray_backend_is_refused(tmp_path, capsys):
     assert main([*SWEEP, "--address", "10.0.0.1:6379", "--out", str(tmp_path / "x")]) == 2
     assert "--backend ray" in capsys.readouterr().err
+
+
+def _gone(pids: list[int], within_s: float = 10.0) -> list[int]:
+    """Those of ``pids`` still running (not a zombie) after up to ``within_s``."""
+    deadline = time.monotonic() + within_s
+    while True:
+        alive = []
+        for pid in pids:
+            try:
+                if psutil.Process(pid).status() != psutil.STATUS_ZOMBIE:
+                    alive.append(pid)
+            except psutil.NoSuchProcess:
+                pass
+        if not alive or time.monotonic() > deadline:
+            return alive
+        time.sleep(0.1)
+
+
+@pytest.mark.parametrize("signum, group, status", [(signal.SIGINT, True, 130), (signal.SIGTERM, False, 143)])
+def test_a_signalled_local_sweep_ends_its_workers_and_resumes(tmp_path, signum, group, status):
+    """SIGINT to the whole process group (a terminal's Ctrl-C) or SIGTERM to the sweep alone (its
+    workers would be orphans): the sweep exits with 128 + signum and no traceback, no worker is left,
+    the running trial leaves no scratch directory, the finished trial is kept and the rerun resumes."""
+    out, scratch = tmp_path / "kin", tmp_path / "scratch"
+    scratch.mkdir()
+    # kinematic trials of 30 s: about 0.5 s each unloaded, long enough to be signalled half way
+    argv = [sys.executable, "-m", "quadtrack.cli", "sweep", "line-0.3", "--world", "kinematic", "--trials", "2",
+            "--workers", "1", "--seed", "5", "--duration", "30", "--out", str(out)]
+    env = {**os.environ, "TMPDIR": str(scratch)}
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+                            start_new_session=True)
+    deadline = time.monotonic() + 300
+    while not (out / "trial_0005" / "metrics.json").is_file():
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < deadline, "the first trial never finished"
+        time.sleep(0.02)
+    children = [c.pid for c in psutil.Process(proc.pid).children(recursive=True)]
+    assert children  # the worker (and multiprocessing's resource tracker)
+    os.killpg(proc.pid, signum) if group else proc.send_signal(signum)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == status, stderr
+    assert "Traceback" not in stderr and "Error" not in stderr, stderr
+    assert f"interrupted ({signal.Signals(signum).name}: 1 of 2 trials done" in stderr
+    assert _gone(children) == []
+    assert not list(scratch.iterdir())  # the interrupted trial removed its scratch directory
+    assert (out / "trial_0005" / "metrics.json").is_file() and not (out / "trial_0006" / "metrics.json").exists()
+    stamp = (out / "trial_0005" / "metrics.json").stat().st_mtime_ns
+    again = subprocess.run(argv, capture_output=True, text=True, env=env, timeout=300)
+    assert again.returncode == 0, again.stderr
+    assert "2 trials (1 already done)" in again.stdout
+    assert (out / "trial_0005" / "metrics.json").stat().st_mtime_ns == stamp
+    assert json.loads((out / "trial_0006" / "metrics.json").read_text())["status"] == "complete"

@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import signal
 import sys
 
 from quadtrack.errors import QuadtrackError
@@ -76,7 +77,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Exit status: 0 done, 2 bad input (one line on stderr naming the field and what is allowed),
-    1 an operating-system error while running (one line), 130 interrupted by Ctrl-C."""
+    1 an operating-system error while running (one line), 130 interrupted by Ctrl-C (143: a sweep
+    ended by SIGTERM)."""
     try:
         try:
             args = build_parser().parse_args(argv)
@@ -86,9 +88,9 @@ def main(argv: list[str] | None = None) -> int:
     except QuadtrackError as exc:
         print(f"quadtrack: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("quadtrack: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:  # Ctrl-C, or a sweep's SIGINT / SIGTERM (which says how far it got)
+        print(f"quadtrack: interrupted{f' ({exc})' if str(exc) else ''}", file=sys.stderr)
+        return 128 + getattr(exc, "signum", signal.SIGINT)
     except OSError as exc:  # the machine's, not the input's: a full disk, a folder removed under a run
         print(f"quadtrack: error: {exc.strerror or exc}{f': {exc.filename}' if exc.filename else ''}", file=sys.stderr)
         return 1

@@ -12,12 +12,22 @@ number of workers, and it is shut down at the end.  With an address it joins tha
 driver and starts no Ray node, GCS or dashboard of its own (a driver runs on a node that has
 joined the cluster, or goes through Ray Client at ``ray://HOST:10001``); the cluster's nodes need
 quadtrack installed at the same version.
+
+*Interruption* (local backend).  SIGINT (Ctrl-C) or SIGTERM to the sweep's process ends it: its
+workers are terminated (each removes its scratch directory first), finished trials stay committed,
+and :class:`SweepInterrupted` is raised, which the command line turns into exit status 130
+(SIGINT) or 143 (SIGTERM); the same command again resumes.  Workers ignore SIGINT (a terminal's
+Ctrl-C reaches the whole process group; the parent decides) and, on Linux, get SIGTERM when the
+parent dies, even by SIGKILL, so none is left running.
 """
 
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Sequence
+import signal
+import sys
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 
 from quadtrack.errors import ConfigError, QuadtrackError
 from quadtrack.experiments.sweep_trials import MAX_RETRIES, TRANSIENT, Trial, commit, error_files, prepare, run_trial
@@ -26,7 +36,18 @@ BACKENDS = ("local", "ray")
 #: Ray's shared-memory object store for a local instance (bytes): a trial's result is a few hundred kB
 LOCAL_OBJECT_STORE_BYTES = 200 * 1024**2
 
+#: how long (s) terminated workers get to remove their scratch directories before SIGKILL
+TERMINATE_GRACE_S = 5.0
+
 OnResult = Callable[[Trial, dict[str, bytes]], None]
+
+
+class SweepInterrupted(KeyboardInterrupt):
+    """A sweep ended by SIGINT or SIGTERM; ``signum`` says which (exit status ``128 + signum``)."""
+
+    def __init__(self, signum: int, detail: str = ""):
+        super().__init__(f"{signal.Signals(signum).name}{detail}")
+        self.signum = signum
 
 
 def run_trials(trials: Sequence[Trial], out, workers: int, backend: str, address: str | None, desc: str) -> int:
@@ -41,38 +62,132 @@ def run_trials(trials: Sequence[Trial], out, workers: int, backend: str, address
             commit(trial, out, files)
             bar.update()
 
-        if todo and backend == "ray":
-            run_ray(todo, workers, address, on_result)
-        elif todo:
-            run_local(todo, workers, on_result)
+        try:
+            if todo and backend == "ray":
+                run_ray(todo, workers, address, on_result)
+            elif todo:
+                run_local(todo, workers, on_result)
+        except SweepInterrupted as exc:
+            raise SweepInterrupted(exc.signum, f": {bar.n} of {len(trials)} trials done, kept in {out}; the same "
+                                   "command resumes") from None
     return len(trials) - len(todo)
 
 
 def run_local(trials: Sequence[Trial], workers: int, on_result: OnResult) -> None:
     """Run ``trials`` in ``workers`` spawned processes.  A worker that dies breaks the pool: the
-    trials it left unfinished go to a fresh pool (at most ``MAX_RETRIES`` times)."""
+    trials it left unfinished go to a fresh pool (at most ``MAX_RETRIES`` times).  SIGINT or
+    SIGTERM terminates the pool and raises :class:`SweepInterrupted` (module docstring)."""
     from concurrent.futures import ProcessPoolExecutor, as_completed
     from concurrent.futures.process import BrokenProcessPool
     from multiprocessing import get_context
 
     pending = list(trials)
     attempts = {t.name: 0 for t in trials}
-    while pending:
-        retry: list[Trial] = []
-        with ProcessPoolExecutor(min(workers, len(pending)), mp_context=get_context("spawn")) as pool:
-            futures = {pool.submit(run_trial, t): t for t in pending}
-            for future in as_completed(futures):
-                trial = futures[future]
-                try:
-                    files = future.result()
-                except (BrokenProcessPool, *TRANSIENT) as exc:
-                    attempts[trial.name] += 1
-                    if attempts[trial.name] <= MAX_RETRIES:
-                        retry.append(trial)
-                        continue
-                    files = error_files(trial.config.seed, f"worker lost: {type(exc).__name__}: {exc}")
-                on_result(trial, files)
-        pending = retry
+    with _signals_raise():
+        while pending:
+            retry: list[Trial] = []
+            pool = ProcessPoolExecutor(min(workers, len(pending)), mp_context=get_context("spawn"),
+                                       initializer=_worker_init, initargs=(os.getpid(),))
+            try:
+                futures = {pool.submit(_worker_run, t): t for t in pending}
+                for future in as_completed(futures):
+                    trial = futures[future]
+                    try:
+                        files = future.result()
+                    except (BrokenProcessPool, *TRANSIENT) as exc:
+                        attempts[trial.name] += 1
+                        if attempts[trial.name] <= MAX_RETRIES:
+                            retry.append(trial)
+                            continue
+                        files = error_files(trial.config.seed, f"worker lost: {type(exc).__name__}: {exc}")
+                    on_result(trial, files)
+            except SweepInterrupted:
+                _terminate(pool)
+                raise
+            pool.shutdown()
+            pending = retry
+
+
+@contextmanager
+def _signals_raise() -> Iterator[None]:
+    """Turn SIGINT and SIGTERM into :class:`SweepInterrupted` in the main thread for the block; the
+    cleanup after the first one is not interrupted by a second."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum, frame):
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)
+        raise SweepInterrupted(signum)
+
+    previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
+
+
+def _terminate(pool) -> None:
+    """End ``pool`` now: drop its queued trials, SIGTERM its workers, SIGKILL those still there after
+    ``TERMINATE_GRACE_S``.  (``ProcessPoolExecutor`` has no public way to stop running work before
+    Python 3.14's ``terminate_workers``; its ``_processes`` is the pid -> process map.)"""
+    processes = list((pool._processes or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in processes:
+        proc.terminate()
+    for proc in processes:
+        proc.join(TERMINATE_GRACE_S)
+        if proc.is_alive():
+            proc.kill()
+            proc.join()
+    pool.shutdown(wait=True)
+
+
+#: in a worker: whether a trial is running (SIGTERM then unwinds it, so that its scratch
+#: directory is removed, instead of exiting at once)
+_in_trial = False
+
+
+class _Terminated(BaseException):
+    """SIGTERM inside a worker's trial (a BaseException: the trial's own error handling lets it by)."""
+
+
+def _worker_init(parent_pid: int) -> None:
+    """Set up a local worker: ignore SIGINT, unwind and exit on SIGTERM, and die with the parent."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _worker_sigterm)
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        PR_SET_PDEATHSIG = 1
+        try:
+            ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+        except (OSError, AttributeError):
+            pass  # no prctl: the parent's own clean-up still ends the workers
+    if os.getppid() != parent_pid:  # the parent died before the line above took effect
+        os._exit(128 + signal.SIGTERM)
+
+
+def _worker_sigterm(signum, frame) -> None:
+    if _in_trial:
+        raise _Terminated
+    os._exit(128 + signum)
+
+
+def _worker_run(trial: Trial) -> dict[str, bytes]:
+    """``run_trial`` in a local worker; SIGTERM during it removes the scratch directory, then exits."""
+    global _in_trial
+    _in_trial = True
+    try:
+        return run_trial(trial)
+    except _Terminated:
+        os._exit(128 + signal.SIGTERM)
+    finally:
+        _in_trial = False
 
 
 def run_ray(trials: Sequence[Trial], workers: int, address: str | None, on_result: OnResult) -> None:
