@@ -36,6 +36,7 @@ BENCHES: dict[str, tuple[str, str]] = {
     "closed-loop": ("quadtrack.bench.closed_loop", "wall time of the full-dynamics loop (images / ground truth)"),
     "mpc": ("quadtrack.bench.mpc", "MPC update time (build + solve) per QP backend on a trot"),
     "sim": ("quadtrack.bench.sim", "MuJoCo physics steps/s of the full model and onboard-camera frames/s"),
+    "dynamics": ("quadtrack.bench.dynamics", "legs' M and bias per tick: hand-written kernels vs MuJoCo's"),
 }
 
 
