@@ -47,4 +47,7 @@ def test_reproduce_writes_one_page_from_its_runs_and_resumes(tmp_path):
     runs = {p: s for p, s in stamps.items() if "summary" not in p.name}  # summaries are rebuilt from the runs
     assert {p: after[p] for p in runs} == runs
     n = sum(len(p.trials) for p in build_plan(grasp_trials=1, motion_trials=0, duration=1.5))
-    assert f"{n} of {n} runs were already done" in (out / "index.html").read_text()
+    page = (out / "index.html").read_text()
+    assert f"{n} of {n} runs were already done" in page
+    assert f"quadtrack reproduce --out {out} --workers 2 --backend local --grasp-trials 1 --motion-trials 0 " \
+           "--duration 1.5" in page

@@ -9,7 +9,6 @@ same ``DIR`` skips every finished run; ``--backend ray`` spreads the runs out.
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from pathlib import Path
 
@@ -61,8 +60,10 @@ def main(args: argparse.Namespace) -> int:
             motion_sweep.write_summary("motions", [t.config for t in part.trials],
                                        [out / t.name for t in part.trials], folder, part.trials[0].config.seed,
                                        {r["seed"]: r["error"] for r in rows if "error" in r})
-    command = "quadtrack " + " ".join(sys.argv[2:]) if len(sys.argv) > 2 and sys.argv[1] == "reproduce" else (
-        f"quadtrack reproduce --out {out}")
+    # the options this page was made with, whichever way the command was invoked (shell or main(argv))
+    command = (f"quadtrack reproduce --out {out} --workers {args.workers} --backend {args.backend}"
+               f"{f' --address {args.address}' if args.address else ''} --grasp-trials {args.grasp_trials} "
+               f"--motion-trials {args.motion_trials}{f' --duration {args.duration:g}' if args.duration else ''}")
     page = write_report(out, parts, command, time.perf_counter() - start, done_before)
     failed = [r for p in parts for r in (row(t, out) for t in p.trials) if "error" in r]
     print(f"{page}: {len(parts)} parts, {len(trials)} runs ({done_before} already done), "
