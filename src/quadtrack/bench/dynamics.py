@@ -14,8 +14,9 @@ closed-loop trot in the MuJoCo world (``--record-seconds`` at ``--vx``).  Agreem
 those states with the base at rest (the hand-written model is fixed-base, as eq:swing_leg_control):
 the legs' blocks of MuJoCo's ``M`` and ``n`` against the kernels'.  With the base moving, MuJoCo's
 ``n`` also holds the base's velocity terms that the leg model leaves out; their size is reported
-apart (a modelling difference, not a numerical one).  The timings alternate the two models over
-``--repeat`` passes of the sequence and report the median per tick.
+apart (a modelling difference, not a numerical one).  The timings run the two models tick by
+tick, back to back, over ``--repeat`` passes of the sequence (after one untimed pass) and report
+the median and 90th percentile of one tick (us), each call timed with ``perf_counter_ns``.
 """
 
 from __future__ import annotations
@@ -113,30 +114,28 @@ def run(args: argparse.Namespace) -> dict:
     dM, dn, neglected = agreement(states, params, dyn)
     M, n = np.zeros((4, 3, 3)), np.zeros((4, 3))
     g_body = [np.ascontiguousarray(s[1].T @ GRAVITY) for s in states]
-
-    def time_hand() -> float:
-        start = time.perf_counter()
-        for s, g in zip(states, g_body, strict=True):
-            hand_tick(params, s[4], s[5], g, M, n)
-        return (time.perf_counter() - start) / len(states)
-
-    def time_mujoco() -> float:
-        start = time.perf_counter()
-        for s in states:
-            dyn.update(*s)
-        return (time.perf_counter() - start) / len(states)
-
-    time_hand(), time_mujoco()  # untimed pass: caches, branch predictors
+    clock = time.perf_counter_ns
     hand, mj = [], []
-    for _ in range(args.repeat):  # alternated, so that a load change on a shared machine hits both
-        hand.append(time_hand())
-        mj.append(time_mujoco())
-    hand_us, mj_us = 1e6 * float(np.median(hand)), 1e6 * float(np.median(mj))
+    for r in range(args.repeat + 1):  # the first pass untimed: caches, branch predictors
+        for s, g in zip(states, g_body, strict=True):
+            # tick by tick, the two models back to back: a load change on a shared machine hits
+            # both, and the median over ticks leaves out the ticks a preemption fell on
+            t0 = clock()
+            hand_tick(params, s[4], s[5], g, M, n)
+            t1 = clock()
+            dyn.update(*s)
+            t2 = clock()
+            if r:
+                hand.append(t1 - t0)
+                mj.append(t2 - t1)
+    hand_us, mj_us = 1e-3 * float(np.median(hand)), 1e-3 * float(np.median(mj))
     faster = "hand-written legs" if hand_us <= mj_us else "MuJoCo on the controller's model"
     return {
         "states": len(states),
         "hand_written_us_per_tick": round(hand_us, 3),
+        "hand_written_us_p90": round(1e-3 * float(np.percentile(hand, 90)), 3),
         "mujoco_us_per_tick": round(mj_us, 3),
+        "mujoco_us_p90": round(1e-3 * float(np.percentile(mj, 90)), 3),
         "mujoco_over_hand_written": round(mj_us / hand_us, 1),
         "max_abs_diff_M_kg_m2": float(f"{dM:.3g}"),
         "max_abs_diff_n_Nm": float(f"{dn:.3g}"),
