@@ -37,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from quadtrack.errors import ConfigError, require
+from quadtrack.geometry import quat_to_matrix
 from quadtrack.locomotion import estimator_kernels as EK
 
 Array = np.ndarray
@@ -144,6 +145,7 @@ class LinearKalmanEstimator:
         self._c_cols, self._c_vals = sparse_rows(C)
         self._params = np.array([leg.params for leg in legs])
         self._noise = self.config.kernel_vector()
+        self.model = EK.FilterModel(self._params, self._noise, self._c_cols, self._c_vals)
         self._dt = self.config.dt
 
     def reset(self, position: Array, velocity: Array, R_I_B: Array, q_legs: Array) -> None:
@@ -176,7 +178,7 @@ class LinearKalmanEstimator:
         gyro = np.asarray(gyro, float)
         if not self._initialised:
             # stand-in start: base over its feet at the kinematic height, at rest
-            R = EK.quat_to_rotation(np.asarray(imu_quat, float))
+            R = quat_to_matrix(np.asarray(imu_quat, float))
             q = np.asarray(q_legs, float).reshape(4, 3)
             feet_B = np.array([leg.forward(q[i]) for i, leg in enumerate(self.legs)])
             z0 = c.ground_height + c.foot_radius - float(np.mean((R @ feet_B.T)[2]))
@@ -188,9 +190,8 @@ class LinearKalmanEstimator:
             dt = t - self._t_prev
         self._t_prev = t
         x, self.P, R, extras = EK.filter_step(
-            self.x, self.P, np.asarray(imu_quat, float), np.asarray(accel, float), gyro,
-            _flat12(q_legs), _flat12(dq_legs), np.asarray(trust, float), dt, self._params, self._noise,
-            self._c_cols, self._c_vals)
+            self.model, self.x, self.P, np.asarray(imu_quat, float), np.asarray(accel, float), gyro,
+            _flat12(q_legs), _flat12(dq_legs), np.asarray(trust, float), dt)
         self.x = x
         # views of arrays the kernel has just made: self.x is replaced, never written in place
         self.estimate = BaseEstimate(t, x[0:3], x[3:6], R, extras[0:3], gyro.copy(), extras[3:6],
