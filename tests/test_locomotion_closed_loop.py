@@ -11,7 +11,7 @@ pytest.importorskip("mujoco")
 
 
 def test_trot_walks_forward_without_falling():
-    from quadtrack.locomotion.walk_command import run_walk
+    from quadtrack.experiments.walk_run import run_walk
 
     runner, metrics, resolved = run_walk(0.4, 0.0, 0.0, 3.5, arm_pose="folded", settle=1.0)
     log = runner.log.arrays()
@@ -33,8 +33,8 @@ def test_trot_walks_forward_without_falling():
 
 def test_tilt_latches_the_damped_safe_stop():
     from quadtrack.locomotion.controller import LocomotionController
-    from quadtrack.locomotion.runner import LocomotionRunner, RunnerConfig
     from quadtrack.sim.mujoco_world import MujocoWorld
+    from quadtrack.sim.runner import LocomotionRunner, RunnerConfig
     from quadtrack.sim.target_motion import SegmentMotion
 
     world = MujocoWorld(SegmentMotion(np.array([-30.0, 30.0, 3.0]), []))
@@ -69,7 +69,7 @@ def test_trot_survives_frequent_qp_failures():
     """30 % of the QPs fail: the fallbacks (plan replay, weight split) keep the robot walking."""
     from quadtrack.errors import SolverError
     from quadtrack.locomotion.qp_solvers import QpSolver, make_solver
-    from quadtrack.locomotion.runner import LocomotionRunner
+    from quadtrack.sim.runner import LocomotionRunner
 
     class Flaky(QpSolver):
         name = "flaky-daqp"
@@ -98,8 +98,8 @@ def test_trot_survives_frequent_qp_failures():
 
 def test_recovers_from_a_lateral_push():
     """50 N sideways for 0.1 s while trotting at 0.3 m/s: no fall, back on the command within 1 s."""
-    from quadtrack.locomotion.runner import LocomotionRunner, Push, RunnerConfig
-    from quadtrack.locomotion.walk_metrics import push_recovery
+    from quadtrack.experiments.walk_metrics import push_recovery
+    from quadtrack.sim.runner import LocomotionRunner, Push, RunnerConfig
 
     world, ctrl, q_arm = _walking_world(0.3)
     runner = LocomotionRunner(world, ctrl, RunnerConfig(pushes=(Push((0.0, 50.0, 0.0), 2.5, 0.1),)),
@@ -136,8 +136,8 @@ def test_a_nan_encoder_latches_the_safe_stop_with_finite_torques():
     """A faulty reading (NaN joint rate) stops the robot safely: recorded, and nothing NaN reaches
     the actuators (MuJoCo would reset the simulation on a NaN control)."""
     from quadtrack.locomotion.controller import LocomotionController
-    from quadtrack.locomotion.runner import LocomotionRunner
     from quadtrack.sim.mujoco_world import MujocoWorld
+    from quadtrack.sim.runner import LocomotionRunner
     from quadtrack.sim.target_motion import SegmentMotion
 
     world = MujocoWorld(SegmentMotion(np.array([-30.0, 30.0, 3.0]), []))
@@ -163,7 +163,7 @@ def test_a_controller_exception_latches_the_safe_stand_and_the_robot_stands():
     """The leg controller raises while trotting: the stop latches (cause, time), the legs follow the
     PD stand's ramp to the standing pose, and the robot is standing 1.5 s later."""
     world, ctrl, q_arm = _walking_world(0.3)
-    from quadtrack.locomotion.runner import LocomotionRunner
+    from quadtrack.sim.runner import LocomotionRunner
 
     runner = LocomotionRunner(world, ctrl, q_arm_hold=q_arm)
     seen = []
@@ -197,7 +197,7 @@ def test_a_controller_exception_latches_the_safe_stand_and_the_robot_stands():
 
 def test_repeated_qp_failures_latch_the_safe_stop():
     from quadtrack.errors import SolverError
-    from quadtrack.locomotion.runner import LocomotionRunner
+    from quadtrack.sim.runner import LocomotionRunner
 
     world, ctrl, q_arm = _walking_world(0.3)
     runner = LocomotionRunner(world, ctrl, q_arm_hold=q_arm)

@@ -9,10 +9,10 @@ import pytest
 
 from quadtrack.errors import ModelError
 from quadtrack.geometry import camera_rotation_in_body
+from quadtrack.mujoco_runtime import import_mujoco
 from quadtrack.robot.arm_kinematics import ArmKinematics
 from quadtrack.robot.camera_frames import R_OPENCV_MUJOCO, mujoco_from_opencv, opencv_from_mujoco
 from quadtrack.robot.description import LEG_NAMES, RobotDescription
-from quadtrack.sim.mujoco_runtime import import_mujoco
 from quadtrack.sim.scene import build_model, load_model_file, world_xml
 from quadtrack.sim.world_config import WorldConfig
 

@@ -11,7 +11,7 @@ from quadtrack.experiments.nan_dump import DUMP_NAME, STATE_KEYS, compare_dumps,
 
 @pytest.fixture(scope="module")
 def dump(tmp_path_factory):
-    from quadtrack.experiments.faults_command import T_FAULT, FaultClass, _run
+    from quadtrack.experiments.fault_campaign import T_FAULT, FaultClass, _run
     from quadtrack.sim.faults import FaultSpec
 
     out = tmp_path_factory.mktemp("nan")

@@ -20,11 +20,11 @@ PACKAGE = Path(quadtrack.__file__).resolve().parent
 CONTROLLER_PACKAGES = ("servo", "arm", "vision", "locomotion")
 #: In ``locomotion`` but not controller code: the multi-rate loop that drives a world and logs its
 #: truth for the metrics, and the ``quadtrack walk`` command with its metrics.
-HARNESS_MODULES = ("quadtrack.locomotion.runner", "quadtrack.locomotion.walk_command",
-                   "quadtrack.locomotion.walk_metrics")
+HARNESS_MODULES = ("quadtrack.sim.runner", "quadtrack.cli.walk",
+                   "quadtrack.experiments.walk_metrics")
 #: The one ``sim`` module controller code may import: the MuJoCo loader (the arm's dynamics model is
 #: a MuJoCo model of its own), which exposes no world.
-ALLOWED_SIM_IMPORTS = ("quadtrack.sim.mujoco_runtime",)
+ALLOWED_SIM_IMPORTS = ("quadtrack.mujoco_runtime",)
 
 
 def _controller_module(name: str) -> bool:

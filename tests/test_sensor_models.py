@@ -66,10 +66,10 @@ def test_bias_random_walk_grows_as_sqrt_time():
 
 
 def _world(world_cfg, seed=0):
-    from quadtrack.sim.mujoco_world import MujocoWorld
+    from quadtrack.experiments.scenarios import scenario_world
 
     pytest.importorskip("mujoco")
-    return MujocoWorld.from_scenario("line-0.3", world=dataclasses.replace(world_cfg, seed=seed))
+    return scenario_world("line-0.3", world=dataclasses.replace(world_cfg, seed=seed))
 
 
 def test_encoders_are_quantised_and_their_rates_noisy():

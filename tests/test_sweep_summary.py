@@ -1,6 +1,6 @@
 """The sweep's summary counts a latched safe stop as a failed trial, with its cause."""
 
-from quadtrack.experiments.sweep_command import summarize
+from quadtrack.experiments.sweep_summary import summarize
 
 
 def _row(seed, **kw):

@@ -23,8 +23,8 @@ class ControllerDynamics:
     """Robot-only MuJoCo model with the state set from measurements."""
 
     def __init__(self, desc: RobotDescription):
+        from quadtrack.mujoco_runtime import import_mujoco
         from quadtrack.robot.mjcf import arm_joint_names, leg_joint_names, robot_parts
-        from quadtrack.sim.mujoco_runtime import import_mujoco
 
         self.mujoco = import_mujoco()
         parts = robot_parts(desc)

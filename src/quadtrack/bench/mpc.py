@@ -34,8 +34,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def record_trot(vx: float, seconds: float) -> list[tuple]:
     from quadtrack.locomotion.controller import LocomotionController
-    from quadtrack.locomotion.runner import LocomotionRunner
     from quadtrack.sim.mujoco_world import MujocoWorld
+    from quadtrack.sim.runner import LocomotionRunner
     from quadtrack.sim.target_motion import SegmentMotion
 
     world = MujocoWorld(SegmentMotion(np.array([-30.0, 30.0, 3.0]), []))

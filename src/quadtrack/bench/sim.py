@@ -22,12 +22,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> dict:
     import os
 
-    from quadtrack.sim.mujoco_runtime import import_mujoco
-    from quadtrack.sim.mujoco_world import MujocoWorld
+    from quadtrack.experiments.scenarios import scenario_world
+    from quadtrack.mujoco_runtime import import_mujoco
     from quadtrack.sim.standing import hold_standing
 
     mujoco = import_mujoco()
-    world = MujocoWorld.from_scenario("line-0.3")
+    world = scenario_world("line-0.3")
     m, d = world.model, world.data
     hold_standing(world, 200)  # settle the contacts first
 

@@ -1,6 +1,6 @@
 """The ``quadtrack`` command line.
 
-Each subcommand lives in its own module with two functions, ``add_arguments(parser)`` and
+Each subcommand lives in its own module of this package with two functions, ``add_arguments(parser)`` and
 ``main(args) -> int``; this file only lists them, so heavy imports (MuJoCo, OpenCV) happen only
 for the command that needs them.  Benchmarks are ``quadtrack bench NAME``, listed in ``BENCHES``;
 each benchmark module has ``add_arguments(parser)`` and ``run(args) -> dict`` (the figures).
@@ -17,15 +17,15 @@ from quadtrack.errors import QuadtrackError
 
 #: name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
-    "run": ("quadtrack.experiments.run_command", "run a scenario and write its metrics, log, plots"),
-    "scenarios": ("quadtrack.experiments.scenarios_command", "list the named scenarios"),
-    "sweep": ("quadtrack.experiments.sweep_command", "many trials of a scenario in parallel, with a summary"),
-    "walk": ("quadtrack.locomotion.walk_command", "trot at a commanded body velocity; write log, plot, metrics"),
-    "view": ("quadtrack.sim.view_command", "picture of a scenario's onboard and third-person views (MuJoCo)"),
-    "faults": ("quadtrack.experiments.faults_command", "fault campaign: inject each fault class, write faults.json"),
-    "replay": ("quadtrack.experiments.replay_command", "rerun a NaN dump and check it reaches the same state"),
-    "reproduce": ("quadtrack.experiments.reproduce_command", "every experiment of the paper, one page: DIR/index.html"),
-    "export": ("quadtrack.experiments.export_command", "a run's recordings (rerun .rrd, ROS 2 .mcap) from its log"),
+    "run": ("quadtrack.cli.run", "run a scenario and write its metrics, log, plots"),
+    "scenarios": ("quadtrack.cli.scenarios", "list the named scenarios"),
+    "sweep": ("quadtrack.cli.sweep", "many trials of a scenario in parallel, with a summary"),
+    "walk": ("quadtrack.cli.walk", "trot at a commanded body velocity; write log, plot, metrics"),
+    "view": ("quadtrack.cli.view", "picture of a scenario's onboard and third-person views (MuJoCo)"),
+    "faults": ("quadtrack.cli.faults", "fault campaign: inject each fault class, write faults.json"),
+    "replay": ("quadtrack.cli.replay", "rerun a NaN dump and check it reaches the same state"),
+    "reproduce": ("quadtrack.cli.reproduce", "every experiment of the paper, one page: DIR/index.html"),
+    "export": ("quadtrack.cli.export", "a run's recordings (rerun .rrd, ROS 2 .mcap) from its log"),
 }
 
 #: name -> (module, one-line help) for ``quadtrack bench NAME``

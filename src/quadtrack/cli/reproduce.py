@@ -36,7 +36,7 @@ def main(args: argparse.Namespace) -> int:
     from quadtrack.experiments.reproduce_plan import build_plan
     from quadtrack.experiments.reproduce_report import write_report
     from quadtrack.experiments.sweep_backends import run_trials
-    from quadtrack.experiments.sweep_command import plot_summary, summarize
+    from quadtrack.experiments.sweep_summary import plot_summary, summarize
     from quadtrack.experiments.sweep_trials import row, write_atomic
     from quadtrack.output_dir import ensure_dir
 

@@ -3,14 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import dataclasses
-import json
-import platform
 import sys
 from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 from quadtrack import interrupt, validation
 from quadtrack.errors import ConfigError
@@ -24,8 +19,8 @@ from quadtrack.experiments.config import (
     RunConfig,
     read_config_file,
     resolve,
-    save_config,
 )
+from quadtrack.experiments.run_scenario import execute
 from quadtrack.output_dir import AtomicOutputDir
 
 
@@ -102,95 +97,6 @@ def resolve_config(args: argparse.Namespace) -> RunConfig:
     if scenario is None and args.config is None and args.target is not None:
         scenario = "custom"
     return resolve(layers, scenario)
-
-
-def _simulate(config: RunConfig, out_dir: Path | None = None, recorder=None):
-    """Run ``config`` in its world: ``(log, wall_s, extra metrics)``; ``recorder`` sees each tick."""
-    if config.world == "kinematic":
-        from quadtrack.experiments.kinematic_run import run_kinematic
-
-        log, wall = run_kinematic(config)
-        return log, wall, {}
-    from quadtrack.experiments.dynamic_run import run_dynamic
-
-    log, wall, outcome = run_dynamic(config, out_dir=out_dir, recorder=recorder)
-    ms = np.asarray(outcome.mpc_ms) if outcome.mpc_ms else np.array([np.nan])
-    extra = {
-        "fell": outcome.fell, "safe_stop": outcome.safe_stop,
-        "grasp_success": outcome.grasp_success, "grasp_error_m": outcome.grasp_error_m,
-        "grasp_closed_at_s": outcome.grasp_closed_at,
-        "mpc_solve_ms_median": float(np.median(ms)), "mpc_solve_ms_p99": float(np.percentile(ms, 99)),
-        "mpc_failures": outcome.mpc_failures, "camera_frames_missing": outcome.frames_missing,
-        "estimator_velocity_rmse_mps": outcome.estimator_velocity_rmse_mps,
-        "estimator_position_drift_fraction": outcome.estimator_position_drift_fraction,
-        "sensors": config.sensors, "model_mismatch": outcome.model_mismatch,
-        "features": config.features, "detector": config.detector,
-        # loading (or, on a machine's first run, compiling) the kernels, before the timed loop
-        "kernel_warmup_s": outcome.warmup_s,
-    }
-    if outcome.faults is not None:  # injected faults (config.faults): what acted, what reached the simulator
-        extra["faults"] = outcome.faults
-    return log, wall, extra
-
-
-def execute(config: RunConfig, out_dir: Path, plots: bool = True, compare_baseline: bool = False,
-            record: tuple[str, ...] = ()) -> dict[str, Any]:
-    """Run ``config``, write everything to ``out_dir`` (an existing folder) and return the metrics;
-    ``record``: the recording formats to write as well (``experiments.recording.FORMATS``).
-
-    ``status`` is ``"interrupted"`` when a SIGINT ended the run early (:mod:`.interrupt`); the log
-    and the metrics then cover the time simulated until then."""
-    from quadtrack.experiments.metrics import compute_metrics
-
-    if record and config.world != "dynamic":
-        raise ConfigError(f"--record needs the dynamic world (MuJoCo), not {config.world!r}")
-    out_dir.mkdir(parents=True, exist_ok=True)
-    recorder = None
-    if record:
-        from quadtrack.experiments.recording import Recording
-
-        recorder = Recording(record, out_dir, config.scenario)
-    save_config(config, out_dir / "config.json")
-    try:
-        log, wall, extra = _simulate(config, out_dir, recorder)
-    finally:
-        if recorder is not None:
-            recorder.close()
-    status = "interrupted" if interrupt.requested() else "complete"
-    log.save(out_dir)
-    metrics: dict[str, Any] = {
-        "status": status,
-        "scenario": config.scenario, "world": config.world, "observer": config.observer, "seed": config.seed,
-        "duration_s": config.duration, "settle_s": config.settle, "control_rate_hz": config.control_rate,
-    }
-    # a grasp run may end early: the real-time factor is of the time actually simulated
-    simulated = float(log.data["t"][-1] + 1.0 / config.control_rate) if len(log.data["t"]) else 0.0
-    metrics.update(simulated_s=simulated, wall_time_s=wall,
-                   real_time_factor=simulated / wall if wall > 0 else float("inf"))
-    recorded = len(log.data["t"]) > 0
-    if recorded:
-        metrics.update(compute_metrics(log, config.settle))
-        metrics["features_lost_fraction"] = 1.0 - metrics["target_in_view_fraction"]
-    metrics.update(extra)
-    metrics["platform"] = platform.platform()
-    if recorder is not None:
-        metrics["recordings"] = [p.name for p in recorder.paths]
-    if plots and recorded:
-        from quadtrack.experiments.plots import plot_run
-
-        baseline = None
-        if compare_baseline and config.observer != "none" and status == "complete":
-            baseline, _, baseline_extra = _simulate(dataclasses.replace(config, observer="none", video=False))
-            if interrupt.requested():
-                metrics["status"] = "interrupted"
-            if len(baseline.data["t"]):
-                metrics["baseline_woSTO"] = {**compute_metrics(baseline, config.settle), **baseline_extra}
-            else:
-                baseline = None
-        title = f"{config.scenario} ({config.world}, {config.observer})"
-        metrics["plots"] = [p.name for p in plot_run(log, out_dir, title, baseline)]
-    (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
-    return metrics
 
 
 def main(args: argparse.Namespace) -> int:

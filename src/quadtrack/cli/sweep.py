@@ -14,12 +14,8 @@ the same ``--out`` skips the trials already finished there (``sweep_trials.prepa
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 from pathlib import Path
-from typing import Any
-
-import numpy as np
 
 from quadtrack import validation
 from quadtrack.experiments.config import (
@@ -28,12 +24,12 @@ from quadtrack.experiments.config import (
     OBSERVERS,
     SENSORS,
     WORLDS,
-    RunConfig,
     resolve,
     with_sensors,
 )
 from quadtrack.experiments.sweep_backends import BACKENDS, run_trials
-from quadtrack.experiments.sweep_trials import Trial, row
+from quadtrack.experiments.sweep_summary import plot_summary, summarize
+from quadtrack.experiments.sweep_trials import Trial, row, trial_config
 
 #: Most trials of one sweep, and most worker processes.
 MAX_TRIALS = 100_000
@@ -76,60 +72,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--address", default=None,
                         help="with --backend ray: join the Ray cluster at HOST:PORT (default: a private "
                              "instance on loopback)")
-
-
-def trial_config(base: RunConfig, index: int, offset: float) -> RunConfig:
-    """The config of trial ``index``: seed ``base.seed + index`` and a shifted target start."""
-    seed = base.seed + index
-    rng = np.random.default_rng(seed)
-    shift = rng.uniform(-offset, offset, 3) * np.array([1.0, 1.0, 0.2])
-    target = json.loads(json.dumps(base.target))
-    if "start" in target:
-        target["start"] = (np.asarray(target["start"]) + shift).tolist()
-    else:
-        target["waypoints"] = [[w[0], *(np.asarray(w[1:]) + shift)] for w in target["waypoints"]]
-    return dataclasses.replace(base, seed=seed, target=target)
-
-
-def summarize(rows: list[dict[str, Any]], grasp: bool) -> dict[str, Any]:
-    ok = [r for r in rows if "error" not in r]
-    # a fall or a latched safe stop (even without a fall) is a failed trial
-    succ = [r for r in ok if not r.get("safe_stop") and not r.get("fell")]
-    succ = [r for r in succ if r.get("grasp_success")] if grasp else [r for r in succ if not r.get("target_lost")]
-    errors = [r["grasp_error_m"] for r in succ if r.get("grasp_error_m") is not None]
-    dist = [r["ee_target_distance_mean_m"] for r in ok if r.get("ee_target_distance_mean_m") is not None]
-    failures = [{"seed": r["seed"], "why": r.get("error") or ("fell" if r.get("fell") else
-                 f"safe stop ({r['safe_stop']['cause']})" if r.get("safe_stop") else
-                 "target lost" if r.get("target_lost") else "no grasp" if grasp else "?")}
-                for r in rows if r not in succ]
-    return {"trials": len(rows), "success_rate": len(succ) / max(len(rows), 1),
-            "grasp_error_mean_m": float(np.mean(errors)) if errors else None,
-            "ee_target_distance_mean_m": float(np.mean(dist)) if dist else None,
-            "failures": failures, "rows": sorted(rows, key=lambda r: r["seed"])}
-
-
-def plot_summary(summary: dict[str, Any], path: Path, title: str) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    rows = summary["rows"]
-    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
-    seeds = [r["seed"] for r in rows]
-    ge = [r.get("grasp_error_m") or np.nan for r in rows]
-    colors = ["tab:green" if r.get("grasp_success") else "tab:red" for r in rows]
-    ax[0].bar(range(len(rows)), ge, color=colors)
-    ax[0].set_xticks(range(len(rows)), seeds, fontsize=7)
-    ax[0].set_xlabel("trial seed")
-    ax[0].set_ylabel("grasp error (m)")
-    ax[0].set_title(f"success {summary['success_rate']:.0%} (green)")
-    ax[1].hist([r.get("ee_target_distance_mean_m") or np.nan for r in rows], bins=15, color="tab:blue")
-    ax[1].set_xlabel("ee-target distance mean (m)")
-    ax[1].set_title(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def main(args: argparse.Namespace) -> int:

@@ -26,8 +26,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     from quadtrack.errors import ConfigError
+    from quadtrack.experiments.scenarios import scenario_world
     from quadtrack.output_dir import check_output_file
-    from quadtrack.sim.mujoco_world import MujocoWorld
     from quadtrack.sim.standing import hold_standing
     from quadtrack.sim.video import VideoWriter, side_by_side, write_png
     from quadtrack.sim.world_config import WorldConfig
@@ -37,8 +37,8 @@ def main(args: argparse.Namespace) -> int:
     for flag, name, suffix in (("--out", args.out, ".png"), ("--video", args.video, ".mp4")):
         if name is not None:
             check_output_file(Path(name), flag, suffix)
-    world = MujocoWorld.from_scenario(args.scenario, world=WorldConfig(target_kind=args.target),
-                                      onboard_sees_arm=not args.hide_arm)
+    world = scenario_world(args.scenario, world=WorldConfig(target_kind=args.target),
+                           onboard_sees_arm=not args.hide_arm)
     with world:
         per_frame = max(1, int(round(1.0 / (30.0 * world.dt))))
         frames = int(round(args.time / (per_frame * world.dt)))

@@ -25,9 +25,9 @@ from quadtrack.arm.grasp import GraspController
 from quadtrack.experiments.config import RunConfig
 from quadtrack.experiments.kinematic_run import build_controller
 from quadtrack.experiments.run_log import RunLog
+from quadtrack.experiments.walk_metrics import position_drift_fraction
 from quadtrack.geometry import inv3
 from quadtrack.interrupt import requested as interrupt_requested
-from quadtrack.locomotion.walk_metrics import position_drift_fraction
 from quadtrack.robot.arm_kinematics import ArmKinematics
 from quadtrack.robot.description import RobotDescription
 from quadtrack.servo.behaviours import Supervisor
@@ -93,8 +93,8 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
     import dataclasses
 
     from quadtrack.locomotion.blas_threads import limit_blas_threads
-    from quadtrack.locomotion.runner import LocomotionRunner, RunnerConfig
     from quadtrack.sim.mujoco_world import MujocoWorld
+    from quadtrack.sim.runner import LocomotionRunner, RunnerConfig
 
     limit_blas_threads(1)  # small matrices: BLAS threads cost more than they save (locomotion.blas_threads)
     robot = robot or config.robot

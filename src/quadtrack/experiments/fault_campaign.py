@@ -1,4 +1,4 @@
-"""``quadtrack faults --out DIR``: the fault campaign — each fault class injected into the full loop.
+"""The fault campaign (``quadtrack faults``): each fault class injected into the full loop.
 
 Each class is a short full-dynamics run of ``line-0.3`` (the target moving, the servo active) with
 one or more ``sim.faults.FaultSpec`` — from ground-truth features where images are not the point,
@@ -14,16 +14,15 @@ class, a set of malformed configurations.  A class *survives* when
    ``non_finite`` stop and the robot still stands; one missing frame is bridged; a target gone for
    good stops the commands.
 
-Writes ``DIR/faults.json``: ``classes`` (``{name, survived, detail, wall_s}``), ``survived_all``,
-``wall_time_s``; and ``DIR/nan_dump/`` (the dump that the replay class replays).
+The command writes ``DIR/faults.json``: ``classes`` (``{name, survived, detail, wall_s}``),
+``survived_all``, ``wall_time_s``; and ``DIR/nan_dump/`` (the dump that the replay class replays).
 """
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
+import functools
 import json
-import logging
 import time
 import traceback
 from collections.abc import Callable
@@ -221,9 +220,9 @@ def within_joint_limits(r: Result) -> str | None:
 
 
 # ---------------------------------------------------------------------------------------- special classes
-def invalid_configs(out_dir: Path) -> str:
-    """Malformed configurations: each refused with a ``ConfigError`` that names the field."""
-    from quadtrack.cli import main as cli_main
+def invalid_configs(out_dir: Path, command_line: Callable[[list[str]], int] | None = None) -> str:
+    """Malformed configurations: each refused with a ``ConfigError`` that names the field; and, given
+    the ``quadtrack`` entry point ``command_line`` (argv -> exit status), one through the command line."""
     from quadtrack.experiments.config import RunConfig, from_dict, merge, scenario_defaults, to_dict
 
     cases = [
@@ -246,6 +245,8 @@ def invalid_configs(out_dir: Path) -> str:
                 raise AssertionError(f"{data}: the error does not name {name!r}: {exc}") from None
         else:
             raise AssertionError(f"{data} was accepted")
+    if command_line is None:
+        return f"{len(cases)} malformed configs refused naming the field"
     # through the command line: exit status 2, one line, no traceback
     bad = out_dir / "bad_config.json"
     bad.write_text(json.dumps({"scenario": "static", "locomotion": {"mpc": {"solve_budget_ms": -2.0}}}))
@@ -254,7 +255,7 @@ def invalid_configs(out_dir: Path) -> str:
 
     err = io.StringIO()
     with contextlib.redirect_stderr(err):
-        rc = cli_main(["run", "--config", str(bad), "--out", str(out_dir / "bad_run")])
+        rc = command_line(["run", "--config", str(bad), "--out", str(out_dir / "bad_run")])
     lines = err.getvalue().strip().splitlines()
     if rc != 2 or len(lines) != 1 or "solve_budget_ms" not in lines[0]:
         raise AssertionError(f"quadtrack run --config (bad): exit {rc}, stderr {lines}")
@@ -263,8 +264,7 @@ def invalid_configs(out_dir: Path) -> str:
 
 def nan_dump_replay(out_dir: Path) -> str:
     """A NaN in the gyro latches the stop and writes a dump; ``quadtrack replay`` reproduces it."""
-    from quadtrack.experiments.nan_dump import DUMP_NAME
-    from quadtrack.experiments.replay_command import replay
+    from quadtrack.experiments.nan_dump import DUMP_NAME, replay
 
     dump_dir = out_dir / "nan_dump"
     r = _run(FaultClass("nan_dump", "", (FaultSpec("sensor", T_FAULT, 0.1, channel="gyro", index=1),)), dump_dir)
@@ -298,8 +298,9 @@ def _budget(config):
         loco, mpc=dataclasses.replace(loco.mpc, solve_budget_ms=5.0)))
 
 
-def campaign() -> list[FaultClass]:
-    """Every class of the campaign, in the order they run."""
+def campaign(command_line: Callable[[list[str]], int] | None = None) -> list[FaultClass]:
+    """Every class of the campaign, in the order they run; ``command_line`` is the ``quadtrack`` entry
+    point the configuration class also goes through (``invalid_configs``)."""
     exc = [FaultClass(f"exception_{ch}", f"the {ch} controller raises once",
                       (FaultSpec("exception", T_FAULT, channel=ch),), expect=latched("exception"))
            for ch in ("estimator", "mpc", "leg_torques", "arm", "servo")]
@@ -349,7 +350,8 @@ def campaign() -> list[FaultClass]:
         FaultClass("push_past_tilt", "a 0.2 s roll push past the 0.7 rad tilt limit",
                    (FaultSpec("push", T_FAULT, 0.2, wrench=(0.0, 300.0, 0.0, 150.0, 0.0, 0.0)),),
                    expect=latched("tilt", action="damp", standing=False)),
-        FaultClass("invalid_config", "malformed configurations (CLI and file)", run=invalid_configs),
+        FaultClass("invalid_config", "malformed configurations (CLI and file)",
+                   run=functools.partial(invalid_configs, command_line=command_line)),
         FaultClass("nan_dump_replay", "a NaN latch's dump, replayed by quadtrack replay to the same state",
                    run=nan_dump_replay),
     ]
@@ -424,49 +426,3 @@ def run_class(fc: FaultClass, out_dir: Path, sensors: str = "ideal") -> dict[str
             "wall_s": round(time.perf_counter() - t0, 2)}
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--out", type=Path, default=Path("runs/faults"), help="output folder (faults.json)")
-    parser.add_argument("--only", default=None, help="comma-separated class names to run (default: all)")
-    parser.add_argument("--sensors", choices=("ideal", "realistic"), default="ideal",
-                        help="sensing profile of the runs (default ideal)")
-    parser.add_argument("--list", action="store_true", help="list the classes and exit")
-
-
-def main(args: argparse.Namespace) -> int:
-    classes = campaign()
-    if args.list:
-        for fc in classes:
-            print(f"{fc.name:28s} {fc.what}")
-        return 0
-    if args.only:
-        names = [n.strip() for n in args.only.split(",") if n.strip()]
-        known = {fc.name for fc in classes}
-        unknown = [n for n in names if n not in known]
-        if unknown:
-            raise ConfigError(f"--only: unknown class(es) {', '.join(unknown)}; see quadtrack faults --list")
-        classes = [fc for fc in classes if fc.name in names]
-    from quadtrack.output_dir import ensure_dir
-
-    skipped = [{"name": fc.name, "why": f"not applicable to the {args.sensors} sensing profile"}
-               for fc in classes if args.sensors not in fc.profiles]
-    classes = [fc for fc in classes if args.sensors in fc.profiles]
-    out: Path = args.out
-    ensure_dir(out)
-    # the MPC logs each fallback as a warning: here they are the point, and faults.json counts them
-    logging.getLogger("quadtrack.locomotion.mpc").setLevel(logging.ERROR)
-    t0 = time.perf_counter()
-    rows = []
-    for fc in classes:
-        row = run_class(fc, out, args.sensors)
-        rows.append(row)
-        print(f"{'survived' if row['survived'] else 'FAILED  '} {fc.name:28s} {row['wall_s']:6.1f} s  {row['detail']}",
-              flush=True)
-    report = {"classes": rows, "survived_all": all(r["survived"] for r in rows), "n_classes": len(rows),
-              "wall_time_s": round(time.perf_counter() - t0, 1), "run_duration_s": DURATION, "fault_start_s": T_FAULT,
-              "sensors": args.sensors, "skipped": skipped}
-    tmp = out / "faults.json.part"
-    tmp.write_text(json.dumps(report, indent=2) + "\n")
-    tmp.replace(out / "faults.json")
-    print(f"{sum(r['survived'] for r in rows)}/{len(rows)} classes survived in {report['wall_time_s']} s "
-          f"-> {out / 'faults.json'}")
-    return 0 if report["survived_all"] else 1

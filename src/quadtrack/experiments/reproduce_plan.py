@@ -80,7 +80,7 @@ def _run(key: str, title: str, config: RunConfig, command: str, figures, paper: 
 def build_plan(grasp_trials: int = 50, motion_trials: int = 6, duration: float | None = None) -> list[Part]:
     """The report's parts; ``duration`` (s) caps every run's simulated time (a quick look, not the
     paper's experiment); ``grasp_trials`` / ``motion_trials`` size the sweeps (0 leaves one out)."""
-    from quadtrack.experiments.sweep_command import trial_config
+    from quadtrack.experiments.sweep_trials import trial_config
 
     cap = "" if duration is None else f" --duration {duration:g}"
     parts = [

@@ -85,3 +85,11 @@ def get_scenario(name: str) -> Scenario:
         return SCENARIOS[name]
     except KeyError:
         raise ConfigError(f"unknown scenario {name!r}; known: {', '.join(SCENARIOS)}") from None
+
+
+def scenario_world(name: str, desc=None, world=None, **kwargs):
+    """The MuJoCo world (``sim.mujoco_world.MujocoWorld``) of a named scenario: its target motion,
+    the robot ``desc`` and the world config ``world`` (defaults when None); ``kwargs`` go to the world."""
+    from quadtrack.sim.mujoco_world import MujocoWorld
+
+    return MujocoWorld(get_scenario(name).motion, desc, world, **kwargs)

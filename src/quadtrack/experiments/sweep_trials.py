@@ -14,6 +14,7 @@ the trial on a fresh worker.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import tempfile
@@ -21,6 +22,8 @@ import traceback
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from quadtrack.experiments.config import RunConfig, to_dict
 
@@ -73,7 +76,7 @@ def run_trial(trial: Trial) -> dict[str, bytes]:
 
     The scratch directory is removed before returning, so nothing is left on a worker machine.
     """
-    from quadtrack.experiments.run_command import execute
+    from quadtrack.experiments.run_scenario import execute
 
     config = trial.config
     with tempfile.TemporaryDirectory(prefix=f"quadtrack-trial{config.seed}-") as scratch:
@@ -149,3 +152,16 @@ def comparable(record: dict[str, Any]) -> dict[str, Any]:
     if isinstance(drop.get("rows"), list):
         drop["rows"] = [comparable(r) for r in drop["rows"]]
     return drop
+
+
+def trial_config(base: RunConfig, index: int, offset: float) -> RunConfig:
+    """The config of trial ``index``: seed ``base.seed + index`` and a shifted target start."""
+    seed = base.seed + index
+    rng = np.random.default_rng(seed)
+    shift = rng.uniform(-offset, offset, 3) * np.array([1.0, 1.0, 0.2])
+    target = json.loads(json.dumps(base.target))
+    if "start" in target:
+        target["start"] = (np.asarray(target["start"]) + shift).tolist()
+    else:
+        target["waypoints"] = [[w[0], *(np.asarray(w[1:]) + shift)] for w in target["waypoints"]]
+    return dataclasses.replace(base, seed=seed, target=target)

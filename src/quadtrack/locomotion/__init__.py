@@ -2,7 +2,8 @@
 
 Typical use against a simulated or real ``Robot``::
 
-    from quadtrack.locomotion import LocomotionController, LocomotionRunner
+    from quadtrack.locomotion import LocomotionController
+    from quadtrack.sim.runner import LocomotionRunner
 
     ctrl = LocomotionController(desc)            # desc: robot.description.RobotDescription
     ctrl.set_command(vx, vy, yaw_rate)           # v_B^d (body frame, m/s) and yaw rate (rad/s)
@@ -10,7 +11,7 @@ Typical use against a simulated or real ``Robot``::
     runner.run(10.0)
     ctrl.estimate                                # BaseEstimate: position, velocity, R_I_B, rates
 
-Nothing here imports MuJoCo; ``runner`` only calls the world it is given.
+Nothing here imports MuJoCo or the simulator; the runner (``sim.runner``) drives the controller.
 """
 
 from quadtrack.locomotion.controller import LocomotionConfig, LocomotionController
@@ -36,16 +37,15 @@ from quadtrack.locomotion.qp_solvers import (
     kkt_residuals,
     make_solver,
 )
-from quadtrack.locomotion.runner import LocomotionRunner, Push, RunnerConfig
 from quadtrack.locomotion.srb_model import SrbParams, discrete_dynamics, state_vector
 from quadtrack.locomotion.swing import SwingTrajectory
 
 __all__ = [
     "BaseEstimate", "BodyCommand", "ConvexMpc", "DEFAULT_BACKEND", "EstimatorConfig", "FootholdConfig",
     "GaitConfig", "LegControlConfig", "LegModel", "LegReference", "LinearKalmanEstimator",
-    "LocomotionConfig", "LocomotionController", "LocomotionRunner", "MpcConfig", "MpcOutput",
-    "MpcProblemConfig", "MpcWeights", "PhaseGait", "Push", "QpProblem", "QpSolution", "QpSolver",
-    "RunnerConfig", "STAND", "SrbParams", "SwingTrajectory", "TROT", "available_backends",
+    "LocomotionConfig", "LocomotionController", "MpcConfig", "MpcOutput",
+    "MpcProblemConfig", "MpcWeights", "PhaseGait", "QpProblem", "QpSolution", "QpSolver",
+    "STAND", "SrbParams", "SwingTrajectory", "TROT", "available_backends",
     "build_mpc_qp", "discrete_dynamics", "kkt_residuals", "leg_torques", "make_leg_models",
     "make_solver", "raibert_footholds", "reference_trajectory", "state_vector", "weight_split_forces",
 ]

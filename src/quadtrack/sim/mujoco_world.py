@@ -12,7 +12,7 @@ computed inside the integration, so it lags by one physics step.
 
 Example::
 
-    world = MujocoWorld.from_scenario("line-0.3")     # or MujocoWorld(motion, desc, world_config)
+    world = MujocoWorld(motion, desc, world_config)    # or experiments.scenarios.scenario_world("line-0.3")
     while world.time() < 1.0:
         joints, imu = world.read_joints(), world.read_imu()
         world.set_leg_torques(tau_legs)                # (12,) N m, FR, FL, RR, RL x (hip, thigh, calf)
@@ -31,10 +31,10 @@ import numpy as np
 from quadtrack.errors import ConfigError
 from quadtrack.geometry import quat_to_matrix, rot_z
 from quadtrack.jit import jit
+from quadtrack.mujoco_runtime import import_mujoco
 from quadtrack.robot.camera_frames import opencv_from_mujoco
 from quadtrack.robot.description import RobotDescription
 from quadtrack.robot.mjcf import ARM_GROUP, arm_joint_names, leg_joint_names
-from quadtrack.sim.mujoco_runtime import import_mujoco
 from quadtrack.sim.robot_interface import CameraFrame, ImuReading, JointReading, Robot
 from quadtrack.sim.scene import build_model
 from quadtrack.sim.sensor_models import ImuErrors, apply_mismatch, camera_delay, quantise
@@ -74,14 +74,6 @@ class MujocoWorld(Robot):
         self._renderers: dict[tuple[int, int], object] = {}
         self.ground_truth = GroundTruth(self)
         self.reset()
-
-    @classmethod
-    def from_scenario(cls, name: str, desc: RobotDescription | None = None,
-                      world: WorldConfig | None = None, **kwargs) -> MujocoWorld:
-        """The world of a named scenario (``quadtrack.experiments.scenarios``)."""
-        from quadtrack.experiments.scenarios import get_scenario
-
-        return cls(get_scenario(name).motion, desc, world, **kwargs)
 
     # ----------------------------------------------------------------------------- model indices
     def _index(self) -> None:

@@ -66,7 +66,7 @@ def world_xml(desc: RobotDescription, world: WorldConfig,
 def build_model(desc: RobotDescription | None = None, world: WorldConfig | None = None,
                 target_start: np.ndarray = DEFAULT_TARGET_START):
     """Compiled ``mujoco.MjModel`` of the robot in its world (defaults: the nominal robot and world)."""
-    from quadtrack.sim.mujoco_runtime import import_mujoco
+    from quadtrack.mujoco_runtime import import_mujoco
 
     mujoco = import_mujoco()
 
@@ -85,7 +85,7 @@ def load_model_file(path: str | Path):
     Raises:
         ModelError: the file cannot be read or MuJoCo cannot compile it.
     """
-    from quadtrack.sim.mujoco_runtime import import_mujoco
+    from quadtrack.mujoco_runtime import import_mujoco
 
     mujoco = import_mujoco()
 
