@@ -16,8 +16,7 @@ from quadtrack.servo.behaviours import (
     BehaviourConfig,
     Supervisor,
 )
-from quadtrack.servo.ibvs_controller import BaseState
-from quadtrack.servo.virtual_camera import FEATURE_OFFSETS
+from quadtrack.state import FEATURE_OFFSETS, BaseState
 
 RHO = np.array(FEATURE_OFFSETS)
 DT = 1 / 30

@@ -6,7 +6,7 @@ import pytest
 from quadtrack.experiments.config import RunConfig
 from quadtrack.experiments.kinematic_run import build_controller, run_kinematic
 from quadtrack.experiments.metrics import compute_metrics
-from quadtrack.servo.ibvs_controller import BaseState
+from quadtrack.state import BaseState
 
 
 @pytest.fixture

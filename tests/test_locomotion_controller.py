@@ -7,7 +7,7 @@ import numpy as np
 from quadtrack.geometry import matrix_to_quat, rot_z
 from quadtrack.locomotion.controller import LocomotionConfig, LocomotionController
 from quadtrack.robot.description import RobotDescription
-from quadtrack.sim.robot_interface import ImuReading, JointReading
+from quadtrack.state import ImuReading, JointReading
 
 DESC = RobotDescription()
 

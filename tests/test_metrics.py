@@ -197,8 +197,9 @@ def test_convergence_matches_its_definition(pieces, lost_from):
 
 def test_run_log_records_a_reason_at_every_loss_episode():
     """Two episodes with the same reason are two entries (the metrics need one per episode)."""
-    from quadtrack.servo.ibvs_controller import BaseState, IbvsOutput
+    from quadtrack.servo.ibvs_controller import IbvsOutput
     from quadtrack.servo.reference_law import ReferenceCommand
+    from quadtrack.state import BaseState
 
     cmd = ReferenceCommand(np.zeros(3), np.zeros(3), np.zeros(6), False)
     z = np.zeros(3)

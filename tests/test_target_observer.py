@@ -10,11 +10,10 @@ from hypothesis import strategies as st
 from quadtrack.experiments.config import RunConfig
 from quadtrack.experiments.kinematic_run import build_controller
 from quadtrack.geometry import euler_zyx_to_matrix, rot_z
-from quadtrack.servo.ibvs_controller import BaseState
 from quadtrack.servo.super_twisting_observer import SuperTwistingObserver
 from quadtrack.servo.target_geometry import layout_fix, layout_heading
 from quadtrack.servo.target_kalman import TargetKalmanObserver
-from quadtrack.servo.virtual_camera import FEATURE_OFFSETS
+from quadtrack.state import FEATURE_OFFSETS, BaseState
 from quadtrack.vision.spherical_features import centroid, interaction_matrix
 
 RHO = np.array(FEATURE_OFFSETS)

@@ -31,8 +31,9 @@ from quadtrack.interrupt import requested as interrupt_requested
 from quadtrack.robot.arm_kinematics import ArmKinematics
 from quadtrack.robot.description import RobotDescription
 from quadtrack.servo.behaviours import Supervisor
-from quadtrack.servo.ibvs_controller import BaseState, IbvsOutput
+from quadtrack.servo.ibvs_controller import IbvsOutput
 from quadtrack.sim.target_motion import motion_from_dict
+from quadtrack.state import BaseState
 from quadtrack.vision.camera import PinholeCamera
 
 #: The object is let go from its carrier this long (s) after the gripper is told to close (the

@@ -7,8 +7,9 @@ from pathlib import Path
 import numpy as np
 
 from quadtrack.geometry import matrix_to_euler_zyx
-from quadtrack.servo.ibvs_controller import BaseState, IbvsOutput
+from quadtrack.servo.ibvs_controller import IbvsOutput
 from quadtrack.servo.states import LOST, TRACKING
+from quadtrack.state import BaseState
 
 #: name -> number of columns (1 for scalars)
 CHANNELS_3 = ("ee", "target", "target_velocity", "v_T_hat", "e", "h_o", "h_t", "v_B", "v_B_cmd", "omega_B", "p_B")

@@ -1,6 +1,6 @@
 """The spherical visual servo: virtual camera, super-twisting observer (and woSTO), reference law."""
 
-from quadtrack.servo.ibvs_controller import BaseState, IbvsConfig, IbvsController, IbvsOutput
+from quadtrack.servo.ibvs_controller import IbvsConfig, IbvsController, IbvsOutput
 from quadtrack.servo.reference_law import ReferenceCommand, ReferenceLaw, ReferenceLawConfig
 from quadtrack.servo.super_twisting_observer import (
     StoConfig,
@@ -9,7 +9,8 @@ from quadtrack.servo.super_twisting_observer import (
     ZeroVelocityObserver,
     make_observer,
 )
-from quadtrack.servo.virtual_camera import FEATURE_OFFSETS, VirtualCamera, VirtualFeatures, VirtualPointsConfig
+from quadtrack.servo.virtual_camera import VirtualCamera, VirtualFeatures, VirtualPointsConfig
+from quadtrack.state import FEATURE_OFFSETS, BaseState
 
 __all__ = [
     "FEATURE_OFFSETS", "BaseState", "IbvsConfig", "IbvsController", "IbvsOutput", "ReferenceCommand",

@@ -19,9 +19,10 @@ import numpy as np
 
 from quadtrack.errors import ConfigError
 from quadtrack.geometry import rot_z, yaw_only
-from quadtrack.servo.ibvs_controller import BaseState, IbvsController, IbvsOutput
+from quadtrack.servo.ibvs_controller import IbvsController, IbvsOutput
 from quadtrack.servo.reference_law import ReferenceCommand
 from quadtrack.servo.states import APPROACHING, BEHAVIOURS, GRASPING, LOST, SEARCHING, TRACKING
+from quadtrack.state import BaseState
 
 __all__ = ["BEHAVIOURS", "BehaviourConfig", "Supervisor", "SEARCHING", "APPROACHING", "TRACKING", "GRASPING",
            "LOST"]

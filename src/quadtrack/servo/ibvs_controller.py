@@ -36,6 +36,7 @@ from quadtrack.servo.super_twisting_observer import StoConfig, VelocityObserver,
 from quadtrack.servo.target_geometry import layout_fix
 from quadtrack.servo.target_kalman import KalmanObserverConfig, TargetKalmanObserver
 from quadtrack.servo.virtual_camera import VirtualCamera
+from quadtrack.state import BaseState
 from quadtrack.vision.camera import PinholeCamera
 from quadtrack.vision.spherical_features import centroid
 
@@ -63,22 +64,6 @@ class IbvsConfig:
     law: ReferenceLawConfig = field(default_factory=ReferenceLawConfig)
     warmup: float = 0.0
     max_dropout: float = 0.2
-
-
-@dataclass(frozen=True)
-class BaseState:
-    """Estimated base state fed to the servo.
-
-    Attributes:
-        R_I_B: base orientation (3, 3).  omega_B: angular velocity in the body frame (3,) (rad/s).
-        v_B: linear velocity of the body origin in the world frame (3,) (m/s).
-        p_B: position of the body origin in the world frame (3,) (m), when the estimator has one.
-    """
-
-    R_I_B: np.ndarray
-    omega_B: np.ndarray
-    v_B: np.ndarray
-    p_B: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

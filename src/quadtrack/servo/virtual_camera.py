@@ -32,17 +32,8 @@ from quadtrack.geometry import camera_rotation_in_body, rot_y, skew
 from quadtrack.jit import jit
 from quadtrack.robot.arm_kinematics import ArmKinematics
 from quadtrack.robot.description import CameraDescription
+from quadtrack.state import FEATURE_OFFSETS
 from quadtrack.vision.spherical_features import MIN_POINTS
-
-#: The project's feature layout: four points in a square of side 0.2 m in the target's y-z plane,
-#: centred 0.15 m below the grasp point (the paper: markers 0.15 m below the target).  Offsets (4, 3)
-#: in m from the grasp point, world-aligned target frame.
-FEATURE_OFFSETS: tuple[tuple[float, float, float], ...] = (
-    (0.0, 0.1, -0.05),
-    (0.0, -0.1, -0.05),
-    (0.0, -0.1, -0.25),
-    (0.0, 0.1, -0.25),
-)
 
 
 @dataclass(frozen=True)

@@ -27,7 +27,8 @@ from typing import Any
 import numpy as np
 
 from quadtrack.errors import ConfigError, QuadtrackError
-from quadtrack.sim.robot_interface import CameraFrame, ImuReading, JointReading, Robot
+from quadtrack.sim.robot_interface import Robot
+from quadtrack.state import CameraFrame, ImuReading, JointReading
 
 #: sensor streams of the ``sensor`` fault: IMU (ImuReading fields) and encoder groups (JointReading)
 SENSOR_CHANNELS = {"gyro": "gyro", "accel": "accel", "attitude": "quat",

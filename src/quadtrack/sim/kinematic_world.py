@@ -23,9 +23,8 @@ from quadtrack.errors import ConfigError
 from quadtrack.geometry import camera_rotation_in_body, euler_zyx_to_matrix
 from quadtrack.robot.arm_kinematics import ArmKinematics
 from quadtrack.robot.description import RobotDescription
-from quadtrack.servo.ibvs_controller import BaseState
-from quadtrack.servo.virtual_camera import FEATURE_OFFSETS
 from quadtrack.sim.target_motion import TargetMotion
+from quadtrack.state import FEATURE_OFFSETS, BaseState
 from quadtrack.vision.camera import PinholeCamera
 
 

@@ -35,12 +35,13 @@ from quadtrack.mujoco_runtime import import_mujoco
 from quadtrack.robot.camera_frames import opencv_from_mujoco
 from quadtrack.robot.description import RobotDescription
 from quadtrack.robot.mjcf import ARM_GROUP, arm_joint_names, leg_joint_names
-from quadtrack.sim.robot_interface import CameraFrame, ImuReading, JointReading, Robot
+from quadtrack.sim.robot_interface import Robot
 from quadtrack.sim.scene import build_model
 from quadtrack.sim.sensor_models import ImuErrors, apply_mismatch, camera_delay, quantise
 from quadtrack.sim.target_motion import TargetMotion
 from quadtrack.sim.target_scene import feature_offsets, marker_corner_offsets
 from quadtrack.sim.world_config import WorldConfig
+from quadtrack.state import CameraFrame, ImuReading, JointReading
 
 
 class MujocoWorld(Robot):

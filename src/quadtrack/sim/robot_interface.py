@@ -4,65 +4,16 @@ The MuJoCo world implements :class:`Robot`; a hardware driver could replace it. 
 exposes ground truth — that is :class:`quadtrack.sim.mujoco_world.GroundTruth`, for metrics and
 explicitly named ablations only.
 
-Joint order: 12 leg joints in ``LEG_NAMES`` order (FR, FL, RR, RL) with (hip, thigh, calf) per
-leg, then the arm's joints 1..6 (the DH joint variables of ``ArmKinematics``).
+The readings it delivers are the plain types of :mod:`quadtrack.state` (joint order there).
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
-from typing import NamedTuple
 
 import numpy as np
 
-
-class ImuReading(NamedTuple):
-    """One IMU sample at the base (an immutable record: a named tuple, cheap at 400 Hz).
-
-    Attributes:
-        t: time of the sample (s).
-        gyro: angular velocity in the IMU (= body) frame (rad/s), (3,).
-        accel: specific force in the body frame (m/s^2), (3,); about ``+9.81 z_B`` at rest.
-        quat: orientation ``R_I_B`` as a unit quaternion (w, x, y, z), (4,), from an IMU that reports
-            one (an AHRS); ``None`` from a 6-axis IMU, whose attitude the controller estimates.
-    """
-
-    t: float
-    gyro: np.ndarray
-    accel: np.ndarray
-    quat: np.ndarray | None
-
-
-class JointReading(NamedTuple):
-    """Joint encoders (an immutable record: a named tuple, cheap at 500 Hz).
-
-    Attributes:
-        t: time (s).
-        q_legs, dq_legs: leg joint angles (rad) and rates (rad/s), (12,).
-        q_arm, dq_arm: arm joint angles (rad) and rates (rad/s), (dof,).
-        gripper_opening: distance between the fingers (m).
-    """
-
-    t: float
-    q_legs: np.ndarray
-    dq_legs: np.ndarray
-    q_arm: np.ndarray
-    dq_arm: np.ndarray
-    gripper_opening: float
-
-
-@dataclass(frozen=True)
-class CameraFrame:
-    """One onboard RGB image.
-
-    Attributes:
-        t: time at which the image was exposed (s) — earlier than delivery when there is latency.
-        image: RGB pixels (height, width, 3) uint8, row 0 at the top.
-    """
-
-    t: float
-    image: np.ndarray
+from quadtrack.state import CameraFrame, ImuReading, JointReading
 
 
 class Robot(ABC):

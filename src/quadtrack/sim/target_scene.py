@@ -4,8 +4,8 @@ graspable object at the grasp point.
 Target frame T: parallel to the world (the target only translates), origin at the grasp point
 ``O_T``.  The four feature points are the corners of a square of side ``feature_side`` in the T
 y-z plane, centred ``feature_drop`` below ``O_T``, ordered as seen by a robot looking along +x:
-top-left, top-right, bottom-right, bottom-left (the order of
-``quadtrack.servo.virtual_camera.FEATURE_OFFSETS``).  ArUco marker ``k`` (DICT_4X4_50, id k) has its
+top-left, top-right, bottom-right, bottom-left (``quadtrack.state.feature_layout``, from which the
+servo's virtual points come too).  ArUco marker ``k`` (DICT_4X4_50, id k) has its
 centre on feature point k; the board faces -x (towards the robot).
 """
 
@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from quadtrack.sim.world_config import WorldConfig
+from quadtrack.state import feature_layout
 
 ARUCO_DICTIONARY = "DICT_4X4_50"
 TEXTURE_FILE = "target_face.png"
@@ -21,8 +22,7 @@ TEXTURE_FILE = "target_face.png"
 
 def feature_offsets(world: WorldConfig) -> np.ndarray:
     """Feature points (marker centres) relative to the grasp point in T (m), (4, 3)."""
-    h, c = 0.5 * world.feature_side, -world.feature_drop
-    return np.array([[0.0, h, c + h], [0.0, -h, c + h], [0.0, -h, c - h], [0.0, h, c - h]])
+    return feature_layout(world.feature_side, world.feature_drop)
 
 
 def marker_corner_offsets(world: WorldConfig) -> np.ndarray:

@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass, field
 
 from quadtrack.errors import ConfigError, require
+from quadtrack.state import FEATURE_DROP, FEATURE_SIDE
 
 #: What the target carries for the detector: four ArUco markers, or a textured household-like box
 #: (for the bounding-box detector path).
@@ -156,8 +157,8 @@ class WorldConfig:
     marker_side: float = 0.06
     marker_margin: float = 0.015
     marker_texture_px: int = 180
-    feature_side: float = 0.2
-    feature_drop: float = 0.15
+    feature_side: float = FEATURE_SIDE
+    feature_drop: float = FEATURE_DROP
     object_size: tuple[float, float, float] = (0.04, 0.04, 0.05)
     third_person_size: tuple[int, int] = (640, 480)
     noise: SensorNoise = field(default_factory=SensorNoise)

@@ -4,7 +4,7 @@ Two paths, as the paper:
 
 * **markers** (the paper's simulation): ArUco markers with ids 0..m-1 on the target; feature point
   k is the centre of marker k (where its refined corners' diagonals cross), so the points come in
-  the order of the feature layout (``quadtrack.servo.virtual_camera.FEATURE_OFFSETS``).
+  the order of the feature layout (``quadtrack.state.feature_layout``).
 * **bbox** (the paper's YOLO path): any detector that returns bounding boxes plugs in through
   :class:`BoxDetector`; the four corners of the best box (top-left, top-right, bottom-right,
   bottom-left) are the feature points.  :class:`ColorBoxDetector` works in the simulated scene
