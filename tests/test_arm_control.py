@@ -37,7 +37,7 @@ def test_controller_model_matches_the_simulator(world, robot):
     _sync(dyn, world)
     M_sim = np.zeros((world.model.nv, world.model.nv))
     mujoco.mj_fullM(world.model, world.data, M_sim)
-    a_sim = world._arm_vadr
+    a_sim = world.arm_dof_adr
     np.testing.assert_allclose(dyn.M[np.ix_(dyn.arm_v, dyn.arm_v)], M_sim[np.ix_(a_sim, a_sim)], rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(dyn.n[dyn.arm_v], world.data.qfrc_bias[a_sim], rtol=1e-7, atol=1e-9)
     np.testing.assert_allclose(dyn.M, dyn.M.T, atol=1e-12)

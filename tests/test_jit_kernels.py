@@ -176,7 +176,7 @@ def test_plan_inputs_equal_the_numpy_composition(t):
     target, now, dt_cmd = RNG.normal(0, 0.3, 3), RNG.normal(0, 0.3, 3), 0.01
     cmd, x0, schedule, footholds, feet, valid = plan_inputs(
         t, target, now, dt_cmd, c.max_accel, c.stand_time, p, v, R, rpy, w, ctrl.com_body, ctrl.srb.gravity, q,
-        ctrl._leg_params, walk.t0, walk.config.period, walk._offsets, walk.config.duty, ctrl.mpc.horizon,
+        ctrl._leg_params, walk.t0, walk.config.period, walk.phase_offsets, walk.config.duty, ctrl.mpc.horizon,
         ctrl.mpc.dt, ctrl.shoulders, c.gait.stance_duration, fc.k, 0.5 * fc.height / fc.gravity, fc.max_offset,
         fc.ground_height + fc.foot_radius)
     standing = t < c.stand_time

@@ -37,7 +37,7 @@ def hold_pose(w: MujocoWorld, seconds: float, kp_leg: float = 400.0, kd_leg: flo
     for _ in range(int(round(seconds / w.dt))):
         j = w.read_joints()
         w.set_leg_torques(kp_leg * (q_legs - j.q_legs) - kd_leg * j.dq_legs)
-        bias = w.data.qfrc_bias[w._arm_vadr]
+        bias = w.data.qfrc_bias[w.arm_dof_adr]
         w.set_arm_torques(bias + 200.0 * (q_arm - j.q_arm) - 4.0 * j.dq_arm)
         w.step()
         heights.append(w.ground_truth.base_position()[2])

@@ -49,7 +49,7 @@ def capture(config, world, runner, stop) -> dict[str, np.ndarray]:
         "config_json": np.array(json.dumps(to_dict(config))),
         "safe_stop_json": np.array(json.dumps(stop.to_dict())),
         "seed": np.array(config.seed),
-        "t": np.array(world.time()), "step": np.array(runner._steps),
+        "t": np.array(world.time()), "step": np.array(runner.steps),
         "mj_state": state, "ctrl": d.ctrl.copy(),
         "estimator_x": np.array(est.x, float), "estimator_P": np.array(est.P, float),
         "grf": np.array(runner.ctrl.grf, float), "command": runner.ctrl.command,

@@ -230,7 +230,7 @@ class LocomotionController:
         self._command_now, x0, schedule, self.footholds, feet_steps, valid_until = plan_inputs(
             float(t), self._command, self._command_now, dt_cmd, c.max_accel, c.stand_time, est.position, est.velocity,
             est.R_I_B, est.rpy, est.omega_world, self.com_body, self.srb.gravity,
-            np.asarray(self._joints.q_legs, float), self._leg_params, walk.t0, walk.config.period, walk._offsets,
+            np.asarray(self._joints.q_legs, float), self._leg_params, walk.t0, walk.config.period, walk.phase_offsets,
             walk.config.duty, self.mpc.horizon, self.mpc.dt, self.shoulders, c.gait.stance_duration, fc.k,
             0.5 * fc.height / fc.gravity if fc.centripetal else 0.0, fc.max_offset, fc.ground_height + fc.foot_radius)
         vx, vy, wz = self._command_now.tolist()

@@ -81,7 +81,7 @@ def raibert_footholds(
         time_to_touchdown: (4,) time until each leg lands (s).
         stance_duration: ``T_st`` (s).
     """
-    return _footholds(np.asarray(p_body, float), float(yaw), np.asarray(v_world, float),
+    return raibert_footholds_kernel(np.asarray(p_body, float), float(yaw), np.asarray(v_world, float),
                       np.asarray(v_cmd_world, float), float(yaw_rate_cmd), np.asarray(shoulders_body, float),
                       np.asarray(time_to_touchdown, float), float(stance_duration), float(config.k),
                       0.5 * config.height / config.gravity if config.centripetal else 0.0, float(config.max_offset),
@@ -89,7 +89,8 @@ def raibert_footholds(
 
 
 @jit
-def _footholds(p, yaw, v_world, v_cmd_world, yaw_rate, shoulders, t_td, stance_T, k, turn_gain, max_offset, z):
+def raibert_footholds_kernel(p, yaw, v_world, v_cmd_world, yaw_rate, shoulders, t_td, stance_T, k, turn_gain,
+                             max_offset, z):
     # the offset from the hip is the same for every leg; turn_gain = h / (2 g), 0 without the turning term
     vx, vy = v_world[0], v_world[1]
     cx, cy = v_cmd_world[0], v_cmd_world[1]

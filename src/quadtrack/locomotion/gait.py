@@ -58,7 +58,7 @@ class PhaseGait:
     def __init__(self, config: GaitConfig = TROT, t0: float = 0.0) -> None:
         self.config = config
         self.t0 = t0
-        self._offsets = np.asarray(config.offsets, dtype=float)
+        self.phase_offsets = np.asarray(config.offsets, dtype=float)  # (4,) the legs' phase offsets, as an array
         # the controller asks for the phase and stance of the same instant several times per physics
         # step (estimator, MPC staleness, torques, log): keep the last instant's, read-only
         self._t_last: float | None = None
@@ -68,7 +68,7 @@ class PhaseGait:
     def _phase(self, t: float) -> Array:
         if t != self._t_last:
             # into the same two buffers every time: the views handed out are valid until the next query
-            _phase_and_contact(float(t), self.t0, self.config.period, self._offsets, self.config.duty,
+            phase_and_contact_kernel(float(t), self.t0, self.config.period, self.phase_offsets, self.config.duty,
                                self._phase_last, self._contact_last)
             self._t_last = t
         return self._phase_last
@@ -113,7 +113,7 @@ class PhaseGait:
         flags again there rather than trusting the float exactly."""
         if self.config.duty >= 1.0:
             return float("inf")
-        return t + _time_to_next_switch(self._phase(t), self.config.duty, self.config.period)
+        return t + time_to_next_switch_kernel(self._phase(t), self.config.duty, self.config.period)
 
     def stance_trust(self, t: float, window: float) -> Array:
         """Per-leg trust (4,) in [0, 1] in a foot's contact: 0 in swing, ramping from 0 to 1 over the
@@ -127,14 +127,14 @@ class PhaseGait:
         leg first finishes its stance and swings once more; zeros when standing."""
         if self.config.duty >= 1.0:
             return np.zeros(4)
-        return _next_touchdown(self._phase(t), self._contact_last, self.config.duty, self.config.period)
+        return next_touchdown_kernel(self._phase(t), self._contact_last, self.config.duty, self.config.period)
 
     def contacts_at(self, times: Array) -> Array:
         """Scheduled stance flags (len(times), 4) bool at each of ``times`` (s), in one vectorised step."""
         times = np.asarray(times, float)
         if self.config.duty >= 1.0:
             return np.ones((times.size, 4), dtype=bool)
-        return _contacts_at(times, self.t0, self.config.period, self._offsets, self.config.duty)
+        return contacts_at_kernel(times, self.t0, self.config.period, self.phase_offsets, self.config.duty)
 
     def schedule(self, t: float, horizon: int, dt: float) -> Array:
         """Stance flags (horizon, 4) at ``t + k dt``, k = 0..horizon-1 (the MPC's contact table)."""
@@ -142,7 +142,7 @@ class PhaseGait:
 
 
 @jit
-def _phase_and_contact(t, t0, period, offsets, duty, phase, contact):
+def phase_and_contact_kernel(t, t0, period, offsets, duty, phase, contact):
     """Phases ``((t - t_0) / T + o_i) mod 1`` (4,) and stance flags ``phi_i < duty`` (all stance when
     ``duty >= 1``), written into ``phase`` and ``contact``; compiled: the torque loop asks at 500 Hz."""
     for i in range(4):
@@ -151,7 +151,7 @@ def _phase_and_contact(t, t0, period, offsets, duty, phase, contact):
 
 
 @jit
-def _time_to_next_switch(phase, duty, period):
+def time_to_next_switch_kernel(phase, duty, period):
     """Time (s) until the first phase crosses ``duty`` or 1 (``duty < 1``)."""
     to_boundary = 1.0
     for i in range(4):
@@ -170,7 +170,7 @@ def _stance_trust(phase, contact, duty, window):
 
 
 @jit
-def _next_touchdown(phase, contact, duty, period):
+def next_touchdown_kernel(phase, contact, duty, period):
     out = np.empty(4)
     stance_T, swing_T = duty * period, (1.0 - duty) * period
     for i in range(4):
@@ -182,7 +182,7 @@ def _next_touchdown(phase, contact, duty, period):
 
 
 @jit
-def _contacts_at(times, t0, period, offsets, duty):
+def contacts_at_kernel(times, t0, period, offsets, duty):
     out = np.empty((times.shape[0], 4), dtype=np.bool_)
     for k in range(times.shape[0]):
         for i in range(4):

@@ -21,8 +21,13 @@ import math
 import numpy as np
 
 from quadtrack.jit import jit
-from quadtrack.locomotion.footholds import _footholds
-from quadtrack.locomotion.gait import _contacts_at, _next_touchdown, _phase_and_contact, _time_to_next_switch
+from quadtrack.locomotion.footholds import raibert_footholds_kernel
+from quadtrack.locomotion.gait import (
+    contacts_at_kernel,
+    next_touchdown_kernel,
+    phase_and_contact_kernel,
+    time_to_next_switch_kernel,
+)
 from quadtrack.locomotion.leg_kernels import feet_in_world
 
 
@@ -53,7 +58,7 @@ def plan_inputs(t, target, command_now, dt_cmd, max_accel, stand_time, position,
     x0[12] = gravity
     # contact table: the walking gait's, all stance before the walk starts
     times = t + np.arange(horizon) * dt
-    schedule = np.ones((horizon, 4), dtype=np.bool_) if duty >= 1.0 else _contacts_at(times, t0, period, offsets,
+    schedule = np.ones((horizon, 4), dtype=np.bool_) if duty >= 1.0 else contacts_at_kernel(times, t0, period, offsets,
                                                                                         duty)
     for k in range(horizon):
         if times[k] < stand_time:
@@ -66,14 +71,14 @@ def plan_inputs(t, target, command_now, dt_cmd, max_accel, stand_time, position,
         valid_until = stand_time
     else:
         phase, contact = np.empty(4), np.empty(4, dtype=np.bool_)
-        _phase_and_contact(t, t0, period, offsets, duty, phase, contact)
-        td = _next_touchdown(phase, contact, duty, period)
-        valid_until = t + _time_to_next_switch(phase, duty, period)
+        phase_and_contact_kernel(t, t0, period, offsets, duty, phase, contact)
+        td = next_touchdown_kernel(phase, contact, duty, period)
+        valid_until = t + time_to_next_switch_kernel(phase, duty, period)
     yaw = rpy[2]
     c, s = math.cos(yaw), math.sin(yaw)
     v_cmd = np.array([c * cmd[0] - s * cmd[1], s * cmd[0] + c * cmd[1], 0.0])
-    footholds = _footholds(position, yaw, velocity, v_cmd, cmd[2], shoulders, td, stance_T, k_capture, turn_gain,
-                           max_offset, foot_z)
+    footholds = raibert_footholds_kernel(position, yaw, velocity, v_cmd, cmd[2], shoulders, td, stance_T, k_capture,
+                                         turn_gain, max_offset, foot_z)
     now = feet_in_world(leg_params, q_legs, position, R)
     feet = np.empty((horizon, 4, 3))
     for i in range(4):

@@ -84,7 +84,8 @@ class MujocoWorld(Robot):
         self._leg_qadr = np.array([m.joint(n).qposadr[0] for n in self.leg_joints])
         self._leg_vadr = np.array([m.joint(n).dofadr[0] for n in self.leg_joints])
         self._arm_qadr = np.array([m.joint(n).qposadr[0] for n in self.arm_joints])
-        self._arm_vadr = np.array([m.joint(n).dofadr[0] for n in self.arm_joints])
+        # the arm joints' dof addresses (into qvel, qfrc_*), (dof,)
+        self.arm_dof_adr = np.array([m.joint(n).dofadr[0] for n in self.arm_joints])
         self._grip_qadr = np.array([m.joint(f"gripper_{s}").qposadr[0] for s in ("left", "right")])
         self._leg_act = np.array([m.actuator(n.removesuffix("_joint") + "_motor").id
                                   for n in self.leg_joints])

@@ -121,7 +121,7 @@ class SafeStop:
 
 
 @dataclass
-class RunLog:
+class RunnerLog:
     """Time series of a run (one row per torque-loop tick)."""
 
     columns: dict[str, list] = field(default_factory=dict)
@@ -167,12 +167,12 @@ class LocomotionRunner:
         self._q_latch = self._q_stand.copy()   # leg pose at the latch (the safe stand starts there)
         self._mpc_fallbacks = 0                # consecutive MPC fallbacks
         self._last_joints = None
-        self.log = RunLog()
+        self.log = RunnerLog()
         self.mpc_ms: list[float] = []
         self.mpc_status: list[str] = []
         self._tau = np.zeros(12)
         self._arm_kp, self._arm_kd = np.asarray(c.arm_kp, float), np.asarray(c.arm_kd, float)
-        self._steps = 0
+        self.steps = 0  # physics steps taken
         self.wall_s = 0.0  # controller and physics, s
 
     @staticmethod
@@ -282,7 +282,7 @@ class LocomotionRunner:
             self._apply_pushes(t)
         w.step()
         self.wall_s += time.perf_counter() - t0
-        self._steps += 1
+        self.steps += 1
 
     def _check_estimate(self, t: float, est, joints) -> None:
         if not (all_finite(est.position) and all_finite(est.velocity) and all_finite(est.rpy)

@@ -19,6 +19,6 @@ def hold_standing(world: MujocoWorld, steps: int, kp_leg: float = 400.0, kd_leg:
     for _ in range(steps):
         j = world.read_joints()
         world.set_leg_torques(kp_leg * (q_legs - j.q_legs) - kd_leg * j.dq_legs)
-        bias = world.data.qfrc_bias[world._arm_vadr]
+        bias = world.data.qfrc_bias[world.arm_dof_adr]
         world.set_arm_torques(bias + kp_arm * (q_arm - j.q_arm) - kd_arm * j.dq_arm)
         world.step()
