@@ -20,6 +20,8 @@ from quadtrack.experiments.walk_run import ARM_POSES, run_walk, write_walk
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from quadtrack import validation
 
+    parser.add_argument("--robot", type=validation.robot, default="aliengo-kinova", metavar="NAME|FILE.yaml",
+                        help=validation.ROBOT_HELP)
     parser.add_argument("--vx", type=validation.finite_float, default=0.3, help="forward body velocity (m/s)")
     parser.add_argument("--vy", type=validation.finite_float, default=0.0, help="lateral body velocity (m/s)")
     parser.add_argument("--yaw-rate", type=validation.finite_float, default=0.0, help="yaw rate (rad/s)")
@@ -62,7 +64,8 @@ def main(args: argparse.Namespace) -> int:
         pushes = (Push(force=(0.0, args.push_force, 0.0), start=args.push_time, duration=args.push_duration),)
     with interrupt.stop_on_sigint():
         runner, metrics, resolved = run_walk(args.vx, args.vy, args.yaw_rate, args.duration, backend=args.backend,
-                                             arm_pose=args.arm_pose, pushes=pushes, settle=args.settle)
+                                             arm_pose=args.arm_pose, pushes=pushes, settle=args.settle,
+                                             robot=args.robot)
         status = "interrupted" if interrupt.requested() else "complete"
     metrics = {"status": status, **metrics}
     log = runner.log.arrays()
