@@ -232,18 +232,3 @@ def bounded_int(low: int, high: int):
 
     parse.__name__ = f"integer in [{low}, {high}]"
     return parse
-
-
-def robot(text: str) -> str:
-    """A robot for ``--robot``: a built-in robot's name (``quadtrack robots``) or a mapping file
-    (``.yaml`` / ``.yml``) of a user's MJCF."""
-    from quadtrack.robot.catalog import check_robot
-
-    try:
-        return check_robot(text, "--robot")
-    except ConfigError as exc:
-        raise argparse.ArgumentTypeError(str(exc).removeprefix("--robot: ")) from None
-
-
-#: The help of every command's ``--robot`` option.
-ROBOT_HELP = "robot: a built-in name (`quadtrack robots`; default aliengo-kinova) or a mapping file of your own MJCF"

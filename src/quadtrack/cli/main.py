@@ -19,8 +19,8 @@ from quadtrack.errors import QuadtrackError
 COMMANDS: dict[str, tuple[str, str]] = {
     "run": ("quadtrack.cli.run", "run a scenario and write its metrics, log, plots"),
     "scenarios": ("quadtrack.cli.scenarios", "list the named scenarios"),
-    "robots": ("quadtrack.experiments.robots_command", "list the built-in robots (for --robot NAME)"),
-    "robot": ("quadtrack.experiments.robot_command", "robot export --out DIR: a robot as MJCF plus its mapping file"),
+    "robots": ("quadtrack.cli.robots", "list the built-in robots (for --robot NAME)"),
+    "robot": ("quadtrack.cli.robot", "robot export --out DIR: a robot as MJCF plus its mapping file"),
     "sweep": ("quadtrack.cli.sweep", "many trials of a scenario in parallel, with a summary"),
     "walk": ("quadtrack.cli.walk", "trot at a commanded body velocity; write log, plot, metrics"),
     "view": ("quadtrack.cli.view", "picture of a scenario's onboard and third-person views (MuJoCo)"),

@@ -12,14 +12,14 @@ import argparse
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from quadtrack import validation
+    from quadtrack.cli import options
     from quadtrack.robot.catalog import DEFAULT_ROBOT
 
     sub = parser.add_subparsers(dest="robot_command", required=True)
     export = sub.add_parser("export", help="write a robot as MJCF plus its mapping file (for --robot FILE.yaml)")
     export.add_argument("--out", required=True, metavar="DIR", help="folder to write NAME.xml and NAME.yaml into")
-    export.add_argument("--robot", type=validation.robot, default=DEFAULT_ROBOT, metavar="NAME|FILE.yaml",
-                        help=validation.ROBOT_HELP)
+    export.add_argument("--robot", type=options.robot, default=DEFAULT_ROBOT, metavar="NAME|FILE.yaml",
+                        help=options.ROBOT_HELP)
 
 
 def main(args: argparse.Namespace) -> int:

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from quadtrack import interrupt, validation
+from quadtrack.cli import options
 from quadtrack.errors import ConfigError
 from quadtrack.experiments.config import (
     BEHAVIOUR_MODES,
@@ -26,8 +27,8 @@ from quadtrack.output_dir import AtomicOutputDir
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("scenario", nargs="?", help="scenario name (see `quadtrack scenarios`)")
-    parser.add_argument("--robot", type=validation.robot, default=None, metavar="NAME|FILE.yaml",
-                        help=validation.ROBOT_HELP)
+    parser.add_argument("--robot", type=options.robot, default=None, metavar="NAME|FILE.yaml",
+                        help=options.ROBOT_HELP)
     parser.add_argument("--world", choices=WORLDS, default=None,
                         help="world to run in (default dynamic: MuJoCo, images)")
     parser.add_argument("--observer", choices=OBSERVERS, default=None,

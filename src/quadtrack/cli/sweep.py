@@ -18,6 +18,7 @@ import json
 from pathlib import Path
 
 from quadtrack import validation
+from quadtrack.cli import options
 from quadtrack.experiments.config import (
     BEHAVIOUR_MODES,
     FEATURES,
@@ -49,8 +50,8 @@ def _offset(text: str) -> float:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("scenario", help="scenario name (see `quadtrack scenarios`), or the motion-family "
                         "benchmarks `motions` and `grasp-motions` (experiments.motion_sweep)")
-    parser.add_argument("--robot", type=validation.robot, default=None, metavar="NAME|FILE.yaml",
-                        help=validation.ROBOT_HELP)
+    parser.add_argument("--robot", type=options.robot, default=None, metavar="NAME|FILE.yaml",
+                        help=options.ROBOT_HELP)
     parser.add_argument("--trials", type=validation.bounded_int(1, MAX_TRIALS), default=10)
     parser.add_argument("--workers", type=validation.bounded_int(1, MAX_WORKERS), default=2,
                         help="parallel trials (local processes, or a private Ray instance's CPUs; with "

@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from quadtrack import validation
+from quadtrack.cli import options
 
 #: Longest standing time before the picture (s).
 MAX_TIME = 600.0
@@ -13,8 +14,8 @@ MAX_TIME = 600.0
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("scenario", help="scenario name (see `quadtrack scenarios`)")
-    parser.add_argument("--robot", type=validation.robot, default="aliengo-kinova", metavar="NAME|FILE.yaml",
-                        help=validation.ROBOT_HELP)
+    parser.add_argument("--robot", type=options.robot, default="aliengo-kinova", metavar="NAME|FILE.yaml",
+                        help=options.ROBOT_HELP)
     parser.add_argument("--out", default="view.png", help="output PNG (default view.png)")
     parser.add_argument("--time", type=validation.non_negative_float, default=0.0,
                         help="seconds to simulate (standing still under a joint hold) before the picture")

@@ -19,9 +19,10 @@ from quadtrack.experiments.walk_run import ARM_POSES, run_walk, write_walk
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from quadtrack import validation
+    from quadtrack.cli import options
 
-    parser.add_argument("--robot", type=validation.robot, default="aliengo-kinova", metavar="NAME|FILE.yaml",
-                        help=validation.ROBOT_HELP)
+    parser.add_argument("--robot", type=options.robot, default="aliengo-kinova", metavar="NAME|FILE.yaml",
+                        help=options.ROBOT_HELP)
     parser.add_argument("--vx", type=validation.finite_float, default=0.3, help="forward body velocity (m/s)")
     parser.add_argument("--vy", type=validation.finite_float, default=0.0, help="lateral body velocity (m/s)")
     parser.add_argument("--yaw-rate", type=validation.finite_float, default=0.0, help="yaw rate (rad/s)")
