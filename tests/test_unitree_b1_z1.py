@@ -120,7 +120,7 @@ def test_the_model_compiles_with_the_description_s_masses():
 
 
 def test_the_controller_stands_and_trots_in_place_on_it():
-    from quadtrack.locomotion.walk_command import run_walk
+    from quadtrack.experiments.walk_run import run_walk
 
     runner, metrics, resolved = run_walk(0.0, 0.0, 0.0, 2.0, arm_pose="ready", settle=0.5, robot="b1-z1")
     log = runner.log.arrays()

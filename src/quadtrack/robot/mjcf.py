@@ -37,7 +37,7 @@ FINGER_CONTACT = (3, 2)
 
 
 def _mujoco():
-    from quadtrack.sim.mujoco_runtime import import_mujoco
+    from quadtrack.mujoco_runtime import import_mujoco
 
     return import_mujoco()
 

@@ -36,6 +36,7 @@ from quadtrack.servo.super_twisting_observer import StoConfig, VelocityObserver,
 from quadtrack.servo.target_geometry import layout_fix
 from quadtrack.servo.target_kalman import KalmanObserverConfig, TargetKalmanObserver
 from quadtrack.servo.virtual_camera import VirtualCamera
+from quadtrack.state import BaseState
 from quadtrack.vision.camera import PinholeCamera
 from quadtrack.vision.spherical_features import centroid
 
@@ -72,22 +73,6 @@ class IbvsConfig:
     def __post_init__(self) -> None:
         if not isinstance(self.virtual_camera, bool):
             raise ConfigError(f"ibvs.virtual_camera must be true or false, got {self.virtual_camera!r}")
-
-
-@dataclass(frozen=True)
-class BaseState:
-    """Estimated base state fed to the servo.
-
-    Attributes:
-        R_I_B: base orientation (3, 3).  omega_B: angular velocity in the body frame (3,) (rad/s).
-        v_B: linear velocity of the body origin in the world frame (3,) (m/s).
-        p_B: position of the body origin in the world frame (3,) (m), when the estimator has one.
-    """
-
-    R_I_B: np.ndarray
-    omega_B: np.ndarray
-    v_B: np.ndarray
-    p_B: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

@@ -12,7 +12,7 @@ computed inside the integration, so it lags by one physics step.
 
 Example::
 
-    world = MujocoWorld.from_scenario("line-0.3")     # or MujocoWorld(motion, desc, world_config)
+    world = MujocoWorld(motion, desc, world_config)    # or experiments.scenarios.scenario_world("line-0.3")
     while world.time() < 1.0:
         joints, imu = world.read_joints(), world.read_imu()
         world.set_leg_torques(tau_legs)                # (12,) N m, FR, FL, RR, RL x (hip, thigh, calf)
@@ -31,16 +31,17 @@ import numpy as np
 from quadtrack.errors import ConfigError
 from quadtrack.geometry import quat_to_matrix, rot_z
 from quadtrack.jit import jit
+from quadtrack.mujoco_runtime import import_mujoco
 from quadtrack.robot.camera_frames import opencv_from_mujoco
 from quadtrack.robot.description import RobotDescription
 from quadtrack.robot.model import RobotModel
-from quadtrack.sim.mujoco_runtime import import_mujoco
-from quadtrack.sim.robot_interface import CameraFrame, ImuReading, JointReading, Robot
+from quadtrack.sim.robot_interface import Robot
 from quadtrack.sim.scene import build_model
 from quadtrack.sim.sensor_models import ImuErrors, apply_mismatch, camera_delay, quantise
 from quadtrack.sim.target_motion import TargetMotion
 from quadtrack.sim.target_scene import feature_offsets, marker_corner_offsets
 from quadtrack.sim.world_config import WorldConfig
+from quadtrack.state import CameraFrame, ImuReading, JointReading
 
 
 class MujocoWorld(Robot):
@@ -81,14 +82,6 @@ class MujocoWorld(Robot):
         self.ground_truth = GroundTruth(self)
         self.reset()
 
-    @classmethod
-    def from_scenario(cls, name: str, desc: RobotDescription | None = None,
-                      world: WorldConfig | None = None, **kwargs) -> MujocoWorld:
-        """The world of a named scenario (``quadtrack.experiments.scenarios``)."""
-        from quadtrack.experiments.scenarios import get_scenario
-
-        return cls(get_scenario(name).motion, desc, world, **kwargs)
-
     # ----------------------------------------------------------------------------- model indices
     def _index(self) -> None:
         m, mj, names = self.model, self.mujoco, self.names
@@ -97,7 +90,8 @@ class MujocoWorld(Robot):
         self._leg_qadr = np.array([m.joint(n).qposadr[0] for n in self.leg_joints])
         self._leg_vadr = np.array([m.joint(n).dofadr[0] for n in self.leg_joints])
         self._arm_qadr = np.array([m.joint(n).qposadr[0] for n in self.arm_joints])
-        self._arm_vadr = np.array([m.joint(n).dofadr[0] for n in self.arm_joints])
+        # the arm joints' dof addresses (into qvel, qfrc_*), (dof,)
+        self.arm_dof_adr = np.array([m.joint(n).dofadr[0] for n in self.arm_joints])
         self._grip_qadr = np.array([m.joint(n).qposadr[0] for n in names.gripper_joints])
         self._leg_act = np.array([m.actuator(n).id for n in names.leg_motors])
         self._arm_act = np.array([m.actuator(n).id for n in names.arm_motors])

@@ -27,7 +27,7 @@ def world_spec(robot: RobotModel, desc: RobotDescription, world: WorldConfig,
     Args:
         target_start: initial grasp point of the target in the world (m), (3,).
     """
-    from quadtrack.sim.mujoco_runtime import import_mujoco
+    from quadtrack.mujoco_runtime import import_mujoco
     from quadtrack.sim.target_scene import add_target
 
     mj = import_mujoco()
@@ -79,7 +79,7 @@ def load_model_file(path: str | Path):
     Raises:
         ModelError: the file cannot be read or MuJoCo cannot compile it.
     """
-    from quadtrack.sim.mujoco_runtime import import_mujoco
+    from quadtrack.mujoco_runtime import import_mujoco
 
     mujoco = import_mujoco()
 
