@@ -36,7 +36,7 @@ def test_bad_config_is_a_typed_error(data, match):
 
 def test_the_no_virtual_camera_ablation_round_trips(tmp_path):
     from quadtrack.cli import build_parser
-    from quadtrack.experiments.run_command import resolve_config
+    from quadtrack.cli.run import resolve_config
 
     config = resolve_config(build_parser().parse_args(["run", "line-0.3", "--no-virtual-camera"]))
     assert config.ibvs.virtual_camera is False

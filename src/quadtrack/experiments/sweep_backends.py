@@ -134,8 +134,11 @@ def _signals_raise() -> Iterator[None]:
 def _terminate(pool) -> None:
     """End ``pool`` now: drop its queued trials, SIGTERM its workers, SIGKILL those still there after
     ``TERMINATE_GRACE_S``.  (``ProcessPoolExecutor`` has no public way to stop running work before
-    Python 3.14's ``terminate_workers``; its ``_processes`` is the pid -> process map.)"""
-    processes = list((pool._processes or {}).values())
+    Python 3.14's ``terminate_workers``; the pool's workers are this process's only
+    ``multiprocessing`` children.)"""
+    from multiprocessing import active_children
+
+    processes = active_children()
     pool.shutdown(wait=False, cancel_futures=True)
     for proc in processes:
         proc.terminate()
@@ -169,13 +172,19 @@ def _worker_init(parent_pid: int) -> None:
         except (OSError, AttributeError):
             pass  # no prctl: the parent's own clean-up still ends the workers
     if os.getppid() != parent_pid:  # the parent died before the line above took effect
-        os._exit(128 + signal.SIGTERM)
+        _die(signal.SIGTERM)
 
 
 def _worker_sigterm(signum, frame) -> None:
     if _in_trial:
         raise _Terminated
-    os._exit(128 + signum)
+    _die(signum)
+
+
+def _die(signum: int) -> None:
+    """End this worker by ``signum``'s default action (no Python clean-up, no traceback)."""
+    signal.signal(signum, signal.SIG_DFL)
+    os.kill(os.getpid(), signum)
 
 
 def _worker_run(trial: Trial) -> dict[str, bytes]:
@@ -185,7 +194,8 @@ def _worker_run(trial: Trial) -> dict[str, bytes]:
     try:
         return run_trial(trial)
     except _Terminated:
-        os._exit(128 + signal.SIGTERM)
+        _die(signal.SIGTERM)
+        raise  # not reached: the signal's default action ends the process
     finally:
         _in_trial = False
 
