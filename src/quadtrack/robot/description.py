@@ -1,8 +1,10 @@
 """Typed description of the quadruped manipulator: the one place its parameters are written.
 
-The simulator model and the controller's models (kinematics, dynamics, camera) are derived from
-these dataclasses; nothing downstream types a length or a mass again.  Swapping the arm, its mount
-or the camera is a change of parameters here.
+The simulator's model is built from these dataclasses (``robot.mjcf``), and the controller's models
+(kinematics, dynamics, camera) from that compiled model read back into them
+(``robot.model_reading``: the arm as a :class:`SerialChain`, the masses as a :class:`MassModel`), the
+same way as for a user's own MJCF; nothing downstream types a length or a mass again.  Swapping the
+arm, its mount or the camera is a change of parameters here.
 
 Sources of the default values:
 

@@ -1,11 +1,14 @@
 """Mass properties derived from the :class:`RobotDescription` (nothing here is typed twice).
 
-* :func:`arm_link_inertials` — CoM and inertia of each arm link in its DH frame, the one source
-  for both the MuJoCo model and the controller.
+* :func:`arm_link_inertials` — CoM and inertia of each arm link in its DH frame, what the model
+  builder writes into the MuJoCo model.
 * :func:`composite_inertia` — the whole robot as one rigid body (mass, CoM, inertia about the CoM)
   at a given arm pose with the legs at the standing pose ignored as point-free (the paper's SRB
   model: "the inertia of the system is the quadruped base's inertia adding the manipulator
-  nominal inertia", section Locomotion).
+  nominal inertia", section Locomotion).  For a description read from a compiled model (the
+  controller's, ``robot.model_reading``) its parts are that model's bodies (``desc.mass_model``:
+  trunk and arm links, moved along the arm's chain); for a builder's description, the cylinders
+  and boxes above.
 """
 
 from __future__ import annotations
