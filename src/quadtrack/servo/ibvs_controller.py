@@ -28,14 +28,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from quadtrack.errors import FeatureError
-from quadtrack.geometry import skew
+from quadtrack.errors import ConfigError, FeatureError
+from quadtrack.geometry import rot_y, skew
 from quadtrack.servo.reference_law import ReferenceCommand, ReferenceLaw, ReferenceLawConfig
 from quadtrack.servo.states import LOST, TRACKING
 from quadtrack.servo.super_twisting_observer import StoConfig, VelocityObserver, make_observer
 from quadtrack.servo.target_geometry import layout_fix
 from quadtrack.servo.target_kalman import KalmanObserverConfig, TargetKalmanObserver
 from quadtrack.servo.virtual_camera import VirtualCamera
+from quadtrack.state import BaseState
 from quadtrack.vision.camera import PinholeCamera
 from quadtrack.vision.spherical_features import centroid
 
@@ -54,6 +55,10 @@ class IbvsConfig:
         warmup: time (s) during which the observer runs but the commands stay zero.
         max_dropout: how long (s) missing features are bridged by the last command before the
             target counts as lost (0 = lost at the first missing frame).
+        virtual_camera: express ``h_t`` (and ``L_t``, ``A``) in the virtual camera ``C'`` (the paper,
+            eq:visual_manipulator).  ``False`` is the *no virtual camera* ablation: the virtual points
+            are taken as the real, trotting camera sees them (``R_C'_C = I``, the base's roll and pitch
+            not removed); the law is otherwise the same.
     """
 
     observer: str = "sto"
@@ -63,22 +68,11 @@ class IbvsConfig:
     law: ReferenceLawConfig = field(default_factory=ReferenceLawConfig)
     warmup: float = 0.0
     max_dropout: float = 0.2
+    virtual_camera: bool = True
 
-
-@dataclass(frozen=True)
-class BaseState:
-    """Estimated base state fed to the servo.
-
-    Attributes:
-        R_I_B: base orientation (3, 3).  omega_B: angular velocity in the body frame (3,) (rad/s).
-        v_B: linear velocity of the body origin in the world frame (3,) (m/s).
-        p_B: position of the body origin in the world frame (3,) (m), when the estimator has one.
-    """
-
-    R_I_B: np.ndarray
-    omega_B: np.ndarray
-    v_B: np.ndarray
-    p_B: np.ndarray | None = None
+    def __post_init__(self) -> None:
+        if not isinstance(self.virtual_camera, bool):
+            raise ConfigError(f"ibvs.virtual_camera must be true or false, got {self.virtual_camera!r}")
 
 
 @dataclass(frozen=True)
@@ -181,6 +175,18 @@ class IbvsController:
                 self.track.correct(fix)
         self._last_track_t = t
 
+    def _virtual_attitude(self, R_I_B: np.ndarray, reference_pitch: float) -> np.ndarray:
+        """The base attitude the virtual camera removes roll and pitch from (3, 3).
+
+        The virtual camera levels the camera about the commanded attitude ``Rz(yaw) Ry(reference_pitch)``.
+        Without it (``virtual_camera=False``) the measured attitude is taken to be the commanded one,
+        ``Ry(reference_pitch)``: ``R_C'_C = I``, so ``Q'_ti = Q_ti``, the points in the real camera
+        frame.  A commanded pitch still turns the arm-base offsets (the target stands upright; that
+        is the layout, not the virtual camera)."""
+        if self.config.virtual_camera:
+            return R_I_B
+        return rot_y(reference_pitch)
+
     def step(self, t: float, dt: float, pixels: np.ndarray | None, base: BaseState, q_arm: np.ndarray,
              reference_pitch: float = 0.0, ready_shift: float = 0.0) -> IbvsOutput:
         """One servo update at time ``t`` (s) after ``dt`` (s) since the last one.
@@ -200,7 +206,7 @@ class IbvsController:
             return self._lost(str(exc), len(q_arm))
         h_o = centroid(rays_c)
         self._update_track(t, rays_c, R_I_C, v_c_world)
-        vf = self.virtual.features(q_arm, base.R_I_B, reference_pitch)
+        vf = self.virtual.features(q_arm, self._virtual_attitude(base.R_I_B, reference_pitch), reference_pitch)
         e = h_o - vf.h_t
         v_c = R_I_C.T @ v_c_world
         if self._needs_reset:
