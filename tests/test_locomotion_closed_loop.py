@@ -34,13 +34,13 @@ def test_trot_walks_forward_without_falling():
 def test_tilt_latches_the_damped_safe_stop():
     from quadtrack.locomotion.controller import LocomotionController
     from quadtrack.sim.mujoco_world import MujocoWorld
-    from quadtrack.sim.runner import LocomotionRunner, RunnerConfig
+    from quadtrack.sim.runner import MultiRateRunner, RunnerConfig
     from quadtrack.sim.target_motion import SegmentMotion
 
     world = MujocoWorld(SegmentMotion(np.array([-30.0, 30.0, 3.0]), []))
     ctrl = LocomotionController(world.desc)
     # a tilt limit the standing robot already exceeds: the stop must latch and stay latched
-    runner = LocomotionRunner(world, ctrl, RunnerConfig(tilt_limit=1e-4))
+    runner = MultiRateRunner(world, ctrl, RunnerConfig(tilt_limit=1e-4))
     world.data.qpos[3:7] = (np.cos(0.05), np.sin(0.05), 0.0, 0.0)  # 0.1 rad roll
     world.mujoco.mj_forward(world.model, world.data)
     runner.run(0.05)
@@ -69,7 +69,7 @@ def test_trot_survives_frequent_qp_failures():
     """30 % of the QPs fail: the fallbacks (plan replay, weight split) keep the robot walking."""
     from quadtrack.errors import SolverError
     from quadtrack.locomotion.qp_solvers import QpSolver, make_solver
-    from quadtrack.sim.runner import LocomotionRunner
+    from quadtrack.sim.runner import MultiRateRunner
 
     class Flaky(QpSolver):
         name = "flaky-daqp"
@@ -85,7 +85,7 @@ def test_trot_survives_frequent_qp_failures():
 
     world, ctrl, q_arm = _walking_world(0.3)
     ctrl.mpc.solver = Flaky()
-    runner = LocomotionRunner(world, ctrl, q_arm_hold=q_arm)
+    runner = MultiRateRunner(world, ctrl, q_arm_hold=q_arm)
     runner.run(3.0)
     statuses = set(runner.mpc_status)
     assert {"ok", "fallback_last_plan"} <= statuses
@@ -99,10 +99,10 @@ def test_trot_survives_frequent_qp_failures():
 def test_recovers_from_a_lateral_push():
     """50 N sideways for 0.1 s while trotting at 0.3 m/s: no fall, back on the command within 1 s."""
     from quadtrack.experiments.walk_metrics import push_recovery
-    from quadtrack.sim.runner import LocomotionRunner, Push, RunnerConfig
+    from quadtrack.sim.runner import MultiRateRunner, Push, RunnerConfig
 
     world, ctrl, q_arm = _walking_world(0.3)
-    runner = LocomotionRunner(world, ctrl, RunnerConfig(pushes=(Push((0.0, 50.0, 0.0), 2.5, 0.1),)),
+    runner = MultiRateRunner(world, ctrl, RunnerConfig(pushes=(Push((0.0, 50.0, 0.0), 2.5, 0.1),)),
                               q_arm_hold=q_arm)
     runner.run(5.0)
     log = runner.log.arrays()
@@ -137,11 +137,11 @@ def test_a_nan_encoder_latches_the_safe_stop_with_finite_torques():
     the actuators (MuJoCo would reset the simulation on a NaN control)."""
     from quadtrack.locomotion.controller import LocomotionController
     from quadtrack.sim.mujoco_world import MujocoWorld
-    from quadtrack.sim.runner import LocomotionRunner
+    from quadtrack.sim.runner import MultiRateRunner
     from quadtrack.sim.target_motion import SegmentMotion
 
     world = MujocoWorld(SegmentMotion(np.array([-30.0, 30.0, 3.0]), []))
-    runner = LocomotionRunner(world, LocomotionController(world.desc))
+    runner = MultiRateRunner(world, LocomotionController(world.desc))
     runner.run(0.6)
     assert runner.safe_stop is None
     read = world.read_joints
@@ -163,9 +163,9 @@ def test_a_controller_exception_latches_the_safe_stand_and_the_robot_stands():
     """The leg controller raises while trotting: the stop latches (cause, time), the legs follow the
     PD stand's ramp to the standing pose, and the robot is standing 1.5 s later."""
     world, ctrl, q_arm = _walking_world(0.3)
-    from quadtrack.sim.runner import LocomotionRunner
+    from quadtrack.sim.runner import MultiRateRunner
 
-    runner = LocomotionRunner(world, ctrl, q_arm_hold=q_arm)
+    runner = MultiRateRunner(world, ctrl, q_arm_hold=q_arm)
     seen = []
     runner.on_safe_stop = seen.append
     runner.run(1.0)
@@ -197,10 +197,10 @@ def test_a_controller_exception_latches_the_safe_stand_and_the_robot_stands():
 
 def test_repeated_qp_failures_latch_the_safe_stop():
     from quadtrack.errors import SolverError
-    from quadtrack.sim.runner import LocomotionRunner
+    from quadtrack.sim.runner import MultiRateRunner
 
     world, ctrl, q_arm = _walking_world(0.3)
-    runner = LocomotionRunner(world, ctrl, q_arm_hold=q_arm)
+    runner = MultiRateRunner(world, ctrl, q_arm_hold=q_arm)
     runner.run(1.0)
 
     class Broken:

@@ -35,7 +35,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def record_trot(vx: float, seconds: float) -> list[tuple]:
     from quadtrack.locomotion.controller import LocomotionController
     from quadtrack.sim.mujoco_world import MujocoWorld
-    from quadtrack.sim.runner import LocomotionRunner
+    from quadtrack.sim.runner import MultiRateRunner
     from quadtrack.sim.target_motion import SegmentMotion
 
     world = MujocoWorld(SegmentMotion(np.array([-30.0, 30.0, 3.0]), []))
@@ -50,7 +50,7 @@ def record_trot(vx: float, seconds: float) -> list[tuple]:
         return inner(t, x0, feet, contacts, command, origin)
 
     ctrl.mpc.update = recording
-    LocomotionRunner(world, ctrl).run(ctrl.config.stand_time + seconds)
+    MultiRateRunner(world, ctrl).run(ctrl.config.stand_time + seconds)
     return [c for c in calls if c[0] >= ctrl.config.stand_time]
 
 

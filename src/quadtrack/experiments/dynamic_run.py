@@ -1,8 +1,9 @@
 """The paper's closed loop in full dynamics: MuJoCo quadruped manipulator, rendered camera images.
 
-Rates (ARCHITECTURE.md): physics 1 kHz; estimator 400 Hz, MPC 100 Hz, leg torques and the arm's
-computed torque ``arm_rate`` (500 Hz) (``locomotion.LocomotionRunner``); camera, detector,
-servo and observer ``control_rate`` (30 Hz).  Each loop holds its output until its next tick.
+Rates (ARCHITECTURE.md), all run by ``sim.runner.MultiRateRunner``: physics 1 kHz; estimator
+400 Hz, MPC 100 Hz, leg torques and the arm's computed torque ``arm_rate`` (500 Hz); camera,
+detector, servo and observer ``control_rate`` (30 Hz, ``sim.servo_loop``).  Each loop holds its
+output until its next tick.  This module builds the controllers and the world, and measures.
 
 What the controller sees: the rendered onboard image (or, as the named ablation
 ``features="ground-truth"``, the true feature points projected through the camera model), the
@@ -26,12 +27,10 @@ from quadtrack.experiments.config import RunConfig
 from quadtrack.experiments.kinematic_run import build_controller
 from quadtrack.experiments.run_log import RunLog
 from quadtrack.experiments.walk_metrics import position_drift_fraction
-from quadtrack.geometry import inv3
-from quadtrack.interrupt import requested as interrupt_requested
 from quadtrack.robot.arm_kinematics import ArmKinematics
 from quadtrack.robot.description import RobotDescription
 from quadtrack.servo.behaviours import Supervisor
-from quadtrack.servo.ibvs_controller import IbvsOutput
+from quadtrack.sim.servo_loop import ServoLoop, true_pixels
 from quadtrack.sim.target_motion import motion_from_dict
 from quadtrack.state import BaseState
 from quadtrack.vision.camera import PinholeCamera
@@ -95,7 +94,7 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
 
     from quadtrack.locomotion.blas_threads import limit_blas_threads
     from quadtrack.sim.mujoco_world import MujocoWorld
-    from quadtrack.sim.runner import LocomotionRunner, RunnerConfig
+    from quadtrack.sim.runner import MultiRateRunner, RunnerConfig
 
     limit_blas_threads(1)  # small matrices: BLAS threads cost more than they save (locomotion.blas_threads)
     robot = robot or config.robot
@@ -128,94 +127,74 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
         dyn.update(est.position, est.R_I_B, est.velocity, est.omega_body, j.q_legs, j.dq_legs, j.q_arm, j.dq_arm)
         return arm.torques(max(dt_arm, physics_dt), j.q_arm, j.dq_arm)
 
-    runner = LocomotionRunner(world, loco, RunnerConfig(torque_rate_hz=config.arm_rate, log=False),
-                              arm_controller=arm_torques)
+    servo_loop = ServoLoop(world, loco, servo, arm, camera, supervisor=supervisor, detector=detector,
+                           features=config.features, hidden=motion.hidden_at,
+                           features_hook=None if injector is None else injector.features, grasp=grasp)
+    runner = MultiRateRunner(world, loco, RunnerConfig(torque_rate_hz=config.arm_rate,
+                                                       servo_rate_hz=config.control_rate, log=False),
+                             arm_controller=arm_torques, servo=servo_loop)
     if out_dir is not None:
         from quadtrack.experiments.nan_dump import dump_on_non_finite
 
         runner.on_safe_stop = dump_on_non_finite(config, world, runner, out_dir)
     outcome.warmup_s = warm_up_kernels(config, robot, world, sim_cfg)
 
-    dt = world.dt
-    servo_every = max(1, int(round(1.0 / (config.control_rate * dt))))
-    servo_dt = servo_every * dt
-    n_steps = int(round(config.duration / dt))
-    log = RunLog(n_steps // servo_every + 1, robot.arm.dof)
+    n_steps = int(round(config.duration / world.dt))
+    log = RunLog(n_steps // runner.servo_every + 1, robot.arm.dof)
     video = None
     if config.video and out_dir is not None:
         from quadtrack.sim.video import VideoWriter
 
         video = VideoWriter(out_dir / "video.mp4", fps=config.control_rate)
-    start = time.perf_counter()
     k_log = 0
     est_err = []
     base_est, base_true = [], []  # estimated and true base positions, for the drift fraction
-    out: IbvsOutput | None = None
-    try:
-        for k in range(n_steps):
-            servo_tick = k % servo_every == 0
-            if servo_tick and interrupt_requested():
-                break  # Ctrl-C: keep what has been run (the outputs say "interrupted")
-            est = loco.estimate if servo_tick else None
-            if est is not None:
-                t = world.time()
-                base = BaseState(R_I_B=est.R_I_B, omega_B=est.omega_body, v_B=est.velocity, p_B=est.position)
-                joints = world.read_joints()
-                # the servo keeps tracking while the fingers close; once the object is in the hand
-                # (let go from its carrier) it has done its job: hold still, stop looking
-                holding = outcome.released_at is not None
-                image = pixels = None
-                try:  # a fault in the servo latches the safe stop, it never ends the run
-                    if holding or runner.safe_stop is not None:
-                        out = _stopped(out, robot.arm.dof)
-                    else:
-                        pixels, image = _features(config, world, detector, camera, outcome, motion.hidden_at(t))
-                        pixels = pixels if injector is None else injector.features(t, pixels)
-                        if supervisor is None:
-                            out = servo.step(t, servo_dt, pixels, base, joints.q_arm)
-                        else:
-                            grasping = grasp is not None and grasp.closed
-                            out = supervisor.step(t, servo_dt, pixels, base, joints.q_arm, grasping)
-                    loco.set_world_velocity_command(out.command.v_B, float(out.command.omega_B[2]))
-                    loco.set_posture(*out.posture)
-                    arm.reference.set_command(out.command.q_arm_dot)
-                except Exception as exc:  # noqa: BLE001
-                    runner.latch_exception(t, "servo", exc, joints)
-                    out = _stopped(out, robot.arm.dof)
-                if grasp is not None:
-                    _grasp_tick(t, grasp, out, world, outcome)
-                gt = world.ground_truth
-                # once grasped, "the target" is the object in the hand
-                target = gt.object_position() if holding else gt.target_position()
-                log.record(k_log, t=t, out=out, base=base, q_arm=joints.q_arm, ee=gt.end_effector_position(),
-                           target=target, target_velocity=gt.target_velocity(), p_B=est.position, state=out.state,
-                           visible=not motion.hidden_at(t) and _true_pixels(world, camera) is not None)
-                log.record_state(k_log, world, joints, loco.last_imu, loco.grf,
-                                 runner.mpc_ms[-1] if runner.mpc_ms else np.nan, pixels, servo.n_points)
-                if recorder is not None:
-                    recorder.on_tick(world, log, k_log, image if image is not None or not recorder.wants_images
-                                     else world.render_onboard())
-                est_err.append(np.linalg.norm(est.velocity - gt.base_linear_velocity()))
-                base_est.append(est.position.copy())
-                base_true.append(gt.base_position())
-                k_log += 1
-                if video is not None:
-                    from quadtrack.sim.video import side_by_side
 
-                    onboard = image if image is not None else world.render_onboard()
-                    video.append(side_by_side(onboard, world.render_third_person()))
-            runner.step()
-            if servo_tick:
-                # checked at the servo rate: a fallen base stays down for far longer than a tick
-                if world.ground_truth.base_position()[2] < 0.15:
-                    outcome.fell = True
-                if outcome.grasp_success is not None:
-                    break  # the grasp has been judged: nothing left to measure
+    def on_servo_tick(t: float) -> None:
+        """What the experiment measures at each servo tick: the grasp's outcome and the log."""
+        nonlocal k_log
+        out, base, joints, est = servo_loop.out, servo_loop.base, servo_loop.joints, loco.estimate
+        holding = servo_loop.holding  # as the servo saw it at this tick
+        if grasp is not None:
+            _judge_grasp(t, grasp, servo_loop, world, outcome)
+        gt = world.ground_truth
+        # once grasped, "the target" is the object in the hand
+        target = gt.object_position() if holding else gt.target_position()
+        log.record(k_log, t=t, out=out, base=base, q_arm=joints.q_arm, ee=gt.end_effector_position(),
+                   target=target, target_velocity=gt.target_velocity(), p_B=est.position, state=out.state,
+                   visible=not motion.hidden_at(t) and true_pixels(world, camera) is not None)
+        log.record_state(k_log, world, joints, loco.last_imu, loco.grf,
+                         runner.mpc_ms[-1] if runner.mpc_ms else np.nan, servo_loop.pixels, servo.n_points)
+        image = servo_loop.image
+        if recorder is not None:
+            recorder.on_tick(world, log, k_log, image if image is not None or not recorder.wants_images
+                             else world.render_onboard())
+        est_err.append(np.linalg.norm(est.velocity - gt.base_linear_velocity()))
+        base_est.append(est.position.copy())
+        base_true.append(gt.base_position())
+        k_log += 1
+        if video is not None:
+            from quadtrack.sim.video import side_by_side
+
+            onboard = image if image is not None else world.render_onboard()
+            video.append(side_by_side(onboard, world.render_third_person()))
+
+    def done() -> bool:
+        """Checked after each servo tick's physics step: a fallen base stays down for far longer than a
+        tick; a judged grasp leaves nothing to measure."""
+        if world.ground_truth.base_position()[2] < 0.15:
+            outcome.fell = True
+        return outcome.grasp_success is not None
+
+    start = time.perf_counter()
+    try:
+        runner.run(config.duration, on_servo_tick, done)
     finally:
         if video is not None:
             video.close()
     wall = time.perf_counter() - start
     log.truncate(k_log)
+    outcome.frames_missing, outcome.last_frame_t = servo_loop.frames_missing, servo_loop.last_frame_t
     outcome.safe_stop = None if runner.safe_state is None else runner.safe_state.to_dict()
     if injector is not None:
         outcome.faults = injector.report()
@@ -277,55 +256,12 @@ def warm_up_kernels(config: RunConfig, robot: RobotDescription, world, sim_cfg=N
     return time.perf_counter() - t0
 
 
-def _true_pixels(world, camera: PinholeCamera) -> np.ndarray | None:
-    """The true feature points projected into the image (m, 2), or None when any is behind the
-    camera or outside the image (ground truth)."""
-    p_c, R_I_C = world.ground_truth.camera_pose()
-    Q = (world.ground_truth.feature_points() - p_c) @ R_I_C
-    if Q[:, 2].min() <= 0.05:
-        return None
-    pixels = camera.project(Q)
-    return pixels if np.all(camera.in_image(pixels)) else None
-
-
-def _features(config: RunConfig, world, detector, camera: PinholeCamera, outcome: DynamicOutcome,
-              hidden: bool = False):
-    """Feature pixels (or None) and the image they came from (None for the ground-truth ablation).
-    While the target is ``hidden`` (occluded, the motion's ``hidden`` intervals) there are none."""
-    if config.features == "ground-truth":
-        return (None if hidden else _true_pixels(world, camera)), None
-    from quadtrack.vision.detectors import is_rgb_image
-
-    frame = world.read_camera()
-    # none arrived, a stale camera's old frame again, or a corrupt one: no measurement
-    if frame is None or frame.t <= outcome.last_frame_t or not is_rgb_image(frame.image):
-        outcome.frames_missing += 1
-        return None, None
-    outcome.last_frame_t = frame.t
-    return (None if hidden else detector.detect(frame.image)), frame.image
-
-
-def _stopped(out: IbvsOutput | None, dof: int) -> IbvsOutput:
-    """The same output with zero commands (after a grasp or a safe stop; a lost one if none yet)."""
-    import dataclasses
-
-    from quadtrack.servo.reference_law import ReferenceCommand
-
-    if out is None:
-        nan3 = np.full(3, np.nan)
-        cmd = ReferenceCommand(v_B=np.zeros(3), omega_B=np.zeros(3), q_arm_dot=np.zeros(dof), arm_active=False)
-        return IbvsOutput(cmd, True, "stopped", nan3, nan3, nan3, np.zeros(3), np.zeros(3), np.full((3, 3), np.nan))
-    cmd = dataclasses.replace(out.command, v_B=np.zeros(3), omega_B=np.zeros(3),
-                              q_arm_dot=np.zeros_like(out.command.q_arm_dot))
-    return dataclasses.replace(out, command=cmd)
-
-
-def _grasp_tick(t: float, grasp: GraspController, out: IbvsOutput, world, outcome: DynamicOutcome) -> None:
-    metric = None if out.lost else float(np.linalg.norm(inv3(out.L_t) @ out.e))
-    was_closed = grasp.closed
-    world.set_gripper(grasp.update(t, metric, out.command.arm_active))
+def _judge_grasp(t: float, grasp: GraspController, loop: ServoLoop, world, outcome: DynamicOutcome) -> None:
+    """The grasp's outcome from the truth: when the fingers closed and how far from the grasp point;
+    ``RELEASE_DELAY`` later the carrier lets the object go, and ``hold_time`` after that the object
+    must still be in the hand."""
     gt = world.ground_truth
-    if grasp.closed and not was_closed:
+    if loop.grasp_just_closed:
         outcome.grasp_closed_at = t
         outcome.grasp_error_m = float(np.linalg.norm(gt.end_effector_position() - gt.target_position()))
     if outcome.grasp_closed_at is None:
@@ -334,6 +270,7 @@ def _grasp_tick(t: float, grasp: GraspController, out: IbvsOutput, world, outcom
     if since >= RELEASE_DELAY and outcome.released_at is None:
         world.release_target()
         outcome.released_at = t
+        loop.holding = True
     if outcome.grasp_success is None and since >= RELEASE_DELAY + grasp.config.hold_time:
         held = np.linalg.norm(gt.object_position() - gt.end_effector_position()) <= HELD_DISTANCE
         outcome.grasp_success = bool(held)

@@ -24,7 +24,7 @@ def run_walk(vx: float, vy: float, yaw_rate: float, duration: float, *, backend:
     from quadtrack.locomotion.controller import LocomotionConfig, LocomotionController
     from quadtrack.locomotion.mpc import MpcConfig
     from quadtrack.sim.mujoco_world import MujocoWorld
-    from quadtrack.sim.runner import LocomotionRunner, RunnerConfig
+    from quadtrack.sim.runner import MultiRateRunner, RunnerConfig
     from quadtrack.sim.target_motion import SegmentMotion
 
     require(duration > 0, ConfigError, f"--duration must be > 0 s, got {duration}")
@@ -39,7 +39,7 @@ def run_walk(vx: float, vy: float, yaw_rate: float, duration: float, *, backend:
         world.reset(q_arm=np.asarray(q_arm))
     ctrl = LocomotionController(world.desc, config)
     ctrl.set_command(vx, vy, yaw_rate)
-    runner = LocomotionRunner(world, ctrl, runner_config, q_arm_hold=q_arm)
+    runner = MultiRateRunner(world, ctrl, runner_config, q_arm_hold=q_arm)
     t0 = time.perf_counter()
     runner.run(duration)
     wall = time.perf_counter() - t0

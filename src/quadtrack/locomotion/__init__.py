@@ -3,11 +3,11 @@
 Typical use against a simulated or real ``Robot``::
 
     from quadtrack.locomotion import LocomotionController
-    from quadtrack.sim.runner import LocomotionRunner
+    from quadtrack.sim.runner import MultiRateRunner
 
     ctrl = LocomotionController(desc)            # desc: robot.description.RobotDescription
     ctrl.set_command(vx, vy, yaw_rate)           # v_B^d (body frame, m/s) and yaw rate (rad/s)
-    runner = LocomotionRunner(world, ctrl)       # multi-rate loop: estimator, MPC, leg torques
+    runner = MultiRateRunner(world, ctrl)        # multi-rate loop: estimator, MPC, leg torques
     runner.run(10.0)
     ctrl.estimate                                # BaseEstimate: position, velocity, R_I_B, rates
 

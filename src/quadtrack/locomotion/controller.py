@@ -1,7 +1,7 @@
 """The locomotion controller: estimator, gait, footholds, swing, MPC and leg torques wired together.
 
 It is a pure function of measurements (``sim.robot_interface`` readings) and its own state; it never
-sees the simulator.  The three rates are driven by the caller (``locomotion.runner``)::
+sees the simulator.  The three rates are driven by the caller (``sim.runner``)::
 
     update_estimator(imu, joints)     400 Hz   base position/velocity       (estimator)
     update_mpc(t)                     100 Hz   GRFs, footholds                (mpc, footholds)

@@ -1,11 +1,13 @@
-"""Multi-rate loop of the locomotion controller against a simulated ``Robot``.
+"""The one multi-rate loop: the controllers of the quadruped manipulator against a simulated ``Robot``.
 
-Per physics step ``dt`` (1 kHz default) the loops due at that instant run in the order
-estimator (400 Hz) -> MPC (100 Hz) -> leg torques (500 Hz), their outputs are held until the next
-run (zero-order hold), then the world advances one step.  The MPC also runs out of turn when the
+Every rate lives here.  Per physics step ``dt`` (1 kHz default) the loops due at that instant run
+in the order servo (30 Hz, ``sim.servo_loop``: camera -> features -> visual servo -> commands) ->
+estimator (400 Hz) -> MPC (100 Hz) -> leg and arm torques (500 Hz), their outputs are held until
+the next run (zero-order hold), then the world advances one step.  The MPC also runs out of turn when the
 gait's stance set changes between its ticks, so the forces never load a foot that has lifted.
 Rates are rounded to whole physics steps (400 Hz at 1 kHz physics: on the steps where the 400 Hz
-clock has ticked, alternately every 2 and 3 steps).
+clock has ticked, alternately every 2 and 3 steps); the servo ticks every
+``round(1 / (servo_rate_hz dt))`` steps, from the first.
 
 Safety: the runner latches a safe stop (``SafeStop``: when, which cause, which action) on
 
@@ -21,8 +23,9 @@ For the last three the body is still upright, so the legs stand: a joint PD ``ta
 not finite gets no torque, the arm holds the pose it had at the latch, the MPC no longer runs, and
 the latch is final.  ``on_safe_stop`` (if set) is called once, at the latch.
 
-The arm is held at a fixed pose by a joint PD (the arm's own controller is not part of locomotion).
-External pushes (``Push``) are a disturbance of the simulated world, applied on the base body.
+Without an arm controller the arm is held at a fixed pose by a joint PD.  External pushes (``Push``)
+are a disturbance of the simulated world, applied on the base body (``xfrc_applied``).  Ground truth
+is read only for the log (``RunnerLog``, walking metrics), never handed to a controller.
 """
 
 from __future__ import annotations
@@ -52,7 +55,8 @@ class Push:
 @dataclass(frozen=True)
 class RunnerConfig:
     """Attributes:
-        torque_rate_hz, mpc_rate_hz: loop rates (Hz); the estimator's is in the controller config.
+        torque_rate_hz, mpc_rate_hz, servo_rate_hz: loop rates (Hz); the estimator's is in the
+            controller config; the servo's is used when the runner has a servo loop.
         tilt_limit: |roll| or |pitch| (rad) that latches the safe stop.
         min_height: base height (m) below which the run counts as a fall (estimated).
         safe_damping: joint damping of the safe stop (N m s/rad).
@@ -61,12 +65,13 @@ class RunnerConfig:
         max_mpc_failures: consecutive MPC fallbacks that latch the safe stop.
         arm_kp, arm_kd: arm hold PD gains per joint (N m/rad, N m s/rad), (dof,).
         pushes: disturbances applied to the base.
-        log: keep the per-torque-tick time series (``LocomotionRunner.log``: ground truth and
+        log: keep the per-torque-tick time series (``MultiRateRunner.log``: ground truth and
             estimate, for walking metrics); a caller that logs on its own turns it off.
     """
 
     torque_rate_hz: float = 500.0
     mpc_rate_hz: float = 100.0
+    servo_rate_hz: float = 30.0
     tilt_limit: float = 0.7
     min_height: float = 0.15
     safe_damping: float = 2.0
@@ -80,7 +85,7 @@ class RunnerConfig:
     log: bool = True
 
     def __post_init__(self) -> None:
-        for name in ("torque_rate_hz", "mpc_rate_hz"):
+        for name in ("torque_rate_hz", "mpc_rate_hz", "servo_rate_hz"):
             v = getattr(self, name)
             require(1 <= v <= 10000, ConfigError, f"{name} must be in [1, 10000] Hz, got {v}")
         require(0 < self.tilt_limit < 1.6, ConfigError,
@@ -134,22 +139,20 @@ class RunnerLog:
         return {k: np.array(v) for k, v in self.columns.items()}
 
 
-class LocomotionRunner:
-    """Drive ``controller`` against ``world`` (a ``MujocoWorld``: the ``Robot`` interface plus ``step``).
-
-    Ground truth is read only for the log (metrics), never passed to the controller.
+class MultiRateRunner:
+    """Drive ``controller`` (locomotion), the arm and the servo against ``world`` (a ``MujocoWorld``:
+    the ``Robot`` interface plus ``step``).
 
     Args:
         q_arm_hold: arm pose the default PD holds (rad), (dof,); default the ready pose.
         arm_controller: optional ``f(t, joints, estimate) -> tau_arm (dof,)`` run at the torque rate
             in place of the PD hold (e.g. the arm's computed-torque law).
-
-    An outer loop (servo at 30 Hz) calls ``step()`` per physics step and changes the command through
-    ``controller.set_command`` / ``set_world_velocity_command`` between steps.
+        servo: optional ``ServoLoop`` (``sim.servo_loop``) that :meth:`run` ticks at ``servo_rate_hz``;
+            without one, the caller changes the command (``controller.set_command``) between steps.
     """
 
     def __init__(self, world, controller: LocomotionController, config: RunnerConfig | None = None,
-                 q_arm_hold: Array | None = None, arm_controller=None) -> None:
+                 q_arm_hold: Array | None = None, arm_controller=None, servo=None) -> None:
         self.world = world
         self.ctrl = controller
         self.config = config or RunnerConfig()
@@ -161,6 +164,9 @@ class LocomotionRunner:
         self._next_est = self._next_mpc = self._next_tau = 0.0  # next tick of each loop (s)
         self.q_arm_hold = np.asarray(world.desc.arm.ready_pose if q_arm_hold is None else q_arm_hold, float)
         self.arm_controller = arm_controller
+        self.servo = servo
+        self.servo_every = max(1, int(round(1.0 / (c.servo_rate_hz * self.dt))))  # physics steps per servo tick
+        self.servo_dt = self.servo_every * self.dt
         self.safe_state: SafeStop | None = None
         self.on_safe_stop: Callable[[SafeStop], None] | None = None
         self._q_stand = np.asarray(world.desc.standing_leg_pose, float)
@@ -329,15 +335,30 @@ class LocomotionRunner:
             safe_stop=self.safe_stop is not None,
         )
 
-    def run(self, duration: float) -> None:
-        """Advance ``duration`` s of simulated time (less if a Ctrl-C asks to stop)."""
+    def run(self, duration: float, on_servo_tick: Callable[[float], None] | None = None,
+            done: Callable[[], bool] | None = None) -> None:
+        """Advance ``duration`` s of simulated time (less if a Ctrl-C asks to stop).
+
+        With a servo loop: at each of its ticks the servo runs, then ``on_servo_tick(t)`` (the
+        caller's log), then the physics step; after that step ``done()`` may end the run early."""
         from quadtrack.interrupt import requested
 
         n = int(round(duration / self.dt))
-        for _ in range(n):
-            if requested():
-                break  # Ctrl-C: the caller writes what has been run (quadtrack.interrupt)
+        if self.servo is None:
+            for _ in range(n):
+                if requested():
+                    break  # Ctrl-C: the caller writes what has been run (quadtrack.interrupt)
+                self.step()
+            return
+        for k in range(n):
+            tick = k % self.servo_every == 0
+            if tick and requested():
+                break
+            if tick and self.servo.tick(self.world.time(), self.servo_dt, self) and on_servo_tick is not None:
+                on_servo_tick(self.world.time())
             self.step()
+            if tick and done is not None and done():
+                break
 
 
 def _imu_finite(imu) -> bool:
