@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from quadtrack import interrupt, validation
+from quadtrack.cli import options
 from quadtrack.errors import ConfigError
 from quadtrack.experiments.config import (
     BEHAVIOUR_MODES,
@@ -26,6 +27,8 @@ from quadtrack.output_dir import AtomicOutputDir
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("scenario", nargs="?", help="scenario name (see `quadtrack scenarios`)")
+    parser.add_argument("--robot", type=options.robot, default=None, metavar="NAME|FILE.yaml",
+                        help=options.ROBOT_HELP)
     parser.add_argument("--world", choices=WORLDS, default=None,
                         help="world to run in (default dynamic: MuJoCo, images)")
     parser.add_argument("--observer", choices=OBSERVERS, default=None,
@@ -73,6 +76,8 @@ def command_line_layer(args: argparse.Namespace) -> dict[str, Any]:
     layer: dict[str, Any] = {}
     if args.target is not None:
         layer["target"] = load_motion(args.target).to_dict()
+    if args.robot is not None:
+        layer["robot_model"] = args.robot
     if (args.observer is not None or args.world is not None) and args.behaviours is None:
         layer["behaviours"] = "auto"  # resolved again for the observer and world asked for
     for name in ("world", "observer", "behaviours", "seed", "duration", "settle", "features", "detector", "sensors",

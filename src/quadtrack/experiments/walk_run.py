@@ -11,18 +11,19 @@ from pathlib import Path
 import numpy as np
 
 from quadtrack.errors import ConfigError, require
-from quadtrack.robot.description import RobotDescription
 
 #: arm poses the walk can hold, by name: ``ArmDescription.ready_pose`` / ``folded_pose``
 ARM_POSES = ("ready", "folded")
 
 
 def run_walk(vx: float, vy: float, yaw_rate: float, duration: float, *, backend: str | None = None,
-             arm_pose: str = "ready", pushes=(), settle: float = 2.0, world_config=None):
+             arm_pose: str = "ready", pushes=(), settle: float = 2.0, world_config=None,
+             robot: str = "aliengo-kinova"):
     """Simulate and return ``(runner, metrics, resolved config dict)``."""
     from quadtrack.experiments.walk_metrics import walk_metrics
     from quadtrack.locomotion.controller import LocomotionConfig, LocomotionController
     from quadtrack.locomotion.mpc import MpcConfig
+    from quadtrack.robot.catalog import resolve_robot
     from quadtrack.sim.mujoco_world import MujocoWorld
     from quadtrack.sim.runner import MultiRateRunner, RunnerConfig
     from quadtrack.sim.target_motion import SegmentMotion
@@ -30,14 +31,17 @@ def run_walk(vx: float, vy: float, yaw_rate: float, duration: float, *, backend:
     require(duration > 0, ConfigError, f"--duration must be > 0 s, got {duration}")
     mpc = MpcConfig() if backend is None else MpcConfig(backend=backend)
     require(arm_pose in ARM_POSES, ConfigError, f"arm pose must be one of {ARM_POSES}, got {arm_pose!r}")
-    q_arm = None if arm_pose == "ready" else RobotDescription().arm.folded_pose
+    model = resolve_robot(robot)
+    q_arm = None if arm_pose == "ready" else model.description.arm.folded_pose
     config = LocomotionConfig(mpc=mpc, q_arm=q_arm)
     runner_config = RunnerConfig(pushes=tuple(pushes))
     # the target is parked out of the way: locomotion alone
-    world = MujocoWorld(SegmentMotion(np.array([-30.0, 30.0, 3.0]), []), world=world_config)
+    world = MujocoWorld(SegmentMotion(np.array([-30.0, 30.0, 3.0]), []), world=world_config, robot=model)
     if q_arm is not None:
         world.reset(q_arm=np.asarray(q_arm))
-    ctrl = LocomotionController(world.desc, config)
+    from quadtrack.robot.model_reading import controller_description
+
+    ctrl = LocomotionController(controller_description(model, world.desc), config)
     ctrl.set_command(vx, vy, yaw_rate)
     runner = MultiRateRunner(world, ctrl, runner_config, q_arm_hold=q_arm)
     t0 = time.perf_counter()
@@ -52,7 +56,7 @@ def run_walk(vx: float, vy: float, yaw_rate: float, duration: float, *, backend:
                            mpc_ms=runner.mpc_ms, mpc_status=runner.mpc_status, wall_s=wall,
                            sim_s=world.time())
     metrics["mpc_backend"] = ctrl.mpc.solver.name
-    resolved = {"command": {"vx": vx, "vy": vy, "yaw_rate": yaw_rate}, "duration_s": duration,
+    resolved = {"robot": robot, "command": {"vx": vx, "vy": vy, "yaw_rate": yaw_rate}, "duration_s": duration,
                 "arm_pose": arm_pose, "q_arm_hold": list(runner.q_arm_hold),
                 "locomotion": config.to_dict(), "runner": asdict(runner_config),
                 "srb": {"mass_kg": ctrl.srb.mass, "inertia_kgm2": ctrl.srb.inertia,
