@@ -60,8 +60,8 @@ def record_states(vx: float, seconds: float) -> list[tuple[np.ndarray, ...]]:
     """``(p_B, R_I_B, v_B, omega_B, q_legs, dq_legs, q_arm, dq_arm)`` at each torque tick of a
     closed-loop trot, as the controller sees them (its estimate and the encoders)."""
     from quadtrack.locomotion.controller import LocomotionController
-    from quadtrack.locomotion.runner import LocomotionRunner
     from quadtrack.sim.mujoco_world import MujocoWorld
+    from quadtrack.sim.runner import MultiRateRunner
     from quadtrack.sim.target_motion import SegmentMotion
 
     world = MujocoWorld(SegmentMotion(np.array([-30.0, 30.0, 3.0]), []))
@@ -79,7 +79,7 @@ def record_states(vx: float, seconds: float) -> list[tuple[np.ndarray, ...]]:
         return inner(t, joints)
 
     ctrl.leg_torques = recording
-    LocomotionRunner(world, ctrl).run(ctrl.config.stand_time + seconds)
+    MultiRateRunner(world, ctrl).run(ctrl.config.stand_time + seconds)
     return states
 
 

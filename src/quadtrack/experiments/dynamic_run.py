@@ -124,7 +124,7 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
     physics_dt = world.dt
 
     def arm_torques(t: float, j, est) -> np.ndarray:
-        """The computed-torque law, run by the locomotion runner at its torque rate."""
+        """The computed-torque law, run by the multi-rate runner at its torque rate."""
         dt_arm = 0.0 if state["t"] is None else t - state["t"]
         state["t"] = t
         dyn.update(est.position, est.R_I_B, est.velocity, est.omega_body, j.q_legs, j.dq_legs, j.q_arm, j.dq_arm)
