@@ -193,3 +193,17 @@ def test_a_non_dh_arm_is_read_as_its_chain(tmp_path, exported):
         dofs = [model.joint(n).dofadr[0] for n in robot.names.arm_joints]
         np.testing.assert_allclose(J[:3], R_I_S.T @ jacp[:, dofs], rtol=0, atol=1e-12)
         np.testing.assert_allclose(J[3:], R_I_S.T @ jacr[:, dofs], rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["aliengo-kinova", "b1-z1"])
+def test_every_builtin_robot_exports_to_itself(tmp_path, name):
+    """Each catalog robot: the exported MJCF compiles to its model array for array, and the mapping
+    gives the controller the same models (the template-only builder sizes aside)."""
+    builtin = resolve_robot(name)
+    xml, path = export_robot(builtin, tmp_path)
+    a, b = _arrays(builtin.spec().compile()), _arrays(mujoco.MjModel.from_xml_path(str(xml)))
+    assert [k for k in a if a[k].shape != b[k].shape or not np.array_equal(a[k], b[k], equal_nan=True)] == []
+    mine, theirs = load_robot_file(path).description, controller_description(builtin)
+    for field in ("arm", "leg", "camera", "mass_model", "nominal_height", "gripper", "total_mass"):
+        assert getattr(mine, field) == getattr(theirs, field), field
+    assert mine.arm_inertial.torque_limits == theirs.arm_inertial.torque_limits
