@@ -20,7 +20,7 @@ from typing import NamedTuple
 import numpy as np
 
 from quadtrack.geometry import GRAVITY, inv3
-from quadtrack.jit import jit
+from quadtrack.jit import jit, record
 from quadtrack.locomotion.swing import swing_point
 
 Array = np.ndarray
@@ -347,6 +347,7 @@ def leg_control_law(params, q, dq, stance, ref_p, ref_v, ref_a, grf, R, gains, f
     return tau
 
 
+@record
 class LegTickModel(NamedTuple):
     """The torque tick's constants for one gait (built once from the description and the config).
 
@@ -368,6 +369,7 @@ class LegTickModel(NamedTuple):
     scale: float
 
 
+@record
 class LegTickWork(NamedTuple):
     """What the torque tick writes in place: the world lift-off points ``swing_start`` (4, 3) (m),
     each written when its leg lifts off, and the last tick's stance flags ``was_stance`` (4,) bool."""
