@@ -250,3 +250,16 @@ def test_virtual_features_kernel_equals_numpy(frame):
         f = vc.features(q, R)
         for got, expected in zip((f.h_t, f.L_t, f.A, f.Q_prime, f.R_Cp_C), _features_numpy(vc, q, R), strict=True):
             np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.skipif(not ENABLED, reason="Numba types only compiled calls")
+def test_a_record_is_typed_as_numba_types_its_fields():
+    """``jit.record`` keeps a record's type per instance: the type Numba gives the same tuple, and a
+    new record with other field types gets its own."""
+    from numba.core.typing.typeof import Purpose, _typeof_tuple, typeof
+
+    model = LK.LegTickModel(PARAMS, LegControlConfig().gain_rows(), 0.5, 0.175, 0.08, 0.02, True, 0.9)
+    assert typeof(model, Purpose.argument) == _typeof_tuple(model, None)
+    assert typeof(model, Purpose.argument) is typeof(model, Purpose.argument)
+    other = model._replace(params=np.asfortranarray(PARAMS))
+    assert typeof(other, Purpose.argument) == _typeof_tuple(other, None) != typeof(model, Purpose.argument)
