@@ -29,8 +29,8 @@ class ControllerDynamics:
             desc: the description the model is built from.
             robot: the robot whose spec and names to use (default the default robot).
         """
+        from quadtrack.mujoco_runtime import import_mujoco
         from quadtrack.robot.catalog import default_robot
-        from quadtrack.sim.mujoco_runtime import import_mujoco
 
         self.mujoco = import_mujoco()
         robot = robot or default_robot()

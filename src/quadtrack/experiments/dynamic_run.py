@@ -25,16 +25,17 @@ from quadtrack.arm.grasp import GraspController
 from quadtrack.experiments.config import RunConfig
 from quadtrack.experiments.kinematic_run import build_controller
 from quadtrack.experiments.run_log import RunLog
+from quadtrack.experiments.walk_metrics import position_drift_fraction
 from quadtrack.geometry import inv3
 from quadtrack.interrupt import requested as interrupt_requested
-from quadtrack.locomotion.walk_metrics import position_drift_fraction
 from quadtrack.robot.arm_kinematics import ArmKinematics
 from quadtrack.robot.catalog import resolve_robot
 from quadtrack.robot.description import RobotDescription
 from quadtrack.robot.model import RobotModel
 from quadtrack.servo.behaviours import Supervisor
-from quadtrack.servo.ibvs_controller import BaseState, IbvsOutput
+from quadtrack.servo.ibvs_controller import IbvsOutput
 from quadtrack.sim.target_motion import motion_from_dict
+from quadtrack.state import BaseState
 from quadtrack.vision.camera import PinholeCamera
 
 #: The object is let go from its carrier this long (s) after the gripper is told to close (the
@@ -95,8 +96,8 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
     import dataclasses
 
     from quadtrack.locomotion.blas_threads import limit_blas_threads
-    from quadtrack.locomotion.runner import LocomotionRunner, RunnerConfig
     from quadtrack.sim.mujoco_world import MujocoWorld
+    from quadtrack.sim.runner import LocomotionRunner, RunnerConfig
 
     limit_blas_threads(1)  # small matrices: BLAS threads cost more than they save (locomotion.blas_threads)
     robot = robot or config.robot

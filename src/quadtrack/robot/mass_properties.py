@@ -1,11 +1,14 @@
 """Mass properties derived from the :class:`RobotDescription` (nothing here is typed twice).
 
-* :func:`arm_link_inertials` — CoM and inertia of each arm link in its DH frame, the one source
-  for both the MuJoCo model and the controller.
+* :func:`arm_link_inertials` — CoM and inertia of each arm link in its DH frame, what the model
+  builder writes into the MuJoCo model.
 * :func:`composite_inertia` — the whole robot as one rigid body (mass, CoM, inertia about the CoM)
   at a given arm pose with the legs at the standing pose ignored as point-free (the paper's SRB
   model: "the inertia of the system is the quadruped base's inertia adding the manipulator
-  nominal inertia", section Locomotion).
+  nominal inertia", section Locomotion).  For a description read from a compiled model (the
+  controller's, ``robot.model_reading``) its parts are that model's bodies (``desc.mass_model``:
+  trunk and arm links, moved along the arm's chain); for a builder's description, the cylinders
+  and boxes above.
 """
 
 from __future__ import annotations
@@ -14,7 +17,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from quadtrack.errors import ModelError, require
 from quadtrack.geometry import euler_zyx_to_matrix, rot_x, rot_z
 from quadtrack.robot.arm_kinematics import ArmKinematics
 from quadtrack.robot.description import BodyInertia, RobotDescription
@@ -42,10 +44,12 @@ def cylinder_inertia(mass: float, radius: float, length: float) -> np.ndarray:
 
 
 def _segment_inertia(mass: float, radius: float, p0: np.ndarray, p1: np.ndarray) -> RigidInertia:
-    """A uniform cylinder from p0 to p1 (m, (3,)) as a :class:`RigidInertia` in their frame."""
+    """A uniform cylinder from p0 to p1 (m, (3,)) as a :class:`RigidInertia` in their frame; a
+    zero-length segment (a wrist whose axes cross) is a solid ball of that radius, ``I = 2/5 m r^2``."""
     axis = p1 - p0
     length = float(np.linalg.norm(axis))
-    require(length > 1e-9, ModelError, "an arm link has zero length; its DH a or d must be non-zero")
+    if length <= 1e-9:
+        return RigidInertia(mass, 0.5 * (p0 + p1), np.eye(3) * 0.4 * mass * radius**2)
     z = axis / length
     helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
     x = np.cross(helper, z)

@@ -1,6 +1,6 @@
 """The ``quadtrack`` command line.
 
-Each subcommand lives in its own module with two functions, ``add_arguments(parser)`` and
+Each subcommand lives in its own module of this package with two functions, ``add_arguments(parser)`` and
 ``main(args) -> int``; this file only lists them, so heavy imports (MuJoCo, OpenCV) happen only
 for the command that needs them.  Benchmarks are ``quadtrack bench NAME``, listed in ``BENCHES``;
 each benchmark module has ``add_arguments(parser)`` and ``run(args) -> dict`` (the figures).
@@ -11,23 +11,24 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import signal
 import sys
 
 from quadtrack.errors import QuadtrackError
 
 #: name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
-    "run": ("quadtrack.experiments.run_command", "run a scenario and write its metrics, log, plots"),
-    "scenarios": ("quadtrack.experiments.scenarios_command", "list the named scenarios"),
-    "robots": ("quadtrack.experiments.robots_command", "list the built-in robots (for --robot NAME)"),
-    "robot": ("quadtrack.experiments.robot_command", "robot export --out DIR: a robot as MJCF plus its mapping file"),
-    "sweep": ("quadtrack.experiments.sweep_command", "many trials of a scenario in parallel, with a summary"),
-    "walk": ("quadtrack.locomotion.walk_command", "trot at a commanded body velocity; write log, plot, metrics"),
-    "view": ("quadtrack.sim.view_command", "picture of a scenario's onboard and third-person views (MuJoCo)"),
-    "faults": ("quadtrack.experiments.faults_command", "fault campaign: inject each fault class, write faults.json"),
-    "replay": ("quadtrack.experiments.replay_command", "rerun a NaN dump and check it reaches the same state"),
-    "reproduce": ("quadtrack.experiments.reproduce_command", "every experiment of the paper, one page: DIR/index.html"),
-    "export": ("quadtrack.experiments.export_command", "a run's recordings (rerun .rrd, ROS 2 .mcap) from its log"),
+    "run": ("quadtrack.cli.run", "run a scenario and write its metrics, log, plots"),
+    "scenarios": ("quadtrack.cli.scenarios", "list the named scenarios"),
+    "robots": ("quadtrack.cli.robots", "list the built-in robots (for --robot NAME)"),
+    "robot": ("quadtrack.cli.robot", "robot export --out DIR: a robot as MJCF plus its mapping file"),
+    "sweep": ("quadtrack.cli.sweep", "many trials of a scenario in parallel, with a summary"),
+    "walk": ("quadtrack.cli.walk", "trot at a commanded body velocity; write log, plot, metrics"),
+    "view": ("quadtrack.cli.view", "picture of a scenario's onboard and third-person views (MuJoCo)"),
+    "faults": ("quadtrack.cli.faults", "fault campaign: inject each fault class, write faults.json"),
+    "replay": ("quadtrack.cli.replay", "rerun a NaN dump and check it reaches the same state"),
+    "reproduce": ("quadtrack.cli.reproduce", "every experiment of the paper, one page: DIR/index.html"),
+    "export": ("quadtrack.cli.export", "a run's recordings (rerun .rrd, ROS 2 .mcap) from its log"),
 }
 
 #: name -> (module, one-line help) for ``quadtrack bench NAME``
@@ -37,6 +38,7 @@ BENCHES: dict[str, tuple[str, str]] = {
     "closed-loop": ("quadtrack.bench.closed_loop", "wall time of the full-dynamics loop (images / ground truth)"),
     "mpc": ("quadtrack.bench.mpc", "MPC update time (build + solve) per QP backend on a trot"),
     "sim": ("quadtrack.bench.sim", "MuJoCo physics steps/s of the full model and onboard-camera frames/s"),
+    "dynamics": ("quadtrack.bench.dynamics", "legs' M and bias per tick: hand-written kernels vs MuJoCo's"),
 }
 
 
@@ -78,7 +80,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Exit status: 0 done, 2 bad input (one line on stderr naming the field and what is allowed),
-    1 an operating-system error while running (one line), 130 interrupted by Ctrl-C."""
+    1 an operating-system error while running (one line), 130 interrupted by Ctrl-C (143: a sweep
+    ended by SIGTERM)."""
     try:
         try:
             args = build_parser().parse_args(argv)
@@ -88,9 +91,9 @@ def main(argv: list[str] | None = None) -> int:
     except QuadtrackError as exc:
         print(f"quadtrack: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("quadtrack: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:  # Ctrl-C, or a sweep's SIGINT / SIGTERM (which says how far it got)
+        print(f"quadtrack: interrupted{f' ({exc})' if str(exc) else ''}", file=sys.stderr)
+        return 128 + getattr(exc, "signum", signal.SIGINT)
     except OSError as exc:  # the machine's, not the input's: a full disk, a folder removed under a run
         print(f"quadtrack: error: {exc.strerror or exc}{f': {exc.filename}' if exc.filename else ''}", file=sys.stderr)
         return 1
