@@ -25,7 +25,7 @@ def run_walk(vx: float, vy: float, yaw_rate: float, duration: float, *, backend:
     from quadtrack.locomotion.mpc import MpcConfig
     from quadtrack.robot.catalog import resolve_robot
     from quadtrack.sim.mujoco_world import MujocoWorld
-    from quadtrack.sim.runner import LocomotionRunner, RunnerConfig
+    from quadtrack.sim.runner import MultiRateRunner, RunnerConfig
     from quadtrack.sim.target_motion import SegmentMotion
 
     require(duration > 0, ConfigError, f"--duration must be > 0 s, got {duration}")
@@ -43,7 +43,7 @@ def run_walk(vx: float, vy: float, yaw_rate: float, duration: float, *, backend:
 
     ctrl = LocomotionController(controller_description(model, world.desc), config)
     ctrl.set_command(vx, vy, yaw_rate)
-    runner = LocomotionRunner(world, ctrl, runner_config, q_arm_hold=q_arm)
+    runner = MultiRateRunner(world, ctrl, runner_config, q_arm_hold=q_arm)
     t0 = time.perf_counter()
     runner.run(duration)
     wall = time.perf_counter() - t0
