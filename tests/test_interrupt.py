@@ -82,10 +82,13 @@ def test_sigint_stops_a_walk_with_its_outputs(tmp_path):
         time.sleep(3.0)
         os.kill(os.getpid(), signal.SIGINT)
 
+    # what the walk must restore: Python's default, or SIG_IGN when the tests were started in the
+    # background of a non-interactive shell (which ignores SIGINT for its background jobs)
+    before = signal.getsignal(signal.SIGINT)
     sender = threading.Thread(target=send_when_armed, daemon=True)
     sender.start()
     assert main(["walk", "--duration", "600", "--no-plot", "--out", str(tmp_path / "walk")]) == 130
     sender.join()
     metrics = json.loads((tmp_path / "walk" / "metrics.json").read_text())
     assert metrics["status"] == "interrupted" and 0 < metrics["sim_time_s"] < 600
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
+    assert signal.getsignal(signal.SIGINT) is before  # restored
