@@ -16,6 +16,7 @@ import math
 
 import numpy as np
 
+from quadtrack.geometry import matrix_to_quat
 from quadtrack.jit import jit
 from quadtrack.robot.description import RobotDescription
 from quadtrack.robot.model import RobotModel
@@ -93,33 +94,16 @@ class ControllerDynamics:
 @jit
 def set_floating_state(qpos, qvel, p, R, v, w, q_legs, dq_legs, q_arm, dq_arm, leg_q, leg_v, arm_q, arm_v):
     """Write the free base (position, ``R_I_B`` as a unit quaternion ``(w, x, y, z)`` with ``w >= 0``,
-    Shepperd's method as ``geometry.matrix_to_quat``; world velocity, body rate) and the joints into
+    by ``geometry.matrix_to_quat``; world velocity, body rate) and the joints into
     MuJoCo's ``qpos`` / ``qvel``."""
     for k in range(3):
         qpos[k] = p[k]
         qvel[k] = v[k]
         qvel[3 + k] = w[k]
-    t = R[0, 0] + R[1, 1] + R[2, 2]
-    q = np.empty(4)
-    if t > 0.0:
-        s = 2.0 * math.sqrt(t + 1.0)
-        q[0], q[1], q[2], q[3] = 0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s
-    else:
-        i = 0
-        if R[1, 1] > R[i, i]:
-            i = 1
-        if R[2, 2] > R[i, i]:
-            i = 2
-        j, k = (i + 1) % 3, (i + 2) % 3
-        s = 2.0 * math.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k])
-        q[0] = (R[k, j] - R[j, k]) / s
-        q[1 + i] = 0.25 * s
-        q[1 + j] = (R[j, i] + R[i, j]) / s
-        q[1 + k] = (R[k, i] + R[i, k]) / s
-    sign = -1.0 if q[0] < 0.0 else 1.0
+    q = matrix_to_quat(R)
     n = math.sqrt(q[0] ** 2 + q[1] ** 2 + q[2] ** 2 + q[3] ** 2)
     for k in range(4):
-        qpos[3 + k] = sign * q[k] / n
+        qpos[3 + k] = q[k] / n
     for k in range(leg_q.shape[0]):
         qpos[leg_q[k]] = q_legs[k]
         qvel[leg_v[k]] = dq_legs[k]
