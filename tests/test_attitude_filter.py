@@ -84,7 +84,7 @@ def _rotating_run(config: AttitudeFilterConfig, bias: np.ndarray, seconds: float
     return f, np.array(tilt), np.array(rate_err)
 
 
-@pytest.mark.slow
+@pytest.mark.closed_loop
 def test_tracks_a_rotating_body_and_estimates_the_tilt_axes_bias():
     bias = np.array([0.01, -0.008, 0.005])  # rad/s, ~7x the realistic profile's residual
     f, tilt, rate_err = _rotating_run(AttitudeFilterConfig(), bias, 60.0)

@@ -72,6 +72,7 @@ def test_malformed_target_file(tmp_path, capsys):
     assert "start" in capsys.readouterr().err
 
 
+@pytest.mark.system
 def test_console_script_lists_scenarios():
     exe = shutil.which("quadtrack") or f"{sys.executable} -m quadtrack.cli"
     result = subprocess.run([*exe.split(), "scenarios"], capture_output=True, text=True, check=True)

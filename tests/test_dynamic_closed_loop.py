@@ -50,20 +50,20 @@ def test_target_leaving_the_view_stops_the_robot_safely():
     assert np.linalg.norm(d["v_B"][-10:, :2].mean(axis=0)) < 0.1  # the base has stopped (trotting in place)
 
 
-@pytest.mark.slow
+@pytest.mark.closed_loop
 def test_without_the_observer_the_robot_falls_behind():
     log, _, _ = run_dynamic(_config("line-0.3", 15.0, observer="none"))
     m = compute_metrics(log, 8.0)
     assert m["ee_target_distance_mean_m"] >= 0.10 or m["target_lost"]
 
 
-@pytest.mark.slow
+@pytest.mark.closed_loop
 def test_grasps_a_static_target():
     _, _, outcome = run_dynamic(_config("grasp-static", 20.0))
     assert outcome.grasp_success and outcome.grasp_error_m < 0.03
 
 
-@pytest.mark.slow
+@pytest.mark.closed_loop
 def test_grasps_from_bounding_box_corners():
     """The paper's detector path: the feature points are the corners of the object's box."""
     _, _, outcome = run_dynamic(_config("grasp-static", 15.0, detector="bbox"))

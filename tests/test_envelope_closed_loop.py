@@ -61,7 +61,7 @@ def test_low_and_high_targets_are_reached(height):
     assert (pitch > 0.18) if height < 0.5 else (pitch < -0.23)  # nose down (0.22 rad commanded), up (-0.27)
 
 
-@pytest.mark.slow
+@pytest.mark.closed_loop
 @pytest.mark.parametrize("observer, bound", [("kalman", 0.02), ("sto", None)])
 def test_kalman_observer_on_a_circle_from_images(observer, bound):
     """The issue's circle (radius 0.4 m at 0.2 m/s): the kalman observer's velocity error mean is

@@ -22,7 +22,7 @@ def test_fault_class_survives(name, tmp_path):
     assert row["survived"], row["detail"]
 
 
-@pytest.mark.slow
+@pytest.mark.closed_loop
 @pytest.mark.parametrize("name", IMAGE)
 def test_image_fault_class_survives(name, tmp_path):
     row = run_class(CLASSES[name], tmp_path)
@@ -71,7 +71,7 @@ def test_faults_command_writes_faults_json(tmp_path):
     assert main(["faults", "--only", "meteor", "--out", str(out)]) == 2
 
 
-@pytest.mark.slow
+@pytest.mark.closed_loop
 def test_the_whole_campaign_survives(tmp_path):
     from quadtrack.cli import main
 
@@ -80,7 +80,7 @@ def test_the_whole_campaign_survives(tmp_path):
     assert report["survived_all"] and report["n_classes"] >= 10
 
 
-@pytest.mark.slow
+@pytest.mark.closed_loop
 def test_the_whole_campaign_survives_with_realistic_sensors(tmp_path):
     from quadtrack.cli import main
 

@@ -45,6 +45,7 @@ def _check_interrupted(result: subprocess.CompletedProcess, out: Path, duration:
     return metrics
 
 
+@pytest.mark.system
 def test_sigint_stops_a_kinematic_run_with_its_outputs(tmp_path):
     # 8 s: past the imports and the kernels' loading even on a loaded machine (the log must not be empty)
     result, out = _interrupt_run(tmp_path, ["line-0.3", "--world", "kinematic", "--duration", "3600"], 8.0)
@@ -52,7 +53,7 @@ def test_sigint_stops_a_kinematic_run_with_its_outputs(tmp_path):
     assert metrics["simulated_s"] > 0 and "ee_target_distance_mean_m" in metrics
 
 
-@pytest.mark.slow
+@pytest.mark.system
 def test_sigint_stops_a_dynamic_run_with_its_outputs(tmp_path):
     result, out = _interrupt_run(tmp_path, ["line-0.3", "--features", "ground-truth", "--duration", "600"], 40.0)
     metrics = _check_interrupted(result, out, 600.0)
@@ -68,6 +69,7 @@ def test_a_run_that_is_not_interrupted_is_complete(tmp_path):
     assert metrics["status"] == "complete" and metrics["simulated_s"] == pytest.approx(2.0)
 
 
+@pytest.mark.system
 def test_sigint_stops_a_walk_with_its_outputs(tmp_path):
     """In this process: a thread sends SIGINT once the walk has installed its handler."""
     import threading

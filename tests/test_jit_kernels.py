@@ -1,12 +1,19 @@
-"""The compiled kernels against their Python source, and against independent formulas.
+"""The compiled kernels against independent formulas (never against their own source).
 
-``quadtrack.jit`` compiles plain Python functions with Numba; the same source run by the
-interpreter (``quadtrack.jit.reference``) must give the same numbers.  Where a kernel restates a
-formula written elsewhere (batch Kalman update, quaternion of a rotation), it is checked against
-that form too.
+``quadtrack.jit`` compiles plain Python functions with Numba.  Running the same source in the
+interpreter (``quadtrack.jit.reference``) and comparing would check the compiler, not the formula,
+so each kernel here is compared with its equation written another way: the batch Kalman update for
+the estimator's 28 scalar updates, the Schur complement and the first-order filter's exact step for
+the arm, the gait, footholds and SRB functions for ``plan_inputs``.  The leg kernels have theirs in
+the leg tests: finite differences and MuJoCo's fixed-base dynamics (``test_locomotion_leg_model``),
+the screw-form RNEA, the reference acceleration a swing torque produces
+(``test_locomotion_leg_control``) and the controller's tick in matrix form
+(``test_locomotion_controller``).
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import pytest
@@ -14,7 +21,7 @@ import pytest
 from quadtrack.arm import computed_torque_kernels as AK
 from quadtrack.arm.dynamics_model import set_floating_state
 from quadtrack.geometry import euler_zyx_to_matrix, matrix_to_euler_zyx, matrix_to_quat, quat_to_matrix
-from quadtrack.jit import ENABLED, reference
+from quadtrack.jit import ENABLED
 from quadtrack.locomotion import estimator_kernels as EK
 from quadtrack.locomotion import leg_kernels as LK
 from quadtrack.locomotion.estimator import EstimatorConfig, LinearKalmanEstimator, sparse_rows
@@ -25,20 +32,6 @@ from quadtrack.robot.description import LegDescription
 LEGS = make_leg_models(LegDescription())
 PARAMS = np.array([leg.params for leg in LEGS])
 RNG = np.random.default_rng(11)
-
-
-def _both(kernel, *args):
-    """(compiled result, Python result) of one kernel."""
-    return kernel(*args), reference(kernel)(*args)
-
-
-def _close(a, b, tol=1e-12):
-    if isinstance(a, tuple):
-        assert len(a) == len(b)
-        for x, y in zip(a, b, strict=True):
-            _close(x, y, tol)
-    else:
-        np.testing.assert_allclose(np.asarray(a, float), np.asarray(b, float), rtol=tol, atol=tol)
 
 
 def test_numba_is_in_use():
@@ -55,36 +48,29 @@ def _state():
     return q, dq, R
 
 
-@pytest.mark.parametrize("trial", range(5))
-def test_leg_kernels_equal_their_python_source(trial):
-    q, dq, R = _state()
-    stance = RNG.random(4) < 0.5
-    phase = np.where(stance, RNG.uniform(0, 0.5, 4), RNG.uniform(0.5, 1.0, 4))
-    start, footholds = RNG.normal(0, 0.3, (4, 3)), RNG.normal(0, 0.3, (4, 3))
-    grf = RNG.normal(0, 30, (4, 3)) + [0, 0, 80]
-    gains = LegControlConfig().gain_rows()
-    model = LK.LegTickModel(PARAMS, gains, 0.5, 0.175, 0.08, 0.02, True, 0.9)
-    args = (model, q, dq, stance, R, RNG.normal(0, 0.1, 3), RNG.normal(0, 0.5, 3), RNG.normal(0, 0.5, 3), grf,
-            start, footholds, phase)
-    _close(*_both(LK.torque_tick, *args), tol=1e-10)
-    _close(*_both(LK.swing_feedforward, PARAMS[1], *q[:3], *dq[:3], 1.0, -2.0, 3.0, 0.5, -1.0, -9.7, 1e-6), 1e-10)
-    _close(*_both(LK.nonlinear_torques, PARAMS[2], *q[3:6], *dq[3:6], 0.1, 0.2, -9.8), 1e-10)
-    _close(*_both(LK.jdot_qdot, PARAMS[3], *q[6:9], *dq[6:9], 1e-6), 1e-7)
+def _measurement_matrix() -> np.ndarray:
+    """``C`` (28, 18) of the estimator's measurement ``y = C x``, from its rows' definition: state
+    ``x = (p, v, p_foot_1..4)``; rows ``p_foot_i - p`` (12), ``v`` (12, the feet's rows of the
+    velocity equation), the feet's heights (4)."""
+    C = np.zeros((28, 18))
+    for i in range(4):
+        C[3 * i:3 * i + 3, 0:3] = -np.eye(3)
+        C[3 * i:3 * i + 3, 6 + 3 * i:9 + 3 * i] = np.eye(3)
+        C[12 + 3 * i:15 + 3 * i, 3:6] = np.eye(3)
+        C[24 + i, 8 + 3 * i] = 1.0
+    return C
 
 
-def test_estimator_kernels_equal_their_python_source():
-    cfg = EstimatorConfig()
-    est = LinearKalmanEstimator(LEGS, cfg)
+def test_filter_step_keeps_the_imu_attitude_in_geometry_s_conventions():
+    """The attitude through geometry's one quaternion and Euler convention: back to the rotation it
+    came from, and its (roll, pitch, yaw) the ZYX angles of that rotation."""
+    est = LinearKalmanEstimator(LEGS, EstimatorConfig())
     q, dq, R = _state()
-    quat = matrix_to_quat(R)
     A = RNG.normal(size=(18, 18))
     P = A @ A.T * 1e-3 + 1e-4 * np.eye(18)
-    args = (est.model, RNG.normal(0, 0.3, 18), P, quat, RNG.normal(0, 1, 3) + [0, 0, 9.81], RNG.normal(0, 1, 3), q,
-            dq, RNG.random(4), 0.0025)
-    _close(*_both(EK.filter_step, *args), tol=1e-10)
-    # the attitude through geometry's one quaternion and Euler convention: back to the rotation it came
-    # from, and its (roll, pitch, yaw) the ZYX angles of that rotation
-    _, _, R_out, extras = EK.filter_step(*args)
+    _, _, R_out, extras = EK.filter_step(est.model, RNG.normal(0, 0.3, 18), P, matrix_to_quat(R),
+                                         RNG.normal(0, 1, 3) + [0, 0, 9.81], RNG.normal(0, 1, 3), q, dq,
+                                         RNG.random(4), 0.0025)
     np.testing.assert_allclose(R_out, R, atol=1e-14)
     np.testing.assert_allclose(euler_zyx_to_matrix(extras[2], extras[1], extras[0]), R, atol=1e-14)
 
@@ -117,7 +103,7 @@ def test_row_by_row_update_equals_the_batch_kalman_update():
                         np.repeat(dt * cfg.foot_process ** 2 * weight, 3)])
     Pp = Am @ P0 @ Am.T + np.diag(Q)
     y, r = est.measurement(R, gyro, q.reshape(4, 3), dq.reshape(4, 3), weight)
-    C = est._C
+    C = _measurement_matrix()
     K = Pp @ C.T @ np.linalg.inv(C @ Pp @ C.T + np.diag(r))
     np.testing.assert_allclose(R_out, R, atol=1e-12)
     np.testing.assert_allclose(x, xp + K @ (y - C @ xp), rtol=1e-8, atol=1e-10)
@@ -125,7 +111,7 @@ def test_row_by_row_update_equals_the_batch_kalman_update():
 
 
 def test_sparse_rows_rebuild_the_matrix():
-    C = LinearKalmanEstimator(LEGS)._C
+    C = _measurement_matrix()
     cols, vals = sparse_rows(C)
     rebuilt = np.zeros_like(C)
     for r in range(C.shape[0]):
@@ -134,19 +120,63 @@ def test_sparse_rows_rebuild_the_matrix():
     np.testing.assert_array_equal(rebuilt, C)
 
 
-def test_arm_kernels_equal_their_python_source():
-    nv, a0, dof = 26, 18, 6
+def _schur(M, n, g_base, a0, dof, floating, keep_gravity):
+    """eq:arm_control_3's ``M^fl = M_aa - F^T M_B^-1 F``, ``n^fl = n_a - F^T M_B^-1 n_B`` by slicing and
+    ``np.linalg.solve`` (``n_B`` without ``g_base`` unless ``keep_gravity``)."""
+    a = slice(a0, a0 + dof)
+    if not floating:
+        return M[a, a], n[a]
+    F, M_B = M[:6, a], M[:6, :6]
+    n_B = n[:6] if keep_gravity else n[:6] - g_base
+    return M[a, a] - F.T @ np.linalg.solve(M_B, F), n[a] - F.T @ np.linalg.solve(M_B, n_B)
+
+
+def _arm_inputs(nv=26, a0=18, dof=6):
     A = RNG.normal(size=(nv, nv))
-    M = A @ A.T + nv * np.eye(nv)
-    n, g_base = RNG.normal(size=nv), RNG.normal(size=6)
-    for floating, keep in ((True, False), (True, True), (False, False)):
-        _close(*_both(AK.floating_base_terms, M, n, g_base, a0, dof, floating, keep), tol=1e-10)
+    return A @ A.T + nv * np.eye(nv), RNG.normal(size=nv), RNG.normal(size=6), a0, dof
+
+
+@pytest.mark.parametrize("floating, keep", [(True, False), (True, True), (False, False)])
+def test_floating_base_terms_are_the_schur_complement(floating, keep):
+    M, n, g_base, a0, dof = _arm_inputs()
+    M_fl, n_fl = AK.floating_base_terms(M, n, g_base, a0, dof, floating, keep)
+    M_ref, n_ref = _schur(M, n, g_base, a0, dof, floating, keep)
+    np.testing.assert_allclose(M_fl, M_ref, rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(n_fl, n_ref, rtol=1e-10, atol=1e-12)
+
+
+def test_computed_torque_tick_is_eq_arm_control_3():
+    """``tau = clip(M^fl (qdd^d + K_d (qd^d - qd) + K_p (q^d - q)) + n^fl)``, with limits that clip
+    some joints and not others."""
+    M, n, g_base, a0, dof = _arm_inputs()
     q, dq = RNG.normal(size=dof), RNG.normal(size=dof)
-    args = (M, n, g_base, a0, q + 0.1, RNG.normal(size=dof), RNG.normal(size=dof), q, dq, 150.0, 25.0, True, False,
-            np.full(dof, 30.0))
-    _close(*_both(AK.computed_torque_tick, *args), tol=1e-10)
-    lo, hi = -np.ones(dof), np.ones(dof)
-    _close(*_both(AK.advance_reference, q, dq, RNG.normal(size=dof), 0.002, 0.05, q, lo, hi, 0.2), tol=1e-12)
+    q_d, qd_d, qdd_d = q + 0.1, RNG.normal(size=dof), RNG.normal(size=dof)
+    M_fl, n_fl = _schur(M, n, g_base, a0, dof, True, False)
+    free = M_fl @ (qdd_d + 25.0 * (qd_d - dq) + 150.0 * (q_d - q)) + n_fl
+    limits = np.abs(free) * np.where(np.arange(dof) % 2 == 0, 0.5, 2.0)  # even joints saturate
+    tau = AK.computed_torque_tick(M, n, g_base, a0, q_d, qd_d, qdd_d, q, dq, 150.0, 25.0, True, False, limits)
+    np.testing.assert_allclose(tau, np.clip(free, -limits, limits), rtol=1e-10, atol=1e-10)
+    assert np.all(np.abs(tau[::2]) == limits[::2]) and np.all(np.abs(tau[1::2]) < limits[1::2])
+
+
+def test_advance_reference_is_the_exact_first_order_step_within_the_limits():
+    """``qd^d`` relaxes to the command as ``c + (qd0 - c) e^(-dt/tau)`` (the exact step of
+    ``tau qdd = c - qd``), ``qdd^d`` is its difference quotient, and ``q^d + qd^d dt`` is clamped to the
+    joint limits and to ``cap`` around the measurement."""
+    dof, dt, tau, cap = 6, 0.002, 0.05, 0.2
+    q_meas = RNG.normal(size=dof)
+    q_d = q_meas + np.array([0.0, 0.1, -0.1, 0.5, -0.5, 0.0])  # two beyond the cap
+    qd_d, command = RNG.normal(size=dof), RNG.normal(size=dof)
+    lower, upper = np.full(dof, -10.0), np.full(dof, 10.0)
+    lower[0], upper[5] = q_meas[0] + 0.05, q_meas[5] - 0.05  # joint 0 at its lower, 5 at its upper limit
+    q_new, qd_new, qdd_new = AK.advance_reference(q_d, qd_d, command, dt, tau, q_meas, lower, upper, cap)
+    v = command + (qd_d - command) * math.exp(-dt / tau)
+    np.testing.assert_allclose(qd_new, v, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(qdd_new, (v - qd_d) / dt, rtol=1e-9, atol=1e-9)
+    low, high = np.maximum(lower, q_meas - cap), np.minimum(upper, q_meas + cap)
+    np.testing.assert_allclose(q_new, np.clip(q_d + v * dt, low, high), rtol=0, atol=1e-15)
+    assert q_new[0] == lower[0] and q_new[5] == upper[5]
+    assert q_new[3] == pytest.approx(q_meas[3] + cap) and q_new[4] == pytest.approx(q_meas[4] - cap)
 
 
 @pytest.mark.parametrize("angles", [(0.3, 0.1, -0.2), (3.0, 0.0, 0.0), (0.0, 1.5, 0.0), (0.2, 0.0, 3.1)])
@@ -177,7 +207,7 @@ def test_plan_inputs_equal_the_numpy_composition(t):
     rpy = matrix_to_euler_zyx(R)[::-1].copy()
     p, v, w = RNG.normal(0, 0.3, 3) + [0, 0, 0.4], RNG.normal(0, 0.3, 3), RNG.normal(0, 0.5, 3)
     target, now, dt_cmd = RNG.normal(0, 0.3, 3), RNG.normal(0, 0.3, 3), 0.01
-    cmd, x0, schedule, footholds, feet, valid = plan_inputs(ctrl._plan_model, t, target, now, dt_cmd, p, v, R, rpy,
+    cmd, x0, schedule, footholds, feet, valid = plan_inputs(ctrl.plan_model, t, target, now, dt_cmd, p, v, R, rpy,
                                                             w, q)
     standing = t < c.stand_time
     step = c.max_accel * dt_cmd

@@ -1,10 +1,12 @@
 """Closed-loop statements of the IBVS core in the kinematic world (paper gains, default 3 deg / 2 Hz)."""
 
 import dataclasses
+import functools
 
 import numpy as np
 import pytest
 
+from checks import falls_behind
 from quadtrack.experiments.config import RunConfig
 from quadtrack.experiments.kinematic_run import run_kinematic
 from quadtrack.experiments.metrics import compute_metrics
@@ -13,17 +15,25 @@ from quadtrack.sim.kinematic_world import KinematicWorldConfig
 
 
 def _run(name, observer="sto", **kinematic):
+    """A fresh run of a scenario in the kinematic world: (log, metrics and the run's ``settle_s``)."""
     sc = get_scenario(name)
     config = RunConfig(scenario=name, world="kinematic", observer=observer,
                        duration=sc.duration, target=sc.motion.to_dict(),
                        kinematic=dataclasses.replace(KinematicWorldConfig(), **kinematic))
     log, _ = run_kinematic(config)
-    return log, compute_metrics(log, config.settle)
+    return log, {**compute_metrics(log, config.settle), "settle_s": config.settle}
+
+
+@functools.cache
+def _shared_run(name, observer="sto"):
+    """``_run`` once per module and arguments, for the tests that only read the run (deterministic:
+    the same arguments give the same arrays, ``test_same_seed_same_result``)."""
+    return _run(name, observer)
 
 
 @pytest.mark.parametrize("name", ["line-0.3", "line-0.5"])
 def test_straight_lines_are_tracked_with_sto(name):
-    _, m = _run(name)
+    _, m = _shared_run(name)
     assert m["velocity_error_mean_mps"] <= 0.03
     assert m["ee_target_distance_mean_m"] <= 0.035
     assert not m["target_lost"]
@@ -31,8 +41,24 @@ def test_straight_lines_are_tracked_with_sto(name):
 
 @pytest.mark.parametrize("name", ["line-0.3", "line-0.5"])
 def test_without_sto_the_loop_falls_behind(name):
-    _, m = _run(name, observer="none")
-    assert m["ee_target_distance_mean_m"] >= 0.10 or m["target_lost"]
+    log, m = _shared_run(name, observer="none")
+    falls_behind(log, m, m["settle_s"], 0.5)  # measured 0.95 m (line-0.3) and 2.8 m (line-0.5) at settle
+
+
+def test_the_falling_behind_check_refuses_a_run_that_keeps_up_or_loses_the_target():
+    """The check above can fail: the STO run keeps up, and a woSTO run whose target leaves the view
+    (it turns off sideways at 2.5 s) loses it."""
+    log, m = _shared_run("line-0.3")
+    with pytest.raises(AssertionError):
+        falls_behind(log, m, m["settle_s"], 0.5)
+    wp = [[0, 1.3, 0, 0.57], [2.5, 1.3, 0, 0.57], [2.8, 1.3, 3.0, 0.57], [10, 1.3, 3.0, 0.57]]
+    config = RunConfig(scenario="custom", world="kinematic", observer="none", duration=5.0, settle=2.0,
+                       target={"waypoints": wp})
+    log, _ = run_kinematic(config)
+    m = compute_metrics(log, config.settle)
+    assert m["target_lost"]
+    with pytest.raises(AssertionError):
+        falls_behind(log, m, 2.0, 0.0)
 
 
 def test_accelerating_target_velocity_is_estimated():

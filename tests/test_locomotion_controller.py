@@ -138,10 +138,14 @@ def _matrix_form_torques(ctrl, t, joints, swing_start):
 
 
 def test_float_torque_tick_equals_the_matrix_form():
+    """The tick against the matrix form, with lift-off points the test records itself: a foot that
+    leaves the ground starts its swing where it is in the world (every foot stands when the walk
+    starts)."""
     rng = np.random.default_rng(4)
     ctrl = LocomotionController(DESC, LocomotionConfig(max_accel=100.0))
     ctrl.set_command(0.4, 0.1, 0.2)
-    _run(ctrl, ctrl.config.stand_time + 0.02)
+    _run(ctrl, ctrl.config.stand_time - 0.01)
+    start, was_stance, lifted = np.zeros((4, 3)), np.ones(4, dtype=bool), np.zeros(4, dtype=bool)
     for k in range(30):
         t = ctrl.config.stand_time + 0.03 + 0.011 * k
         R = rot_z(0.3) @ np.array([[1, 0, 0], [0, np.cos(0.05), -np.sin(0.05)], [0, np.sin(0.05), np.cos(0.05)]])
@@ -151,13 +155,13 @@ def test_float_torque_tick_equals_the_matrix_form():
                               dq_arm=np.zeros(6), gripper_opening=0.0)
         ctrl.update_estimator(imu, joints)
         ctrl.update_mpc(t)
-        # the swing start as the tick will see it (lift-off stores the current foot)
         est, stance = ctrl.estimate, ctrl.contact(t)
         q = joints.q_legs.reshape(4, 3)
-        start = ctrl._tick_work.swing_start.copy()
-        lift = ctrl._tick_work.was_stance & ~stance
+        lift = was_stance & ~stance
         feet_W = est.position + np.array([leg.forward(q[i]) for i, leg in enumerate(ctrl.legs)]) @ est.R_I_B.T
         start[lift] = feet_W[lift]
+        lifted |= lift
+        was_stance = stance.copy()
         expected = _matrix_form_torques(ctrl, t, joints, start)
         assert np.allclose(ctrl.leg_torques(t, joints), expected, rtol=1e-9, atol=1e-9)
-        assert np.allclose(ctrl._tick_work.swing_start, start, rtol=0, atol=1e-12)
+    assert lifted.all()  # every leg swung from a recorded lift-off point

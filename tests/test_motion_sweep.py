@@ -91,6 +91,7 @@ def test_bad_input_is_one_line_and_exit_2(argv, match, capsys, tmp_path):
     assert match in err and err.count("\n") == 1 and "Traceback" not in err
 
 
+@pytest.mark.system
 def test_tiny_motion_sweep_end_to_end_replays_from_its_files(tmp_path, capsys):
     """Two 8 s trials (line, accelerate) in full dynamics with ground-truth features."""
     out = tmp_path / "sweep"

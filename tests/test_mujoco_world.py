@@ -205,10 +205,37 @@ def test_household_object_target_renders_instead_of_markers():
         assert r > 1.3 * b  # the reddish box face is where the features are
 
 
-def test_third_person_view_renders():
+def _check_third_person_view(w: MujocoWorld) -> None:
+    """The third-person camera sees the robot: hiding every body but the world's (robot, target)
+    changes the picture where they stand, a compact region near the middle (the camera tracks the
+    base), and nowhere else."""
+    img = w.render_third_person()
+    assert img.shape == (480, 640, 3) and img.dtype == np.uint8
+    rgba = w.model.geom_rgba.copy()
+    try:
+        w.model.geom_rgba[w.model.geom_bodyid != 0, 3] = 0.0
+        empty = w.render_third_person()
+    finally:
+        w.model.geom_rgba[:] = rgba
+    changed = np.abs(img.astype(int) - empty.astype(int)).max(axis=-1) > 30
+    assert 0.03 < changed.mean() < 0.15  # measured 0.061 of the image
+    ys, xs = np.nonzero(changed)
+    assert 160 < xs.mean() < 480 and 120 < ys.mean() < 360
+    assert img[~changed].std() > 10  # the floor's checker and the sky around it
+
+
+def test_third_person_view_shows_the_robot():
     with MujocoWorld(STATIC) as w:
-        img = w.render_third_person()
-        assert img.shape == (480, 640, 3) and img.std() > 10
+        _check_third_person_view(w)
+
+
+def test_the_view_check_refuses_a_flat_or_frozen_image(monkeypatch):
+    with MujocoWorld(STATIC) as w:
+        frozen = w.render_third_person()
+        for fake in (np.full((480, 640, 3), 128, np.uint8), frozen):
+            monkeypatch.setattr(w, "render_third_person", lambda fake=fake: fake.copy())
+            with pytest.raises(AssertionError):
+                _check_third_person_view(w)
 
 
 def test_bad_world_config_is_a_config_error():

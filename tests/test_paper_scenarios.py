@@ -20,7 +20,7 @@ MEASURED = {"static": (0.0065, 0.0074), "line-0.3": (0.0082, 0.0090), "line-0.5"
             "accel-0.015": (0.0083, 0.0098), "accel-0.03": (0.0088, 0.0092), "s-curve": (0.0078, 0.0075)}
 
 
-@pytest.mark.slow
+@pytest.mark.closed_loop
 @pytest.mark.parametrize("name", ["line-0.5", "accel-0.015", "accel-0.03", "s-curve"])
 def test_paper_scenario_tracks_within_twice_the_measured_error(name):
     sc = get_scenario(name)
@@ -35,7 +35,7 @@ def test_paper_scenario_tracks_within_twice_the_measured_error(name):
     assert m["tracked_fraction"] == 1.0
 
 
-@pytest.mark.slow
+@pytest.mark.closed_loop
 def test_grasps_a_moving_target():
     sc = get_scenario("grasp-0.1")
     config = RunConfig(scenario=sc.name, observer="sto", duration=sc.duration, target=sc.motion.to_dict(),
@@ -48,7 +48,7 @@ def test_grasps_a_moving_target():
 GRASP_ERROR_BOUND = 0.025
 
 
-@pytest.mark.slow
+@pytest.mark.closed_loop
 def test_tracks_through_latency_dropped_frames_and_image_noise():
     """``--latency 0.05 --drop 0.1 --pixel-noise 2`` on line-0.3 (measured: 0.0084 m, 0.0109 m/s,
     features usable in 88.8 % of the frames, the dropouts bridged)."""

@@ -28,7 +28,7 @@ def test_the_plan_runs_the_paper_s_setting_with_its_seeds():
     assert parts["fig5-line-0.3"].trials[0].compare_baseline
 
 
-@pytest.mark.slow
+@pytest.mark.system
 def test_reproduce_writes_one_page_from_its_runs_and_resumes(tmp_path):
     out = tmp_path / "report"
     argv = ["reproduce", "--out", str(out), "--duration", "1.5", "--grasp-trials", "1", "--motion-trials", "0"]

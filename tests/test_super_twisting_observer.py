@@ -16,26 +16,29 @@ POINTS = np.array([[0.1, 0.1, 0.6], [-0.1, 0.1, 0.6], [-0.1, -0.1, 0.6], [0.1, -
 
 
 def _simulate(observer, velocity, duration=12.0, rate=30.0, L_o_scale=1.0):
-    """h_o driven by eq:ho_dot with a static camera: h_dot = L_o v_T(t), L_o = scale * L_t."""
+    """h_o driven by eq:ho_dot with a static camera: h_dot = L_o v_T(t), L_o = scale * L_t.
+
+    Returns times (n,), errors ``|y - v_T|`` (n,) and estimates ``y`` (n, 3)."""
     L_t = interaction_matrix(POINTS)
     h = centroid(spherical_projection(POINTS))
     observer.reset(h)
     dt = 1.0 / rate
-    t, errors = [], []
+    t, errors, estimates = [], [], []
     for k in range(int(duration * rate)):
         tk = k * dt
         y = observer.update(h, np.zeros(3), np.zeros(3), L_t, dt)
         t.append(tk)
         errors.append(np.linalg.norm(y - velocity(tk)))
+        estimates.append(np.array(y))
         # exact integration of h over one step (velocity held at its mid-step value)
         h = h + dt * L_o_scale * (L_t @ velocity(tk + 0.5 * dt))
-    return np.array(t), np.array(errors)
+    return np.array(t), np.array(errors), np.array(estimates)
 
 
 @pytest.mark.parametrize("scheme", ["semi_implicit", "explicit"])
 def test_converges_to_constant_velocity_in_finite_time(scheme):
     v = np.array([0.3, -0.1, 0.05])
-    t, err = _simulate(SuperTwistingObserver(StoConfig(discretization=scheme)), lambda _: v)
+    t, err, _ = _simulate(SuperTwistingObserver(StoConfig(discretization=scheme)), lambda _: v)
     assert err[0] > 0.3
     converged = t[np.nonzero(err > 1e-3)[0][-1] + 1]
     assert converged < 6.0  # seconds, at the paper's gains and 30 Hz
@@ -45,18 +48,27 @@ def test_converges_to_constant_velocity_in_finite_time(scheme):
 @pytest.mark.parametrize("scheme", ["semi_implicit", "explicit"])
 def test_bounded_error_under_bounded_acceleration(scheme):
     accel = 0.03  # m/s^2, the paper's faster ramp
-    t, err = _simulate(SuperTwistingObserver(StoConfig(discretization=scheme)),
+    t, err, _ = _simulate(SuperTwistingObserver(StoConfig(discretization=scheme)),
                        lambda tk: np.array([min(accel * tk, 0.3), 0.0, 0.0]), duration=20.0)
     assert err[t > 5.0].max() < 0.02  # tracks the ramp
     assert err[t > 15.0].max() < 1e-3  # and converges once the speed is capped
 
 
+def _check_underestimates_far_target(observer) -> None:
+    """With L_o = L_t / 2 (target twice as far as the virtual points) eq:STO converges to
+    L_t^-1 L_o v_T = v_T / 2: biased low by the paper's assumption, settled, on every axis."""
+    v = np.array([0.3, -0.1, 0.05])
+    t, _, y = _simulate(observer, lambda _: v, L_o_scale=0.5)
+    np.testing.assert_allclose(y[t > 8.0], np.tile(0.5 * v, (np.count_nonzero(t > 8.0), 1)), atol=1e-3)
+
+
 def test_underestimates_when_target_is_farther_than_virtual_points():
-    """With L_o < L_t (target farther than the virtual points) the estimate is biased low, as the
-    paper's assumption predicts; it is exact when L_o = L_t."""
-    v = np.array([0.3, 0.0, 0.0])
-    _, err_far = _simulate(SuperTwistingObserver(), lambda _: v, L_o_scale=0.5)
-    assert err_far[-1] > 0.1
+    _check_underestimates_far_target(SuperTwistingObserver())
+
+
+def test_the_bias_check_fails_for_a_dead_observer():
+    with pytest.raises(AssertionError):
+        _check_underestimates_far_target(ZeroVelocityObserver())
 
 
 def test_zero_error_is_guarded_and_reset_restarts():

@@ -85,6 +85,7 @@ def local_sweep(tmp_path_factory) -> Path:
     return out
 
 
+@pytest.mark.system
 def test_ray_sweep_gives_the_local_trials_bit_for_bit_on_a_loopback_instance(local_sweep, tmp_path):
     out = tmp_path / "ray"
     output, listening, _ = _watch(_sweep_process(out, "--backend", "ray"))
@@ -95,6 +96,7 @@ def test_ray_sweep_gives_the_local_trials_bit_for_bit_on_a_loopback_instance(loc
     assert "2 trials (0 already done)" in output
 
 
+@pytest.mark.system
 @pytest.mark.parametrize("backend, worker_title", [("ray", "ray::run_trial"),
                                                     ("local", "from multiprocessing.spawn import")])
 def test_a_killed_worker_s_trial_is_rerun_and_counted_once(local_sweep, tmp_path, backend, worker_title):
@@ -110,6 +112,7 @@ def test_a_killed_worker_s_trial_is_rerun_and_counted_once(local_sweep, tmp_path
     assert before == {p: p.stat().st_mtime_ns for p in out.glob("trial_*/*")}
 
 
+@pytest.mark.system
 def test_resume_reruns_only_unfinished_or_changed_trials(tmp_path):
     out = tmp_path / "kin"
     argv = ["sweep", "static", "--world", "kinematic", "--trials", "3", "--workers", "1", "--seed", "7",
@@ -150,6 +153,7 @@ def _gone(pids: list[int], within_s: float = 10.0) -> list[int]:
         time.sleep(0.1)
 
 
+@pytest.mark.system
 @pytest.mark.parametrize("signum, group, status", [(signal.SIGINT, True, 130), (signal.SIGTERM, False, 143)])
 def test_a_signalled_local_sweep_ends_its_workers_and_resumes(tmp_path, signum, group, status):
     """SIGINT to the whole process group (a terminal's Ctrl-C) or SIGTERM to the sweep alone (its

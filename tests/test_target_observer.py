@@ -138,10 +138,11 @@ def test_servo_front_door_estimates_the_circle_with_a_turning_base(robot, observ
     assert errors[t > 2.0].mean() < bound  # measured about 0.005 m/s (the yaw rate is approximate)
 
 
-def _sto_errors(yaw_amplitude: float, yaw_frequency: float, duration: float = 20.0) -> tuple[np.ndarray, np.ndarray]:
+def _sto_errors(yaw_amplitude: float, yaw_frequency: float, duration: float = 20.0,
+                observer=None) -> tuple[np.ndarray, np.ndarray]:
     """eq:STO fed the true ``L_o`` as ``L_t``, a target at constant world velocity and a camera that
     follows it (translating) while yawing as ``a sin(f t)``; returns times and ``|y - v_T^c|``."""
-    sto = SuperTwistingObserver()
+    sto = SuperTwistingObserver() if observer is None else observer
     dt = 1 / 30
     v_T = np.array([0.2, -0.1, 0.05])
     p_T0 = np.array([1.2, 0.1, 0.0])
@@ -162,17 +163,38 @@ def _sto_errors(yaw_amplitude: float, yaw_frequency: float, duration: float = 20
     return np.arange(len(errors)) * dt, np.array(errors)
 
 
-def test_sto_converges_with_a_moving_slowly_turning_camera():
+def _check_converges_with_slow_turning(observer=None) -> None:
     """With ``L_t = L_o`` the estimate converges whatever the camera's translation; the depth axis,
     to which the centroid is weakly sensitive, takes about ten seconds (the lag the kalman observer
     removes)."""
-    t, err = _sto_errors(0.15, 0.3)
+    t, err = _sto_errors(0.15, 0.3, observer=observer)
     assert err[(t > 2) & (t < 3)].max() > 0.1  # still converging along the optical axis
-    assert err[t > 15].max() < 0.015  # measured 0.0075 m/s
+    assert err[t > 15].max() < 0.015  # measured 0.0100 m/s (0.0066 mean)
+
+
+def _check_cannot_follow_fast_turning(observer=None) -> None:
+    """eq:STO models ``v_T^c`` as nearly constant; a camera yawing at up to 0.4 rad/s turns it at
+    0.4 |v_T| and the estimate stays off by a large fraction of the speed (measured 0.14-0.23 m/s
+    of |v_T| = 0.23 m/s), bounded: it does not diverge.  The same observer converges under slow
+    turning (checked with it), so the error is the turning's, not a dead estimate's."""
+    _check_converges_with_slow_turning(observer)
+    t, err = _sto_errors(0.4, 1.0, observer=observer)
+    assert 0.1 < err[t > 15].max() < 0.3
+
+
+def test_sto_converges_with_a_moving_slowly_turning_camera():
+    _check_converges_with_slow_turning()
 
 
 def test_sto_cannot_follow_a_target_velocity_turning_in_the_camera_frame():
-    """eq:STO models ``v_T^c`` as nearly constant; a camera yawing at up to 0.4 rad/s turns it at
-    0.4 |v_T| and the estimate stays off by a large fraction of the speed (measured 0.16-0.25 m/s)."""
-    t, err = _sto_errors(0.4, 1.0)
-    assert err[t > 15].max() > 0.1
+    _check_cannot_follow_fast_turning()
+
+
+def test_a_dead_observer_fails_both_sto_checks():
+    """The checks above can fail: an observer that always estimates zero (woSTO's) passes neither."""
+    from quadtrack.servo.super_twisting_observer import ZeroVelocityObserver
+
+    with pytest.raises(AssertionError):
+        _check_converges_with_slow_turning(ZeroVelocityObserver())
+    with pytest.raises(AssertionError):
+        _check_cannot_follow_fast_turning(ZeroVelocityObserver())

@@ -140,7 +140,7 @@ def _b1_config(scenario: str, duration: float):
     return resolve([{"robot_model": "b1-z1", "duration": duration}], scenario)
 
 
-@pytest.mark.slow
+@pytest.mark.closed_loop
 def test_tracks_the_moving_target_on_the_b1_z1():
     """``quadtrack run line-0.3 --robot b1-z1``, 12 s (the full 30 s run: README)."""
     from quadtrack.experiments.dynamic_run import run_dynamic
@@ -157,7 +157,7 @@ def test_tracks_the_moving_target_on_the_b1_z1():
     assert m["target_in_view_fraction"] == 1.0
 
 
-@pytest.mark.slow
+@pytest.mark.closed_loop
 def test_grasps_a_static_target_on_the_b1_z1():
     from quadtrack.experiments.dynamic_run import run_dynamic
 

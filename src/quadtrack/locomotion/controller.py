@@ -195,6 +195,11 @@ class LocomotionController:
                          self.footholds_config.params())
 
     @property
+    def plan_model(self) -> PlanModel:
+        """The constants ``update_mpc`` hands to ``plan_inputs`` (rebuilt by ``set_arm_pose``)."""
+        return self._plan_model
+
+    @property
     def command(self) -> Array:
         """The slew-limited command now applied, ``(vx, vy, yaw_rate)``."""
         return self._command_now.copy()
