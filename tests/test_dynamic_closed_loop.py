@@ -21,6 +21,7 @@ def _config(name, duration, **kw):
                      target=sc.motion.to_dict(), grasp=sc.grasp, **kw)
 
 
+@pytest.mark.closed_loop
 def test_tracks_a_moving_target_from_images():
     config = _config("line-0.3", 9.0)
     log, _, outcome = run_dynamic(config)
@@ -35,6 +36,7 @@ def test_tracks_a_moving_target_from_images():
     assert abs(d["v_B"][late, 0].mean() - 0.3) < 0.08
 
 
+@pytest.mark.closed_loop
 def test_target_leaving_the_view_stops_the_robot_safely():
     wp = [[0, 1.3, 0, 0.57], [2.5, 1.3, 0, 0.57], [2.8, 1.3, 3.0, 0.57], [10, 1.3, 3.0, 0.57]]
     config = RunConfig(scenario="custom", world="dynamic", duration=5.0, settle=2.0, target={"waypoints": wp},

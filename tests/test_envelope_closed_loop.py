@@ -25,6 +25,20 @@ def _run(target, duration, features="ground-truth", **kw):
     return d, np.linalg.norm(d["ee"] - d["target"], axis=1), outcome
 
 
+def test_a_target_out_of_view_is_searched_for_standing_and_nodding():
+    """The first 3 s with the target 63 degrees to the left: the servo searches, the base does not
+    walk blind, and the body nods up and then down within its pitch limits (measured -0.26 rad up,
+    +0.22 rad down)."""
+    target = {"start": [0.6, 1.2, 0.50], "yaw": 1.107, "segments": [{"duration": 100, "velocity": [0.1, 0, 0]}]}
+    d, _, outcome = _run(target, 3.0)
+    assert not outcome.fell
+    assert np.all(d["state"] == SEARCHING) and np.all(d["lost"] > 0.5)
+    assert np.all(d["v_B_cmd"] == 0)
+    up, down = d["pitch"][d["t"] < 1.6].min(), d["pitch"][d["t"] > 1.6].max()
+    assert -0.3 < up < -0.2 and 0.15 < down < 0.25
+
+
+@pytest.mark.closed_loop
 def test_a_target_placed_aside_is_found_and_tracked():
     # 1.3 m away at 63 degrees to the left, out of the 69-degree view, walking at 0.1 m/s
     target = {"start": [0.6, 1.2, 0.50], "yaw": 1.107, "segments": [{"duration": 100, "velocity": [0.1, 0, 0]}]}
@@ -36,6 +50,7 @@ def test_a_target_placed_aside_is_found_and_tracked():
     assert dist[d["t"] > 14].max() < 0.025  # measured 0.014 m
 
 
+@pytest.mark.closed_loop
 def test_a_hidden_target_is_predicted_then_reacquired():
     target = {"start": [1.3, 0.0, 0.57], "segments": [{"duration": 100, "velocity": [0.3, 0, 0]}],
               "hidden": [[6.0, 8.0]]}
@@ -51,6 +66,7 @@ def test_a_hidden_target_is_predicted_then_reacquired():
     assert dist[t > 10.0].max() < 0.025  # and tracked again within 2 s (measured 0.014 m)
 
 
+@pytest.mark.closed_loop
 @pytest.mark.parametrize("height", [0.25, 0.85])
 def test_low_and_high_targets_are_reached(height):
     target = {"start": [1.2, 0.0, height], "segments": [{"duration": 100, "velocity": [0, 0, 0]}]}

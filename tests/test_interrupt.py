@@ -74,12 +74,11 @@ def test_sigint_stops_a_walk_with_its_outputs(tmp_path):
     """In this process: a thread sends SIGINT once the walk has installed its handler."""
     import threading
 
-    from quadtrack import interrupt
     from quadtrack.cli import main
 
     def send_when_armed() -> None:
         deadline = time.monotonic() + 120
-        while signal.getsignal(signal.SIGINT) is not interrupt._handler and time.monotonic() < deadline:
+        while signal.getsignal(signal.SIGINT) is before and time.monotonic() < deadline:
             time.sleep(0.01)
         time.sleep(3.0)
         os.kill(os.getpid(), signal.SIGINT)

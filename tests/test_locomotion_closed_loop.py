@@ -81,7 +81,8 @@ def test_trot_survives_frequent_qp_failures():
         def _solve(self, problem, warm_start):
             if self.rng.random() < 0.3:
                 raise SolverError("injected failure")
-            return self.inner._solve(problem, warm_start)
+            solution = self.inner.solve(problem, warm_start)
+            return solution.x, solution.iterations
 
     world, ctrl, q_arm = _walking_world(0.3)
     ctrl.mpc.solver = Flaky()

@@ -208,7 +208,8 @@ class FailingSolver(QpSolver):
         if self.n_ok <= 0:
             raise SolverError("forced failure")
         self.n_ok -= 1
-        return self.inner._solve(problem, warm_start)
+        solution = self.inner.solve(problem, warm_start)
+        return solution.x, solution.iterations
 
 
 def _standing_state():
@@ -369,7 +370,8 @@ class SlowSolver(QpSolver):
     def _solve(self, problem, warm_start):
         import time
 
-        out = self.inner._solve(problem, warm_start)
+        solution = self.inner.solve(problem, warm_start)
+        out = solution.x, solution.iterations
         time.sleep(self.delay_s)
         return out
 

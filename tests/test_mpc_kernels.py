@@ -220,7 +220,7 @@ def _update_inputs(rng, N=10):
 
 
 def _build_numpy(mpc, x0, foot_positions, contacts, command, origin, N, dt):
-    """The NumPy steps ``ConvexMpc._build`` replaced: reference, lever arms from the CoM moved by the
+    """The NumPy steps ``ConvexMpc.build_problem`` replaced: reference, lever arms from the CoM moved by the
     reference's displacement, then ``build_mpc_qp``."""
     x_ref = reference_trajectory(x0, command, N, dt, origin)
     start = x0[3:5] if origin is None else np.asarray(origin, float)[:2]
@@ -232,7 +232,7 @@ def _build_numpy(mpc, x0, foot_positions, contacts, command, origin, N, dt):
 
 
 def test_update_fast_path_equals_the_numpy_path():
-    """``ConvexMpc._build`` (one compiled call for reference and lever arms) builds the same QP as
+    """``ConvexMpc.build_problem`` (one compiled call for reference and lever arms) builds the same QP as
     the numpy steps it replaced, for held and per-step feet, with and without a reference origin."""
     rng = np.random.default_rng(5)
     mpc = ConvexMpc(SRB, MpcConfig())
@@ -241,7 +241,7 @@ def test_update_fast_path_equals_the_numpy_path():
         x0, feet = _update_inputs(rng)
         for f in (feet, np.ascontiguousarray(feet[0])):
             for origin in (None, x0[[3, 4, 2]] + [0.05, -0.02, 0.1]):
-                fast = mpc._build(x0, f, contacts, cmd, origin, 10, 0.03)
+                fast = mpc.build_problem(x0, f, contacts, cmd, origin, 10, 0.03)
                 slow = _build_numpy(mpc, x0, f, contacts, cmd, origin, 10, 0.03)
                 assert_close(fast.x_ref, slow.x_ref, rtol=1e-13)
                 assert_close(fast.H, slow.H, rtol=1e-12)

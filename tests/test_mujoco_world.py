@@ -81,8 +81,10 @@ def test_torques_are_clipped_and_checked(world):
     world.set_leg_torques(np.full(12, 1e3))
     world.set_arm_torques(np.full(6, -1e3))
     ctrl = world.data.ctrl
-    assert ctrl[world._leg_act].max() == pytest.approx(44.4)
-    assert ctrl[world._arm_act].min() == pytest.approx(-30.5)
+    legs = [world.model.actuator(n).id for n in world.names.leg_motors]
+    arm = [world.model.actuator(n).id for n in world.names.arm_motors]
+    assert ctrl[legs].max() == pytest.approx(44.4)
+    assert ctrl[arm].min() == pytest.approx(-30.5)
     with pytest.raises(ConfigError, match=r"shape \(12,\)"):
         world.set_leg_torques(np.zeros(11))
 

@@ -103,13 +103,13 @@ def guarded_world(monkeypatch):
         init(self, *a, **k)
         worlds.append(self)
     monkeypatch.setattr(MW.MujocoWorld, "__init__", recording_init)
-    build = dynamic_run._controllers
+    build = dynamic_run.build_controllers
 
     def recording_build(*a, **k):
         stack = build(*a, **k)
         stacks.append(stack)
         return stack
-    monkeypatch.setattr(dynamic_run, "_controllers", recording_build)
+    monkeypatch.setattr(dynamic_run, "build_controllers", recording_build)
     return guard, worlds, stacks
 
 

@@ -6,6 +6,7 @@ regression of the paper mode shows here rather than only in the README.
 
 import os
 
+import numpy as np
 import pytest
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -18,6 +19,22 @@ from quadtrack.experiments.scenarios import get_scenario  # noqa: E402
 #: scenario -> (distance mean, velocity error mean) measured over t >= 10 s (m, m/s)
 MEASURED = {"static": (0.0065, 0.0074), "line-0.3": (0.0082, 0.0090), "line-0.5": (0.0094, 0.0091),
             "accel-0.015": (0.0083, 0.0098), "accel-0.03": (0.0088, 0.0092), "s-curve": (0.0078, 0.0075)}
+
+
+def test_the_paper_mode_starts_tracking_from_images():
+    """The first 2 s of line-0.3 in the paper mode from rendered images: the markers are seen in every
+    frame, the servo tracks from its first frame, the base walks after the target and the STO's
+    estimate rises from zero towards 0.3 m/s (measured 0.15 m/s at 2 s, command 0.41 m/s)."""
+    from quadtrack.servo.states import TRACKING
+
+    sc = get_scenario("line-0.3")
+    config = RunConfig(scenario=sc.name, observer="sto", duration=2.0, settle=1.0, target=sc.motion.to_dict())
+    log, _, outcome = run_dynamic(config)
+    d, m = log.data, compute_metrics(log, config.settle)
+    assert not outcome.fell and outcome.safe_stop is None
+    assert m["target_in_view_fraction"] == 1.0 and np.all(d["state"] == TRACKING)
+    assert 0.08 < d["v_T_hat"][-1, 0] < 0.25 and abs(d["v_T_hat"][-1, 1]) < 0.05
+    assert 0.25 < d["v_B_cmd"][-1, 0] < 0.6
 
 
 @pytest.mark.closed_loop

@@ -76,12 +76,13 @@ def test_encoders_are_quantised_and_their_rates_noisy():
     nz = SM.realistic_noise()
     w = _world(SM.realistic_world(WorldConfig()))
     w.step(50)
-    ideal = w.data.sensordata[w._s_joints].copy()
+    n_joints = len(w.names.leg_joints) + len(w.names.arm_joints)
+    ideal = np.array([w.data.sensor(n).data[0] for n in w.names.position_sensors[:n_joints]])  # legs, arm
     j = w.read_joints()
     q = np.concatenate([j.q_legs, j.q_arm])
     counts = q / nz.joint_resolution
     np.testing.assert_allclose(counts, np.round(counts), atol=1e-6)
-    np.testing.assert_allclose(q, np.concatenate([ideal[0:12], ideal[24:30]]), atol=0.5 * nz.joint_resolution + 1e-12)
+    np.testing.assert_allclose(q, ideal, atol=0.5 * nz.joint_resolution + 1e-12)
     rates = []
     for _ in range(400):
         rates.append(w.read_joints().dq_legs)
@@ -140,17 +141,19 @@ def test_model_mismatch_is_applied_to_the_simulated_robot_only():
 
     nominal = _world(WorldConfig())
     worlds = [_world(SM.realistic_world(WorldConfig()), seed) for seed in (0, 0, 1)]
-    bodies = nominal._robot_bodies
+    m = nominal.model
+    bodies = [b for b in range(m.nbody) if m.body_rootid[b] == nominal.base_body]  # the robot's tree
+    ground, obj, obj_geom = m.geom("ground").id, m.body("target_object").id, m.geom("target_object_geom").id
     assert len(bodies) > 20  # base, legs, arm, gripper
     for w in worlds:
         scale = w.model.body_mass[bodies] / nominal.model.body_mass[bodies]
         assert np.all(np.abs(scale - 1) <= 0.10 + 1e-12) and np.std(scale) > 0.03
         np.testing.assert_allclose(w.model.body_inertia[bodies], nominal.model.body_inertia[bodies] * scale[:, None])
-        assert 0.5 <= w.model.geom_friction[w._ground_geom, 0] <= 1.0
-        m_obj = w.model.body_mass[w._object_body] / nominal.model.body_mass[w._object_body]
+        assert 0.5 <= w.model.geom_friction[ground, 0] <= 1.0
+        m_obj = w.model.body_mass[obj] / nominal.model.body_mass[obj]
         assert 0.7 <= m_obj <= 1.3
-        assert 0.7 <= w.model.geom_friction[w._object_geom, 0] <= 1.3
-        assert w.model.geom_priority[w._object_geom] > nominal.model.geom_priority.max()
+        assert 0.7 <= w.model.geom_friction[obj_geom, 0] <= 1.3
+        assert w.model.geom_priority[obj_geom] > nominal.model.geom_priority.max()
     # drawn from the seed: the same seed gives the same robot, another seed another one
     np.testing.assert_array_equal(worlds[0].model.body_mass, worlds[1].model.body_mass)
     assert not np.allclose(worlds[0].model.body_mass, worlds[2].model.body_mass)
@@ -168,9 +171,10 @@ def test_ideal_sensors_draw_nothing_and_return_the_simulator_readings():
     state = w.noise_state
     imu, joints = w.read_imu(), w.read_joints()
     assert w.noise_state == state
-    np.testing.assert_array_equal(imu.gyro, w.data.sensordata[w._s_gyro])
-    np.testing.assert_array_equal(imu.quat, w.data.sensordata[w._s_quat])
-    np.testing.assert_array_equal(joints.q_legs, w.data.sensordata[w._s_leg_pos])
+    np.testing.assert_array_equal(imu.gyro, w.data.sensor(w.names.gyro_sensor).data)
+    np.testing.assert_array_equal(imu.quat, w.data.sensor(w.names.orientation_sensor).data)
+    leg_sensors = w.names.position_sensors[:len(w.names.leg_joints)]
+    np.testing.assert_array_equal(joints.q_legs, [w.data.sensor(n).data[0] for n in leg_sensors])
     assert w.mismatch == {}
     w.close()
     assert SM.ideal_world(SM.realistic_world(WorldConfig())) == WorldConfig()

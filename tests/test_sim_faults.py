@@ -61,7 +61,7 @@ def test_the_watcher_sees_a_nan_or_an_out_of_range_torque_reach_the_simulator(wo
     robot.set_leg_torques(np.zeros(12))
     robot.step()
     assert robot.violations == []
-    world.data.ctrl[world._arm_act[0]] = 1e6  # behind the world's own clamp
+    world.data.ctrl[world.model.actuator(world.names.arm_motors[0]).id] = 1e6  # behind the world's own clamp
     robot.step()
     assert "outside its range" in robot.violations[0]
     tau = np.zeros(12)
@@ -75,8 +75,8 @@ def test_the_watcher_sees_a_nan_or_an_out_of_range_torque_reach_the_simulator(wo
 def test_a_torque_fault_is_clamped_by_the_actuators(world):
     robot = FaultInjector((FaultSpec("torque", 0.0, channel="arm", magnitude=1e3),)).wrap(world)
     robot.set_arm_torques(np.full(6, 5.0))
-    ctrl = world.data.ctrl[world._arm_act]
-    np.testing.assert_array_equal(ctrl, world.model.actuator_ctrlrange[world._arm_act, 1])
+    arm = [world.model.actuator(n).id for n in world.names.arm_motors]
+    np.testing.assert_array_equal(world.data.ctrl[arm], world.model.actuator_ctrlrange[arm, 1])
     assert robot.violations == []
 
 

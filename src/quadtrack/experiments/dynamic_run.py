@@ -106,7 +106,7 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
     motion = motion_from_dict(config.target)
     model = resolve_robot(config.robot_model)
     world = MujocoWorld(motion, robot, dataclasses.replace(sim_cfg, seed=config.seed), robot=model)
-    loco, servo, dyn, arm = _controllers(config, robot, sim_cfg, model)
+    loco, servo, dyn, arm = build_controllers(config, robot, sim_cfg, model)
     supervisor = _supervisor(config, robot, servo)
     injector = None
     if config.faults:  # at the robot's interface and through hooks on the controllers (sim.faults)
@@ -213,7 +213,7 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
     return log, wall, outcome
 
 
-def _controllers(config: RunConfig, robot: RobotDescription, sim_cfg, model: RobotModel | None = None):
+def build_controllers(config: RunConfig, robot: RobotDescription, sim_cfg, model: RobotModel | None = None):
     """The controller stack of a run: locomotion, visual servo, the arm's dynamics model (from
     ``model``'s spec, default the run's robot) and its computed-torque law."""
     from quadtrack.locomotion.controller import LocomotionController
@@ -245,7 +245,7 @@ def warm_up_kernels(config: RunConfig, robot: RobotDescription, world, sim_cfg=N
     run itself starts from the same state as without it.  Returns the wall time it took (s)."""
     t0 = time.perf_counter()
     ctrl_before, noise_before = world.data.ctrl.copy(), world.noise_state  # (noisy readings draw)
-    loco, servo, dyn, arm = _controllers(config, robot, config.sim if sim_cfg is None else sim_cfg)
+    loco, servo, dyn, arm = build_controllers(config, robot, config.sim if sim_cfg is None else sim_cfg)
     imu, joints = world.read_imu(), world.read_joints()
     est = loco.update_estimator(imu, joints)
     loco.update_mpc(0.0)

@@ -167,7 +167,7 @@ class ConvexMpc:
         try:
             if x0.shape != (NX,):
                 raise SolverError("MPC input state or foot positions are not finite")
-            problem = self._build(x0, foot_positions, contacts, command, origin, N, dt)
+            problem = self.build_problem(x0, foot_positions, contacts, command, origin, N, dt)
             build_ms = (time.perf_counter() - t_build) * 1e3
             warm = self._warm_start(t, problem) if self.config.warm_start else None
             solution = self.solver.solve(problem, warm)
@@ -183,9 +183,10 @@ class ConvexMpc:
         return MpcOutput(forces=plan[0].copy(), status=STATUS_OK, build_ms=build_ms, solve_ms=solve_ms,
                          plan=plan, problem=problem, solution=solution.x)
 
-    def _build(self, x0: Array, foot_positions: Array, contacts: Array, command: BodyCommand,
-               origin: Array | None, N: int, dt: float) -> QpProblem:
-        """Reference, lever arms and QP; raises ``SolverError`` for a non-finite state or foot."""
+    def build_problem(self, x0: Array, foot_positions: Array, contacts: Array, command: BodyCommand,
+                      origin: Array | None, N: int, dt: float) -> QpProblem:
+        """The QP ``update`` solves (reference, lever arms, matrices), built apart from solving it;
+        raises ``SolverError`` for a non-finite state or foot."""
         feet = foot_positions
         if feet.shape == (N_LEGS, 3):
             feet = feet.reshape(1, N_LEGS, 3)
