@@ -64,7 +64,8 @@ def test_converges_from_a_wrong_attitude():
 
 def _rotating_run(config: AttitudeFilterConfig, bias: np.ndarray, seconds: float, seed: int = 0):
     """Body rates (0.3 sin 1.1t, 0.25 cos 0.7t, 0.2) rad/s, a gyro with ``bias`` and white noise, an
-    accelerometer seeing gravity with noise; the truth integrated by SciPy with 10 substeps."""
+    accelerometer seeing gravity with noise; the truth integrated by SciPy, one midpoint-rate rotation
+    per step (second order: about 4e-6 rad in 60 s, against the 9e-3 rad the test resolves)."""
     rng = np.random.default_rng(seed)
     R = Rotation.identity()
     f = AttitudeFilter(config)
@@ -77,14 +78,12 @@ def _rotating_run(config: AttitudeFilterConfig, bias: np.ndarray, seconds: float
         q, rate = f.update(t, gyro, accel)
         tilt.append(_tilt_error(_rotation(q), R))
         rate_err.append(np.linalg.norm(rate - omega))
-        for j in range(10):
-            tj = t + j * DT / 10
-            w = np.array([0.3 * math.sin(1.1 * tj), 0.25 * math.cos(0.7 * tj), 0.2])
-            R = R * Rotation.from_rotvec(w * DT / 10)
+        tm = t + DT / 2
+        w = np.array([0.3 * math.sin(1.1 * tm), 0.25 * math.cos(0.7 * tm), 0.2])
+        R = R * Rotation.from_rotvec(w * DT)
     return f, np.array(tilt), np.array(rate_err)
 
 
-@pytest.mark.closed_loop
 def test_tracks_a_rotating_body_and_estimates_the_tilt_axes_bias():
     bias = np.array([0.01, -0.008, 0.005])  # rad/s, ~7x the realistic profile's residual
     f, tilt, rate_err = _rotating_run(AttitudeFilterConfig(), bias, 60.0)
@@ -99,6 +98,7 @@ def test_tracks_a_rotating_body_and_estimates_the_tilt_axes_bias():
     assert np.sqrt(np.mean(tilt_p[-4000:] ** 2)) > 2.5 * rms_last
 
 
+@pytest.mark.closed_loop
 def test_closed_loop_walk_with_realistic_sensors_keeps_roll_and_pitch():
     pytest.importorskip("mujoco")
     from quadtrack.experiments.walk_run import run_walk

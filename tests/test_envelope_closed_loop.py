@@ -87,8 +87,12 @@ def test_kalman_observer_on_a_circle_from_images(observer, bound):
     wp = [[float(t), 1.3 + 0.4 * np.sin(w * t), 0.4 - 0.4 * np.cos(w * t), 0.57] for t in ts]
     d, dist, outcome = _run({"waypoints": wp}, 24.0, features="image", observer=observer, behaviours="full")
     err = np.linalg.norm(d["v_T_hat"] - d["target_velocity"], axis=1)[d["t"] > 4.0].mean()
+    assert not (d["lost"] > 0.5).any()
     if bound is None:
-        assert err > 0.06  # the STO lags on the depth axis (measured 0.085 m/s)
+        # the STO lags on the depth axis (measured 0.081 m/s), yet estimates: an observer that
+        # estimates nothing errs by the target's speed, 0.2 m/s; and the hand follows the circle
+        assert 0.06 < err < 0.11
+        assert dist[d["t"] > 6.0].mean() < 0.06  # measured 0.037 m
     else:
         assert err < bound  # measured 0.012 m/s (the target: 0.03)
         assert dist[d["t"] > 6.0].mean() < 0.015  # measured 0.008 m

@@ -10,6 +10,7 @@ from quadtrack.robot.description import RobotDescription
 pytest.importorskip("mujoco")
 
 
+@pytest.mark.closed_loop
 def test_trot_walks_forward_without_falling():
     from quadtrack.experiments.walk_run import run_walk
 
@@ -97,6 +98,7 @@ def test_trot_survives_frequent_qp_failures():
     assert log["true_position"][-1, 0] > 0.5
 
 
+@pytest.mark.closed_loop
 def test_recovers_from_a_lateral_push():
     """50 N sideways for 0.1 s while trotting at 0.3 m/s: no fall, back on the command within 1 s."""
     from quadtrack.experiments.walk_metrics import push_recovery

@@ -1,6 +1,7 @@
 """The motion families stay inside the envelope (finite differences of the written waypoints) and
 cover it; draws are reproducible by seed and replay through the target format."""
 
+import functools
 import math
 
 import numpy as np
@@ -89,8 +90,10 @@ def test_draws_are_reproducible_and_replay_through_the_target_format(seed, index
     assert mf.draw_motion(family, mf.trial_rng(seed, index + 1)).spec != a.spec
 
 
-def draws(family: str, n: int = 30) -> list[np.ndarray]:
-    return [np.array(mf.draw_motion(family, mf.trial_rng(7, i)).spec["waypoints"]) for i in range(n)]
+@functools.cache
+def draws(family: str, n: int = 30) -> tuple[np.ndarray, ...]:
+    """``n`` draws of a family from seed 7, once per module (the tests only read them)."""
+    return tuple(np.array(mf.draw_motion(family, mf.trial_rng(7, i)).spec["waypoints"]) for i in range(n))
 
 
 def test_the_families_cover_the_envelope():
