@@ -1,4 +1,4 @@
-"""Write the measured tables into README.md between their markers, from the runs' metrics files.
+"""Write the measured tables into docs/results.md between their markers, from the runs' metrics files.
 
     python benchmarks/paper_experiments.py --world dynamic --out runs/paper
     python benchmarks/paper_experiments.py --world kinematic --out runs/paper-kin
@@ -61,7 +61,7 @@ def grasp_table() -> str:
 
 
 def main() -> None:
-    readme = Path("README.md")
+    readme = Path("docs/results.md")
     text = readme.read_text()
     tables = {"KIN": tracking_table(Path("runs/paper-kin"), "kinematic", False),
               "DYN": tracking_table(Path("runs/paper"), "dynamic", True), "GRASP": grasp_table()}

@@ -38,7 +38,7 @@ class ReferenceLawConfig:
 
     Attributes:
         k_b: body gain (1/s for ``interaction_inverse``, m/s for ``diagonal``); the default's
-            reason is in the README ("Choices where the paper is silent").
+            reason is in docs/design.md ("Choices where the paper is silent").
         body_gain_form: ``"interaction_inverse"`` or ``"diagonal"``.
         k_a: arm gain (1/s).
         damping: damping of the pseudo-inverse (1/rad).
@@ -54,7 +54,7 @@ class ReferenceLawConfig:
         arm_centering_gain: rate (1/s) at which the body moves to bring the servoing arm's end
             effector back to its ready position (horizontally).  The law is redundant — body and
             arm both reduce ``e`` — so without this the arm keeps whatever offset the transient left
-            and the camera can end up too close to the target (README, "Arm centering").  0 is the
+            and the camera can end up too close to the target (docs/design.md, "Arm centering").  0 is the
             paper's law.
     """
 

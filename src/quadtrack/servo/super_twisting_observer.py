@@ -21,7 +21,7 @@ Discretisations (``StoConfig.discretization``):
   is the root of a scalar increasing function, so the update is well defined for every ``e``,
   including ``e = 0``, and the correction can never overshoot the measurement.  That removes the
   numerical chattering of the explicit scheme at 30 Hz: ``quadtrack bench observer`` prints the
-  steady-state ripple of both (README has the figures).
+  steady-state ripple of both (docs/design.md has the figures).
 """
 
 from __future__ import annotations
