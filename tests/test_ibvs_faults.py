@@ -53,7 +53,8 @@ def test_a_short_dropout_is_bridged_without_restarting_the_observer(controller, 
 def test_target_leaving_the_view_stops_the_robot():
     # The target dashes 3 m sideways at t = 8 s: out of the field of view.
     wp = [[0, 1.3, 0, 0.57], [8, 1.3, 0, 0.57], [8.5, 1.3, 3.0, 0.57], [15, 1.3, 3.0, 0.57]]
-    config = RunConfig(scenario="custom", world="kinematic", duration=15.0, settle=5.0, target={"waypoints": wp})
+    config = RunConfig(scenario="custom", world="kinematic", duration=15.0, settle=5.0, target={"waypoints": wp},
+                       behaviours="paper")  # the paper's law alone: a lost target stops it (the behaviours search)
     log, _ = run_kinematic(config)
     m = compute_metrics(log, config.settle)
     d = log.data

@@ -56,7 +56,7 @@ class RunConfig:
             ``servo.target_kalman``; the default) — also sets ``ibvs.observer``.
         behaviours: ``"full"`` (search, approach, track, grasp, lost: ``servo.behaviours``) or
             ``"paper"`` (the paper's law alone); ``"auto"`` resolves to ``"paper"`` for the paper's
-            observers and in the kinematic world, ``"full"`` otherwise, and the resolved value is what
+            observers, ``"full"`` otherwise (in either world), and the resolved value is what
             the run records.
         behaviour: thresholds and limits of the behaviours.
         seed: seed of every random number in the run.
@@ -117,11 +117,8 @@ class RunConfig:
         if self.behaviours not in BEHAVIOUR_MODES:
             raise ConfigError(f"unknown behaviours {self.behaviours!r}; allowed: {', '.join(BEHAVIOUR_MODES)}")
         if self.behaviours == "auto":
-            paper = self.observer in PAPER_OBSERVERS or self.world == "kinematic"
+            paper = self.observer in PAPER_OBSERVERS
             object.__setattr__(self, "behaviours", "paper" if paper else "full")
-        if self.behaviours == "full" and self.world == "kinematic":
-            raise ConfigError("behaviours 'full' needs the dynamic world (the kinematic base has no yaw, height or "
-                              "pitch command); use --behaviours paper or --world dynamic")
         if not 0 <= self.seed <= MAX_SEED:
             raise ConfigError(f"seed must lie in [0, {MAX_SEED}], got {self.seed}")
         if not 1.0 <= self.control_rate <= 1000.0:

@@ -24,14 +24,13 @@ from quadtrack.arm.computed_torque import ComputedTorqueArm
 from quadtrack.arm.dynamics_model import ControllerDynamics
 from quadtrack.arm.grasp import GraspController
 from quadtrack.experiments.config import RunConfig
-from quadtrack.experiments.kinematic_run import build_controller
+from quadtrack.experiments.controller_stack import build_controller, build_supervisor
 from quadtrack.experiments.run_log import RunLog
 from quadtrack.experiments.walk_metrics import position_drift_fraction
 from quadtrack.robot.arm_kinematics import ArmKinematics
 from quadtrack.robot.catalog import resolve_robot
 from quadtrack.robot.description import RobotDescription
 from quadtrack.robot.model import RobotModel
-from quadtrack.servo.behaviours import Supervisor
 from quadtrack.sim.servo_loop import ServoLoop, true_pixels
 from quadtrack.sim.target_motion import motion_from_dict
 from quadtrack.state import BaseState
@@ -107,7 +106,7 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
     model = resolve_robot(config.robot_model)
     world = MujocoWorld(motion, robot, dataclasses.replace(sim_cfg, seed=config.seed), robot=model)
     loco, servo, dyn, arm = _controllers(config, robot, sim_cfg, model)
-    supervisor = _supervisor(config, robot, servo)
+    supervisor = build_supervisor(config, robot, servo)
     injector = None
     if config.faults:  # at the robot's interface and through hooks on the controllers (sim.faults)
         from quadtrack.sim.faults import FaultInjector
@@ -229,13 +228,6 @@ def _controllers(config: RunConfig, robot: RobotDescription, sim_cfg, model: Rob
     arm = ComputedTorqueArm(dyn, np.array(ctrl.arm.ready_pose), kin.lower, kin.upper,
                             np.array(ctrl.arm_inertial.torque_limits), config.arm)
     return loco, servo, dyn, arm
-
-
-def _supervisor(config: RunConfig, robot: RobotDescription, servo) -> Supervisor | None:
-    """The behaviours around the servo, or None for the paper's law alone."""
-    if config.behaviours != "full":
-        return None
-    return Supervisor(servo, config.behaviour, robot.nominal_height)
 
 
 def warm_up_kernels(config: RunConfig, robot: RobotDescription, world, sim_cfg=None) -> float:

@@ -1,35 +1,21 @@
-"""The closed loop in the kinematic world: servo at ``control_rate``, world integrated in between."""
+"""The closed loop in the kinematic world: servo at ``control_rate``, world integrated in between.
+
+The servo is the same stack as in full dynamics (``controller_stack``): the paper's law alone, or
+the behaviours around it, whose yaw rate and posture the kinematic base follows."""
 
 from __future__ import annotations
 
-import dataclasses
 import time
 
-import numpy as np
-
 from quadtrack.experiments.config import RunConfig
+from quadtrack.experiments.controller_stack import build_controller, build_supervisor
 from quadtrack.experiments.run_log import RunLog
 from quadtrack.interrupt import requested as interrupt_requested
-from quadtrack.robot.arm_kinematics import ArmKinematics
 from quadtrack.robot.description import RobotDescription
-from quadtrack.servo.ibvs_controller import IbvsController
-from quadtrack.servo.virtual_camera import VirtualCamera, VirtualPointsConfig
 from quadtrack.sim.kinematic_world import KinematicWorld
 from quadtrack.sim.target_motion import motion_from_dict
-from quadtrack.vision.camera import PinholeCamera
 
-
-def build_controller(robot: RobotDescription, config: RunConfig,
-                     feature_offsets: np.ndarray | None = None) -> IbvsController:
-    """The servo from the robot description; the observer choice of the run wins over ``ibvs``.
-
-    ``feature_offsets`` (m, 3) replaces the default feature layout of the virtual points (the
-    bounding-box path sees the corners of the object's face, not the marker centres)."""
-    ibvs = dataclasses.replace(config.ibvs, observer=config.observer)
-    points = VirtualPointsConfig() if feature_offsets is None else VirtualPointsConfig(
-        offsets=tuple(tuple(map(float, p)) for p in feature_offsets))
-    virtual = VirtualCamera(ArmKinematics(robot.arm), robot.camera, points)
-    return IbvsController(PinholeCamera(robot.camera), virtual, np.asarray(robot.arm.ready_pose), ibvs)
+__all__ = ["build_controller", "run_kinematic"]
 
 
 def run_kinematic(config: RunConfig, robot: RobotDescription | None = None) -> tuple[RunLog, float]:
@@ -38,6 +24,7 @@ def run_kinematic(config: RunConfig, robot: RobotDescription | None = None) -> t
     motion = motion_from_dict(config.target)
     world = KinematicWorld(robot, motion, config.kinematic, seed=config.seed)
     controller = build_controller(robot, config)
+    supervisor = build_supervisor(config, robot, controller)
     dt = 1.0 / config.control_rate
     steps = int(round(config.duration / dt))
     log = RunLog(steps, robot.arm.dof)
@@ -48,15 +35,15 @@ def run_kinematic(config: RunConfig, robot: RobotDescription | None = None) -> t
             break  # Ctrl-C: keep what has been run (the outputs say "interrupted")
         base = world.base_state()
         pixels = None if motion.hidden_at(world.t) else world.detect()  # occluded: the camera sees nothing
-        out = controller.step(world.t, dt, pixels, base, world.q_arm)
-        world.command(out.command.v_B, out.command.q_arm_dot)
-        log.record(k, t=world.t, out=out, base=base, q_arm=world.q_arm, ee=None,
+        if supervisor is None:
+            out = controller.step(world.t, dt, pixels, base, world.q_arm)
+        else:
+            out = supervisor.step(world.t, dt, pixels, base, world.q_arm)
+        world.command(out.command.v_B, out.command.q_arm_dot, float(out.command.omega_B[2]), out.posture)
+        log.record(k, t=world.t, out=out, base=base, q_arm=world.q_arm, ee=world.end_effector_world(),
                    target=world.target_position(), target_velocity=world.target_velocity(), p_B=world.p_B,
-                   visible=pixels is not None)
+                   state=None if supervisor is None else out.state, visible=pixels is not None)
         world.advance(dt)
         done = k + 1
     log.truncate(done)
-    # Ground truth for the metrics, vectorised after the loop rather than paid at every step.
-    d = log.data
-    d["ee"][:] = world.end_effector_world_batch(d["t"], d["p_B"], d["q_arm"])
     return log, time.perf_counter() - start

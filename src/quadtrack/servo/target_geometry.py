@@ -20,6 +20,7 @@ column ``tan(el_i)`` is affine in ``rho_iz`` with slope ``1 / d_k``: the least-s
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import NamedTuple
 
@@ -42,6 +43,24 @@ class TargetFix(NamedTuple):
     heading: float | None = None
 
 
+@functools.lru_cache(maxsize=16)
+def _column_groups(rho_bytes: bytes, m: int) -> tuple[tuple[np.ndarray, np.ndarray, float, np.ndarray], ...]:
+    """The layout's columns, computed once per layout: for each, the member indices, the members'
+    height offsets about the column's mean ``dz`` (m), ``dz . dz`` (m^2) and the column's x-y offset
+    (2,) (m).  A layout with no column of two points at distinct heights is one column."""
+    rho = np.frombuffer(rho_bytes, dtype=float).reshape(m, 3)
+    keys = np.round(rho[:, :2], 6)
+    groups = [np.all(keys == key, axis=1) for key in np.unique(keys, axis=0)]
+    if not all(g.sum() >= 2 and np.ptp(rho[g, 2]) > 0 for g in groups):
+        groups = [np.ones(m, dtype=bool)]
+    out = []
+    for members in groups:
+        idx = np.flatnonzero(members)
+        dz = rho[idx, 2] - rho[idx, 2].mean()
+        out.append((idx, dz, float(dz @ dz), rho[idx, :2].mean(axis=0)))
+    return tuple(out)
+
+
 def _columns(rays: np.ndarray, rho: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     """Per column of the layout (points sharing their x-y offset): horizontal position (k, 2) (m),
     horizontal distance of each point (m,) (m) and the columns' x-y offsets (k, 2).  A layout with
@@ -50,23 +69,19 @@ def _columns(rays: np.ndarray, rho: np.ndarray) -> tuple[np.ndarray, np.ndarray,
     if horiz.min() < 1e-6:
         return None
     tan_el = rays[:, 2] / horiz
-    keys = np.round(rho[:, :2], 6)
-    groups = [np.all(keys == key, axis=1) for key in np.unique(keys, axis=0)]
-    if not all(g.sum() >= 2 and np.ptp(rho[g, 2]) > 0 for g in groups):
-        groups = [np.ones(len(rho), dtype=bool)]
+    groups = _column_groups(np.ascontiguousarray(rho, dtype=float).tobytes(), len(rho))
     positions, offsets = [], []
     dist = np.empty(len(rho))
-    for members in groups:
-        dz = rho[members, 2] - rho[members, 2].mean()
-        var = float(dz @ dz)
+    for idx, dz, var, offset in groups:
         if var <= 0.0:
             return None
-        slope = float(dz @ (tan_el[members] - tan_el[members].mean())) / var
+        t = tan_el[idx]
+        slope = float(dz @ (t - t.mean())) / var
         if not slope > 1e-3:
             return None
-        dist[members] = 1.0 / slope
-        positions.append((rays[members, :2] / horiz[members, None]).mean(axis=0) / slope)
-        offsets.append(rho[members, :2].mean(axis=0))
+        dist[idx] = 1.0 / slope
+        positions.append((rays[idx, :2] / horiz[idx, None]).mean(axis=0) / slope)
+        offsets.append(offset)
     return np.array(positions), dist, np.array(offsets)
 
 

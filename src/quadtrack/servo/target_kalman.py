@@ -22,6 +22,7 @@ decays with time constant ``accel_decay`` so that a prediction does not run away
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -64,6 +65,21 @@ class KalmanObserverConfig:
             raise ConfigError(f"kalman observer max_rejections must be >= 1, got {self.max_rejections}")
 
 
+@functools.lru_cache(maxsize=64)
+def _transition(dt: float, q_jerk: float, q_camera_velocity: float) -> tuple[np.ndarray, np.ndarray]:
+    """``F = kron(f, I3)`` and ``Q = kron(q_a, I3)`` (9, 9) of the per-axis constant-acceleration model
+    over ``dt`` s, with jerk noise ``q_jerk`` (m^2/s^5) and the camera velocity's noise on the position
+    (computed once per step length: the servo's rate is fixed; read-only arrays)."""
+    f = np.array([[1.0, dt, 0.5 * dt * dt], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
+    qa = q_jerk * np.array([[dt**5 / 20, dt**4 / 8, dt**3 / 6], [dt**4 / 8, dt**3 / 3, dt**2 / 2],
+                            [dt**3 / 6, dt**2 / 2, dt]])
+    qa[0, 0] += q_camera_velocity * dt
+    I3 = np.eye(3)
+    F, Q = np.kron(f, I3), np.kron(qa, I3)
+    F.flags.writeable = Q.flags.writeable = False
+    return F, Q
+
+
 class TargetKalmanObserver:
     """State ``x = (p, v_T, a_T)`` (9,) and covariance ``P`` (9, 9); see the module docstring."""
 
@@ -82,13 +98,7 @@ class TargetKalmanObserver:
     # ----------------------------------------------------------------------------- model
     def _transition(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """``F`` (9, 9) and ``Q`` (9, 9) of one step of ``dt`` s (per-axis constant acceleration)."""
-        q = self.config.q_jerk
-        f = np.array([[1.0, dt, 0.5 * dt * dt], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
-        qa = q * np.array([[dt**5 / 20, dt**4 / 8, dt**3 / 6], [dt**4 / 8, dt**3 / 3, dt**2 / 2],
-                           [dt**3 / 6, dt**2 / 2, dt]])
-        qa[0, 0] += self.config.q_camera_velocity * dt
-        I3 = np.eye(3)
-        return np.kron(f, I3), np.kron(qa, I3)
+        return _transition(float(dt), float(self.config.q_jerk), float(self.config.q_camera_velocity))
 
     def _measurement_covariance(self, fix: TargetFix) -> np.ndarray:
         d = max(float(np.linalg.norm(fix.p_rel)), 0.05)

@@ -1,9 +1,12 @@
 """A kinematic world to run the visual servo without legs (``--world kinematic``).
 
-* The body's linear velocity follows the command through a first-order lag (time constant
-  ``body_lag``); its height stays at the nominal height and its yaw at zero.
-* The body rolls and pitches like a trotting base: ``roll = A_r sin(2 pi f t)``,
-  ``pitch = A_p sin(2 pi f t + phase)`` about the body origin (defaults: 3 deg at 2 Hz).
+* The body's planar velocity and yaw rate follow their commands through a first-order lag (time
+  constant ``body_lag``); the yaw integrates the yaw rate.
+* The posture the behaviours command (height offset from the nominal height, pitch) follows through
+  a first-order lag of time constant ``posture_lag``, as the MPC's reference does on legs.
+* On top of it the body rolls and pitches like a trotting base: ``roll = A_r sin(2 pi f t)``,
+  ``pitch = theta_posture + A_p sin(2 pi f t + phase)`` about the body origin (defaults: 3 deg at
+  2 Hz), so ``R_I_B = Rz(yaw) Ry(pitch) Rx(roll)``.
 * The arm integrates joint-velocity commands and stops at its joint limits.
 * The camera sits on the body (robot description); the target's feature points are projected
   through the pinhole model, with optional pixel noise; a point outside the image or behind the
@@ -20,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from quadtrack.errors import ConfigError
-from quadtrack.geometry import camera_rotation_in_body, euler_zyx_to_matrix
+from quadtrack.geometry import camera_rotation_in_body, euler_zyx_to_matrix, rot_z
 from quadtrack.robot.arm_kinematics import ArmKinematics
 from quadtrack.robot.description import RobotDescription
 from quadtrack.sim.target_motion import TargetMotion
@@ -33,13 +36,15 @@ class KinematicWorldConfig:
     """Parameters of the kinematic world.
 
     Attributes:
-        body_lag: time constant (s) of the body velocity response.
+        body_lag: time constant (s) of the body's velocity and yaw-rate response.
+        posture_lag: time constant (s) of the height and pitch response to the posture command.
         roll_amplitude, pitch_amplitude: oscillation amplitudes (rad).
         oscillation_frequency: (Hz).  pitch_phase: phase of pitch relative to roll (rad).
         pixel_noise: standard deviation of Gaussian pixel noise (px).
     """
 
     body_lag: float = 0.15
+    posture_lag: float = 0.3
     roll_amplitude: float = math.radians(3.0)
     pitch_amplitude: float = math.radians(3.0)
     oscillation_frequency: float = 2.0
@@ -47,10 +52,19 @@ class KinematicWorldConfig:
     pixel_noise: float = 0.0
 
     def __post_init__(self) -> None:
-        if not self.body_lag > 0:
-            raise ConfigError(f"body_lag must be > 0 s, got {self.body_lag}")
+        for name in ("body_lag", "posture_lag"):
+            if not getattr(self, name) > 0:
+                raise ConfigError(f"kinematic.{name} must be > 0 s, got {getattr(self, name)}")
         if self.oscillation_frequency < 0 or self.pixel_noise < 0:
             raise ConfigError("oscillation_frequency and pixel_noise must be >= 0")
+
+
+def _lag(x0, x_cmd, tau: float, duration: float):
+    """First-order lag ``x' = (x_cmd - x) / tau`` over ``duration`` s with ``x_cmd`` held: the new
+    value and the integral of ``x`` over the interval (closed form, no sub-stepping)."""
+    decay = math.exp(-duration / tau)
+    dx = x0 - x_cmd
+    return x_cmd + dx * decay, x_cmd * duration + dx * tau * (1.0 - decay)
 
 
 class KinematicWorld:
@@ -65,19 +79,26 @@ class KinematicWorld:
         self.camera = PinholeCamera(robot.camera)
         self.R_B_C = camera_rotation_in_body(robot.camera.pitch_down)
         self.t_B_c = np.asarray(robot.camera.mount_position, dtype=float)
-        self.feature_offsets = np.asarray(FEATURE_OFFSETS, dtype=float)
+        # the board's layout turned to the target frame's heading, as the MuJoCo world draws it
+        self.feature_offsets = np.asarray(FEATURE_OFFSETS, dtype=float) @ rot_z(float(motion.yaw)).T
         self.rng = np.random.default_rng(seed)
         self.t = 0.0
-        self.p_B = np.array([0.0, 0.0, robot.nominal_height])
+        self.nominal_height = float(robot.nominal_height)
+        self.p_B = np.array([0.0, 0.0, self.nominal_height])
         self.v_B = np.zeros(3)
+        self.yaw = 0.0
+        self.yaw_rate = 0.0
+        self.posture = np.zeros(2)  # height offset (m), pitch (rad)
         self.q_arm = np.asarray(robot.arm.ready_pose, dtype=float).copy()
         self.v_cmd = np.zeros(3)
+        self.yaw_rate_cmd = 0.0
+        self.posture_cmd = np.zeros(2)
         self.qdot_cmd = np.zeros(self.arm.dof)
         self._update_attitude()
 
     # --- attitude of the trotting base -------------------------------------------------------
     def roll_pitch(self, t: float) -> tuple[float, float, float, float]:
-        """Roll, pitch (rad) and their rates (rad/s) at time t."""
+        """The trot's roll and pitch oscillation (rad) and their rates (rad/s) at time t."""
         c = self.config
         w = 2 * math.pi * c.oscillation_frequency
         roll = c.roll_amplitude * math.sin(w * t)
@@ -87,10 +108,16 @@ class KinematicWorld:
         return roll, pitch, droll, dpitch
 
     def _update_attitude(self) -> None:
-        roll, pitch, droll, dpitch = self.roll_pitch(self.t)
-        self._R_I_B = euler_zyx_to_matrix(0.0, pitch, roll)
-        # body angular velocity from ZYX Euler rates with zero yaw rate
-        self._omega_B = np.array([droll, dpitch * math.cos(roll), -dpitch * math.sin(roll)])
+        """``R_I_B = Rz(psi) Ry(theta) Rx(phi)`` and the body angular velocity from the ZYX rates:
+        ``omega_B = (phi' - sin(theta) psi', cos(phi) theta' + sin(phi) cos(theta) psi',
+        -sin(phi) theta' + cos(phi) cos(theta) psi')`` (rad/s)."""
+        roll, pitch_osc, droll, dpitch_osc = self.roll_pitch(self.t)
+        pitch = self.posture[1] + pitch_osc
+        dpitch = dpitch_osc + (self.posture_cmd[1] - self.posture[1]) / self.config.posture_lag
+        dyaw = self.yaw_rate
+        self._R_I_B = euler_zyx_to_matrix(self.yaw, pitch, roll)
+        sr, cr, sp, cp = math.sin(roll), math.cos(roll), math.sin(pitch), math.cos(pitch)
+        self._omega_B = np.array([droll - sp * dyaw, cr * dpitch + sr * cp * dyaw, -sr * dpitch + cr * cp * dyaw])
 
     def R_I_B(self) -> np.ndarray:
         """Base orientation (3, 3) now."""
@@ -102,7 +129,8 @@ class KinematicWorld:
 
     # --- sensors ------------------------------------------------------------------------------
     def base_state(self) -> BaseState:
-        return BaseState(R_I_B=self.R_I_B(), omega_B=self.omega_B(), v_B=self.v_B.copy())
+        """The exact base state (this world's stand-in for the state estimator); ``v_B`` in the world."""
+        return BaseState(R_I_B=self.R_I_B(), omega_B=self.omega_B(), v_B=self.v_B.copy(), p_B=self.p_B.copy())
 
     def camera_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Camera origin (3,) and ``R_I_C`` (3, 3) in the world."""
@@ -125,14 +153,10 @@ class KinematicWorld:
         return pixels if np.all(self.camera.in_image(pixels)) else None
 
     # --- ground truth (metrics only) ----------------------------------------------------------
-    def end_effector_world_batch(self, t: np.ndarray, p_B: np.ndarray, q_arm: np.ndarray) -> np.ndarray:
-        """End-effector positions (n, 3) for logged times (n,), body positions (n, 3), joints (n, dof)."""
-        p_e = self.arm.forward_batch(q_arm) @ self.arm.R_B_S.T + self.arm.t_B_S[None, :]
-        out = np.empty_like(p_B)
-        for k, tk in enumerate(t):
-            roll, pitch, _, _ = self.roll_pitch(tk)
-            out[k] = p_B[k] + euler_zyx_to_matrix(0.0, pitch, roll) @ p_e[k]
-        return out
+    def end_effector_world(self) -> np.ndarray:
+        """The end effector's position (3,) in the world now (m)."""
+        p_S = self.arm.forward(self.q_arm)[0]
+        return self.p_B + self.R_I_B() @ (self.arm.R_B_S @ p_S + self.arm.t_B_S)
 
     def target_position(self) -> np.ndarray:
         return self.motion.position(self.t)
@@ -141,23 +165,27 @@ class KinematicWorld:
         return self.motion.velocity(self.t)
 
     # --- actuation ----------------------------------------------------------------------------
-    def command(self, v_B: np.ndarray, q_arm_dot: np.ndarray) -> None:
-        """Set the body velocity (world, m/s; vertical ignored) and arm joint velocities (rad/s)."""
+    def command(self, v_B: np.ndarray, q_arm_dot: np.ndarray, yaw_rate: float = 0.0,
+                posture: tuple[float, float] = (0.0, 0.0)) -> None:
+        """Set the body velocity (world, m/s; vertical ignored), the arm joint velocities (rad/s), the
+        yaw rate (rad/s) and the posture (height offset from the nominal height in m, pitch in rad)."""
         v = np.asarray(v_B, dtype=float).copy()
         v[2] = 0.0
         self.v_cmd = v
         self.qdot_cmd = np.asarray(q_arm_dot, dtype=float).copy()
+        self.yaw_rate_cmd = float(yaw_rate)
+        self.posture_cmd = np.asarray(posture, dtype=float).copy()
 
     def advance(self, duration: float) -> None:
-        """Integrate exactly over ``duration`` s with the commands held constant.
-
-        The lag has the closed form ``v(t) = v_cmd + (v0 - v_cmd) exp(-t / body_lag)``, and a constant
-        joint rate stopped by a limit ends at the clipped value, so no sub-stepping is needed.
-        """
-        decay = math.exp(-duration / self.config.body_lag)
-        dv = self.v_B - self.v_cmd
-        self.p_B = self.p_B + self.v_cmd * duration + dv * self.config.body_lag * (1.0 - decay)
-        self.v_B = self.v_cmd + dv * decay
+        """Integrate exactly over ``duration`` s with the commands held constant (the lags in closed
+        form; a constant joint rate stopped by a limit ends at the clipped value)."""
+        c = self.config
+        self.v_B, dp = _lag(self.v_B, self.v_cmd, c.body_lag, duration)
+        self.yaw_rate, dyaw = _lag(self.yaw_rate, self.yaw_rate_cmd, c.body_lag, duration)
+        self.posture, _ = _lag(self.posture, self.posture_cmd, c.posture_lag, duration)
+        self.p_B = self.p_B + dp
+        self.p_B[2] = self.nominal_height + self.posture[0]
+        self.yaw = (self.yaw + dyaw + math.pi) % (2.0 * math.pi) - math.pi
         self.q_arm = self.arm.clamp(self.q_arm + self.qdot_cmd * duration)
         self.t += duration
         self._update_attitude()
