@@ -27,11 +27,12 @@ import time
 import numpy as np
 
 from quadtrack import validation
+from quadtrack.geometry import GRAVITY
 from quadtrack.jit import jit
 from quadtrack.locomotion import leg_kernels as K
 
 #: gravity in the world frame (m/s^2), as the controller's MuJoCo model has it
-GRAVITY = np.array([0.0, 0.0, -9.81])
+GRAVITY_WORLD = np.array([0.0, 0.0, -GRAVITY])
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -92,7 +93,7 @@ def agreement(states, params: np.ndarray, dyn) -> tuple[float, float, float]:
     zero = np.zeros(3)
     dM = dn = neglected = 0.0
     for p, R, v, w, ql, dql, qa, dqa in states:
-        hand_tick(params, ql, dql, np.ascontiguousarray(R.T @ GRAVITY), M, n)
+        hand_tick(params, ql, dql, np.ascontiguousarray(R.T @ GRAVITY_WORLD), M, n)
         dyn.update(p, R, zero, zero, ql, dql, qa, dqa)
         for leg in range(4):
             dM = max(dM, float(np.abs(dyn.M[np.ix_(legs[leg], legs[leg])] - M[leg]).max()))
@@ -113,7 +114,7 @@ def run(args: argparse.Namespace) -> dict:
     dyn = ControllerDynamics(desc)
     dM, dn, neglected = agreement(states, params, dyn)
     M, n = np.zeros((4, 3, 3)), np.zeros((4, 3))
-    g_body = [np.ascontiguousarray(s[1].T @ GRAVITY) for s in states]
+    g_body = [np.ascontiguousarray(s[1].T @ GRAVITY_WORLD) for s in states]
     clock = time.perf_counter_ns
     hand, mj = [], []
     for r in range(args.repeat + 1):  # the first pass untimed: caches, branch predictors

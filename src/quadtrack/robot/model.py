@@ -43,6 +43,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from quadtrack.errors import ModelError, require
+from quadtrack.geometry import GRAVITY
 from quadtrack.robot.description import LEG_NAMES, RobotDescription
 
 #: The leg joints of one leg, in order.
@@ -142,5 +143,9 @@ class RobotModel:
                 f"arm has {self.description.arm.dof}")
 
     def spec(self, description: RobotDescription | None = None):
-        """A fresh ``mujoco.MjSpec`` of the robot alone, from ``description`` (default its own)."""
-        return self.build_spec(self.description if description is None else description)
+        """A fresh ``mujoco.MjSpec`` of the robot alone, from ``description`` (default its own), with
+        the controller's gravity ``(0, 0, -GRAVITY)`` (a user's MJCF may say otherwise: the world and
+        the controller's models both take this one)."""
+        spec = self.build_spec(self.description if description is None else description)
+        spec.option.gravity = (0.0, 0.0, -GRAVITY)
+        return spec
