@@ -20,6 +20,7 @@ import time
 import numpy as np
 
 from quadtrack import validation
+from quadtrack.locomotion.mpc import STATUS_OK
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -104,7 +105,7 @@ def run(args: argparse.Namespace) -> dict:
                 total.append((time.perf_counter() - t1) * 1e3)
                 build.append(out.build_ms)
                 solve.append(out.solve_ms)
-                failures += out.status != "ok"
+                failures += out.status != STATUS_OK
                 if r == 0:
                     forces.append(out.forces)
         if not reference:

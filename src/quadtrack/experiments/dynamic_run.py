@@ -27,6 +27,7 @@ from quadtrack.experiments.config import RunConfig
 from quadtrack.experiments.controller_stack import build_controller, build_supervisor
 from quadtrack.experiments.run_log import RunLog
 from quadtrack.experiments.walk_metrics import position_drift_fraction
+from quadtrack.locomotion.mpc import STATUS_OK
 from quadtrack.robot.arm_kinematics import ArmKinematics
 from quadtrack.robot.catalog import resolve_robot
 from quadtrack.robot.description import RobotDescription
@@ -201,7 +202,7 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
     if injector is not None:
         outcome.faults = injector.report()
     outcome.mpc_ms = list(runner.mpc_ms)
-    outcome.mpc_failures = sum(s != "ok" for s in runner.mpc_status)
+    outcome.mpc_failures = sum(s != STATUS_OK for s in runner.mpc_status)
     outcome.estimator_velocity_rmse_mps = float(np.sqrt(np.mean(np.square(est_err)))) if est_err else float("nan")
     outcome.model_mismatch = world.mismatch
     if base_true:

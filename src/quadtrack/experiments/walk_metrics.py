@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from quadtrack.locomotion.mpc import STATUS_OK
+
 Array = np.ndarray
 
 
@@ -84,7 +86,7 @@ def walk_metrics(log: dict[str, Array], *, command: Array, steady_start: float, 
     out["mpc_solve_ms_median"] = float(np.median(ms)) if ms.size else float("nan")
     out["mpc_solve_ms_p99"] = float(np.percentile(ms, 99)) if ms.size else float("nan")
     out["mpc_updates"] = int(ms.size)
-    out["mpc_failures"] = int(sum(s != "ok" for s in mpc_status))
+    out["mpc_failures"] = int(sum(s != STATUS_OK for s in mpc_status))
     out["distance_m"] = float(np.linalg.norm(log["true_position"][-1, :2] - log["true_position"][0, :2]))
     out["sim_time_s"] = float(sim_s)
     out["wall_time_s"] = float(wall_s)

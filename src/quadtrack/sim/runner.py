@@ -39,6 +39,7 @@ import numpy as np
 from quadtrack.errors import ConfigError, require
 from quadtrack.jit import all_finite
 from quadtrack.locomotion.controller import LocomotionController
+from quadtrack.locomotion.mpc import STATUS_OK
 
 Array = np.ndarray
 
@@ -252,7 +253,7 @@ class MultiRateRunner:
             else:
                 self.mpc_ms.append(out.build_ms + out.solve_ms)
                 self.mpc_status.append(out.status)
-                self._mpc_fallbacks = 0 if out.status == "ok" else self._mpc_fallbacks + 1
+                self._mpc_fallbacks = 0 if out.status == STATUS_OK else self._mpc_fallbacks + 1
                 if self._mpc_fallbacks >= c.max_mpc_failures:
                     self.latch(t, "qp_failures", f"{self._mpc_fallbacks} MPC updates in a row fell back "
                                                  f"({out.message})", joints)
