@@ -61,6 +61,25 @@ def pytest_terminal_summary(terminalreporter, config: pytest.Config) -> None:
         terminalreporter.write_line(f"{cpu:8.2f}s  {nodeid}")
 
 
+@pytest.fixture(scope="session")
+def _static_world_once():
+    from quadtrack.experiments.scenarios import get_scenario
+    from quadtrack.sim.mujoco_world import MujocoWorld
+
+    w = MujocoWorld(get_scenario("static").motion)
+    yield w
+    w.close()
+
+
+@pytest.fixture
+def static_world(_static_world_once):
+    """The static scenario's MuJoCo world with the default robot and world settings, compiled and its
+    renderers opened once per session, reset to time 0 for each test (``MujocoWorld.reset``: state,
+    commands, noise generator, camera queue).  A test must not change its model."""
+    _static_world_once.reset()
+    return _static_world_once
+
+
 @pytest.fixture
 def robot() -> RobotDescription:
     return RobotDescription()

@@ -9,17 +9,12 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 from quadtrack.arm.computed_torque import ArmControlConfig, ComputedTorqueArm  # noqa: E402
 from quadtrack.arm.dynamics_model import ControllerDynamics  # noqa: E402
-from quadtrack.experiments.scenarios import get_scenario  # noqa: E402
 from quadtrack.robot.arm_kinematics import ArmKinematics  # noqa: E402
 
 
-@pytest.fixture(scope="module")
-def world():
-    from quadtrack.sim.mujoco_world import MujocoWorld
-
-    w = MujocoWorld(get_scenario("static").motion)
-    yield w
-    w.close()
+@pytest.fixture
+def world(static_world):
+    return static_world
 
 
 def _sync(dyn, world):

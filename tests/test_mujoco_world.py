@@ -18,11 +18,9 @@ cv2 = pytest.importorskip("cv2")
 STATIC = SegmentMotion((1.30, 0.0, 0.57), [Segment(1e4, velocity=(0.0, 0.0, 0.0))])
 
 
-@pytest.fixture(scope="module")
-def world():
-    w = MujocoWorld(STATIC)
-    yield w
-    w.close()
+@pytest.fixture
+def world(static_world):
+    return static_world  # the static scenario's world: STATIC's target, default settings
 
 
 def hold_pose(w: MujocoWorld, seconds: float, kp_leg: float = 400.0, kd_leg: float = 8.0) -> list[float]:

@@ -9,13 +9,8 @@ from quadtrack.sim.faults import FaultInjector, FaultSpec, infeasible_copy
 
 
 @pytest.fixture
-def world():
-    from quadtrack.experiments.scenarios import get_scenario
-    from quadtrack.sim.mujoco_world import MujocoWorld
-
-    w = MujocoWorld(get_scenario("static").motion)
-    yield w
-    w.close()
+def world(static_world):
+    return static_world
 
 
 @pytest.mark.parametrize("kwargs, field", [
