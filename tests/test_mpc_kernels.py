@@ -2,8 +2,8 @@
 
 The oracle below is the previous ``build_mpc_qp`` (closed-form ``A_qp, B_qp`` with numpy, then
 ``H = 2 (B^T L B + alpha I)``, ``g = 2 B^T L (A_qp x0 - X_ref)``) and the previous
-``reference_trajectory``; the compiled results must agree to 1e-9 relative.  The same kernels run
-as plain Python (``quadtrack.jit.reference``) must give the compiled results.
+``reference_trajectory``; the compiled results must agree to 1e-9 relative.  (The kernels are not
+compared with their own source run by the interpreter: that checks the compiler, not the formula.)
 """
 
 from __future__ import annotations
@@ -12,14 +12,12 @@ import numpy as np
 import pytest
 
 from quadtrack.errors import ConfigError
-from quadtrack.jit import reference
 from quadtrack.locomotion import mpc_kernels
 from quadtrack.locomotion.mpc import STATUS_OK, STATUS_WEIGHT_SPLIT, ConvexMpc, MpcConfig
 from quadtrack.locomotion.mpc_problem import (
     BodyCommand,
     MpcProblemConfig,
     build_mpc_qp,
-    mpc_model,
     reference_trajectory,
 )
 from quadtrack.locomotion.qp_solvers import bounds_crossed, stack_bounds
@@ -176,28 +174,6 @@ def test_compiled_qp_equals_the_numpy_construction(horizon):
             assert_close(qp.predicted_states(x), (A_qp @ x0 + B_qp @ x).reshape(horizon, NX))
             if qp.n:
                 assert np.isclose(qp.objective(x), 0.5 * x @ H @ x + g @ x, rtol=1e-9, atol=1e-9 * abs(g @ x))
-
-
-def test_compiled_kernels_equal_their_python_reference():
-    rng = np.random.default_rng(7)
-    cfg, x0, x_ref, r_feet = random_case(rng, 10)
-    model = mpc_model(SRB, cfg)
-    for contacts in schedules(10, rng).values():
-        outs = []
-        for fn in (mpc_kernels.condense_kernel, reference(mpc_kernels.condense_kernel)):
-            n = 3 * int(contacts.sum())
-            out = (np.empty((n, n)), np.empty(n), np.empty(n, dtype=np.int64), np.empty((10, 3, 3)),
-                   np.empty((10, 3, 12)))
-            fn(x0, np.ascontiguousarray(x_ref), np.ascontiguousarray(r_feet), contacts, model, *out)
-            outs.append(out)
-        for a, b in zip(*outs, strict=True):
-            assert_close(a, b, rtol=1e-12)
-    U = rng.normal(0, 50, (10, 12))
-    X = [np.empty((10, NX)), np.empty((10, NX))]
-    qp = build_mpc_qp(x0, x_ref, r_feet, np.ones((10, 4), bool), SRB, cfg)
-    for fn, out in zip((mpc_kernels.predict_kernel, reference(mpc_kernels.predict_kernel)), X, strict=True):
-        fn(x0, qp.linearisation.rzt, qp.linearisation.b_omega, SRB.mass, cfg.dt, U, out)
-    assert_close(X[0], X[1], rtol=1e-12)
 
 
 def test_reference_kernel_equals_the_numpy_reference():
