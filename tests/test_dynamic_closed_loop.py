@@ -5,6 +5,8 @@ import os
 import numpy as np
 import pytest
 
+from checks import falls_behind
+
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from quadtrack.experiments.config import RunConfig  # noqa: E402
@@ -55,8 +57,7 @@ def test_target_leaving_the_view_stops_the_robot_safely():
 @pytest.mark.closed_loop
 def test_without_the_observer_the_robot_falls_behind():
     log, _, _ = run_dynamic(_config("line-0.3", 15.0, observer="none"))
-    m = compute_metrics(log, 8.0)
-    assert m["ee_target_distance_mean_m"] >= 0.10 or m["target_lost"]
+    falls_behind(log, compute_metrics(log, 8.0), 8.0, 0.5)  # measured 0.93-1.06 m behind, 0.009 m aside
 
 
 @pytest.mark.closed_loop
