@@ -1,11 +1,13 @@
 """Output folders appear only when complete; a failure leaves nothing, not even the parents it created."""
 
+import os
 from pathlib import Path
 
 import pytest
 
 from quadtrack.errors import ConfigError
 from quadtrack.output_dir import AtomicOutputDir
+from quadtrack.output_lock import OutputLock, lock_path
 
 
 def test_the_folder_appears_only_when_complete(tmp_path):
@@ -59,3 +61,42 @@ def test_unusable_locations_are_refused(tmp_path):
         with pytest.raises(ConfigError, match=match):
             AtomicOutputDir(out).__enter__()
     assert afile.read_text() == "file" and [p.name for p in tmp_path.iterdir()] == ["afile"]
+
+
+def test_an_interrupted_run_never_replaces_a_complete_one(tmp_path):
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "metrics.json").write_text("complete")
+    output = AtomicOutputDir(out, overwrite=True)
+    with output as tmp:
+        (tmp / "metrics.json").write_text("interrupted")
+        output.complete = False
+    assert output.kept_old and (out / "metrics.json").read_text() == "complete"
+    assert [p.name for p in tmp_path.iterdir()] == ["run"]  # the partial folder and the lock are gone
+    fresh = AtomicOutputDir(tmp_path / "new")
+    with fresh as tmp:  # with nothing to keep, the partial run is the output
+        (tmp / "metrics.json").write_text("interrupted")
+        fresh.complete = False
+    assert not fresh.kept_old and (tmp_path / "new" / "metrics.json").read_text() == "interrupted"
+
+
+def test_a_folder_in_use_is_refused_and_left_alone(tmp_path):
+    out = tmp_path / "run"
+    with AtomicOutputDir(out) as tmp:
+        (tmp / "first").write_text("1")
+        with pytest.raises(ConfigError, match=rf"--out {out} is in use by process {os.getpid()} "):
+            AtomicOutputDir(out).__enter__()
+        with pytest.raises(ConfigError, match="in use"):
+            OutputLock(out).__enter__()
+    assert [p.name for p in out.iterdir()] == ["first"]
+    with OutputLock(out):  # released once the first run is done
+        assert lock_path(out).exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
+
+
+def test_a_stale_lock_file_is_taken_over(tmp_path):
+    out = tmp_path / "sweep"
+    lock_path(out).write_text("process 1 (quadtrack sweep, killed)\n")  # what a kill -9 leaves
+    with OutputLock(out):
+        assert f"process {os.getpid()}" in lock_path(out).read_text()
+    assert not lock_path(out).exists()

@@ -37,35 +37,35 @@ def main(args: argparse.Namespace) -> int:
     from quadtrack.experiments.sweep_backends import run_trials
     from quadtrack.experiments.sweep_summary import plot_summary, summarize
     from quadtrack.experiments.sweep_trials import row, write_atomic
-    from quadtrack.output_dir import ensure_dir
+    from quadtrack.output_dir import locked_dir
 
     if args.address is not None and args.backend != "ray":
         raise ConfigError("--address joins a Ray cluster: it needs --backend ray")
     start = time.perf_counter()
     out: Path = args.out
-    ensure_dir(out)
-    parts = build_plan(args.grasp_trials, args.motion_trials, args.duration)
-    trials = [t for p in parts for t in p.trials]
-    done_before = run_trials(trials, out, args.workers, args.backend, args.address, "reproduce")
-    import json
+    with locked_dir(out):
+        parts = build_plan(args.grasp_trials, args.motion_trials, args.duration)
+        trials = [t for p in parts for t in p.trials]
+        done_before = run_trials(trials, out, args.workers, args.backend, args.address, "reproduce")
+        import json
 
-    for part in parts:
-        folder = out / part.key
-        rows = [row(t, out) for t in part.trials]
-        if part.kind == "grasp":
-            summary = summarize(rows, grasp=True)
-            write_atomic(folder / "summary.json", (json.dumps(summary, indent=2) + "\n").encode())
-            plot_summary(summary, folder / "summary.png", f"{part.scenario}: {len(rows)} trials")
-        elif part.kind == "motions":
-            motion_sweep.write_summary("motions", [t.config for t in part.trials],
-                                       [out / t.name for t in part.trials], folder, part.trials[0].config.seed,
-                                       {r["seed"]: r["error"] for r in rows if "error" in r})
-    # the options this page was made with, whichever way the command was invoked (shell or main(argv))
-    command = (f"quadtrack reproduce --out {out} --workers {args.workers} --backend {args.backend}"
-               f"{f' --address {args.address}' if args.address else ''} --grasp-trials {args.grasp_trials} "
-               f"--motion-trials {args.motion_trials}{f' --duration {args.duration:g}' if args.duration else ''}")
-    page = write_report(out, parts, command, time.perf_counter() - start, done_before)
-    failed = [r for p in parts for r in (row(t, out) for t in p.trials) if "error" in r]
-    print(f"{page}: {len(parts)} parts, {len(trials)} runs ({done_before} already done), "
-          f"{len(failed)} failed, {time.perf_counter() - start:.0f} s")
-    return 0
+        for part in parts:
+            folder = out / part.key
+            rows = [row(t, out) for t in part.trials]
+            if part.kind == "grasp":
+                summary = summarize(rows, grasp=True)
+                write_atomic(folder / "summary.json", (json.dumps(summary, indent=2) + "\n").encode())
+                plot_summary(summary, folder / "summary.png", f"{part.scenario}: {len(rows)} trials")
+            elif part.kind == "motions":
+                motion_sweep.write_summary("motions", [t.config for t in part.trials],
+                                           [out / t.name for t in part.trials], folder, part.trials[0].config.seed,
+                                           {r["seed"]: r["error"] for r in rows if "error" in r})
+        # the options this page was made with, whichever way the command was invoked (shell or main(argv))
+        command = (f"quadtrack reproduce --out {out} --workers {args.workers} --backend {args.backend}"
+                   f"{f' --address {args.address}' if args.address else ''} --grasp-trials {args.grasp_trials} "
+                   f"--motion-trials {args.motion_trials}{f' --duration {args.duration:g}' if args.duration else ''}")
+        page = write_report(out, parts, command, time.perf_counter() - start, done_before)
+        failed = [r for p in parts for r in (row(t, out) for t in p.trials) if "error" in r]
+        print(f"{page}: {len(parts)} parts, {len(trials)} runs ({done_before} already done), "
+              f"{len(failed)} failed, {time.perf_counter() - start:.0f} s")
+        return 0

@@ -21,7 +21,7 @@ from quadtrack.experiments.config import (
     read_config_file,
     resolve,
 )
-from quadtrack.experiments.run_scenario import execute
+from quadtrack.experiments.run_scenario import check_renderer, execute
 from quadtrack.output_dir import AtomicOutputDir
 
 
@@ -122,13 +122,18 @@ def main(args: argparse.Namespace) -> int:
         record = parse_formats(args.record)
         if config.world != "dynamic":
             raise ConfigError(f"--record needs the dynamic world (MuJoCo), not {config.world!r}")
+    check_renderer(config, record)  # before the output folder and the clock
     with interrupt.stop_on_sigint():
-        with AtomicOutputDir(out_dir, overwrite=args.overwrite) as tmp:
+        output = AtomicOutputDir(out_dir, overwrite=args.overwrite)
+        with output as tmp:
             metrics = execute(config, tmp, plots=not args.no_plots, compare_baseline=args.compare_baseline,
                               record=record)
+            output.complete = metrics["status"] == "complete"
     if metrics["status"] == "interrupted":
-        print(f"quadtrack: interrupted after {metrics['simulated_s']:.2f} s of {config.duration:g} s; "
-              f"the log and metrics so far are in {out_dir}", file=sys.stderr)
+        where = (f"{out_dir} still holds the previous run (an interrupted run never replaces one)"
+                 if output.kept_old else f"the log and metrics so far are in {out_dir}")
+        print(f"quadtrack: interrupted after {metrics['simulated_s']:.2f} s of {config.duration:g} s; {where}",
+              file=sys.stderr)
         return 130
     keys = ["ee_target_distance_mean_m", "ee_target_distance_final_m", "velocity_error_mean_mps",
             "velocity_error_final_mps", "target_in_view_fraction", "target_lost", "real_time_factor"]

@@ -82,7 +82,7 @@ def main(args: argparse.Namespace) -> int:
 
     from quadtrack.errors import ConfigError
     from quadtrack.experiments.scenarios import get_scenario
-    from quadtrack.output_dir import ensure_dir
+    from quadtrack.output_dir import locked_dir
 
     if args.seed + args.trials - 1 > validation.MAX_SEED:
         raise ConfigError(f"--seed {args.seed} with --trials {args.trials}: the last trial's seed exceeds "
@@ -109,19 +109,19 @@ def main(args: argparse.Namespace) -> int:
     if args.robot is not None:
         configs = [with_robot(c, args.robot) for c in configs]
     out = args.out or Path("runs") / f"sweep-{name}-{args.world}-seed{args.seed}"
-    ensure_dir(out)  # a sweep resumes in an existing folder
-    trials = [Trial(c) for c in configs]
-    done_before = run_trials(trials, out, args.workers, args.backend, args.address, name)
-    rows = [row(t, out) for t in trials]
-    if motions:
-        summary = motion_sweep.write_summary(name, configs, [out / t.name for t in trials], out, args.seed,
-                                             {r["seed"]: r["error"] for r in rows if "error" in r})
-        print(f"{motion_sweep.headline(summary)} -> {out}")
+    with locked_dir(out):  # a sweep resumes in an existing folder; one sweep at a time writes it
+        trials = [Trial(c) for c in configs]
+        done_before = run_trials(trials, out, args.workers, args.backend, args.address, name)
+        rows = [row(t, out) for t in trials]
+        if motions:
+            summary = motion_sweep.write_summary(name, configs, [out / t.name for t in trials], out, args.seed,
+                                                 {r["seed"]: r["error"] for r in rows if "error" in r})
+            print(f"{motion_sweep.headline(summary)} -> {out}")
+            return 0
+        summary = summarize(rows, scenario.grasp)
+        (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        plot_summary(summary, out / "summary.png", f"{scenario.name}: {len(trials)} trials")
+        print(f"{scenario.name}: {summary['trials']} trials ({done_before} already done), "
+              f"success {summary['success_rate']:.0%}, grasp error mean {summary['grasp_error_mean_m']}, "
+              f"distance mean {summary['ee_target_distance_mean_m']} -> {out}")
         return 0
-    summary = summarize(rows, scenario.grasp)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    plot_summary(summary, out / "summary.png", f"{scenario.name}: {len(trials)} trials")
-    print(f"{scenario.name}: {summary['trials']} trials ({done_before} already done), "
-          f"success {summary['success_rate']:.0%}, grasp error mean {summary['grasp_error_mean_m']}, "
-          f"distance mean {summary['ee_target_distance_mean_m']} -> {out}")
-    return 0

@@ -51,38 +51,41 @@ MAX_YAW_RATE = 3.0
 def main(args: argparse.Namespace) -> int:
     from quadtrack import interrupt
     from quadtrack.locomotion.blas_threads import limit_blas_threads
-    from quadtrack.output_dir import AtomicOutputDir, check_output_dir
+    from quadtrack.output_dir import AtomicOutputDir
     from quadtrack.sim.runner import Push
 
     limits = (("--vx", args.vx, MAX_SPEED), ("--vy", args.vy, MAX_SPEED), ("--yaw-rate", args.yaw_rate, MAX_YAW_RATE),
               ("--duration", args.duration, MAX_DURATION))
     for flag, value, limit in limits:
         require(abs(value) <= limit, ConfigError, f"{flag} {value} is out of range; allowed: at most {limit} in size")
-    check_output_dir(args.out, args.overwrite)  # before the simulation, not after it
     limit_blas_threads(1)
     pushes = ()
     if args.push_force:
         pushes = (Push(force=(0.0, args.push_force, 0.0), start=args.push_time, duration=args.push_duration),)
-    with interrupt.stop_on_sigint():
+    # the folder is checked and locked before the simulation, and replaced only by a complete walk
+    output = AtomicOutputDir(args.out, overwrite=args.overwrite)
+    with output as out, interrupt.stop_on_sigint():
         runner, metrics, resolved = run_walk(args.vx, args.vy, args.yaw_rate, args.duration, backend=args.backend,
                                              arm_pose=args.arm_pose, pushes=pushes, settle=args.settle,
                                              robot=args.robot)
         status = "interrupted" if interrupt.requested() else "complete"
-    metrics = {"status": status, **metrics}
-    log = runner.log.arrays()
-    if pushes:
-        from quadtrack.experiments.walk_metrics import push_recovery
+        output.complete = status == "complete"
+        metrics = {"status": status, **metrics}
+        log = runner.log.arrays()
+        if pushes:
+            from quadtrack.experiments.walk_metrics import push_recovery
 
-        metrics.update(push_recovery(log, args.push_time, args.push_duration,
-                                     np.array([args.vx, args.vy, args.yaw_rate])))
-    with AtomicOutputDir(args.out, overwrite=args.overwrite) as out:
+            metrics.update(push_recovery(log, args.push_time, args.push_duration,
+                                         np.array([args.vx, args.vy, args.yaw_rate])))
         argv = {k: str(v) for k, v in vars(args).items() if not k.startswith("_")}
         title = None if args.no_plot else f"walk vx={args.vx} vy={args.vy} yaw rate={args.yaw_rate}"
         write_walk(out, runner, log, resolved, metrics, argv, title)
     print(json.dumps(metrics, indent=2))
     if status == "interrupted":
+        where = (f"{args.out} still holds the previous walk (an interrupted walk never replaces one)"
+                 if output.kept_old else f"the log and metrics so far are in {args.out}")
         print(f"quadtrack: interrupted after {metrics.get('sim_time_s', 0.0):.2f} s of {args.duration:g} s; "
-              f"the log and metrics so far are in {args.out}", file=sys.stderr)
+              f"{where}", file=sys.stderr)
         return 130
     return 1 if metrics["fell"] else 0
 

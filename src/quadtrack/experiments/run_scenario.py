@@ -46,6 +46,24 @@ def simulate(config: RunConfig, out_dir: Path | None = None, recorder=None):
 
 
 
+def rendering_needs(config: RunConfig, record: tuple[str, ...] = ()) -> str | None:
+    """What in ``config`` renders images ("image features", "--video", "--record"), or None."""
+    if config.world != "dynamic":
+        return None
+    needs = [name for name, on in (("image features", config.features == "image"), ("--video", config.video),
+                                   ("--record", bool(record))) if on]
+    return " and ".join(needs) or None
+
+
+def check_renderer(config: RunConfig, record: tuple[str, ...] = ()) -> None:
+    """Before the clock starts: a run that renders needs a working ``MUJOCO_GL`` (``ConfigError``)."""
+    needs = rendering_needs(config, record)
+    if needs is not None:
+        from quadtrack.mujoco_runtime import require_renderer
+
+        require_renderer(needs)
+
+
 def execute(config: RunConfig, out_dir: Path, plots: bool = True, compare_baseline: bool = False,
             record: tuple[str, ...] = ()) -> dict[str, Any]:
     """Run ``config``, write everything to ``out_dir`` (an existing folder) and return the metrics;
@@ -57,6 +75,7 @@ def execute(config: RunConfig, out_dir: Path, plots: bool = True, compare_baseli
 
     if record and config.world != "dynamic":
         raise ConfigError(f"--record needs the dynamic world (MuJoCo), not {config.world!r}")
+    check_renderer(config, record)
     out_dir.mkdir(parents=True, exist_ok=True)
     recorder = None
     if record:

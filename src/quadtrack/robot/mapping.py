@@ -187,8 +187,9 @@ def user_spec(mjcf: Path, mapping: RobotMapping, names: RobotNames, desc: RobotD
     """The user's MJCF as a ``mujoco.MjSpec`` with the sites and cameras the world needs; with
     ``desc``, also the world's actuators (replacing the model's own on the mapped joints) and
     sensors, with ``desc``'s torque limits and gripper."""
-    import mujoco
+    from quadtrack.mujoco_runtime import import_mujoco
 
+    mujoco = import_mujoco()
     from quadtrack.robot.camera_frames import PIXEL_PITCH, mujoco_principal_offset
     from quadtrack.robot.description import CameraDescription
     from quadtrack.robot.mjcf import add_actuators_and_sensors, add_third_person_camera

@@ -60,9 +60,9 @@ _LEG_LINKS = ("hip", "thigh", "calf")
 
 
 def _mujoco():
-    import mujoco
+    from quadtrack.mujoco_runtime import import_mujoco
 
-    return mujoco
+    return import_mujoco()
 
 
 def element_id(model, kind: str, name: str, role: str) -> int:
