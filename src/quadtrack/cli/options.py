@@ -21,3 +21,14 @@ def robot(text: str) -> str:
 
 #: The help of every command's ``--robot`` option.
 ROBOT_HELP = "robot: a built-in name (`quadtrack robots`; default aliengo-kinova) or a mapping file of your own MJCF"
+
+
+def add_ray_options(parser: argparse.ArgumentParser, address_help: str) -> None:
+    """``--address`` and ``--connect-timeout``, shared by the commands that can run on Ray."""
+    from quadtrack import validation
+    from quadtrack.experiments.sweep_backends import CONNECT_TIMEOUT_S
+
+    parser.add_argument("--address", default=None, help=address_help)
+    parser.add_argument("--connect-timeout", type=validation.positive_float, default=CONNECT_TIMEOUT_S,
+                        metavar="S", help=f"with --address: give up when the cluster does not answer within S "
+                                          f"seconds (default {CONNECT_TIMEOUT_S:g})")

@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 from quadtrack import validation
+from quadtrack.cli import options
 from quadtrack.experiments.sweep_backends import BACKENDS
 
 
@@ -20,7 +21,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, required=True, help="folder of the report (index.html and every run)")
     parser.add_argument("--workers", type=validation.bounded_int(1, 256), default=2, help="parallel runs")
     parser.add_argument("--backend", choices=BACKENDS, default="local", help="local processes or Ray tasks")
-    parser.add_argument("--address", default=None, help="with --backend ray: the Ray cluster's HOST:PORT")
+    options.add_ray_options(parser, "with --backend ray: the Ray cluster's HOST:PORT")
     parser.add_argument("--grasp-trials", type=validation.bounded_int(0, 10_000), default=50,
                         help="trials of each grasp table (the paper's figure is 50; 0 leaves them out)")
     parser.add_argument("--motion-trials", type=validation.bounded_int(0, 10_000), default=6,
@@ -46,7 +47,8 @@ def main(args: argparse.Namespace) -> int:
     with locked_dir(out):
         parts = build_plan(args.grasp_trials, args.motion_trials, args.duration)
         trials = [t for p in parts for t in p.trials]
-        done_before = run_trials(trials, out, args.workers, args.backend, args.address, "reproduce")
+        done_before = run_trials(trials, out, args.workers, args.backend, args.address, "reproduce",
+                                         args.connect_timeout)
         import json
 
         for part in parts:

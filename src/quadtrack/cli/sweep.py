@@ -73,9 +73,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, default=None)
     parser.add_argument("--backend", choices=BACKENDS, default="local",
                         help="local processes, or Ray tasks (pip install -e '.[cluster]')")
-    parser.add_argument("--address", default=None,
-                        help="with --backend ray: join the Ray cluster at HOST:PORT (default: a private "
-                             "instance on loopback)")
+    options.add_ray_options(parser, "with --backend ray: join the Ray cluster at HOST:PORT (default: a private "
+                                    "instance on loopback)")
 
 
 def main(args: argparse.Namespace) -> int:
@@ -111,7 +110,8 @@ def main(args: argparse.Namespace) -> int:
     out = args.out or Path("runs") / f"sweep-{name}-{args.world}-seed{args.seed}"
     with locked_dir(out):  # a sweep resumes in an existing folder; one sweep at a time writes it
         trials = [Trial(c) for c in configs]
-        done_before = run_trials(trials, out, args.workers, args.backend, args.address, name)
+        done_before = run_trials(trials, out, args.workers, args.backend, args.address, name,
+                                     args.connect_timeout)
         rows = [row(t, out) for t in trials]
         if motions:
             summary = motion_sweep.write_summary(name, configs, [out / t.name for t in trials], out, args.seed,

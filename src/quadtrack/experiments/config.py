@@ -334,6 +334,13 @@ def save_config(config: RunConfig, path: Path) -> None:
     path.write_text(json.dumps(to_dict(config), indent=2) + "\n")
 
 
+def config_digest(config_text: str) -> str:
+    """The SHA-256 (hex) of a ``config.json`` text: ``metrics.json`` names the configuration it ran."""
+    import hashlib
+
+    return hashlib.sha256(config_text.encode()).hexdigest()
+
+
 def read_config_file(path: str | Path) -> dict[str, Any]:
     """A config file's contents (JSON, or YAML by suffix): a full ``config.json`` or a partial one."""
     data = read_data_file(path, "config")

@@ -13,7 +13,7 @@ import numpy as np
 
 from quadtrack import interrupt
 from quadtrack.errors import ConfigError
-from quadtrack.experiments.config import RunConfig, save_config
+from quadtrack.experiments.config import RunConfig, config_digest, save_config
 
 
 def simulate(config: RunConfig, out_dir: Path | None = None, recorder=None):
@@ -105,6 +105,8 @@ def execute(config: RunConfig, out_dir: Path, plots: bool = True, compare_baseli
         metrics["features_lost_fraction"] = 1.0 - metrics["target_in_view_fraction"]
     metrics.update(extra)
     metrics["platform"] = platform.platform()
+    # which configuration these metrics are of: a resumed sweep keeps a trial only if they match
+    metrics["config_sha256"] = config_digest((out_dir / "config.json").read_text())
     if recorder is not None:
         metrics["recordings"] = [p.name for p in recorder.paths]
     if plots and recorded:

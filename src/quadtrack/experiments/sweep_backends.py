@@ -13,7 +13,7 @@ driver and starts no Ray node, GCS or dashboard of its own (a driver runs on a n
 joined the cluster, or goes through Ray Client at ``ray://HOST:10001``); the cluster's nodes need
 quadtrack installed at the same version.
 
-*Interruption* (local backend).  SIGINT (Ctrl-C) or SIGTERM to the sweep's process ends it: its
+*Interruption* (both backends).  SIGINT (Ctrl-C) or SIGTERM to the sweep's process ends it: its
 workers are terminated (each removes its scratch directory first), finished trials stay committed,
 and :class:`SweepInterrupted` is raised, which the command line turns into exit status 130
 (SIGINT) or 143 (SIGTERM); the same command again resumes.  Workers ignore SIGINT (a terminal's
@@ -36,6 +36,11 @@ BACKENDS = ("local", "ray")
 #: Ray's shared-memory object store for a local instance (bytes): a trial's result is a few hundred kB
 LOCAL_OBJECT_STORE_BYTES = 200 * 1024**2
 
+#: how long (s) an ``--address`` may take to accept a connection (``--connect-timeout``)
+CONNECT_TIMEOUT_S = 10.0
+#: how often (s) a Ray sweep wakes to handle SIGINT / SIGTERM while it waits for results
+RAY_POLL_S = 0.5
+
 #: how long (s) terminated workers get to remove their scratch directories before SIGKILL
 TERMINATE_GRACE_S = 5.0
 
@@ -50,26 +55,52 @@ class SweepInterrupted(KeyboardInterrupt):
         self.signum = signum
 
 
-def run_trials(trials: Sequence[Trial], out, workers: int, backend: str, address: str | None, desc: str) -> int:
-    """Run the trials of ``out`` that have no result yet on ``backend`` (``local`` or ``ray``), with a
-    progress bar; each result is committed into its trial folder as it arrives (resume: a rerun
-    skips the finished ones).  Returns how many were already done."""
+def run_trials(trials: Sequence[Trial], out, workers: int, backend: str, address: str | None, desc: str,
+               connect_timeout: float = CONNECT_TIMEOUT_S) -> int:
+    """Run the trials of ``out`` that have no whole result yet on ``backend`` (``local`` or ``ray``),
+    with a progress bar; each result is committed into its trial folder as it arrives (resume: a
+    rerun skips the finished ones and reruns damaged ones, each named on stderr).  Returns how many
+    were already done.
+
+    Before any trial folder is touched: the renderer is checked (on this machine, unless the trials
+    run on a cluster) and the Ray backend is up.  A disk error while committing a result stops
+    the sweep at once (the running trials are ended) and is raised as an ``OSError`` that says how
+    far the sweep got."""
     from tqdm import tqdm
 
-    todo = [t for t in trials if not prepare(t, out)]
-    with tqdm(total=len(trials), initial=len(trials) - len(todo), desc=desc) as bar:
-        def on_result(trial: Trial, files: dict[str, bytes]) -> None:
-            commit(trial, out, files)
-            bar.update()
+    from quadtrack.experiments.run_scenario import check_renderer, rendering_needs
 
-        try:
-            if todo and backend == "ray":
-                run_ray(todo, workers, address, on_result)
-            elif todo:
-                run_local(todo, workers, on_result)
-        except SweepInterrupted as exc:
-            raise SweepInterrupted(exc.signum, f": {bar.n} of {len(trials)} trials done, kept in {out}; the same "
-                                   "command resumes") from None
+    rendering = [t.config for t in trials if rendering_needs(t.config) is not None]
+    if address is None and rendering:
+        check_renderer(rendering[0])
+    ray = _connect(workers, address, connect_timeout) if backend == "ray" else None
+    try:
+        todo = []
+        for t in trials:
+            done, damaged = prepare(t, out)
+            if damaged is not None:
+                print(f"quadtrack: {out / t.name}: {damaged}; running it again", file=sys.stderr)
+            if not done:
+                todo.append(t)
+        with tqdm(total=len(trials), initial=len(trials) - len(todo), desc=desc) as bar:
+            def on_result(trial: Trial, files: dict[str, bytes]) -> None:
+                commit(trial, out, files)
+                bar.update()
+
+            try:
+                if todo and ray is not None:
+                    run_ray(todo, ray, on_result)
+                elif todo:
+                    run_local(todo, workers, on_result)
+            except SweepInterrupted as exc:
+                raise SweepInterrupted(exc.signum, f": {bar.n} of {len(trials)} trials done, kept in {out}; the "
+                                       "same command resumes") from None
+            except OSError as exc:
+                raise OSError(exc.errno, f"{exc.strerror or exc} (the sweep stopped: {bar.n} of {len(trials)} "
+                              f"trials done, kept in {out}; the same command resumes)", exc.filename) from None
+    finally:
+        if ray is not None:
+            _shutdown(ray)
     return len(trials) - len(todo)
 
 
@@ -101,7 +132,7 @@ def run_local(trials: Sequence[Trial], workers: int, on_result: OnResult) -> Non
                             continue
                         files = error_files(trial.config.seed, f"worker lost: {type(exc).__name__}: {exc}")
                     on_result(trial, files)
-            except SweepInterrupted:
+            except BaseException:  # SIGINT / SIGTERM, or a disk error committing a result: stop now
                 _terminate(pool)
                 raise
             pool.shutdown()
@@ -200,28 +231,36 @@ def _worker_run(trial: Trial) -> dict[str, bytes]:
         _in_trial = False
 
 
-def run_ray(trials: Sequence[Trial], workers: int, address: str | None, on_result: OnResult) -> None:
-    """Run ``trials`` as Ray tasks (one CPU each); Ray itself re-runs a task whose worker died
-    (``max_retries``) or raised a transient error (``retry_exceptions``)."""
-    ray = _connect(workers, address)
+def run_ray(trials: Sequence[Trial], ray, on_result: OnResult) -> None:
+    """Run ``trials`` as Ray tasks (one CPU each) on the initialised ``ray``; Ray itself re-runs a
+    task whose worker died (``max_retries``) or raised a transient error (``retry_exceptions``).
+    SIGINT and SIGTERM end it like the local backend (the pending tasks are cancelled)."""
+    task = ray.remote(num_cpus=1, max_retries=MAX_RETRIES, retry_exceptions=list(TRANSIENT))(run_trial)
+    pending = {task.remote(t): t for t in trials}
     try:
-        task = ray.remote(num_cpus=1, max_retries=MAX_RETRIES, retry_exceptions=list(TRANSIENT))(run_trial)
-        pending = {task.remote(t): t for t in trials}
-        while pending:
-            done, _ = ray.wait(list(pending), num_returns=1)
-            for ref in done:
-                trial = pending.pop(ref)
-                try:
-                    files = ray.get(ref)
-                except ray.exceptions.RayError as exc:  # retries exhausted
-                    files = error_files(trial.config.seed, f"worker lost: {type(exc).__name__}: {exc}")
-                on_result(trial, files)
-    finally:
-        ray.shutdown()
+        with _signals_raise():
+            while pending:
+                # a bounded wait: Python runs signal handlers only between Ray's C++ calls
+                done, _ = ray.wait(list(pending), num_returns=1, timeout=RAY_POLL_S)
+                for ref in done:
+                    trial = pending.pop(ref)
+                    try:
+                        files = ray.get(ref)
+                    except ray.exceptions.RayError as exc:  # retries exhausted
+                        files = error_files(trial.config.seed, f"worker lost: {type(exc).__name__}: {exc}")
+                    on_result(trial, files)
+    except BaseException:
+        for ref in pending:
+            try:
+                ray.cancel(ref, force=True)
+            except Exception:  # an already finished task, or a cluster that went away
+                pass
+        raise
 
 
-def _connect(workers: int, address: str | None):
-    """``ray``, initialised: a private loopback instance, or a client of the cluster at ``address``."""
+def _connect(workers: int, address: str | None, timeout: float):
+    """``ray``, initialised: a private loopback instance, or a client of the cluster at ``address``
+    (checked to answer within ``timeout`` s first: Ray itself retries an address for good)."""
     import logging
 
     if address is None:
@@ -231,21 +270,94 @@ def _connect(workers: int, address: str | None):
         os.environ["RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"] = "0"
         # and a private instance reports nothing home (Ray's usage statistics are on by default)
         os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
+    else:
+        check_reachable(address, timeout)
     try:
         import ray
     except ImportError:
         raise ConfigError("--backend ray needs Ray: pip install -e '.[cluster]'") from None
     if address is None:
+        _private_token(ray)
         ray.init(address="local", num_cpus=workers, include_dashboard=False,
                  object_store_memory=LOCAL_OBJECT_STORE_BYTES, logging_level=logging.WARNING)
         node_ip = ray.util.get_node_ip_address()
         if node_ip not in ("127.0.0.1", "::1"):
-            ray.shutdown()
+            _shutdown(ray)
             raise QuadtrackError(f"the local Ray instance came up on {node_ip}, not on loopback; refusing to run "
                                  "(was ray imported before the sweep started?)")
     else:
         try:
             ray.init(address=address, logging_level=logging.WARNING)
+        except ray.exceptions.AuthenticationError:
+            raise ConfigError(f"--address {address}: the cluster wants a token (or has token authentication off): "
+                              "copy `ray get-auth-token` from its head node to ~/.ray/auth_token or a file "
+                              "RAY_AUTH_TOKEN_PATH names, or set RAY_AUTH_MODE=disabled if the cluster has it "
+                              "off") from None
         except (ConnectionError, ValueError, RuntimeError) as exc:
-            raise ConfigError(f"--address {address}: cannot join a Ray cluster there ({exc})") from None
+            raise ConfigError(f"--address {address}: cannot join a Ray cluster there "
+                              f"({' '.join(str(exc).split())[:200]})") from None
     return ray
+
+
+def check_reachable(address: str, timeout: float) -> None:
+    """Refuse ``address`` (``HOST:PORT`` or ``ray://HOST:PORT``) unless something accepts a TCP
+    connection there within ``timeout`` s; ``auto`` (Ray's own lookup of a local cluster) passes."""
+    import socket
+
+    if address == "auto":
+        return
+    target = address.removeprefix("ray://")
+    host, sep, port = target.rpartition(":")
+    host = host.strip("[]")
+    if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise ConfigError(f"--address {address!r}: allowed: HOST:PORT, ray://HOST:PORT or auto")
+    try:
+        with socket.create_connection((host, int(port)), timeout=timeout):
+            pass
+    except socket.gaierror as exc:
+        raise ConfigError(f"--address {address}: unknown host {host!r} ({exc.strerror}); allowed: the address "
+                          "of a Ray cluster's head node") from None
+    except TimeoutError:
+        raise ConfigError(f"--address {address}: no answer from {host}:{port} within {timeout:g} s (--connect-"
+                          "timeout); is the cluster up and the port open?") from None
+    except OSError as exc:
+        raise ConfigError(f"--address {address}: nothing listening at {host}:{port} ({exc.strerror or exc}); "
+                          "allowed: the address of a running Ray cluster's head node") from None
+
+
+#: the private instance's token file (a temporary folder of our own), removed at shutdown
+_token_dir: str | None = None
+
+
+def _private_token(ray) -> None:
+    """Give a private instance that uses token authentication a token of its own, in a temporary
+    folder removed at shutdown, rather than let Ray write one into ``~/.ray/auth_token`` (which
+    later ``--address`` sweeps would then present to other clusters).  A token the user set up
+    (``RAY_AUTH_TOKEN``, ``RAY_AUTH_TOKEN_PATH``, ``~/.ray/auth_token``) is used as it is."""
+    global _token_dir
+    import secrets
+    import tempfile
+    from pathlib import Path
+
+    if os.environ.get("RAY_AUTH_TOKEN") or os.environ.get("RAY_AUTH_TOKEN_PATH"):
+        return
+    if (Path.home() / ".ray" / "auth_token").is_file():
+        return
+    _token_dir = tempfile.mkdtemp(prefix="quadtrack-ray-")  # mode 0700
+    path = Path(_token_dir) / "auth_token"
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    with os.fdopen(fd, "w") as f:
+        f.write(secrets.token_hex(32))
+    os.environ["RAY_AUTH_TOKEN_PATH"] = str(path)
+
+
+def _shutdown(ray) -> None:
+    """``ray.shutdown()``, and the private token (if any) removed."""
+    global _token_dir
+    import shutil
+
+    ray.shutdown()
+    if _token_dir is not None:
+        os.environ.pop("RAY_AUTH_TOKEN_PATH", None)
+        shutil.rmtree(_token_dir, ignore_errors=True)
+        _token_dir = None

@@ -7,6 +7,16 @@ the sweep writes into ``OUT/trial_SSSS/``, each file atomically (a temporary nam
 killed half way leaves nothing behind, and a trial run twice (a retry racing a late original)
 writes the same bytes twice and still counts once: the summary is built from the directories.
 
+*Resume.*  A rerun into the same folder keeps a trial only when it is whole and its own
+(:func:`damage`): ``config.json`` is this trial's configuration byte for byte, ``metrics.json``
+(or ``error.json``) parses and names that configuration's SHA-256 (so a ``metrics.json`` from
+another sweep's trial with the same seed is not taken for this one), and ``log.npz`` reads back,
+every array.  A trial with another configuration is rerun silently (a changed command); a damaged
+one (a truncated file, a bit flip, another run's result) is reported and rerun; neither stops the sweep.
+
+*Disk errors.*  A file that cannot be written (a full disk, a folder made read-only) leaves no
+temporary file behind and is raised as an ``OSError`` naming the final file, which stops the sweep.
+
 A trial whose simulation raises is a recorded failure (``error.json``), as deterministic as a
 success; a failure of the machinery around it (I/O, memory) is raised, so that the backend retries
 the trial on a fresh worker.
@@ -25,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from quadtrack.experiments.config import RunConfig, to_dict
+from quadtrack.experiments.config import RunConfig, config_digest, to_dict
 
 #: the file whose presence says a trial finished; written last
 METRICS = "metrics.json"
@@ -97,27 +107,76 @@ def error_files(seed: int, error: str, detail: str = "") -> dict[str, bytes]:
 
 
 def write_atomic(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` so that a reader sees either the old file or the whole new one."""
+    """Write ``data`` to ``path`` so that a reader sees either the old file or the whole new one.
+    On failure the temporary file is removed and the ``OSError`` names ``path``."""
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "wb") as f:
+            f.write(data)
+        os.replace(tmp, path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from None
 
 
-def prepare(trial: Trial, out: Path) -> bool:
-    """Make the trial's directory ready; True if it already holds this trial's result (resume).
+def damage(trial: Trial, out: Path) -> str | None:
+    """Why the trial's folder does not hold a whole result of this very trial (None: it does)."""
+    trial_dir = out / trial.name
+    marker = METRICS if (trial_dir / METRICS).is_file() else ERROR
+    try:
+        result = json.loads((trial_dir / marker).read_text())
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        return f"{marker} unreadable ({type(exc).__name__})"
+    if not isinstance(result, dict):
+        return f"{marker} holds no record"
+    if marker == ERROR:
+        return None if isinstance(result.get("error"), str) else f"{ERROR} holds no error"
+    if "config_sha256" not in result:
+        return f"{METRICS} names no configuration (written before resumes checked it)"
+    if result["config_sha256"] != config_digest(trial.config_text):
+        return f"{METRICS} is another run's"
+    if (trial_dir / "log.npz").exists():
+        problem = npz_problem(trial_dir / "log.npz")
+        if problem is not None:
+            return problem
+    return None
 
-    A result counts only when ``config.json`` is this trial's configuration byte for byte; any
-    other result (another duration, another world) is removed before the new configuration is written.
-    """
+
+def npz_problem(path: Path) -> str | None:
+    """Why ``path`` is not a whole ``.npz`` (every array read back, so a bad CRC shows), or None."""
+    import zipfile
+    import zlib
+
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            for name in z.files:
+                z[name]
+    except (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile, zlib.error) as exc:
+        return f"{path.name} unreadable ({type(exc).__name__})"
+    return None
+
+
+def prepare(trial: Trial, out: Path) -> tuple[bool, str | None]:
+    """Make the trial's directory ready: ``(done, damaged)`` — done if it already holds this
+    trial's whole result (resume), else the reason it was damaged (None: no result, or a result
+    of another configuration, which is a changed command, not damage).  Anything else in the folder
+    is removed before this trial's configuration is written."""
     trial_dir = out / trial.name
     trial_dir.mkdir(parents=True, exist_ok=True)
     config_path = trial_dir / "config.json"
-    if (trial_dir / METRICS).is_file() and config_path.is_file() and config_path.read_text() == trial.config_text:
-        return True
-    for stale in (METRICS, ERROR):
-        (trial_dir / stale).unlink(missing_ok=True)
+    try:
+        ours = config_path.read_text() == trial.config_text
+    except (OSError, UnicodeDecodeError):
+        ours = False
+    has_result = (trial_dir / METRICS).is_file() or (trial_dir / ERROR).is_file()
+    damaged = damage(trial, out) if has_result and ours else None
+    if has_result and ours and damaged is None:
+        return True, None
+    for stale in trial_dir.iterdir():
+        if stale.is_file() or stale.is_symlink():
+            stale.unlink()
     write_atomic(config_path, trial.config_text.encode())
-    return False
+    return False, damaged
 
 
 def commit(trial: Trial, out: Path, files: dict[str, bytes]) -> None:
