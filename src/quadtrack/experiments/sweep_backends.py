@@ -310,7 +310,7 @@ def check_reachable(address: str, timeout: float) -> None:
     host, sep, port = target.rpartition(":")
     host = host.strip("[]")
     if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
-        raise ConfigError(f"--address {address!r}: allowed: HOST:PORT, ray://HOST:PORT or auto")
+        raise ConfigError(f"--address {address}: allowed: HOST:PORT, ray://HOST:PORT or auto")
     try:
         with socket.create_connection((host, int(port)), timeout=timeout):
             pass

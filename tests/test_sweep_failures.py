@@ -1,0 +1,140 @@
+"""A sweep loses nothing and never fails silently: a resume validates every finished trial and reruns
+damaged ones, a disk error stops the sweep at once without temporary files, a folder in use is
+refused, and a Ray address that does not answer is one line before any trial folder exists.
+Kinematic-world trials: a fraction of a second each."""
+
+import builtins
+import errno
+import json
+import socket
+
+import pytest
+
+from quadtrack.cli import main
+from quadtrack.experiments.sweep_trials import comparable
+from quadtrack.output_lock import OutputLock
+
+SEEDS = (7, 8, 9)
+
+
+def _argv(out, *extra):
+    return ["sweep", "static", "--world", "kinematic", "--trials", "3", "--workers", "1", "--seed", "7",
+            "--duration", "2", "--out", str(out), *extra]
+
+
+def _metrics(out, seed):
+    return out / f"trial_{seed:04d}" / "metrics.json"
+
+
+@pytest.fixture(scope="module")
+def finished(tmp_path_factory):
+    """A finished three-trial sweep and its summary."""
+    out = tmp_path_factory.mktemp("sweep") / "kin"
+    assert main(_argv(out)) == 0
+    return out, json.loads((out / "summary.json").read_text())
+
+
+def _copy(finished, tmp_path):
+    import shutil
+
+    out = tmp_path / "kin"
+    shutil.copytree(finished[0], out)
+    return out
+
+
+def test_a_resume_reruns_damaged_trials_and_names_them(finished, tmp_path, capsys):
+    out = _copy(finished, tmp_path)
+    good = _metrics(out, 9).stat().st_mtime_ns
+    text = _metrics(out, 7).read_text()
+    _metrics(out, 7).write_text(text[: len(text) // 2])  # a truncated metrics.json
+    log = out / "trial_0008" / "log.npz"
+    log.write_bytes(log.read_bytes()[:-100])  # a truncated log.npz
+    capsys.readouterr()
+    assert main(_argv(out)) == 0
+    err = capsys.readouterr().err
+    assert f"{out / 'trial_0007'}: metrics.json unreadable (JSONDecodeError); running it again" in err
+    assert f"{out / 'trial_0008'}: log.npz unreadable (BadZipFile); running it again" in err
+    assert "Traceback" not in err and "trial_0009" not in err
+    assert _metrics(out, 9).stat().st_mtime_ns == good  # the whole trial is kept
+    summary = json.loads((out / "summary.json").read_text())
+    assert comparable(summary) == comparable(finished[1])
+
+
+def test_another_run_s_metrics_are_not_taken_for_the_trial_s(finished, tmp_path, capsys):
+    """A metrics.json of the same seed but another configuration (what two sweeps writing one folder
+    left) beside this trial's config.json: rerun, whatever it says."""
+    out = _copy(finished, tmp_path)
+    other = tmp_path / "other"
+    assert main(_argv(other)[:-2] + ["--duration", "3", "--out", str(other)]) == 0
+    _metrics(out, 8).write_bytes(_metrics(other, 8).read_bytes())
+    capsys.readouterr()
+    assert main(_argv(out)) == 0
+    assert "trial_0008: metrics.json is another run's; running it again" in capsys.readouterr().err
+    assert json.loads(_metrics(out, 8).read_text())["duration_s"] == 2.0
+
+
+def test_a_disk_error_stops_the_sweep_at_once_and_leaves_no_temporary_file(tmp_path, monkeypatch, capsys):
+    out = tmp_path / "kin"
+    real_open = builtins.open
+
+    def full_disk(file, mode="r", *args, **kwargs):
+        if "w" in str(mode) and str(file).endswith(".tmp") and ".log.csv." in str(file):
+            real_open(file, mode, *args, **kwargs).close()  # the file is created, then the disk is full
+            raise OSError(errno.ENOSPC, "No space left on device", str(file))
+        return real_open(file, mode, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "open", full_disk)
+    assert main(_argv(out)) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1] == (f"quadtrack: error: No space left on device (the sweep stopped: 0 of 3 trials done, kept in "
+                       f"{out}; the same command resumes): {out / 'trial_0007' / 'log.csv'}")
+    assert not list(out.rglob("*.tmp")) and not list(out.rglob("metrics.json"))
+    # the queued trials never ran: only the first trial's folder holds more than its config
+    assert sorted(p.name for p in (out / "trial_0008").iterdir()) == ["config.json"]
+    monkeypatch.setattr(builtins, "open", real_open)
+    assert main(_argv(out)) == 0  # room again: the same command finishes the sweep
+    assert all(_metrics(out, s).is_file() for s in SEEDS)
+
+
+def test_a_sweep_into_a_folder_in_use_is_refused(tmp_path, capsys):
+    out = tmp_path / "kin"
+    out.mkdir()
+    with OutputLock(out):
+        assert main(_argv(out)) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"quadtrack: error: --out {out} is in use by process ") and "\n" not in err
+    assert list(out.iterdir()) == []
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.mark.parametrize("address, says", [
+    (f"127.0.0.1:{_free_port()}", "nothing listening at 127.0.0.1:"),
+    ("no-such-host.invalid:6379", "unknown host 'no-such-host.invalid'"),
+    ("10.0.0.1", "allowed: HOST:PORT, ray://HOST:PORT or auto"),
+])
+def test_a_ray_address_that_does_not_answer_is_one_line_before_any_trial_folder(tmp_path, capsys, address, says):
+    out = tmp_path / "kin"
+    assert main(_argv(out, "--backend", "ray", "--address", address)) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"quadtrack: error: --address {address}") and says in err and "\n" not in err
+    assert not list(out.glob("trial_*"))
+
+
+def test_a_ray_address_that_never_answers_times_out_as_configured(tmp_path, capsys, monkeypatch):
+    """A host that drops packets (injected: the machine's network cannot be relied on for one)."""
+    seen = {}
+
+    def silent(address, timeout):
+        seen["timeout"] = timeout
+        raise TimeoutError
+
+    monkeypatch.setattr(socket, "create_connection", silent)
+    assert main(_argv(tmp_path / "kin", "--backend", "ray", "--address", "192.0.2.1:6379",
+                      "--connect-timeout", "2.5")) == 2
+    assert seen["timeout"] == 2.5
+    assert "no answer from 192.0.2.1:6379 within 2.5 s (--connect-timeout)" in capsys.readouterr().err
