@@ -214,6 +214,27 @@ def test_cache_dir_is_keyed_by_the_kernel_sources(tmp_path, monkeypatch):
     assert cache_dir() is None  # the user's own setting wins
 
 
+def test_an_unwritable_cache_root_falls_back_to_a_temporary_folder_never_the_package(tmp_path, monkeypatch):
+    """A read-only home (made here by a file where the cache root's parent should be: root cannot
+    be refused permissions): the cache moves to the temporary directory, with a warning."""
+    import tempfile
+
+    from quadtrack.jit import cache_dir
+
+    blocker = tmp_path / "home-file"
+    blocker.write_text("")
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(blocker / "cache"))
+    monkeypatch.setattr(tempfile, "gettempdir", lambda: str(tmp_path / "tmp"))
+    with pytest.warns(UserWarning, match="cannot write the compiled-kernel cache under .*; caching in"):
+        fallback = cache_dir()
+    assert fallback is not None and fallback.is_dir()
+    assert fallback.parent.parent == tmp_path / "tmp" and fallback.parent.name.startswith("quadtrack-numba-")
+    monkeypatch.setattr(tempfile, "gettempdir", lambda: str(blocker / "tmp"))  # no temporary folder either
+    with pytest.warns(UserWarning, match="no writable folder for the compiled-kernel cache"):
+        assert cache_dir() is None
+
+
 def _features_numpy(vc, q_arm, R_I_B):
     """The virtual-camera features in NumPy (the form the compiled ``_features`` replaced)."""
     c, s = R_I_B[0, 0], R_I_B[1, 0]

@@ -60,5 +60,11 @@ def test_a_file_that_is_not_a_dump_is_refused(tmp_path, capsys):
     assert main(["replay", str(tmp_path / "missing.npz")]) == 2
     np.savez(tmp_path / "other.npz", a=np.zeros(2))
     assert main(["replay", str(tmp_path / "other.npz")]) == 2
+    truncated = tmp_path / "truncated.npz"  # a dump cut short (a full disk, a copy stopped half way)
+    np.savez_compressed(truncated, config_json=np.array("{}"), t=np.zeros(1000))
+    truncated.write_bytes(truncated.read_bytes()[:-30])
+    assert main(["replay", str(truncated)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 3 and all(line.startswith("quadtrack: error: dump") for line in err)
+    assert len(err) == 4 and all(line.startswith("quadtrack: error: dump") for line in err)
+    assert err[3] == (f"quadtrack: error: dump {truncated} is damaged or not a .npz file (BadZipFile: File is not "
+                      "a zip file); allowed: a whole .npz written by quadtrack")

@@ -6,7 +6,12 @@ Kinematic-world trials: a fraction of a second each."""
 import builtins
 import errno
 import json
+import os
+import signal
 import socket
+import subprocess
+import sys
+import time
 
 import pytest
 
@@ -138,3 +143,28 @@ def test_a_ray_address_that_never_answers_times_out_as_configured(tmp_path, caps
                       "--connect-timeout", "2.5")) == 2
     assert seen["timeout"] == 2.5
     assert "no answer from 192.0.2.1:6379 within 2.5 s (--connect-timeout)" in capsys.readouterr().err
+
+
+@pytest.mark.system
+@pytest.mark.parametrize("signum, status", [(signal.SIGTERM, 143)])
+def test_a_signalled_ray_sweep_ends_like_a_local_one_and_leaves_no_token_behind(tmp_path, signum, status):
+    """A private Ray instance: SIGTERM (or Ctrl-C) ends the sweep with 128 + signum and one line, the
+    finished trial is kept, and no ``~/.ray/auth_token`` appears in the (temporary) home."""
+    home, out = tmp_path / "home", tmp_path / "kin"
+    home.mkdir()
+    env = {k: v for k, v in os.environ.items() if not k.startswith("RAY_AUTH")} | {"HOME": str(home)}
+    argv = [sys.executable, "-m", "quadtrack.cli", "sweep", "line-0.3", "--world", "kinematic", "--trials", "2",
+            "--workers", "1", "--seed", "5", "--duration", "40", "--out", str(out), "--backend", "ray"]
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    deadline = time.monotonic() + 300
+    while not _metrics(out, 5).is_file():
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < deadline, "the first trial never finished"
+        time.sleep(0.05)
+    proc.send_signal(signum)
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == status, stderr
+    assert f"quadtrack: interrupted ({signal.Signals(signum).name}: 1 of 2 trials done" in stderr
+    assert "Traceback" not in stderr
+    assert not (home / ".ray").exists()
+    assert _metrics(out, 5).is_file() and not _metrics(out, 6).exists()

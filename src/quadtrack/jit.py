@@ -17,7 +17,9 @@ digest taken over the source of every module that defines kernels.  Numba by its
 the file of the function it loads, so a kernel that inlines one from another file (the torque
 kernel calls ``swing.swing_point``) would keep stale machine code after that other file changed;
 a new digest after any such change means a clean compile instead.  ``NUMBA_CACHE_DIR``, when set,
-is used as it is.
+is used as it is.  Where the cache root cannot be written (a read-only home), the cache goes to a
+folder of this user's in the temporary directory instead, with a warning — never beside the
+package's sources (Numba's own fallback), which may be read-only or shared.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from __future__ import annotations
 import hashlib
 import os
 import tempfile
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import TypeVar
@@ -46,7 +49,7 @@ ENABLED = _numba is not None and not DISABLED
 
 def cache_dir() -> Path | None:
     """Where the compiled kernels are cached (module docstring); ``None`` leaves it to Numba (the
-    user set ``NUMBA_CACHE_DIR``, or the cache root is not writable)."""
+    user set ``NUMBA_CACHE_DIR``) or, when no folder can be written at all, turns caching off."""
     if os.environ.get("NUMBA_CACHE_DIR"):
         return None
     package = Path(__file__).resolve().parent
@@ -56,20 +59,40 @@ def cache_dir() -> Path | None:
         if b"quadtrack.jit import" in text or path.name == "jit.py":  # (this file has a kernel too)
             digest.update(path.relative_to(package).as_posix().encode() + b"\0" + text)
     root = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "quadtrack" / "numba"
-    target = root / digest.hexdigest()[:16]
+    key = digest.hexdigest()[:16]
+    if _writable(root / key):
+        return root / key
+    uid = os.getuid() if hasattr(os, "getuid") else os.getpid()
+    fallback = Path(tempfile.gettempdir()) / f"quadtrack-numba-{uid}" / key
+    if _writable(fallback):
+        warnings.warn(f"quadtrack: cannot write the compiled-kernel cache under {root}; caching in {fallback} "
+                      "instead (set XDG_CACHE_HOME or NUMBA_CACHE_DIR to a writable folder to keep it)",
+                      stacklevel=2)
+        return fallback
+    warnings.warn(f"quadtrack: no writable folder for the compiled-kernel cache ({root}, {fallback}); every run "
+                  "compiles the kernels again", stacklevel=2)
+    return None
+
+
+def _writable(folder: Path) -> bool:
+    """Whether ``folder`` exists or can be made, and a file can be created in it."""
     try:
-        target.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryFile(dir=target):
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=folder):
             pass
     except OSError:
-        return None
-    return target
+        return False
+    return True
 
 
+#: whether compiled kernels are cached on disk (off only when no folder at all can be written)
+CACHING = True
 if ENABLED:
     _dir = cache_dir()
     if _dir is not None:
         _numba.config.CACHE_DIR = str(_dir)
+    elif not os.environ.get("NUMBA_CACHE_DIR"):
+        CACHING = False
 
 
 def jit(fn: F) -> F:
@@ -77,7 +100,7 @@ def jit(fn: F) -> F:
     ``reference(fn)`` gives the Python original."""
     if not ENABLED:
         return fn
-    return _numba.njit(cache=True, nogil=True)(fn)
+    return _numba.njit(cache=CACHING, nogil=True)(fn)
 
 
 def record(cls: type) -> type:

@@ -32,10 +32,10 @@ def check_output_dir(path: Path, overwrite: bool, flag: str = "--out") -> None:
     _probe(path, flag)
 
 
-def _probe(path: Path, flag: str) -> None:
-    """Refuse ``path`` unless something can be created beside it: its nearest existing ancestor is
-    a folder in which a folder can be made (and removed again)."""
-    ancestor = next(p for p in path.absolute().parents if p.exists() or p.is_symlink())
+def _probe(path: Path, flag: str, inside: bool = False) -> None:
+    """Refuse ``path`` unless something can be created beside it (``inside``: in it): its nearest
+    existing ancestor (``path`` itself) is a folder in which a folder can be made (and removed again)."""
+    ancestor = path if inside else next(p for p in path.absolute().parents if p.exists() or p.is_symlink())
     if not ancestor.is_dir():
         raise ConfigError(f"{flag} {path}: {ancestor} is not a folder; allowed: a writable location")
     probe = ancestor / f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.probe"
@@ -58,6 +58,14 @@ def ensure_dir(path: Path, flag: str = "--out") -> None:
     except OSError as exc:
         raise ConfigError(f"{flag} {path}: cannot create a folder there ({exc.strerror or exc}); "
                           "allowed: a writable location") from None
+
+
+def writable_dir(path: Path, flag: str = "--out") -> Path:
+    """:func:`ensure_dir`, then refuse ``path`` (:class:`ConfigError`) unless files can be created
+    in it (a read-only folder, a full disk's quota): checked before any work is done."""
+    ensure_dir(path, flag)
+    _probe(path, flag, inside=True)
+    return path
 
 
 @contextmanager

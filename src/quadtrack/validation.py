@@ -70,6 +70,37 @@ def read_data_file(path: str | Path, what: str) -> Any:
     return data
 
 
+def _load_npz(path: str | Path) -> tuple[dict, str | None]:
+    """``(arrays, None)``, or ``({}, what went wrong)`` for a file that is not a whole ``.npz``: every
+    array is read in full (so a damaged member's CRC shows), never a pickle."""
+    import zipfile
+    import zlib
+
+    import numpy as np
+
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            return {name: z[name] for name in z.files}, None
+    except (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile, zlib.error) as exc:
+        detail = exc.strerror if isinstance(exc, OSError) and exc.strerror else " ".join(str(exc).split())[:120]
+        return {}, f"{type(exc).__name__}: {detail}"
+
+
+def npz_problem(path: str | Path) -> str | None:
+    """Why ``path`` is not a whole ``.npz`` ("BadZipFile: File is not a zip file"), or None."""
+    return _load_npz(path)[1]
+
+
+def read_npz(path: str | Path, what: str) -> dict:
+    """Every array of a ``.npz`` file; a missing, truncated or corrupt file is a
+    :class:`ConfigError` naming ``what`` ("log", "NaN dump") and the file."""
+    arrays, problem = _load_npz(path)
+    if problem is not None:
+        raise ConfigError(f"{what} {path} is damaged or not a .npz file ({problem}); "
+                          "allowed: a whole .npz written by quadtrack")
+    return arrays
+
+
 def check_plain_data(data: Any, where: str, max_magnitude: float | None = None) -> None:
     """Refuse anything but JSON-like data of at most :data:`MAX_DEPTH` levels and
     :data:`MAX_VALUES` values (iteratively: a deep input cannot exhaust the stack here), and, with

@@ -20,12 +20,17 @@ def main(args: argparse.Namespace) -> int:
     from quadtrack.experiments.config import load_config
     from quadtrack.experiments.recording import parse_formats
     from quadtrack.experiments.recording.from_log import export, load_log
+    from quadtrack.experiments.run_scenario import check_renderer
+    from quadtrack.output_dir import writable_dir
 
     formats = parse_formats(args.to)
     log_path = args.run_dir / "log.npz"
     if not log_path.is_file():
         raise ConfigError(f"{args.run_dir}: no log.npz (give the folder a quadtrack run wrote)")
     config = load_config(args.run_dir / "config.json")
-    for path in export(config, load_log(log_path), args.run_dir, formats):
+    log = load_log(log_path)
+    check_renderer(config, formats)  # the recordings show the onboard camera, rendered from the log
+    writable_dir(args.run_dir, "RUN_DIR")  # the recordings go beside the log
+    for path in export(config, log, args.run_dir, formats):
         print(f"{path} ({path.stat().st_size / 1e6:.1f} MB)")
     return 0

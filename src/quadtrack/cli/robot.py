@@ -23,10 +23,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from quadtrack.output_dir import writable_dir
     from quadtrack.robot.catalog import resolve_robot
     from quadtrack.robot.mjcf_export import export_robot
 
-    xml, mapping = export_robot(resolve_robot(args.robot), args.out)
+    robot = resolve_robot(args.robot)
+    xml, mapping = export_robot(robot, writable_dir(Path(args.out)))
     print(f"wrote {xml}")
     print(f"wrote {mapping}  (quadtrack run SCENARIO --robot {mapping})")
     return 0

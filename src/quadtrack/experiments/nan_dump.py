@@ -81,12 +81,10 @@ def write_dump(path: Path, arrays: dict[str, np.ndarray]) -> None:
 
 def load_dump(path: str | Path) -> dict[str, np.ndarray]:
     """The arrays of a dump; ``ConfigError`` naming what is wrong with the file."""
+    from quadtrack.validation import read_npz
+
     path = Path(path)
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            arrays = {k: z[k] for k in z.files}
-    except (OSError, ValueError, EOFError) as exc:
-        raise ConfigError(f"dump {path}: cannot read a NaN dump (.npz written by a run): {exc}") from None
+    arrays = read_npz(path, "dump")
     missing = [k for k in ("config_json", *STATE_KEYS) if k not in arrays]
     if missing:
         raise ConfigError(f"dump {path}: not a NaN dump, missing {', '.join(missing)}")

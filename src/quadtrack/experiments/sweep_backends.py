@@ -139,6 +139,11 @@ def run_local(trials: Sequence[Trial], workers: int, on_result: OnResult) -> Non
             pending = retry
 
 
+#: the signal :func:`_signals_raise` last turned into :class:`SweepInterrupted` (Ray's C++ calls
+#: hand the exception back as a plain ``KeyboardInterrupt``: this says which signal it was)
+_last_signal: int | None = None
+
+
 @contextmanager
 def _signals_raise() -> Iterator[None]:
     """Turn SIGINT and SIGTERM into :class:`SweepInterrupted` in the main thread for the block; the
@@ -150,8 +155,10 @@ def _signals_raise() -> Iterator[None]:
         return
 
     def handler(signum, frame):
+        global _last_signal
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, signal.SIG_IGN)
+        _last_signal = signum
         raise SweepInterrupted(signum)
 
     previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
@@ -235,8 +242,10 @@ def run_ray(trials: Sequence[Trial], ray, on_result: OnResult) -> None:
     """Run ``trials`` as Ray tasks (one CPU each) on the initialised ``ray``; Ray itself re-runs a
     task whose worker died (``max_retries``) or raised a transient error (``retry_exceptions``).
     SIGINT and SIGTERM end it like the local backend (the pending tasks are cancelled)."""
+    global _last_signal
     task = ray.remote(num_cpus=1, max_retries=MAX_RETRIES, retry_exceptions=list(TRANSIENT))(run_trial)
     pending = {task.remote(t): t for t in trials}
+    _last_signal = None
     try:
         with _signals_raise():
             while pending:
@@ -249,12 +258,14 @@ def run_ray(trials: Sequence[Trial], ray, on_result: OnResult) -> None:
                     except ray.exceptions.RayError as exc:  # retries exhausted
                         files = error_files(trial.config.seed, f"worker lost: {type(exc).__name__}: {exc}")
                     on_result(trial, files)
-    except BaseException:
+    except BaseException as exc:
         for ref in pending:
             try:
                 ray.cancel(ref, force=True)
             except Exception:  # an already finished task, or a cluster that went away
                 pass
+        if isinstance(exc, KeyboardInterrupt) and not isinstance(exc, SweepInterrupted) and _last_signal:
+            raise SweepInterrupted(_last_signal) from None
         raise
 
 

@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 
 from quadtrack.experiments.config import RunConfig, config_digest, to_dict
+from quadtrack.validation import npz_problem
 
 #: the file whose presence says a trial finished; written last
 METRICS = "metrics.json"
@@ -138,21 +139,7 @@ def damage(trial: Trial, out: Path) -> str | None:
     if (trial_dir / "log.npz").exists():
         problem = npz_problem(trial_dir / "log.npz")
         if problem is not None:
-            return problem
-    return None
-
-
-def npz_problem(path: Path) -> str | None:
-    """Why ``path`` is not a whole ``.npz`` (every array read back, so a bad CRC shows), or None."""
-    import zipfile
-    import zlib
-
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            for name in z.files:
-                z[name]
-    except (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile, zlib.error) as exc:
-        return f"{path.name} unreadable ({type(exc).__name__})"
+            return f"log.npz unreadable ({problem.split(':')[0]})"
     return None
 
 

@@ -10,10 +10,13 @@ with the shortest decimal that parses back to the same double (Python's ``repr``
 
 from __future__ import annotations
 
+import os
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
+
+from quadtrack.errors import ConfigError
 
 #: XML attribute -> spec field, where the names differ (per element tag; ``*`` for any).
 _RENAMED: dict[str, dict[str, str]] = {
@@ -107,9 +110,20 @@ def export_robot(robot, out_dir) -> tuple[Path, Path]:
     out.mkdir(parents=True, exist_ok=True)
     stem = Path(robot.name).stem
     xml_path, yaml_path = out / f"{stem}.xml", out / f"{stem}.yaml"
-    xml_path.write_text(exact_xml(robot.spec()), encoding="utf-8")
     header = (f"# quadtrack robot mapping of {stem}.xml: `quadtrack run SCENARIO --robot {yaml_path.name}`\n"
               "# (fields: the docstring of quadtrack.robot.mapping)\n")
-    yaml_path.write_text(header + yaml.safe_dump(mapping_dict(robot, xml_path.name), sort_keys=False, width=1000),
-                         encoding="utf-8")
+    texts = {xml_path: exact_xml(robot.spec()),
+             yaml_path: header + yaml.safe_dump(mapping_dict(robot, xml_path.name), sort_keys=False, width=1000)}
+    for path in texts:
+        if path.is_dir():
+            raise ConfigError(f"--out {out}: {path.name} there is a folder; allowed: a folder without one")
+    for path, text in texts.items():  # whole files or none: a temporary name, then a rename
+        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+        try:
+            tmp.write_text(text, encoding="utf-8")
+            os.replace(tmp, path)
+        except OSError as exc:
+            tmp.unlink(missing_ok=True)
+            raise ConfigError(f"--out {out}: cannot write {path.name} ({exc.strerror or exc}); "
+                              "allowed: a writable folder") from None
     return xml_path, yaml_path

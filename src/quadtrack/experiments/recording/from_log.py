@@ -66,5 +66,7 @@ def export(config: RunConfig, log: dict, out_dir: Path, formats: tuple[str, ...]
 
 
 def load_log(path: Path) -> dict[str, np.ndarray]:
-    with np.load(path) as npz:
-        return {k: npz[k] for k in npz.files}
+    """A run's ``log.npz``; a damaged file is a ``ConfigError`` naming it."""
+    from quadtrack.validation import read_npz
+
+    return read_npz(path, "log")
