@@ -17,6 +17,7 @@ import importlib
 import os
 import subprocess
 import sys
+import warnings
 
 from quadtrack.errors import ConfigError
 
@@ -72,18 +73,22 @@ def render_problem() -> str | None:
     else what went wrong, in one line."""
     gl = os.environ.get("MUJOCO_GL", "")
     if gl not in _checked:
-        try:
-            mujoco = import_mujoco()
-            model = mujoco.MjModel.from_xml_string("<mujoco><worldbody><geom size='0.1'/></worldbody></mujoco>")
-            renderer = mujoco.Renderer(model, height=16, width=16)
-            renderer.update_scene(mujoco.MjData(model))
-            renderer.render()
-            renderer.close()
-            _checked[gl] = None
-        except ConfigError as exc:
-            _checked[gl] = str(exc)
-        except Exception as exc:  # FatalError, a missing library (PyOpenGL's NullFunctionError), ...
-            _checked[gl] = f"{type(exc).__name__}: {' '.join(str(exc).split())[:100]}"
+        # GLFW reports its failures (no DISPLAY) as Python warnings: kept for the message, not printed
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            try:
+                mujoco = import_mujoco()
+                model = mujoco.MjModel.from_xml_string("<mujoco><worldbody><geom size='0.1'/></worldbody></mujoco>")
+                renderer = mujoco.Renderer(model, height=16, width=16)
+                renderer.update_scene(mujoco.MjData(model))
+                renderer.render()
+                renderer.close()
+                _checked[gl] = None
+            except ConfigError as exc:
+                _checked[gl] = str(exc)
+            except Exception as exc:  # FatalError, a missing library (PyOpenGL's NullFunctionError), ...
+                first = str(caught[0].message) if caught else f"{type(exc).__name__}: {exc}"
+                _checked[gl] = " ".join(first.split())[:120]
     return _checked[gl]
 
 

@@ -26,7 +26,7 @@ from quadtrack.arm.grasp import GraspController
 from quadtrack.experiments.config import RunConfig
 from quadtrack.experiments.kinematic_run import build_controller
 from quadtrack.experiments.run_log import RunLog
-from quadtrack.experiments.walk_metrics import position_drift_fraction
+from quadtrack.experiments.walk_metrics import PositionDrift, RunningRms
 from quadtrack.robot.arm_kinematics import ArmKinematics
 from quadtrack.robot.catalog import resolve_robot
 from quadtrack.robot.description import RobotDescription
@@ -143,15 +143,17 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
     outcome.warmup_s = warm_up_kernels(config, robot, world, sim_cfg)
 
     n_steps = int(round(config.duration / world.dt))
-    log = RunLog(n_steps // runner.servo_every + 1, robot.arm.dof)
+    # streamed to disk in chunks when there is a folder for it: a long run's memory stays flat
+    log = RunLog(n_steps // runner.servo_every + 1, robot.arm.dof,
+                 spool=None if out_dir is None else out_dir / ".log-spool")
     video = None
     if config.video and out_dir is not None:
         from quadtrack.sim.video import VideoWriter
 
         video = VideoWriter(out_dir / "video.mp4", fps=config.control_rate)
     k_log = 0
-    est_err = []
-    base_est, base_true = [], []  # estimated and true base positions, for the drift fraction
+    est_err = RunningRms()
+    drift = PositionDrift()  # estimated against true base position
 
     def on_servo_tick(t: float) -> None:
         """What the experiment measures at each servo tick: the grasp's outcome and the log."""
@@ -172,9 +174,8 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
         if recorder is not None:
             recorder.on_tick(world, log, k_log, image if image is not None or not recorder.wants_images
                              else world.render_onboard())
-        est_err.append(np.linalg.norm(est.velocity - gt.base_linear_velocity()))
-        base_est.append(est.position.copy())
-        base_true.append(gt.base_position())
+        est_err.add(np.linalg.norm(est.velocity - gt.base_linear_velocity()))
+        drift.add(est.position, gt.base_position())
         k_log += 1
         if video is not None:
             from quadtrack.sim.video import side_by_side
@@ -201,12 +202,11 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
     outcome.safe_stop = None if runner.safe_state is None else runner.safe_state.to_dict()
     if injector is not None:
         outcome.faults = injector.report()
-    outcome.mpc_ms = list(runner.mpc_ms)
+    outcome.mpc_ms = runner.mpc_ms
     outcome.mpc_failures = sum(s != "ok" for s in runner.mpc_status)
-    outcome.estimator_velocity_rmse_mps = float(np.sqrt(np.mean(np.square(est_err)))) if est_err else float("nan")
+    outcome.estimator_velocity_rmse_mps = est_err.value()
     outcome.model_mismatch = world.mismatch
-    if base_true:
-        outcome.estimator_position_drift_fraction = position_drift_fraction(np.array(base_est), np.array(base_true))
+    outcome.estimator_position_drift_fraction = drift.fraction()
     if grasp is not None and outcome.grasp_success is None:
         outcome.grasp_success = False
     world.close()

@@ -41,13 +41,47 @@ def position_drift_fraction(est_position: Array, true_position: Array) -> float 
 
     Returns:
         ``|p_est[-1] - p_true[-1]| / sum |Δ p_true,xy|``, or ``None`` when less than
-        :data:`MIN_DRIFT_DISTANCE` was walked.
+        :data:`MIN_DRIFT_DISTANCE` was walked (or there are no samples).
     """
-    est, true = np.asarray(est_position, float), np.asarray(true_position, float)
-    walked = float(np.sum(np.linalg.norm(np.diff(true[:, :2], axis=0), axis=1))) if len(true) > 1 else 0.0
-    if walked < MIN_DRIFT_DISTANCE:
-        return None
-    return float(np.linalg.norm(est[-1] - true[-1]) / walked)
+    drift = PositionDrift()
+    for est, true in zip(np.asarray(est_position, float), np.asarray(true_position, float), strict=True):
+        drift.add(est, true)
+    return drift.fraction()
+
+
+class PositionDrift:
+    """:func:`position_drift_fraction` one sample at a time, in constant memory (a run's loop)."""
+
+    def __init__(self) -> None:
+        self.walked = 0.0
+        self._est: Array | None = None
+        self._true: Array | None = None
+
+    def add(self, est: Array, true: Array) -> None:
+        """The estimated and true base positions (world, m), (3,), of the next instant."""
+        true = np.array(true, float)
+        if self._true is not None:
+            self.walked += float(np.linalg.norm(true[:2] - self._true[:2]))
+        self._est, self._true = np.array(est, float), true
+
+    def fraction(self) -> float | None:
+        if self._true is None or self.walked < MIN_DRIFT_DISTANCE:
+            return None
+        return float(np.linalg.norm(self._est - self._true) / self.walked)
+
+
+class RunningRms:
+    """The root mean square of a stream of numbers (NaN before the first), in constant memory."""
+
+    def __init__(self) -> None:
+        self.total, self.count = 0.0, 0
+
+    def add(self, value: float) -> None:
+        self.total += float(value) ** 2
+        self.count += 1
+
+    def value(self) -> float:
+        return float(np.sqrt(self.total / self.count)) if self.count else float("nan")
 
 
 def walk_metrics(log: dict[str, Array], *, command: Array, steady_start: float, gait_period: float,

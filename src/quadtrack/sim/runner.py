@@ -31,6 +31,7 @@ is read only for the log (``RunnerLog``, walking metrics), never handed to a con
 from __future__ import annotations
 
 import time
+from array import array
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 
@@ -127,16 +128,24 @@ class SafeStop:
 
 @dataclass
 class RunnerLog:
-    """Time series of a run (one row per torque-loop tick)."""
+    """Time series of a run (one row per torque-loop tick), each column packed as float64 (8 bytes
+    a value, not a NumPy object per row: an hour's walk at 500 Hz stays in the tens of MB)."""
 
-    columns: dict[str, list] = field(default_factory=dict)
+    columns: dict[str, array] = field(default_factory=dict)
+    shapes: dict[str, tuple[int, ...]] = field(default_factory=dict)
 
     def add(self, **values) -> None:
         for k, v in values.items():
-            self.columns.setdefault(k, []).append(np.array(v, dtype=float))
+            v = np.asarray(v, dtype=float)
+            if k not in self.columns:
+                self.columns[k], self.shapes[k] = array("d"), v.shape
+            elif v.shape != self.shapes[k]:
+                raise ValueError(f"log column {k}: a row of shape {v.shape}, the column's is {self.shapes[k]}")
+            self.columns[k].frombytes(v.tobytes())
 
     def arrays(self) -> dict[str, Array]:
-        return {k: np.array(v) for k, v in self.columns.items()}
+        """Each column as an array ``(rows, *shape of a row)``."""
+        return {k: np.frombuffer(v, dtype=float).reshape(-1, *self.shapes[k]).copy() for k, v in self.columns.items()}
 
 
 class MultiRateRunner:
@@ -174,7 +183,7 @@ class MultiRateRunner:
         self._mpc_fallbacks = 0                # consecutive MPC fallbacks
         self._last_joints = None
         self.log = RunnerLog()
-        self.mpc_ms: list[float] = []
+        self.mpc_ms = array("d")  # per MPC update (ms); packed floats: a long run's memory stays small
         self.mpc_status: list[str] = []
         self._tau = np.zeros(12)
         self._arm_kp, self._arm_kd = np.asarray(c.arm_kp, float), np.asarray(c.arm_kd, float)

@@ -49,8 +49,9 @@ class Recording:
         self.wants_images = True
 
     def on_tick(self, world, log, k: int, image) -> None:
-        """Row ``k`` of ``log`` (a ``RunLog`` or its ``data`` dict) with ``world`` in that tick's state."""
-        data = getattr(log, "data", log)
+        """Row ``k`` of ``log`` (a ``RunLog``, whose rows may be streamed to disk but for the current
+        ones, or a dict of whole channels) with ``world`` in that tick's state."""
+        data = log.window() if hasattr(log, "window") else log
         for w in self.writers:
             w.on_tick(world, data, k, image)
 
