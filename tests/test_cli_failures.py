@@ -192,3 +192,38 @@ def test_a_second_run_into_a_folder_in_use_is_refused_and_the_first_one_keeps_it
     _, stderr = first.communicate(timeout=120)
     assert first.returncode == 130 and f"the log and metrics so far are in {out}" in stderr
     assert json.loads((out / "metrics.json").read_text())["scenario"] == "line-0.3"
+
+
+class _FullDisk:
+    """A file object whose disk fills up after ``room`` bytes."""
+
+    def __init__(self, f, room: int):
+        self._f, self._room = f, room
+
+    def write(self, data):
+        self._room -= len(data)
+        if self._room < 0:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return self._f.write(data)
+
+    def __getattr__(self, name):
+        return getattr(self._f, name)
+
+
+@pytest.mark.parametrize("fmt", ["rrd", "mcap"])
+def test_a_full_disk_while_recording_stops_the_run_with_one_line(tmp_path, capsys, monkeypatch, fmt):
+    import builtins
+
+    real_open = builtins.open
+
+    def opener(file, mode="r", *args, **kwargs):
+        f = real_open(file, mode, *args, **kwargs)
+        return _FullDisk(f, 200_000) if str(file).endswith(f"recording.{fmt}") else f
+
+    monkeypatch.setattr(builtins, "open", opener)
+    out = tmp_path / "run"
+    assert main(["run", "line-0.3", "--features", "ground-truth", "--duration", "2", "--no-plots", "--record", fmt,
+                 "--out", str(out)]) == 1
+    assert _one_line(capsys) == (f"quadtrack: error: No space left on device (the run was not saved; --out {out} not "
+                                 f"created): {out / f'recording.{fmt}'}")
+    assert list(tmp_path.iterdir()) == []

@@ -31,7 +31,7 @@ LAYERS: dict[str, int] = {
     "locomotion": 5, "arm": 5, "sim": 6, "experiments": 7, "cli": 8, "bench": 8,
 }
 #: imported by anyone; import only each other
-BASE = {"__init__", "errors", "jit", "validation", "output_dir", "interrupt", "mujoco_runtime"}
+BASE = {"__init__", "errors", "jit", "validation", "output_dir", "output_lock", "interrupt", "mujoco_runtime"}
 #: same level, kept apart
 SEPARATE = {frozenset({"locomotion", "arm"})}
 #: the control layers, which never see the simulator, the experiments or the commands

@@ -42,6 +42,7 @@ def _fill(log: RunLog, n: int, seed: int = 5, seen=None) -> None:
         if seen is not None:  # what a recording reads at this tick: this row and the one before
             rows = log.window()
             seen.append((rows["t"][k].copy(), rows["qpos"][k].copy(), rows["t"][k - 1].copy() if k else None))
+            assert rows["q_arm"].shape == (k + 1, DOF) and log.recorded == k + 1
 
 
 @pytest.mark.parametrize("chunk", [1, 4, 7, 64])

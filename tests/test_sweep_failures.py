@@ -168,3 +168,29 @@ def test_a_signalled_ray_sweep_ends_like_a_local_one_and_leaves_no_token_behind(
     assert "Traceback" not in stderr
     assert not (home / ".ray").exists()
     assert _metrics(out, 5).is_file() and not _metrics(out, 6).exists()
+
+
+@pytest.mark.system
+def test_a_resume_after_kill_9_gives_the_summary_of_an_uninterrupted_sweep(finished, tmp_path):
+    """SIGKILL to the sweep (no handler runs: workers die with it, the lock is released by the
+    kernel, a commit may be cut anywhere): the same command finishes it, with the same summary."""
+    out = tmp_path / "kin"
+    argv = [sys.executable, "-m", "quadtrack.cli", *_argv(out)]
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 300
+    while not _metrics(out, 7).is_file():
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < deadline, "the first trial never finished"
+        time.sleep(0.01)
+    proc.kill()
+    proc.communicate(timeout=60)
+    assert not (out / "summary.json").exists()
+    again = subprocess.run(argv, capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0, again.stderr
+    assert "3 trials (1 already done)" in again.stdout or "3 trials (2 already done)" in again.stdout
+    summary = json.loads((out / "summary.json").read_text())
+    assert comparable(summary) == comparable(finished[1])
+    for seed in SEEDS:
+        assert comparable(json.loads(_metrics(out, seed).read_text())) == \
+            comparable(json.loads(_metrics(finished[0], seed).read_text()))
+    assert not list(out.rglob("*.tmp")) and not list(tmp_path.glob(".*.lock"))

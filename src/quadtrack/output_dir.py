@@ -142,6 +142,12 @@ class AtomicOutputDir:
                 if exc_type is not None:
                     self._unlock()
                     self._remove_created()
+                if isinstance(exc, OSError) and str(exc.filename or "").startswith(str(self.tmp)):
+                    # a full disk, a folder removed under the run: name the file as the user knows it
+                    final = str(self.path) + str(exc.filename)[len(str(self.tmp)):]
+                    kept = "left as it was" if self.path.exists() else "not created"
+                    raise OSError(exc.errno, f"{exc.strerror or exc} (the run was not saved; {self.flag} "
+                                  f"{self.path} {kept})", final) from None
                 return
             old = None
             if self.path.exists():  # an empty folder, or one --overwrite replaces

@@ -86,6 +86,11 @@ class RunLog:
             raise IndexError(f"row {k} of {name} was streamed to disk; rows from {self._base - 1} are in memory")
         return self.data[name][i]
 
+    @property
+    def recorded(self) -> int:
+        """Rows recorded so far."""
+        return self._rows
+
     def window(self) -> Mapping[str, _Rows]:
         """The channels by the run's row numbers, for the rows still in memory (a recording reads the
         current row and the one before)."""
@@ -182,3 +187,8 @@ class _Rows:
 
     def __getitem__(self, k: int) -> np.ndarray:
         return self.log.row(self.name, k)
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """``(rows recorded so far, *shape of a row)``, as the whole channel's array would have."""
+        return (self.log.recorded, *self.log.data[self.name].shape[1:])

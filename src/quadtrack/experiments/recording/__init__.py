@@ -11,6 +11,8 @@ was rendered and the recording does not want one).  The same writers serve ``qua
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 from quadtrack.errors import ConfigError
@@ -53,15 +55,35 @@ class Recording:
         ones, or a dict of whole channels) with ``world`` in that tick's state."""
         data = log.window() if hasattr(log, "window") else log
         for w in self.writers:
-            w.on_tick(world, data, k, image)
+            with _naming(w.path):
+                w.on_tick(world, data, k, image)
 
     def close(self) -> None:
+        """Close every writer (all of them, even after one fails; the first error is raised)."""
+        error = None
         for w in self.writers:
-            w.close()
+            try:
+                with _naming(w.path):
+                    w.close()
+            except OSError as exc:
+                error = error or exc
+        if error is not None:
+            raise error
 
     @property
     def paths(self) -> list[Path]:
         return [w.path for w in self.writers]
+
+
+@contextmanager
+def _naming(path: Path) -> Iterator[None]:
+    """An ``OSError`` (a full disk) raised by a writer names its file (a buffered write's does not)."""
+    try:
+        yield
+    except OSError as exc:
+        if exc.filename is None:
+            raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from None
+        raise
 
 
 def _writer(fmt: str, path: Path, title: str):

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from quadtrack.experiments.recording.scene import body_names, matrix_to_xyzw, path, velocity, xyzw
+from quadtrack.experiments.recording.scene import PathTrace, body_names, matrix_to_xyzw, velocity, xyzw
 
 JPEG_QUALITY = 85
 #: topic -> ROS 2 message type
@@ -94,6 +94,7 @@ class McapWriter:
             self.schemas[msg_type] = self.writer.register_msgdef(msg_type, text)
         self.title = title
         self._started = False
+        self.traces = {name: PathTrace(name) for name in ("target", "ee")}  # drawn as they grow
 
     def _write(self, topic: str, t: float, message: dict) -> None:
         ns = int(round(t * 1e9))
@@ -149,8 +150,8 @@ class McapWriter:
             self._write(topic, t, {"header": _header(t, "world"), "twist": {"linear": _vec(v), "angular": _vec(w)}})
         features = log["target"][k][None, :] + self.feature_offsets
         self._write("/markers", t, {"markers": [
-            _marker(t, "target_path", 4, path(log, "target", k), (1.0, 0.55, 0.0, 1.0), 0.01),
-            _marker(t, "end_effector_path", 4, path(log, "ee", k), (0.16, 0.78, 0.31, 1.0), 0.01),
+            _marker(t, "target_path", 4, self.traces["target"].update(log, k), (1.0, 0.55, 0.0, 1.0), 0.01),
+            _marker(t, "end_effector_path", 4, self.traces["ee"].update(log, k), (0.16, 0.78, 0.31, 1.0), 0.01),
             _marker(t, "features", 7, features, (1.0, 0.9, 0.0, 1.0), 0.03)]})
         p_c, R_I_C = gt.camera_pose()
         tfs = [_transform(t, name, d.xpos[b], xyzw(d.xquat[b])) for b, name in enumerate(self.bodies) if b > 0]

@@ -20,11 +20,11 @@ from pathlib import Path
 import numpy as np
 
 from quadtrack.experiments.recording.scene import (
+    PathTrace,
     body_names,
     centroid_pixel,
     detected_pixels,
     matrix_to_xyzw,
-    path,
     xyzw,
 )
 from quadtrack.vision.camera import PinholeCamera
@@ -56,9 +56,14 @@ class RerunWriter:
         self.path = path
         self.rec = rr.RecordingStream("quadtrack", recording_id=title)
         self.rec.set_log_time_enabled(False)  # one timeline, the simulated time: no wall-clock stamps
-        self.rec.save(str(path))
+        # the bytes come back to us and we write the file: a full disk is an OSError at the tick it
+        # happens (rerun's own file sink only logs it and fails at the end)
+        self._stream = self.rec.binary_stream()
+        self._file = open(path, "wb")  # noqa: SIM115 (closed in close())
+        self._failed = False
         self._started = False
         self.camera: PinholeCamera | None = None
+        self.traces = {name: PathTrace(name) for name in ("target", "ee")}  # drawn as they grow
 
     def _start(self, world, log: dict) -> None:
         rr, rec, model = self.rr, self.rec, world.model
@@ -134,12 +139,36 @@ class RerunWriter:
         for name in ("h_o", "h_t"):
             uv = centroid_pixel(self.camera, log[name][k])
             rec.log(f"world/camera/image/{name}", rr.Points2D(np.zeros((0, 2)) if uv is None else [uv]))
-        rec.log("world/paths/target", rr.LineStrips3D([path(log, "target", k)]))
-        rec.log("world/paths/end_effector", rr.LineStrips3D([path(log, "ee", k)]))
+        rec.log("world/paths/target", rr.LineStrips3D([self.traces["target"].update(log, k)]))
+        rec.log("world/paths/end_effector", rr.LineStrips3D([self.traces["ee"].update(log, k)]))
         for entity, channel, _ in SERIES:
             rec.log(entity, rr.Scalars(np.atleast_1d(log[channel][k])))
         rec.log("plots/commands/q_arm_dot", rr.Scalars(log["q_arm_dot_cmd"][k]))
+        self._write(flush=False)
+
+    def _write(self, flush: bool) -> None:
+        """Append what the stream has encoded so far to the file (an ``OSError`` names the file)."""
+        data = self._stream.read(flush=flush)
+        if not data:
+            return
+        try:
+            self._file.write(data)
+            if flush:
+                self._file.flush()
+        except OSError as exc:
+            self._failed = True
+            raise OSError(exc.errno, exc.strerror or str(exc), str(self.path)) from None
 
     def close(self) -> None:
-        self.rec.flush()
-        self.rec.disconnect()
+        try:
+            if not self._failed:
+                self._write(flush=True)
+        finally:
+            if self._failed:
+                self._stream.read(flush=True)  # drop the rest: nowhere to write it
+            self.rec.disconnect()
+            try:
+                self._file.close()
+            except OSError:
+                if not self._failed:
+                    raise

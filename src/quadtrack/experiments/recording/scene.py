@@ -45,14 +45,27 @@ def detected_pixels(log: dict, k: int) -> np.ndarray | None:
     return None if not np.all(np.isfinite(px)) else px
 
 
-def path(log: dict, name: str, k: int) -> np.ndarray:
-    """Channel ``name`` (n, 3) up to row ``k``, every ``30 / PATH_RATE_HZ``-th row and row ``k`` itself."""
-    t = log["t"]
-    step = max(1, int(round(1.0 / (PATH_RATE_HZ * (t[1] - t[0]))))) if len(t) > 1 else 1
-    rows = list(range(0, k + 1, step))
-    if rows[-1] != k:
-        rows.append(k)
-    return log[name][rows]
+class PathTrace:
+    """A channel's path (n, 3) up to row ``k``: every ``30 / PATH_RATE_HZ``-th row and row ``k``
+    itself, built one row at a time (rows ``0, 1, 2, ...`` in order), so that it needs only the
+    current row and the one before (a run's log streams older rows to disk)."""
+
+    def __init__(self, name: str):
+        self.name = name
+        self._kept: list[np.ndarray] = []
+        self._step = 1
+
+    def update(self, log, k: int) -> np.ndarray:
+        """The path at row ``k`` of ``log`` (the previous call was for row ``k - 1``)."""
+        point = np.array(log[self.name][k], float)
+        if k == 0:
+            self._kept = []
+        elif k == 1:
+            self._step = max(1, int(round(1.0 / (PATH_RATE_HZ * (log["t"][1] - log["t"][0])))))
+        if k % self._step == 0:
+            self._kept.append(point)
+            return np.array(self._kept)
+        return np.array([*self._kept, point])
 
 
 def velocity(log: dict, name: str, k: int) -> np.ndarray:
