@@ -127,7 +127,7 @@ def test_a_ray_address_that_does_not_answer_is_one_line_before_any_trial_folder(
     assert main(_argv(out, "--backend", "ray", "--address", address)) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith(f"quadtrack: error: --address {address}") and says in err and "\n" not in err
-    assert not list(out.glob("trial_*"))
+    assert not out.exists()  # no trial folder, nor the sweep's
 
 
 def test_a_ray_address_that_never_answers_times_out_as_configured(tmp_path, capsys, monkeypatch):
@@ -194,3 +194,23 @@ def test_a_resume_after_kill_9_gives_the_summary_of_an_uninterrupted_sweep(finis
         assert comparable(json.loads(_metrics(out, seed).read_text())) == \
             comparable(json.loads(_metrics(finished[0], seed).read_text()))
     assert not list(out.rglob("*.tmp")) and not list(tmp_path.glob(".*.lock"))
+
+
+def test_a_cluster_that_wants_a_token_is_one_line_before_any_trial_folder(tmp_path, capsys, monkeypatch):
+    """Something listens at the address and Ray's handshake asks for a token this machine lacks
+    (injected: no cluster with token authentication runs here)."""
+    ray = pytest.importorskip("ray")
+
+    def wants_token(*args, **kwargs):
+        raise ray.exceptions.AuthenticationError("Token authentication is enabled on this client, but it has no token")
+
+    monkeypatch.setattr(ray, "init", wants_token)
+    with socket.socket() as server:
+        server.bind(("127.0.0.1", 0))
+        server.listen()
+        address = f"127.0.0.1:{server.getsockname()[1]}"
+        out = tmp_path / "kin"
+        assert main(_argv(out, "--backend", "ray", "--address", address)) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"quadtrack: error: --address {address}: the cluster wants a token") and "\n" not in err
+    assert "~/.ray/auth_token" in err and not out.exists()

@@ -71,10 +71,17 @@ def writable_dir(path: Path, flag: str = "--out") -> Path:
 @contextmanager
 def locked_dir(path: Path, flag: str = "--out") -> Iterator[Path]:
     """``with locked_dir(out):`` — :func:`ensure_dir`, then hold ``out``'s lock for the block (a
-    command that writes into an existing folder: a sweep, which resumes there)."""
+    command that writes into an existing folder: a sweep, which resumes there).  A block that fails
+    before writing anything (a setup error) leaves no folder it created."""
+    new = not path.exists()
     ensure_dir(path, flag)
-    with OutputLock(path, flag):
-        yield path
+    try:
+        with OutputLock(path, flag):
+            yield path
+    except BaseException:
+        if new and path.is_dir() and not any(path.iterdir()):
+            path.rmdir()
+        raise
 
 
 def check_output_file(path: Path, flag: str, suffix: str) -> None:
