@@ -209,20 +209,40 @@ class _FullDisk:
     def __getattr__(self, name):
         return getattr(self._f, name)
 
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self._f.close()
+
 
 @pytest.mark.parametrize("fmt", ["rrd", "mcap"])
 def test_a_full_disk_while_recording_stops_the_run_with_one_line(tmp_path, capsys, monkeypatch, fmt):
+    """MCAP is written through Python's files: its file fills up.  rerun writes from its own thread
+    and only stops: its sink fails (as rerun reports it, at a flush) and a write beside it finds the
+    disk full."""
     import builtins
 
     real_open = builtins.open
+    full = (f"recording.{fmt}",) if fmt == "mcap" else (".probe",)
 
     def opener(file, mode="r", *args, **kwargs):
         f = real_open(file, mode, *args, **kwargs)
-        return _FullDisk(f, 200_000) if str(file).endswith(f"recording.{fmt}") else f
+        return _FullDisk(f, 200_000 if fmt == "mcap" else 0) if str(file).endswith(full) else f
 
     monkeypatch.setattr(builtins, "open", opener)
+    if fmt == "rrd":
+        rr = pytest.importorskip("rerun")
+        flushes = {"n": 0}
+
+        def flush(self, *args, **kwargs):
+            flushes["n"] += 1
+            if flushes["n"] >= 2:
+                raise RuntimeError("File-writer thread shut down prematurely")
+
+        monkeypatch.setattr(rr.RecordingStream, "flush", flush)
     out = tmp_path / "run"
-    assert main(["run", "line-0.3", "--features", "ground-truth", "--duration", "2", "--no-plots", "--record", fmt,
+    assert main(["run", "line-0.3", "--features", "ground-truth", "--duration", "3", "--no-plots", "--record", fmt,
                  "--out", str(out)]) == 1
     assert _one_line(capsys) == (f"quadtrack: error: No space left on device (the run was not saved; --out {out} not "
                                  f"created): {out / f'recording.{fmt}'}")

@@ -29,6 +29,11 @@ from quadtrack.experiments.recording.scene import (
 )
 from quadtrack.vision.camera import PinholeCamera
 
+#: servo ticks (30 Hz) between checks that rerun's file sink is still writing (one a second)
+CHECK_EVERY = 30
+#: how long (s) a check waits for the sink to catch up
+FLUSH_TIMEOUT_S = 30.0
+
 TIMELINE = "sim_time"
 JPEG_QUALITY = 85
 FEET = ("FR", "FL", "RR", "RL")
@@ -50,17 +55,19 @@ class RerunWriter:
     """Streams a run to ``path`` (see the module docstring)."""
 
     def __init__(self, path: Path, title: str):
+        import os
+
+        # rerun's Rust side logs a failed write in several lines of its own; the run reports it in one
+        # (``_write_error``).  A user's own RUST_LOG is kept.
+        os.environ.setdefault("RUST_LOG", "off")
         import rerun as rr
 
         self.rr = rr
         self.path = path
         self.rec = rr.RecordingStream("quadtrack", recording_id=title)
         self.rec.set_log_time_enabled(False)  # one timeline, the simulated time: no wall-clock stamps
-        # the bytes come back to us and we write the file: a full disk is an OSError at the tick it
-        # happens (rerun's own file sink only logs it and fails at the end)
-        self._stream = self.rec.binary_stream()
-        self._file = open(path, "wb")  # noqa: SIM115 (closed in close())
-        self._failed = False
+        self.rec.save(str(path))
+        self._ticks = 0
         self._started = False
         self.camera: PinholeCamera | None = None
         self.traces = {name: PathTrace(name) for name in ("target", "ee")}  # drawn as they grow
@@ -144,31 +151,40 @@ class RerunWriter:
         for entity, channel, _ in SERIES:
             rec.log(entity, rr.Scalars(np.atleast_1d(log[channel][k])))
         rec.log("plots/commands/q_arm_dot", rr.Scalars(log["q_arm_dot_cmd"][k]))
-        self._write(flush=False)
+        self._ticks += 1
+        if self._ticks % CHECK_EVERY == 0:
+            self._flush()
 
-    def _write(self, flush: bool) -> None:
-        """Append what the stream has encoded so far to the file (an ``OSError`` names the file)."""
-        data = self._stream.read(flush=flush)
-        if not data:
-            return
+    def _flush(self) -> None:
+        """Wait until rerun's file sink has written what was logged; its failure (it only logs the
+        cause, a full disk say, and stops) is an ``OSError`` naming the file and, where a test write
+        beside it shows one, the cause."""
         try:
-            self._file.write(data)
-            if flush:
-                self._file.flush()
-        except OSError as exc:
-            self._failed = True
-            raise OSError(exc.errno, exc.strerror or str(exc), str(self.path)) from None
+            self.rec.flush(timeout_sec=FLUSH_TIMEOUT_S)
+        except RuntimeError as exc:
+            raise _write_error(self.path, exc) from None
 
     def close(self) -> None:
         try:
-            if not self._failed:
-                self._write(flush=True)
+            self._flush()
         finally:
-            if self._failed:
-                self._stream.read(flush=True)  # drop the rest: nowhere to write it
             self.rec.disconnect()
-            try:
-                self._file.close()
-            except OSError:
-                if not self._failed:
-                    raise
+
+
+def _write_error(path: Path, exc: Exception) -> OSError:
+    """The error of a sink that stopped writing ``path``: what writing a block beside it raises
+    now (ENOSPC, EROFS, ...), or EIO with rerun's own words."""
+    import errno
+    import os
+
+    probe = path.with_name(f".{path.name}.{os.getpid()}.probe")
+    try:
+        with open(probe, "wb") as f:
+            f.write(b"\0" * 65536)
+            f.flush()
+            os.fsync(f.fileno())
+    except OSError as found:
+        return OSError(found.errno, found.strerror or str(found), str(path))
+    finally:
+        probe.unlink(missing_ok=True)
+    return OSError(errno.EIO, f"rerun stopped writing the recording ({exc})", str(path))
