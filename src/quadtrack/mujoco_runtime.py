@@ -125,5 +125,5 @@ def require_renderer(why: str) -> None:
         return
     gl = os.environ.get("MUJOCO_GL", "")
     if problem.startswith("MUJOCO_GL="):  # not a backend at all: already says what works
-        raise ConfigError(f"{problem} ({why}: needs rendering)")
+        raise ConfigError(problem)
     raise ConfigError(f"MUJOCO_GL={gl} cannot render here ({problem}), needed by {why}; {_works_here()}")

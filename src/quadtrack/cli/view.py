@@ -30,6 +30,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def main(args: argparse.Namespace) -> int:
     from quadtrack.errors import ConfigError
     from quadtrack.experiments.scenarios import scenario_world
+    from quadtrack.mujoco_runtime import require_renderer
     from quadtrack.output_dir import check_output_file
     from quadtrack.robot.catalog import resolve_robot
     from quadtrack.sim.standing import hold_standing
@@ -41,6 +42,7 @@ def main(args: argparse.Namespace) -> int:
     for flag, name, suffix in (("--out", args.out, ".png"), ("--video", args.video, ".mp4")):
         if name is not None:
             check_output_file(Path(name), flag, suffix)
+    require_renderer("quadtrack view")
     world = scenario_world(args.scenario, world=WorldConfig(target_kind=args.target),
                            onboard_sees_arm=not args.hide_arm, robot=resolve_robot(args.robot))
     with world:
