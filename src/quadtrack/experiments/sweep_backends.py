@@ -23,6 +23,7 @@ parent dies, even by SIGKILL, so none is left running.
 
 from __future__ import annotations
 
+import errno
 import os
 import signal
 import sys
@@ -40,6 +41,9 @@ LOCAL_OBJECT_STORE_BYTES = 200 * 1024**2
 CONNECT_TIMEOUT_S = 10.0
 #: how often (s) a Ray sweep wakes to handle SIGINT / SIGTERM while it waits for results
 RAY_POLL_S = 0.5
+
+#: a worker's errors that retrying on the same machine cannot help (its disk is full or read-only)
+DISK_FULL = (errno.ENOSPC, errno.EDQUOT, errno.EROFS)
 
 #: how long (s) terminated workers get to remove their scratch directories before SIGKILL
 TERMINATE_GRACE_S = 5.0
@@ -126,6 +130,8 @@ def run_local(trials: Sequence[Trial], workers: int, on_result: OnResult) -> Non
                     try:
                         files = future.result()
                     except (BrokenProcessPool, *TRANSIENT) as exc:
+                        if isinstance(exc, OSError) and exc.errno in DISK_FULL:
+                            raise  # this machine's disk: every retry here would fail the same way
                         attempts[trial.name] += 1
                         if attempts[trial.name] <= MAX_RETRIES:
                             retry.append(trial)
