@@ -6,6 +6,7 @@ the behaviours around it, whose yaw rate and posture the kinematic base follows.
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 from quadtrack.experiments.config import RunConfig
 from quadtrack.experiments.controller_stack import build_controller, build_supervisor
@@ -18,8 +19,10 @@ from quadtrack.sim.target_motion import motion_from_dict
 __all__ = ["build_controller", "run_kinematic"]
 
 
-def run_kinematic(config: RunConfig, robot: RobotDescription | None = None) -> tuple[RunLog, float]:
-    """Run the loop; returns the log and the wall time (s) of the loop itself."""
+def run_kinematic(config: RunConfig, robot: RobotDescription | None = None,
+                  out_dir: Path | None = None) -> tuple[RunLog, float]:
+    """Run the loop; returns the log and the wall time (s) of the loop itself.  With ``out_dir``
+    the log streams its rows to disk there as it goes (``RunLog``'s spool)."""
     robot = robot or config.robot
     motion = motion_from_dict(config.target)
     world = KinematicWorld(robot, motion, config.kinematic, seed=config.seed)
@@ -27,7 +30,7 @@ def run_kinematic(config: RunConfig, robot: RobotDescription | None = None) -> t
     supervisor = build_supervisor(config, robot, controller)
     dt = 1.0 / config.control_rate
     steps = int(round(config.duration / dt))
-    log = RunLog(steps, robot.arm.dof)
+    log = RunLog(steps, robot.arm.dof, spool=None if out_dir is None else out_dir / ".log-spool")
     start = time.perf_counter()
     done = 0
     for k in range(steps):

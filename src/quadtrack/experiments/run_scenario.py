@@ -21,7 +21,7 @@ def simulate(config: RunConfig, out_dir: Path | None = None, recorder=None):
     if config.world == "kinematic":
         from quadtrack.experiments.kinematic_run import run_kinematic
 
-        log, wall = run_kinematic(config)
+        log, wall = run_kinematic(config, out_dir=out_dir)
         return log, wall, {}
     from quadtrack.experiments.dynamic_run import run_dynamic
 
