@@ -5,6 +5,7 @@ Kinematic-world trials: a fraction of a second each."""
 
 import builtins
 import errno
+import io
 import json
 import os
 import signal
@@ -13,6 +14,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 
 from quadtrack.cli import main
@@ -47,6 +49,7 @@ def _copy(finished, tmp_path):
     return out
 
 
+@pytest.mark.system  # a local sweep spawns its workers
 def test_a_resume_reruns_damaged_trials_and_names_them(finished, tmp_path, capsys):
     out = _copy(finished, tmp_path)
     good = _metrics(out, 9).stat().st_mtime_ns
@@ -65,6 +68,7 @@ def test_a_resume_reruns_damaged_trials_and_names_them(finished, tmp_path, capsy
     assert comparable(summary) == comparable(finished[1])
 
 
+@pytest.mark.system  # a local sweep spawns its workers
 def test_another_run_s_metrics_are_not_taken_for_the_trial_s(finished, tmp_path, capsys):
     """A metrics.json of the same seed but another configuration (what two sweeps writing one folder
     left) beside this trial's config.json: rerun, whatever it says."""
@@ -78,6 +82,7 @@ def test_another_run_s_metrics_are_not_taken_for_the_trial_s(finished, tmp_path,
     assert json.loads(_metrics(out, 8).read_text())["duration_s"] == 2.0
 
 
+@pytest.mark.system  # a local sweep spawns its workers
 def test_a_disk_error_stops_the_sweep_at_once_and_leaves_no_temporary_file(tmp_path, monkeypatch, capsys):
     out = tmp_path / "kin"
     real_open = builtins.open
@@ -109,6 +114,41 @@ def test_a_sweep_into_a_folder_in_use_is_refused(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert err.startswith(f"quadtrack: error: --out {out} is in use by process ") and "\n" not in err
     assert list(out.iterdir()) == []
+
+
+def test_prepare_keeps_only_a_whole_result_of_this_very_trial(tmp_path):
+    """``prepare`` (what a resume runs on each trial folder), on a trial run in this process: a
+    whole result is kept; a truncated metrics.json or log.npz, a bit flip in the log, another
+    configuration's metrics are each named and the folder is emptied for a rerun."""
+    import dataclasses
+
+    from quadtrack.experiments.config import resolve
+    from quadtrack.experiments.sweep_trials import Trial, commit, prepare, run_trial
+
+    trial = Trial(resolve([{"world": "kinematic", "duration": 2.0, "seed": 7}], "static"))
+    files = run_trial(trial)
+    other = run_trial(Trial(dataclasses.replace(trial.config, duration=3.0)))
+
+    def fresh():
+        assert prepare(trial, tmp_path) == (False, None)  # no result yet
+        commit(trial, tmp_path, files)
+        assert prepare(trial, tmp_path) == (True, None)
+        return tmp_path / trial.name
+
+    log = np.load(io.BytesIO(files["log.npz"]))
+    flipped = bytearray(files["log.npz"])
+    flipped[len(flipped) // 2] ^= 0xFF
+    damages = [("metrics.json", files["metrics.json"][:40], "metrics.json unreadable (JSONDecodeError)"),
+               ("log.npz", files["log.npz"][:-100], "log.npz unreadable (BadZipFile)"),
+               ("log.npz", bytes(flipped), "log.npz unreadable ("),
+               ("metrics.json", other["metrics.json"], "metrics.json is another run's")]
+    for name, data, says in damages:
+        folder = fresh()
+        (folder / name).write_bytes(data)
+        done, damaged = prepare(trial, tmp_path)
+        assert not done and damaged.startswith(says), (name, damaged)
+        assert sorted(p.name for p in folder.iterdir()) == ["config.json"]
+    assert len(log.files) > 10
 
 
 def _free_port() -> int:
