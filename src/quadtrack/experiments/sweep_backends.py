@@ -6,16 +6,12 @@ from them — do not depend on the backend.  Both re-run a trial whose worker di
 transient error (``sweep_trials.TRANSIENT``) up to ``sweep_trials.MAX_RETRIES`` times; after
 that the trial is recorded as failed ("worker lost").
 
-Ray without an address starts a private instance on this machine: every Ray process listens on
-loopback (127.0.0.1) only, the dashboard is off, usage statistics are off, ``num_cpus`` is the
-number of workers, and it is shut down at the end.  With an address it joins that cluster as a
-driver and starts no Ray node, GCS or dashboard of its own (a driver runs on a node that has
-joined the cluster, or goes through Ray Client at ``ray://HOST:10001``); the cluster's nodes need
-quadtrack installed at the same version.
+The Ray backend (a private loopback instance, or a cluster at ``--address``) is
+:mod:`quadtrack.experiments.sweep_ray`.
 
-*Interruption* (local backend).  SIGINT (Ctrl-C) or SIGTERM to the sweep's process ends it: its
+*Interruption* (both backends).  SIGINT (Ctrl-C) or SIGTERM to the sweep's process ends it: its
 workers are terminated (each removes its scratch directory first), finished trials stay committed,
-and :class:`SweepInterrupted` is raised, which the command line turns into exit status 130
+and ``sweep_signals.SweepInterrupted`` is raised, which the command line turns into exit status 130
 (SIGINT) or 143 (SIGTERM); the same command again resumes.  Workers ignore SIGINT (a terminal's
 Ctrl-C reaches the whole process group; the parent decides) and, on Linux, get SIGTERM when the
 parent dies, even by SIGKILL, so none is left running.
@@ -23,18 +19,19 @@ parent dies, even by SIGKILL, so none is left running.
 
 from __future__ import annotations
 
+import errno
 import os
 import signal
 import sys
-from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Callable, Sequence
 
-from quadtrack.errors import ConfigError, QuadtrackError
+from quadtrack.experiments.sweep_ray import CONNECT_TIMEOUT_S, connect, run_ray, shutdown
+from quadtrack.experiments.sweep_signals import SweepInterrupted, signals_raise
 from quadtrack.experiments.sweep_trials import MAX_RETRIES, TRANSIENT, Trial, commit, error_files, prepare, run_trial
 
 BACKENDS = ("local", "ray")
-#: Ray's shared-memory object store for a local instance (bytes): a trial's result is a few hundred kB
-LOCAL_OBJECT_STORE_BYTES = 200 * 1024**2
+#: a worker's errors that retrying on the same machine cannot help (its disk is full or read-only)
+DISK_FULL = (errno.ENOSPC, errno.EDQUOT, errno.EROFS)
 
 #: how long (s) terminated workers get to remove their scratch directories before SIGKILL
 TERMINATE_GRACE_S = 5.0
@@ -42,34 +39,52 @@ TERMINATE_GRACE_S = 5.0
 OnResult = Callable[[Trial, dict[str, bytes]], None]
 
 
-class SweepInterrupted(KeyboardInterrupt):
-    """A sweep ended by SIGINT or SIGTERM; ``signum`` says which (exit status ``128 + signum``)."""
+def run_trials(trials: Sequence[Trial], out, workers: int, backend: str, address: str | None, desc: str,
+               connect_timeout: float = CONNECT_TIMEOUT_S) -> int:
+    """Run the trials of ``out`` that have no whole result yet on ``backend`` (``local`` or ``ray``),
+    with a progress bar; each result is committed into its trial folder as it arrives (resume: a
+    rerun skips the finished ones and reruns damaged ones, each named on stderr).  Returns how many
+    were already done.
 
-    def __init__(self, signum: int, detail: str = ""):
-        super().__init__(f"{signal.Signals(signum).name}{detail}")
-        self.signum = signum
-
-
-def run_trials(trials: Sequence[Trial], out, workers: int, backend: str, address: str | None, desc: str) -> int:
-    """Run the trials of ``out`` that have no result yet on ``backend`` (``local`` or ``ray``), with a
-    progress bar; each result is committed into its trial folder as it arrives (resume: a rerun
-    skips the finished ones).  Returns how many were already done."""
+    Before any trial folder is touched: the renderer is checked (on this machine, unless the trials
+    run on a cluster) and the Ray backend is up.  A disk error while committing a result stops
+    the sweep at once (the running trials are ended) and is raised as an ``OSError`` that says how
+    far the sweep got."""
     from tqdm import tqdm
 
-    todo = [t for t in trials if not prepare(t, out)]
-    with tqdm(total=len(trials), initial=len(trials) - len(todo), desc=desc) as bar:
-        def on_result(trial: Trial, files: dict[str, bytes]) -> None:
-            commit(trial, out, files)
-            bar.update()
+    from quadtrack.experiments.run_scenario import check_renderer, rendering_needs
 
-        try:
-            if todo and backend == "ray":
-                run_ray(todo, workers, address, on_result)
-            elif todo:
-                run_local(todo, workers, on_result)
-        except SweepInterrupted as exc:
-            raise SweepInterrupted(exc.signum, f": {bar.n} of {len(trials)} trials done, kept in {out}; the same "
-                                   "command resumes") from None
+    rendering = [t.config for t in trials if rendering_needs(t.config) is not None]
+    if address is None and rendering:
+        check_renderer(rendering[0])
+    ray = connect(workers, address, connect_timeout) if backend == "ray" else None
+    try:
+        todo = []
+        for t in trials:
+            done, damaged = prepare(t, out)
+            if damaged is not None:
+                print(f"quadtrack: {out / t.name}: {damaged}; running it again", file=sys.stderr)
+            if not done:
+                todo.append(t)
+        with tqdm(total=len(trials), initial=len(trials) - len(todo), desc=desc) as bar:
+            def on_result(trial: Trial, files: dict[str, bytes]) -> None:
+                commit(trial, out, files)
+                bar.update()
+
+            try:
+                if todo and ray is not None:
+                    run_ray(todo, ray, on_result)
+                elif todo:
+                    run_local(todo, workers, on_result)
+            except SweepInterrupted as exc:
+                raise SweepInterrupted(exc.signum, f": {bar.n} of {len(trials)} trials done, kept in {out}; the "
+                                       "same command resumes") from None
+            except OSError as exc:
+                raise OSError(exc.errno, f"{exc.strerror or exc} (the sweep stopped: {bar.n} of {len(trials)} "
+                              f"trials done, kept in {out}; the same command resumes)", exc.filename) from None
+    finally:
+        if ray is not None:
+            shutdown(ray)
     return len(trials) - len(todo)
 
 
@@ -83,7 +98,7 @@ def run_local(trials: Sequence[Trial], workers: int, on_result: OnResult) -> Non
 
     pending = list(trials)
     attempts = {t.name: 0 for t in trials}
-    with _signals_raise():
+    with signals_raise():
         while pending:
             retry: list[Trial] = []
             pool = ProcessPoolExecutor(min(workers, len(pending)), mp_context=get_context("spawn"),
@@ -95,40 +110,19 @@ def run_local(trials: Sequence[Trial], workers: int, on_result: OnResult) -> Non
                     try:
                         files = future.result()
                     except (BrokenProcessPool, *TRANSIENT) as exc:
+                        if isinstance(exc, OSError) and exc.errno in DISK_FULL:
+                            raise  # this machine's disk: every retry here would fail the same way
                         attempts[trial.name] += 1
                         if attempts[trial.name] <= MAX_RETRIES:
                             retry.append(trial)
                             continue
                         files = error_files(trial.config.seed, f"worker lost: {type(exc).__name__}: {exc}")
                     on_result(trial, files)
-            except SweepInterrupted:
+            except BaseException:  # SIGINT / SIGTERM, or a disk error committing a result: stop now
                 _terminate(pool)
                 raise
             pool.shutdown()
             pending = retry
-
-
-@contextmanager
-def _signals_raise() -> Iterator[None]:
-    """Turn SIGINT and SIGTERM into :class:`SweepInterrupted` in the main thread for the block; the
-    cleanup after the first one is not interrupted by a second."""
-    import threading
-
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def handler(signum, frame):
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(sig, signal.SIG_IGN)
-        raise SweepInterrupted(signum)
-
-    previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield
-    finally:
-        for sig, old in previous.items():
-            signal.signal(sig, old)
 
 
 def _terminate(pool) -> None:
@@ -200,52 +194,3 @@ def _worker_run(trial: Trial) -> dict[str, bytes]:
         _in_trial = False
 
 
-def run_ray(trials: Sequence[Trial], workers: int, address: str | None, on_result: OnResult) -> None:
-    """Run ``trials`` as Ray tasks (one CPU each); Ray itself re-runs a task whose worker died
-    (``max_retries``) or raised a transient error (``retry_exceptions``)."""
-    ray = _connect(workers, address)
-    try:
-        task = ray.remote(num_cpus=1, max_retries=MAX_RETRIES, retry_exceptions=list(TRANSIENT))(run_trial)
-        pending = {task.remote(t): t for t in trials}
-        while pending:
-            done, _ = ray.wait(list(pending), num_returns=1)
-            for ref in done:
-                trial = pending.pop(ref)
-                try:
-                    files = ray.get(ref)
-                except ray.exceptions.RayError as exc:  # retries exhausted
-                    files = error_files(trial.config.seed, f"worker lost: {type(exc).__name__}: {exc}")
-                on_result(trial, files)
-    finally:
-        ray.shutdown()
-
-
-def _connect(workers: int, address: str | None):
-    """``ray``, initialised: a private loopback instance, or a client of the cluster at ``address``."""
-    import logging
-
-    if address is None:
-        # Ray resolves a node's address to the machine's outward IP, and its servers bind to it, unless
-        # cluster mode is off (what it does itself on macOS/Windows): then every process binds 127.0.0.1.
-        # Read once, when ray is first imported.
-        os.environ["RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"] = "0"
-        # and a private instance reports nothing home (Ray's usage statistics are on by default)
-        os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
-    try:
-        import ray
-    except ImportError:
-        raise ConfigError("--backend ray needs Ray: pip install -e '.[cluster]'") from None
-    if address is None:
-        ray.init(address="local", num_cpus=workers, include_dashboard=False,
-                 object_store_memory=LOCAL_OBJECT_STORE_BYTES, logging_level=logging.WARNING)
-        node_ip = ray.util.get_node_ip_address()
-        if node_ip not in ("127.0.0.1", "::1"):
-            ray.shutdown()
-            raise QuadtrackError(f"the local Ray instance came up on {node_ip}, not on loopback; refusing to run "
-                                 "(was ray imported before the sweep started?)")
-    else:
-        try:
-            ray.init(address=address, logging_level=logging.WARNING)
-        except (ConnectionError, ValueError, RuntimeError) as exc:
-            raise ConfigError(f"--address {address}: cannot join a Ray cluster there ({exc})") from None
-    return ray
