@@ -29,6 +29,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "replay": ("quadtrack.cli.replay", "rerun a NaN dump and check it reaches the same state"),
     "reproduce": ("quadtrack.cli.reproduce", "every experiment of the paper, one page: DIR/index.html"),
     "export": ("quadtrack.cli.export", "a run's recordings (rerun .rrd, ROS 2 .mcap) from its log"),
+    "node": ("quadtrack.cli.node", "the simulator or the controller as a ROS 2 node (DDS or Zenoh)"),
 }
 
 #: name -> (module, one-line help) for ``quadtrack bench NAME``

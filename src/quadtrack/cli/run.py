@@ -70,6 +70,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--record", default=None, metavar="FORMATS",
                         help="also write recording.rrd (rerun) and/or recording.mcap (ROS 2, Foxglove): rrd, mcap "
                              "or rrd,mcap (dynamic world; pip install -e '.[record]')")
+    parser.add_argument("--via", choices=("dds", "zenoh"), default=None,
+                        help="run the controller as a ROS 2 node in a second process, the simulator as another, "
+                             "over DDS or Zenoh on loopback (pip install -e '.[ros2]'; docs/ros2.md)")
 
 
 def command_line_layer(args: argparse.Namespace) -> dict[str, Any]:
@@ -124,8 +127,13 @@ def main(args: argparse.Namespace) -> int:
             raise ConfigError(f"--record needs the dynamic world (MuJoCo), not {config.world!r}")
     with interrupt.stop_on_sigint():
         with AtomicOutputDir(out_dir, overwrite=args.overwrite) as tmp:
+            simulator = None
+            if args.via is not None:
+                from quadtrack.ros2.split_run import simulator_via
+
+                simulator = simulator_via(args.via)
             metrics = execute(config, tmp, plots=not args.no_plots, compare_baseline=args.compare_baseline,
-                              record=record)
+                              record=record, simulator=simulator)
     if metrics["status"] == "interrupted":
         print(f"quadtrack: interrupted after {metrics['simulated_s']:.2f} s of {config.duration:g} s; "
               f"the log and metrics so far are in {out_dir}", file=sys.stderr)

@@ -96,7 +96,6 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
 
     from quadtrack.locomotion.blas_threads import limit_blas_threads
     from quadtrack.sim.mujoco_world import MujocoWorld
-    from quadtrack.sim.runner import MultiRateRunner, RunnerConfig
 
     limit_blas_threads(1)  # small matrices: BLAS threads cost more than they save (locomotion.blas_threads)
     robot = robot or config.robot
@@ -106,36 +105,16 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
     motion = motion_from_dict(config.target)
     model = resolve_robot(config.robot_model)
     world = MujocoWorld(motion, robot, dataclasses.replace(sim_cfg, seed=config.seed), robot=model)
-    loco, servo, dyn, arm = _controllers(config, robot, sim_cfg, model)
-    supervisor = _supervisor(config, robot, servo)
     injector = None
     if config.faults:  # at the robot's interface and through hooks on the controllers (sim.faults)
         from quadtrack.sim.faults import FaultInjector
 
         injector = FaultInjector(config.faults, config.seed)
         world = injector.wrap(world)
-        injector.attach(loco, servo, arm)
-    detector = _detector(config, sim_cfg) if config.features == "image" else None
-    camera = PinholeCamera(robot.camera)
-    grasp = GraspController(config.grasp_config) if config.grasp else None
+    stack = build_stack(config, robot, world, sim_cfg, model, injector)
+    loco, servo, servo_loop, runner, camera = stack.loco, stack.servo, stack.servo_loop, stack.runner, stack.camera
+    grasp = servo_loop.grasp
     outcome = DynamicOutcome()
-    state = {"t": None}
-
-    physics_dt = world.dt
-
-    def arm_torques(t: float, j, est) -> np.ndarray:
-        """The computed-torque law, run by the multi-rate runner at its torque rate."""
-        dt_arm = 0.0 if state["t"] is None else t - state["t"]
-        state["t"] = t
-        dyn.update(est.position, est.R_I_B, est.velocity, est.omega_body, j.q_legs, j.dq_legs, j.q_arm, j.dq_arm)
-        return arm.torques(max(dt_arm, physics_dt), j.q_arm, j.dq_arm)
-
-    servo_loop = ServoLoop(world, loco, servo, arm, camera, supervisor=supervisor, detector=detector,
-                           features=config.features, hidden=motion.hidden_at,
-                           features_hook=None if injector is None else injector.features, grasp=grasp)
-    runner = MultiRateRunner(world, loco, RunnerConfig(torque_rate_hz=config.arm_rate,
-                                                       servo_rate_hz=config.control_rate, log=False),
-                             arm_controller=arm_torques, servo=servo_loop)
     if out_dir is not None:
         from quadtrack.experiments.nan_dump import dump_on_non_finite
 
@@ -213,6 +192,61 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
     return log, wall, outcome
 
 
+@dataclass
+class ControllerStack:
+    """The controllers of a full-dynamics run wired to a robot: what ``build_stack`` returns.
+
+    Attributes: loco (``LocomotionController``), servo (``IbvsController``), servo_loop
+    (``sim.servo_loop.ServoLoop``, 30 Hz), runner (``sim.runner.MultiRateRunner``, every rate),
+    camera (the camera model).
+    """
+
+    loco: object
+    servo: object
+    servo_loop: ServoLoop
+    runner: object
+    camera: PinholeCamera
+
+
+def build_stack(config: RunConfig, robot: RobotDescription, world, sim_cfg, model: RobotModel | None = None,
+                injector=None) -> ControllerStack:
+    """The one place the controller stack is built: locomotion, servo and behaviours, the arm's
+    computed torque, the servo loop and the multi-rate runner, driving ``world``.
+
+    ``world`` is anything with the ``Robot`` interface plus ``step()``, ``dt`` and ``desc``: the
+    ``MujocoWorld`` in process, or a robot reached over ROS 2 (``quadtrack.ros2``).  ``sim_cfg``: the
+    world's configuration (the marker layout the detector is told).  ``injector``: the fault
+    injector whose controller hooks to attach, or None.
+    """
+    from quadtrack.sim.runner import MultiRateRunner, RunnerConfig
+
+    loco, servo, dyn, arm = _controllers(config, robot, sim_cfg, model)
+    supervisor = _supervisor(config, robot, servo)
+    if injector is not None:
+        injector.attach(loco, servo, arm)
+    detector = _detector(config, sim_cfg) if config.features == "image" else None
+    camera = PinholeCamera(robot.camera)
+    grasp = GraspController(config.grasp_config) if config.grasp else None
+    state = {"t": None}
+    physics_dt = world.dt
+
+    def arm_torques(t: float, j, est) -> np.ndarray:
+        """The computed-torque law, run by the multi-rate runner at its torque rate."""
+        dt_arm = 0.0 if state["t"] is None else t - state["t"]
+        state["t"] = t
+        dyn.update(est.position, est.R_I_B, est.velocity, est.omega_body, j.q_legs, j.dq_legs, j.q_arm, j.dq_arm)
+        return arm.torques(max(dt_arm, physics_dt), j.q_arm, j.dq_arm)
+
+    motion = motion_from_dict(config.target)
+    servo_loop = ServoLoop(world, loco, servo, arm, camera, supervisor=supervisor, detector=detector,
+                           features=config.features, hidden=motion.hidden_at,
+                           features_hook=None if injector is None else injector.features, grasp=grasp)
+    runner = MultiRateRunner(world, loco, RunnerConfig(torque_rate_hz=config.arm_rate,
+                                                       servo_rate_hz=config.control_rate, log=False),
+                             arm_controller=arm_torques, servo=servo_loop)
+    return ControllerStack(loco, servo, servo_loop, runner, camera)
+
+
 def _controllers(config: RunConfig, robot: RobotDescription, sim_cfg, model: RobotModel | None = None):
     """The controller stack of a run: locomotion, visual servo, the arm's dynamics model (from
     ``model``'s spec, default the run's robot) and its computed-torque law."""
@@ -245,22 +279,30 @@ def warm_up_kernels(config: RunConfig, robot: RobotDescription, world, sim_cfg=N
     run itself starts from the same state as without it.  Returns the wall time it took (s)."""
     t0 = time.perf_counter()
     ctrl_before, noise_before = world.data.ctrl.copy(), world.noise_state  # (noisy readings draw)
+    tau_arm = warm_up_controllers(config, robot, world.read_imu(), world.read_joints(), sim_cfg)
+    world.set_arm_torques(tau_arm)
+    world.set_leg_torques(np.zeros(12))
+    world.data.ctrl[:] = ctrl_before
+    world.noise_state = noise_before
+    return time.perf_counter() - t0
+
+
+def warm_up_controllers(config: RunConfig, robot: RobotDescription, imu, joints, sim_cfg=None) -> np.ndarray:
+    """The controllers' part of :func:`warm_up_kernels`: every loop once on throwaway copies, fed
+    the readings ``imu`` and ``joints``; returns the throwaway arm torques (dof,).  A controller
+    whose robot is in another process (``quadtrack.ros2``) calls it with the first readings."""
     loco, servo, dyn, arm = _controllers(config, robot, config.sim if sim_cfg is None else sim_cfg)
-    imu, joints = world.read_imu(), world.read_joints()
     est = loco.update_estimator(imu, joints)
     loco.update_mpc(0.0)
     loco.leg_torques(0.0, joints)
     loco.walk.stance_trust(loco.walk.t0 + 0.01, loco.config.trust_window)  # the walking gait's kernels
     dyn.update(est.position, est.R_I_B, est.velocity, est.omega_body, joints.q_legs, joints.dq_legs, joints.q_arm,
                joints.dq_arm)
-    world.set_arm_torques(arm.torques(world.dt, joints.q_arm, joints.dq_arm))
-    world.set_leg_torques(np.zeros(12))
+    tau_arm = arm.torques(config.sim.timestep, joints.q_arm, joints.dq_arm)
     base = BaseState(R_I_B=est.R_I_B, omega_B=est.omega_body, v_B=est.velocity)
     servo.virtual.features(joints.q_arm, est.R_I_B)
     servo.step(0.0, 1.0 / config.control_rate, None, base, joints.q_arm)
-    world.data.ctrl[:] = ctrl_before
-    world.noise_state = noise_before
-    return time.perf_counter() - t0
+    return tau_arm
 
 
 def _judge_grasp(t: float, grasp: GraspController, loop: ServoLoop, world, outcome: DynamicOutcome) -> None:

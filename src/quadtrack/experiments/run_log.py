@@ -69,10 +69,24 @@ class RunLog:
             d[name][k] = value
         d["q_arm"][k] = q_arm
         d["q_arm_dot_cmd"][k] = out.command.q_arm_dot
-        # one entry at the start of every loss episode, and whenever its reason changes
-        starts = k == 0 or d["lost"][k - 1] < 0.5
-        if out.lost and (starts or not self.reasons or self.reasons[-1][1] != out.reason):
-            self.reasons.append((t, out.reason))
+        self.note_reason(k, t, out.lost, out.reason)
+
+    #: the channels of a row that the servo's side of a run computes (``record`` without the truth)
+    SERVO_CHANNELS = ("t", "roll", "pitch", "lost", "coasting", "arm_active", "state", "v_T_hat", "e", "h_o", "h_t",
+                      "v_B", "v_B_cmd", "omega_B", "p_B", "q_arm_dot_cmd")
+
+    def record_row(self, k: int, values: dict, reason: str) -> None:
+        """Row ``k`` from channel values computed elsewhere (another process's ``record``: the
+        controller node's); ``reason``: the servo's loss reason at that row."""
+        for name, value in values.items():
+            self.data[name][k] = value
+        self.note_reason(k, float(values["t"]), bool(values["lost"]), reason)
+
+    def note_reason(self, k: int, t: float, lost: bool, reason: str) -> None:
+        """One entry at the start of every loss episode, and whenever its reason changes."""
+        starts = k == 0 or self.data["lost"][k - 1] < 0.5
+        if lost and (starts or not self.reasons or self.reasons[-1][1] != reason):
+            self.reasons.append((t, reason))
 
     def record_state(self, k: int, world, joints, imu, grf: np.ndarray, mpc_ms: float, pixels: np.ndarray | None,
                      n_points: int) -> None:

@@ -47,9 +47,11 @@ def simulate(config: RunConfig, out_dir: Path | None = None, recorder=None):
 
 
 def execute(config: RunConfig, out_dir: Path, plots: bool = True, compare_baseline: bool = False,
-            record: tuple[str, ...] = ()) -> dict[str, Any]:
+            record: tuple[str, ...] = (), simulator=None) -> dict[str, Any]:
     """Run ``config``, write everything to ``out_dir`` (an existing folder) and return the metrics;
-    ``record``: the recording formats to write as well (``experiments.recording.FORMATS``).
+    ``record``: the recording formats to write as well (``experiments.recording.FORMATS``);
+    ``simulator``: ``f(config, out_dir, recorder) -> (log, wall_s, extra metrics)`` in place of
+    :func:`simulate` (``quadtrack.ros2``'s run with the controller in another process).
 
     ``status`` is ``"interrupted"`` when a SIGINT ended the run early (:mod:`.interrupt`); the log
     and the metrics then cover the time simulated until then."""
@@ -65,7 +67,7 @@ def execute(config: RunConfig, out_dir: Path, plots: bool = True, compare_baseli
         recorder = Recording(record, out_dir, config.scenario)
     save_config(config, out_dir / "config.json")
     try:
-        log, wall, extra = simulate(config, out_dir, recorder)
+        log, wall, extra = (simulator or simulate)(config, out_dir, recorder)
     finally:
         if recorder is not None:
             recorder.close()

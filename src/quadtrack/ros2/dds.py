@@ -15,11 +15,11 @@ off and discovers peers by unicast on 127.0.0.1 (``participant_config``).
 from __future__ import annotations
 
 import time
-from functools import lru_cache
+from functools import cache
 
 from quadtrack.errors import ConfigError
 from quadtrack.experiments.recording.ros_messages import dds_type_name, serializer
-from quadtrack.ros2.rmw_zenoh_format import BEST_EFFORT, KEEP_ALL, TRANSIENT_LOCAL, Qos
+from quadtrack.ros2.rmw_zenoh_format import BEST_EFFORT, DEFAULT_QOS, KEEP_ALL, TRANSIENT_LOCAL, Qos
 from quadtrack.ros2.transport import Publisher, Received, Transport, TransportConfig
 
 #: the domains this process has created (Cyclone allows one per id): id -> (Domain, its XML)
@@ -43,7 +43,7 @@ def participant_config(config: TransportConfig) -> str:
             "</Domain></CycloneDDS>")
 
 
-@lru_cache(maxsize=None)
+@cache
 def idl_type(msgtype: str):
     """The Cyclone DDS IDL struct of ``msgtype`` (type name ``pkg::msg::dds_::T_``), from rosbags."""
     from cyclonedds.idl import make_idl_struct
@@ -77,7 +77,8 @@ def idl_type(msgtype: str):
 
 
 def _qos(qos: Qos):
-    from cyclonedds.core import Policy, Qos as DdsQos
+    from cyclonedds.core import Policy
+    from cyclonedds.core import Qos as DdsQos
     from cyclonedds.util import duration
 
     reliability = (Policy.Reliability.BestEffort if qos.reliability == BEST_EFFORT
@@ -133,14 +134,14 @@ class DdsTransport(Transport):
             self.topics[name] = Topic(self.participant, name, idl_type(msgtype), qos=_qos(qos))
         return self.topics[name]
 
-    def publisher(self, topic: str, msgtype: str, qos: Qos = Qos()) -> Publisher:
+    def publisher(self, topic: str, msgtype: str, qos: Qos = DEFAULT_QOS) -> Publisher:
         from cyclonedds.pub import DataWriter
 
         writer = DataWriter(self.participant, self._topic(topic, msgtype, qos), qos=_qos(qos))
         self.entities.append(writer)
         return _DdsPublisher(writer, idl_type(msgtype))
 
-    def subscribe(self, topic: str, msgtype: str, callback, qos: Qos = Qos()) -> None:
+    def subscribe(self, topic: str, msgtype: str, callback, qos: Qos = DEFAULT_QOS) -> None:
         from cyclonedds.core import Listener
         from cyclonedds.sub import DataReader
 

@@ -118,3 +118,7 @@ class Attachment:
                               f"byte 16 (rmw_zenoh >= {RMW_ZENOH_VERSION}); got {len(data)} bytes")
         seq, ts = struct.unpack_from("<qq", data)
         return cls(seq, ts, data[17:])
+
+
+#: ROS 2's default QoS for topics (reliable, volatile, keep last 10)
+DEFAULT_QOS = Qos()

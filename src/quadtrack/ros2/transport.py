@@ -19,7 +19,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from quadtrack.errors import ConfigError, require
-from quadtrack.ros2.rmw_zenoh_format import Qos
+from quadtrack.ros2.rmw_zenoh_format import DEFAULT_QOS, Qos
 
 TRANSPORTS = ("dds", "zenoh")
 ZENOH_MODES = ("peer", "router", "client")
@@ -100,11 +100,11 @@ class Transport(ABC):
         self.node = node
 
     @abstractmethod
-    def publisher(self, topic: str, msgtype: str, qos: Qos = Qos()) -> Publisher:
+    def publisher(self, topic: str, msgtype: str, qos: Qos = DEFAULT_QOS) -> Publisher:
         """A publisher of ``msgtype`` (``sensor_msgs/msg/Image``) on ``topic`` (``/camera/image``)."""
 
     @abstractmethod
-    def subscribe(self, topic: str, msgtype: str, callback: Callback, qos: Qos = Qos()) -> None:
+    def subscribe(self, topic: str, msgtype: str, callback: Callback, qos: Qos = DEFAULT_QOS) -> None:
         """Call ``callback(cdr, info)`` for each message of ``topic``."""
 
     @abstractmethod

@@ -18,7 +18,7 @@ import os
 import time
 
 from quadtrack.experiments.recording.ros_messages import dds_type_name, serializer
-from quadtrack.ros2.rmw_zenoh_format import Attachment, Qos, entity_token, node_token, topic_key
+from quadtrack.ros2.rmw_zenoh_format import DEFAULT_QOS, Attachment, Qos, entity_token, node_token, topic_key
 from quadtrack.ros2.transport import Publisher, Received, Transport, TransportConfig
 
 
@@ -73,14 +73,14 @@ class ZenohTransport(Transport):
                              topic, dds_type, type_hash, qos)
         self.handles.append(self.session.liveliness().declare_token(token))
 
-    def publisher(self, topic: str, msgtype: str, qos: Qos = Qos()) -> Publisher:
+    def publisher(self, topic: str, msgtype: str, qos: Qos = DEFAULT_QOS) -> Publisher:
         key, dds_type, type_hash = self._key(topic, msgtype)
         publisher = self.session.declare_publisher(key, congestion_control=self.zenoh.CongestionControl.BLOCK)
         self.handles.append(publisher)
         self._token("MP", topic, dds_type, type_hash, qos)
         return _ZenohPublisher(publisher, os.urandom(16))
 
-    def subscribe(self, topic: str, msgtype: str, callback, qos: Qos = Qos()) -> None:
+    def subscribe(self, topic: str, msgtype: str, callback, qos: Qos = DEFAULT_QOS) -> None:
         key, dds_type, type_hash = self._key(topic, msgtype)
 
         def on_sample(sample) -> None:

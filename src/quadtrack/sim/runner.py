@@ -165,7 +165,7 @@ class MultiRateRunner:
         self.q_arm_hold = np.asarray(world.desc.arm.ready_pose if q_arm_hold is None else q_arm_hold, float)
         self.arm_controller = arm_controller
         self.servo = servo
-        self.servo_every = max(1, int(round(1.0 / (c.servo_rate_hz * self.dt))))  # physics steps per servo tick
+        self.servo_every = steps_per_tick(c.servo_rate_hz, self.dt)  # physics steps per servo tick
         self.servo_dt = self.servo_every * self.dt
         self.safe_state: SafeStop | None = None
         self.on_safe_stop: Callable[[SafeStop], None] | None = None
@@ -359,6 +359,12 @@ class MultiRateRunner:
             self.step()
             if tick and done is not None and done():
                 break
+
+
+def steps_per_tick(rate_hz: float, dt: float) -> int:
+    """Physics steps of ``dt`` (s) between two ticks of a loop at ``rate_hz`` (at least 1): how the
+    servo's ticks fall on physics steps (the simulator of a split run uses the same rule)."""
+    return max(1, int(round(1.0 / (rate_hz * dt))))
 
 
 def _imu_finite(imu) -> bool:

@@ -1,0 +1,144 @@
+"""The controller as a ROS 2 node (``quadtrack node control``): the project's controller stack,
+built in its one place (``experiments.dynamic_run.build_stack``) and driven by the one multi-rate
+runner (``sim.runner.MultiRateRunner``), against a robot reached over ROS 2 (``RemoteRobot``).
+
+It subscribes to ``/joint_states``, ``/imu``, ``/camera/image_raw`` and ``/clock``; publishes the
+three command arrays every physics step, and at each camera tick its internals (target estimate,
+body command, base estimate, behaviour, ``ros2.topics``).  At the end it publishes
+``/quadtrack/loop``: servo ticks, MPC update times, the per-step compute time of the loop, the
+deadline misses of the torque loop (a torque tick whose commands left later than one torque
+period after its sensors arrived) and the latency of each topic it received.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+
+from quadtrack.errors import ConfigError
+from quadtrack.experiments.config import RunConfig
+from quadtrack.experiments.recording.ros_messages import serializer
+from quadtrack.experiments.run_log import RunLog
+from quadtrack.ros2 import topics as T
+from quadtrack.ros2.remote_robot import RemoteRobot
+from quadtrack.sim.runner import steps_per_tick
+
+
+def check_node_config(config: RunConfig) -> None:
+    """What a run over ROS 2 cannot do yet, as a ``ConfigError`` naming the field."""
+    if config.world != "dynamic":
+        raise ConfigError(f"world {config.world!r}: the ROS 2 nodes run the dynamic world only")
+    if config.features != "image":
+        raise ConfigError(f"features {config.features!r}: over ROS 2 the controller sees images only "
+                          "(the ground-truth ablation reads the simulator's truth)")
+    if config.faults:
+        raise ConfigError("faults: fault injection is not available over ROS 2 (run it in process)")
+    if config.grasp:
+        raise ConfigError("grasp: the grasp is judged from the simulator's truth in process; not over ROS 2 yet")
+
+
+class _TimedRobot(RemoteRobot):
+    """A ``RemoteRobot`` that times each step: compute from the sensors' arrival to the commands."""
+
+    def __init__(self, *args, torque_every: int, torque_period: float, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.torque_every, self.torque_period = torque_every, torque_period
+        self.compute_s: list[float] = []
+        self.misses = 0
+        self.received_at = time.perf_counter()
+
+    def _receive(self) -> None:
+        super()._receive()
+        self.received_at = time.perf_counter()
+
+    def step(self) -> None:
+        busy = time.perf_counter() - self.received_at
+        self.compute_s.append(busy)
+        if self.k % self.torque_every == 0 and busy > self.torque_period:
+            self.misses += 1
+        super().step()
+
+
+def run_control(config: RunConfig, transport, timeout_s: float = 60.0) -> dict:
+    """Run the controller of ``config`` against the robot node on ``transport``; returns its report."""
+    from quadtrack.experiments.dynamic_run import build_stack, warm_up_controllers
+    from quadtrack.locomotion.blas_threads import limit_blas_threads
+    from quadtrack.robot.catalog import resolve_robot
+
+    check_node_config(config)
+    limit_blas_threads(1)
+    robot, model = config.robot, resolve_robot(config.robot_model)
+    sim_cfg = config.sim
+    if config.detector == "bbox" and sim_cfg.target_kind == "markers":
+        sim_cfg = dataclasses.replace(sim_cfg, target_kind="object")
+    dt = config.sim.timestep
+    torque_every = steps_per_tick(config.arm_rate, dt)
+    remote = _TimedRobot(transport, robot, dt, steps_per_tick(config.control_rate, dt), timeout_s=timeout_s,
+                         torque_every=torque_every, torque_period=torque_every * dt)
+    stack = build_stack(config, robot, remote, sim_cfg, model)
+    loop, runner = stack.servo_loop, stack.runner
+    ser = serializer()
+    pubs = {t: transport.publisher(t, T.TYPES[t]) for t in (*T.INTERNAL_TOPICS, T.LOOP)}
+    n_steps = int(round(config.duration / dt))
+    log = RunLog(n_steps // runner.servo_every + 2, robot.arm.dof)
+    nan3 = np.full(3, np.nan)
+    ticks = 0
+
+    def publish(topic: str, message: dict) -> None:
+        pubs[topic].publish(ser.serialize(T.TYPES[topic], message))
+
+    def on_servo_tick(t: float) -> None:
+        nonlocal ticks
+        out, base, est = loop.out, loop.base, stack.loco.estimate
+        log.record(ticks, t=t, out=out, base=base, q_arm=loop.joints.q_arm, ee=None, target=nan3,
+                   target_velocity=nan3, p_B=est.position, state=out.state)
+        values = {name: log.data[name][ticks] for name in RunLog.SERVO_CHANNELS}
+        publish(T.TARGET_VELOCITY, T.twist_msg(t, T.WORLD_FRAME, out.v_T_hat_world, np.zeros(3)))
+        publish(T.BODY_COMMAND, T.twist_msg(t, T.WORLD_FRAME, out.command.v_B, out.command.omega_B))
+        publish(T.BASE_ESTIMATE, {"header": {"stamp": T.time_msg(T.ns(t)), "frame_id": T.WORLD_FRAME},
+                                  "child_frame_id": T.BASE_FRAME,
+                                  "pose": {"pose": {"position": T.vec(est.position),
+                                                    "orientation": T.xyzw_dict(_xyzw(est.R_I_B))}},
+                                  "twist": {"twist": {"linear": T.vec(est.velocity),
+                                                      "angular": T.vec(est.omega_body)}}})
+        publish(T.BEHAVIOUR, T.diagnostic_msg(t, "behaviour", _state_name(out.state),
+                                              {**values, "reason": out.reason or ""}))
+        ticks += 1
+
+    remote.start()
+    # load (or compile) the kernels on throwaway copies with the first readings, as in process,
+    # while the simulator waits for the first commands
+    warm_up_controllers(config, robot, remote.imu, remote.joints, sim_cfg)
+    wall0 = time.perf_counter()
+    runner.run(config.duration, on_servo_tick)
+    wall = time.perf_counter() - wall0
+    compute = np.asarray(remote.compute_s) * 1e3
+    ms = np.asarray(runner.mpc_ms) if runner.mpc_ms else np.array([np.nan])
+    n_torque = len(compute[::torque_every])
+    report = {"servo_ticks": ticks, "steps": remote.k, "wall_s": wall,
+              "torque_ticks": n_torque, "deadline_misses": remote.misses,
+              "deadline_miss_fraction": remote.misses / max(1, n_torque),
+              "step_compute_ms_p50": float(np.percentile(compute, 50)) if compute.size else float("nan"),
+              "step_compute_ms_p99": float(np.percentile(compute, 99)) if compute.size else float("nan"),
+              "mpc_solve_ms_median": float(np.median(ms)), "mpc_solve_ms_p99": float(np.percentile(ms, 99)),
+              "mpc_failures": sum(s != "ok" for s in runner.mpc_status),
+              "safe_stop": "" if runner.safe_stop is None else runner.safe_stop}
+    for topic, stats in remote.inbox.latency_stats().items():
+        report[f"latency {topic}"] = f"{stats['p50_ms']:.4f} {stats['p99_ms']:.4f} {stats['messages']}"
+    publish(T.LOOP, T.diagnostic_msg(time.time(), "loop", "done", report))
+    time.sleep(0.2)  # let the last messages leave before the transport closes
+    return report
+
+
+def _xyzw(R: np.ndarray) -> np.ndarray:
+    from quadtrack.experiments.recording.scene import matrix_to_xyzw
+
+    return matrix_to_xyzw(R)
+
+
+def _state_name(state: int) -> str:
+    from quadtrack.servo.behaviours import BEHAVIOURS
+
+    return BEHAVIOURS[int(state)] if 0 <= int(state) < len(BEHAVIOURS) else str(state)

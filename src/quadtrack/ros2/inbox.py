@@ -1,0 +1,76 @@
+"""Received messages, per topic, in arrival order: what a node's loop waits on.
+
+A transport's callbacks (on the middleware's threads) decode each message with the project's
+serializer and queue it; the node's loop takes them in order, blocking with a timeout.  Every
+message's publish-to-receive latency is kept per topic (``latency_stats``).
+"""
+
+from __future__ import annotations
+
+import threading
+from collections import defaultdict, deque
+
+import numpy as np
+
+from quadtrack.errors import QuadtrackError
+from quadtrack.experiments.recording.ros_messages import serializer
+
+
+class LinkTimeout(QuadtrackError, TimeoutError):
+    """A message a lockstep loop needs did not arrive in time (the other node stopped or never came)."""
+
+
+class Inbox:
+    """Per-topic FIFO queues of decoded messages.
+
+    Args:
+        transport: the node's ``Transport``.  topics: topic -> message type to subscribe to.
+        timeout_s: how long :meth:`take` waits (s).
+    """
+
+    def __init__(self, transport, topics: dict[str, str], timeout_s: float = 30.0):
+        self.timeout_s = timeout_s
+        self.cond = threading.Condition()
+        self.queues: dict[str, deque] = {topic: deque() for topic in topics}
+        self.latency: dict[str, list[float]] = defaultdict(list)
+        self.counts: dict[str, int] = dict.fromkeys(topics, 0)
+        ser = serializer()
+        for topic, msgtype in topics.items():
+            transport.subscribe(topic, msgtype, self._on_message(topic, msgtype, ser))
+
+    def _on_message(self, topic: str, msgtype: str, ser):
+        def on_message(cdr: bytes, info) -> None:
+            msg = ser.deserialize(msgtype, cdr)
+            with self.cond:
+                self.queues[topic].append(msg)
+                self.counts[topic] += 1
+                self.latency[topic].append(info.latency_s)
+                self.cond.notify_all()
+
+        return on_message
+
+    def take(self, topic: str, timeout_s: float | None = None):
+        """The oldest queued message of ``topic``, waiting for one up to ``timeout_s`` (default the
+        inbox's); raises ``LinkTimeout``."""
+        wait = self.timeout_s if timeout_s is None else timeout_s
+        with self.cond:
+            if not self.cond.wait_for(lambda: self.queues[topic], timeout=wait):
+                raise LinkTimeout(f"no message on {topic} for {wait:.1f} s (is the other node running?)")
+            return self.queues[topic].popleft()
+
+    def drain(self, topic: str) -> list:
+        """Every queued message of ``topic`` (none waited for)."""
+        with self.cond:
+            out = list(self.queues[topic])
+            self.queues[topic].clear()
+            return out
+
+    def latency_stats(self) -> dict[str, dict[str, float]]:
+        """Per topic: message count and latency p50 / p99 / max (ms), wall clock."""
+        out = {}
+        with self.cond:
+            for topic, values in self.latency.items():
+                v = np.asarray(values) * 1e3
+                out[topic] = {"messages": int(v.size), "p50_ms": float(np.percentile(v, 50)),
+                              "p99_ms": float(np.percentile(v, 99)), "max_ms": float(v.max())}
+        return out

@@ -1,0 +1,166 @@
+"""The simulator as a ROS 2 node (``quadtrack node sim``): the run's MuJoCo world publishing its
+sensors and ``/clock`` and applying the commands it receives (``ros2.topics``).
+
+On the simulator's clock (ROS 2's ``use_sim_time``), each physics step k is a lockstep with the
+controller node: publish ``/joint_states`` and ``/imu`` of t_k (and, on a camera tick,
+``/camera/image_raw`` and ``/camera/camera_info``), then ``/clock`` = t_k; wait for the three
+command arrays of step k; apply them; advance the physics.  A machine slower than real time runs
+the same loop, only slower.  With ``realtime`` the loop is also paced by the wall clock (a step
+never starts before its wall-clock time), as a robot would be.
+
+As the harness of ``quadtrack run --via``, the node also keeps the ground truth of each camera tick
+(end effector, target, its velocity, visibility: never published) and joins it with the
+controller's internals (``/quadtrack/behaviour``) into the run's ``RunLog``, so the metrics are
+those of an in-process run.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from quadtrack.experiments.config import RunConfig
+from quadtrack.experiments.recording.ros_messages import serializer, stamp_ns
+from quadtrack.experiments.run_log import RunLog
+from quadtrack.ros2 import topics as T
+from quadtrack.ros2.inbox import Inbox
+from quadtrack.sim.runner import steps_per_tick
+from quadtrack.sim.servo_loop import true_pixels
+from quadtrack.vision.camera import PinholeCamera
+
+#: how long the simulator waits for the controller's first commands (s): a controller starting on a
+#: machine where its kernels are not compiled yet takes minutes
+STARTUP_TIMEOUT_S = 900.0
+
+
+@dataclass
+class SimOutcome:
+    """What the simulator node measured: the joined log, the controller's final report (``/quadtrack/loop``
+    values), the latency of the commands and internals it received, wall time, and whether the
+    robot fell."""
+
+    log: RunLog
+    controller: dict = field(default_factory=dict)
+    latency: dict = field(default_factory=dict)
+    wall_s: float = 0.0
+    steps: int = 0
+    fell: bool = False
+
+
+class SimNode:
+    """The world of ``config`` behind ROS 2 topics (see the module docstring).
+
+    Args:
+        config: the run (world, target, robot, duration, rates).
+        transport: this node's ``Transport``.
+        realtime: pace the loop by the wall clock.  timeout_s: how long to wait for a command (s).
+    """
+
+    def __init__(self, config: RunConfig, transport, realtime: bool = False, timeout_s: float = 60.0):
+        from quadtrack.experiments.recording.from_log import world_of
+        from quadtrack.sim.target_motion import motion_from_dict
+
+        self.config, self.realtime = config, realtime
+        self.world = world = world_of(config)
+        self.motion = motion_from_dict(config.target)
+        self.camera = PinholeCamera(world.desc.camera)
+        self.ser = serializer()
+        m, names = world.model, world.names
+        self.dof = len(world.arm_joints)
+        self.joint_names = [*world.leg_joints, *world.arm_joints, *names.gripper_joints]
+        grip_sensors = names.position_sensors[12 + self.dof:]
+        self.finger_adr = np.array([int(m.sensor(s).adr[0]) for s in grip_sensors])
+        self.effort_adr = np.array([int(m.joint(j).dofadr[0]) for j in self.joint_names])
+        self.publishers = {t: transport.publisher(t, T.TYPES[t]) for t in T.SENSOR_TOPICS}
+        self.inbox = Inbox(transport, {t: T.TYPES[t] for t in (*T.COMMAND_TOPICS, T.BEHAVIOUR, T.LOOP)}, timeout_s)
+        self.servo_every = steps_per_tick(config.control_rate, world.dt)
+        self.truth: dict[int, dict] = {}
+
+    def _publish(self, topic: str, message: dict) -> None:
+        self.publishers[topic].publish(self.ser.serialize(T.TYPES[topic], message))
+
+    def publish_sensors(self, tick: bool) -> None:
+        """The sensors of now, then ``/clock``; on a camera tick the image and camera info too."""
+        w = self.world
+        t = w.time()
+        joints = w.read_joints()
+        fingers = w.data.sensordata[self.finger_adr]
+        efforts = w.data.qfrc_actuator[self.effort_adr]
+        self._publish(T.JOINTS, T.joint_state_msg(joints, self.joint_names, fingers, efforts))
+        self._publish(T.IMU, T.imu_msg(w.read_imu()))
+        if tick:
+            frame = w.read_camera() if self.config.features == "image" else None
+            cam = w.desc.camera
+            self._publish(T.IMAGE, T.image_msg(frame, t))
+            self._publish(T.CAMERA_INFO, T.camera_info_msg(t if frame is None else frame.t, self.camera.K,
+                                                           cam.width, cam.height))
+            self._record_truth(t, joints)
+        self._publish(T.CLOCK, T.clock_msg(t))
+
+    def _record_truth(self, t: float, joints) -> None:
+        gt = self.world.ground_truth
+        visible = not self.motion.hidden_at(t) and true_pixels(self.world, self.camera) is not None
+        self.truth[T.ns(t)] = {"ee": gt.end_effector_position(), "target": gt.target_position(),
+                               "target_velocity": gt.target_velocity(), "target_visible": float(visible),
+                               "q_arm": np.array(joints.q_arm, float)}
+
+    def apply_commands(self, first: bool = False) -> None:
+        """Apply the commands of this step, waiting for them (the first ones: ``STARTUP_TIMEOUT_S``,
+        the controller loads its kernels first)."""
+        ib, w = self.inbox, self.world
+        w.set_leg_torques(np.asarray(ib.take(T.LEG_CMD, STARTUP_TIMEOUT_S if first else None).data, float))
+        w.set_arm_torques(np.asarray(ib.take(T.ARM_CMD).data, float))
+        grip = np.asarray(ib.take(T.GRIPPER_CMD).data, float)
+        if grip.size:
+            w.set_gripper(float(grip[0]))
+
+    def run(self) -> SimOutcome:
+        """Simulate ``config.duration`` s in lockstep with the controller node; returns the outcome."""
+        w = self.world
+        n = int(round(self.config.duration / w.dt))
+        fell = False
+        start = time.perf_counter()
+        for k in range(n):
+            self.publish_sensors(k % self.servo_every == 0)
+            self.apply_commands(first=k == 0)
+            w.step()
+            fell = fell or w.ground_truth.base_position()[2] < 0.15
+            if self.realtime:
+                delay = start + (k + 1) * w.dt - time.perf_counter()
+                if delay > 0:
+                    time.sleep(delay)
+        self.publish_sensors(n % self.servo_every == 0)  # the controller's last step waits for these
+        wall = time.perf_counter() - start
+        report = T.diagnostic_values(self.inbox.take(T.LOOP))
+        ticks = int(report.get("servo_ticks", "0"))
+        rows = self._wait_for_rows(ticks)
+        return SimOutcome(self._join(rows), report, self.inbox.latency_stats(), wall, n, bool(fell))
+
+    def _wait_for_rows(self, ticks: int) -> list:
+        rows = []
+        deadline = time.monotonic() + 10.0
+        while len(rows) < ticks and time.monotonic() < deadline:
+            rows += self.inbox.drain(T.BEHAVIOUR)
+            if len(rows) < ticks:
+                time.sleep(0.01)
+        return rows
+
+    def _join(self, rows: list) -> RunLog:
+        """The run's log: the controller's rows (stamped) with the truth of the same ticks."""
+        rows = sorted(rows, key=lambda m: stamp_ns(m.header.stamp))
+        log = RunLog(len(rows), self.dof)
+        for k, msg in enumerate(rows):
+            values = T.diagnostic_values(msg)
+            reason = values.pop("reason", "")
+            channels = {name: T.floats(values[name]) for name in RunLog.SERVO_CHANNELS}
+            channels = {name: (v[0] if v.size == 1 and log.data[name].ndim == 1 else v) for name, v in channels.items()}
+            truth = self.truth.get(stamp_ns(msg.header.stamp))
+            if truth is not None:
+                channels.update(truth)
+            log.record_row(k, channels, reason)
+        return log
+
+    def close(self) -> None:
+        self.world.close()

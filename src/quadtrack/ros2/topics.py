@@ -1,0 +1,166 @@
+"""The nodes' topics, their standard ROS 2 types, and the conversions between the project's plain
+types (``quadtrack.state``) and those messages.
+
+Sensors (the simulator or a robot driver publishes them):
+
+| topic | type | content |
+|---|---|---|
+| ``/clock`` | ``rosgraph_msgs/Clock`` | simulated time, every physics step (``use_sim_time``) |
+| ``/joint_states`` | ``sensor_msgs/JointState`` | legs (12), arm (dof), fingers (2): position, velocity, effort |
+| ``/imu`` | ``sensor_msgs/Imu`` | gyro (rad/s), specific force (m/s^2), frame ``base`` (1) |
+| ``/camera/image_raw`` | ``sensor_msgs/Image`` | ``rgb8``, stamp = exposure; 0 x 0: no new frame this tick |
+| ``/camera/camera_info`` | ``sensor_msgs/CameraInfo`` | pinhole ``K``, ``P``, no distortion, frame ``camera_optical`` |
+
+(1) orientation covariance[0] = -1 when the IMU gives no orientation (ROS's convention).  Units SI:
+rad, rad/s, N m; the fingers' positions in m.
+
+Commands (the controller publishes them), one ``std_msgs/Float64MultiArray`` per command interface,
+the message ros2_control's forward command controllers (``effort_controllers/JointGroupEffortController``,
+``position_controllers/JointGroupPositionController``) take, so a robot running ros2_control
+takes them unchanged: ``/leg_effort_controller/commands`` (12, N m, joint order of
+``/joint_states``), ``/arm_effort_controller/commands`` (dof, N m),
+``/gripper_controller/commands`` (the finger opening, m; empty: keep the last one).
+
+Controller internals, stamped with the tick's time: ``/quadtrack/target_velocity``
+(``geometry_msgs/TwistStamped``, the observer's ``v_T_hat``, world frame), ``/quadtrack/body_command``
+(``TwistStamped``, ``v_B^d`` world frame and the yaw rate), ``/quadtrack/base_estimate``
+(``nav_msgs/Odometry``: pose in ``world``; twist.linear the world-frame velocity, twist.angular
+the body-frame rate, as the servo takes them), ``/quadtrack/behaviour``
+(``diagnostic_msgs/DiagnosticArray``: the behaviour and the servo's internals ``e``, ``h_o``,
+``h_t``, ``q_arm_dot`` as exact decimal floats) and ``/quadtrack/loop`` (period and deadline
+misses of the torque loop).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from quadtrack.experiments.recording.ros_messages import header, stamp_ns, time_msg
+from quadtrack.state import CameraFrame, ImuReading, JointReading
+
+CLOCK, JOINTS, IMU = "/clock", "/joint_states", "/imu"
+IMAGE, CAMERA_INFO, FEATURES = "/camera/image_raw", "/camera/camera_info", "/camera/features"
+LEG_CMD, ARM_CMD, GRIPPER_CMD = "/leg_effort_controller/commands", "/arm_effort_controller/commands", \
+    "/gripper_controller/commands"
+TARGET_VELOCITY, BODY_COMMAND = "/quadtrack/target_velocity", "/quadtrack/body_command"
+BASE_ESTIMATE, BEHAVIOUR, LOOP = "/quadtrack/base_estimate", "/quadtrack/behaviour", "/quadtrack/loop"
+F64 = "std_msgs/msg/Float64MultiArray"
+#: topic -> ROS 2 message type
+TYPES = {
+    CLOCK: "rosgraph_msgs/msg/Clock", JOINTS: "sensor_msgs/msg/JointState", IMU: "sensor_msgs/msg/Imu",
+    IMAGE: "sensor_msgs/msg/Image", CAMERA_INFO: "sensor_msgs/msg/CameraInfo",
+    FEATURES: "geometry_msgs/msg/PolygonStamped",
+    LEG_CMD: F64, ARM_CMD: F64, GRIPPER_CMD: F64,
+    TARGET_VELOCITY: "geometry_msgs/msg/TwistStamped", BODY_COMMAND: "geometry_msgs/msg/TwistStamped",
+    BASE_ESTIMATE: "nav_msgs/msg/Odometry", BEHAVIOUR: "diagnostic_msgs/msg/DiagnosticArray",
+    LOOP: "diagnostic_msgs/msg/DiagnosticArray",
+}
+SENSOR_TOPICS = (CLOCK, JOINTS, IMU, IMAGE, CAMERA_INFO)
+COMMAND_TOPICS = (LEG_CMD, ARM_CMD, GRIPPER_CMD)
+INTERNAL_TOPICS = (TARGET_VELOCITY, BODY_COMMAND, BASE_ESTIMATE, BEHAVIOUR)
+BASE_FRAME, CAMERA_FRAME, WORLD_FRAME = "base", "camera_optical", "world"
+
+
+def ns(t: float) -> int:
+    """Seconds as integer ns (the stamps of the messages)."""
+    return int(round(t * 1e9))
+
+
+def vec(v) -> dict:
+    return {"x": float(v[0]), "y": float(v[1]), "z": float(v[2])}
+
+
+def xyzw_dict(q_xyzw) -> dict:
+    return {"x": float(q_xyzw[0]), "y": float(q_xyzw[1]), "z": float(q_xyzw[2]), "w": float(q_xyzw[3])}
+
+
+def clock_msg(t: float) -> dict:
+    return {"clock": time_msg(ns(t))}
+
+
+def joint_state_msg(j: JointReading, names: list[str], fingers, efforts) -> dict:
+    """``/joint_states`` of a reading: legs, arm, then the two fingers (positions ``fingers`` (2,),
+    m); ``efforts`` (12 + dof + 2,) the actuators' last commands (N m, N)."""
+    zeros2 = np.zeros(2)
+    return {"header": header(ns(j.t), BASE_FRAME), "name": names,
+            "position": np.concatenate([j.q_legs, j.q_arm, fingers]),
+            "velocity": np.concatenate([j.dq_legs, j.dq_arm, zeros2]),
+            "effort": np.asarray(efforts, float)}
+
+
+def joint_reading(msg, dof: int) -> JointReading:
+    """The controller's ``JointReading`` of a decoded ``/joint_states`` (legs, arm, fingers order)."""
+    q, dq = np.asarray(msg.position, float), np.asarray(msg.velocity, float)
+    grip = q[12 + dof:14 + dof]
+    return JointReading(stamp_ns(msg.header.stamp) * 1e-9, q[:12].copy(), dq[:12].copy(), q[12:12 + dof].copy(),
+                        dq[12:12 + dof].copy(), float(grip[0] + grip[1]))
+
+
+def imu_msg(imu: ImuReading) -> dict:
+    known = imu.quat is not None
+    q = (imu.quat[1], imu.quat[2], imu.quat[3], imu.quat[0]) if known else (0.0, 0.0, 0.0, 1.0)
+    return {"header": header(ns(imu.t), BASE_FRAME), "orientation": xyzw_dict(q),
+            "orientation_covariance": [0.0] * 9 if known else [-1.0] + [0.0] * 8,
+            "angular_velocity": vec(imu.gyro), "linear_acceleration": vec(imu.accel)}
+
+
+def imu_reading(msg) -> ImuReading:
+    o = msg.orientation
+    quat = None if msg.orientation_covariance[0] == -1.0 else np.array([o.w, o.x, o.y, o.z])
+    g, a = msg.angular_velocity, msg.linear_acceleration
+    return ImuReading(stamp_ns(msg.header.stamp) * 1e-9, np.array([g.x, g.y, g.z]), np.array([a.x, a.y, a.z]), quat)
+
+
+def image_msg(frame: CameraFrame | None, t: float) -> dict:
+    """``/camera/image_raw`` of a frame; ``None`` (no new frame at ``t``) as a 0 x 0 image stamped ``t``."""
+    if frame is None:
+        return {"header": header(ns(t), CAMERA_FRAME), "encoding": "rgb8"}
+    h, w, _ = frame.image.shape
+    return {"header": header(ns(frame.t), CAMERA_FRAME), "height": h, "width": w, "encoding": "rgb8",
+            "step": 3 * w, "data": np.ascontiguousarray(frame.image).reshape(-1)}
+
+
+def camera_frame(msg) -> CameraFrame | None:
+    if msg.height == 0 or msg.width == 0:
+        return None
+    image = np.asarray(msg.data, np.uint8).reshape(msg.height, msg.width, 3)
+    return CameraFrame(stamp_ns(msg.header.stamp) * 1e-9, image)
+
+
+def camera_info_msg(t: float, K: np.ndarray, width: int, height: int) -> dict:
+    """``sensor_msgs/CameraInfo`` of a pinhole camera ``K`` (3, 3) px, no distortion."""
+    K = np.asarray(K, float)
+    P = np.hstack([K, np.zeros((3, 1))])
+    return {"header": header(ns(t), CAMERA_FRAME), "height": height, "width": width, "distortion_model": "plumb_bob",
+            "d": [0.0] * 5, "k": K.reshape(-1), "r": np.eye(3).reshape(-1), "p": P.reshape(-1)}
+
+
+def array_msg(values, label: str) -> dict:
+    """``std_msgs/Float64MultiArray``: one dimension named ``label``."""
+    v = np.asarray(values, float).reshape(-1)
+    return {"layout": {"dim": [{"label": label, "size": v.size, "stride": v.size}], "data_offset": 0}, "data": v}
+
+
+def twist_msg(t: float, frame: str, linear, angular) -> dict:
+    return {"header": header(ns(t), frame), "twist": {"linear": vec(linear), "angular": vec(angular)}}
+
+
+def diagnostic_msg(t: float, name: str, message: str, values: dict) -> dict:
+    """``diagnostic_msgs/DiagnosticArray`` with one status; floats as ``repr`` (exact round trip)."""
+    def text(v) -> str:
+        if isinstance(v, np.ndarray | list | tuple):
+            return " ".join(repr(float(x)) for x in np.asarray(v, float).reshape(-1))
+        return repr(float(v)) if isinstance(v, float | np.floating) else str(v)
+
+    return {"header": header(ns(t), ""), "status": [{"level": 0, "name": name, "message": message,
+                                                      "hardware_id": "quadtrack",
+                                                      "values": [{"key": k, "value": text(v)}
+                                                                 for k, v in values.items()]}]}
+
+
+def diagnostic_values(msg) -> dict[str, str]:
+    return {kv.key: kv.value for kv in msg.status[0].values}
+
+
+def floats(text: str) -> np.ndarray:
+    return np.array([float(x) for x in text.split()]) if text else np.zeros(0)
