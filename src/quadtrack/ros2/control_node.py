@@ -49,8 +49,8 @@ class _TimedRobot(RemoteRobot):
         self.misses = 0
         self.received_at = time.perf_counter()
 
-    def _receive(self) -> None:
-        super()._receive()
+    def _receive(self, first_timeout_s: float | None = None) -> None:
+        super()._receive(first_timeout_s)
         self.received_at = time.perf_counter()
 
     def step(self) -> None:

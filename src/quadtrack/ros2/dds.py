@@ -76,6 +76,20 @@ def idl_type(msgtype: str):
     return make_idl_struct(f"{pkg}_{name}", dds_type_name(msgtype), annotations)
 
 
+@cache
+def raw_type(msgtype: str):
+    """The transport's own copy of :func:`idl_type` (same DDS type, same discovery information)
+    whose decoding hands on the sample's CDR bytes: the project's serializer decodes them, not
+    Cyclone's (``idl_type`` itself stays an ordinary Cyclone type for anyone else)."""
+    from cyclonedds.idl import make_idl_struct
+
+    plain = idl_type(msgtype)
+    pkg, _, name = msgtype.split("/")
+    cls = make_idl_struct(f"{pkg}_{name}_raw", dds_type_name(msgtype), dict(plain.__annotations__))
+    cls.deserialize = classmethod(lambda _, data, **__: _Raw(bytes(data)))
+    return cls
+
+
 def _qos(qos: Qos):
     from cyclonedds.core import Policy
     from cyclonedds.core import Qos as DdsQos
@@ -131,7 +145,7 @@ class DdsTransport(Transport):
 
         name = "rt/" + topic.strip("/")
         if name not in self.topics:
-            self.topics[name] = Topic(self.participant, name, idl_type(msgtype), qos=_qos(qos))
+            self.topics[name] = Topic(self.participant, name, raw_type(msgtype), qos=_qos(qos))
         return self.topics[name]
 
     def publisher(self, topic: str, msgtype: str, qos: Qos = DEFAULT_QOS) -> Publisher:
@@ -139,15 +153,11 @@ class DdsTransport(Transport):
 
         writer = DataWriter(self.participant, self._topic(topic, msgtype, qos), qos=_qos(qos))
         self.entities.append(writer)
-        return _DdsPublisher(writer, idl_type(msgtype))
+        return _DdsPublisher(writer, raw_type(msgtype))
 
     def subscribe(self, topic: str, msgtype: str, callback, qos: Qos = DEFAULT_QOS) -> None:
         from cyclonedds.core import Listener
         from cyclonedds.sub import DataReader
-
-        data_type = idl_type(msgtype)
-        # hand the bytes on: the project's serializer decodes them, not Cyclone's
-        data_type.deserialize = classmethod(lambda cls, data, **_: _Raw(bytes(data)))
 
         def on_data_available(reader) -> None:
             now = time.time_ns()

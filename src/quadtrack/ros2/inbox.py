@@ -8,6 +8,7 @@ message's publish-to-receive latency is kept per topic (``latency_stats``).
 from __future__ import annotations
 
 import threading
+import time
 from collections import defaultdict, deque
 
 import numpy as np
@@ -30,6 +31,8 @@ class Inbox:
 
     def __init__(self, transport, topics: dict[str, str], timeout_s: float = 30.0):
         self.timeout_s = timeout_s
+        #: ``f() -> bool``: whether the peer still runs (set by a caller that started it), or None
+        self.alive = None
         self.cond = threading.Condition()
         self.queues: dict[str, deque] = {topic: deque() for topic in topics}
         self.latency: dict[str, list[float]] = defaultdict(list)
@@ -51,11 +54,17 @@ class Inbox:
 
     def take(self, topic: str, timeout_s: float | None = None):
         """The oldest queued message of ``topic``, waiting for one up to ``timeout_s`` (default the
-        inbox's); raises ``LinkTimeout``."""
+        inbox's); raises ``LinkTimeout``, at once when ``alive()`` (if set) says the peer has gone."""
         wait = self.timeout_s if timeout_s is None else timeout_s
+        end = time.monotonic() + wait
         with self.cond:
-            if not self.cond.wait_for(lambda: self.queues[topic], timeout=wait):
-                raise LinkTimeout(f"no message on {topic} for {wait:.1f} s (is the other node running?)")
+            while not self.queues[topic]:
+                left = end - time.monotonic()
+                if left <= 0:
+                    raise LinkTimeout(f"no message on {topic} for {wait:.1f} s (is the other node running?)")
+                if self.alive is not None and not self.alive():
+                    raise LinkTimeout(f"the other node has stopped (waiting for {topic})")
+                self.cond.wait(min(left, 0.5))
             return self.queues[topic].popleft()
 
     def drain(self, topic: str) -> list:

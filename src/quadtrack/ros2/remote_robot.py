@@ -52,13 +52,14 @@ class RemoteRobot(Robot):
     def dt(self) -> float:
         return self._dt
 
-    def start(self) -> None:
-        """Wait for the simulator's first sensors (t = 0)."""
-        self._receive()
+    def start(self, timeout_s: float = 900.0) -> None:
+        """Wait for the simulator's first sensors (t = 0), up to ``timeout_s`` (a simulator starting
+        on a loaded machine builds its world first)."""
+        self._receive(timeout_s)
 
-    def _receive(self) -> None:
+    def _receive(self, first_timeout_s: float | None = None) -> None:
         ib = self.inbox
-        joints, imu = ib.take(T.JOINTS), ib.take(T.IMU)
+        joints, imu = ib.take(T.JOINTS, first_timeout_s), ib.take(T.IMU)
         image = ib.take(T.IMAGE) if self.k % self.servo_every == 0 else None
         clock = ib.take(T.CLOCK)
         t_ns = T.ns(self.t)

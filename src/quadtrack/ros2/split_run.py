@@ -63,6 +63,7 @@ def simulator_via(kind: str, realtime: bool = False):
             child = subprocess.Popen(cmd, stdout=log_file, stderr=subprocess.STDOUT, env=_child_env())
             try:
                 node = SimNode(config, transport, realtime=realtime)
+                node.inbox.alive = lambda: child.poll() is None
                 start = time.perf_counter()
                 outcome = node.run()
                 wall = time.perf_counter() - start
