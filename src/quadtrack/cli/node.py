@@ -35,6 +35,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "anyone on that network can then command the robot (docs/ros2.md)")
     parser.add_argument("--interface", default="lo", help="DDS network interface with --lan (e.g. eth0)")
     parser.add_argument("--realtime", action="store_true", help="sim: pace the simulator by the wall clock")
+    parser.add_argument("--harness", action="store_true",
+                        help="control: wait for a subscriber of the internals too (quadtrack run --via)")
     parser.add_argument("--timeout", type=validation.positive_float, default=60.0,
                         help="seconds to wait for the other node (default 60)")
 
@@ -71,7 +73,7 @@ def main(args: argparse.Namespace) -> int:
         from quadtrack.ros2.control_node import run_control
 
         with open_transport(tc, "quadtrack_control") as transport:
-            report = run_control(config, transport, timeout_s=args.timeout)
+            report = run_control(config, transport, timeout_s=args.timeout, harness=args.harness)
         print(json.dumps(report, indent=2))
         return 0
     if args.realtime and args.role != "sim":

@@ -23,6 +23,7 @@ from quadtrack.experiments.recording.ros_messages import serializer
 from quadtrack.experiments.run_log import RunLog
 from quadtrack.ros2 import topics as T
 from quadtrack.ros2.remote_robot import RemoteRobot
+from quadtrack.ros2.transport import wait_matched
 from quadtrack.sim.runner import steps_per_tick
 
 
@@ -61,8 +62,12 @@ class _TimedRobot(RemoteRobot):
         super().step()
 
 
-def run_control(config: RunConfig, transport, timeout_s: float = 60.0) -> dict:
-    """Run the controller of ``config`` against the robot node on ``transport``; returns its report."""
+def run_control(config: RunConfig, transport, timeout_s: float = 60.0, harness: bool = False) -> dict:
+    """Run the controller of ``config`` against the robot node on ``transport``; returns its report.
+
+    It starts once a subscriber of each command topic is there (the robot's driver), and with
+    ``harness`` also of ``/quadtrack/behaviour`` and ``/quadtrack/loop`` (the simulator node of
+    ``quadtrack run --via``, which builds the run's log from them)."""
     from quadtrack.experiments.dynamic_run import build_stack, warm_up_controllers
     from quadtrack.locomotion.blas_threads import limit_blas_threads
     from quadtrack.robot.catalog import resolve_robot
@@ -107,6 +112,8 @@ def run_control(config: RunConfig, transport, timeout_s: float = 60.0) -> dict:
                                               {**values, "reason": out.reason or ""}))
         ticks += 1
 
+    needed = [*remote.publishers.values(), *([pubs[T.BEHAVIOUR], pubs[T.LOOP]] if harness else [])]
+    wait_matched(needed, 900.0)
     remote.start()
     # load (or compile) the kernels on throwaway copies with the first readings, as in process,
     # while the simulator waits for the first commands

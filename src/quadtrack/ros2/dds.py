@@ -103,8 +103,11 @@ def _qos(qos: Qos):
 
 
 class _DdsPublisher(Publisher):
-    def __init__(self, writer, data_type):
-        self.writer, self.data_type = writer, data_type
+    def __init__(self, writer, data_type, topic: str):
+        self.writer, self.data_type, self.topic = writer, data_type, topic
+
+    def matched(self) -> bool:
+        return self.writer.get_publication_matched_status().current_count > 0
 
     def publish(self, cdr: bytes) -> None:
         # a sample of the topic's type that carries the serializer's bytes (its own serialize() is
@@ -153,7 +156,7 @@ class DdsTransport(Transport):
 
         writer = DataWriter(self.participant, self._topic(topic, msgtype, qos), qos=_qos(qos))
         self.entities.append(writer)
-        return _DdsPublisher(writer, raw_type(msgtype))
+        return _DdsPublisher(writer, raw_type(msgtype), topic)
 
     def subscribe(self, topic: str, msgtype: str, callback, qos: Qos = DEFAULT_QOS) -> None:
         from cyclonedds.core import Listener

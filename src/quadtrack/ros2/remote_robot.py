@@ -36,7 +36,7 @@ class RemoteRobot(Robot):
     def __init__(self, transport, desc, dt: float, servo_every: int, timeout_s: float = 30.0):
         self.desc, self._dt, self.servo_every = desc, float(dt), int(servo_every)
         self.dof = desc.arm.dof
-        self.inbox = Inbox(transport, {t: T.TYPES[t] for t in (T.CLOCK, T.JOINTS, T.IMU, T.IMAGE)}, timeout_s)
+        self.inbox = Inbox(transport, {t: T.TYPES[t] for t in T.CONTROL_INPUTS}, timeout_s)
         self.publishers = {t: transport.publisher(t, T.TYPES[t]) for t in T.COMMAND_TOPICS}
         self.ser = serializer()
         self.k = 0

@@ -26,6 +26,7 @@ from quadtrack.experiments.recording.ros_messages import serializer, stamp_ns
 from quadtrack.experiments.run_log import RunLog
 from quadtrack.ros2 import topics as T
 from quadtrack.ros2.inbox import Inbox
+from quadtrack.ros2.transport import wait_matched
 from quadtrack.sim.runner import steps_per_tick
 from quadtrack.sim.servo_loop import true_pixels
 from quadtrack.vision.camera import PinholeCamera
@@ -119,6 +120,8 @@ class SimNode:
     def run(self) -> SimOutcome:
         """Simulate ``config.duration`` s in lockstep with the controller node; returns the outcome."""
         w = self.world
+        # the controller's subscriptions first: a sensor sent before it listens would be lost
+        wait_matched([self.publishers[t] for t in T.CONTROL_INPUTS], STARTUP_TIMEOUT_S, self.inbox.alive)
         n = int(round(self.config.duration / w.dt))
         fell = False
         start = time.perf_counter()

@@ -56,7 +56,7 @@ def simulator_via(kind: str, realtime: bool = False):
             raise ConfigError("--record with --via: record the topics instead (docs/ros2.md), or run in process")
         sim_cfg, options = transports(kind)
         cmd = [sys.executable, "-m", "quadtrack.cli", "node", "control", "--config", str(out_dir / "config.json"),
-               *options]
+               "--harness", *options]
         transport = open_transport(sim_cfg, "quadtrack_sim")
         node = None
         with open(out_dir / "control_node.log", "w") as log_file:

@@ -56,6 +56,8 @@ TYPES = {
     LOOP: "diagnostic_msgs/msg/DiagnosticArray",
 }
 SENSOR_TOPICS = (CLOCK, JOINTS, IMU, IMAGE, CAMERA_INFO)
+#: what the controller node subscribes to (the lockstep waits for a subscriber of each)
+CONTROL_INPUTS = (CLOCK, JOINTS, IMU, IMAGE)
 COMMAND_TOPICS = (LEG_CMD, ARM_CMD, GRIPPER_CMD)
 INTERNAL_TOPICS = (TARGET_VELOCITY, BODY_COMMAND, BASE_ESTIMATE, BEHAVIOUR)
 BASE_FRAME, CAMERA_FRAME, WORLD_FRAME = "base", "camera_optical", "world"

@@ -84,6 +84,24 @@ class Publisher(ABC):
     def publish(self, cdr: bytes) -> None:
         """Send one message (CDR bytes with the encapsulation header), stamped with the wall clock."""
 
+    @abstractmethod
+    def matched(self) -> bool:
+        """Whether a subscription has been discovered (messages sent before are lost: volatile QoS)."""
+
+
+def wait_matched(publishers, timeout_s: float, alive=None) -> None:
+    """Wait until every publisher has a subscription (a lockstep loop loses nothing after that);
+    ``ConfigError`` after ``timeout_s`` s or as soon as ``alive()`` (if given) is false."""
+    import time
+
+    end = time.monotonic() + timeout_s
+    for pub in publishers:
+        while not pub.matched():
+            if time.monotonic() > end or (alive is not None and not alive()):
+                raise ConfigError(f"no subscriber of {getattr(pub, 'topic', 'a topic')} appeared in {timeout_s:.0f} s "
+                                  "(is the other node running, on the same transport and domain?)")
+            time.sleep(0.02)
+
 
 Callback = Callable[[bytes, Received], None]
 

@@ -37,9 +37,12 @@ def session_config(config: TransportConfig) -> dict:
 
 
 class _ZenohPublisher(Publisher):
-    def __init__(self, publisher, gid: bytes):
-        self.publisher, self.gid = publisher, gid
+    def __init__(self, publisher, gid: bytes, topic: str):
+        self.publisher, self.gid, self.topic = publisher, gid, topic
         self.sequence = itertools.count(1)  # rmw_zenoh numbers a publisher's samples from 1
+
+    def matched(self) -> bool:
+        return bool(self.publisher.matching_status.matching)
 
     def publish(self, cdr: bytes) -> None:
         attachment = Attachment(next(self.sequence), time.time_ns(), self.gid).encode()
@@ -78,7 +81,7 @@ class ZenohTransport(Transport):
         publisher = self.session.declare_publisher(key, congestion_control=self.zenoh.CongestionControl.BLOCK)
         self.handles.append(publisher)
         self._token("MP", topic, dds_type, type_hash, qos)
-        return _ZenohPublisher(publisher, os.urandom(16))
+        return _ZenohPublisher(publisher, os.urandom(16), topic)
 
     def subscribe(self, topic: str, msgtype: str, callback, qos: Qos = DEFAULT_QOS) -> None:
         key, dds_type, type_hash = self._key(topic, msgtype)
