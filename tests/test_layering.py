@@ -3,7 +3,7 @@
 Layers, lowest first (ARCHITECTURE.md "Layout"): a module may import its own layer and the layers
 below it, never one above::
 
-    geometry ← state ← robot ← vision ← servo ← locomotion / arm ← sim ← experiments ← cli / bench
+    geometry ← state ← robot ← vision ← servo ← locomotion / arm ← sim ← experiments ← ros2 ← cli / bench
 
 ``locomotion`` and ``arm`` share a level but stay apart (neither imports the other), so either can be
 replaced on its own.  The base utilities (errors, jit, validation, output_dir, interrupt,
@@ -28,7 +28,7 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "quadtrack"
 #: top-level part of the package -> its level (higher may import lower)
 LAYERS: dict[str, int] = {
     "geometry": 0, "state": 1, "robot": 2, "vision": 3, "servo": 4,
-    "locomotion": 5, "arm": 5, "sim": 6, "experiments": 7, "cli": 8, "bench": 8,
+    "locomotion": 5, "arm": 5, "sim": 6, "experiments": 7, "ros2": 8, "cli": 9, "bench": 9,
 }
 #: imported by anyone; import only each other
 BASE = {"__init__", "errors", "jit", "validation", "output_dir", "interrupt", "mujoco_runtime"}
@@ -187,13 +187,13 @@ def test_control_layers_never_import_sim_experiments_or_commands():
     # the rule above implies this one; written out because it is the one that keeps the controller
     # runnable on hardware
     hits = [f"{m}: {t}" for m, p in MODULES.items() if _part(m) in CONTROL
-            for _, t, _ in _imports(m, p) if _part(t) in {"sim", "experiments", "cli", "bench"}]
+            for _, t, _ in _imports(m, p) if _part(t) in {"sim", "experiments", "ros2", "cli", "bench"}]
     assert not hits, "\n".join(hits)
 
 
 def test_sim_never_imports_experiments():
     hits = [f"{m}: {t}" for m, p in MODULES.items() if _part(m) == "sim"
-            for _, t, _ in _imports(m, p) if _part(t) in {"experiments", "cli", "bench"}]
+            for _, t, _ in _imports(m, p) if _part(t) in {"experiments", "ros2", "cli", "bench"}]
     assert not hits, "\n".join(hits)
 
 

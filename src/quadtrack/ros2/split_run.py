@@ -79,7 +79,8 @@ def simulator_via(kind: str, realtime: bool = False):
             raise ConfigError(f"the controller node exited with {child.returncode}: see {out_dir / 'control_node.log'}")
         extra = {"via": kind, "fell": outcome.fell, "physics_steps": outcome.steps,
                  "latency_ms": {**outcome.latency, **_controller_latency(outcome.controller)},
-                 "controller_loop": {k: v for k, v in outcome.controller.items() if not k.startswith("latency ")}}
+                 "controller_loop": {k: _number(v) for k, v in outcome.controller.items()
+                                     if not k.startswith("latency ")}}
         return outcome.log, wall, extra
 
     return simulate
@@ -92,6 +93,16 @@ def _controller_latency(report: dict) -> dict:
             p50, p99, n = value.split()
             out[key.removeprefix("latency ")] = {"messages": int(n), "p50_ms": float(p50), "p99_ms": float(p99)}
     return out
+
+
+def _number(text: str):
+    """A report value as it was (int, float or text)."""
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
 
 
 def _child_env() -> dict:

@@ -1,0 +1,153 @@
+"""The nodes' pieces that need no middleware (an in-memory transport stands in), and the split run
+against the in-process run (``system``: two processes and sockets)."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rosbags")
+
+from quadtrack.errors import ConfigError  # noqa: E402
+from quadtrack.experiments.recording.ros_messages import serializer  # noqa: E402
+from quadtrack.ros2 import topics as T  # noqa: E402
+from quadtrack.ros2.inbox import LinkTimeout  # noqa: E402
+from quadtrack.ros2.remote_robot import RemoteRobot  # noqa: E402
+from quadtrack.ros2.transport import Publisher, Received, Transport, TransportConfig  # noqa: E402
+from quadtrack.state import ImuReading, JointReading  # noqa: E402
+
+
+class MemoryTransport(Transport):
+    """Synchronous in-process delivery: publish calls every subscriber of the topic at once."""
+
+    def __init__(self, bus: dict):
+        super().__init__(TransportConfig(), "memory")
+        self.bus = bus
+
+    def publisher(self, topic, msgtype, qos=None):
+        bus = self.bus
+
+        class _Pub(Publisher):
+            def publish(self, cdr):
+                for cb in bus.get(topic, []):
+                    cb(cdr, Received(0, 0))
+
+            def matched(self):
+                return bool(bus.get(topic))
+
+        return _Pub()
+
+    def subscribe(self, topic, msgtype, callback, qos=None):
+        self.bus.setdefault(topic, []).append(callback)
+
+    def close(self):
+        pass
+
+
+class _Desc:
+    class arm:  # noqa: N801 - stands for RobotDescription.arm
+        dof = 6
+
+
+def _sensors(bus, t: float, with_image: bool, stamp_t: float | None = None):
+    ser, stamp = serializer(), t if stamp_t is None else stamp_t
+    j = JointReading(stamp, np.arange(12.0), -np.arange(12.0), np.ones(6), np.zeros(6), 0.0)
+    pub = MemoryTransport(bus)
+    pub.publisher(T.JOINTS, "").publish(ser.serialize(T.TYPES[T.JOINTS], T.joint_state_msg(
+        j, [f"j{i}" for i in range(20)], [0.01, 0.015], np.zeros(20))))
+    pub.publisher(T.IMU, "").publish(ser.serialize(T.TYPES[T.IMU], T.imu_msg(
+        ImuReading(stamp, np.array([0.1, 0, 0]), np.array([0, 0, 9.8]), np.array([1.0, 0, 0, 0])))))
+    if with_image:
+        pub.publisher(T.IMAGE, "").publish(ser.serialize(T.TYPES[T.IMAGE], T.image_msg(None, t)))
+    pub.publisher(T.CLOCK, "").publish(ser.serialize(T.TYPES[T.CLOCK], T.clock_msg(stamp)))
+
+
+def test_remote_robot_reads_sends_and_keeps_the_simulators_time():
+    bus, ser, sent = {}, serializer(), {}
+    for topic in T.COMMAND_TOPICS:
+        bus[topic] = [lambda cdr, info, topic=topic: sent.setdefault(topic, []).append(
+            ser.deserialize(T.F64, cdr).data.copy())]
+    robot = RemoteRobot(MemoryTransport(bus), _Desc, dt=0.001, servo_every=2, timeout_s=0.2)
+    _sensors(bus, 0.0, with_image=True)
+    robot.start()
+    j, imu = robot.read_joints(), robot.read_imu()
+    assert np.array_equal(j.q_legs, np.arange(12.0)) and j.gripper_opening == pytest.approx(0.025)
+    assert imu.quat is not None and np.array_equal(imu.gyro, [0.1, 0, 0])
+    assert robot.read_camera() is None  # a 0 x 0 image: no new frame
+    robot.set_leg_torques(np.full(12, 2.0))
+    robot.set_gripper(0.03)
+    _sensors(bus, 0.001, with_image=False)  # step 1 is no camera tick
+    robot.step()
+    assert robot.time() == 0.0 + 0.001
+    assert np.array_equal(sent[T.LEG_CMD][0], np.full(12, 2.0)) and np.array_equal(sent[T.GRIPPER_CMD][0], [0.03])
+    _sensors(bus, 0.001 + 0.001, with_image=True)
+    robot.step()  # held torques are sent again; the gripper only when commanded anew
+    assert np.array_equal(sent[T.LEG_CMD][1], np.full(12, 2.0)) and sent[T.GRIPPER_CMD][1].size == 0
+
+
+def test_remote_robot_refuses_another_clock():
+    bus = {}
+    robot = RemoteRobot(MemoryTransport(bus), _Desc, dt=0.001, servo_every=1, timeout_s=0.2)
+    _sensors(bus, 0.0, with_image=True, stamp_t=0.002)
+    with pytest.raises(ConfigError, match="physics step"):
+        robot.start()
+
+
+def test_a_missing_simulator_times_out():
+    robot = RemoteRobot(MemoryTransport({}), _Desc, dt=0.001, servo_every=1, timeout_s=0.05)
+    with pytest.raises(LinkTimeout, match="/joint_states"):
+        robot.start(timeout_s=0.05)
+
+
+def test_what_the_nodes_cannot_run_is_a_config_error():
+    from quadtrack.experiments.config import resolve
+    from quadtrack.ros2.control_node import check_node_config
+
+    base = resolve([{"duration": 1.0}], "line-0.3")
+    check_node_config(base)
+    for change, field in ((dict(world="kinematic"), "world"), (dict(features="ground-truth"), "features")):
+        with pytest.raises(ConfigError, match=field):
+            check_node_config(dataclasses.replace(base, **change))
+
+
+def test_zenoh_session_stays_on_loopback_by_default():
+    from quadtrack.ros2.zenoh_transport import session_config
+
+    conf = session_config(TransportConfig(kind="zenoh"))
+    assert conf["scouting/multicast/enabled"] is False and conf["scouting/gossip/enabled"] is False
+    assert all(e.startswith("tcp/127.0.0.1:") for e in conf["listen/endpoints"] + conf["connect/endpoints"])
+    router = session_config(TransportConfig(kind="zenoh", zenoh_mode="router", zenoh_connect=()))
+    assert router["listen/endpoints"] == ["tcp/127.0.0.1:7447"]
+
+
+def test_transport_settings_are_checked():
+    with pytest.raises(ConfigError, match="127.0.0.1"):
+        TransportConfig(kind="zenoh", zenoh_listen=("tcp/0.0.0.0:7447",))
+    with pytest.raises(ConfigError, match="transport"):
+        TransportConfig(kind="fastdds")
+    TransportConfig(kind="zenoh", lan=True, zenoh_listen=("tcp/0.0.0.0:7447",))
+
+
+@pytest.mark.system
+@pytest.mark.closed_loop
+@pytest.mark.parametrize("via", ["dds", "zenoh"])
+def test_split_run_is_the_in_process_run(tmp_path, via):
+    pytest.importorskip("cyclonedds" if via == "dds" else "zenoh")
+    from quadtrack.experiments.config import resolve
+    from quadtrack.experiments.run_scenario import execute
+    from quadtrack.ros2.split_run import simulator_via
+
+    config = resolve([{"duration": 0.5}], "line-0.3")
+    inproc = execute(config, tmp_path / "a", plots=False)
+    split = execute(config, tmp_path / "b", plots=False, simulator=simulator_via(via))
+    a, b = np.load(tmp_path / "a" / "log.npz"), np.load(tmp_path / "b" / "log.npz")
+    assert len(a["t"]) == len(b["t"]) == 15
+    for name in a.files:
+        if name in b.files:
+            assert np.array_equal(a[name], b[name], equal_nan=True), name
+    assert split["ee_target_distance_mean_m"] == inproc["ee_target_distance_mean_m"]
+    assert split["latency_ms"]["/joint_states"]["messages"] == 501
+    assert json.loads((tmp_path / "b" / "metrics.json").read_text())["via"] == via
