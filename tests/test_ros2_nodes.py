@@ -138,11 +138,12 @@ def test_split_run_is_the_in_process_run(tmp_path, via):
     pytest.importorskip("cyclonedds" if via == "dds" else "zenoh")
     from quadtrack.experiments.config import resolve
     from quadtrack.experiments.run_scenario import execute
+    from quadtrack.cli.run import CONTROL_NODE
     from quadtrack.ros2.split_run import simulator_via
 
     config = resolve([{"duration": 0.5}], "line-0.3")
     inproc = execute(config, tmp_path / "a", plots=False)
-    split = execute(config, tmp_path / "b", plots=False, simulator=simulator_via(via))
+    split = execute(config, tmp_path / "b", plots=False, simulator=simulator_via(via, CONTROL_NODE))
     a, b = np.load(tmp_path / "a" / "log.npz"), np.load(tmp_path / "b" / "log.npz")
     assert len(a["t"]) == len(b["t"]) == 15
     for name in a.files:

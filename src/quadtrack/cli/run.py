@@ -25,6 +25,10 @@ from quadtrack.experiments.run_scenario import execute
 from quadtrack.output_dir import AtomicOutputDir
 
 
+#: how ``--via`` starts the controller node (this interpreter, this package's command line)
+CONTROL_NODE = [sys.executable, "-m", "quadtrack.cli", "node", "control"]
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("scenario", nargs="?", help="scenario name (see `quadtrack scenarios`)")
     parser.add_argument("--robot", type=options.robot, default=None, metavar="NAME|FILE.yaml",
@@ -131,7 +135,7 @@ def main(args: argparse.Namespace) -> int:
             if args.via is not None:
                 from quadtrack.ros2.split_run import simulator_via
 
-                simulator = simulator_via(args.via)
+                simulator = simulator_via(args.via, CONTROL_NODE)
             metrics = execute(config, tmp, plots=not args.no_plots, compare_baseline=args.compare_baseline,
                               record=record, simulator=simulator)
     if metrics["status"] == "interrupted":

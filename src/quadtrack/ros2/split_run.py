@@ -1,7 +1,7 @@
 """``quadtrack run SCENARIO --via dds|zenoh``: the simulator node here, the controller node in a
 second process, the whole loop across the middleware, on the simulator's clock.
 
-The controller process is ``python -m quadtrack.cli node control --config DIR/config.json``; its
+The controller process is ``quadtrack node control --config DIR/config.json``; its
 output goes to ``DIR/control_node.log``.  DDS: both on a domain id of their own (so parallel runs
 on one host do not meet), loopback only.  Zenoh: this process's session is the router (on
 127.0.0.1 and a free port), the controller's a peer that connects to it.
@@ -16,7 +16,6 @@ from __future__ import annotations
 import os
 import socket
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -44,8 +43,10 @@ def transports(kind: str) -> tuple[TransportConfig, list[str]]:
     raise ConfigError(f"--via {kind!r}: allowed dds, zenoh")
 
 
-def simulator_via(kind: str, realtime: bool = False):
-    """The ``simulator`` argument of ``experiments.run_scenario.execute`` for a run across ``kind``."""
+def simulator_via(kind: str, control_command: list[str], realtime: bool = False):
+    """The ``simulator`` argument of ``experiments.run_scenario.execute`` for a run across ``kind``;
+    ``control_command``: the command line that starts ``quadtrack node control`` (the caller's,
+    e.g. ``[python, -m, <the command-line package>, node, control]``)."""
 
     def simulate(config: RunConfig, out_dir: Path, recorder=None):
         from quadtrack.ros2.control_node import check_node_config
@@ -55,8 +56,7 @@ def simulator_via(kind: str, realtime: bool = False):
         if recorder is not None:
             raise ConfigError("--record with --via: record the topics instead (docs/ros2.md), or run in process")
         sim_cfg, options = transports(kind)
-        cmd = [sys.executable, "-m", "quadtrack.cli", "node", "control", "--config", str(out_dir / "config.json"),
-               "--harness", *options]
+        cmd = [*control_command, "--config", str(out_dir / "config.json"), "--harness", *options]
         transport = open_transport(sim_cfg, "quadtrack_sim")
         node = None
         with open(out_dir / "control_node.log", "w") as log_file:
