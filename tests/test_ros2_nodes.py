@@ -136,9 +136,9 @@ def test_transport_settings_are_checked():
 @pytest.mark.parametrize("via", ["dds", "zenoh"])
 def test_split_run_is_the_in_process_run(tmp_path, via):
     pytest.importorskip("cyclonedds" if via == "dds" else "zenoh")
+    from quadtrack.cli.run import CONTROL_NODE
     from quadtrack.experiments.config import resolve
     from quadtrack.experiments.run_scenario import execute
-    from quadtrack.cli.run import CONTROL_NODE
     from quadtrack.ros2.split_run import simulator_via
 
     config = resolve([{"duration": 0.5}], "line-0.3")

@@ -24,7 +24,6 @@ from quadtrack.experiments.config import (
 from quadtrack.experiments.run_scenario import execute
 from quadtrack.output_dir import AtomicOutputDir
 
-
 #: how ``--via`` starts the controller node (this interpreter, this package's command line)
 CONTROL_NODE = [sys.executable, "-m", "quadtrack.cli", "node", "control"]
 
