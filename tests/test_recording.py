@@ -33,6 +33,11 @@ def _log(run: Path) -> dict:
         return {k: npz[k] for k in npz.files}
 
 
+def _metadata(path: Path) -> dict[str, dict]:
+    with open(path, "rb") as f:
+        return {m.name: dict(m.metadata) for m in make_reader(f).iter_metadata()}
+
+
 def _mcap(path: Path) -> tuple[dict, dict[str, list]]:
     """(topic -> schema name, topic -> (log time, decoded message, CDR bytes) in log-time order)."""
     with open(path, "rb") as f:
@@ -55,12 +60,24 @@ def test_mcap_has_ros2_topics_one_message_per_tick_and_the_logged_values(recorde
     schemas, messages = _mcap(recorded / "recording.mcap")
     assert schemas == TOPICS
     assert {topic: len(m) for topic, m in messages.items()} == {topic: n for topic in TOPICS}
+    meta = _metadata(recorded / "recording.mcap")
+    assert meta["config"]["config_json"] == (recorded / "config.json").read_text()
+    epoch = int(meta["quadtrack"]["epoch_ns"])  # the wall clock at the recording's start
+    import time
+
+    assert 0 < time.time_ns() - epoch < 3600e9
+    dof = log["q_arm"].shape[1]
     _, joints, _ = messages["/joint_states"][K]
-    np.testing.assert_array_equal(joints.position, np.concatenate([log["q_legs"][K], log["q_arm"][K]]))
-    np.testing.assert_array_equal(joints.velocity, np.concatenate([log["dq_legs"][K], log["dq_arm"][K]]))
-    assert len(joints.name) == len(joints.position) == 12 + log["q_arm"].shape[1]
+    np.testing.assert_array_equal(joints.position[:12 + dof], np.concatenate([log["q_legs"][K], log["q_arm"][K]]))
+    np.testing.assert_array_equal(joints.velocity[:12 + dof], np.concatenate([log["dq_legs"][K], log["dq_arm"][K]]))
+    assert len(joints.name) == len(joints.position) == len(joints.effort) == 12 + dof + 2  # with both fingers
+    assert list(joints.name[-2:]) == ["gripper_left", "gripper_right"]
+    assert np.abs(joints.effort[:12]).max() > 1.0  # the legs carry the body
+    np.testing.assert_allclose(np.sum(joints.position[-2:]), log["gripper_opening"][K], atol=1e-9)
     log_time, imu, _ = messages["/imu"][K]
-    assert log_time == round(t[K] * 1e9) and abs(_stamp(imu) - t[K]) < 1e-9
+    assert log_time == epoch + round(t[K] * 1e9) and abs(_stamp(imu) - epoch * 1e-9 - t[K]) < 1e-6
+    info = messages["/camera/camera_info"][K][1]
+    assert (info.width, info.height) == (640, 480) and info.k[0] == pytest.approx(462.14, abs=0.5)
     gyro = imu.angular_velocity
     np.testing.assert_array_equal([gyro.x, gyro.y, gyro.z], log["imu_gyro"][K])
     q = imu.orientation  # (x, y, z, w) in ROS, (w, x, y, z) in the log
@@ -136,8 +153,17 @@ def test_export_of_a_run_without_record_gives_the_same_channels(recorded, tmp_pa
     assert schemas == live_schemas
     assert Counter({k: len(v) for k, v in exported.items()}) == Counter({k: len(v) for k, v in live.items()})
     # what comes from the log, or from the restored qpos / qvel, is the same message byte for byte
-    for topic in ("/joint_states", "/imu", "/target/pose", "/target/twist_estimated", "/base/pose", "/base/twist"):
-        assert [(ta, a) for ta, _, a in live[topic]] == [(tb, b) for tb, _, b in exported[topic]], topic
+    # after its stamp (bytes 4..12, from each recording's own wall-clock epoch)
+    epoch_live = int(_metadata(recorded / "recording.mcap")["quadtrack"]["epoch_ns"])
+    epoch_export = int(_metadata(plain / "recording.mcap")["quadtrack"]["epoch_ns"])
+    for topic in ("/imu", "/target/pose", "/target/twist_estimated", "/base/pose", "/base/twist"):
+        assert [(ta - epoch_live, a[12:]) for ta, _, a in live[topic]] == \
+            [(tb - epoch_export, b[12:]) for tb, _, b in exported[topic]], topic
+    # the encoders from the log; the efforts are the actuators' of the live run only (an export
+    # restores positions and velocities, not the commands)
+    for (_, a, _), (_, b, _) in zip(live["/joint_states"], exported["/joint_states"], strict=True):
+        np.testing.assert_array_equal(a.position, b.position)
+        np.testing.assert_array_equal(a.velocity, b.velocity)
     # body poses come from the restored state: equal to the live ones up to one physics step of motion
     for (_, a, _), (_, b, _) in zip(live["/tf"], exported["/tf"], strict=True):
         pa = np.array([[x.transform.translation.x, x.transform.translation.y, x.transform.translation.z]
@@ -176,3 +202,15 @@ def test_bad_recording_input_exits_2_with_one_line(argv, match, tmp_path, capsys
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert match in err and len(err.splitlines()) == 1
+
+
+def test_two_recordings_get_different_rerun_ids(tmp_path):
+    from quadtrack.experiments.recording.rerun_writer import RerunWriter
+
+    a, b = RerunWriter(tmp_path / "a.rrd", "line-0.3"), RerunWriter(tmp_path / "b.rrd", "line-0.3")
+    try:
+        assert a.rec.get_recording_id() != b.rec.get_recording_id()
+        assert a.rec.get_recording_id().startswith("line-0.3-")
+    finally:
+        a.close()
+        b.close()

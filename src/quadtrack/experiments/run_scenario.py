@@ -61,11 +61,11 @@ def execute(config: RunConfig, out_dir: Path, plots: bool = True, compare_baseli
         raise ConfigError(f"--record needs the dynamic world (MuJoCo), not {config.world!r}")
     out_dir.mkdir(parents=True, exist_ok=True)
     recorder = None
+    save_config(config, out_dir / "config.json")
     if record:
         from quadtrack.experiments.recording import Recording
 
-        recorder = Recording(record, out_dir, config.scenario)
-    save_config(config, out_dir / "config.json")
+        recorder = Recording(record, out_dir, config.scenario, (out_dir / "config.json").read_text())
     try:
         log, wall, extra = (simulator or simulate)(config, out_dir, recorder)
     finally:

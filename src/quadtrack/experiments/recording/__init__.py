@@ -35,13 +35,14 @@ class Recording:
         formats: any of ``FORMATS``.
         out_dir: where ``recording.rrd`` / ``recording.mcap`` go.
         title: the run's name, shown by the viewers.
+        config_json: the run's configuration (``config.json``'s text), kept in the MCAP metadata.
     """
 
-    def __init__(self, formats: tuple[str, ...], out_dir: Path, title: str):
+    def __init__(self, formats: tuple[str, ...], out_dir: Path, title: str, config_json: str = "{}"):
         self.writers = []
         try:
             for fmt in formats:
-                self.writers.append(_writer(fmt, out_dir / FORMATS[fmt], title))
+                self.writers.append(_writer(fmt, out_dir / FORMATS[fmt], title, config_json))
         except ImportError as exc:
             raise ConfigError(f"recordings need the record extra: pip install -e '.[record]' ({exc.name} missing)"
                               ) from None
@@ -63,11 +64,11 @@ class Recording:
         return [w.path for w in self.writers]
 
 
-def _writer(fmt: str, path: Path, title: str):
+def _writer(fmt: str, path: Path, title: str, config_json: str):
     if fmt == "rrd":
         from quadtrack.experiments.recording.rerun_writer import RerunWriter
 
         return RerunWriter(path, title)
     from quadtrack.experiments.recording.mcap_writer import McapWriter
 
-    return McapWriter(path, title)
+    return McapWriter(path, title, config_json)

@@ -54,7 +54,11 @@ def export(config: RunConfig, log: dict, out_dir: Path, formats: tuple[str, ...]
         raise ConfigError(f"log.npz lacks {', '.join(missing)} (a run made before recordings existed); "
                           "repeat it with quadtrack run --config DIR/config.json")
     world = world_of(config)
-    recording = Recording(formats, out_dir, config.scenario)
+    import json
+
+    from quadtrack.experiments.config import to_dict
+
+    recording = Recording(formats, out_dir, config.scenario, json.dumps(to_dict(config), indent=2))
     try:
         for k in range(len(log["t"])):
             restore(world, log, k)

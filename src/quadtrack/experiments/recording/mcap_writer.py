@@ -1,13 +1,17 @@
 """A run as MCAP with ROS 2 messages (``recording.mcap``): Foxglove and ``ros2 bag`` read it.
 
-Messages are CDR-encoded by ``mcap-ros2-support`` against the ROS 2 Humble message definitions
-from ``rosbags``' type store (the same text ``ros2 bag record`` writes as the schema).  Stamps and
-log times are the simulated time (from 0).  One message per 30 Hz tick on each topic of
-``TOPICS``:
+Messages are CDR-encoded by the project's one serializer (``recording.ros_messages``, rosbags:
+the bytes the ROS 2 nodes of ``quadtrack.ros2`` send) against the ROS 2 Humble message
+definitions, the same text ``ros2 bag record`` writes as the schema.  Stamps and log times are the
+wall-clock time of the recording's start (``epoch_ns`` in the MCAP metadata ``quadtrack``) plus
+the simulated time, so the viewers show a date, not 1970; the run's configuration is the MCAP
+metadata ``config`` (``config_json``).  One message per 30 Hz tick on each topic of ``TOPICS``:
 
 * ``/camera/image/compressed`` — the onboard image (JPEG), frame ``camera_optical`` (OpenCV axes);
   only on ticks that have an image;
-* ``/joint_states`` — leg and arm encoders, position (rad) and velocity (rad/s);
+* ``/camera/camera_info`` — the pinhole model (``K``, ``P``, no distortion) of each image;
+* ``/joint_states`` — leg and arm encoders and the two fingers, position (rad, m), velocity
+  (rad/s), effort (the actuators' joint forces, N m, N);
 * ``/imu`` — orientation, angular velocity (rad/s), specific force (m/s^2), frame ``base``;
 * ``/base/pose``, ``/target/pose``, ``/end_effector/pose`` — the simulator's poses, frame ``world``;
 * ``/base/twist``, ``/target/twist``, ``/end_effector/twist`` — the simulator's velocities in the
@@ -29,6 +33,7 @@ JPEG_QUALITY = 85
 #: topic -> ROS 2 message type
 TOPICS = {
     "/camera/image/compressed": "sensor_msgs/msg/CompressedImage",
+    "/camera/camera_info": "sensor_msgs/msg/CameraInfo",
     "/joint_states": "sensor_msgs/msg/JointState",
     "/imu": "sensor_msgs/msg/Imu",
     "/base/pose": "geometry_msgs/msg/PoseStamped",
@@ -77,34 +82,66 @@ def _marker(t: float, ns: str, kind: int, points: np.ndarray, rgba, scale: float
             "mesh_file": {"filename": "", "data": b""}, "mesh_use_embedded_materials": False}
 
 
+def _restamp(message, epoch_ns: int):
+    """``message`` with every header stamp moved by ``epoch_ns`` (the wall-clock start)."""
+    if isinstance(message, dict):
+        out = {k: _restamp(v, epoch_ns) for k, v in message.items()}
+        stamp = out.get("stamp")
+        if isinstance(stamp, dict) and set(stamp) == {"sec", "nanosec"} and "frame_id" in out:
+            ns = epoch_ns + stamp["sec"] * 1_000_000_000 + stamp["nanosec"]
+            out["stamp"] = {"sec": ns // 1_000_000_000, "nanosec": ns % 1_000_000_000}
+        return out
+    if isinstance(message, list):
+        return [_restamp(m, epoch_ns) for m in message]
+    return message
+
+
 class McapWriter:
     """Streams a run to ``path`` (see the module docstring)."""
 
-    def __init__(self, path: Path, title: str):
-        from mcap_ros2.writer import Writer
-        from rosbags.typesys import Stores, get_typestore
+    def __init__(self, path: Path, title: str, config_json: str = "{}", epoch_ns: int | None = None):
+        import time
+
+        from mcap.writer import Writer
+
+        from quadtrack.experiments.recording.ros_messages import Serializer
 
         self.path = path
         self._file = open(path, "wb")  # noqa: SIM115 (closed in close())
         self.writer = Writer(self._file)
-        store = get_typestore(getattr(Stores, DISTRO))
-        self.schemas = {}
-        for msg_type in sorted(set(TOPICS.values())):
-            text, _ = store.generate_msgdef(msg_type, ros_version=2)
-            self.schemas[msg_type] = self.writer.register_msgdef(msg_type, text)
+        self.writer.start(profile="ros2", library="quadtrack")
+        self.ser = Serializer(DISTRO)
+        self.epoch_ns = time.time_ns() if epoch_ns is None else int(epoch_ns)
+        self.writer.add_metadata("quadtrack", {"title": title, "epoch_ns": str(self.epoch_ns),
+                                               "stamps": "epoch_ns + simulated time"})
+        self.writer.add_metadata("config", {"config_json": config_json})
+        schemas = {m: self.writer.register_schema(m, "ros2msg", self.ser.msgdef(m).encode())
+                   for m in sorted(set(TOPICS.values()))}
+        self.channels = {topic: self.writer.register_channel(topic, "cdr", schemas[m]) for topic, m in TOPICS.items()}
         self.title = title
         self._started = False
 
     def _write(self, topic: str, t: float, message: dict) -> None:
-        ns = int(round(t * 1e9))
-        self.writer.write_message(topic, self.schemas[TOPICS[topic]], message, log_time=ns, publish_time=ns)
+        ns = self.epoch_ns + int(round(t * 1e9))
+        message = _restamp(message, self.epoch_ns)
+        self.writer.add_message(self.channels[topic], log_time=ns, data=self.ser.serialize(TOPICS[topic], message),
+                                publish_time=ns)
 
     def _start(self, world) -> None:
         import cv2
 
         self.cv2 = cv2
         self.bodies = body_names(world.model)
-        self.joint_names = list(world.leg_joints) + list(world.arm_joints)
+        m = world.model
+        grip = list(world.names.gripper_joints)
+        self.joint_names = list(world.leg_joints) + list(world.arm_joints) + grip
+        self.finger_qadr = np.array([int(m.joint(j).qposadr[0]) for j in grip])
+        self.finger_vadr = np.array([int(m.joint(j).dofadr[0]) for j in grip])
+        self.effort_adr = np.array([int(m.joint(j).dofadr[0]) for j in self.joint_names])
+        from quadtrack.vision.camera import PinholeCamera
+
+        cam = world.desc.camera
+        self.camera = (PinholeCamera(cam).K, cam.width, cam.height)
         from quadtrack.sim.target_scene import feature_offsets
 
         self.feature_offsets = feature_offsets(world.world)
@@ -120,10 +157,18 @@ class McapWriter:
             if ok:
                 self._write("/camera/image/compressed", t,
                             {"header": _header(t, "camera_optical"), "format": "jpeg", "data": jpeg.tobytes()})
-        q = np.concatenate([log["q_legs"][k], log["q_arm"][k]])
-        dq = np.concatenate([log["dq_legs"][k], log["dq_arm"][k]])
+                K, width, height = self.camera
+                P = np.hstack([K, np.zeros((3, 1))])
+                self._write("/camera/camera_info", t, {"header": _header(t, "camera_optical"), "height": height,
+                                                       "width": width, "distortion_model": "plumb_bob",
+                                                       "d": [0.0] * 5, "k": K.reshape(-1), "r": np.eye(3).reshape(-1),
+                                                       "p": P.reshape(-1)})
+        # the fingers and every effort from the world's state (the log keeps the arm and legs' encoders)
+        q = np.concatenate([log["q_legs"][k], log["q_arm"][k], d.qpos[self.finger_qadr]])
+        dq = np.concatenate([log["dq_legs"][k], log["dq_arm"][k], d.qvel[self.finger_vadr]])
         self._write("/joint_states", t, {"header": _header(t, "base"), "name": self.joint_names,
-                                         "position": q.tolist(), "velocity": dq.tolist(), "effort": []})
+                                         "position": q.tolist(), "velocity": dq.tolist(),
+                                         "effort": d.qfrc_actuator[self.effort_adr].tolist()})
         q_imu = log["imu_quat"][k]
         known = bool(np.all(np.isfinite(q_imu)))  # ROS: covariance[0] = -1 says "no orientation"
         self._write("/imu", t, {"header": _header(t, "base"),

@@ -54,7 +54,11 @@ class RerunWriter:
 
         self.rr = rr
         self.path = path
-        self.rec = rr.RecordingStream("quadtrack", recording_id=title)
+        # a recording id of its own per run (two runs opened together stay apart); the title is
+        # the recording's name
+        import uuid
+
+        self.rec = rr.RecordingStream("quadtrack", recording_id=f"{title}-{uuid.uuid4()}")
         self.rec.set_log_time_enabled(False)  # one timeline, the simulated time: no wall-clock stamps
         self.rec.save(str(path))
         self._started = False
