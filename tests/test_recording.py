@@ -59,7 +59,9 @@ def test_mcap_has_ros2_topics_one_message_per_tick_and_the_logged_values(recorde
     n, t = len(log["t"]), log["t"]
     schemas, messages = _mcap(recorded / "recording.mcap")
     assert schemas == TOPICS
-    assert {topic: len(m) for topic, m in messages.items()} == {topic: n for topic in TOPICS}
+    once = {"/tf_static", "/robot_description"}
+    assert {topic: len(m) for topic, m in messages.items()} == {topic: 1 if topic in once else n for topic in TOPICS}
+    assert "<mujoco" in messages["/robot_description"][0][1].data
     meta = _metadata(recorded / "recording.mcap")
     assert meta["config"]["config_json"] == (recorded / "config.json").read_text()
     epoch = int(meta["quadtrack"]["epoch_ns"])  # the wall clock at the recording's start
@@ -90,8 +92,16 @@ def test_mcap_has_ros2_topics_one_message_per_tick_and_the_logged_values(recorde
     assert set(markers) == {"target_path", "end_effector_path", "features"}
     last = markers["target_path"].points[-1]
     np.testing.assert_array_equal([last.x, last.y, last.z], log["target"][K])
-    frames = {tf.child_frame_id for tf in messages["/tf"][K][1].transforms}
-    assert {"base", "arm_link6", "target", "camera_optical"} <= frames
+    assert markers["target_path"].id == K + 1 and len(markers["target_path"].points) == 2
+    # the TF tree follows the model's chain: each body under its parent, the fixed ones static
+    parent = {tf.child_frame_id: tf.header.frame_id for tf in messages["/tf"][K][1].transforms}
+    assert parent["base"] == "world" and parent["arm_link6"] == "arm_link5" and parent["target"] == "world"
+    static = {tf.child_frame_id: tf.header.frame_id for tf in messages["/tf_static"][0][1].transforms}
+    assert "camera_optical" in static and not set(static) & set(parent)
+    # path markers: one new segment per tick, so every /markers message has the same size (a run's
+    # markers grow linearly with its length)
+    sizes = {len(data) for _, _, data in messages["/markers"][1:]}
+    assert len(sizes) == 1, sizes
     image = messages["/camera/image/compressed"][K][1]
     assert image.format == "jpeg" and bytes(image.data[:2]) == b"\xff\xd8"  # a JPEG's start-of-image marker
 

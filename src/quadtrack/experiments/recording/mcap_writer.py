@@ -17,8 +17,15 @@ metadata ``config`` (``config_json``).  One message per 30 Hz tick on each topic
 * ``/base/twist``, ``/target/twist``, ``/end_effector/twist`` — the simulator's velocities in the
   world frame (the end effector's: backward difference of its logged path);
 * ``/target/twist_estimated`` — the observer's estimate ``v_T_hat`` (world frame);
-* ``/markers`` — target and end-effector paths (line strips), the target's feature points (spheres);
-* ``/tf`` — ``world`` to every body of the model, and ``world`` to ``camera_optical``.
+* ``/markers`` — target and end-effector paths, as one new segment per tick (line strips of two
+  points, ids 1, 2, ...; each stays), so a run's markers grow linearly with its length; the target's
+  feature points (spheres, id 0, replaced each tick);
+* ``/tf`` — a tree that follows the model's chain: each moving body (with a joint, or the target's
+  carrier) relative to its parent body (``world`` for the roots);
+* ``/tf_static`` — once: the bodies fixed to their parent, and ``camera_optical`` (OpenCV axes) on
+  the camera's body;
+* ``/robot_description`` — once: the robot's MJCF (``std_msgs/String``; ROS 2 tools that expect a
+  URDF see the text).
 """
 
 from __future__ import annotations
@@ -27,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from quadtrack.experiments.recording.scene import body_names, matrix_to_xyzw, path, velocity, xyzw
+from quadtrack.experiments.recording.scene import body_names, matrix_to_xyzw, velocity, xyzw
 
 JPEG_QUALITY = 85
 #: topic -> ROS 2 message type
@@ -45,6 +52,8 @@ TOPICS = {
     "/end_effector/twist": "geometry_msgs/msg/TwistStamped",
     "/markers": "visualization_msgs/msg/MarkerArray",
     "/tf": "tf2_msgs/msg/TFMessage",
+    "/tf_static": "tf2_msgs/msg/TFMessage",
+    "/robot_description": "std_msgs/msg/String",
 }
 #: ROS distribution whose message definitions are written as the schemas
 DISTRO = "ROS2_HUMBLE"
@@ -64,14 +73,20 @@ def _header(t: float, frame: str) -> dict:
     return {"stamp": {"sec": ns // 1_000_000_000, "nanosec": ns % 1_000_000_000}, "frame_id": frame}
 
 
-def _transform(t: float, child: str, p, q_xyzw) -> dict:
-    return {"header": _header(t, "world"), "child_frame_id": child,
+def _transform(t: float, child: str, p, q_xyzw, parent: str = "world") -> dict:
+    return {"header": _header(t, parent), "child_frame_id": child,
             "transform": {"translation": _vec(p), "rotation": _quat(q_xyzw)}}
 
 
-def _marker(t: float, ns: str, kind: int, points: np.ndarray, rgba, scale: float) -> dict:
+def relative_pose(p_parent, R_parent, p_child, R_child) -> tuple[np.ndarray, np.ndarray]:
+    """The child's pose in its parent's frame: ``(R_p^T (p_c - p_p), R_p^T R_c)``, (3,), (3, 3)."""
+    R_parent = np.asarray(R_parent, float).reshape(3, 3)
+    return R_parent.T @ (np.asarray(p_child, float) - p_parent), R_parent.T @ np.asarray(R_child, float).reshape(3, 3)
+
+
+def _marker(t: float, ns: str, kind: int, points: np.ndarray, rgba, scale: float, marker_id: int = 0) -> dict:
     """A ``visualization_msgs/Marker`` drawing ``points`` (world frame); kind 4 line strip, 7 sphere list."""
-    return {"header": _header(t, "world"), "ns": ns, "id": 0, "type": kind, "action": 0,
+    return {"header": _header(t, "world"), "ns": ns, "id": marker_id, "type": kind, "action": 0,
             "pose": {"position": _vec((0, 0, 0)), "orientation": _quat((0, 0, 0, 1))},
             "scale": _vec((scale, scale, scale)),
             "color": dict(zip("rgba", map(float, rgba), strict=True)),
@@ -94,6 +109,13 @@ def _restamp(message, epoch_ns: int):
     if isinstance(message, list):
         return [_restamp(m, epoch_ns) for m in message]
     return message
+
+
+def _robot_xml(world) -> str:
+    """The robot's MJCF (its spec, as ``quadtrack robot export`` writes it)."""
+    from quadtrack.robot.mjcf_export import exact_xml
+
+    return exact_xml(world.robot.spec(world.desc))
 
 
 class McapWriter:
@@ -142,15 +164,38 @@ class McapWriter:
 
         cam = world.desc.camera
         self.camera = (PinholeCamera(cam).K, cam.width, cam.height)
+        # the TF tree of the model's chain: moving bodies (a joint, or mocap) each tick, the rest once
+        self.parents = [int(m.body_parentid[b]) for b in range(m.nbody)]
+        self.moving = [b for b in range(1, m.nbody) if m.body_jntnum[b] > 0 or m.body_mocapid[b] >= 0]
+        self.fixed = [b for b in range(1, m.nbody) if b not in self.moving]
+        self.camera_body = int(m.cam_bodyid[world.onboard_camera])
+        self.robot_xml = _robot_xml(world)
         from quadtrack.sim.target_scene import feature_offsets
 
         self.feature_offsets = feature_offsets(world.world)
         self._started = True
 
+    def _tf(self, t: float, d, bodies) -> list[dict]:
+        out = []
+        for b in bodies:
+            parent = self.parents[b]
+            p, R = relative_pose(d.xpos[parent], d.xmat[parent], d.xpos[b], d.xmat[b])
+            out.append(_transform(t, self.bodies[b], p, matrix_to_xyzw(R), self.bodies[parent] if parent else "world"))
+        return out
+
+    def _static(self, t: float, world) -> None:
+        d, b = world.data, self.camera_body
+        p_c, R_I_C = world.ground_truth.camera_pose()
+        p, R = relative_pose(d.xpos[b], d.xmat[b], p_c, R_I_C)
+        camera = _transform(t, "camera_optical", p, matrix_to_xyzw(R), self.bodies[b])
+        self._write("/tf_static", t, {"transforms": [*self._tf(t, d, self.fixed), camera]})
+        self._write("/robot_description", t, {"data": self.robot_xml})
+
     def on_tick(self, world, log: dict, k: int, image: np.ndarray | None) -> None:
+        t, gt, d = float(log["t"][k]), world.ground_truth, world.data
         if not self._started:
             self._start(world)
-        t, gt, d = float(log["t"][k]), world.ground_truth, world.data
+            self._static(t, world)
         if image is not None:
             ok, jpeg = self.cv2.imencode(".jpg", self.cv2.cvtColor(image, self.cv2.COLOR_RGB2BGR),
                                          [self.cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY])
@@ -193,14 +238,12 @@ class McapWriter:
         for topic, v, w in twists:
             self._write(topic, t, {"header": _header(t, "world"), "twist": {"linear": _vec(v), "angular": _vec(w)}})
         features = log["target"][k][None, :] + self.feature_offsets
+        segment = slice(max(0, k - 1), k + 1)  # the path's newest piece: the markers stay linear in time
         self._write("/markers", t, {"markers": [
-            _marker(t, "target_path", 4, path(log, "target", k), (1.0, 0.55, 0.0, 1.0), 0.01),
-            _marker(t, "end_effector_path", 4, path(log, "ee", k), (0.16, 0.78, 0.31, 1.0), 0.01),
+            _marker(t, "target_path", 4, log["target"][segment], (1.0, 0.55, 0.0, 1.0), 0.01, k + 1),
+            _marker(t, "end_effector_path", 4, log["ee"][segment], (0.16, 0.78, 0.31, 1.0), 0.01, k + 1),
             _marker(t, "features", 7, features, (1.0, 0.9, 0.0, 1.0), 0.03)]})
-        p_c, R_I_C = gt.camera_pose()
-        tfs = [_transform(t, name, d.xpos[b], xyzw(d.xquat[b])) for b, name in enumerate(self.bodies) if b > 0]
-        tfs.append(_transform(t, "camera_optical", p_c, matrix_to_xyzw(R_I_C)))
-        self._write("/tf", t, {"transforms": tfs})
+        self._write("/tf", t, {"transforms": self._tf(t, d, self.moving)})
 
     def close(self) -> None:
         self.writer.finish()
