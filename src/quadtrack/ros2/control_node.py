@@ -21,6 +21,7 @@ from quadtrack.errors import ConfigError
 from quadtrack.experiments.config import RunConfig
 from quadtrack.experiments.recording.ros_messages import serializer
 from quadtrack.experiments.run_log import RunLog
+from quadtrack.locomotion.mpc import STATUS_OK
 from quadtrack.ros2 import topics as T
 from quadtrack.ros2.remote_robot import RemoteRobot
 from quadtrack.ros2.transport import wait_matched
@@ -130,7 +131,7 @@ def run_control(config: RunConfig, transport, timeout_s: float = 60.0, harness: 
               "step_compute_ms_p50": float(np.percentile(compute, 50)) if compute.size else float("nan"),
               "step_compute_ms_p99": float(np.percentile(compute, 99)) if compute.size else float("nan"),
               "mpc_solve_ms_median": float(np.median(ms)), "mpc_solve_ms_p99": float(np.percentile(ms, 99)),
-              "mpc_failures": sum(s != "ok" for s in runner.mpc_status),
+              "mpc_failures": sum(s != STATUS_OK for s in runner.mpc_status),
               "safe_stop": "" if runner.safe_stop is None else runner.safe_stop}
     for topic, stats in remote.inbox.latency_stats().items():
         report[f"latency {topic}"] = f"{stats['p50_ms']:.4f} {stats['p99_ms']:.4f} {stats['messages']}"
