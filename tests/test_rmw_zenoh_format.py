@@ -15,6 +15,7 @@ from quadtrack.ros2.rmw_zenoh_format import (
     BEST_EFFORT,
     TRANSIENT_LOCAL,
     Attachment,
+    NodeId,
     Qos,
     entity_token,
     mangle,
@@ -32,19 +33,19 @@ def test_topic_key_is_design_mds_example():
 
 
 def test_node_token_is_design_mds_listener():
-    assert node_token(2, "aac3178e146ba6f1fc6e6a4085e77f21", 0, "listener") == \
+    assert node_token(NodeId(2, "aac3178e146ba6f1fc6e6a4085e77f21", 0, "listener")) == \
         "@ros2_lv/2/aac3178e146ba6f1fc6e6a4085e77f21/0/0/NN/%/%/listener"
 
 
 def test_publisher_token_is_design_mds_talker():
-    token = entity_token(2, "8b20917502ee955ac4476e0266340d5c", 0, 10, "MP", "talker", "/chatter", STRING,
+    token = entity_token(NodeId(2, "8b20917502ee955ac4476e0266340d5c", 0, "talker"), 10, "MP", "/chatter", STRING,
                          STRING_HASH, Qos(depth=7))
     assert token == ("@ros2_lv/2/8b20917502ee955ac4476e0266340d5c/0/10/MP/%/%/talker/%chatter/"
                      f"{STRING}/{STRING_HASH}/::,7:,:,:,,")
 
 
 def test_subscription_token_is_design_mds_listener():
-    token = entity_token(2, "aac3178e146ba6f1fc6e6a4085e77f21", 0, 10, "MS", "listener", "chatter", STRING,
+    token = entity_token(NodeId(2, "aac3178e146ba6f1fc6e6a4085e77f21", 0, "listener"), 10, "MS", "chatter", STRING,
                          STRING_HASH, Qos(depth=10))
     assert token.endswith(f"/MS/%/%/listener/%chatter/{STRING}/{STRING_HASH}/::,10:,:,:,,")
 
@@ -91,4 +92,4 @@ def test_bad_names_and_kinds():
     with pytest.raises(ConfigError, match="topic"):
         topic_key(0, "/", STRING, STRING_HASH)
     with pytest.raises(ConfigError, match="entity kind"):
-        entity_token(0, "z", 0, 1, "XX", "n", "/t", STRING, STRING_HASH, Qos())
+        entity_token(NodeId(0, "z", 0, "n"), 1, "XX", "/t", STRING, STRING_HASH, Qos())

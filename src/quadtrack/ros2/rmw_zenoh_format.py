@@ -74,19 +74,29 @@ class Qos:
                 f"{part(self.history, KEEP_LAST)},{part(self.depth, DEFAULT_DEPTH)}:,:,:,,")
 
 
-def node_token(domain_id: int, zid: str, node_id: int, node: str, namespace: str = "", enclave: str = "") -> str:
+@dataclass(frozen=True)
+class NodeId:
+    """Who a node is on the graph: domain, Zenoh session id (hex), node id in its session, name."""
+
+    domain_id: int
+    zid: str
+    node_id: int
+    name: str
+
+
+def node_token(node: NodeId, namespace: str = "", enclave: str = "") -> str:
     """Liveliness token of a node (kind ``NN``)."""
-    return (f"{LIVELINESS_PREFIX}/{domain_id}/{zid}/{node_id}/{node_id}/NN/{mangle(enclave)}/"
-            f"{mangle(namespace)}/{node}")
+    return (f"{LIVELINESS_PREFIX}/{node.domain_id}/{node.zid}/{node.node_id}/{node.node_id}/NN/{mangle(enclave)}/"
+            f"{mangle(namespace)}/{node.name}")
 
 
-def entity_token(domain_id: int, zid: str, node_id: int, entity_id: int, kind: str, node: str, topic: str,
-                 dds_type: str, type_hash: str, qos: Qos) -> str:
+def entity_token(node: NodeId, entity_id: int, kind: str, topic: str, dds_type: str, type_hash: str,
+                 qos: Qos) -> str:
     """Liveliness token of a publisher (``kind="MP"``) or subscription (``"MS"``) of ``node``, in the
     root namespace and enclave."""
     if kind not in ("MP", "MS"):
         raise ConfigError(f"entity kind {kind!r}: allowed MP (publisher), MS (subscription)")
-    return (f"{LIVELINESS_PREFIX}/{domain_id}/{zid}/{node_id}/{entity_id}/{kind}/%/%/{node}/"
+    return (f"{LIVELINESS_PREFIX}/{node.domain_id}/{node.zid}/{node.node_id}/{entity_id}/{kind}/%/%/{node.name}/"
             f"{mangle('/' + topic.strip('/'))}/{dds_type}/{type_hash}/{qos.keyexpr()}")
 
 

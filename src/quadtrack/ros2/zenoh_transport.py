@@ -18,7 +18,7 @@ import os
 import time
 
 from quadtrack.experiments.recording.ros_messages import dds_type_name, serializer
-from quadtrack.ros2.rmw_zenoh_format import DEFAULT_QOS, Attachment, Qos, entity_token, node_token, topic_key
+from quadtrack.ros2.rmw_zenoh_format import DEFAULT_QOS, Attachment, NodeId, Qos, entity_token, node_token, topic_key
 from quadtrack.ros2.transport import Publisher, Received, Transport, TransportConfig
 
 
@@ -62,18 +62,16 @@ class ZenohTransport(Transport):
             zconf.insert_json5(key, json.dumps(value))
         self.session = zenoh.open(zconf)
         self.zid = str(self.session.info.zid())
-        self.node_id = 0
+        self.node_id = NodeId(config.domain_id, self.zid, 0, node)
         self.entity_ids = itertools.count(1)
-        self.handles = [self.session.liveliness().declare_token(
-            node_token(config.domain_id, self.zid, self.node_id, node))]
+        self.handles = [self.session.liveliness().declare_token(node_token(self.node_id))]
 
     def _key(self, topic: str, msgtype: str) -> tuple[str, str, str]:
         dds_type, type_hash = dds_type_name(msgtype), serializer().type_hash(msgtype)
         return topic_key(self.config.domain_id, topic, dds_type, type_hash), dds_type, type_hash
 
     def _token(self, kind: str, topic: str, dds_type: str, type_hash: str, qos: Qos) -> None:
-        token = entity_token(self.config.domain_id, self.zid, self.node_id, next(self.entity_ids), kind, self.node,
-                             topic, dds_type, type_hash, qos)
+        token = entity_token(self.node_id, next(self.entity_ids), kind, topic, dds_type, type_hash, qos)
         self.handles.append(self.session.liveliness().declare_token(token))
 
     def publisher(self, topic: str, msgtype: str, qos: Qos = DEFAULT_QOS) -> Publisher:
