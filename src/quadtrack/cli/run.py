@@ -24,6 +24,9 @@ from quadtrack.experiments.config import (
 from quadtrack.experiments.run_scenario import check_renderer, execute
 from quadtrack.output_dir import AtomicOutputDir
 
+#: how ``--via`` starts the controller node (this interpreter, this package's command line)
+CONTROL_NODE = [sys.executable, "-m", "quadtrack.cli", "node", "control"]
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("scenario", nargs="?", help="scenario name (see `quadtrack scenarios`)")
@@ -70,6 +73,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--record", default=None, metavar="FORMATS",
                         help="also write recording.rrd (rerun) and/or recording.mcap (ROS 2, Foxglove): rrd, mcap "
                              "or rrd,mcap (dynamic world; pip install -e '.[record]')")
+    parser.add_argument("--via", choices=("dds", "zenoh"), default=None,
+                        help="run the controller as a ROS 2 node in a second process, the simulator as another, "
+                             "over DDS or Zenoh on loopback (pip install -e '.[ros2]'; docs/ros2.md)")
 
 
 def command_line_layer(args: argparse.Namespace) -> dict[str, Any]:
@@ -126,8 +132,13 @@ def main(args: argparse.Namespace) -> int:
     with interrupt.stop_on_sigint():
         output = AtomicOutputDir(out_dir, overwrite=args.overwrite)
         with output as tmp:
+            simulator = None
+            if args.via is not None:
+                from quadtrack.ros2.split_run import simulator_via
+
+                simulator = simulator_via(args.via, CONTROL_NODE)
             metrics = execute(config, tmp, plots=not args.no_plots, compare_baseline=args.compare_baseline,
-                              record=record)
+                              record=record, simulator=simulator)
             output.complete = metrics["status"] == "complete"
     if metrics["status"] == "interrupted":
         where = (f"{out_dir} still holds the previous run (an interrupted run never replaces one)"

@@ -119,10 +119,27 @@ class RunLog:
             d[name][k] = value
         d["q_arm"][k] = q_arm
         d["q_arm_dot_cmd"][k] = out.command.q_arm_dot
-        # one entry at the start of every loss episode, and whenever its reason changes
+        self.note_reason(t, out.lost, out.reason, previous_lost)
+
+    #: the channels of a row that the servo's side of a run computes (``record`` without the truth)
+    SERVO_CHANNELS = ("t", "roll", "pitch", "lost", "coasting", "arm_active", "state", "v_T_hat", "e", "h_o", "h_t",
+                      "v_B", "v_B_cmd", "omega_B", "p_B", "q_arm_dot_cmd")
+
+    def record_row(self, k: int, values: dict, reason: str) -> None:
+        """Row ``k`` from channel values computed elsewhere (another process's ``record``: the
+        controller node's); ``reason``: the servo's loss reason at that row."""
+        previous_lost = self.row("lost", k - 1) if k > 0 else 0.0
+        i = self._index(k)
+        for name, value in values.items():
+            self.data[name][i] = value
+        self.note_reason(float(values["t"]), bool(values["lost"]), reason, previous_lost)
+
+    def note_reason(self, t: float, lost: bool, reason: str, previous_lost: float) -> None:
+        """One entry at the start of every loss episode (``previous_lost``: the row before's ``lost``),
+        and whenever its reason changes."""
         starts = previous_lost < 0.5
-        if out.lost and (starts or not self.reasons or self.reasons[-1][1] != out.reason):
-            self.reasons.append((t, out.reason))
+        if lost and (starts or not self.reasons or self.reasons[-1][1] != reason):
+            self.reasons.append((t, reason))
 
     def record_state(self, k: int, world, joints, imu, grf: np.ndarray, mpc_ms: float, pixels: np.ndarray | None,
                      n_points: int) -> None:
