@@ -1,0 +1,438 @@
+"""Menagerie quadrupeds with Menagerie arms, composed, mapped and run through quadtrack.
+
+    python benchmarks/menagerie.py --menagerie /path/to/mujoco_menagerie --out runs/menagerie
+    python benchmarks/menagerie.py --menagerie DIR --out DIR --only go2-z1-hand --seeds 0 --checks walk
+
+For each combination (:data:`COMBINATIONS`) this script
+
+1. loads the quadruped and the arm (and a hand) from the Menagerie checkout with ``mujoco.MjSpec``,
+   dropping the geoms whose mesh files the checkout lacks (some large visual meshes are not in every
+   checkout), and attaches arm to trunk and hand to arm with ``MjSpec.attach``;
+2. adds only what a user would add: a forward camera on the trunk (640x480, the authors' 69 deg
+   field of view) and a grasp site between the fingers (its z axis the approach, its y axis the
+   fingers' closing direction, the convention of ``robot.description``'s end effector);
+3. writes ``OUT/NAME/NAME.xml`` (the composed MJCF, meshes referenced by absolute path: nothing of
+   Menagerie is copied) and ``OUT/NAME/NAME.yaml`` (the mapping file of ``--robot FILE.yaml``); the
+   arm's ready pose is solved here by damped least squares (tool ahead of the arm base at about
+   half its reach, approach axis along body +x) unless the mapping may leave it out;
+4. runs the issue's checks (``quadtrack robot check`` when the CLI has it, ``walk --vx 0.3
+   --duration 8``, ``run line-0.3 --duration 20``, ``run grasp-static``) on each seed and prints one
+   table row per combination and seed (a refusal shows as its one-line message).
+
+Menagerie is Apache-2.0 / BSD licensed per model; this script reads its files and writes references
+to them, it never copies them into this project.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+#: Standing height of the base over the leg's full length (hip to foot centre, straight leg), plus
+#: the foot radius: 0.7 gives 0.38 m for the Aliengo's 0.5 m leg (its nominal 0.40 m is 0.747).
+STANDING_RATIO = 0.7
+#: Name prefixes of the attached arm's and hand's elements (MuJoCo's attach needs one to keep names unique).
+ARM_PREFIX, HAND_PREFIX = "arm/", "hand/"
+
+
+@dataclass(frozen=True)
+class Quadruped:
+    """A Menagerie quadruped: its file (relative to the checkout), base body, joints per leg
+    (FR, FL, RR, RL: hip abduction, thigh, knee), feet (a geom, site or body name per leg), where
+    the arm and the camera go on the trunk (base frame, m) and an optional knee direction."""
+
+    file: str
+    base: str
+    legs: dict[str, tuple[str, str, str, str]]
+    arm_mount: tuple[float, float, float]
+    camera: tuple[float, float, float]
+    knee: dict[str, str] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Arm:
+    """A Menagerie arm (or a hand on an arm): its file, the body attached to the trunk, its joints,
+    the body the grasp site goes on and the site's position there (m), the site's orientation
+    there (w, x, y, z), its gripper joints, and a hand to attach (file, body, pos, quat) if any."""
+
+    file: str
+    base: str
+    joints: tuple[str, ...]
+    tool_body: str
+    tool_pos: tuple[float, float, float]
+    tool_quat: tuple[float, float, float, float]
+    gripper: tuple[str, ...]
+    gripper_open: tuple[float, ...] | None = None
+    gripper_closed: tuple[float, ...] | None = None
+    hand: tuple[str, str, tuple[float, float, float], tuple[float, float, float, float]] | None = None
+
+
+def _unitree(prefix_order=("FR", "FL", "RR", "RL"), feet=None) -> dict[str, tuple[str, str, str, str]]:
+    feet = feet or {k: k for k in prefix_order}
+    return {k: (f"{k}_hip_joint", f"{k}_thigh_joint", f"{k}_calf_joint", feet[k]) for k in prefix_order}
+
+
+#: Ry(+90 deg): a frame whose z axis is its parent's +x and whose y axis is its parent's y.
+_Z_ALONG_X = (math.sqrt(0.5), 0.0, math.sqrt(0.5), 0.0)
+
+QUADRUPEDS: dict[str, Quadruped] = {
+    "go2": Quadruped("unitree_go2/go2.xml", "base", _unitree(), (0.10, 0.0, 0.06), (0.30, 0.0, 0.02)),
+    "go1": Quadruped("unitree_go1/go1.xml", "trunk", _unitree(), (0.10, 0.0, 0.06), (0.28, 0.0, 0.02)),
+    # A1: the feet are unnamed sphere geoms in the calf bodies; the mapping names the body
+    "a1": Quadruped("unitree_a1/a1.xml", "trunk", _unitree(feet={k: f"{k}_calf" for k in ("FR", "FL", "RR", "RL")}),
+                    (0.08, 0.0, 0.06), (0.28, 0.0, 0.02)),
+    "anymal_c": Quadruped("anybotics_anymal_c/anymal_c.xml", "base",
+                          {"FR": ("RF_HAA", "RF_HFE", "RF_KFE", "RF_SHANK"), "FL": ("LF_HAA", "LF_HFE", "LF_KFE", "LF_SHANK"),
+                           "RR": ("RH_HAA", "RH_HFE", "RH_KFE", "RH_SHANK"), "RL": ("LH_HAA", "LH_HFE", "LH_KFE", "LH_SHANK")},
+                          (0.12, 0.0, 0.10), (0.42, 0.0, 0.05),
+                          knee={"FR": "backward", "FL": "backward", "RR": "forward", "RL": "forward"}),
+    "anymal_b": Quadruped("anybotics_anymal_b/anymal_b.xml", "base",
+                          {"FR": ("RF_HAA", "RF_HFE", "RF_KFE", "RF_SHANK"), "FL": ("LF_HAA", "LF_HFE", "LF_KFE", "LF_SHANK"),
+                           "RR": ("RH_HAA", "RH_HFE", "RH_KFE", "RH_SHANK"), "RL": ("LH_HAA", "LH_HFE", "LH_KFE", "LH_SHANK")},
+                          (0.12, 0.0, 0.10), (0.40, 0.0, 0.05),
+                          knee={"FR": "backward", "FL": "backward", "RR": "forward", "RL": "forward"}),
+    "spot_arm": Quadruped("boston_dynamics_spot/spot_arm.xml", "body",
+                          {"FR": ("fr_hx", "fr_hy", "fr_kn", "FR"), "FL": ("fl_hx", "fl_hy", "fl_kn", "FL"),
+                           "RR": ("hr_hx", "hr_hy", "hr_kn", "HR"), "RL": ("hl_hx", "hl_hy", "hl_kn", "HL")},
+                          (0.0, 0.0, 0.0), (0.45, 0.0, 0.05)),
+}
+
+_Z1 = ("joint1", "joint2", "joint3", "joint4", "joint5", "joint6")
+_WX = ("waist", "shoulder", "elbow", "forearm_roll", "wrist_angle", "wrist_rotate")
+_HAND = ("franka_emika_panda/hand.xml", "hand", (0.05, 0.0, 0.0), _Z_ALONG_X)
+
+ARMS: dict[str, Arm] = {
+    "z1-gripper": Arm("unitree_z1/z1_gripper.xml", "link00", _Z1, "link06", (0.16, 0.0, 0.0), _Z_ALONG_X,
+                      ("jointGripper",), gripper_open=(-1.5,), gripper_closed=(0.0,)),
+    "z1-hand": Arm("unitree_z1/z1.xml", "link00", _Z1, "link06", (0.05 + 0.1034, 0.0, 0.0), _Z_ALONG_X,
+                   ("finger_joint1", "finger_joint2"), hand=_HAND),
+    "wx250s": Arm("trossen_wx250s/wx250s.xml", "wx250s/base_link", _WX, "wx250s/gripper_link", (0.10, 0.0, 0.0),
+                  _Z_ALONG_X, ("left_finger", "right_finger")),
+    "vx300s": Arm("trossen_vx300s/vx300s.xml", "base_link", _WX, "gripper_link", (0.13, 0.0, 0.0), _Z_ALONG_X,
+                  ("left_finger", "right_finger")),
+    "spot": Arm("", "body", ("arm_sh0", "arm_sh1", "arm_el0", "arm_el1", "arm_wr0", "arm_wr1"), "arm_link_wr1",
+                (0.19, 0.0, 0.0), _Z_ALONG_X, ("arm_f1x",), gripper_open=(-1.5,), gripper_closed=(0.0,)),
+}
+
+#: name -> (quadruped, arm).  The first six are the issue's table; the others are not named there.
+COMBINATIONS: dict[str, tuple[str, str]] = {
+    "go2-z1-gripper": ("go2", "z1-gripper"),
+    "go2-z1-hand": ("go2", "z1-hand"),
+    "go1-wx250s": ("go1", "wx250s"),
+    "spot-arm": ("spot_arm", "spot"),
+    "anymal_c-z1-hand": ("anymal_c", "z1-hand"),
+    "a1-z1-hand": ("a1", "z1-hand"),
+    "anymal_b-z1-hand": ("anymal_b", "z1-hand"),
+    "go1-vx300s": ("go1", "vx300s"),
+}
+
+
+def named(arm: Arm) -> Arm:
+    """``arm`` with its element names as the composed model has them (prefixed by the attach)."""
+    import dataclasses
+
+    if not arm.file:
+        return arm
+    grip = HAND_PREFIX if arm.hand is not None else ARM_PREFIX
+    return dataclasses.replace(arm, base=ARM_PREFIX + arm.base, joints=tuple(ARM_PREFIX + j for j in arm.joints),
+                               tool_body=ARM_PREFIX + arm.tool_body, gripper=tuple(grip + j for j in arm.gripper))
+
+
+def _load(mujoco, path: Path):
+    """``path`` as an MjSpec without the geoms (and meshes) whose mesh files are missing; mesh and
+    texture directories made absolute so the composed file refers to the checkout."""
+    spec = mujoco.MjSpec.from_file(str(path))
+    meshdir = (path.parent / (spec.meshdir or "")).resolve()
+    texdir = (path.parent / (spec.texturedir or "")).resolve()
+    missing = {m.name for m in spec.meshes if m.file and not (meshdir / m.file).is_file()}
+    for g in list(spec.geoms):
+        if g.type == mujoco.mjtGeom.mjGEOM_MESH and g.meshname in missing:
+            spec.delete(g)
+    for m in list(spec.meshes):
+        if m.name in missing:
+            spec.delete(m)
+        elif m.file:
+            m.file = str(meshdir / m.file)
+    for t in spec.textures:
+        if t.file:
+            t.file = str(texdir / t.file)
+    spec.meshdir, spec.texturedir = "", ""
+    for k in list(spec.keys):
+        spec.delete(k)  # a keyframe of one part alone has the wrong qpos size for the composition
+    return spec, sorted(missing)
+
+
+def _forward_camera(body, pos, pitch_down: float = math.radians(8.0)) -> None:
+    """A camera on ``body`` looking along its +x, tilted down by ``pitch_down`` (rad), 640x480
+    with the authors' focal length (462.14 px)."""
+    s, c = math.sin(pitch_down), math.cos(pitch_down)
+    cam = body.add_camera(name="front_camera", pos=pos)
+    # MuJoCo cameras look along -z with y up: x_cam = -y_B (right), y_cam = (s, 0, c) (up, tilted)
+    x = np.array([0.0, -1.0, 0.0])
+    y = np.array([s, 0.0, c])
+    z = np.cross(x, y)
+    R = np.column_stack([x, y, z])
+    cam.quat = _quat(R)
+    cam.resolution = (640, 480)
+    cam.fovy = math.degrees(2.0 * math.atan(240.0 / 462.14))
+
+
+def _quat(R) -> tuple[float, float, float, float]:
+    import mujoco
+
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, np.asarray(R, float).reshape(9))
+    return tuple(float(v) for v in q)
+
+
+def compose(menagerie: Path, quad: Quadruped, arm: Arm):
+    """The composed MjSpec and the list of dropped meshes."""
+    import mujoco
+
+    spec, dropped = _load(mujoco, menagerie / quad.file)
+    base = spec.body(quad.base)
+    if arm.file:
+        arm_spec, d2 = _load(mujoco, menagerie / arm.file)
+        dropped += d2
+        frame = base.add_frame(pos=quad.arm_mount)
+        frame.attach_body(arm_spec.body(arm.base), ARM_PREFIX, "")
+    if arm.hand is not None:
+        hand_file, hand_body, pos, quat = arm.hand
+        hand_spec, d3 = _load(mujoco, menagerie / hand_file)
+        dropped += d3
+        frame = spec.body(named(arm).tool_body).add_frame(pos=pos, quat=quat)
+        frame.attach_body(hand_spec.body(hand_body), HAND_PREFIX, "")
+    spec.body(named(arm).tool_body).add_site(name="grasp_site", pos=arm.tool_pos, quat=arm.tool_quat,
+                                      size=(0.008, 0.008, 0.008))
+    _forward_camera(base, quad.camera)
+    return spec, dropped
+
+
+def _leg_length(model, data, joints) -> tuple[float, float]:
+    """Thigh-joint-to-foot length of a straight leg (thigh joint to knee plus knee to foot centre,
+    m) and the foot radius (m) of one leg ``(hip, thigh, knee, foot)``."""
+    o1, o2 = (data.xanchor[model.joint(j).id] for j in joints[1:3])
+    foot, radius = _foot(model, data, joints[3])
+    return float(np.linalg.norm(o2 - o1) + np.linalg.norm(foot - o2)), radius
+
+
+def _foot(model, data, name: str):
+    import mujoco
+
+    g = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)
+    if g < 0:
+        b = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
+        s = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, name)
+        body = b if b >= 0 else int(model.site_bodyid[s])
+        spheres = [i for i in range(model.ngeom) if model.geom_bodyid[i] == body
+                   and model.geom_type[i] == mujoco.mjtGeom.mjGEOM_SPHERE
+                   and (model.geom_contype[i] or model.geom_conaffinity[i])]
+        g = spheres[0]
+    return data.geom_xpos[g].copy(), float(model.geom_size[g, 0])
+
+
+def ready_pose(model, arm: Arm, base: str, iterations: int = 400) -> list[float]:
+    """Arm joint angles (rad) with the grasp site ahead of the arm base at about half the arm's
+    reach, level with it plus a quarter reach, its z axis along body +x and y along body y (damped
+    least squares from a few starts, within the joint ranges)."""
+    import mujoco
+
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    b = model.body(base).id
+    s = model.site("grasp_site").id
+    jid = [model.joint(j).id for j in arm.joints]
+    qadr = np.array([model.jnt_qposadr[j] for j in jid])
+    dadr = np.array([model.jnt_dofadr[j] for j in jid])
+    lo = np.array([model.jnt_range[j, 0] if model.jnt_limited[j] else -np.pi for j in jid])
+    hi = np.array([model.jnt_range[j, 1] if model.jnt_limited[j] else np.pi for j in jid])
+    anchors = [data.xanchor[j].copy() for j in jid] + [data.site_xpos[s].copy()]
+    reach = sum(float(np.linalg.norm(anchors[i + 1] - anchors[i])) for i in range(len(anchors) - 1))
+    R_B = data.xmat[b].reshape(3, 3).copy()
+    p0 = anchors[0]
+    target = p0 + R_B @ np.array([0.5 * reach, 0.0, 0.25 * reach])
+    R_goal = R_B @ np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])
+    best, best_err = None, np.inf
+    rng = np.random.default_rng(0)
+    for start in range(12):
+        q = 0.5 * (lo + hi) if start == 0 else rng.uniform(lo, hi)
+        for _ in range(iterations):
+            data.qpos[qadr] = q
+            mujoco.mj_kinematics(model, data)
+            mujoco.mj_comPos(model, data)
+            R = data.site_xmat[s].reshape(3, 3)
+            e_p = target - data.site_xpos[s]
+            e_r = 0.5 * sum(np.cross(R[:, i], R_goal[:, i]) for i in range(3))
+            e = np.concatenate([e_p, 0.3 * e_r])
+            jp, jr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
+            mujoco.mj_jacSite(model, data, jp, jr, s)
+            J = np.vstack([jp[:, dadr], 0.3 * jr[:, dadr]])
+            dq = J.T @ np.linalg.solve(J @ J.T + 1e-4 * np.eye(6), e)
+            q = np.clip(q + np.clip(dq, -0.2, 0.2), lo, hi)
+        err = float(np.linalg.norm(e))
+        if err < best_err:
+            best, best_err = q.copy(), err
+    return [float(v) for v in best], best_err
+
+
+def mapping(name: str, quad: Quadruped, arm: Arm, model, xml_name: str) -> tuple[dict, float]:
+    import mujoco
+
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    lengths = [_leg_length(model, data, joints) for joints in quad.legs.values()]
+    leg_len = float(np.mean([a for a, _ in lengths]))
+    radius = float(np.mean([r for _, r in lengths]))
+    height = STANDING_RATIO * leg_len + radius
+    arm = named(arm)
+    q_ready, err = ready_pose(model, arm, quad.base)
+    legs: dict = {}
+    for k, (hip, thigh, knee, foot) in quad.legs.items():
+        legs[k] = {"hip": hip, "thigh": thigh, "calf": knee, "foot": foot}
+        if k in quad.knee:
+            legs[k]["knee"] = quad.knee[k]
+    gripper: dict = {"joints": list(arm.gripper)}
+    if arm.gripper_open is not None:
+        gripper.update(open=list(arm.gripper_open), closed=list(arm.gripper_closed))
+    arm_base = quad.base if not arm.file else arm.base
+    return {
+        "mjcf": xml_name,
+        "summary": f"Menagerie {quad.file.split('/')[0]} with {arm.file.split('/')[0] or 'its own arm'}"
+                   + (" and the Franka hand" if arm.hand else ""),
+        "nominal_height": round(height, 4),
+        "base": {"body": quad.base},
+        "legs": legs,
+        "arm": {"base_body": arm_base, "joints": list(arm.joints), "end_effector_site": "grasp_site",
+                "ready_pose": [round(v, 6) for v in q_ready]},
+        "gripper": gripper,
+        "camera": {"name": "front_camera",
+                   "intrinsics": {"width": 640, "height": 480, "fx": 462.14, "fy": 462.14, "cx": 319.5,
+                                  "cy": 239.5}},
+    }, err
+
+
+def write(menagerie: Path, out: Path, name: str) -> tuple[Path, list[str], float]:
+    """Compose combination ``name`` into ``out/name/``; its mapping file's path, the dropped meshes
+    and the ready pose's IK residual."""
+    import yaml
+
+    quad, arm = QUADRUPEDS[COMBINATIONS[name][0]], ARMS[COMBINATIONS[name][1]]
+    spec, dropped = compose(menagerie, quad, arm)
+    model = spec.compile()
+    folder = out / name
+    folder.mkdir(parents=True, exist_ok=True)
+    xml = folder / f"{name}.xml"
+    xml.write_text(spec.to_xml())
+    data, err = mapping(name, quad, arm, model, xml.name)
+    path = folder / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path, dropped, err
+
+
+def _quadtrack() -> list[str]:
+    exe = shutil.which("quadtrack")
+    return [exe] if exe else [sys.executable, "-m", "quadtrack.cli"]
+
+
+def _run(args: list[str], timeout: float) -> tuple[int, str]:
+    try:
+        p = subprocess.run(_quadtrack() + args, capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return 124, "timed out"
+    lines = (p.stderr.strip() or p.stdout.strip()).splitlines()
+    return p.returncode, lines[-1] if lines else ""
+
+
+def _metrics(folder: Path) -> dict:
+    f = folder / "metrics.json"
+    return json.loads(f.read_text()) if f.is_file() else {}
+
+
+def check(path: Path, out: Path, seed: int, checks: list[str], timeout: float) -> dict[str, str]:
+    """The issue's checks on one mapping file and seed: a cell text per check."""
+    cells: dict[str, str] = {}
+    has_check = subprocess.run(_quadtrack() + ["robot", "check", "--help"], capture_output=True).returncode == 0
+    if "check" in checks:
+        if has_check:
+            rc, last = _run(["robot", "check", str(path)], timeout)
+            cells["check"] = "ok" if rc == 0 else f"exit {rc}: {last}"
+        else:
+            cells["check"] = "(no robot check)"
+    if "walk" in checks:
+        folder = out / f"walk-s{seed}"
+        rc, last = _run(["walk", "--robot", str(path), "--vx", "0.3", "--duration", "8", "--out", str(folder),
+                         "--overwrite", "--no-plot"], timeout)
+        m = _metrics(folder)
+        cells["walk"] = (f"fell={m.get('fell')} v_err={m.get('velocity_tracking_error_mean_mps', float('nan')):.3f}"
+                         if rc == 0 and m else f"exit {rc}: {last}")
+    for scenario, key in (("line-0.3", "line"), ("grasp-static", "grasp")):
+        if key not in checks:
+            continue
+        folder = out / f"{scenario}-s{seed}"
+        extra = ["--duration", "20"] if scenario == "line-0.3" else []
+        rc, last = _run(["run", scenario, "--robot", str(path), "--seed", str(seed), "--out", str(folder),
+                         "--overwrite", "--no-plots", *extra], timeout)
+        m = _metrics(folder)
+        if rc != 0 or not m:
+            cells[key] = f"exit {rc}: {last}"
+        elif key == "line":
+            cells[key] = (f"d={m.get('ee_target_distance_mean_m', float('nan')):.4f} "
+                          f"v={m.get('velocity_error_mean_mps', float('nan')):.3f} fell={m.get('fell')} "
+                          f"lost={m.get('target_lost')}")
+        else:
+            cells[key] = f"grasp={m.get('grasp_success')} fell={m.get('fell')}"
+    return cells
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--menagerie", type=Path, required=True, help="a mujoco_menagerie checkout")
+    parser.add_argument("--out", type=Path, required=True, help="output folder")
+    parser.add_argument("--only", nargs="*", default=None, help=f"combinations (default all: {', '.join(COMBINATIONS)})")
+    parser.add_argument("--seeds", type=int, nargs="*", default=[0, 1, 2])
+    parser.add_argument("--checks", nargs="*", default=["check", "walk", "line", "grasp"],
+                        help="any of check, walk, line, grasp; none: only write the files")
+    parser.add_argument("--timeout", type=float, default=1800.0, help="per command (s)")
+    args = parser.parse_args(argv)
+    names = args.only or list(COMBINATIONS)
+    for n in names:
+        if n not in COMBINATIONS:
+            print(f"menagerie.py: error: --only: unknown combination {n!r}; allowed: {', '.join(COMBINATIONS)}",
+                  file=sys.stderr)
+            return 2
+    if not args.menagerie.is_dir():
+        print(f"menagerie.py: error: --menagerie: {args.menagerie} is not a folder", file=sys.stderr)
+        return 2
+    # attaching a part with its own <option> (integrator) warns that the quadruped's is kept: intended
+    warnings.filterwarnings("ignore", message="Attach conflict")
+    rows = []
+    for n in names:
+        path, dropped, err = write(args.menagerie.resolve(), args.out.resolve(), n)
+        print(f"{n}: wrote {path} (dropped meshes: {len(dropped)}; ready-pose IK residual {err:.2e})", flush=True)
+        for seed in args.seeds if args.checks else []:
+            cells = check(path, path.parent, seed, args.checks, args.timeout)
+            rows.append((n, seed, cells))
+            print(f"  seed {seed}: " + " | ".join(f"{k}: {v}" for k, v in cells.items()), flush=True)
+    if rows:
+        keys = [k for k in ("check", "walk", "line", "grasp") if k in args.checks]
+        print("\n| robot | seed | " + " | ".join(keys) + " |")
+        print("|---|---|" + "---|" * len(keys))
+        for n, seed, cells in rows:
+            print(f"| {n} | {seed} | " + " | ".join(cells.get(k, "") for k in keys) + " |")
+        (args.out / "table.json").write_text(json.dumps([{"robot": n, "seed": s, **c} for n, s, c in rows], indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    os.environ.setdefault("PYTHONUNBUFFERED", "1")
+    sys.exit(main())
