@@ -82,6 +82,13 @@ def _unitree(prefix_order=("FR", "FL", "RR", "RL"), feet=None) -> dict[str, tupl
     return {k: (f"{k}_hip_joint", f"{k}_thigh_joint", f"{k}_calf_joint", feet[k]) for k in prefix_order}
 
 
+def _anybotics() -> dict[str, tuple[str, str, str, str]]:
+    # ANYbotics names legs LF, RF, LH, RH and the joints HAA, HFE, KFE; the feet are unnamed spheres
+    # in the SHANK bodies
+    legs = {"FR": "RF", "FL": "LF", "RR": "RH", "RL": "LH"}
+    return {k: (f"{v}_HAA", f"{v}_HFE", f"{v}_KFE", f"{v}_SHANK") for k, v in legs.items()}
+
+
 #: Ry(+90 deg): a frame whose z axis is its parent's +x and whose y axis is its parent's y.
 _Z_ALONG_X = (math.sqrt(0.5), 0.0, math.sqrt(0.5), 0.0)
 
@@ -92,13 +99,11 @@ QUADRUPEDS: dict[str, Quadruped] = {
     "a1": Quadruped("unitree_a1/a1.xml", "trunk", _unitree(feet={k: f"{k}_calf" for k in ("FR", "FL", "RR", "RL")}),
                     (0.08, 0.0, 0.06), (0.28, 0.0, 0.02)),
     "anymal_c": Quadruped("anybotics_anymal_c/anymal_c.xml", "base",
-                          {"FR": ("RF_HAA", "RF_HFE", "RF_KFE", "RF_SHANK"), "FL": ("LF_HAA", "LF_HFE", "LF_KFE", "LF_SHANK"),
-                           "RR": ("RH_HAA", "RH_HFE", "RH_KFE", "RH_SHANK"), "RL": ("LH_HAA", "LH_HFE", "LH_KFE", "LH_SHANK")},
+                          _anybotics(),
                           (0.12, 0.0, 0.10), (0.42, 0.0, 0.05),
                           knee={"FR": "backward", "FL": "backward", "RR": "forward", "RL": "forward"}),
     "anymal_b": Quadruped("anybotics_anymal_b/anymal_b.xml", "base",
-                          {"FR": ("RF_HAA", "RF_HFE", "RF_KFE", "RF_SHANK"), "FL": ("LF_HAA", "LF_HFE", "LF_KFE", "LF_SHANK"),
-                           "RR": ("RH_HAA", "RH_HFE", "RH_KFE", "RH_SHANK"), "RL": ("LH_HAA", "LH_HFE", "LH_KFE", "LH_SHANK")},
+                          _anybotics(),
                           (0.12, 0.0, 0.10), (0.40, 0.0, 0.05),
                           knee={"FR": "backward", "FL": "backward", "RR": "forward", "RL": "forward"}),
     "spot_arm": Quadruped("boston_dynamics_spot/spot_arm.xml", "body",
@@ -398,7 +403,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--menagerie", type=Path, required=True, help="a mujoco_menagerie checkout")
     parser.add_argument("--out", type=Path, required=True, help="output folder")
-    parser.add_argument("--only", nargs="*", default=None, help=f"combinations (default all: {', '.join(COMBINATIONS)})")
+    parser.add_argument("--only", nargs="*", default=None,
+                        help=f"combinations (default all: {', '.join(COMBINATIONS)})")
     parser.add_argument("--seeds", type=int, nargs="*", default=[0, 1, 2])
     parser.add_argument("--checks", nargs="*", default=["check", "walk", "line", "grasp"],
                         help="any of check, walk, line, grasp; none: only write the files")
