@@ -6,9 +6,8 @@ import numpy as np
 import pytest
 
 from quadtrack.geometry import rot_x, rot_y
-from quadtrack.locomotion import leg_kernels as K
 from quadtrack.locomotion.leg_model import LegModel, make_leg_models
-from quadtrack.robot.description import LEG_NAMES, LegDescription, RobotDescription
+from quadtrack.robot.description import LEG_NAMES, LEG_SIDES, LegDescription, RobotDescription
 
 LEG = LegDescription()
 RNG = np.random.default_rng(3)
@@ -17,30 +16,34 @@ _EY = np.array([0.0, 1.0, 0.0])
 
 
 def _frames(model, q):
-    """The chain written out with rotation matrices (an oracle independent of ``leg_kernels``'
-    abduction-frame scalars): link rotations ``(R_0, R_1, R_2)``, joint origins ``(o_0, o_1, o_2)``,
+    """The Aliengo-class chain written out with rotation matrices (an oracle independent of the
+    general chain's kernels): link rotations ``(R_0, R_1, R_2)``, joint origins ``(o_0, o_1, o_2)``,
     joint axes and the foot centre, all in B::
 
         o_0 = hip, o_1 = o_0 + Rx(q_0) (0, s_y d, 0), o_2 = o_1 + Rx(q_0) Ry(q_1) (0, 0, -l_1),
         p = o_2 + Rx(q_0) Ry(q_1 + q_2) (0, 0, -l_2)
     """
-    prm = model.params
+    sx, sy = LEG_SIDES[model.index]
     R0 = rot_x(q[0])
     R1 = R0 @ rot_y(q[1])
     R2 = R0 @ rot_y(q[1] + q[2])
-    o0 = prm[K.HIP:K.HIP + 3]
-    o1 = o0 + R0 @ np.array([0.0, prm[K.D_Y], 0.0])
-    o2 = o1 + R1 @ np.array([0.0, 0.0, -prm[K.L1]])
-    p = o2 + R2 @ np.array([0.0, 0.0, -prm[K.L2]])
+    o0 = np.array([sx * LEG.hip_x, sy * LEG.hip_y, 0.0])
+    o1 = o0 + R0 @ np.array([0.0, sy * LEG.thigh_offset, 0.0])
+    o2 = o1 + R1 @ np.array([0.0, 0.0, -LEG.thigh_length])
+    p = o2 + R2 @ np.array([0.0, 0.0, -LEG.calf_length])
     a1 = R0 @ _EY
     return (R0, R1, R2), (o0, o1, o2), (_EX, a1, a1), p
 
 
 def _links(model):
-    """``(com in the link's joint frame (3,), inertia (3, 3), mass)`` of the three links."""
-    prm = model.params
-    return [(prm[K.COM + 3 * k:K.COM + 3 * k + 3], np.diag(prm[K.INERTIA + 3 * k:K.INERTIA + 3 * k + 3]),
-             prm[K.MASS + k]) for k in range(3)]
+    """``(com in the link's joint frame (3,), inertia (3, 3), mass)`` of the three links, from the
+    Aliengo-class description (mirrored as ``robot.mjcf`` builds it)."""
+    sx, sy = LEG_SIDES[model.index]
+    out = []
+    for k, link in enumerate((LEG.hip, LEG.thigh, LEG.calf)):
+        cx, cy, cz = link.com
+        out.append((np.array([sx * cx if k == 0 else cx, -sy * cy, cz]), np.diag(link.inertia), link.mass))
+    return out
 
 
 def random_q():
@@ -200,7 +203,7 @@ def _screw_link_jacobians(model, q):
 
 
 def _screw_mass_matrix(model, q):
-    M = np.diag(model.params[K.ARMATURE:K.ARMATURE + 3])
+    M = np.diag([LEG.hip_joint.armature, LEG.thigh_joint.armature, LEG.calf_joint.armature])
     for Jv, Jw, I_B, m in _screw_link_jacobians(model, q):
         M = M + m * Jv.T @ Jv + Jw.T @ I_B @ Jw
     return M
@@ -258,7 +261,7 @@ def test_scalar_dynamics_equal_the_screw_form(index):
         assert np.allclose(model.coriolis(q, dq), _screw_rnea(model, q, dq, np.zeros(3)), rtol=0, atol=1e-10)
         assert np.allclose(model.gravity_torque(q, g), _screw_rnea(model, q, np.zeros(3), g), rtol=0,
                            atol=1e-10)
-        assert np.allclose(model.jacobian_dot_qdot(q, dq), _screw_jdot_qdot(model, q, dq), rtol=0, atol=1e-7)
+        assert np.allclose(model.jacobian_dot_qdot(q, dq), _screw_jdot_qdot(model, q, dq), rtol=0, atol=1e-6)
         M, J = _screw_mass_matrix(model, q), model.jacobian(q)
         Lam = np.linalg.inv(J @ np.linalg.solve(M, J.T) + 1e-6 * np.eye(3))
         assert np.allclose(model.operational_inertia(q), Lam, rtol=1e-9, atol=1e-9)

@@ -109,7 +109,7 @@ def run(args: argparse.Namespace) -> dict:
 
     desc = RobotDescription()
     states = record_states(args.vx, args.record_seconds)
-    params = np.ascontiguousarray([leg.params for leg in make_leg_models(desc.leg)])
+    params = np.ascontiguousarray([leg.params for leg in make_leg_models(desc.leg_chains)])
     dyn = ControllerDynamics(desc)
     dM, dn, neglected = agreement(states, params, dyn)
     M, n = np.zeros((4, 3, 3)), np.zeros((4, 3))

@@ -109,17 +109,19 @@ class LocomotionController:
         self.desc = desc or RobotDescription()
         self.config = config or LocomotionConfig()
         c = self.config
-        self.legs = make_leg_models(self.desc.leg)
+        self.legs = make_leg_models(self.desc.leg_chains)
+        # one contact height for the estimator and footholds: the feet are alike on every robot we know
+        foot_radius = float(np.mean([leg.chain.foot_radius for leg in self.legs]))
         self._leg_params = np.array([leg.params for leg in self.legs])
         self._leg_gains = c.legs.gain_rows()
         q_arm = None if c.q_arm is None else np.asarray(c.q_arm, float)
         self.srb, self.com_body = SrbParams.from_description(self.desc, q_arm)
         self.mpc = ConvexMpc(self.srb, c.mpc)
         # the feet's contact height is the robot's, as for the footholds below
-        self.estimator = LinearKalmanEstimator(self.legs, replace(c.estimator, foot_radius=self.desc.leg.foot_radius))
+        self.estimator = LinearKalmanEstimator(self.legs, replace(c.estimator, foot_radius=foot_radius))
         self.attitude = AttitudeFilter(c.attitude)
         self.footholds_config = FootholdConfig(**{**asdict(c.footholds),
-                                                  "foot_radius": self.desc.leg.foot_radius,
+                                                  "foot_radius": foot_radius,
                                                   "height": self.desc.nominal_height})
         self.shoulders = np.array([leg.shoulder for leg in self.legs])
         self.stand = PhaseGait(STAND)

@@ -97,12 +97,11 @@ class SrbParams:
 
         desc = desc or RobotDescription()
         body = composite_inertia(desc, q_arm)
-        legs_mass = 4 * desc.leg.mass
-        upper_mass = body.mass - legs_mass
-        q_stand = np.asarray(desc.leg.standing_pose(desc.nominal_height))
+        upper_mass = body.mass - desc.legs_mass
+        q_stand = np.asarray(desc.standing_leg_pose).reshape(4, 3)
         moment = upper_mass * np.asarray(body.com, float)
-        for leg in make_leg_models(desc.leg):
-            moment = moment + leg.mass_moment(q_stand)
+        for leg, q in zip(make_leg_models(desc.leg_chains), q_stand, strict=True):
+            moment = moment + leg.mass_moment(q)
         com = moment / body.mass
         inertia = 0.5 * (body.inertia + body.inertia.T)
         rows = tuple(tuple(float(v) for v in row) for row in inertia)

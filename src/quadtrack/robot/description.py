@@ -588,12 +588,16 @@ class RobotDescription:
         camera: the onboard RGB camera.
         nominal_height: standing height of the body frame origin above the ground (m).
         base: the trunk's mass properties and size.
-        leg: one leg (all four are mirror images; order :data:`LEG_NAMES`).
+        leg: the builder's leg (the built-in robots' four legs are its mirror images; order
+            :data:`LEG_NAMES`).
         arm_inertial: the arm's masses, torque limits and joint parameters.
         gripper: the 2-finger gripper on the arm.
         mass_model: the mass properties read from a compiled model (``robot.model_reading``); when
             given, the single-rigid-body model and :attr:`total_mass` come from it, not from
             ``base``, ``arm_inertial`` and ``gripper`` (which then only build a model).
+        legs: the four legs read from a compiled model (``robot.leg_chain.LegChain``, any
+            three-hinge geometry, each leg its own); when given, every controller leg model and the
+            standing pose come from them, not from ``leg``.
     """
 
     arm: ArmDescription = field(default_factory=ArmDescription)
@@ -604,6 +608,7 @@ class RobotDescription:
     arm_inertial: ArmInertialDescription = field(default_factory=ArmInertialDescription)
     gripper: GripperDescription = field(default_factory=GripperDescription)
     mass_model: MassModel | None = None
+    legs: tuple | None = None
 
     def __post_init__(self) -> None:
         require(self.nominal_height > 0, ModelError,
@@ -620,17 +625,35 @@ class RobotDescription:
             require(math.hypot(link.a, link.d) > 1e-6 or abs(math.sin(link.alpha)) > 1e-6, ModelError,
                     f"arm link {i + 1} has zero length (a = d = 0) and no twist (alpha = 0 or pi): joints "
                     f"{i + 1} and {i + 2} would share one axis; give |a| or |d| > 0 m, or a twist")
-        self.leg.standing_pose(self.nominal_height)  # raises if the legs cannot reach it
+        if self.legs is not None:
+            require(len(self.legs) == 4, ModelError, f"legs: {len(self.legs)} leg chains; 4 are needed")
+        self.standing_leg_pose  # noqa: B018 (raises if the legs cannot reach the nominal height)
+
+    @property
+    def leg_chains(self) -> tuple:
+        """The four legs as general chains (``robot.leg_chain.LegChain``, :data:`LEG_NAMES` order):
+        ``legs`` when the description was read from a model, else the builder's ``leg`` mirrored."""
+        if self.legs is not None:
+            return self.legs
+        from quadtrack.robot.leg_chain import LegChain
+
+        return tuple(LegChain.from_leg_description(self.leg, k) for k in range(4))
 
     @property
     def total_mass(self) -> float:
         """Trunk, four legs, arm and gripper (kg)."""
         if self.mass_model is not None:
             return self.mass_model.total_mass
-        return self.base.mass + 4 * self.leg.mass + self.arm_inertial.mass + self.gripper.mass
+        return self.base.mass + self.legs_mass + self.arm_inertial.mass + self.gripper.mass
+
+    @property
+    def legs_mass(self) -> float:
+        """The four legs' mass (kg)."""
+        return float(sum(chain.mass for chain in self.leg_chains))
 
     @property
     def standing_leg_pose(self) -> tuple[float, ...]:
         """Leg joint angles (rad), (12,) in :data:`LEG_NAMES` order, of the nominal standing pose
-        (body frame origin at ``nominal_height``, feet below the thigh joints)."""
-        return tuple(self.leg.standing_pose(self.nominal_height)) * 4
+        (body frame origin at ``nominal_height``, feet below the thigh joints:
+        ``LegChain.standing_pose``)."""
+        return tuple(v for chain in self.leg_chains for v in chain.standing_pose(self.nominal_height))

@@ -210,8 +210,7 @@ def add_actuators_and_sensors(spec, desc: RobotDescription, names: RobotNames) -
     """Motors (torque limits of ``desc``), finger servos, IMU and joint sensors, named by ``names``,
     on a spec whose joints and IMU site exist."""
     mj = _mujoco()
-    leg = desc.leg
-    limits = [leg.hip_joint.torque_limit, leg.thigh_joint.torque_limit, leg.calf_joint.torque_limit] * 4
+    limits = [j.torque_limit for chain in desc.leg_chains for j in chain.joints]
     motors = zip((*names.leg_motors, *names.arm_motors), (*names.leg_joints, *names.arm_joints),
                  (*limits, *desc.arm_inertial.torque_limits), strict=True)
     for motor, joint, lim in motors:

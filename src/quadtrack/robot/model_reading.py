@@ -7,11 +7,9 @@ user's MJCF and the built-in robot's own model give their controller models the 
 
 What is read, all at the model's reference configuration (``qpos0``, base at the origin):
 
-* legs: joint anchors, axes and the foot sphere, which must have the topology of
-  :class:`~quadtrack.robot.description.LegDescription` (hip abduction about body x at height 0,
-  thigh offset along y, thigh and calf about y, foot straight below the knee, four mirror images);
-  link masses, CoMs and inertias (the diagonal in body axes: the leg model has no products of
-  inertia), joint ranges, damping, friction, armature and torque limits;
+* legs: four general three-hinge chains (``robot.leg_reading``): joint anchors and axes, the foot
+  sphere (named by geom, site or body), link masses, CoMs and full inertias, joint ranges, damping,
+  friction, armature and torque limits, each leg its own;
 * arm: the serial chain from the arm base S to the end effector (each joint's placement, axis and
   pivot), joint limits, torque limits;
 * mass: the trunk (every body fixed to the base), each arm link (the bodies its joint moves
@@ -36,9 +34,9 @@ import numpy as np
 from quadtrack.errors import ModelError, require
 from quadtrack.geometry import camera_rotation_in_body, matrix_to_euler_zyx, matrix_to_quat
 from quadtrack.robot.camera_frames import R_OPENCV_MUJOCO
+from quadtrack.robot.leg_reading import read_legs
 from quadtrack.robot.description import (
     LEG_NAMES,
-    LEG_SIDES,
     ArmDescription,
     ArmInertialDescription,
     BaseDescription,
@@ -46,14 +44,12 @@ from quadtrack.robot.description import (
     CameraDescription,
     ChainJoint,
     JointActuation,
-    LegDescription,
-    LinkInertial,
     MassModel,
     RobotDescription,
     SerialChain,
 )
 
-#: Geometry the leg model assumes holds to this (m, and unit vectors' components).
+#: The camera's orientation must be the controller's camera model's to this (unit vectors' components).
 LEG_TOLERANCE = 1e-6
 
 _LEG_LINKS = ("hip", "thigh", "calf")
@@ -198,39 +194,6 @@ def torque_limit(model, joint_id: int, role: str, given: float | None = None) ->
     return min(limits)
 
 
-def _leg_geometry(ref: _Reference, k: int, joints: tuple[int, int, int], foot: int, name: str) -> dict[str, float]:
-    """The leg model's lengths of leg ``k`` (m), or a one-line ModelError saying which assumption fails."""
-    model, data = ref.model, ref.data
-    sx, sy = LEG_SIDES[k]
-    o = [ref.point(data.xanchor[j]) for j in joints]
-    a = [ref.vector(data.xaxis[j]) for j in joints]
-    p = ref.point(data.geom_xpos[foot])
-    tol = LEG_TOLERANCE
-
-    def need(cond: bool, what: str) -> None:
-        require(bool(cond), ModelError, f"leg {name}: {what} (the controller's leg model: hip abduction about body x "
-                "at the body's height, thigh offset along y, thigh and calf about y, foot straight below the knee)")
-
-    need(np.allclose(a[0], (1, 0, 0), atol=tol), f"the hip joint's axis is {np.round(a[0], 6).tolist()}, not +x")
-    for i in (1, 2):
-        need(np.allclose(a[i], (0, 1, 0), atol=tol),
-             f"the {_LEG_LINKS[i]} joint's axis is {np.round(a[i], 6).tolist()}, not +y")
-    need(abs(o[0][2]) < tol, f"the hip joint is {o[0][2]:.6g} m above the body origin, not at its height")
-    need(o[0][0] * sx > 0 and o[0][1] * sy > 0, f"the hip joint at {np.round(o[0], 6).tolist()} is not on the "
-         f"{'front' if sx > 0 else 'rear'} {'left' if sy > 0 else 'right'}")
-    d = o[1] - o[0]
-    need(abs(d[0]) < tol and abs(d[2]) < tol and d[1] * sy >= -tol, "the thigh joint is not offset from the hip "
-         "along y, outwards")
-    l1 = o[2] - o[1]
-    need(abs(l1[0]) < tol and abs(l1[1]) < tol and l1[2] < 0, "the knee is not straight below the thigh joint")
-    l2 = p - o[2]
-    need(abs(l2[0]) < tol and abs(l2[1]) < tol and l2[2] < 0, "the foot is not straight below the knee")
-    mj = _mujoco()
-    need(int(model.geom_type[foot]) == mj.mjtGeom.mjGEOM_SPHERE, "the foot geom must be a sphere")
-    return {"hip_x": abs(float(o[0][0])), "hip_y": abs(float(o[0][1])), "thigh_offset": abs(float(d[1])),
-            "thigh_length": float(-l1[2]), "calf_length": float(-l2[2]), "foot_radius": float(model.geom_size[foot, 0])}
-
-
 def _actuation(model, j: int, role: str, given: float | None) -> JointActuation:
     require(bool(model.jnt_limited[j]), ModelError, f"{role}: the joint must have a range (limited)")
     lo, hi = (float(v) for v in model.jnt_range[j])
@@ -282,7 +245,8 @@ def read_description(model, names, template: RobotDescription | None = None, *,
                      ready_pose: tuple[float, ...] | None = None, folded_pose: tuple[float, ...] | None = None,
                      nominal_height: float | None = None, camera_intrinsics: dict[str, Any] | None = None,
                      leg_torque_limits: tuple[float, float, float] | None = None,
-                     arm_torque_limits: tuple[float, ...] | None = None) -> RobotDescription:
+                     arm_torque_limits: tuple[float, ...] | None = None,
+                     knees: tuple[str | None, ...] | None = None) -> RobotDescription:
     """The controller's description of the robot in the compiled ``model``.
 
     Args:
@@ -297,6 +261,8 @@ def read_description(model, names, template: RobotDescription | None = None, *,
         camera_intrinsics: ``width, height, fx, fy, cx, cy`` to use instead of the model camera's.
         leg_torque_limits: (hip, thigh, calf) (N m) instead of the model's actuators'.
         arm_torque_limits: (dof,) (N m) instead of the model's actuators'.
+        knees: per leg ``"forward"``, ``"backward"`` or None: the knee's bending direction in the
+            standing pose (None: from the knee joint's range, ``robot.leg_reading``).
 
     Raises:
         ModelError: a named element is missing, or the robot is not one the controller models.
@@ -309,6 +275,9 @@ def read_description(model, names, template: RobotDescription | None = None, *,
     base = ref.base
     require(len(names.leg_joints) == 12 and len(names.foot_geoms) == 4, ModelError,
             "legs: 4 legs of 3 joints (hip, thigh, calf) and a foot each are needed")
+    repeated = sorted({n for n in names.leg_joints if list(names.leg_joints).count(n) > 1})
+    require(not repeated, ModelError, f"legs: joint {repeated[0] if repeated else ''!r} is given to more than one "
+            "leg joint; allowed: 12 different joints")
     leg_j = [[_hinge(model, names.leg_joints[3 * k + i], f"leg {LEG_NAMES[k]} {_LEG_LINKS[i]} joint")
               for i in range(3)] for k in range(4)]
     arm_j = [_hinge(model, n, f"arm joint {i + 1}") for i, n in enumerate(names.arm_joints)]
@@ -319,29 +288,16 @@ def read_description(model, names, template: RobotDescription | None = None, *,
     owners.update({int(model.jnt_bodyid[j]): f"arm:{i}" for i, j in enumerate(arm_j)})
     groups = _groups(model, base, owners)
 
-    # legs
-    geometry, feet = [], []
-    for k, leg in enumerate(LEG_NAMES):
-        foot = element_id(model, "geom", names.foot_geoms[k], f"leg {leg} foot")
-        require(int(model.geom_bodyid[foot]) in groups[f"{leg}:2"], ModelError,
-                f"leg {leg} has no foot: geom {names.foot_geoms[k]!r} is not on its calf")
-        feet.append(foot)
-        geometry.append(_leg_geometry(ref, k, tuple(leg_j[k]), foot, leg))
-    for k in range(1, 4):
-        for key, v in geometry[k].items():
-            require(abs(v - geometry[0][key]) < LEG_TOLERANCE, ModelError,
-                    f"leg {LEG_NAMES[k]}: {key} {v:.6g} m differs from leg FR's {geometry[0][key]:.6g} m; "
-                    "the controller's leg model needs four mirror-image legs")
-    links = {}
-    for i, link in enumerate(_LEG_LINKS):
-        mass, com, inertia = ref.inertia(groups[f"FR:{i}"])
-        anchor = ref.point(ref.data.xanchor[leg_j[0][i]])
-        links[link] = LinkInertial(mass, tuple(float(v) for v in com - anchor),
-                                   tuple(float(v) for v in np.diag(inertia)))
-    acts = {f"{link}_joint": _actuation(model, leg_j[0][i], f"leg FR {link} joint",
-                                        None if leg_torque_limits is None else leg_torque_limits[i])
-            for i, link in enumerate(_LEG_LINKS)}
-    leg = LegDescription(**geometry[0], **links, **acts, foot_friction=template.leg.foot_friction)
+    # legs: four general three-hinge chains (robot.leg_reading)
+    def actuation(k: int, i: int, j: int) -> JointActuation:
+        return _actuation(model, j, f"leg {LEG_NAMES[k]} {_LEG_LINKS[i]} joint",
+                          None if leg_torque_limits is None else leg_torque_limits[i])
+
+    chains = read_legs(ref, leg_j, list(names.foot_geoms), groups, actuation, knees)
+    # the builder's leg stays the template's (the read chains are what the controller uses); its
+    # actuation is the front-right leg's, as the world's motors are
+    leg = dataclasses.replace(template.leg, hip_joint=chains[0].joints[0], thigh_joint=chains[0].joints[1],
+                              calf_joint=chains[0].joints[2])
 
     # arm chain
     s_body = element_id(model, "body", names.arm_base_body, "arm base body")
@@ -404,7 +360,7 @@ def read_description(model, names, template: RobotDescription | None = None, *,
     gripper = _gripper(model, names, template)
     camera = _camera(ref, names.onboard_camera, groups["trunk"], camera_intrinsics, template.camera)
     return RobotDescription(arm=arm, camera=camera, nominal_height=height, base=base_desc, leg=leg,
-                            arm_inertial=arm_inertial, gripper=gripper, mass_model=mass_model)
+                            arm_inertial=arm_inertial, gripper=gripper, mass_model=mass_model, legs=chains)
 
 
 def _gripper(model, names, template: RobotDescription):
