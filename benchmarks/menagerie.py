@@ -138,6 +138,7 @@ COMBINATIONS: dict[str, tuple[str, str]] = {
     "anymal_c-z1-hand": ("anymal_c", "z1-hand"),
     "a1-z1-hand": ("a1", "z1-hand"),
     "anymal_b-z1-hand": ("anymal_b", "z1-hand"),
+    "go1-z1-hand": ("go1", "z1-hand"),
     "go1-vx300s": ("go1", "vx300s"),
 }
 

@@ -69,7 +69,7 @@ def test_leg_kernels_equal_their_python_source(trial):
     _close(*_both(LK.torque_tick, *args), tol=1e-10)
     _close(*_both(LK.swing_feedforward, PARAMS[1], *q[:3], *dq[:3], 1.0, -2.0, 3.0, 0.5, -1.0, -9.7, 1e-6), 1e-10)
     _close(*_both(LK.nonlinear_torques, PARAMS[2], *q[3:6], *dq[3:6], 0.1, 0.2, -9.8), 1e-10)
-    _close(*_both(LK.jdot_qdot, PARAMS[3], *q[6:9], *dq[6:9], 1e-6), 1e-7)
+    _close(*_both(LK.jdot_qdot, PARAMS[3], *q[6:9], *dq[6:9]), 1e-10)
 
 
 def test_estimator_kernels_equal_their_python_source():

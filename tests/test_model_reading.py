@@ -122,17 +122,22 @@ def test_missing_parts_are_one_line_errors(model):
     _refusal(model, r"^leg FR thigh joint: the model has no joint 'nope'$",
              leg_joints=("FR_hip_joint", "nope", *NAMES.leg_joints[2:]))
     _refusal(model, r"^base body: the model has no body 'trunk'$", base_body="trunk")
-    _refusal(model, r"^leg RL foot: the model has no geom 'RL_toe'$", foot_geoms=(*NAMES.foot_geoms[:3], "RL_toe"))
-    _refusal(model, r"^leg FL has no foot: geom 'FR_foot' is not on its calf$",
+    _refusal(model, r"^legs.RL.foot: the model has no geom, site or body 'RL_toe'$",
+             foot_geoms=(*NAMES.foot_geoms[:3], "RL_toe"))
+    _refusal(model, r"^legs.FL.foot: 'FR_foot' is not on the knee joint's link \(it is on body 'FR_calf'\)$",
              foot_geoms=("FR_foot", "FR_foot", "RR_foot", "RL_foot"))
     _refusal(model, r"^end effector site: the model has no site 'tool'$", end_effector_site="tool")
 
 
 def test_robots_the_controller_cannot_model_are_refused(model):
     # legs in the wrong order: FL's joints for FR
-    _refusal(model, r"^leg FR: the hip joint at .* is not on the front right",
+    _refusal(model, r"^legs.FR: the hip joint at \[0.2399, 0.051, 0.0\] m in the body frame is not on the front right "
+             r"\(x > 0, y < 0\); allowed: legs in the order FR, FL, RR, RL$",
              leg_joints=(*NAMES.leg_joints[3:6], *NAMES.leg_joints[0:3], *NAMES.leg_joints[6:]),
              foot_geoms=("FL_foot", "FR_foot", *NAMES.foot_geoms[2:]))
-    _refusal(model, r"^leg FR: the foot geom must be a sphere", foot_geoms=("FR_calf_geom", *NAMES.foot_geoms[1:]))
+    _refusal(model, r"^legs.FR.foot: geom 'FR_calf_geom' is a capsule; allowed: a sphere",
+             foot_geoms=("FR_calf_geom", *NAMES.foot_geoms[1:]))
+    _refusal(model, r"^legs: joint 'FR_hip_joint' is given to more than one leg joint; allowed: 12 different joints$",
+             leg_joints=("FR_hip_joint", *NAMES.leg_joints[:11]))
     with pytest.raises(ModelError, match=r"^arm: the model's arm has 5 joints; the ready and folded poses have 6 and"):
         read_description(model, RobotNames.builtin(5), RobotDescription())

@@ -66,7 +66,7 @@ def test_standing_pose_puts_the_foot_below_the_thigh_joint_at_the_height(height)
 def test_standing_leg_pose_has_12_angles_in_leg_order():
     d = RobotDescription()
     pose = np.array(d.standing_leg_pose).reshape(4, 3)
-    assert np.all(pose == pose[0])
+    np.testing.assert_allclose(pose, np.tile(pose[0], (4, 1)), rtol=0, atol=1e-12)
 
 
 def test_unreachable_height_is_a_model_error():

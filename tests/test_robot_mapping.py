@@ -2,6 +2,7 @@
 (robot.mjcf_export) and the round trip: exported robot == built-in robot, to the bit."""
 
 import os
+import re
 
 import numpy as np
 import pytest
@@ -104,14 +105,15 @@ def _set(keys, value):
 
 @pytest.mark.parametrize("keys, value, match", [
     (("legs", "RR", "thigh"), "RR_thigh", "robot file .*: leg RR thigh joint: the model has no joint 'RR_thigh'"),
-    (("legs", "FL", "foot"), "FL_toe", "robot file .*: leg FL foot: the model has no geom 'FL_toe'"),
-    (("legs", "FL", "foot"), "FR_foot", "robot file .*: leg FL has no foot: geom 'FR_foot' is not on its calf"),
-    (("legs", "RL", "foot"), "RL_calf_geom", "robot file .*: leg RL: the foot geom must be a sphere"),
+    (("legs", "FL", "foot"), "FL_toe", "robot file .*: legs.FL.foot: the model has no geom, site or body 'FL_toe'"),
+    (("legs", "FL", "foot"), "FR_foot", "robot file .*: legs.FL.foot: 'FR_foot' is not on the knee joint's link"),
+    (("legs", "RL", "foot"), "RL_calf_geom", "robot file .*: legs.RL.foot: geom 'RL_calf_geom' is a capsule"),
     (("base", "body"), "trunk", "robot file .*: base.body: the model has no body 'trunk'"),
     (("arm", "base_body"), "shoulder", "robot file .*: arm base body: the model has no body 'shoulder'"),
     (("camera", "name"), "head", "robot file .*: camera.name: the model has no camera 'head'"),
     (("arm", "ready_pose"), [0.0, 1.0], "robot file .*: arm: ready_pose has 2 values; the arm has 6 joints$"),
-    (("legs", "RL", "knee"), "x", r"robot file .*: legs.RL.knee: unknown field; allowed: hip, thigh, calf, foot"),
+    (("legs", "RL", "knee"), "x", r"robot file .*: legs.RL.knee: Input should be 'forward' or 'backward', got 'x'"),
+    (("legs", "RL", "kne"), "x", r"robot file .*: legs.RL.kne: unknown field; allowed: hip, thigh, calf, foot, knee"),
     (("nominal_height",), "0.4", "robot file .*: nominal_height: Input should be a valid number"),
 ])
 def test_bad_mapping_exits_2_with_one_line_naming_it(tmp_path, exported, capsys, keys, value, match):
@@ -162,6 +164,9 @@ def test_a_non_dh_arm_is_read_as_its_chain(tmp_path, exported):
                         '<joint name="arm_joint3" pos="0.01 -0.02 0.03" range="19 341"')
     text = text.replace('<joint name="arm_joint4" ', '<joint name="arm_joint4" axis="0.6 0 0.8" pos="0 0.015 0" ')
     text = text.replace('axis="0 0 -1"', 'axis="0 0.6 -0.8"')  # arm_joint1's
+    # the legs' ranges in degrees too (the standing pose must lie within them)
+    text = re.sub(r'(<joint name="\w\w_\w+_joint" range=")([-\d.e]+) ([-\d.e]+)"',
+                  lambda g: f'{g[1]}{np.degrees(float(g[2]))} {np.degrees(float(g[3]))}"', text)
     other = tmp_path / "other.xml"
     other.write_text(text)
     data = yaml.safe_load(path.read_text())
@@ -204,6 +209,6 @@ def test_every_builtin_robot_exports_to_itself(tmp_path, name):
     a, b = _arrays(builtin.spec().compile()), _arrays(mujoco.MjModel.from_xml_path(str(xml)))
     assert [k for k in a if a[k].shape != b[k].shape or not np.array_equal(a[k], b[k], equal_nan=True)] == []
     mine, theirs = load_robot_file(path).description, controller_description(builtin)
-    for field in ("arm", "leg", "camera", "mass_model", "nominal_height", "gripper", "total_mass"):
+    for field in ("arm", "legs", "camera", "mass_model", "nominal_height", "gripper", "total_mass"):
         assert getattr(mine, field) == getattr(theirs, field), field
     assert mine.arm_inertial.torque_limits == theirs.arm_inertial.torque_limits

@@ -13,7 +13,6 @@ invariant.
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 import numpy as np

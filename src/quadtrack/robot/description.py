@@ -608,7 +608,7 @@ class RobotDescription:
     arm_inertial: ArmInertialDescription = field(default_factory=ArmInertialDescription)
     gripper: GripperDescription = field(default_factory=GripperDescription)
     mass_model: MassModel | None = None
-    legs: tuple | None = None
+    legs: tuple[LegChain, LegChain, LegChain, LegChain] | None = None
 
     def __post_init__(self) -> None:
         require(self.nominal_height > 0, ModelError,
@@ -630,13 +630,11 @@ class RobotDescription:
         self.standing_leg_pose  # noqa: B018 (raises if the legs cannot reach the nominal height)
 
     @property
-    def leg_chains(self) -> tuple:
+    def leg_chains(self) -> tuple[LegChain, ...]:
         """The four legs as general chains (``robot.leg_chain.LegChain``, :data:`LEG_NAMES` order):
         ``legs`` when the description was read from a model, else the builder's ``leg`` mirrored."""
         if self.legs is not None:
             return self.legs
-        from quadtrack.robot.leg_chain import LegChain
-
         return tuple(LegChain.from_leg_description(self.leg, k) for k in range(4))
 
     @property
@@ -657,3 +655,7 @@ class RobotDescription:
         (body frame origin at ``nominal_height``, feet below the thigh joints:
         ``LegChain.standing_pose``)."""
         return tuple(v for chain in self.leg_chains for v in chain.standing_pose(self.nominal_height))
+
+
+# at the end: leg_chain needs this module's JointActuation, this module's RobotDescription.legs its LegChain
+from quadtrack.robot.leg_chain import LegChain  # noqa: E402

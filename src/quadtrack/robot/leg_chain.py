@@ -56,7 +56,7 @@ class LegChain:
     masses: tuple[float, float, float]
     coms: tuple[Vec3, Vec3, Vec3]
     inertias: tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]
-    joints: tuple
+    joints: tuple[JointActuation, JointActuation, JointActuation]
     bend: float
 
     def __post_init__(self) -> None:
@@ -171,3 +171,8 @@ class LegChain:
 
 def _t(v) -> Vec3:
     return (float(v[0]), float(v[1]), float(v[2]))
+
+
+# at the end: description imports this module at its own end (RobotDescription.legs), this one its
+# JointActuation, whichever is imported first
+from quadtrack.robot.description import JointActuation  # noqa: E402

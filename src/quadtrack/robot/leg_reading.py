@@ -45,7 +45,7 @@ def foot_geom(model, data, name: str, role: str) -> int:
     g = mj.mj_name2id(model, mj.mjtObj.mjOBJ_GEOM, name)
     if g >= 0:
         require(int(model.geom_type[g]) == mj.mjtGeom.mjGEOM_SPHERE, ModelError,
-                f"{role}: geom {name!r} is a {mj.mjtGeom(int(model.geom_type[g])).name[8:].lower()}; "
+                f"{role}: geom {name!r} is a {mj.mjtGeom(int(model.geom_type[g])).name.removeprefix('mjGEOM_').lower()}; "
                 "allowed: a sphere (or name the body or a site whose body has a sphere collision geom)")
         return int(g)
     s = mj.mj_name2id(model, mj.mjtObj.mjOBJ_SITE, name)
@@ -73,7 +73,7 @@ def read_legs(ref, joints: list[list[int]], feet: list[str], groups: dict[str, l
         actuation: ``(leg, link, joint id) -> JointActuation``.
         knees: per leg ``"forward"``, ``"backward"`` or None (from the knee joint's range).
     """
-    from quadtrack.robot.description import LEG_NAMES
+    from quadtrack.robot.description import LEG_NAMES, LEG_SIDES
 
     model, data = ref.model, ref.data
     knees = knees or (None,) * 4
@@ -87,6 +87,11 @@ def read_legs(ref, joints: list[list[int]], feet: list[str], groups: dict[str, l
                 f"legs.{leg}.foot: {feet[k]!r} is not on the knee joint's link (it is on body "
                 f"{model.body(int(model.geom_bodyid[foot])).name!r})")
         anchors = tuple(_t(ref.point(data.xanchor[i])) for i in j)
+        sx, sy = LEG_SIDES[k]
+        require(anchors[0][0] * sx > 0 and anchors[0][1] * sy > 0, ModelError,
+                f"legs.{leg}: the hip joint at {np.round(anchors[0], 4).tolist()} m in the body frame is not on the "
+                f"{'front' if sx > 0 else 'rear'} {'left' if sy > 0 else 'right'} (x {'>' if sx > 0 else '<'} 0, "
+                f"y {'>' if sy > 0 else '<'} 0); allowed: legs in the order FR, FL, RR, RL")
         axes = tuple(_t(_unit(ref.vector(data.xaxis[i]))) for i in j)
         masses, coms, inertias = [], [], []
         for i in range(3):

@@ -40,7 +40,7 @@ from __future__ import annotations
 import functools
 import json
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
@@ -60,12 +60,15 @@ class _Strict(BaseModel):
 
 
 class LegMap(_Strict):
-    """One leg: its hip abduction, thigh and calf hinges and its foot (a sphere geom on the calf)."""
+    """One leg: its hip abduction, thigh and calf (knee) hinges, its foot (a sphere geom on the calf,
+    a site next to one, or the calf body with one) and, when the knee's range bends both ways, the
+    way it bends standing (``forward``: the knee ahead of the thigh-to-foot line, ANYmal's rear legs)."""
 
     hip: _Name
     thigh: _Name
     calf: _Name
     foot: _Name
+    knee: Literal["forward", "backward"] | None = None
 
 
 class LegsMap(_Strict):
@@ -191,6 +194,7 @@ def user_spec(mjcf: Path, mapping: RobotMapping, names: RobotNames, desc: RobotD
 
     from quadtrack.robot.camera_frames import PIXEL_PITCH, mujoco_principal_offset
     from quadtrack.robot.description import CameraDescription
+    from quadtrack.robot.foot_naming import name_feet
     from quadtrack.robot.mjcf import add_actuators_and_sensors, add_third_person_camera
 
     try:
@@ -198,6 +202,7 @@ def user_spec(mjcf: Path, mapping: RobotMapping, names: RobotNames, desc: RobotD
     except ValueError as exc:
         raise ModelError(f"mjcf: MuJoCo cannot load {mjcf}: {' '.join(str(exc).split())}") from None
     base = _find(spec, "body", mapping.base.body, "base.body")
+    name_feet(spec, _feet(mapping), PREFIX)
     if mapping.base.imu_site is None:
         base.add_site(name=names.imu_site, size=(0.01, 0.01, 0.01))
     if mapping.arm.end_effector_body is not None:
@@ -226,6 +231,10 @@ def user_spec(mjcf: Path, mapping: RobotMapping, names: RobotNames, desc: RobotD
     return spec
 
 
+def _feet(mapping: RobotMapping) -> dict[str, str]:
+    return {leg: getattr(mapping.legs, leg).foot for leg in LEG_NAMES}
+
+
 def _compile(spec, where: str):
     try:
         return spec.compile()
@@ -245,13 +254,21 @@ def _load(path: str, stamp: tuple[int, ...]) -> RobotModel:
     names = robot_names(mapping)
     intrinsics = None if mapping.camera.intrinsics is None else mapping.camera.intrinsics.model_dump()
     try:
-        model = _compile(user_spec(mjcf, mapping, names), "mjcf")
+        import dataclasses
+
+        from quadtrack.robot.foot_naming import name_feet
+
+        spec = user_spec(mjcf, mapping, names)
+        # the feet by their geoms' names (user_spec named the unnamed ones: this finds them again)
+        names = dataclasses.replace(names, foot_geoms=name_feet(spec, _feet(mapping), PREFIX))
+        model = _compile(spec, "mjcf")
         reading = names if mapping.gripper.actuators is None else _with_gripper_servos(names, mapping.gripper.actuators)
         desc = read_description(model, reading, RobotDescription(), ready_pose=mapping.arm.ready_pose,
                                 folded_pose=mapping.arm.folded_pose or mapping.arm.ready_pose,
                                 nominal_height=mapping.nominal_height, camera_intrinsics=intrinsics,
                                 leg_torque_limits=mapping.legs.torque_limits,
-                                arm_torque_limits=mapping.arm.torque_limits)
+                                arm_torque_limits=mapping.arm.torque_limits,
+                                knees=tuple(getattr(mapping.legs, leg).knee for leg in LEG_NAMES))
         robot = RobotModel(name=path, summary=mapping.summary, description=desc, names=names,
                            build_spec=functools.partial(_build, mjcf, mapping, names), sources=str(mjcf))
         _compile(robot.spec(), "mjcf")

@@ -34,7 +34,6 @@ import numpy as np
 from quadtrack.errors import ModelError, require
 from quadtrack.geometry import camera_rotation_in_body, matrix_to_euler_zyx, matrix_to_quat
 from quadtrack.robot.camera_frames import R_OPENCV_MUJOCO
-from quadtrack.robot.leg_reading import read_legs
 from quadtrack.robot.description import (
     LEG_NAMES,
     ArmDescription,
@@ -48,6 +47,7 @@ from quadtrack.robot.description import (
     RobotDescription,
     SerialChain,
 )
+from quadtrack.robot.leg_reading import read_legs
 
 #: The camera's orientation must be the controller's camera model's to this (unit vectors' components).
 LEG_TOLERANCE = 1e-6
