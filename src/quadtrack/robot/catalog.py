@@ -37,10 +37,34 @@ def _b1_z1() -> RobotModel:
         sources="robot.unitree_b1_z1 (unitree_ros b1_description; Menagerie unitree_z1)")
 
 
+def _go2_z1() -> RobotModel:
+    from quadtrack.robot.unitree_go2_z1 import go2_z1_description
+
+    return RobotModel(
+        name="go2-z1",
+        summary="Unitree Go2-class quadruped (general legs), Unitree Z1-class 6-DOF arm, 2-finger gripper",
+        description=go2_z1_description(), names=RobotNames.builtin(6),
+        sources="robot.unitree_go2_z1 (unitree_ros go2_description via Menagerie unitree_go2; Menagerie unitree_z1)")
+
+
+def _anymal_c_kinova() -> RobotModel:
+    from quadtrack.robot.anymal_c_kinova import anymal_c_kinova_description
+
+    return RobotModel(
+        name="anymal-c-kinova",
+        summary="ANYmal-C-class quadruped (general legs, knees forward behind), Kinova Gen2-class 6-DOF arm, "
+                "2-finger gripper",
+        description=anymal_c_kinova_description(), names=RobotNames.builtin(6),
+        sources="robot.anymal_c_kinova (ANYbotics anymal_c_simple_description via Menagerie anybotics_anymal_c; "
+                "robot.description's Kinova j2n6s300)")
+
+
 #: name -> factory of the built-in robot's record, in the order ``quadtrack robots`` lists them.
 BUILTIN: dict[str, Callable[[], RobotModel]] = {
     "aliengo-kinova": _aliengo_kinova,
     "b1-z1": _b1_z1,
+    "go2-z1": _go2_z1,
+    "anymal-c-kinova": _anymal_c_kinova,
 }
 
 

@@ -44,8 +44,8 @@ def foot_geom(model, data, name: str, role: str) -> int:
     mj = _mujoco()
     g = mj.mj_name2id(model, mj.mjtObj.mjOBJ_GEOM, name)
     if g >= 0:
-        require(int(model.geom_type[g]) == mj.mjtGeom.mjGEOM_SPHERE, ModelError,
-                f"{role}: geom {name!r} is a {mj.mjtGeom(int(model.geom_type[g])).name.removeprefix('mjGEOM_').lower()}; "
+        kind = mj.mjtGeom(int(model.geom_type[g])).name.removeprefix("mjGEOM_").lower()
+        require(int(model.geom_type[g]) == mj.mjtGeom.mjGEOM_SPHERE, ModelError, f"{role}: geom {name!r} is a {kind}; "
                 "allowed: a sphere (or name the body or a site whose body has a sphere collision geom)")
         return int(g)
     s = mj.mj_name2id(model, mj.mjtObj.mjOBJ_SITE, name)
@@ -104,13 +104,13 @@ def read_legs(ref, joints: list[list[int]], feet: list[str], groups: dict[str, l
         fields = dict(name=leg, anchors=anchors, axes=axes, foot=_t(ref.point(data.geom_xpos[foot])),
                       foot_radius=float(model.geom_size[foot, 0]), masses=tuple(masses), coms=tuple(coms),
                       inertias=tuple(inertias), joints=acts)
-        out.append(LegChain(**fields, bend=_bend(fields, knees[k], leg)))
+        out.append(LegChain(**fields, bend=knee_bend(fields, knees[k], leg)))
     return tuple(out)
 
 
-def _bend(fields: dict, knee: str | None, leg: str) -> float:
+def knee_bend(fields: dict, knee: str | None, leg: str) -> float:
     """The knee angle's sign in the standing pose: the given ``knee`` direction's, else the sign
-    of the knee joint's range (which must then exclude 0)."""
+    of the knee joint's range (which must then exclude 0).  ``fields``: ``LegChain``'s but ``bend``."""
     lo, hi = fields["joints"][2].lower, fields["joints"][2].upper
     if knee is None:
         require(lo >= 0.0 or hi <= 0.0, ModelError,

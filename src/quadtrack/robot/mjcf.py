@@ -112,6 +112,35 @@ def _add_leg(mj, base, desc: RobotDescription, names: RobotNames, k: int) -> Non
     calf.add_site(name=f"{name}_foot_site", pos=(0, 0, -leg.calf_length), size=(0.005, 0.005, 0.005))
 
 
+def _add_chain_leg(mj, base, chain, names: RobotNames, k: int) -> None:
+    """Leg ``k`` from its general chain (``RobotDescription.legs``): link bodies parallel to the
+    base at the reference configuration, each at its joint's anchor, with the chain's axes, CoMs and
+    full inertias; a capsule from each joint to the next and the foot sphere."""
+    name = LEG_NAMES[k]
+    o = [np.asarray(a, float) for a in chain.anchors]
+    foot = np.asarray(chain.foot, float)
+    parent, origin = base, np.zeros(3)
+    ends = (o[1], o[2], foot)
+    colours = ((0.25, 0.25, 0.28, 1), (0.85, 0.65, 0.1, 1), (0.2, 0.2, 0.22, 1))
+    for i, link in enumerate(("hip", "thigh", "calf")):
+        body = parent.add_body(name=f"{name}_{link}", pos=o[i] - origin)
+        inertia = chain.inertias[i]
+        _inertial(body, chain.masses[i], np.asarray(chain.coms[i]) - o[i],
+                  np.array([[inertia[0], inertia[3], inertia[4]], [inertia[3], inertia[1], inertia[5]],
+                            [inertia[4], inertia[5], inertia[2]]]))
+        _leg_joint(mj, body, names.leg_joints[3 * k + i], chain.axes[i], chain.joints[i])
+        end = ends[i] - o[i]
+        if i == 2:  # the calf's capsule stops where the foot sphere starts
+            end = end * max(0.0, 1.0 - chain.foot_radius / max(float(np.linalg.norm(end)), 1e-9))
+        if float(np.linalg.norm(end)) > 1e-6:
+            _geom(mj, body, f"{name}_{link}_geom", "capsule", ((0.03, 0.022, 0.015)[i],), colours[i],
+                  fromto=(0, 0, 0, *end))
+        parent, origin = body, o[i]
+    r = chain.foot_radius
+    _geom(mj, parent, names.foot_geoms[k], "sphere", (r,), (0.1, 0.1, 0.1, 1), pos=foot - o[2], condim=3)
+    parent.add_site(name=f"{name}_foot_site", pos=foot - o[2], size=(0.005, 0.005, 0.005))
+
+
 def _dh_fixed(link) -> np.ndarray:
     """``Tz(d) Tx(a) Rx(alpha)`` (4, 4): the part of a DH link after its joint rotation."""
     T = np.eye(4)
@@ -253,7 +282,10 @@ def robot_spec(desc: RobotDescription) -> object:
     add_onboard_camera(base, desc, names.onboard_camera)
     add_third_person_camera(mj, base, names.third_person_camera)
     for k in range(len(LEG_NAMES)):
-        _add_leg(mj, base, desc, names, k)
+        if desc.legs is not None:  # general legs (a built-in robot of them, or ones read from a model)
+            _add_chain_leg(mj, base, desc.legs[k], names, k)
+        else:
+            _add_leg(mj, base, desc, names, k)
     _add_arm(mj, base, desc, names)
     add_actuators_and_sensors(spec, desc, names)
     return spec

@@ -77,6 +77,18 @@ def z1_links(tool_length: float = Z1_TOOL_LENGTH) -> tuple[DHLink, ...]:
     )
 
 
+def z1_inertial() -> ArmInertialDescription:
+    """The Z1's base and link masses, torque limits and joint parameters (Menagerie ``z1.xml``)."""
+    return ArmInertialDescription(
+        base_mass=0.472475, base_radius=0.0325, base_height=0.051,
+        link_masses=(0.673326, 1.19132, 0.839409, 0.564046, 0.389385, 0.288758),
+        link_radii=(0.0325, 0.0325, 0.03, 0.0325, 0.03, 0.025),
+        torque_limits=(30.0, 60.0, 30.0, 30.0, 30.0, 30.0),
+        nominal_torques=(15.0, 30.0, 15.0, 15.0, 15.0, 15.0),
+        damping=(1.0, 2.0, 1.0, 1.0, 1.0, 1.0), frictionloss=(1.0, 2.0, 1.0, 1.0, 1.0, 1.0),
+        armature=(0.05, 0.05, 0.05, 0.02, 0.02, 0.02))
+
+
 def _leg_actuation(lower: float, upper: float, torque: float, like: JointActuation) -> JointActuation:
     """B1's limits and torque with the passive parameters (damping, friction, armature) of ``like``."""
     return JointActuation(lower, upper, torque, damping=like.damping, frictionloss=like.frictionloss,
@@ -123,14 +135,7 @@ def b1_z1_description() -> RobotDescription:
         base=BaseDescription(mass=29.45, inertia=(0.183142146, 0.756327752, 0.783777558),
                              com=(0.008987, 0.002243, 0.003013), size=(0.647, 0.30, 0.15)),
         leg=b1_leg(),
-        arm_inertial=ArmInertialDescription(
-            base_mass=0.472475, base_radius=0.0325, base_height=0.051,
-            link_masses=(0.673326, 1.19132, 0.839409, 0.564046, 0.389385, 0.288758),
-            link_radii=(0.0325, 0.0325, 0.03, 0.0325, 0.03, 0.025),
-            torque_limits=(30.0, 60.0, 30.0, 30.0, 30.0, 30.0),
-            nominal_torques=(15.0, 30.0, 15.0, 15.0, 15.0, 15.0),
-            damping=(1.0, 2.0, 1.0, 1.0, 1.0, 1.0), frictionloss=(1.0, 2.0, 1.0, 1.0, 1.0, 1.0),
-            armature=(0.05, 0.05, 0.05, 0.02, 0.02, 0.02)),
+        arm_inertial=z1_inertial(),
     )
 
 
