@@ -71,7 +71,8 @@ def read_legs(ref, joints: list[list[int]], feet: list[str], groups: dict[str, l
         joints: per leg, the hip, thigh and knee joint ids.  feet: per leg, the foot's name.
         groups: rigid body groups, ``"{leg}:{i}"`` the bodies joint ``i`` of ``leg`` moves.
         actuation: ``(leg, link, joint id) -> JointActuation``.
-        knees: per leg ``"forward"``, ``"backward"`` or None (from the knee joint's range).
+        knees: per leg ``"forward"``, ``"backward"``, a bend sign (+-1.0, ``LegChain.bend``) or None
+            (from the knee joint's range).
     """
     from quadtrack.robot.description import LEG_NAMES, LEG_SIDES
 
@@ -108,10 +109,12 @@ def read_legs(ref, joints: list[list[int]], feet: list[str], groups: dict[str, l
     return tuple(out)
 
 
-def knee_bend(fields: dict, knee: str | None, leg: str) -> float:
+def knee_bend(fields: dict, knee: str | float | None, leg: str) -> float:
     """The knee angle's sign in the standing pose: the given ``knee`` direction's, else the sign
     of the knee joint's range (which must then exclude 0).  ``fields``: ``LegChain``'s but ``bend``."""
     lo, hi = fields["joints"][2].lower, fields["joints"][2].upper
+    if isinstance(knee, float):
+        return knee  # a bend sign given as such (a description's own legs read back from its model)
     if knee is None:
         require(lo >= 0.0 or hi <= 0.0, ModelError,
                 f"legs.{leg}.knee: the knee joint's range [{lo:.4g}, {hi:.4g}] rad bends both ways; allowed: give "

@@ -293,6 +293,8 @@ def read_description(model, names, template: RobotDescription | None = None, *,
         return _actuation(model, j, f"leg {LEG_NAMES[k]} {_LEG_LINKS[i]} joint",
                           None if leg_torque_limits is None else leg_torque_limits[i])
 
+    if knees is None and template.legs is not None:  # a description's own model: its knees bend its way
+        knees = tuple(chain.bend for chain in template.legs)
     chains = read_legs(ref, leg_j, list(names.foot_geoms), groups, actuation, knees)
     # the builder's leg stays the template's (the read chains are what the controller uses); its
     # actuation is the front-right leg's, as the world's motors are
