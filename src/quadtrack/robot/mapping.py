@@ -6,8 +6,9 @@ The mapping file (YAML) names, in the user's MJCF, the parts the controller and 
     summary: my quadruped with my arm # one line for listings (optional)
     nominal_height: 0.40              # standing height of the base body's origin (m)
     base: {body: trunk, imu_site: imu}            # the free body; imu_site optional (added at its origin)
-    legs:                                         # FR, FL, RR, RL: hip abduction, thigh, calf joints and foot sphere
-      FR: {hip: FR_hip_joint, thigh: FR_thigh_joint, calf: FR_calf_joint, foot: FR_foot}
+    legs:                                         # FR, FL, RR, RL: hip abduction, thigh, calf joints and foot
+      FR: {hip: FR_hip_joint, thigh: FR_thigh_joint, calf: FR_calf_joint, foot: FR_foot}   # foot: geom, site or body
+      RR: {..., knee: forward}                    # only where the knee's range bends both ways
       FL: {...}
       RR: {...}
       RL: {...}

@@ -195,7 +195,8 @@ def torque_limit(model, joint_id: int, role: str, given: float | None = None) ->
 
 
 def _actuation(model, j: int, role: str, given: float | None) -> JointActuation:
-    require(bool(model.jnt_limited[j]), ModelError, f"{role}: the joint must have a range (limited)")
+    require(bool(model.jnt_limited[j]), ModelError,
+            f"{role}: the joint has no range (not limited); allowed: a limited hinge (give it a range in the MJCF)")
     lo, hi = (float(v) for v in model.jnt_range[j])
     dof = int(model.jnt_dofadr[j])
     return JointActuation(lower=lo, upper=hi, torque_limit=torque_limit(model, j, role, given),
