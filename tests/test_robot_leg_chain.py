@@ -173,3 +173,23 @@ def test_refusals_name_the_field_and_the_number():
         read_description(model, names, robot.description)
     with pytest.raises(ModelError, match=r"leg FR: standing height 0\.9 m is out of the leg's reach"):
         read_description(model, robot.names, robot.description, nominal_height=0.9)
+
+
+def test_coordinate_axes_take_the_plane_rotation_and_give_rodrigues_numbers():
+    """Joints along a coordinate axis (every built-in leg's) are turned as plane rotations; the same
+    leg with its axis codes cleared goes through Rodrigues' formula: the same numbers to rounding."""
+    from quadtrack.robot import leg_chain_kernels as K
+    from quadtrack.robot.anymal_c_kinova import anymal_leg
+
+    for chain in (default_robot().description.leg_chains[2], anymal_leg(1)):
+        fast = chain.params()
+        assert list(fast[K.AXIS_CODE:K.AXIS_CODE + 3]) == [1.0, 2.0, 2.0]
+        slow = fast.copy()
+        slow[K.AXIS_CODE:K.AXIS_CODE + 3] = 0.0
+        for _ in range(5):
+            q, dq, g = RNG.uniform(-1, 1, 3), RNG.normal(0, 2, 3), RNG.normal(0, 5, 3)
+            for kernel, args in ((K.foot_kinematics, q), (K.mass_matrix, q[1:]), (K.mass_moment, q),
+                                 (K.jdot_qdot, (*q, *dq)), (K.nonlinear_torques, (*q, *dq, *g))):
+                a, b = kernel(fast, *args), kernel(slow, *args)
+                np.testing.assert_allclose(np.hstack(a), np.hstack(b), rtol=0, atol=1e-13, err_msg=kernel.__name__)
+    assert K.axis_code((0.0, -1.0, 0.0)) == -2.0 and K.axis_code((0.0, 1.0, 1e-17)) == 0.0

@@ -116,6 +116,7 @@ class LegChain:
         prm[K.INERTIA:K.INERTIA + 18] = np.ravel(self.inertias)
         prm[K.ARMATURE:K.ARMATURE + 3] = [j.armature for j in self.joints]
         prm[K.LIMITS:K.LIMITS + 3] = self.torque_limits
+        prm[K.AXIS_CODE:K.AXIS_CODE + 3] = [K.axis_code(a) for a in self.axes]
         return prm
 
     def forward(self, q) -> np.ndarray:

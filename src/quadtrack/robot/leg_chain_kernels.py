@@ -24,8 +24,12 @@ Dynamics (fixed base, eq:swing_leg_control neglects the base motion)::
 with ``Jv_k`` column ``j <= k``: ``a_j x (c_k - o_j)`` and ``Jw_k`` column ``j <= k``: ``a_j``.
 ``M`` does not depend on ``q_0`` (it is evaluated in the hip link's frame, ``q_0 = 0``).
 
-Everything is in scalar tuples so that Numba keeps it in registers: the torque loop evaluates it
-for four legs at 500 Hz.  Parameter row layout: the constants below (``N_PARAMS`` floats).
+Everything is in scalar tuples so that Numba keeps it in registers (no arrays, no lists, no tuple
+indexed at run time): the torque loop evaluates it for four legs at 500 Hz.  Rotations are applied to
+vectors by Rodrigues' formula (never built as matrices), and the chain is first evaluated in the hip
+link's frame "A" (``q_0 = 0``), where ``M`` and the outboard links' geometry do not depend on ``q_0``;
+only the results that live in B (foot, Jacobian, mass moment, gravity) are turned by ``Rot(a_0, q_0)``
+about ``o_0``.  Parameter row layout: the constants below (``N_PARAMS`` floats).
 """
 
 from __future__ import annotations
@@ -36,9 +40,21 @@ from quadtrack.jit import jit
 
 #: Parameter row of one leg (float64), all in B at the reference configuration: joint anchors (3 x
 #: 3), joint axes (3 x 3, unit), foot centre (3), link masses (3), link CoMs (3 x 3), link inertias
-#: about their CoMs (3 x 6: xx, yy, zz, xy, xz, yz), joint armatures (3), torque limits (3).
-ANCHOR, AXIS, FOOT, MASS, COM, INERTIA, ARMATURE, LIMITS = 0, 9, 18, 21, 24, 33, 51, 54
-N_PARAMS = 57
+#: about their CoMs (3 x 6: xx, yy, zz, xy, xz, yz), joint armatures (3), torque limits (3), and per
+#: joint an axis code (3): ``+-1, +-2, +-3`` when the axis is exactly ``+-x, +-y, +-z`` of B, else 0
+#: (:func:`axis_code`).
+ANCHOR, AXIS, FOOT, MASS, COM, INERTIA, ARMATURE, LIMITS, AXIS_CODE = 0, 9, 18, 21, 24, 33, 51, 54, 57
+N_PARAMS = 60
+
+
+def axis_code(axis) -> float:
+    """``+-1, +-2, +-3`` for a unit axis exactly along ``+-x, +-y, +-z``, else 0: the joints whose
+    rotations :func:`_rj` applies as a plane rotation (most legs' are: the same formula, fewer
+    multiplications, the same numbers to rounding)."""
+    nonzero = [i for i, v in enumerate(axis) if v != 0.0]
+    if len(nonzero) == 1 and abs(axis[nonzero[0]]) == 1.0:
+        return float((nonzero[0] + 1) * (1 if axis[nonzero[0]] > 0 else -1))
+    return 0.0
 
 
 @jit
@@ -67,42 +83,13 @@ def _scale(s, a):
 
 
 @jit
-def _mv(R, v):
-    """``R v`` for the row-major 9-tuple ``R``."""
-    return (R[0] * v[0] + R[1] * v[1] + R[2] * v[2], R[3] * v[0] + R[4] * v[1] + R[5] * v[2],
-            R[6] * v[0] + R[7] * v[1] + R[8] * v[2])
-
-
-@jit
-def _mtv(R, v):
-    """``R^T v`` for the row-major 9-tuple ``R``."""
-    return (R[0] * v[0] + R[3] * v[1] + R[6] * v[2], R[1] * v[0] + R[4] * v[1] + R[7] * v[2],
-            R[2] * v[0] + R[5] * v[1] + R[8] * v[2])
-
-
-@jit
-def _mm(A, B):
-    out0 = A[0] * B[0] + A[1] * B[3] + A[2] * B[6]
-    out1 = A[0] * B[1] + A[1] * B[4] + A[2] * B[7]
-    out2 = A[0] * B[2] + A[1] * B[5] + A[2] * B[8]
-    out3 = A[3] * B[0] + A[4] * B[3] + A[5] * B[6]
-    out4 = A[3] * B[1] + A[4] * B[4] + A[5] * B[7]
-    out5 = A[3] * B[2] + A[4] * B[5] + A[5] * B[8]
-    out6 = A[6] * B[0] + A[7] * B[3] + A[8] * B[6]
-    out7 = A[6] * B[1] + A[7] * B[4] + A[8] * B[7]
-    out8 = A[6] * B[2] + A[7] * B[5] + A[8] * B[8]
-    return (out0, out1, out2, out3, out4, out5, out6, out7, out8)
-
-
-@jit
-def _rot(a, q):
-    """Rodrigues: the rotation (row-major 9-tuple) by ``q`` rad about the unit axis ``a``."""
-    c, s = math.cos(q), math.sin(q)
-    t = 1.0 - c
-    x, y, z = a[0], a[1], a[2]
-    return (c + t * x * x, t * x * y - s * z, t * x * z + s * y,
-            t * x * y + s * z, c + t * y * y, t * y * z - s * x,
-            t * x * z - s * y, t * y * z + s * x, c + t * z * z)
+def _rv(a, c, s, v):
+    """Rodrigues: ``v`` turned about the unit axis ``a`` by the angle of cosine ``c`` and sine ``s``:
+    ``v c + (a x v) s + a (a . v) (1 - c)``."""
+    k = (a[0] * v[0] + a[1] * v[1] + a[2] * v[2]) * (1.0 - c)
+    return (v[0] * c + (a[1] * v[2] - a[2] * v[1]) * s + a[0] * k,
+            v[1] * c + (a[2] * v[0] - a[0] * v[2]) * s + a[1] * k,
+            v[2] * c + (a[0] * v[1] - a[1] * v[0]) * s + a[2] * k)
 
 
 @jit
@@ -111,67 +98,96 @@ def _vec(prm, i):
 
 
 @jit
-def _chain(prm, q0, q1, q2):
-    """Anchors ``o_j``, axes ``a_j``, link rotations ``R_k`` (row-major 9-tuples) and the foot ``p``
-    at ``q`` (module docstring), in B."""
-    o0r, o1r, o2r = _vec(prm, ANCHOR), _vec(prm, ANCHOR + 3), _vec(prm, ANCHOR + 6)
-    a0 = _vec(prm, AXIS)
-    R0 = _rot(a0, q0)
-    o1 = _add(o0r, _mv(R0, _sub(o1r, o0r)))
-    a1 = _mv(R0, _vec(prm, AXIS + 3))
-    R1 = _mm(R0, _rot(_vec(prm, AXIS + 3), q1))
-    o2 = _add(o1, _mv(R1, _sub(o2r, o1r)))
-    a2 = _mv(R1, _vec(prm, AXIS + 6))
-    R2 = _mm(R1, _rot(_vec(prm, AXIS + 6), q2))
-    p = _add(o2, _mv(R2, _sub(_vec(prm, FOOT), o2r)))
-    return (o0r, o1, o2), (a0, a1, a2), (R0, R1, R2), p
+def _rj(prm, j, c, s, v):
+    """``Rot(a_j^0, q) v`` for joint ``j``'s reference axis (cosine ``c``, sine ``s`` of ``q``):
+    Rodrigues (:func:`_rv`) for a general axis, a plane rotation for one along a coordinate axis
+    (``AXIS_CODE``)."""
+    code = prm[AXIS_CODE + j]
+    if code == 0.0:
+        return _rv(_vec(prm, AXIS + 3 * j), c, s, v)
+    if code < 0.0:
+        code, s = -code, -s
+    if code == 1.0:
+        return (v[0], c * v[1] - s * v[2], s * v[1] + c * v[2])
+    if code == 2.0:
+        return (c * v[0] + s * v[2], v[1], c * v[2] - s * v[0])
+    return (c * v[0] - s * v[1], s * v[0] + c * v[1], v[2])
+
+
+@jit
+def _sym(prm, i, u):
+    """``I u`` (3-tuple) for the symmetric inertia ``(xx, yy, zz, xy, xz, yz)`` at ``prm[i:i + 6]``."""
+    return (prm[i] * u[0] + prm[i + 3] * u[1] + prm[i + 4] * u[2],
+            prm[i + 3] * u[0] + prm[i + 1] * u[1] + prm[i + 5] * u[2],
+            prm[i + 4] * u[0] + prm[i + 5] * u[1] + prm[i + 2] * u[2])
+
+
+@jit
+def _outboard(prm, c1, s1, c2, s2):
+    """In the hip link's frame A (``q_0 = 0``): the knee anchor ``o_2``, the knee axis ``a_2`` and the
+    foot ``p`` (3-tuples, m) at thigh and knee angles of cosines/sines ``(c1, s1)``, ``(c2, s2)``:
+    ``o_2 = o_1 + Rot(a_1, q_1) (o_2^0 - o_1^0)``, ``a_2 = Rot(a_1, q_1) a_2^0``,
+    ``p = o_2 + Rot(a_1, q_1) Rot(a_2^0, q_2) (p^0 - o_2^0)``."""
+    o1, o2r = _vec(prm, ANCHOR + 3), _vec(prm, ANCHOR + 6)
+    a2r = _vec(prm, AXIS + 6)
+    o2 = _add(o1, _rj(prm, 1, c1, s1, _sub(o2r, o1)))
+    a2 = _rj(prm, 1, c1, s1, a2r)
+    p = _add(o2, _rj(prm, 1, c1, s1, _rj(prm, 2, c2, s2, _sub(_vec(prm, FOOT), o2r))))
+    return o2, a2, p
+
+
+@jit
+def _coms_a(prm, o2, c1, s1, c2, s2):
+    """Link CoMs in A: ``c_0 = c_0^0``, ``c_1 = o_1 + R_1 (c_1^0 - o_1^0)``, ``c_2 = o_2 + R_2 (c_2^0 - o_2^0)``."""
+    o1, o2r = _vec(prm, ANCHOR + 3), _vec(prm, ANCHOR + 6)
+    k1 = _add(o1, _rj(prm, 1, c1, s1, _sub(_vec(prm, COM + 3), o1)))
+    k2 = _add(o2, _rj(prm, 1, c1, s1, _rj(prm, 2, c2, s2, _sub(_vec(prm, COM + 6), o2r))))
+    return _vec(prm, COM), k1, k2
+
+
+@jit
+def _to_body(prm, c0, s0, x):
+    """A point ``x`` of frame A in B: ``o_0 + Rot(a_0, q_0) (x - o_0)``."""
+    o0 = _vec(prm, ANCHOR)
+    return _add(o0, _rj(prm, 0, c0, s0, _sub(x, o0)))
 
 
 @jit
 def chain_points(prm, q0, q1, q2):
     """Joint anchors ``o_0, o_1, o_2`` and foot ``p`` (four 3-tuples, B, m) at ``q``."""
-    o, _, _, p = _chain(prm, q0, q1, q2)
-    return o[0], o[1], o[2], p
+    c0, s0 = math.cos(q0), math.sin(q0)
+    o2, _, p = _outboard(prm, math.cos(q1), math.sin(q1), math.cos(q2), math.sin(q2))
+    return (_vec(prm, ANCHOR), _to_body(prm, c0, s0, _vec(prm, ANCHOR + 3)), _to_body(prm, c0, s0, o2),
+            _to_body(prm, c0, s0, p))
 
 
 @jit
 def foot_kinematics(prm, q0, q1, q2):
     """Foot centre ``p`` (3-tuple, B, m) and Jacobian ``J = dp/dq`` (row-major 9-tuple, m/rad),
-    column ``j`` ``a_j x (p - o_j)``."""
-    (o0, o1, o2), (a0, a1, a2), _, p = _chain(prm, q0, q1, q2)
-    c0 = _cross(a0, _sub(p, o0))
-    c1 = _cross(a1, _sub(p, o1))
-    c2 = _cross(a2, _sub(p, o2))
-    return p, (c0[0], c1[0], c2[0], c0[1], c1[1], c2[1], c0[2], c1[2], c2[2])
-
-
-@jit
-def _coms(prm, o, R):
-    """Link CoMs ``c_k = o_k + R_k (c_k^0 - o_k^0)`` (three 3-tuples, B)."""
-    c0 = _add(o[0], _mv(R[0], _sub(_vec(prm, COM), _vec(prm, ANCHOR))))
-    c1 = _add(o[1], _mv(R[1], _sub(_vec(prm, COM + 3), _vec(prm, ANCHOR + 3))))
-    c2 = _add(o[2], _mv(R[2], _sub(_vec(prm, COM + 6), _vec(prm, ANCHOR + 6))))
-    return c0, c1, c2
-
-
-@jit
-def _inertia_times(prm, k, R, v):
-    """``I_k v = R_k I_k^0 R_k^T v`` (3-tuple) for link ``k`` at rotation ``R`` (9-tuple)."""
-    i = INERTIA + 6 * k
-    u = _mtv(R, v)
-    w = (prm[i] * u[0] + prm[i + 3] * u[1] + prm[i + 4] * u[2],
-         prm[i + 3] * u[0] + prm[i + 1] * u[1] + prm[i + 5] * u[2],
-         prm[i + 4] * u[0] + prm[i + 5] * u[1] + prm[i + 2] * u[2])
-    return _mv(R, w)
+    column ``j`` ``a_j x (p - o_j)`` (columns 1 and 2 formed in A, then turned into B)."""
+    c0, s0 = math.cos(q0), math.sin(q0)
+    o2, a2, pa = _outboard(prm, math.cos(q1), math.sin(q1), math.cos(q2), math.sin(q2))
+    a0, o0 = _vec(prm, AXIS), _vec(prm, ANCHOR)
+    k1 = _cross(_vec(prm, AXIS + 3), _sub(pa, _vec(prm, ANCHOR + 3)))
+    k2 = _cross(a2, _sub(pa, o2))
+    p = _add(o0, _rj(prm, 0, c0, s0, _sub(pa, o0)))
+    j0 = _cross(a0, _sub(p, o0))
+    j1 = _rj(prm, 0, c0, s0, k1)
+    j2 = _rj(prm, 0, c0, s0, k2)
+    return p, (j0[0], j1[0], j2[0], j0[1], j1[1], j2[1], j0[2], j1[2], j2[2])
 
 
 @jit
 def mass_moment(prm, q0, q1, q2):
     """First mass moment ``sum_k m_k c_k`` (3-tuple, kg m) of the leg's three links in B."""
-    o, _, R, _ = _chain(prm, q0, q1, q2)
-    c0, c1, c2 = _coms(prm, o, R)
+    c1, s1, c2, s2 = math.cos(q1), math.sin(q1), math.cos(q2), math.sin(q2)
+    o2, _, _ = _outboard(prm, c1, s1, c2, s2)
+    k0, k1, k2 = _coms_a(prm, o2, c1, s1, c2, s2)
     m0, m1, m2 = prm[MASS], prm[MASS + 1], prm[MASS + 2]
-    return _add(_add(_scale(m0, c0), _scale(m1, c1)), _scale(m2, c2))
+    m = m0 + m1 + m2
+    o0 = _vec(prm, ANCHOR)
+    r = _add(_add(_scale(m0, _sub(k0, o0)), _scale(m1, _sub(k1, o0))), _scale(m2, _sub(k2, o0)))
+    return _add(_scale(m, o0), _rj(prm, 0, math.cos(q0), math.sin(q0), r))
 
 
 @jit
@@ -180,49 +196,43 @@ def mass_matrix(prm, q1, q2):
     the abduction angle ``q0``)::
 
         M_ij = sum_{k >= max(i, j)} m_k (a_i x (c_k - o_i)) . (a_j x (c_k - o_j)) + a_i . I_k a_j
+
+    each link's term in its own reference axes (link k's frame turned back by ``R_k``), where its CoM
+    offset ``c_k - o_k``, inertia ``I_k^0`` and axis ``a_k^0`` are constants and only the inboard axes
+    and anchors turn: ``x' = Rot(a_k^0, -q_k) x`` from link k-1's axes to link k's.
     """
-    o, a, R, _ = _chain(prm, 0.0, q1, q2)
-    c = _coms(prm, o, R)
-    M00, M01, M02, M11, M12, M22 = prm[ARMATURE], 0.0, 0.0, prm[ARMATURE + 1], 0.0, prm[ARMATURE + 2]
-    for k in range(3):
-        m = prm[MASS + k]
-        ck = c[k]
-        v0 = _cross(a[0], _sub(ck, o[0]))
-        i0 = _inertia_times(prm, k, R[k], a[0])
-        M00 += m * _dot(v0, v0) + _dot(a[0], i0)
-        if k >= 1:
-            v1 = _cross(a[1], _sub(ck, o[1]))
-            i1 = _inertia_times(prm, k, R[k], a[1])
-            M01 += m * _dot(v0, v1) + _dot(a[0], i1)
-            M11 += m * _dot(v1, v1) + _dot(a[1], i1)
-            if k == 2:
-                v2 = _cross(a[2], _sub(ck, o[2]))
-                i2 = _inertia_times(prm, k, R[k], a[2])
-                M02 += m * _dot(v0, v2) + _dot(a[0], i2)
-                M12 += m * _dot(v1, v2) + _dot(a[1], i2)
-                M22 += m * _dot(v2, v2) + _dot(a[2], i2)
+    c1, s1, c2, s2 = math.cos(q1), math.sin(q1), math.cos(q2), math.sin(q2)
+    o0, o1, o2 = _vec(prm, ANCHOR), _vec(prm, ANCHOR + 3), _vec(prm, ANCHOR + 6)
+    a0, a1, a2 = _vec(prm, AXIS), _vec(prm, AXIS + 3), _vec(prm, AXIS + 6)
+    m0, m1, m2 = prm[MASS], prm[MASS + 1], prm[MASS + 2]
+    I0, I1, I2 = INERTIA, INERTIA + 6, INERTIA + 12
+    # link 0 (the hip link turns about a_0 only: its term is constant)
+    v00 = _cross(a0, _sub(_vec(prm, COM), o0))
+    M00 = prm[ARMATURE] + m0 * _dot(v00, v00) + _dot(a0, _sym(prm, I0, a0))
+    # link 1, in its axes: a_0' = Rot(a_1, -q_1) a_0, c_1 - o_0 = (c_1^0 - o_1^0) + Rot(a_1, -q_1) (o_1^0 - o_0^0)
+    r1 = _sub(_vec(prm, COM + 3), o1)
+    u0 = _rj(prm, 1, c1, -s1, a0)
+    e01 = _rj(prm, 1, c1, -s1, _sub(o1, o0))
+    v10, v11 = _cross(u0, _add(r1, e01)), _cross(a1, r1)
+    w0, w1 = _sym(prm, I1, u0), _sym(prm, I1, a1)
+    M00 += m1 * _dot(v10, v10) + _dot(u0, w0)
+    M01 = m1 * _dot(v10, v11) + _dot(u0, w1)
+    M11 = prm[ARMATURE + 1] + m1 * _dot(v11, v11) + _dot(a1, w1)
+    # link 2, in its axes: the two inboard axes and anchors turned once more by Rot(a_2, -q_2)
+    r2 = _sub(_vec(prm, COM + 6), o2)
+    u0 = _rj(prm, 2, c2, -s2, u0)
+    u1 = _rj(prm, 2, c2, -s2, a1)
+    b1 = _add(r2, _rj(prm, 2, c2, -s2, _sub(o2, o1)))
+    b0 = _add(b1, _rj(prm, 2, c2, -s2, e01))
+    v20, v21, v22 = _cross(u0, b0), _cross(u1, b1), _cross(a2, r2)
+    w0, w1, w2 = _sym(prm, I2, u0), _sym(prm, I2, u1), _sym(prm, I2, a2)
+    M00 += m2 * _dot(v20, v20) + _dot(u0, w0)
+    M01 += m2 * _dot(v20, v21) + _dot(u0, w1)
+    M02 = m2 * _dot(v20, v22) + _dot(u0, w2)
+    M11 += m2 * _dot(v21, v21) + _dot(u1, w1)
+    M12 = m2 * _dot(v21, v22) + _dot(u1, w2)
+    M22 = prm[ARMATURE + 2] + m2 * _dot(v22, v22) + _dot(a2, w2)
     return M00, M01, M02, M01, M11, M12, M02, M12, M22
-
-
-@jit
-def _forward(o, a, d0, d1, d2, acc0):
-    """The forward recursion at zero joint acceleration: per link ``k`` its angular velocity
-    ``w_k = w_{k-1} + a_k dq_k``, angular acceleration ``al_k = al_{k-1} + w_{k-1} x a_k dq_k`` and the
-    linear acceleration of its joint origin ``acc_k = acc_{k-1} + al_{k-1} x (o_k - o_{k-1})
-    + w_{k-1} x (w_{k-1} x (o_k - o_{k-1}))`` from ``acc_0 = acc0`` (3-tuples, B)."""
-    w0 = _scale(d0, a[0])
-    al0 = (0.0, 0.0, 0.0)
-    e = _sub(o[1], o[0])
-    acc1 = _add(_add(acc0, _cross(al0, e)), _cross(w0, _cross(w0, e)))
-    u1 = _scale(d1, a[1])
-    w1 = _add(w0, u1)
-    al1 = _add(al0, _cross(w0, u1))
-    e = _sub(o[2], o[1])
-    acc2 = _add(_add(acc1, _cross(al1, e)), _cross(w1, _cross(w1, e)))
-    u2 = _scale(d2, a[2])
-    w2 = _add(w1, u2)
-    al2 = _add(al1, _cross(w1, u2))
-    return (w0, w1, w2), (al0, al1, al2), (acc0, acc1, acc2)
 
 
 @jit
@@ -232,11 +242,41 @@ def _point_acceleration(acc, al, w, r):
 
 
 @jit
+def _forward(prm, o2, a2, d0, d1, d2, acc0):
+    """The forward recursion at zero joint acceleration, in A: per link ``k`` its angular velocity
+    ``w_k = w_{k-1} + a_k dq_k``, angular acceleration ``al_k = al_{k-1} + w_{k-1} x a_k dq_k`` and the
+    linear acceleration of its joint origin ``acc_k = acc_{k-1} + al_{k-1} x (o_k - o_{k-1})
+    + w_{k-1} x (w_{k-1} x (o_k - o_{k-1}))`` from ``acc_0 = acc0`` (3-tuples)."""
+    o0, o1 = _vec(prm, ANCHOR), _vec(prm, ANCHOR + 3)
+    w0 = _scale(d0, _vec(prm, AXIS))
+    e = _sub(o1, o0)
+    acc1 = _add(acc0, _cross(w0, _cross(w0, e)))  # al_0 = 0
+    u1 = _scale(d1, _vec(prm, AXIS + 3))
+    w1 = _add(w0, u1)
+    al1 = _cross(w0, u1)
+    acc2 = _point_acceleration(acc1, al1, w1, _sub(o2, o1))
+    u2 = _scale(d2, a2)
+    w2 = _add(w1, u2)
+    al2 = _add(al1, _cross(w1, u2))
+    return w0, w1, w2, al1, al2, acc1, acc2
+
+
+@jit
 def jdot_qdot(prm, q0, q1, q2, d0, d1, d2):
     """``Jdot dq`` (3-tuple, m/s^2): the foot's acceleration in B at zero joint acceleration."""
-    o, a, _, p = _chain(prm, q0, q1, q2)
-    w, al, acc = _forward(o, a, d0, d1, d2, (0.0, 0.0, 0.0))
-    return _point_acceleration(acc[2], al[2], w[2], _sub(p, o[2]))
+    o2, a2, p = _outboard(prm, math.cos(q1), math.sin(q1), math.cos(q2), math.sin(q2))
+    _, _, w2, _, al2, _, acc2 = _forward(prm, o2, a2, d0, d1, d2, (0.0, 0.0, 0.0))
+    return _rj(prm, 0, math.cos(q0), math.sin(q0), _point_acceleration(acc2, al2, w2, _sub(p, o2)))
+
+
+@jit
+def _link_force(prm, k, acc, al, w):
+    """Link ``k``'s inertial force ``F = m (acc + al x r + w x (w x r))`` and moment about its CoM
+    ``N = I al + w x I w`` in its own axes (``r = c_k^0 - o_k^0``, ``I = I_k^0``)."""
+    r = _sub(_vec(prm, COM + 3 * k), _vec(prm, ANCHOR + 3 * k))
+    F = _scale(prm[MASS + k], _point_acceleration(acc, al, w, r))
+    i = INERTIA + 6 * k
+    return F, _add(_add(_sym(prm, i, al), _cross(w, _sym(prm, i, w))), _cross(r, F))
 
 
 @jit
@@ -245,32 +285,49 @@ def nonlinear_torques(prm, q0, q1, q2, d0, d1, d2, gx, gy, gz):
     with zero joint acceleration, gravity ``(gx, gy, gz)`` in B (m/s^2) (a base acceleration of
     ``-g`` stands in for gravity).
 
-    Backward pass: ``f_k = F_k + f_{k+1}``, moment about ``o_k``: ``n_k = N_k + (c_k - o_k) x F_k
-    + n_{k+1} + (o_{k+1} - o_k) x f_{k+1}``, ``tau_k = a_k . n_k``, with ``F_k = m_k acc(c_k)`` and
-    ``N_k = I_k al_k + w_k x I_k w_k``.
+    Each link's quantities in its own reference axes (its offsets, CoM, inertia and axis constant
+    there); ``x' = Rot(a_k^0, -q_k) x`` carries a vector from link k-1's axes to link k's.  Forward:
+    ``w_k = w_{k-1}' + a_k dq_k``, ``al_k = al_{k-1}' + w_{k-1}' x a_k dq_k``, joint-origin
+    acceleration ``acc_k = (acc_{k-1} + al_{k-1} x e + w_{k-1} x (w_{k-1} x e))'`` with ``e = o_k^0 -
+    o_{k-1}^0``.  Backward: ``f_k = F_k + f_{k+1}``, moment about ``o_k``: ``n_k = N_k + r_k x F_k +
+    n_{k+1} + e x f_{k+1}`` (the outboard ones carried back by ``Rot(a_{k+1}^0, q_{k+1})``),
+    ``tau_k = a_k . n_k``.
     """
-    o, a, R, _ = _chain(prm, q0, q1, q2)
-    c = _coms(prm, o, R)
-    w, al, acc = _forward(o, a, d0, d1, d2, (-gx, -gy, -gz))
-    f = (0.0, 0.0, 0.0)
-    n = (0.0, 0.0, 0.0)
-    tau = [0.0, 0.0, 0.0]
-    for j in range(3):
-        k = 2 - j
-        r = _sub(c[k], o[k])
-        F = _scale(prm[MASS + k], _point_acceleration(acc[k], al[k], w[k], r))
-        N = _add(_inertia_times(prm, k, R[k], al[k]), _cross(w[k], _inertia_times(prm, k, R[k], w[k])))
-        if k < 2:
-            n = _add(n, _cross(_sub(o[k + 1], o[k]), f))
-        n = _add(_add(N, _cross(r, F)), n)
-        f = _add(F, f)
-        tau[k] = _dot(a[k], n)
-    return tau[0], tau[1], tau[2]
+    c1, s1, c2, s2 = math.cos(q1), math.sin(q1), math.cos(q2), math.sin(q2)
+    o0, o1, o2 = _vec(prm, ANCHOR), _vec(prm, ANCHOR + 3), _vec(prm, ANCHOR + 6)
+    a0, a1, a2 = _vec(prm, AXIS), _vec(prm, AXIS + 3), _vec(prm, AXIS + 6)
+    e01, e12 = _sub(o1, o0), _sub(o2, o1)
+    # link 0: w = a_0 dq_0 (a_0 is fixed in its axes), al = 0
+    acc0 = _rj(prm, 0, math.cos(q0), -math.sin(q0), (-gx, -gy, -gz))
+    w0 = _scale(d0, a0)
+    # link 1
+    acc1 = _rj(prm, 1, c1, -s1, _add(acc0, _cross(w0, _cross(w0, e01))))
+    wp = _rj(prm, 1, c1, -s1, w0)
+    u = _scale(d1, a1)
+    w1 = _add(wp, u)
+    al1 = _cross(wp, u)
+    # link 2
+    acc2 = _rj(prm, 2, c2, -s2, _point_acceleration(acc1, al1, w1, e12))
+    wp = _rj(prm, 2, c2, -s2, w1)
+    u = _scale(d2, a2)
+    w2 = _add(wp, u)
+    al2 = _add(_rj(prm, 2, c2, -s2, al1), _cross(wp, u))
+    # backward
+    f2, n2 = _link_force(prm, 2, acc2, al2, w2)
+    f = _rj(prm, 2, c2, s2, f2)
+    F1, n1 = _link_force(prm, 1, acc1, al1, w1)
+    n1 = _add(_add(n1, _rj(prm, 2, c2, s2, n2)), _cross(e12, f))
+    f1 = _add(F1, f)
+    f = _rj(prm, 1, c1, s1, f1)
+    _, n0 = _link_force(prm, 0, acc0, (0.0, 0.0, 0.0), w0)
+    n0 = _add(_add(n0, _rj(prm, 1, c1, s1, n1)), _cross(e01, f))
+    return _dot(a0, n0), _dot(a1, n1), _dot(a2, n2)
 
 
 @jit
 def link_angular_velocity(prm, q0, q1, q2, d0, d1, d2):
     """Angular velocity (3-tuple, rad/s, B) of the last link (the calf and its foot) relative to the
     body: ``sum_j a_j dq_j``."""
-    _, a, _, _ = _chain(prm, q0, q1, q2)
-    return _add(_add(_scale(d0, a[0]), _scale(d1, a[1])), _scale(d2, a[2]))
+    _, a2, _ = _outboard(prm, math.cos(q1), math.sin(q1), math.cos(q2), math.sin(q2))
+    w = _add(_add(_scale(d0, _vec(prm, AXIS)), _scale(d1, _vec(prm, AXIS + 3))), _scale(d2, a2))
+    return _rj(prm, 0, math.cos(q0), math.sin(q0), w)
