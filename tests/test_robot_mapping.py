@@ -200,7 +200,7 @@ def test_a_non_dh_arm_is_read_as_its_chain(tmp_path, exported):
         np.testing.assert_allclose(J[3:], R_I_S.T @ jacr[:, dofs], rtol=0, atol=1e-12)
 
 
-@pytest.mark.parametrize("name", ["aliengo-kinova", "b1-z1"])
+@pytest.mark.parametrize("name", ["aliengo-kinova", "b1-z1", "go2-z1", "anymal-c-kinova"])
 def test_every_builtin_robot_exports_to_itself(tmp_path, name):
     """Each catalog robot: the exported MJCF compiles to its model array for array, and the mapping
     gives the controller the same models (the template-only builder sizes aside)."""

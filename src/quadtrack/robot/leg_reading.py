@@ -132,6 +132,14 @@ def knee_bend(fields: dict, knee: str | float | None, leg: str) -> float:
     raise ModelError(f"legs.{leg}.knee: neither bending direction puts the knee {knee}")
 
 
+def knee_direction(chain: LegChain, height: float) -> str:
+    """``"forward"`` or ``"backward"`` (:data:`KNEE_DIRECTIONS`): where ``chain``'s knee stands in its
+    standing pose at ``height`` (m), relative to the middle of the thigh-joint-to-foot line."""
+    q = chain.standing_pose(height)
+    _, o1, o2, p = chain_points(chain.params(), *q)
+    return "forward" if o2[0] - 0.5 * (o1[0] + p[0]) > 0 else "backward"
+
+
 def _hangs_from(model, joint: int, parent_joint: int, role: str) -> None:
     """Joint ``joint``'s body must hang from ``parent_joint``'s through bodies without joints."""
     target = int(model.jnt_bodyid[parent_joint])

@@ -313,6 +313,11 @@ def mapping_dict(robot: RobotModel, mjcf_name: str) -> dict[str, Any]:
     legs: dict[str, Any] = {leg: {"hip": n.leg_joints[3 * k], "thigh": n.leg_joints[3 * k + 1],
                                   "calf": n.leg_joints[3 * k + 2], "foot": n.foot_geoms[k]}
                             for k, leg in enumerate(LEG_NAMES)}
+    from quadtrack.robot.leg_reading import knee_direction
+
+    for leg, chain in zip(LEG_NAMES, d.leg_chains, strict=True):
+        if chain.joints[2].lower < 0.0 < chain.joints[2].upper:  # a range that bends both ways: say which
+            legs[leg]["knee"] = knee_direction(chain, d.nominal_height)
     cam = d.camera
     return {
         "mjcf": mjcf_name, "summary": robot.summary, "nominal_height": d.nominal_height,
