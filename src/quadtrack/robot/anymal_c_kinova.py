@@ -27,8 +27,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from quadtrack.robot.description import (
     LEG_NAMES,
     LEG_SIDES,
@@ -38,7 +36,7 @@ from quadtrack.robot.description import (
     JointActuation,
     RobotDescription,
 )
-from quadtrack.robot.leg_chain import LegChain
+from quadtrack.robot.leg_chain import LegChain, mirror_inertia, mirror_vector
 from quadtrack.robot.leg_reading import knee_bend
 
 #: Front-right leg, body frame at the reference configuration (m): HAA anchor, HFE offset from it,
@@ -65,27 +63,14 @@ ANYMAL_CONTINUOUS = (-3 * math.pi, 3 * math.pi)
 ANYMAL_KNEES = {"FR": "backward", "FL": "backward", "RR": "forward", "RL": "forward"}
 
 
-def _mirror(v, sx: float, sy: float) -> np.ndarray:
-    """A front-right vector for the leg of side signs ``(sx, sy)``: ANYmal's legs mirror in y left
-    to right and in x front to hind, every link."""
-    v = np.asarray(v, float)
-    return np.array([sx * v[0], -sy * v[1], v[2]])
-
-
-def _mirror_inertia(I, sx: float, sy: float) -> tuple[float, ...]:
-    """``(xx, yy, zz, xy, xz, yz)`` under :func:`_mirror`'s reflections."""
-    fx, fy = sx, -sy
-    xx, yy, zz, xy, xz, yz = I
-    return (xx, yy, zz, fx * fy * xy, fx * xz, fy * yz)
-
-
 def anymal_leg(k: int) -> LegChain:
-    """Leg ``k`` (``LEG_NAMES``) of the ANYmal C, its knee bending as :data:`ANYMAL_KNEES` says."""
+    """Leg ``k`` (``LEG_NAMES``) of the ANYmal C, its knee bending as :data:`ANYMAL_KNEES` says:
+    ANYmal's legs mirror in y left to right and in x front to hind, every link."""
     sx, sy = LEG_SIDES[k]
-    o0 = _mirror(ANYMAL_HAA, sx, sy)
-    o1 = o0 + _mirror(ANYMAL_HFE_OFFSET, sx, sy)
-    o2 = o1 + _mirror(ANYMAL_KFE_OFFSET, sx, sy)
-    foot = o2 + _mirror(ANYMAL_FOOT_OFFSET, sx, sy)
+    o0 = mirror_vector(ANYMAL_HAA, sx, sy, True)
+    o1 = o0 + mirror_vector(ANYMAL_HFE_OFFSET, sx, sy, True)
+    o2 = o1 + mirror_vector(ANYMAL_KFE_OFFSET, sx, sy, True)
+    foot = o2 + mirror_vector(ANYMAL_FOOT_OFFSET, sx, sy, True)
     anchors = (o0, o1, o2)
     lo, hi = ANYMAL_HAA_RANGE
     haa = (lo, hi) if sy < 0 else (-hi, -lo)
@@ -95,9 +80,9 @@ def anymal_leg(k: int) -> LegChain:
         name=LEG_NAMES[k], anchors=tuple(tuple(float(v) for v in o) for o in anchors),
         axes=((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 1.0, 0.0)), foot=tuple(float(v) for v in foot),
         foot_radius=ANYMAL_FOOT_RADIUS, masses=tuple(m for m, _, _ in ANYMAL_LINKS),
-        coms=tuple(tuple(float(v) for v in anchors[i] + _mirror(com, sx, sy))
+        coms=tuple(tuple(float(v) for v in anchors[i] + mirror_vector(com, sx, sy, True))
                    for i, (_, com, _) in enumerate(ANYMAL_LINKS)),
-        inertias=tuple(_mirror_inertia(I, sx, sy) for _, _, I in ANYMAL_LINKS), joints=joints)
+        inertias=tuple(mirror_inertia(I, sx, sy, True) for _, _, I in ANYMAL_LINKS), joints=joints)
     return LegChain(**fields, bend=knee_bend(fields, ANYMAL_KNEES[LEG_NAMES[k]], LEG_NAMES[k]))
 
 

@@ -80,8 +80,7 @@ class LegChain:
         foot = o2 + (0.0, 0.0, -leg.calf_length)
         coms, inertias = [], []
         for origin, link, flip_x in ((o0, leg.hip, True), (o1, leg.thigh, False), (o2, leg.calf, False)):
-            cx, cy, cz = link.com
-            coms.append(_t(origin + (sx * cx if flip_x else cx, -sy * cy, cz)))
+            coms.append(_t(origin + mirror_vector(link.com, sx, sy, flip_x)))
             inertias.append((*(float(v) for v in link.inertia), 0.0, 0.0, 0.0))
         return cls(name=LEG_NAMES[index], anchors=(_t(o0), _t(o1), _t(o2)),
                    axes=((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 1.0, 0.0)), foot=_t(foot),
@@ -168,6 +167,22 @@ class LegChain:
                     f"leg {self.name}: the standing pose at {height} m puts joint {j} at {q[j]:.4f} rad, outside its "
                     f"range [{act.lower:.4f}, {act.upper:.4f}]; allowed: a height (or knee direction) within range")
         return (float(q[0]), float(q[1]), float(q[2]))
+
+
+def mirror_vector(v, sx: float, sy: float, flip_x: bool) -> np.ndarray:
+    """A front-right leg's vector (m) for the leg of side signs ``(sx, sy)`` (``LEG_SIDES``): y
+    mirrored for the left legs, x for the rear ones where ``flip_x`` (the published quadrupeds give
+    the front-right leg; which links also mirror front to rear is each robot's own)."""
+    v = np.asarray(v, float)
+    return np.array([sx * v[0] if flip_x else v[0], -sy * v[1], v[2]])
+
+
+def mirror_inertia(inertia, sx: float, sy: float, flip_x: bool) -> tuple[float, ...]:
+    """``(xx, yy, zz, xy, xz, yz)`` (kg m^2) under :func:`mirror_vector`'s reflections: reflecting
+    one axis flips the sign of the products that contain it once."""
+    fx, fy = (sx if flip_x else 1.0), -sy
+    xx, yy, zz, xy, xz, yz = inertia
+    return (xx, yy, zz, fx * fy * xy, fx * xz, fy * yz)
 
 
 def _t(v) -> Vec3:

@@ -23,8 +23,6 @@ Sources:
 
 from __future__ import annotations
 
-import numpy as np
-
 from quadtrack.robot.description import (
     LEG_NAMES,
     LEG_SIDES,
@@ -34,7 +32,7 @@ from quadtrack.robot.description import (
     JointActuation,
     RobotDescription,
 )
-from quadtrack.robot.leg_chain import LegChain
+from quadtrack.robot.leg_chain import LegChain, mirror_inertia, mirror_vector
 from quadtrack.robot.unitree_b1_z1 import Z1_FOLDED_POSE, z1_inertial, z1_links
 
 #: Front-right leg, body frame at the reference configuration (m): hip anchor, thigh anchor offset
@@ -57,34 +55,18 @@ GO2_HIP_RANGE, GO2_KNEE_RANGE = (-1.0472, 1.0472), (-2.7227, -0.83776)
 GO2_THIGH_RANGE = {"front": (-1.5708, 3.4907), "rear": (-0.5236, 4.5379)}
 
 
-def _mirror(v, sx: float, sy: float, flip_x: bool) -> np.ndarray:
-    """A front-right vector for the leg of side signs ``(sx, sy)``: y mirrored for the left legs,
-    x for the rear ones where ``flip_x``."""
-    v = np.asarray(v, float)
-    return np.array([sx * v[0] if flip_x else v[0], -sy * v[1], v[2]])
-
-
-def _mirror_inertia(I, sx: float, sy: float, flip_x: bool) -> tuple[float, ...]:
-    """``(xx, yy, zz, xy, xz, yz)`` under the reflections of :func:`_mirror` (a reflection of one
-    axis flips the products that contain it once)."""
-    fx = sx if flip_x else 1.0
-    fy = -sy
-    xx, yy, zz, xy, xz, yz = I
-    return (xx, yy, zz, fx * fy * xy, fx * xz, fy * yz)
-
-
 def go2_leg(k: int) -> LegChain:
     """Leg ``k`` (``LEG_NAMES``) of the Go2: the hips mirror in x front to rear (their motor
     housings), thigh and calf do not (the same parts front and rear); left mirrors right in y."""
     sx, sy = LEG_SIDES[k]
-    o0 = _mirror(GO2_HIP, sx, sy, flip_x=True)
-    o1 = o0 + _mirror(GO2_THIGH_OFFSET, sx, sy, False)
-    o2 = o1 + _mirror(GO2_KNEE_OFFSET, sx, sy, False)
-    foot = o2 + _mirror(GO2_FOOT_OFFSET, sx, sy, False)
+    o0 = mirror_vector(GO2_HIP, sx, sy, flip_x=True)
+    o1 = o0 + mirror_vector(GO2_THIGH_OFFSET, sx, sy, False)
+    o2 = o1 + mirror_vector(GO2_KNEE_OFFSET, sx, sy, False)
+    foot = o2 + mirror_vector(GO2_FOOT_OFFSET, sx, sy, False)
     anchors = (o0, o1, o2)
-    coms = tuple(tuple(float(v) for v in anchors[i] + _mirror(com, sx, sy, flip_x=(i == 0)))
+    coms = tuple(tuple(float(v) for v in anchors[i] + mirror_vector(com, sx, sy, flip_x=(i == 0)))
                  for i, (_, com, _) in enumerate(GO2_LINKS))
-    inertias = tuple(_mirror_inertia(I, sx, sy, flip_x=(i == 0)) for i, (_, _, I) in enumerate(GO2_LINKS))
+    inertias = tuple(mirror_inertia(I, sx, sy, flip_x=(i == 0)) for i, (_, _, I) in enumerate(GO2_LINKS))
     thigh = GO2_THIGH_RANGE["front" if sx > 0 else "rear"]
     joints = tuple(JointActuation(lo, hi, tau, damping=0.1, frictionloss=0.2, armature=0.01)
                    for (lo, hi), tau in zip((GO2_HIP_RANGE, thigh, GO2_KNEE_RANGE), GO2_TORQUES, strict=True))
