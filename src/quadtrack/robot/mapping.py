@@ -6,8 +6,9 @@ The mapping file (YAML) names, in the user's MJCF, the parts the controller and 
     summary: my quadruped with my arm # one line for listings (optional)
     nominal_height: 0.40              # standing height of the base body's origin (m)
     base: {body: trunk, imu_site: imu}            # the free body; imu_site optional (added at its origin)
-    legs:                                         # FR, FL, RR, RL: hip abduction, thigh, calf joints and foot sphere
-      FR: {hip: FR_hip_joint, thigh: FR_thigh_joint, calf: FR_calf_joint, foot: FR_foot}
+    legs:                                         # FR, FL, RR, RL: hip abduction, thigh, calf joints and foot
+      FR: {hip: FR_hip_joint, thigh: FR_thigh_joint, calf: FR_calf_joint, foot: FR_foot}   # foot: geom, site or body
+      RR: {..., knee: forward}                    # only where the knee's range bends both ways
       FL: {...}
       RR: {...}
       RL: {...}
@@ -40,7 +41,7 @@ from __future__ import annotations
 import functools
 import json
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
@@ -60,12 +61,15 @@ class _Strict(BaseModel):
 
 
 class LegMap(_Strict):
-    """One leg: its hip abduction, thigh and calf hinges and its foot (a sphere geom on the calf)."""
+    """One leg: its hip abduction, thigh and calf (knee) hinges, its foot (a sphere geom on the calf,
+    a site next to one, or the calf body with one) and, when the knee's range bends both ways, the
+    way it bends standing (``forward``: the knee ahead of the thigh-to-foot line, ANYmal's rear legs)."""
 
     hip: _Name
     thigh: _Name
     calf: _Name
     foot: _Name
+    knee: Literal["forward", "backward"] | None = None
 
 
 class LegsMap(_Strict):
@@ -192,6 +196,7 @@ def user_spec(mjcf: Path, mapping: RobotMapping, names: RobotNames, desc: RobotD
     mujoco = import_mujoco()
     from quadtrack.robot.camera_frames import PIXEL_PITCH, mujoco_principal_offset
     from quadtrack.robot.description import CameraDescription
+    from quadtrack.robot.foot_naming import name_feet
     from quadtrack.robot.mjcf import add_actuators_and_sensors, add_third_person_camera
 
     try:
@@ -199,6 +204,7 @@ def user_spec(mjcf: Path, mapping: RobotMapping, names: RobotNames, desc: RobotD
     except ValueError as exc:
         raise ModelError(f"mjcf: MuJoCo cannot load {mjcf}: {' '.join(str(exc).split())}") from None
     base = _find(spec, "body", mapping.base.body, "base.body")
+    name_feet(spec, _feet(mapping), PREFIX)
     if mapping.base.imu_site is None:
         base.add_site(name=names.imu_site, size=(0.01, 0.01, 0.01))
     if mapping.arm.end_effector_body is not None:
@@ -227,6 +233,10 @@ def user_spec(mjcf: Path, mapping: RobotMapping, names: RobotNames, desc: RobotD
     return spec
 
 
+def _feet(mapping: RobotMapping) -> dict[str, str]:
+    return {leg: getattr(mapping.legs, leg).foot for leg in LEG_NAMES}
+
+
 def _compile(spec, where: str):
     try:
         return spec.compile()
@@ -246,13 +256,21 @@ def _load(path: str, stamp: tuple[int, ...]) -> RobotModel:
     names = robot_names(mapping)
     intrinsics = None if mapping.camera.intrinsics is None else mapping.camera.intrinsics.model_dump()
     try:
-        model = _compile(user_spec(mjcf, mapping, names), "mjcf")
+        import dataclasses
+
+        from quadtrack.robot.foot_naming import name_feet
+
+        spec = user_spec(mjcf, mapping, names)
+        # the feet by their geoms' names (user_spec named the unnamed ones: this finds them again)
+        names = dataclasses.replace(names, foot_geoms=name_feet(spec, _feet(mapping), PREFIX))
+        model = _compile(spec, "mjcf")
         reading = names if mapping.gripper.actuators is None else _with_gripper_servos(names, mapping.gripper.actuators)
         desc = read_description(model, reading, RobotDescription(), ready_pose=mapping.arm.ready_pose,
                                 folded_pose=mapping.arm.folded_pose or mapping.arm.ready_pose,
                                 nominal_height=mapping.nominal_height, camera_intrinsics=intrinsics,
                                 leg_torque_limits=mapping.legs.torque_limits,
-                                arm_torque_limits=mapping.arm.torque_limits)
+                                arm_torque_limits=mapping.arm.torque_limits,
+                                knees=tuple(getattr(mapping.legs, leg).knee for leg in LEG_NAMES))
         robot = RobotModel(name=path, summary=mapping.summary, description=desc, names=names,
                            build_spec=functools.partial(_build, mjcf, mapping, names), sources=str(mjcf))
         _compile(robot.spec(), "mjcf")
@@ -296,6 +314,11 @@ def mapping_dict(robot: RobotModel, mjcf_name: str) -> dict[str, Any]:
     legs: dict[str, Any] = {leg: {"hip": n.leg_joints[3 * k], "thigh": n.leg_joints[3 * k + 1],
                                   "calf": n.leg_joints[3 * k + 2], "foot": n.foot_geoms[k]}
                             for k, leg in enumerate(LEG_NAMES)}
+    from quadtrack.robot.leg_reading import knee_direction
+
+    for leg, chain in zip(LEG_NAMES, d.leg_chains, strict=True):
+        if chain.joints[2].lower < 0.0 < chain.joints[2].upper:  # a range that bends both ways: say which
+            legs[leg]["knee"] = knee_direction(chain, d.nominal_height)
     cam = d.camera
     return {
         "mjcf": mjcf_name, "summary": robot.summary, "nominal_height": d.nominal_height,
