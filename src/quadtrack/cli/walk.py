@@ -1,6 +1,6 @@
 """``quadtrack walk``: trot the simulated robot at a commanded body velocity, write config, log, plot, metrics.
 
-Example: ``quadtrack walk --vx 0.4 --duration 20 --out runs/walk`` writes ``config.json``, ``log.npz``,
+Example: ``quadtrack walk --vx 0.4 --duration 20 --sensors realistic --seed 3 --out runs/walk`` writes ``config.json``, ``log.npz``,
 ``walk.png`` and ``metrics.json`` (see ``experiments.walk_metrics``) into ``--out``.
 """
 
@@ -39,6 +39,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="push duration (s)")
     parser.add_argument("--settle", type=validation.non_negative_float, default=2.0,
                         help="time after the command ramp before the steady-state window (s)")
+    parser.add_argument("--sensors", choices=("ideal", "realistic"), default="ideal",
+                        help="ideal (exact readings, default) or realistic (datasheet IMU and encoder noise and "
+                             "bias, the controller's own attitude filter, model mismatch, friction 0.5-1.0)")
+    parser.add_argument("--seed", type=validation.seed, default=0,
+                        help="seed of the sensor noise and of the model-mismatch draw (default 0)")
+    parser.add_argument("--friction", type=validation.positive_float, default=None,
+                        help="ground friction coefficient (overrides the realistic profile's draw)")
     parser.add_argument("--no-plot", action="store_true", help="skip the plot")
 
 
@@ -66,7 +73,8 @@ def main(args: argparse.Namespace) -> int:
     with interrupt.stop_on_sigint():
         runner, metrics, resolved = run_walk(args.vx, args.vy, args.yaw_rate, args.duration, backend=args.backend,
                                              arm_pose=args.arm_pose, pushes=pushes, settle=args.settle,
-                                             robot=args.robot)
+                                             robot=args.robot, sensors=args.sensors, seed=args.seed,
+                                             friction=args.friction)
         status = "interrupted" if interrupt.requested() else "complete"
     metrics = {"status": status, **metrics}
     log = runner.log.arrays()
@@ -77,7 +85,8 @@ def main(args: argparse.Namespace) -> int:
                                      np.array([args.vx, args.vy, args.yaw_rate])))
     with AtomicOutputDir(args.out, overwrite=args.overwrite) as out:
         argv = {k: str(v) for k, v in vars(args).items() if not k.startswith("_")}
-        title = None if args.no_plot else f"walk vx={args.vx} vy={args.vy} yaw rate={args.yaw_rate}"
+        title = None if args.no_plot else (f"walk vx={args.vx} vy={args.vy} yaw rate={args.yaw_rate} "
+                                           f"({args.sensors} sensors, seed {args.seed})")
         write_walk(out, runner, log, resolved, metrics, argv, title)
     print(json.dumps(metrics, indent=2))
     if status == "interrupted":

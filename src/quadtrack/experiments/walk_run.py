@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 from dataclasses import asdict
@@ -16,10 +17,29 @@ from quadtrack.errors import ConfigError, require
 ARM_POSES = ("ready", "folded")
 
 
+def walk_world(sensors: str, seed: int, friction: float | None = None):
+    """The ``WorldConfig`` of a walk: the sensing profile ``sensors`` (``"ideal"`` or ``"realistic"``,
+    ``sim.sensor_models``) drawn from ``seed``; ``friction`` (> 0) fixes the ground's friction instead of
+    the profile's draw."""
+    from quadtrack.sim.sensor_models import ideal_world, realistic_world
+    from quadtrack.sim.world_config import WorldConfig
+
+    require(sensors in ("ideal", "realistic"), ConfigError,
+            f"--sensors must be ideal or realistic, got {sensors!r}")
+    base = WorldConfig(seed=seed) if friction is None else WorldConfig(seed=seed, ground_friction=friction)
+    world = realistic_world(base) if sensors == "realistic" else ideal_world(base)
+    if friction is not None:
+        world = dataclasses.replace(world, mismatch=dataclasses.replace(world.mismatch, ground_friction_range=None))
+    return world
+
+
 def run_walk(vx: float, vy: float, yaw_rate: float, duration: float, *, backend: str | None = None,
              arm_pose: str = "ready", pushes=(), settle: float = 2.0, world_config=None,
-             robot: str = "aliengo-kinova"):
-    """Simulate and return ``(runner, metrics, resolved config dict)``."""
+             robot: str = "aliengo-kinova", sensors: str = "ideal", seed: int = 0, friction: float | None = None):
+    """Simulate and return ``(runner, metrics, resolved config dict)``.
+
+    ``world_config`` (a ``WorldConfig``) is the world as given; without it the world is the sensing
+    profile ``sensors`` (:func:`walk_world`) of ``seed`` and ``friction``."""
     from quadtrack.experiments.walk_metrics import walk_metrics
     from quadtrack.locomotion.controller import LocomotionConfig, LocomotionController
     from quadtrack.locomotion.mpc import MpcConfig
@@ -29,6 +49,8 @@ def run_walk(vx: float, vy: float, yaw_rate: float, duration: float, *, backend:
     from quadtrack.sim.target_motion import SegmentMotion
 
     require(duration > 0, ConfigError, f"--duration must be > 0 s, got {duration}")
+    if world_config is None:
+        world_config = walk_world(sensors, seed, friction)
     mpc = MpcConfig() if backend is None else MpcConfig(backend=backend)
     require(arm_pose in ARM_POSES, ConfigError, f"arm pose must be one of {ARM_POSES}, got {arm_pose!r}")
     model = resolve_robot(robot)
@@ -56,7 +78,9 @@ def run_walk(vx: float, vy: float, yaw_rate: float, duration: float, *, backend:
                            mpc_ms=runner.mpc_ms, mpc_status=runner.mpc_status, wall_s=wall,
                            sim_s=world.time())
     metrics["mpc_backend"] = ctrl.mpc.solver.name
-    resolved = {"robot": robot, "command": {"vx": vx, "vy": vy, "yaw_rate": yaw_rate}, "duration_s": duration,
+    metrics["ground_friction"] = float(world.mismatch.get("ground_friction", world_config.ground_friction))
+    resolved = {"robot": robot, "sensors": sensors, "seed": seed, "world": asdict(world_config),
+                "mismatch_drawn": world.mismatch, "command": {"vx": vx, "vy": vy, "yaw_rate": yaw_rate}, "duration_s": duration,
                 "arm_pose": arm_pose, "q_arm_hold": list(runner.q_arm_hold),
                 "locomotion": config.to_dict(), "runner": asdict(runner_config),
                 "srb": {"mass_kg": ctrl.srb.mass, "inertia_kgm2": ctrl.srb.inertia,
