@@ -1,7 +1,7 @@
 """``quadtrack walk``: trot the simulated robot at a commanded body velocity, write config, log, plot, metrics.
 
-Example: ``quadtrack walk --vx 0.4 --duration 20 --sensors realistic --seed 3 --out runs/walk`` writes ``config.json``, ``log.npz``,
-``walk.png`` and ``metrics.json`` (see ``experiments.walk_metrics``) into ``--out``.
+Example: ``quadtrack walk --vx 0.4 --duration 20 --sensors realistic --seed 3 --out runs/walk`` writes
+``config.json``, ``log.npz``, ``walk.png`` and ``metrics.json`` (see ``experiments.walk_metrics``) into ``--out``.
 """
 
 from __future__ import annotations

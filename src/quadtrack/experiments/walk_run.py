@@ -80,7 +80,8 @@ def run_walk(vx: float, vy: float, yaw_rate: float, duration: float, *, backend:
     metrics["mpc_backend"] = ctrl.mpc.solver.name
     metrics["ground_friction"] = float(world.mismatch.get("ground_friction", world_config.ground_friction))
     resolved = {"robot": robot, "sensors": sensors, "seed": seed, "world": asdict(world_config),
-                "mismatch_drawn": world.mismatch, "command": {"vx": vx, "vy": vy, "yaw_rate": yaw_rate}, "duration_s": duration,
+                "mismatch_drawn": world.mismatch, "command": {"vx": vx, "vy": vy, "yaw_rate": yaw_rate},
+                "duration_s": duration,
                 "arm_pose": arm_pose, "q_arm_hold": list(runner.q_arm_hold),
                 "locomotion": config.to_dict(), "runner": asdict(runner_config),
                 "srb": {"mass_kg": ctrl.srb.mass, "inertia_kgm2": ctrl.srb.inertia,

@@ -180,10 +180,12 @@ class Supervisor:
 
     # ----------------------------------------------------------------------------- the machine
     def step(self, t: float, dt: float, pixels: np.ndarray | None, base: BaseState, q_arm: np.ndarray,
-             grasping: bool = False) -> IbvsOutput:
-        """One 30 Hz update: the servo's output with the behaviour's commands, state and posture."""
+             grasping: bool = False, exposed_at: float | None = None) -> IbvsOutput:
+        """One 30 Hz update: the servo's output with the behaviour's commands, state and posture
+        (``exposed_at``: when the frame of ``pixels`` was exposed, ``IbvsController.step``)."""
         c = self.config
-        out = self.ibvs.step(t, dt, pixels, base, q_arm, reference_pitch=self.pitch, ready_shift=self.reach_shift)
+        out = self.ibvs.step(t, dt, pixels, base, q_arm, reference_pitch=self.pitch, ready_shift=self.reach_shift,
+                             exposed_at=exposed_at)
         track = self.ibvs.track
         R = base.R_I_B
         if not out.lost and not out.coasting:

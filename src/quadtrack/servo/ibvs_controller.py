@@ -30,10 +30,11 @@ import numpy as np
 
 from quadtrack.errors import ConfigError, FeatureError
 from quadtrack.geometry import rot_y, skew
+from quadtrack.servo.exposure import CameraPose, CameraPoseHistory, carry_forward
 from quadtrack.servo.reference_law import ReferenceCommand, ReferenceLaw, ReferenceLawConfig
 from quadtrack.servo.states import LOST, TRACKING
 from quadtrack.servo.super_twisting_observer import StoConfig, VelocityObserver, make_observer
-from quadtrack.servo.target_geometry import layout_fix
+from quadtrack.servo.target_geometry import TargetFix, layout_fix, point_distances
 from quadtrack.servo.target_kalman import KalmanObserverConfig, TargetKalmanObserver
 from quadtrack.servo.virtual_camera import VirtualCamera
 from quadtrack.state import BaseState
@@ -127,6 +128,8 @@ class IbvsController:
         self._p_e_ready = virtual_camera.arm.forward(self.q_ready)[0]
         self._last_valid_t = -np.inf
         self._last_track_t: float | None = None
+        #: the camera's estimated poses at the servo's ticks: where each frame was exposed from
+        self.poses = CameraPoseHistory()
         #: the target frame's heading (rad) from the latest fix, or None
         self.target_heading: float | None = None
 
@@ -161,10 +164,10 @@ class IbvsController:
         v_c_world = base.v_B + base.R_I_B @ (skew(base.omega_B) @ self.virtual.t_B_c)
         return base.R_I_B @ R_B_C, omega_c, v_c_world
 
-    def _update_track(self, t: float, rays_c: np.ndarray | None, R_I_C: np.ndarray, v_c_world: np.ndarray) -> None:
-        """Predict the target track to ``t`` and fuse the rays' fix, if any (``servo.target_kalman``)."""
+    def _update_track(self, t: float, fix: TargetFix | None, v_c_world: np.ndarray, age: float = 0.0) -> None:
+        """Predict the target track to ``t`` and fuse ``fix``, if any, exposed ``age`` s before ``t``
+        (``servo.target_kalman``, ``servo.exposure``)."""
         dt = None if self._last_track_t is None else t - self._last_track_t
-        fix = None if rays_c is None else layout_fix(rays_c @ R_I_C.T, self.virtual.offsets)
         self.target_heading = None if fix is None else fix.heading
         if fix is not None and (not self.track.initialized or dt is None
                                 or t - self._last_valid_t > self.config.track_timeout):
@@ -172,8 +175,36 @@ class IbvsController:
         elif self.track.initialized and dt is not None:
             self.track.predict(dt, v_c_world, decay=fix is None)
             if fix is not None:
-                self.track.correct(fix)
+                self.track.correct(fix, age)
         self._last_track_t = t
+
+    def _exposure_pose(self, t: float, exposed_at: float | None, now: CameraPose | None) -> CameraPose | None:
+        """The camera's pose when the frame was exposed, or None when the frame is current (no latency)
+        or its exposure is not in the history (the frame is then read as current)."""
+        if now is None or exposed_at is None or not exposed_at < t - 1e-9:
+            return None
+        return self.poses.at(exposed_at)
+
+    def _measure(self, t: float, rays_exp: np.ndarray, then: CameraPose | None, now: CameraPose | None,
+                 R_I_C: np.ndarray, v_c_world: np.ndarray) -> np.ndarray:
+        """Update the track with the frame's rays (camera frame at the exposure) and return the rays
+        carried forward to ``t`` (camera frame now) (m, 3) (``servo.exposure``)."""
+        offsets = self.virtual.offsets
+        if then is None:
+            self._update_track(t, layout_fix(rays_exp @ R_I_C.T, offsets), v_c_world)
+            return rays_exp
+        rays_world = rays_exp @ then.R_I_C.T
+        fix = layout_fix(rays_world, offsets)
+        if fix is not None:  # seen from the exposure's camera centre, relative to the present one
+            p_rel = fix.p_rel + then.position - now.position
+            fix = fix._replace(p_rel=p_rel, range_h=float(np.hypot(p_rel[0], p_rel[1])),
+                               ray=p_rel / max(float(np.linalg.norm(p_rel)), 1e-9))
+        self._update_track(t, fix, v_c_world, age=t - then.t)
+        distances = point_distances(rays_world, offsets)
+        if distances is None:  # no range: the camera's turn alone is undone
+            return rays_world @ now.R_I_C
+        v_target = self.track.velocity if self.track.initialized else np.zeros(3)
+        return carry_forward(rays_exp, distances, then, now, v_target)
 
     def _virtual_attitude(self, R_I_B: np.ndarray, reference_pitch: float) -> np.ndarray:
         """The base attitude the virtual camera removes roll and pitch from (3, 3).
@@ -188,8 +219,13 @@ class IbvsController:
         return rot_y(reference_pitch)
 
     def step(self, t: float, dt: float, pixels: np.ndarray | None, base: BaseState, q_arm: np.ndarray,
-             reference_pitch: float = 0.0, ready_shift: float = 0.0) -> IbvsOutput:
+             reference_pitch: float = 0.0, ready_shift: float = 0.0, exposed_at: float | None = None) -> IbvsOutput:
         """One servo update at time ``t`` (s) after ``dt`` (s) since the last one.
+
+        ``exposed_at`` (s) is when the frame of ``pixels`` was exposed (None: now).  A frame older than
+        ``t`` is read with the camera's pose at its exposure and carried forward to ``t`` with the
+        robot's estimated motion and the target track's velocity (``servo.exposure``); the base
+        state must then carry its position (``base.p_B``).
 
         ``reference_pitch`` (rad) is the body pitch the behaviours command: the virtual camera removes
         the base's roll and pitch about that attitude (zero: the paper's level virtual camera).
@@ -197,15 +233,19 @@ class IbvsController:
         along the body's x axis, so that the body stands further back (a high target stays in view)."""
         q_arm = np.asarray(q_arm, dtype=float)
         R_I_C, omega_c, v_c_world = self.camera_motion(base)
+        now = None
+        if base.p_B is not None:
+            now = CameraPose(t, np.asarray(base.p_B, float) + base.R_I_B @ self.virtual.t_B_c, R_I_C)
+            self.poses.add(now.t, now.position, now.R_I_C)
         try:
             rays_c = self.target_rays(pixels)
         except FeatureError as exc:
-            self._update_track(t, None, R_I_C, v_c_world)
+            self._update_track(t, None, v_c_world)
             if self._last is not None and t - self._last_valid_t <= self.config.max_dropout:
                 return dataclasses.replace(self._last, coasting=True, reason=str(exc))
             return self._lost(str(exc), len(q_arm))
+        rays_c = self._measure(t, rays_c, self._exposure_pose(t, exposed_at, now), now, R_I_C, v_c_world)
         h_o = centroid(rays_c)
-        self._update_track(t, rays_c, R_I_C, v_c_world)
         vf = self.virtual.features(q_arm, self._virtual_attitude(base.R_I_B, reference_pitch), reference_pitch)
         e = h_o - vf.h_t
         v_c = R_I_C.T @ v_c_world

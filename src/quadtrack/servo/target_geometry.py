@@ -93,6 +93,17 @@ def layout_fix(rays_world: np.ndarray, offsets: np.ndarray, min_range: float = 0
     return TargetFix(p_rel=p_rel, range_h=float(np.hypot(p_rel[0], p_rel[1])), ray=p_rel / n, heading=heading)
 
 
+def point_distances(rays_world: np.ndarray, offsets: np.ndarray) -> np.ndarray | None:
+    """Distance (m) from the camera to each feature point (m,), from its ray (m, 3) (unit, world axes)
+    and the layout ``offsets`` (m, 3): the column's horizontal distance ``d_i`` over the ray's
+    horizontal part, ``d_i / |r_i,xy|``.  ``None`` when the rays do not fit the layout."""
+    rays = np.asarray(rays_world, dtype=float)
+    cols = _columns(rays, np.asarray(offsets, dtype=float))
+    if cols is None:
+        return None
+    return cols[1] / np.hypot(rays[:, 0], rays[:, 1])
+
+
 def _heading(positions: np.ndarray, col_offsets: np.ndarray) -> float:
     """The rotation about z (rad) taking the columns' offsets onto their seen positions (2-D Procrustes)."""
     dP, dR = positions - positions.mean(axis=0), col_offsets - col_offsets.mean(axis=0)

@@ -120,11 +120,19 @@ class TargetKalmanObserver:
             self.x[6:] *= math.exp(-dt / self.config.accel_decay)
         self.P = F @ self.P @ F.T + Q
 
-    def correct(self, fix: TargetFix) -> bool:
-        """Fuse one fix; returns False when it was rejected as an outlier (the state is unchanged)."""
+    def correct(self, fix: TargetFix, age: float = 0.0) -> bool:
+        """Fuse one fix; returns False when it was rejected as an outlier (the state is unchanged).
+
+        A fix exposed ``age`` s ago (a camera's latency) is fused at its exposure: ``fix.p_rel`` must
+        then be the grasp point relative to where the camera is *now* as seen at the exposure,
+        ``p_rel(t_exp) + c(t_exp) - c(t_now)`` (``servo.exposure``), whose model is the target's
+        motion run backwards, ``z = p - v_T age + a_T age^2 / 2``: ``H = [I, -age I, age^2/2 I]``
+        (3, 9) (``age = 0``: the fix is the position)."""
         R = self._measurement_covariance(fix)
-        S = self.P[:3, :3] + R
-        innovation = fix.p_rel - self.x[:3]
+        H = np.hstack([np.eye(3), -age * np.eye(3), 0.5 * age * age * np.eye(3)])
+        PHt = self.P @ H.T
+        S = H @ PHt + R
+        innovation = fix.p_rel - H @ self.x
         S_inv = np.linalg.inv(S)
         if float(innovation @ S_inv @ innovation) > self.config.gate:
             self.rejections += 1
@@ -133,10 +141,9 @@ class TargetKalmanObserver:
                 return True
             return False
         self.rejections = 0
-        K = self.P[:, :3] @ S_inv
+        K = PHt @ S_inv
         self.x = self.x + K @ innovation
-        IKH = np.eye(9)
-        IKH[:, :3] -= K
+        IKH = np.eye(9) - K @ H
         self.P = IKH @ self.P @ IKH.T + K @ R @ K.T  # Joseph form: stays symmetric positive definite
         return True
 

@@ -73,7 +73,8 @@ class ServoLoop:
         grasp: the ``GraspController``, or None when the run does not grasp.
 
     After a tick: ``out`` (the servo's output), ``pixels`` and ``image`` (the measurement and the
-    frame it came from, None when there was none), ``base`` and ``joints`` (what the servo was
+    frame it came from, None when there was none), ``exposed_at`` (that frame's exposure time, s: the
+    servo reads it with the camera's pose of then, ``servo.exposure``), ``base`` and ``joints`` (what the servo was
     given), ``grasp_just_closed``; over the run: ``frames_missing``, ``last_frame_t``.  ``holding``
     (set by the caller once the object is in the hand) stops the servo.
     """
@@ -93,6 +94,7 @@ class ServoLoop:
         self.holding = False
         self.out: IbvsOutput | None = None
         self.pixels = self.image = None
+        self.exposed_at: float | None = None
         self.base: BaseState | None = None
         self.joints = None
         self.grasp_just_closed = False
@@ -109,7 +111,7 @@ class ServoLoop:
         self.joints = joints = self.world.read_joints()
         # the servo keeps tracking while the fingers close; once the object is in the hand (let go
         # from its carrier) it has done its job: hold still, stop looking
-        self.pixels = self.image = None
+        self.pixels = self.image = self.exposed_at = None
         out = self.out
         try:  # a fault in the servo latches the safe stop, it never ends the run
             if self.holding or runner.safe_stop is not None:
@@ -120,10 +122,11 @@ class ServoLoop:
                 if self.features_hook is not None:
                     self.pixels = self.features_hook(t, self.pixels)
                 if self.supervisor is None:
-                    out = self.servo.step(t, dt, self.pixels, base, joints.q_arm)
+                    out = self.servo.step(t, dt, self.pixels, base, joints.q_arm, exposed_at=self.exposed_at)
                 else:
                     grasping = self.grasp is not None and self.grasp.closed
-                    out = self.supervisor.step(t, dt, self.pixels, base, joints.q_arm, grasping)
+                    out = self.supervisor.step(t, dt, self.pixels, base, joints.q_arm, grasping,
+                                               exposed_at=self.exposed_at)
             self.loco.set_world_velocity_command(out.command.v_B, float(out.command.omega_B[2]))
             self.loco.set_posture(*out.posture)
             self.arm.reference.set_command(out.command.q_arm_dot)
@@ -150,5 +153,5 @@ class ServoLoop:
         if frame is None or frame.t <= self.last_frame_t or not is_rgb_image(frame.image):
             self.frames_missing += 1
             return None, None
-        self.last_frame_t = frame.t
+        self.last_frame_t = self.exposed_at = frame.t
         return (None if hidden else self.detector.detect(frame.image)), frame.image
