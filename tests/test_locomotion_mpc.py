@@ -391,3 +391,19 @@ def test_a_solve_over_its_time_budget_falls_back_to_the_last_plan():
     assert mpc_free.update(0.0, x0, feet, trot_contacts(10), cmd).status == STATUS_OK
     with pytest.raises(ConfigError, match="solve_budget_ms"):
         MpcConfig(solve_budget_ms=0.0)
+
+
+@pytest.mark.parametrize("margin", [1.0, 0.85])
+def test_forces_stay_inside_the_friction_cone_with_its_margin(margin):
+    """A demanding command on a slippery floor: every planned force's tangential resultant stays
+    within ``margin mu f_z`` (the pyramid is inscribed in the cone), and the bound is reached."""
+    mu = 0.3
+    cfg = MpcProblemConfig(mu=mu, friction_margin=margin)
+    x0 = state_vector([0.05, -0.02, 0.1], [0.0, 0.0, 0.37], [0.8, -0.3, 0.0], [0.1, 0.0, 0.4])
+    x_ref = reference_trajectory(x0, BodyCommand(vx=-0.6, vy=0.6, yaw_rate=-0.8), cfg.horizon, cfg.dt)
+    qp = build_mpc_qp(x0, x_ref, FEET, trot_contacts(cfg.horizon), SRB, cfg)
+    U = qp.full_input(make_solver("daqp").solve(qp).x).reshape(-1, 3)
+    loaded = U[:, 2] > 1.0
+    ratio = np.hypot(U[loaded, 0], U[loaded, 1]) / U[loaded, 2]
+    assert ratio.max() <= margin * mu + 1e-6
+    assert ratio.max() >= 0.95 * margin * mu / np.sqrt(2.0)  # the constraint is active

@@ -170,7 +170,8 @@ class RunConfig:
 def with_sensors(config: RunConfig, sensors: str) -> RunConfig:
     """``config`` with the sensing profile ``sensors`` (:data:`SENSORS`) applied to its world."""
     data = _with_sensor_profile(to_dict(config), sensors)
-    return dataclasses.replace(config, sensors=sensors, sim=from_dict(WorldConfig, data["sim"], "config.sim"))
+    return dataclasses.replace(config, sensors=sensors, sim=from_dict(WorldConfig, data["sim"], "config.sim"),
+                               locomotion=from_dict(LocomotionConfig, data["locomotion"], "config.locomotion"))
 
 
 def with_robot(config: RunConfig, robot_model: str) -> RunConfig:
@@ -314,7 +315,12 @@ def _with_sensor_profile(data: dict[str, Any], sensors: Any) -> dict[str, Any]:
     from quadtrack.sim.sensor_models import ideal_world, realistic_world
 
     sim = from_dict(WorldConfig, data["sim"], "config.sim")
-    return {**data, "sim": to_dict(realistic_world(sim) if sensors == "realistic" else ideal_world(sim))}
+    if sensors != "realistic":
+        return {**data, "sim": to_dict(ideal_world(sim))}
+    sim = realistic_world(sim)
+    # the controller is told the least friction the profile's floors may have (never the one drawn)
+    locomotion = merge(data["locomotion"], {"mpc": {"problem": {"mu": sim.least_friction}}})
+    return {**data, "sim": to_dict(sim), "locomotion": locomotion}
 
 
 def _with_robot(data: dict[str, Any], robot_model: Any) -> dict[str, Any]:

@@ -12,8 +12,9 @@ is written as ``0.5 U^T H U + g^T U`` with ``H = 2 (B_qp^T L B_qp + alpha I)`` a
 ``g = 2 B_qp^T L (A_qp x_0 - X_ref)``.
 
 Constraints per stance foot and step (world axes, flat ground): the friction pyramid
-``|f_x| <= mu f_z``, ``|f_y| <= mu f_z`` as general rows ``lbA <= A U <= ubA`` and the normal force
-bounds ``f_min <= f_z <= f_max`` as box bounds.  Swing feet carry no force: their variables are
+``|f_x| <= mu_p f_z``, ``|f_y| <= mu_p f_z`` (``mu_p = friction_margin mu / sqrt(2)``, inscribed in
+the friction cone with a margin: ``MpcProblemConfig.pyramid_mu``) as general rows ``lbA <= A U <= ubA``
+and the normal force bounds ``f_min <= f_z <= f_max`` as box bounds.  Swing feet carry no force: their variables are
 eliminated from the QP (``QpProblem.var_index`` says which full-input entry each QP variable is),
 which also halves the problem size in a trot.
 
@@ -27,6 +28,7 @@ involved (``qp_solvers`` solves what it returns).
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -76,7 +78,14 @@ class MpcProblemConfig:
     Attributes:
         horizon: number of steps ``N``.
         dt: step length (s), 0.01-0.05.
-        mu: friction coefficient of the pyramid.
+        mu: the ground's friction coefficient the controller assumes: the least it expects to walk
+            on (configured; the realistic profile sets the low end of its friction range, and a
+            user the floor they know).  The simulator's own friction is never read.
+        friction_margin: the fraction of the friction cone the forces may use.  The pyramid is
+            inscribed in the cone, ``|f_x|, |f_y| <= friction_margin mu f_z / sqrt(2)``
+            (:attr:`pyramid_mu`), so that a corner of the pyramid (both tangential components at
+            their bound) stays inside ``|f_t| <= friction_margin mu f_z``: a stance foot that slips
+            takes the body with it.
         f_min, f_max: normal force bounds of a stance foot (N).
         weights: cost weights.
     """
@@ -84,6 +93,7 @@ class MpcProblemConfig:
     horizon: int = 10
     dt: float = 0.03
     mu: float = 0.6
+    friction_margin: float = 0.85
     f_min: float = 5.0
     f_max: float = 400.0
     weights: MpcWeights = field(default_factory=MpcWeights)
@@ -92,8 +102,15 @@ class MpcProblemConfig:
         require(1 <= self.horizon <= 50, ConfigError, f"MPC horizon must be in [1, 50], got {self.horizon}")
         require(0.001 <= self.dt <= 0.1, ConfigError, f"MPC dt must be in [0.001, 0.1] s, got {self.dt}")
         require(0 < self.mu <= 2, ConfigError, f"friction coefficient must be in (0, 2], got {self.mu}")
+        require(0 < self.friction_margin <= 1, ConfigError,
+                f"friction_margin must be in (0, 1], got {self.friction_margin}")
         require(0 <= self.f_min < self.f_max, ConfigError,
                 f"normal force bounds must satisfy 0 <= f_min < f_max, got [{self.f_min}, {self.f_max}] N")
+
+    @property
+    def pyramid_mu(self) -> float:
+        """Bound of each tangential component per unit normal force: ``friction_margin mu / sqrt(2)``."""
+        return self.friction_margin * self.mu / math.sqrt(2.0)
 
 
 class Linearisation(NamedTuple):
@@ -262,7 +279,7 @@ def build_mpc_qp(
     H, g, var_index = np.empty((n, n)), np.empty(n), np.empty(n, dtype=np.int64)
     rzt, b_omega = np.empty((N, 3, 3)), np.empty((N, 3, NU))
     condense_kernel(x0, x_ref, r_feet, contacts, model, H, g, var_index, rzt, b_omega)
-    A, lbA, ubA, lb, ub = (m.copy() for m in _constraints(var_index.size // 3, config.mu, config.f_min,
+    A, lbA, ubA, lb, ub = (m.copy() for m in _constraints(var_index.size // 3, config.pyramid_mu, config.f_min,
                                                           config.f_max))
     return QpProblem(H=H, g=g, A=A, lbA=lbA, ubA=ubA, lb=lb, ub=ub, var_index=var_index, horizon=N,
                      x0=x0, x_ref=x_ref, linearisation=Linearisation(rzt, b_omega, srb, config))

@@ -166,6 +166,13 @@ class WorldConfig:
     mismatch: ModelMismatch = field(default_factory=ModelMismatch)
     seed: int = 0
 
+    @property
+    def least_friction(self) -> float:
+        """The least ground friction this world may have: the low end of the mismatch's friction
+        range, else ``ground_friction`` (what a controller may be told to expect)."""
+        r = self.mismatch.ground_friction_range
+        return float(r[0]) if r is not None else float(self.ground_friction)
+
     def __post_init__(self) -> None:
         require(1e-4 <= self.timestep <= 0.01, ConfigError,
                 f"timestep must lie in [0.0001, 0.01] s, got {self.timestep}")
