@@ -302,7 +302,9 @@ def campaign(command_line: Callable[[list[str]], int] | None = None) -> list[Fau
     """Every class of the campaign, in the order they run; ``command_line`` is the ``quadtrack`` entry
     point the configuration class also goes through (``invalid_configs``)."""
     exc = [FaultClass(f"exception_{ch}", f"the {ch} controller raises once",
-                      (FaultSpec("exception", T_FAULT, channel=ch),), expect=latched("exception"))
+                      (FaultSpec("exception", T_FAULT, channel=ch),),
+                      # outside the locomotion loops the robot brakes before it stands (sim.runner)
+                      expect=latched("exception", action="brake" if ch in ("arm", "servo") else "stand"))
            for ch in ("estimator", "mpc", "leg_torques", "arm", "servo")]
     return [
         _sensor("gyro", "nan"), _sensor("accel", "inf"), _sensor("attitude", "nan"),

@@ -19,9 +19,15 @@ Safety: the runner latches a safe stop (``SafeStop``: when, which cause, which a
 
 For the last three the body is still upright, so the legs stand: a joint PD ``tau = k_p (q_ref - q)
 - k_d qd`` whose reference moves from the pose at the latch to the standing pose over
-``safe_stand_time`` (the encoders alone, no estimate needed).  Either way a joint whose reading is
-not finite gets no torque, the arm holds the pose it had at the latch, the MPC no longer runs, and
-the latch is final.  ``on_safe_stop`` (if set) is called once, at the latch.
+``safe_stand_time`` (the encoders alone, no estimate needed).  A stand taken at a trot's speed
+throws the body over its planted feet (from 1 m/s on a 0.5-friction floor it falls); so when the
+locomotion loops themselves still work (the fault was the servo's or the arm's), the action is
+``brake``: the locomotion controller keeps trotting with a zero command, decelerating at its
+``max_accel``, and the PD stand starts once the estimated planar speed is below ``brake_speed``
+(or after ``brake_timeout``, or at once if a locomotion loop fails or the body tilts meanwhile).
+Either way a joint whose reading is not finite gets no torque, the arm holds the pose it had at the
+latch, the MPC no longer runs once the robot stands, and the latch is final.  ``on_safe_stop`` (if
+set) is called once, at the latch.
 
 Without an arm controller the arm is held at a fixed pose by a joint PD.  External pushes (``Push``)
 are a disturbance of the simulated world, applied on the base body (``xfrc_applied``).  Ground truth
@@ -63,6 +69,8 @@ class RunnerConfig:
         safe_stand_kp, safe_stand_kd: leg PD gains of the safe stand (N m/rad, N m s/rad).
         safe_stand_time: time (s) over which the safe stand's reference moves to the standing pose.
         max_mpc_failures: consecutive MPC fallbacks that latch the safe stop.
+        brake_speed: estimated planar speed (m/s) below which a braking safe stop stands.
+        brake_timeout: longest braking (s) before the stand.
         arm_kp, arm_kd: arm hold PD gains per joint (N m/rad, N m s/rad), (dof,).
         pushes: disturbances applied to the base.
         log: keep the per-torque-tick time series (``MultiRateRunner.log``: ground truth and
@@ -79,6 +87,8 @@ class RunnerConfig:
     safe_stand_kd: float = 6.0
     safe_stand_time: float = 0.5
     max_mpc_failures: int = 10
+    brake_speed: float = 0.1
+    brake_timeout: float = 3.0
     arm_kp: tuple[float, ...] = (150.0, 150.0, 150.0, 20.0, 20.0, 20.0)
     arm_kd: tuple[float, ...] = (6.0, 6.0, 6.0, 0.5, 0.5, 0.5)
     pushes: tuple[Push, ...] = ()
@@ -94,9 +104,15 @@ class RunnerConfig:
             v = getattr(self, name)
             require(v >= 0, ConfigError, f"{name} must be >= 0, got {v}")
         require(self.safe_stand_time > 0, ConfigError, f"safe_stand_time must be > 0 s, got {self.safe_stand_time}")
+        require(self.brake_speed > 0 and self.brake_timeout >= 0, ConfigError,
+                f"brake_speed must be > 0 m/s and brake_timeout >= 0 s, got {self.brake_speed}, "
+                f"{self.brake_timeout}")
         require(self.max_mpc_failures >= 1, ConfigError,
                 f"max_mpc_failures must be >= 1, got {self.max_mpc_failures}")
 
+
+#: The controllers without which the robot cannot walk: a fault in one of them stands at once.
+LOCOMOTION_LOOPS = ("estimator", "MPC", "leg torques")
 
 #: What latched a safe stop (``SafeStop.cause``).
 SAFE_STOP_CAUSES = ("tilt", "non_finite", "exception", "qp_failures")
@@ -108,7 +124,8 @@ class SafeStop:
 
     Attributes:
         t: time of the latch (s).  cause: one of ``SAFE_STOP_CAUSES``.
-        action: ``"damp"`` (joint damping) or ``"stand"`` (PD to the standing pose).
+        action: ``"damp"`` (joint damping), ``"stand"`` (PD to the standing pose) or ``"brake"``
+            (decelerate with the locomotion controller, then stand; module docstring).
         detail: what was seen, in words.
     """
 
@@ -170,7 +187,9 @@ class MultiRateRunner:
         self.safe_state: SafeStop | None = None
         self.on_safe_stop: Callable[[SafeStop], None] | None = None
         self._q_stand = np.asarray(world.desc.standing_leg_pose, float)
-        self._q_latch = self._q_stand.copy()   # leg pose at the latch (the safe stand starts there)
+        self._q_latch = self._q_stand.copy()   # leg pose where the safe stand starts
+        self.braking = False                   # a braking safe stop has not stood yet
+        self.stand_t: float | None = None      # when the safe stand started (s)
         self._mpc_fallbacks = 0                # consecutive MPC fallbacks
         self._last_joints = None
         self.log = RunnerLog()
@@ -193,24 +212,52 @@ class MultiRateRunner:
         """The latched safe stop in words (``None`` while running normally)."""
         return None if self.safe_state is None else self.safe_state.message
 
-    def latch(self, t: float, cause: str, detail: str, joints=None) -> None:
-        """Latch the safe stop (a no-op once latched); ``joints``: the reading at the latch, if any."""
+    def latch(self, t: float, cause: str, detail: str, joints=None, brake: bool = False) -> None:
+        """Latch the safe stop; ``joints``: the reading at the latch, if any.  ``brake``: the
+        locomotion loops still work, so the robot decelerates before it stands (module docstring).
+        Once latched, a further fault only ends a brake early (a tilt then damps)."""
         if self.safe_state is not None:
+            if self.braking and not brake:
+                if cause == "tilt":
+                    self.safe_state = SafeStop(self.safe_state.t, self.safe_state.cause, "damp",
+                                               f"{self.safe_state.detail}; then {detail}")
+                self._stand(t, joints)
             return
-        action = "damp" if cause == "tilt" else "stand"
+        action = "damp" if cause == "tilt" else "brake" if brake else "stand"
         self.safe_state = SafeStop(float(t), cause, action, detail)
+        joints = joints if joints is not None else self._last_joints
+        if joints is not None:
+            q_arm = np.asarray(joints.q_arm, float)
+            self.q_arm_hold = np.where(np.isfinite(q_arm), q_arm, self.q_arm_hold)
+        if action == "brake":
+            self.braking = True
+            self.ctrl.set_command(0.0, 0.0, 0.0)
+            self.ctrl.set_posture(0.0, 0.0)
+        else:
+            self._stand(t, joints)
+        if self.on_safe_stop is not None:
+            self.on_safe_stop(self.safe_state)
+
+    def _stand(self, t: float, joints) -> None:
+        """Start the PD stand (or the damping) from the legs' present pose."""
+        self.braking = False
+        self.stand_t = float(t)
         joints = joints if joints is not None else self._last_joints
         if joints is not None:
             q = np.asarray(joints.q_legs, float)
             self._q_latch = np.where(np.isfinite(q), q, self._q_stand)
-            q_arm = np.asarray(joints.q_arm, float)
-            self.q_arm_hold = np.where(np.isfinite(q_arm), q_arm, self.q_arm_hold)
-        if self.on_safe_stop is not None:
-            self.on_safe_stop(self.safe_state)
 
     def latch_exception(self, t: float, where: str, exc: BaseException, joints=None) -> None:
-        """Latch the safe stop for an exception raised by the controller ``where``."""
-        self.latch(t, "exception", f"{where} raised {type(exc).__name__}: {exc}", joints)
+        """Latch the safe stop for an exception raised by the controller ``where``; a fault outside
+        the locomotion loops (the servo's, the arm's) brakes before it stands."""
+        self.latch(t, "exception", f"{where} raised {type(exc).__name__}: {exc}", joints,
+                   brake=where not in LOCOMOTION_LOOPS)
+
+    def _brake_done(self, t: float) -> bool:
+        """The braking robot is slow enough (or has braked long enough) to stand."""
+        est = self.ctrl.estimate
+        slow = est is not None and float(np.hypot(est.velocity[0], est.velocity[1])) < self.config.brake_speed
+        return (slow and not np.any(self.ctrl.command)) or t - self.safe_state.t >= self.config.brake_timeout
 
     def step(self) -> None:
         """One physics step with every loop that is due."""
@@ -242,9 +289,10 @@ class MultiRateRunner:
             except Exception as exc:  # noqa: BLE001 - any controller fault latches the stop
                 self.latch_exception(t, "estimator", exc, joints)
             else:
-                if self.safe_state is None:
+                if self.safe_state is None or self.braking:
                     self._check_estimate(t, est, joints)
-        if self.safe_state is None and (mpc_due or ctrl.mpc_stale(t)):
+        walking = self.safe_state is None or self.braking
+        if walking and (mpc_due or ctrl.mpc_stale(t)):
             try:
                 out = ctrl.update_mpc(t)
             except Exception as exc:  # noqa: BLE001
@@ -257,7 +305,9 @@ class MultiRateRunner:
                     self.latch(t, "qp_failures", f"{self._mpc_fallbacks} MPC updates in a row fell back "
                                                  f"({out.message})", joints)
         if tau_due:
-            if self.safe_state is None:
+            if self.braking and self._brake_done(t):
+                self._stand(t, joints)
+            if self.safe_state is None or self.braking:
                 try:
                     self._tau = ctrl.leg_torques(t, joints)
                 except Exception as exc:  # noqa: BLE001
@@ -265,7 +315,7 @@ class MultiRateRunner:
                 else:
                     if not all_finite(self._tau):
                         self.latch(t, "non_finite", "non-finite leg torques", joints)
-            if self.safe_state is not None:
+            if self.safe_state is not None and not self.braking:
                 self._tau = self._safe_leg_torques(t, joints)
             w.set_leg_torques(self._tau)
             tau_arm = None
@@ -276,7 +326,7 @@ class MultiRateRunner:
                     self.latch_exception(t, "arm controller", exc, joints)
                 else:
                     if not all_finite(tau_arm):
-                        self.latch(t, "non_finite", "non-finite arm torques", joints)
+                        self.latch(t, "non_finite", "non-finite arm torques", joints, brake=True)
                         tau_arm = None
             if tau_arm is None:
                 q_arm, dq_arm = np.asarray(joints.q_arm, float), np.asarray(joints.dq_arm, float)
@@ -307,7 +357,7 @@ class MultiRateRunner:
         dq = np.asarray(joints.dq_legs, float)
         if stop.action == "damp":
             return _finite(-c.safe_damping * dq)
-        s = min(1.0, (t - stop.t) / c.safe_stand_time)
+        s = min(1.0, (t - self.stand_t) / c.safe_stand_time)
         q_ref = self._q_latch + s * (self._q_stand - self._q_latch)
         return _finite(c.safe_stand_kp * (q_ref - np.asarray(joints.q_legs, float)) - c.safe_stand_kd * dq)
 
