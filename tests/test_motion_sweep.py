@@ -54,9 +54,12 @@ def test_motion_summary_known_answers():
 
 
 def test_never_acquired_or_a_safe_stop_fails():
-    assert ms.judge(metrics(acquisitions=0, convergence_time_s=None)) == "never acquired"
-    assert ms.judge(metrics(safe_stop={"cause": "non-finite state"})) == "safe stop (non-finite state)"
-    assert ms.judge(metrics()) is None
+    from quadtrack.experiments.trial_judge import judge_trial
+
+    assert judge_trial(metrics(acquisitions=0, convergence_time_s=None), "follow").reason == "never acquired"
+    stop = judge_trial(metrics(safe_stop={"cause": "non-finite state"}), "follow")
+    assert stop.outcome == "safe_stop" and stop.reason == "safe stop (non-finite state)"
+    assert judge_trial(metrics(), "follow").success
 
 
 def test_grasp_summary_known_answers():

@@ -121,7 +121,9 @@ def main(args: argparse.Namespace) -> int:
     summary = summarize(rows, scenario.grasp)
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     plot_summary(summary, out / "summary.png", f"{scenario.name}: {len(trials)} trials")
+    lo, hi = summary["success_ci95"] or (float("nan"), float("nan"))
     print(f"{scenario.name}: {summary['trials']} trials ({done_before} already done), "
-          f"success {summary['success_rate']:.0%}, grasp error mean {summary['grasp_error_mean_m']}, "
+          f"success {summary['success_rate']:.0%} (95 % CI {lo:.0%}-{hi:.0%}), falls {summary['falls']}, "
+          f"safe stops {summary['safe_stops']}, grasp error mean {summary['grasp_error_mean_m']}, "
           f"distance mean {summary['ee_target_distance_mean_m']} -> {out}")
     return 0

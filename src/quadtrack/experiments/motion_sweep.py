@@ -4,13 +4,17 @@
 stream (``motion_families.trial_rng(S, i)``), with run seed ``S + i``; the drawn waypoints are in
 the trial's ``config.json``, so ``quadtrack run --config`` replays it exactly.  A trial *succeeds*
 when the target was acquired, the run converged and ``tracked_fraction >= TRACKED_MIN`` (0.9)
-after convergence, with no fall and no safe stop (``experiments.metrics`` defines each term).
+after convergence, with no fall and no safe stop (``experiments.metrics`` defines each term,
+``experiments.trial_judge`` judges every sweep's trials).
 
 ``grasp-motions``: trial ``i`` grasps a target started anywhere in the envelope's range and height
 band, moving in a line at 0-0.3 m/s (``motion_families.draw_grasp_motion``); it succeeds when the
 object is still in the hand after the hold time, with no fall and no safe stop.
 
 ``summary.json`` (what each average is over is written into it, under ``averages``):
+
+Both also give ``success_ci95`` (95 % Wilson interval), ``falls``, ``safe_stops``, ``errors`` and
+``other_failures`` (``trial_judge.tally``); ``grasp-motions`` the time to grasp, median and p90.
 
 * ``motions``: ``trials``, ``success_rate``, ``per_family`` (per family: trials, success rate, the
   means below, convergence time mean and median, reacquisitions, mean wall time per trial),
@@ -37,10 +41,10 @@ from quadtrack.errors import ConfigError
 from quadtrack.experiments import motion_families as mf
 from quadtrack.experiments.config import RunConfig
 from quadtrack.experiments.metrics import CONVERGENCE_RADIUS
+from quadtrack.experiments.trial_judge import TRACKED_MIN, Verdict, judge_trial, tally
 
 SWEEPS = ("motions", "grasp-motions")
 #: tracked fraction after convergence a trial needs to succeed
-TRACKED_MIN = 0.9
 
 
 def trial_configs(sweep: str, trials: int, seed: int, world: str = "dynamic", observer: str = "kalman",
@@ -82,41 +86,9 @@ def family_of(config: RunConfig) -> str:
     return config.scenario.removeprefix("motion-")
 
 
-def _run_failure(metrics: dict[str, Any] | None, error: str | None) -> str | None:
-    """What fails any trial: an error, a fall, a latched safe stop, a target never acquired."""
-    if error is not None or metrics is None:
-        return f"error: {error or 'no result'}"
-    if metrics.get("fell"):
-        return "fell"
-    if metrics.get("safe_stop"):  # latched, even without a fall
-        return f"safe stop ({(metrics['safe_stop'] or {}).get('cause', '?')})"
-    if not metrics.get("acquisitions"):
-        return "never acquired"
-    return None
-
-
-def judge(metrics: dict[str, Any] | None, error: str | None = None) -> str | None:
-    """Why a ``motions`` trial failed, or ``None`` if it succeeded."""
-    common = _run_failure(metrics, error)
-    if common is not None:
-        return common
-    if metrics.get("convergence_time_s") is None:
-        return "never converged"
-    if metrics["tracked_fraction"] < TRACKED_MIN:
-        return f"tracked_fraction {metrics['tracked_fraction']:.2f} < {TRACKED_MIN}"
-    return None
-
-
-def judge_grasp(metrics: dict[str, Any] | None, error: str | None = None) -> str | None:
-    """Why a ``grasp-motions`` trial failed, or ``None`` if it succeeded."""
-    common = _run_failure(metrics, error)
-    if common is not None:
-        return common
-    if metrics.get("grasp_closed_at_s") is None:
-        return "gripper never closed"
-    if not metrics.get("grasp_success"):
-        return "object not held"
-    return None
+def _verdict(row: dict[str, Any]):
+    """A summary row's verdict again (``trial_judge.Verdict``)."""
+    return Verdict(row["outcome"], row["why"] or "")
 
 
 def _mean(values: list) -> float | None:
@@ -145,10 +117,11 @@ def summarize_motions(configs: list[RunConfig], results: list[tuple[dict | None,
     """The ``motions`` summary from each trial's configuration and ``read_trial`` result."""
     rows = []
     for i, (config, (m, error)) in enumerate(zip(configs, results, strict=True)):
-        why = judge(m, error)
+        verdict = judge_trial(m, "follow", error)
         m = m or {}
-        rows.append({"trial": i, "seed": config.seed, "family": family_of(config), "success": why is None,
-                     "why": why, "tracked_fraction": m.get("tracked_fraction"),
+        rows.append({"trial": i, "seed": config.seed, "family": family_of(config), "success": verdict.success,
+                     "outcome": verdict.outcome, "why": verdict.reason or None,
+                     "search_time_s": m.get("search_time_s"), "tracked_fraction": m.get("tracked_fraction"),
                      "convergence_time_s": m.get("convergence_time_s"),
                      "distance_mean_after_convergence_m": m.get("distance_mean_after_convergence_m"),
                      "velocity_error_mean_after_convergence_mps": m.get("velocity_error_mean_after_convergence_mps"),
@@ -158,7 +131,7 @@ def summarize_motions(configs: list[RunConfig], results: list[tuple[dict | None,
                      "wall_time_s": m.get("wall_time_s")})
 
     def block(rs: list[dict]) -> dict[str, Any]:
-        return {"trials": len(rs), "success_rate": sum(r["success"] for r in rs) / max(len(rs), 1),
+        return {**tally([_verdict(r) for r in rs]),
                 "distance_mean_m": _mean([r["distance_mean_after_convergence_m"] for r in rs]),
                 "velocity_error_mean_mps": _mean([r["velocity_error_mean_after_convergence_mps"] for r in rs]),
                 "convergence_time_mean_s": _mean([r["convergence_time_s"] for r in rs]),
@@ -171,12 +144,13 @@ def summarize_motions(configs: list[RunConfig], results: list[tuple[dict | None,
                   if any(r["family"] == f for r in rows)}
     return {
         "sweep": "motions", "seed": seed, "trials": len(rows), "success_rate": total["success_rate"],
+        "success_ci95": total["success_ci95"], "safe_stops": total["safe_stops"], "errors": total["errors"],
         "success_rule": f"acquired, converged, tracked_fraction >= {TRACKED_MIN} after convergence, no fall, "
                         "no safe stop",
         "per_family": per_family,
         "distance_mean_m": total["distance_mean_m"], "velocity_error_mean_mps": total["velocity_error_mean_mps"],
         "convergence_time_median_s": total["convergence_time_median_s"],
-        "reacquisitions": total["reacquisitions"], "falls": sum(bool(r["fell"]) for r in rows),
+        "reacquisitions": total["reacquisitions"], "falls": total["falls"],
         "averages": {
             "distance_mean_m": "mean over the trials that converged (successful or not) of each trial's "
                                "distance_mean_after_convergence_m",
@@ -195,24 +169,25 @@ def summarize_grasps(configs: list[RunConfig], results: list[tuple[dict | None, 
     """The ``grasp-motions`` summary."""
     rows = []
     for i, (config, (m, error)) in enumerate(zip(configs, results, strict=True)):
-        why = judge_grasp(m, error)
+        verdict = judge_trial(m, "grasp", error)
         m = m or {}
         w = np.array(config.target["waypoints"])
         r = math.hypot(w[0, 1] - mf.CAMERA_XY[0], w[0, 2] - mf.CAMERA_XY[1])
         speed = float(np.linalg.norm(w[-1, 1:] - w[-2, 1:]) * mf.SAMPLE_RATE)
-        rows.append({"trial": i, "seed": config.seed, "success": why is None, "why": why,
-                     "start_range_m": r, "start_height_m": float(w[0, 3]), "speed_mps": speed,
+        rows.append({"trial": i, "seed": config.seed, "success": verdict.success, "outcome": verdict.outcome,
+                     "why": verdict.reason or None, "start_range_m": r, "start_height_m": float(w[0, 3]),
+                     "speed_mps": speed,
                      "grasp_error_m": m.get("grasp_error_m"), "grasp_closed_at_s": m.get("grasp_closed_at_s"),
                      "fell": m.get("fell"), "wall_time_s": m.get("wall_time_s")})
+    total = tally([_verdict(r) for r in rows], [r["grasp_closed_at_s"] for r in rows])
     return {
-        "sweep": "grasp-motions", "seed": seed, "trials": len(rows),
-        "success_rate": sum(r["success"] for r in rows) / max(len(rows), 1),
+        "sweep": "grasp-motions", "seed": seed, **total,
         "success_rule": "object still in the hand after the hold time, no fall, no safe stop",
         "grasp_error_mean_m": _mean([r["grasp_error_m"] for r in rows if r["success"]]),
         "grasp_error_mean_closed_m": _mean([r["grasp_error_m"] for r in rows]),
         "averages": {"grasp_error_mean_m": "over the successful grasps",
-                     "grasp_error_mean_closed_m": "over every trial whose gripper closed"},
-        "falls": sum(bool(r["fell"]) for r in rows),
+                     "grasp_error_mean_closed_m": "over every trial whose gripper closed",
+                     "time_to_grasp_median_s": "grasp_closed_at_s over the successful grasps (and its p90)"},
         "failures": [{"trial": r["trial"], "seed": r["seed"], "reason": r["why"]} for r in rows if not r["success"]],
         "rows": rows,
     }

@@ -7,23 +7,26 @@ from typing import Any
 
 import numpy as np
 
+from quadtrack.experiments.trial_judge import judge_trial, tally
+
 
 def summarize(rows: list[dict[str, Any]], grasp: bool) -> dict[str, Any]:
+    """The totals of a scenario sweep's rows (``sweep_trials.row``): each trial judged by
+    ``trial_judge.judge_trial`` (a grasp trial, or one that follows the target), tallied with the
+    success's 95 % Wilson interval, falls and safe stops apart, time to grasp median and p90."""
+    task = "grasp" if grasp else "follow"
+    verdicts = [judge_trial(None if "error" in r else r, task, r.get("error")) for r in rows]
     ok = [r for r in rows if "error" not in r]
-    # a fall or a latched safe stop (even without a fall) is a failed trial
-    succ = [r for r in ok if not r.get("safe_stop") and not r.get("fell")]
-    succ = [r for r in succ if r.get("grasp_success")] if grasp else [r for r in succ if not r.get("target_lost")]
+    succ = [r for r, v in zip(rows, verdicts, strict=True) if v.success]
     errors = [r["grasp_error_m"] for r in succ if r.get("grasp_error_m") is not None]
     dist = [r["ee_target_distance_mean_m"] for r in ok if r.get("ee_target_distance_mean_m") is not None]
-    failures = [{"seed": r["seed"], "why": r.get("error") or ("fell" if r.get("fell") else
-                 f"safe stop ({r['safe_stop']['cause']})" if r.get("safe_stop") else
-                 "target lost" if r.get("target_lost") else "no grasp" if grasp else "?")}
-                for r in rows if r not in succ]
-    return {"trials": len(rows), "success_rate": len(succ) / max(len(rows), 1),
+    failures = [{"seed": r["seed"], "outcome": v.outcome, "why": v.reason}
+                for r, v in zip(rows, verdicts, strict=True) if not v.success]
+    return {**tally(verdicts, [r.get("grasp_closed_at_s") for r in rows] if grasp else None),
+            "success_rule": task,
             "grasp_error_mean_m": float(np.mean(errors)) if errors else None,
             "ee_target_distance_mean_m": float(np.mean(dist)) if dist else None,
             "failures": failures, "rows": sorted(rows, key=lambda r: r["seed"])}
-
 
 
 def plot_summary(summary: dict[str, Any], path: Path, title: str) -> None:

@@ -42,7 +42,8 @@ TIMING_FIELDS = ("wall_time_s", "real_time_factor", "kernel_warmup_s", "mpc_solv
 TIMING_CHANNELS = ("mpc_ms",)
 #: the per-trial metrics a summary row keeps
 ROW_KEYS = ("seed", "ee_target_distance_mean_m", "velocity_error_mean_mps", "target_lost", "fell", "safe_stop",
-            "grasp_success", "grasp_error_m", "grasp_closed_at_s", "wall_time_s")
+            "grasp_success", "grasp_error_m", "grasp_closed_at_s", "acquisitions", "convergence_time_s",
+            "tracked_fraction", "search_time_s", "wall_time_s")
 
 
 @dataclass(frozen=True)

@@ -60,6 +60,9 @@ class IbvsConfig:
             eq:visual_manipulator).  ``False`` is the *no virtual camera* ablation: the virtual points
             are taken as the real, trotting camera sees them (``R_C'_C = I``, the base's roll and pitch
             not removed); the law is otherwise the same.
+        latency_compensation: read each frame with the camera's pose at its exposure and carry it
+            forward to now (``servo.exposure``).  ``False`` is the ablation that reads a late frame
+            as if it were current.
     """
 
     observer: str = "sto"
@@ -70,10 +73,12 @@ class IbvsConfig:
     warmup: float = 0.0
     max_dropout: float = 0.2
     virtual_camera: bool = True
+    latency_compensation: bool = True
 
     def __post_init__(self) -> None:
-        if not isinstance(self.virtual_camera, bool):
-            raise ConfigError(f"ibvs.virtual_camera must be true or false, got {self.virtual_camera!r}")
+        for name in ("virtual_camera", "latency_compensation"):
+            if not isinstance(getattr(self, name), bool):
+                raise ConfigError(f"ibvs.{name} must be true or false, got {getattr(self, name)!r}")
 
 
 @dataclass(frozen=True)
@@ -181,7 +186,7 @@ class IbvsController:
     def _exposure_pose(self, t: float, exposed_at: float | None, now: CameraPose | None) -> CameraPose | None:
         """The camera's pose when the frame was exposed, or None when the frame is current (no latency)
         or its exposure is not in the history (the frame is then read as current)."""
-        if now is None or exposed_at is None or not exposed_at < t - 1e-9:
+        if now is None or exposed_at is None or not exposed_at < t - 1e-9 or not self.config.latency_compensation:
             return None
         return self.poses.at(exposed_at)
 
