@@ -87,26 +87,92 @@ def test_a_lost_target_is_followed_on_its_prediction_then_searched_for(superviso
     assert np.all(states[t > 3.0 + predict + DT] == SEARCHING)
     following = np.array(commands)[lost]
     assert np.all(following[:, 0] > 0.25)  # still going the target's way at about its speed
-    assert np.all(np.array(commands)[states == SEARCHING] == 0)
+    # then back to where it was last seen (ahead: this camera never moved), until the walk times out
+    searching = np.array(commands)[states == SEARCHING]
+    walking = t[states == SEARCHING] < t[states == SEARCHING][0] + supervisor.config.return_timeout - DT
+    assert np.all(searching[walking, 0] > 0.3) and np.all(searching[~walking] == 0)
 
 
-def test_searching_nods_first_then_turns_toward_the_last_bearing(supervisor, robot):
-    _run(supervisor, robot, lambda t: (1.3, 0.1, 0.57), 0.0, 1.0)  # seen to the left
-    assert supervisor.last_bearing > 0
-    q, base = np.array(robot.arm.ready_pose), _base()
-    c = supervisor.config
-    yaw_rates, pitches = [], []
-    t0 = 1.0
-    for k in range(int(round((c.predict_time + c.search_pitch_period + 2.0) / DT))):
-        out = supervisor.step(t0 + k * DT, DT, None, base, q)
-        if out.state == SEARCHING:
-            yaw_rates.append(out.command.omega_B[2])
-            pitches.append(out.posture[1])
-    yaw_rates, pitches = np.array(yaw_rates), np.array(pitches)
-    n_nod = int(c.search_pitch_period / DT)
-    assert np.all(yaw_rates[:n_nod - 1] == 0)  # first a nod in place, up and down
-    assert pitches[:n_nod].min() < -0.5 * c.max_pitch and pitches[:n_nod].max() > 0.5 * c.max_pitch
-    assert np.all(yaw_rates[n_nod + 1:] == pytest.approx(c.search_yaw_rate))  # then turning left
+def _walk(sup, robot, target, shove, t0, duration, blind=False):
+    """The supervisor driving a base that does exactly what it is told (planar velocity, yaw rate,
+    pitch) toward a static ``target``, after a stumble: for its first 0.5 s the base is carried at
+    ``shove = (vx, vy, yaw rate)`` whatever the command.  The estimate is exact, or, ``blind``, the
+    slip's translation never reaches it (the estimated position stays off by it).  Returns the first
+    time the target is used again after the stumble (or None) and whether the search ran."""
+    q = np.array(robot.arm.ready_pose)
+    x, y, yaw = 0.0, 0.0, 0.0
+    v, w = np.zeros(3), 0.0
+    slip = np.zeros(3)
+    searched = False
+    for k in range(int(round(duration / DT))):
+        t = t0 + k * DT
+        stumbling = k * DT < 0.5
+        if stumbling:
+            v, w = np.array([shove[0], shove[1], 0.0]), shove[2]
+        cp, sp = math.cos(sup.pitch), math.sin(sup.pitch)
+        R = np.array([[math.cos(yaw), -math.sin(yaw), 0.0], [math.sin(yaw), math.cos(yaw), 0.0], [0, 0, 1.0]]) @ \
+            np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
+        v_est = np.zeros(3) if blind and stumbling else v
+        base = BaseState(R_I_B=R, omega_B=np.array([0.0, 0.0, w]), v_B=v_est, p_B=np.array([x, y, 0.40]) - slip)
+        # the estimator's view of the camera: the frames come from the true pose
+        true_base = BaseState(R_I_B=R, omega_B=base.omega_B, v_B=v, p_B=np.array([x, y, 0.40]))
+        out = sup.step(t, DT, _pixels(sup, true_base, target), base, q)
+        searched |= out.state == SEARCHING
+        if not stumbling and not out.lost:
+            return t, searched
+        if not stumbling:
+            v, w = out.command.v_B, out.command.omega_B[2]
+        elif blind:
+            slip = slip + v * DT
+        x, y, yaw = x + v[0] * DT, y + v[1] * DT, yaw + w * DT
+    return None, searched
+
+
+@pytest.mark.parametrize("blind", [False, True])
+@pytest.mark.parametrize("shove", [(-0.8, 1.4, 2.6), (0.6, -1.6, -4.8), (-1.8, -0.4, 6.0)])
+def test_after_a_stumble_a_static_target_is_found_again(supervisor, robot, shove, blind):
+    """Seen ahead, then the robot is thrown aside and turned away (a stumble: 0.5 s at ``shove``):
+    the prediction, the walk back to where it was seen and the scan find it again — also when the
+    slip never reached the estimate, so that both the track and the memory are off by it."""
+    target = np.array([1.3, 0.1, 0.57])
+    _run(supervisor, robot, lambda t: target, 0.0, 1.0)
+    np.testing.assert_allclose(supervisor.last_seen_world, target, atol=0.03)
+    found, searched = _walk(supervisor, robot, target, shove, 1.0, 40.0, blind)
+    assert found is not None, (shove, blind)
+    assert found - 1.0 < 6.0  # measured 1.8-5.2 s after the stumble began (the issue's target: 5 s median)
+
+
+def test_the_scan_images_every_direction_around_it(robot):
+    """No memory (the target never seen): whole turns at the scan's pitches; every point 1 m away
+    at heights 0.15-1.0 m, at any azimuth, is in the image at some frame of len(scan_pitches) turns."""
+    ibvs = build_controller(robot, RunConfig(scenario="static", observer="kalman"))
+    sup = Supervisor(ibvs, BehaviourConfig(), robot.nominal_height)
+    c = sup.config
+    q = np.array(robot.arm.ready_pose)
+    azimuths, heights = np.linspace(-math.pi, math.pi, 36, endpoint=False), np.linspace(0.15, 1.0, 8)
+    points = np.array([[math.cos(a), math.sin(a), h] for a in azimuths for h in heights])
+    seen = np.zeros(len(points), bool)
+    yaw, rates, pitches = 0.0, [], []
+    turns = len(sup.scan_pitches())
+    # pitch slews between turns take a little longer than the turns themselves
+    for k in range(int(round((turns * 2 * math.pi / c.search_yaw_rate + 2.0) / DT))):
+        cp, sp = math.cos(sup.pitch), math.sin(sup.pitch)
+        R = np.array([[math.cos(yaw), -math.sin(yaw), 0.0], [math.sin(yaw), math.cos(yaw), 0.0], [0, 0, 1.0]]) @ \
+            np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
+        base = BaseState(R_I_B=R, omega_B=np.zeros(3), v_B=np.zeros(3), p_B=np.array([0.0, 0.0, 0.40]))
+        R_I_C = R @ ibvs.virtual.R_B_C
+        Q = (points - (base.p_B + R @ ibvs.virtual.t_B_c)) @ R_I_C
+        front = Q[:, 2] > 0.05
+        px = ibvs.camera.project(np.where(front[:, None], Q, 1.0))
+        seen |= front & ibvs.camera.in_image(px)
+        out = sup.step(k * DT, DT, None, base, q)
+        assert out.state == SEARCHING and np.all(out.command.v_B == 0)
+        rates.append(out.command.omega_B[2])
+        pitches.append(sup.pitch)
+        yaw += out.command.omega_B[2] * DT
+    assert np.allclose(rates, rates[0]) and abs(rates[0]) == pytest.approx(c.search_yaw_rate)
+    assert min(pitches) < -0.9 * c.max_pitch and max(pitches) > 0.9 * c.max_pitch_down
+    assert seen.all(), points[~seen]
 
 
 def test_commands_stay_within_the_limits(supervisor, robot):

@@ -144,6 +144,11 @@ def test_three_loss_episodes():
     assert m["state_fractions"]["lost"] == pytest.approx(8.0 / 25.0, abs=1.0 / (25 * RATE))
     assert m["state_fractions"]["tracking"] == pytest.approx(17.0 / 25.0, abs=1.0 / (25 * RATE))
     assert m["state_fractions"][BEHAVIOURS[SEARCHING]] == 0.0
+    # each episode's search time, whether it was found, the farthest the target got meanwhile
+    assert m["search_time_s"] == [pytest.approx(2.0), pytest.approx(1.0), pytest.approx(5.0)]
+    assert [e["found"] for e in m["search_episodes"]] == [True, True, False]
+    assert [e["target_distance_max_m"] for e in m["search_episodes"]] == [pytest.approx(0.4), pytest.approx(0.2),
+                                                                          pytest.approx(0.5)]
 
 
 def test_unexcused_loss_counts_against_tracking():

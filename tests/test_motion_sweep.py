@@ -33,8 +33,11 @@ def metrics(**kw):
 
 def test_motion_summary_known_answers():
     configs = ms.trial_configs("motions", 5, seed=0, duration=2.0)
-    results = [(metrics(), None),                                                    # line: success
-               (metrics(tracked_fraction=0.8, distance_mean_after_convergence_m=0.06, reacquisitions=2), None),
+    far = {"start_s": 9.0, "search_time_s": 30.0, "found": False, "target_distance_max_m": 4.0}
+    near = [{"start_s": 4.0, "search_time_s": t, "found": True, "target_distance_max_m": 1.0} for t in (1.0, 2.0)]
+    results = [(metrics(search_episodes=[near[0], far]), None),                     # line: success
+               (metrics(tracked_fraction=0.8, distance_mean_after_convergence_m=0.06, reacquisitions=2,
+                        search_episodes=near[1:]), None),
                (metrics(convergence_time_s=None, tracked_fraction=None, distance_mean_after_convergence_m=None,
                         velocity_error_mean_after_convergence_mps=None), None),   # curve
                (metrics(fell=True, convergence_time_s=7.0), None),                 # stop-and-go
@@ -47,7 +50,10 @@ def test_motion_summary_known_answers():
     # over the trials that converged: line, accelerate, stop-and-go
     assert s["distance_mean_m"] == pytest.approx((0.02 + 0.06 + 0.02) / 3)
     assert s["convergence_time_median_s"] == pytest.approx(3.0)
-    assert s["reacquisitions"] == 2 and s["falls"] == 1
+    assert s["reacquisitions"] == 2 and s["falls"] == 1 and s["safe_stops"] == 0 and s["errors"] == 1
+    # the episode whose target went 4 m away is not a search that could have found it
+    assert s["search_time_median_s"] == pytest.approx(1.5) and s["search_episodes_near"] == 2
+    assert s["success_ci95"][0] < 0.2 < s["success_ci95"][1]
     assert s["per_family"]["line"]["success_rate"] == 1.0 and s["per_family"]["accelerate"]["success_rate"] == 0.0
     assert s["per_family"]["stop-and-go"]["convergence_time_mean_s"] == pytest.approx(7.0)
     assert set(s["per_family"]) == set(mf.FAMILIES[:5])

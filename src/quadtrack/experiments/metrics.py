@@ -43,6 +43,13 @@ Convergence (radius ``r = CONVERGENCE_RADIUS`` = 0.05 m on the end-effector-targ
 radius ``VELOCITY_RADIUS`` = 0.03 m/s: how long after acquisition the observer's estimate takes to
 settle within 0.03 m/s of the truth (the issue's target for line-0.3: within 4 s).
 
+Search
+    ``search_time_s`` lists, per loss episode, how long the target went unseen: its ``duration_s``
+    (from the loss until the servo used a detection again, or to the run's end if never).
+    ``search_episodes`` gives each with ``found`` (regained) and ``target_distance_max_m``, the
+    largest end-effector-target distance during it (ground truth: whether the target stayed
+    within reach of a search).
+
 ``state_fractions`` gives the fraction of the run's samples spent in each behaviour
 (``servo.behaviours.BEHAVIOURS``).
 """
@@ -168,4 +175,9 @@ def compute_metrics(log: RunLog, settle: float) -> dict[str, Any]:
     k_v = convergence(t, vel_err, judged, VELOCITY_RADIUS) if valid.any() else None
     metrics["velocity_convergence_time_s"] = None if k_v is None else float(t[k_v] - t[first])
     metrics["lost_events"] = [{k: v for k, v in e.items() if not k.startswith("_")} for e in episodes]
+    metrics["search_time_s"] = [e["duration_s"] for e in episodes]
+    metrics["search_episodes"] = [
+        {"start_s": e["start_s"], "search_time_s": e["duration_s"], "found": e["end_s"] is not None,
+         "target_distance_max_m": float(dist[e["_start"]:(e["_end"] if e["_end"] is not None else len(t))].max())}
+        for e in episodes]
     return metrics

@@ -20,7 +20,8 @@ Both also give ``success_ci95`` (95 % Wilson interval), ``falls``, ``safe_stops`
   means below, convergence time mean and median, reacquisitions, mean wall time per trial),
   ``distance_mean_m`` and ``velocity_error_mean_mps`` (mean over the trials that converged of each
   trial's mean after convergence), ``convergence_time_median_s`` (over the trials that converged),
-  ``reacquisitions`` (total), ``falls``, ``failures`` (trial, family, reason) and one row per trial;
+  ``reacquisitions`` (total), ``search_time_median_s`` (over the loss episodes whose target stayed
+  within ``SEARCH_RANGE`` = 3 m), ``falls``, ``failures`` (trial, family, reason) and one row per trial;
   ``summary_<family>.png``: each trial's end-effector-target distance over time, its convergence
   marked.
 * ``grasp-motions``: ``trials``, ``success_rate``, ``grasp_error_mean_m`` (over the successful
@@ -42,6 +43,9 @@ from quadtrack.experiments import motion_families as mf
 from quadtrack.experiments.config import RunConfig
 from quadtrack.experiments.metrics import CONVERGENCE_RADIUS
 from quadtrack.experiments.trial_judge import TRACKED_MIN, Verdict, judge_trial, tally
+
+#: the search time is summarised over the loss episodes whose target stayed within this distance (m)
+SEARCH_RANGE = 3.0
 
 SWEEPS = ("motions", "grasp-motions")
 #: tracked fraction after convergence a trial needs to succeed
@@ -121,7 +125,7 @@ def summarize_motions(configs: list[RunConfig], results: list[tuple[dict | None,
         m = m or {}
         rows.append({"trial": i, "seed": config.seed, "family": family_of(config), "success": verdict.success,
                      "outcome": verdict.outcome, "why": verdict.reason or None,
-                     "search_time_s": m.get("search_time_s"), "tracked_fraction": m.get("tracked_fraction"),
+                     "search_episodes": m.get("search_episodes") or [], "tracked_fraction": m.get("tracked_fraction"),
                      "convergence_time_s": m.get("convergence_time_s"),
                      "distance_mean_after_convergence_m": m.get("distance_mean_after_convergence_m"),
                      "velocity_error_mean_after_convergence_mps": m.get("velocity_error_mean_after_convergence_mps"),
@@ -140,6 +144,7 @@ def summarize_motions(configs: list[RunConfig], results: list[tuple[dict | None,
                 "wall_time_mean_s": _mean([r["wall_time_s"] for r in rs])}
 
     total = block(rows)
+    near = [e for r in rows for e in r["search_episodes"] if e["target_distance_max_m"] <= SEARCH_RANGE]
     per_family = {f: block([r for r in rows if r["family"] == f]) for f in mf.FAMILIES
                   if any(r["family"] == f for r in rows)}
     return {
@@ -151,11 +156,14 @@ def summarize_motions(configs: list[RunConfig], results: list[tuple[dict | None,
         "distance_mean_m": total["distance_mean_m"], "velocity_error_mean_mps": total["velocity_error_mean_mps"],
         "convergence_time_median_s": total["convergence_time_median_s"],
         "reacquisitions": total["reacquisitions"], "falls": total["falls"],
+        "search_time_median_s": _median([e["search_time_s"] for e in near]), "search_episodes_near": len(near),
         "averages": {
             "distance_mean_m": "mean over the trials that converged (successful or not) of each trial's "
                                "distance_mean_after_convergence_m",
             "velocity_error_mean_mps": "the same for velocity_error_mean_after_convergence_mps",
             "convergence_time_median_s": "median over the trials that converged",
+            "search_time_median_s": f"median over every trial's loss episodes whose target stayed within "
+                                    f"{SEARCH_RANGE} m of the end effector (metrics.search_episodes)",
             "per_family": "the same, over the family's trials",
         },
         "failures": [{"trial": r["trial"], "seed": r["seed"], "family": r["family"], "reason": r["why"]}

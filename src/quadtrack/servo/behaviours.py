@@ -2,11 +2,25 @@
 
 States, in the order of their codes in the run log's ``state`` channel:
 
-* ``searching``: no target in view and nothing left to predict: turn in place toward the last bearing.
+* ``searching``: no target in view and nothing left to predict: go back to where the target was
+  last seen, then scan (below).
 * ``approaching``: the target is seen but far: walk toward it at a bounded speed, the arm ready.
 * ``tracking``: the paper's law (eq:desired_traj) with the target in view.
 * ``grasping``: the gripper has been told to close; the servo keeps tracking.
 * ``lost``: the target left the view: follow its prediction from the last estimate for a bounded time.
+
+The search remembers where the target was last seen in the world frame: the camera's estimated
+position (the base estimator's, never the simulator's) plus the track's relative position at the
+last frame with features.  It first walks back to where the whole layout was in view, ``track_range``
+from that point on the line of sight, facing it (within ``return_tolerance``; at most
+``return_timeout`` s: a stumble or a prediction that ran on carries the robot away from a target
+that did not move).  Then it scans: whole turns in place at
+``search_yaw_rate``, toward the side the point lies on, each turn at the next camera pitch of
+:meth:`Supervisor.scan_pitches` (level, nose up, nose down).  Coverage: one turn images every
+azimuth (a frame every ``search_yaw_rate / 30`` rad, far below the camera's ~69 degree width) over
+the vertical field of view about that turn's pitch; the pitches are spaced by less than the vertical
+field of view (~55 degrees), so after ``len(scan_pitches)`` turns every direction between the
+lowest and the highest band has been in the image at least once, and the pattern repeats.
 """
 
 from __future__ import annotations
@@ -46,6 +60,9 @@ class BehaviourConfig:
         yaw_gain: rate (1/s) at which the body turns: toward the target's bearing from the arm base
             while approaching or predicting, to the target's own heading (facing it) while tracking.
         search_yaw_rate: turning rate (rad/s) while searching.
+        return_tolerance: the search's walk back ends within this distance (m) of the point
+            ``track_range`` from the last-seen position (and facing it within half ``track_bearing``).
+        return_timeout: longest walk back (s) before the scan.
         max_forward, max_backward, max_lateral: limits of the body-frame velocity command (m/s).
         max_yaw_rate: limit of the yaw-rate command (rad/s).
         height_gain, pitch_gain: body height offset (m per m) and pitch (rad per m) per metre of the
@@ -58,9 +75,6 @@ class BehaviourConfig:
             by ``reach_gain`` per metre of height, up to ``max_reach_shift`` (m), the arm reaching
             forward to keep the grasp point, so that the target stays in the camera's view.
         posture_rate: slew limit of the height offset (m/s).  pitch_rate: slew limit of the pitch (rad/s).
-        search_pitch_period: while searching the body nods (within the pitch limits) with this period
-            (s), so that a target above or below the view is found; the first period is spent
-            nodding in place, then the body turns.
     """
 
     approach_range: float = 1.1
@@ -83,16 +97,19 @@ class BehaviourConfig:
     max_reach_shift: float = 0.12
     posture_rate: float = 0.1
     pitch_rate: float = 0.4
-    search_pitch_period: float = 3.0
+    return_tolerance: float = 0.15
+    return_timeout: float = 4.0
 
     def __post_init__(self) -> None:
         for name in ("approach_range", "track_range", "track_bearing", "approach_gain", "predict_time", "yaw_gain",
                      "search_yaw_rate",
                      "max_forward", "max_backward", "max_lateral", "max_yaw_rate", "max_pitch", "max_pitch_down",
                      "posture_rate",
-                     "pitch_rate", "search_pitch_period"):
+                     "pitch_rate", "return_tolerance"):
             if not getattr(self, name) > 0:
                 raise ConfigError(f"behaviours {name} must be > 0, got {getattr(self, name)}")
+        if not self.return_timeout >= 0:
+            raise ConfigError(f"behaviours return_timeout must be >= 0 s, got {self.return_timeout}")
         if not self.track_range < self.approach_range:
             raise ConfigError(f"behaviours track_range must be below approach_range ({self.approach_range} m), "
                               f"got {self.track_range}")
@@ -132,6 +149,14 @@ class Supervisor:
         self.reach_shift = 0.0
         #: the target's heading (rad), the latest the layout measured
         self.target_heading = 0.0
+        #: where the target was last seen, world frame (m), (3,): the estimated camera position plus
+        #: the track's relative position at the last frame with features; None before the first
+        self.last_seen_world: np.ndarray | None = None
+        #: the search's walk back has ended (reached, or timed out) in the present search
+        self._returned = False
+        #: when the present search's scan began (s), and its sense of turning (+1 left, -1 right)
+        self._scan_start: float | None = None
+        self._scan_direction = 1.0
 
     # ----------------------------------------------------------------------------- geometry
     def _target_in_body(self, R_I_B: np.ndarray) -> np.ndarray:
@@ -160,13 +185,18 @@ class Supervisor:
         v = self.config.approach_gain * gap + self.ibvs.track.velocity
         return np.array([v[0], v[1], 0.0])
 
-    def _slew_posture(self, dt: float, target_height: float | None, search_time: float | None) -> None:
-        """Move the posture toward the target's height (or the search's nod) within the slew limits."""
+    def scan_pitches(self) -> tuple[float, ...]:
+        """The body pitches (rad; ZYX, positive nose down) of the scan's successive turns: level, nose
+        up, nose down (module docstring)."""
+        c = self.config
+        return (0.0, -c.max_pitch, c.max_pitch_down)
+
+    def _slew_posture(self, dt: float, target_height: float | None, scan_pitch: float | None) -> None:
+        """Move the posture toward the target's height (or the scan's pitch) within the slew limits."""
         c = self.config
         want_h, want_p = 0.0, 0.0
-        if search_time is not None:
-            nod = -math.sin(2.0 * math.pi * search_time / c.search_pitch_period)
-            want_p = nod * (c.max_pitch if nod < 0 else c.max_pitch_down)
+        if scan_pitch is not None:
+            want_p = scan_pitch
         elif target_height is not None:
             dz = target_height - self.ready_height
             want_h = min(max(c.height_gain * dz, c.height_range[0]), c.height_range[1])
@@ -214,11 +244,14 @@ class Supervisor:
             camera_height = float(base.p_B[2] + (R @ self.t_B_c)[2])
             target_height = camera_height + float(track.position[2])
         if self.state != SEARCHING:
-            self.search_start = None
+            self.search_start, self._scan_start, self._returned = None, None, False
         elif self.search_start is None:
             self.search_start = t
-        search_time = None if self.search_start is None else t - self.search_start
-        self._slew_posture(dt, target_height, search_time)
+        camera_world = None if base.p_B is None else np.asarray(base.p_B, float) + R @ self.t_B_c
+        if not out.lost and not out.coasting and camera_world is not None and track.initialized:
+            self.last_seen_world = camera_world + track.position
+        search = self._search(t, R, camera_world) if self.state == SEARCHING else None
+        self._slew_posture(dt, target_height, None if search is None else search[2])
         yaw_rate = c.yaw_gain * self.last_bearing if p_B is not None else 0.0
         heading = self.ibvs.target_heading
         if heading is not None:
@@ -231,9 +264,7 @@ class Supervisor:
         cmd = out.command
         dof = len(q_arm)
         if self.state == SEARCHING:
-            direction = 1.0 if self.last_bearing >= 0 else -1.0
-            turning = search_time >= c.search_pitch_period
-            v, yaw_rate = np.zeros(3), direction * c.search_yaw_rate if turning else 0.0
+            v, yaw_rate, _ = search
             cmd = ReferenceCommand(v, np.zeros(3), self._ready(q_arm), False)
         elif self.state in (LOST, APPROACHING):
             v = self._follow()
@@ -245,6 +276,33 @@ class Supervisor:
             v_hat = out.v_T_hat_world
         return dataclasses.replace(out, command=cmd, state=self.state, posture=(self.height_offset, self.pitch),
                                    v_T_hat_world=v_hat)
+
+    def _search(self, t: float, R_I_B: np.ndarray, camera_world: np.ndarray | None
+                ) -> tuple[np.ndarray, float, float | None]:
+        """The search's ``(world velocity (3,) (m/s), yaw rate (rad/s), scan pitch (rad) or None)``:
+        the walk back to the last-seen position, then the scan (module docstring)."""
+        c = self.config
+        p_B = None
+        if self.last_seen_world is not None and camera_world is not None:
+            # the remembered point in the body frame (heading only), as _target_in_body
+            p_B = yaw_only(R_I_B).T @ (self.last_seen_world - camera_world) + self.t_B_c
+            self.last_bearing = self._bearing(p_B)
+        if not self._returned and p_B is not None and t - self.search_start < c.return_timeout:
+            # to where the whole layout was in view: track_range from the point, on the line of sight
+            gap = self.last_seen_world - camera_world
+            gap[2] = 0.0
+            d = float(np.hypot(gap[0], gap[1]))
+            gap *= 1.0 - c.track_range / max(d, 1e-9)
+            facing = abs(self.last_bearing) <= 0.5 * c.track_bearing
+            if float(np.hypot(gap[0], gap[1])) > c.return_tolerance or not facing:
+                return c.approach_gain * gap, c.yaw_gain * self.last_bearing, None
+        if not self._returned:
+            # the turn's sense is fixed at the scan's start: toward the side the point lies on
+            self._returned, self._scan_start = True, t
+            self._scan_direction = 1.0 if self.last_bearing >= 0 else -1.0
+        levels = self.scan_pitches()
+        turn = int((t - self._scan_start) * c.search_yaw_rate / (2.0 * math.pi))
+        return np.zeros(3), self._scan_direction * c.search_yaw_rate, levels[turn % len(levels)]
 
     def _ready(self, q_arm: np.ndarray) -> np.ndarray:
         """Arm joint rates (dof,) (rad/s) back to the ready pose: the reference law's idle arm."""
