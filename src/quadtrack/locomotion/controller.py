@@ -33,6 +33,7 @@ from quadtrack.locomotion.footholds import FootholdConfig
 from quadtrack.locomotion.gait import STAND, TROT, GaitConfig, PhaseGait
 from quadtrack.locomotion.leg_control import LegControlConfig
 from quadtrack.locomotion.leg_model import make_leg_models
+from quadtrack.locomotion.margin import MarginConfig, MarginGovernor
 from quadtrack.locomotion.mpc import ConvexMpc, MpcConfig, MpcOutput
 from quadtrack.locomotion.mpc_kernels import integrate_command
 from quadtrack.locomotion.mpc_problem import BodyCommand
@@ -51,6 +52,7 @@ class LocomotionConfig:
         mpc: MPC problem and backend.  gait: the walking gait.  footholds, swing_height (m),
         legs: leg torque gains.  estimator: Kalman filter noise and rate.
         attitude: the attitude filter used when the IMU reports no orientation (a 6-axis IMU).
+        margin: the governor that scales the command down as slip, tilt or torque use the margin.
         stand_time: standing phase before trotting (s).
         max_accel: slew limit of the commanded planar velocity (m/s^2) and yaw rate (rad/s^2).
         trust_window: fraction of a stance at its start and end over which the estimator's trust
@@ -71,6 +73,7 @@ class LocomotionConfig:
     legs: LegControlConfig = field(default_factory=LegControlConfig)
     estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
     attitude: AttitudeFilterConfig = field(default_factory=AttitudeFilterConfig)
+    margin: MarginConfig = field(default_factory=MarginConfig)
     stand_time: float = 0.5
     max_accel: float = 1.0
     trust_window: float = 0.1
@@ -118,6 +121,9 @@ class LocomotionController:
         # the feet's contact height is the robot's, as for the footholds below
         self.estimator = LinearKalmanEstimator(self.legs, replace(c.estimator, foot_radius=self.desc.leg.foot_radius))
         self.attitude = AttitudeFilter(c.attitude)
+        self.margin = MarginGovernor(c.margin)
+        self._torque_limits = np.concatenate([leg.torque_limits for leg in self.legs])
+        self._torque_fraction = 0.0
         self.footholds_config = FootholdConfig(**{**asdict(c.footholds),
                                                   "foot_radius": self.desc.leg.foot_radius,
                                                   "height": self.desc.nominal_height})
@@ -239,8 +245,9 @@ class LocomotionController:
         # slew-limit the command so a step command does not kick the body
         dt_cmd = 0.0 if self._t_command is None else max(0.0, t - self._t_command)
         self._t_command = t
+        command = self._command * self._margin_scale(t, est)
         self._command_now, x0, schedule, self.footholds, feet_steps, valid_until = plan_inputs(
-            self._plan_model, float(t), self._command, self._command_now, dt_cmd, est.position, est.velocity,
+            self._plan_model, float(t), command, self._command_now, dt_cmd, est.position, est.velocity,
             est.R_I_B, est.rpy, est.omega_world, np.asarray(self._joints.q_legs, float))
         vx, vy, wz = self._command_now.tolist()
         height = self.desc.nominal_height + self._posture[0] + float(self.com_body[2])
@@ -251,6 +258,19 @@ class LocomotionController:
         self._mpc_stance = schedule[0].tolist()
         self._mpc_valid_until = valid_until
         return out
+
+    def _margin_scale(self, t: float, est: BaseEstimate) -> float:
+        """The margin governor's command scale (``locomotion.margin``) from the stance feet's slip, the
+        tilt beyond the commanded pitch and the last leg torques."""
+        j = self._joints
+        trust = self.gait_at(t).stance_trust(t, self.config.trust_window)
+        slip = 0.0
+        if np.any(trust > 0.9):
+            y, _ = self.estimator.measurement(est.R_I_B, est.omega_body, j.q_legs, j.dq_legs, np.ones(4))
+            implied = y[12:24].reshape(4, 3)[:, :2]
+            slip = float(np.max(np.linalg.norm(implied[trust > 0.9] - est.velocity[:2], axis=1)))
+        tilt = max(abs(float(est.rpy[0])), abs(float(est.rpy[1]) - self._posture[1]))
+        return self.margin.update(t, slip, tilt, self._torque_fraction)
 
     def _integrate_reference(self, x0: Array, dt: float, vx: float, vy: float, wz: float) -> Array:
         """The MPC reference's origin ``(x, y, yaw)`` advanced by the command over ``dt`` (s), as the
@@ -291,7 +311,9 @@ class LocomotionController:
         gait = self.gait_at(t)
         phase = gait.phase_view(t)
         # the kernel also records lift-offs: a foot that leaves the ground starts its swing where it is
-        return leg_kernels.torque_tick_with_liftoff(
+        tau = leg_kernels.torque_tick_with_liftoff(
             self._tick_models[gait is self.walk], self._tick_work, np.asarray(joints.q_legs, float),
             np.asarray(joints.dq_legs, float), gait.contact_view(t), est.R_I_B, est.position, est.velocity,
             est.omega_body, self.grf, self.footholds, phase)
+        self._torque_fraction = float(np.max(np.abs(tau) / self._torque_limits))
+        return tau
