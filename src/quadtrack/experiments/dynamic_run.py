@@ -37,9 +37,6 @@ from quadtrack.sim.target_motion import motion_from_dict
 from quadtrack.state import BaseState
 from quadtrack.vision.camera import PinholeCamera
 
-#: The object is let go from its carrier this long (s) after the gripper is told to close (the
-#: fingers' travel time); until then the servo keeps tracking the moving target.
-RELEASE_DELAY = 0.3
 #: A held object stays within this distance (m) of the end effector.
 HELD_DISTANCE = 0.04
 
@@ -54,6 +51,7 @@ class DynamicOutcome:
     released_at: float | None = None
     grasp_error_m: float | None = None
     grasp_success: bool | None = None
+    grasp_attempts: int = 0
     mpc_ms: list[float] = field(default_factory=list)
     mpc_failures: int = 0
     frames_missing: int = 0
@@ -199,6 +197,7 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
     log.truncate(k_log)
     outcome.frames_missing, outcome.last_frame_t = servo_loop.frames_missing, servo_loop.last_frame_t
     outcome.safe_stop = None if runner.safe_state is None else runner.safe_state.to_dict()
+    outcome.grasp_attempts = 0 if grasp is None else grasp.attempts
     if injector is not None:
         outcome.faults = injector.report()
     outcome.mpc_ms = list(runner.mpc_ms)
@@ -257,20 +256,24 @@ def warm_up_kernels(config: RunConfig, robot: RobotDescription, world, sim_cfg=N
 
 
 def _judge_grasp(t: float, grasp: GraspController, loop: ServoLoop, world, outcome: DynamicOutcome) -> None:
-    """The grasp's outcome from the truth: when the fingers closed and how far from the grasp point;
-    ``RELEASE_DELAY`` later the carrier lets the object go, and ``hold_time`` after that the object
-    must still be in the hand."""
+    """The grasp's outcome from the truth: when the fingers closed and how far from the grasp point.
+    Once the gripper says it holds something (``GraspController.held``, its fingers' opening
+    ``settle`` s after closing), the carrier lets the object go, and ``hold_time`` after that the
+    object must still be in the hand.  A miss (the gripper reopens) forgets the close."""
     gt = world.ground_truth
     if loop.grasp_just_closed:
         outcome.grasp_closed_at = t
         outcome.grasp_error_m = float(np.linalg.norm(gt.end_effector_position() - gt.target_position()))
     if outcome.grasp_closed_at is None:
         return
-    since = t - outcome.grasp_closed_at
-    if since >= RELEASE_DELAY and outcome.released_at is None:
+    if not grasp.closed and outcome.released_at is None:  # missed: the fingers reopened
+        outcome.grasp_closed_at = outcome.grasp_error_m = None
+        return
+    if grasp.held and outcome.released_at is None:
         world.release_target()
         outcome.released_at = t
         loop.holding = True
-    if outcome.grasp_success is None and since >= RELEASE_DELAY + grasp.config.hold_time:
+    if outcome.grasp_success is None and outcome.released_at is not None \
+            and t - outcome.released_at >= grasp.config.hold_time:
         held = np.linalg.norm(gt.object_position() - gt.end_effector_position()) <= HELD_DISTANCE
         outcome.grasp_success = bool(held)

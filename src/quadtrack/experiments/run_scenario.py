@@ -30,7 +30,7 @@ def simulate(config: RunConfig, out_dir: Path | None = None, recorder=None):
     extra = {
         "fell": outcome.fell, "safe_stop": outcome.safe_stop,
         "grasp_success": outcome.grasp_success, "grasp_error_m": outcome.grasp_error_m,
-        "grasp_closed_at_s": outcome.grasp_closed_at,
+        "grasp_closed_at_s": outcome.grasp_closed_at, "grasp_attempts": outcome.grasp_attempts,
         "mpc_solve_ms_median": float(np.median(ms)), "mpc_solve_ms_p99": float(np.percentile(ms, 99)),
         "mpc_failures": outcome.mpc_failures, "camera_frames_missing": outcome.frames_missing,
         "estimator_velocity_rmse_mps": outcome.estimator_velocity_rmse_mps,

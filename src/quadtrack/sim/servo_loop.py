@@ -139,7 +139,7 @@ class ServoLoop:
             # the grasp metric ||L_t^-1 e|| (m): how far the end effector is from the grasp point
             metric = None if out.lost else float(np.linalg.norm(inv3(out.L_t) @ out.e))
             was_closed = self.grasp.closed
-            self.world.set_gripper(self.grasp.update(t, metric, out.command.arm_active))
+            self.world.set_gripper(self.grasp.update(t, metric, out.command.arm_active, joints.gripper_opening))
             self.grasp_just_closed = self.grasp.closed and not was_closed
         return True
 
