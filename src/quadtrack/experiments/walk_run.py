@@ -52,8 +52,8 @@ def run_walk(vx: float, vy: float, yaw_rate: float, duration: float, *, backend:
     if world_config is None:
         world_config = walk_world(sensors, seed, friction)
     mpc = MpcConfig() if backend is None else MpcConfig(backend=backend)
-    if sensors == "realistic" or friction is not None:
-        # the controller is told the least friction it may meet (the profile's, or the one given)
+    if world_config.mismatch.ground_friction_range is not None or friction is not None:
+        # the controller is told the least friction it may meet (the profile's range, or the one given)
         mpc = dataclasses.replace(mpc, problem=dataclasses.replace(mpc.problem, mu=world_config.least_friction))
     require(arm_pose in ARM_POSES, ConfigError, f"arm pose must be one of {ARM_POSES}, got {arm_pose!r}")
     model = resolve_robot(robot)
