@@ -16,9 +16,11 @@ forward (:func:`carry_forward`)::
     s_i(t_now)   = R_I_C(t_now)^T Q_i^I(t_now) / |.|     the ray the camera would see now
 
 with ``s_i`` the unit rays (camera frame), ``d_i`` each point's distance (the feature layout's range,
-``servo.target_geometry``), ``c`` the camera centre (world, m) and ``v_T`` the target's estimated
-velocity (world, m/s).  The target track fuses the exposure's fix at the exposure instant instead
-(``TargetKalmanObserver.correct(fix, age=...)``).  Jitter needs nothing more (each frame carries its
+``servo.target_geometry``), ``c`` the camera centre (world, m) and ``v_T`` a target velocity
+(world, m/s).  The servo carries the features with the robot's own motion alone (``v_T = 0``): the
+target's motion is the track's, which fuses the exposure's fix at the exposure instant
+(``TargetKalmanObserver.correct(fix, age=...)``), and the law's feed-forward; carried with the
+track's velocity estimate the features took on its noise.  Jitter needs nothing more (each frame carries its
 own exposure time); a dropped frame is a missing measurement (the servo's dropout bridge).
 """
 

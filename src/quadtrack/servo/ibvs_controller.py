@@ -208,8 +208,10 @@ class IbvsController:
         distances = point_distances(rays_world, offsets)
         if distances is None:  # no range: the camera's turn alone is undone
             return rays_world @ now.R_I_C
-        v_target = self.track.velocity if self.track.initialized else np.zeros(3)
-        return carry_forward(rays_exp, distances, then, now, v_target)
+        # the robot's own motion only: the target's is the track's (fused at the exposure) and the
+        # law's feed-forward; carried with the track's velocity the features took on its noise
+        # (a random-smooth trial: distance 0.039 m against 0.023 m without any compensation)
+        return carry_forward(rays_exp, distances, then, now, np.zeros(3))
 
     def _virtual_attitude(self, R_I_B: np.ndarray, reference_pitch: float) -> np.ndarray:
         """The base attitude the virtual camera removes roll and pitch from (3, 3).
