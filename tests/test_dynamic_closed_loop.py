@@ -5,6 +5,8 @@ import os
 import numpy as np
 import pytest
 
+from checks import falls_behind
+
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from quadtrack.experiments.config import RunConfig  # noqa: E402
@@ -21,6 +23,7 @@ def _config(name, duration, **kw):
                      target=sc.motion.to_dict(), grasp=sc.grasp, **kw)
 
 
+@pytest.mark.closed_loop
 def test_tracks_a_moving_target_from_images():
     config = _config("line-0.3", 9.0)
     log, _, outcome = run_dynamic(config)
@@ -35,6 +38,7 @@ def test_tracks_a_moving_target_from_images():
     assert abs(d["v_B"][late, 0].mean() - 0.3) < 0.08
 
 
+@pytest.mark.closed_loop
 def test_target_leaving_the_view_stops_the_robot_safely():
     wp = [[0, 1.3, 0, 0.57], [2.5, 1.3, 0, 0.57], [2.8, 1.3, 3.0, 0.57], [10, 1.3, 3.0, 0.57]]
     config = RunConfig(scenario="custom", world="dynamic", duration=5.0, settle=2.0, target={"waypoints": wp},
@@ -50,20 +54,19 @@ def test_target_leaving_the_view_stops_the_robot_safely():
     assert np.linalg.norm(d["v_B"][-10:, :2].mean(axis=0)) < 0.1  # the base has stopped (trotting in place)
 
 
-@pytest.mark.slow
+@pytest.mark.closed_loop
 def test_without_the_observer_the_robot_falls_behind():
     log, _, _ = run_dynamic(_config("line-0.3", 15.0, observer="none"))
-    m = compute_metrics(log, 8.0)
-    assert m["ee_target_distance_mean_m"] >= 0.10 or m["target_lost"]
+    falls_behind(log, compute_metrics(log, 8.0), 8.0, 0.5)  # measured 0.93-1.06 m behind, 0.009 m aside
 
 
-@pytest.mark.slow
+@pytest.mark.closed_loop
 def test_grasps_a_static_target():
     _, _, outcome = run_dynamic(_config("grasp-static", 20.0))
     assert outcome.grasp_success and outcome.grasp_error_m < 0.03
 
 
-@pytest.mark.slow
+@pytest.mark.closed_loop
 def test_grasps_from_bounding_box_corners():
     """The paper's detector path: the feature points are the corners of the object's box."""
     _, _, outcome = run_dynamic(_config("grasp-static", 15.0, detector="bbox"))

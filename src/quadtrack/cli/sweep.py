@@ -73,16 +73,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, default=None)
     parser.add_argument("--backend", choices=BACKENDS, default="local",
                         help="local processes, or Ray tasks (pip install -e '.[cluster]')")
-    parser.add_argument("--address", default=None,
-                        help="with --backend ray: join the Ray cluster at HOST:PORT (default: a private "
-                             "instance on loopback)")
+    options.add_ray_options(parser, "with --backend ray: join the Ray cluster at HOST:PORT (default: a private "
+                                    "instance on loopback)")
 
 
 def main(args: argparse.Namespace) -> int:
 
     from quadtrack.errors import ConfigError
     from quadtrack.experiments.scenarios import get_scenario
-    from quadtrack.output_dir import ensure_dir
+    from quadtrack.output_dir import locked_dir
 
     if args.seed + args.trials - 1 > validation.MAX_SEED:
         raise ConfigError(f"--seed {args.seed} with --trials {args.trials}: the last trial's seed exceeds "
@@ -109,21 +108,22 @@ def main(args: argparse.Namespace) -> int:
     if args.robot is not None:
         configs = [with_robot(c, args.robot) for c in configs]
     out = args.out or Path("runs") / f"sweep-{name}-{args.world}-seed{args.seed}"
-    ensure_dir(out)  # a sweep resumes in an existing folder
-    trials = [Trial(c) for c in configs]
-    done_before = run_trials(trials, out, args.workers, args.backend, args.address, name)
-    rows = [row(t, out) for t in trials]
-    if motions:
-        summary = motion_sweep.write_summary(name, configs, [out / t.name for t in trials], out, args.seed,
-                                             {r["seed"]: r["error"] for r in rows if "error" in r})
-        print(f"{motion_sweep.headline(summary)} -> {out}")
+    with locked_dir(out):  # a sweep resumes in an existing folder; one sweep at a time writes it
+        trials = [Trial(c) for c in configs]
+        done_before = run_trials(trials, out, args.workers, args.backend, args.address, name,
+                                     args.connect_timeout)
+        rows = [row(t, out) for t in trials]
+        if motions:
+            summary = motion_sweep.write_summary(name, configs, [out / t.name for t in trials], out, args.seed,
+                                                 {r["seed"]: r["error"] for r in rows if "error" in r})
+            print(f"{motion_sweep.headline(summary)} -> {out}")
+            return 0
+        summary = summarize(rows, scenario.grasp)
+        (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        plot_summary(summary, out / "summary.png", f"{scenario.name}: {len(trials)} trials")
+        lo, hi = summary["success_ci95"] or (float("nan"), float("nan"))
+        print(f"{scenario.name}: {summary['trials']} trials ({done_before} already done), "
+              f"success {summary['success_rate']:.0%} (95 % CI {lo:.0%}-{hi:.0%}), falls {summary['falls']}, "
+              f"safe stops {summary['safe_stops']}, grasp error mean {summary['grasp_error_mean_m']}, "
+              f"distance mean {summary['ee_target_distance_mean_m']} -> {out}")
         return 0
-    summary = summarize(rows, scenario.grasp)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    plot_summary(summary, out / "summary.png", f"{scenario.name}: {len(trials)} trials")
-    lo, hi = summary["success_ci95"] or (float("nan"), float("nan"))
-    print(f"{scenario.name}: {summary['trials']} trials ({done_before} already done), "
-          f"success {summary['success_rate']:.0%} (95 % CI {lo:.0%}-{hi:.0%}), falls {summary['falls']}, "
-          f"safe stops {summary['safe_stops']}, grasp error mean {summary['grasp_error_mean_m']}, "
-          f"distance mean {summary['ee_target_distance_mean_m']} -> {out}")
-    return 0
