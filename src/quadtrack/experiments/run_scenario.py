@@ -65,9 +65,11 @@ def check_renderer(config: RunConfig, record: tuple[str, ...] = ()) -> None:
 
 
 def execute(config: RunConfig, out_dir: Path, plots: bool = True, compare_baseline: bool = False,
-            record: tuple[str, ...] = ()) -> dict[str, Any]:
+            record: tuple[str, ...] = (), simulator=None) -> dict[str, Any]:
     """Run ``config``, write everything to ``out_dir`` (an existing folder) and return the metrics;
-    ``record``: the recording formats to write as well (``experiments.recording.FORMATS``).
+    ``record``: the recording formats to write as well (``experiments.recording.FORMATS``);
+    ``simulator``: ``f(config, out_dir, recorder) -> (log, wall_s, extra metrics)`` in place of
+    :func:`simulate` (``quadtrack.ros2``'s run with the controller in another process).
 
     ``status`` is ``"interrupted"`` when a SIGINT ended the run early (:mod:`.interrupt`); the log
     and the metrics then cover the time simulated until then."""
@@ -78,13 +80,13 @@ def execute(config: RunConfig, out_dir: Path, plots: bool = True, compare_baseli
     check_renderer(config, record)
     out_dir.mkdir(parents=True, exist_ok=True)
     recorder = None
+    save_config(config, out_dir / "config.json")
     if record:
         from quadtrack.experiments.recording import Recording
 
-        recorder = Recording(record, out_dir, config.scenario)
-    save_config(config, out_dir / "config.json")
+        recorder = Recording(record, out_dir, config.scenario, (out_dir / "config.json").read_text())
     try:
-        log, wall, extra = simulate(config, out_dir, recorder)
+        log, wall, extra = (simulator or simulate)(config, out_dir, recorder)
     finally:
         if recorder is not None:
             recorder.close()
