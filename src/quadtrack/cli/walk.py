@@ -1,7 +1,8 @@
 """``quadtrack walk``: trot the simulated robot at a commanded body velocity, write config, log, plot, metrics.
 
 Example: ``quadtrack walk --vx 0.4 --duration 20 --out runs/walk`` writes ``config.json``, ``log.npz``,
-``walk.png`` and ``metrics.json`` (see ``experiments.walk_metrics``) into ``--out``.
+``walk.png`` and ``metrics.json`` (see ``experiments.walk_metrics``) into ``--out``.  Exit status 1 when
+the robot fell (``sim.fall``) or a safe stop latched (the metrics keep the two apart).
 """
 
 from __future__ import annotations
@@ -84,6 +85,6 @@ def main(args: argparse.Namespace) -> int:
         print(f"quadtrack: interrupted after {metrics.get('sim_time_s', 0.0):.2f} s of {args.duration:g} s; "
               f"the log and metrics so far are in {args.out}", file=sys.stderr)
         return 130
-    return 1 if metrics["fell"] else 0
+    return 1 if metrics["fell"] or metrics["safe_stop"] else 0  # a safe stop fails the walk, counted apart
 
 

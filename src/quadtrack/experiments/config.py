@@ -23,6 +23,7 @@ from quadtrack.robot.catalog import DEFAULT_ROBOT, check_robot
 from quadtrack.robot.description import RobotDescription
 from quadtrack.servo.behaviours import BehaviourConfig
 from quadtrack.servo.ibvs_controller import IbvsConfig
+from quadtrack.sim.fall import FallRule
 from quadtrack.sim.faults import FaultSpec
 from quadtrack.sim.kinematic_world import KinematicWorldConfig
 from quadtrack.sim.world_config import WorldConfig
@@ -81,6 +82,8 @@ class RunConfig:
             from, so a run records the robot it ran; :func:`resolve` sets it from ``robot_model``
             before applying the layers' own ``robot`` fields.
         faults: faults injected into the run (``sim.faults``; dynamic world; ``quadtrack faults``).
+        fall: when the run counts as a fall (``sim.fall``: relative to the robot's standing height
+            and tilt); the metrics' ``fell``, apart from ``safe_stop``.
     """
 
     scenario: str
@@ -108,6 +111,7 @@ class RunConfig:
     robot_model: str = DEFAULT_ROBOT
     robot: RobotDescription = field(default_factory=RobotDescription)
     faults: tuple[FaultSpec, ...] = ()
+    fall: FallRule = field(default_factory=FallRule)
 
     def __post_init__(self) -> None:
         if self.world not in WORLDS:

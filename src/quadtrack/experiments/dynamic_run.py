@@ -32,6 +32,7 @@ from quadtrack.robot.catalog import resolve_robot
 from quadtrack.robot.description import RobotDescription
 from quadtrack.robot.model import RobotModel
 from quadtrack.servo.behaviours import Supervisor
+from quadtrack.sim.fall import fallen
 from quadtrack.sim.servo_loop import ServoLoop, true_pixels
 from quadtrack.sim.target_motion import motion_from_dict
 from quadtrack.state import BaseState
@@ -134,7 +135,8 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
                            features=config.features, hidden=motion.hidden_at,
                            features_hook=None if injector is None else injector.features, grasp=grasp)
     runner = MultiRateRunner(world, loco, RunnerConfig(torque_rate_hz=config.arm_rate,
-                                                       servo_rate_hz=config.control_rate, log=False),
+                                                       servo_rate_hz=config.control_rate, log=False,
+                                                       fall=config.fall),
                              arm_controller=arm_torques, servo=servo_loop)
     if out_dir is not None:
         from quadtrack.experiments.nan_dump import dump_on_non_finite
@@ -183,9 +185,11 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
             video.append(side_by_side(onboard, world.render_third_person()))
 
     def done() -> bool:
-        """Checked after each servo tick's physics step: a fallen base stays down for far longer than a
-        tick; a judged grasp leaves nothing to measure."""
-        if world.ground_truth.base_position()[2] < 0.15:
+        """Checked after each servo tick's physics step (``sim.fall``, relative to the robot's standing
+        height): a fallen base stays down for far longer than a tick; a judged grasp leaves nothing to
+        measure."""
+        gt = world.ground_truth
+        if fallen(gt.base_position()[2], gt.base_rotation()[2, 2], robot.nominal_height, config.fall):
             outcome.fell = True
         return outcome.grasp_success is not None
 

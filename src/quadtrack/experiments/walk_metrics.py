@@ -13,12 +13,16 @@ by several cm/s, and the requirement ("steady-state velocity error") is about th
   walked (the true base's horizontal path length); leg odometry has no absolute position, so this
   says how consistently the estimator integrates its own velocity.  ``None`` below 0.1 m walked.
 * ``roll_pitch_rms_rad``: RMS of ``sqrt(roll^2 + pitch^2)`` over the run.
-* ``fell``: the safe stop latched, or the base dropped below ``min_height``.
+* ``fell``: the robot fell at some instant (``sim.fall.fallen``: base below a fraction of its
+  standing height, or tipped beyond the rule's tilt), on the ground truth.
+* ``safe_stop``: the latched safe stop in words (``""`` without one), counted apart from falls.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from quadtrack.sim.fall import body_up_z, ever_fallen
 
 Array = np.ndarray
 
@@ -51,7 +55,7 @@ def position_drift_fraction(est_position: Array, true_position: Array) -> float 
 
 
 def walk_metrics(log: dict[str, Array], *, command: Array, steady_start: float, gait_period: float,
-                 stand_time: float, min_height: float, safe_stop: str | None, mpc_ms: list[float],
+                 stand_time: float, standing_height: float, fall_rule, safe_stop: str | None, mpc_ms: list[float],
                  mpc_status: list[str], wall_s: float, sim_s: float) -> dict:
     t = log["t"]
     cmd = np.asarray(command, float)
@@ -75,8 +79,7 @@ def walk_metrics(log: dict[str, Array], *, command: Array, steady_start: float, 
     ev = log["est_velocity"][walking] - log["true_velocity"][walking]
     out["estimator_velocity_rmse_mps"] = float(np.sqrt(np.mean(np.sum(ev ** 2, axis=1)))) if len(ev) else float("nan")
     out["estimator_position_drift_fraction"] = position_drift_fraction(log["est_position"], log["true_position"])
-    fell = safe_stop is not None or bool(np.any(log["true_position"][:, 2] < min_height))
-    out["fell"] = fell
+    out["fell"] = ever_fallen(log["true_position"][:, 2], body_up_z(log["true_rpy"]), standing_height, fall_rule)
     out["safe_stop"] = safe_stop or ""
     rp = log["true_rpy"][:, :2]
     out["roll_pitch_rms_rad"] = float(np.sqrt(np.mean(np.sum(rp ** 2, axis=1))))

@@ -52,7 +52,8 @@ def run_walk(vx: float, vy: float, yaw_rate: float, duration: float, *, backend:
     log = runner.log.arrays()
     metrics = walk_metrics(log, command=cmd, steady_start=config.stand_time + ramp + settle,
                            gait_period=config.gait.period, stand_time=config.stand_time,
-                           min_height=runner_config.min_height, safe_stop=runner.safe_stop,
+                           standing_height=world.desc.nominal_height,
+                           fall_rule=runner_config.fall, safe_stop=runner.safe_stop,
                            mpc_ms=runner.mpc_ms, mpc_status=runner.mpc_status, wall_s=wall,
                            sim_s=world.time())
     metrics["mpc_backend"] = ctrl.mpc.solver.name

@@ -39,6 +39,7 @@ import numpy as np
 from quadtrack.errors import ConfigError, require
 from quadtrack.jit import all_finite
 from quadtrack.locomotion.controller import LocomotionController
+from quadtrack.sim.fall import FallRule
 
 Array = np.ndarray
 
@@ -58,7 +59,8 @@ class RunnerConfig:
         torque_rate_hz, mpc_rate_hz, servo_rate_hz: loop rates (Hz); the estimator's is in the
             controller config; the servo's is used when the runner has a servo loop.
         tilt_limit: |roll| or |pitch| (rad) that latches the safe stop.
-        min_height: base height (m) below which the run counts as a fall (estimated).
+        fall: when the run counts as a fall (``sim.fall``: relative to the robot's standing height and
+            its tilt, on the ground truth); judged by the experiment, apart from the safe stop.
         safe_damping: joint damping of the safe stop (N m s/rad).
         safe_stand_kp, safe_stand_kd: leg PD gains of the safe stand (N m/rad, N m s/rad).
         safe_stand_time: time (s) over which the safe stand's reference moves to the standing pose.
@@ -73,7 +75,7 @@ class RunnerConfig:
     mpc_rate_hz: float = 100.0
     servo_rate_hz: float = 30.0
     tilt_limit: float = 0.7
-    min_height: float = 0.15
+    fall: FallRule = field(default_factory=FallRule)
     safe_damping: float = 2.0
     safe_stand_kp: float = 300.0
     safe_stand_kd: float = 6.0
