@@ -452,9 +452,13 @@ class GripperDescription:
         palm_size: full extents of the palm box along x_E, y_E, z_E (m), (3,).
         palm_depth: distance from the palm face to E along z_E (m).
         finger_length: along z_E (m).  finger_width: along x_E (m).  finger_thickness: along y_E (m).
-        max_opening: largest gap between the fingers (m).
-        force_limit: grip force limit of the position servo (N).
-        kp: position gain of the finger servo (N/m).
+        max_opening: largest gap between the fingers (m); for a user's gripper the travel of the
+            end-effector point between closed and open (``robot.gripper``).
+        force_limit: grip force limit of the position servo (N, or N m on a hinge).
+        kp: position gain of the finger servo (N/m, or N m/rad on a hinge).
+        closed, open: the finger joints' values (m or rad) of the closed and the open gripper, one per
+            joint (``robot.gripper.GripperLaw``); empty: the built-in two slides, ``(0, 0)`` and
+            ``(max_opening / 2, max_opening / 2)``.
     """
 
     palm_mass: float = 0.466
@@ -467,8 +471,15 @@ class GripperDescription:
     max_opening: float = 0.09
     force_limit: float = 20.0
     kp: float = 400.0
+    closed: tuple[float, ...] = ()
+    open: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
+        if not self.closed and not self.open:  # the built-in two slides
+            object.__setattr__(self, "closed", (0.0, 0.0))
+            object.__setattr__(self, "open", (0.5 * self.max_opening, 0.5 * self.max_opening))
+        object.__setattr__(self, "closed", tuple(float(v) for v in self.closed))
+        object.__setattr__(self, "open", tuple(float(v) for v in self.open))
         _require_positive("gripper palm mass", self.palm_mass, "kg")
         _require_positive("gripper finger mass", self.finger_mass, "kg")
         for v in self.palm_size:
@@ -481,6 +492,13 @@ class GripperDescription:
     def mass(self) -> float:
         """Palm and both fingers (kg)."""
         return self.palm_mass + 2 * self.finger_mass
+
+    @property
+    def law(self):
+        """Joint targets and opening (``robot.gripper.GripperLaw``)."""
+        from quadtrack.robot.gripper import GripperLaw
+
+        return GripperLaw(self.closed, self.open, self.max_opening)
 
 
 @dataclass(frozen=True)

@@ -20,6 +20,8 @@ The mapping file (YAML) names, in the user's MJCF, the parts the controller and 
       folded_pose: [...]                          # rad, optional (default the ready pose)
       torque_limits: [...]                        # N m, optional: else the model's actuators'
     gripper: {joints: [left_finger, right_finger], actuators: [left_servo, right_servo]}   # actuators optional
+    # or one joint, hinge or slide, with its ends (else the range rule of robot.gripper):
+    #   gripper: {joints: [jointGripper], open: [-1.5], closed: [0.0]}
     camera:
       name: head_camera                           # an MJCF camera fixed to the base
       intrinsics: {width: 640, height: 480, fx: 462.14, fy: 462.14, cx: 320.0, cy: 240.0}  # optional
@@ -97,8 +99,24 @@ class ArmMap(_Strict):
 
 
 class GripperMap(_Strict):
-    joints: tuple[_Name, _Name]
-    actuators: tuple[_Name, _Name] | None = None
+    """One or two finger joints (hinge or slide); ``open`` / ``closed``: their values (m or rad) at
+    the two ends, else the range rule of ``robot.gripper``; ``actuators``: the model's own gripper
+    actuators whose gains the world's servos take (else those it finds on the gripper joints)."""
+
+    joints: Annotated[tuple[_Name, ...], Field(min_length=1, max_length=2)]
+    open: tuple[_Number, ...] | None = None
+    closed: tuple[_Number, ...] | None = None
+    actuators: Annotated[tuple[_Name, ...], Field(min_length=1)] | None = None
+
+    @model_validator(mode="after")
+    def _check(self) -> GripperMap:
+        if (self.open is None) != (self.closed is None):
+            raise ValueError("give both open and closed (one value per joint), or neither")
+        for name in ("open", "closed"):
+            value = getattr(self, name)
+            if value is not None and len(value) != len(self.joints):
+                raise ValueError(f"{name} has {len(value)} values; the gripper has {len(self.joints)} joints")
+        return self
 
 
 class Intrinsics(_Strict):
@@ -132,6 +150,24 @@ class RobotMapping(_Strict):
     arm: ArmMap
     gripper: GripperMap
     camera: CameraMap
+
+    @model_validator(mode="after")
+    def _one_role_per_joint(self) -> RobotMapping:
+        seen: dict[str, str] = {}
+        for field, joint in _joint_roles(self):
+            if joint in seen:
+                raise ValueError(f"{field}: joint {joint!r} is already {seen[joint]}; allowed: each joint in one "
+                                 "role (one leg joint, one arm joint or one gripper joint)")
+            seen[joint] = field
+        return self
+
+
+def _joint_roles(mapping: RobotMapping) -> list[tuple[str, str]]:
+    """(field, joint name) of every joint the mapping names, legs first."""
+    out = [(f"legs.{leg}.{j}", getattr(getattr(mapping.legs, leg), j)) for leg in LEG_NAMES for j in LEG_JOINTS]
+    out += [(f"arm.joints[{i}]", n) for i, n in enumerate(mapping.arm.joints)]
+    out += [(f"gripper.joints[{i}]", n) for i, n in enumerate(mapping.gripper.joints)]
+    return out
 
 
 def read_mapping(path: str | Path) -> RobotMapping:
@@ -183,10 +219,12 @@ def _subtree(body) -> list:
     return out
 
 
-def user_spec(mjcf: Path, mapping: RobotMapping, names: RobotNames, desc: RobotDescription | None = None):
+def user_spec(mjcf: Path, mapping: RobotMapping, names: RobotNames, desc: RobotDescription | None = None,
+              gripper_tendons: frozenset[str] = frozenset()):
     """The user's MJCF as a ``mujoco.MjSpec`` with the sites and cameras the world needs; with
-    ``desc``, also the world's actuators (replacing the model's own on the mapped joints) and
-    sensors, with ``desc``'s torque limits and gripper."""
+    ``desc``, also the world's actuators (replacing the model's own on the mapped joints and on
+    ``gripper_tendons``, the tendons made of gripper joints alone) and sensors, with ``desc``'s
+    torque limits and gripper."""
     import mujoco
 
     from quadtrack.robot.camera_frames import PIXEL_PITCH, mujoco_principal_offset
@@ -219,8 +257,10 @@ def user_spec(mjcf: Path, mapping: RobotMapping, names: RobotNames, desc: RobotD
                 geom.group = names.arm_geom_group
     if desc is not None:
         mapped = set(names.joints)
+        tendon = mujoco.mjtTrn.mjTRN_TENDON
         for actuator in list(spec.actuators):
-            if actuator.target in mapped:
+            on_tendon = actuator.trntype == tendon and actuator.target in gripper_tendons
+            if on_tendon or (actuator.trntype != tendon and actuator.target in mapped):
                 spec.delete(actuator)
         add_actuators_and_sensors(spec, desc, names)
     return spec
@@ -246,28 +286,36 @@ def _load(path: str, stamp: tuple[int, ...]) -> RobotModel:
     intrinsics = None if mapping.camera.intrinsics is None else mapping.camera.intrinsics.model_dump()
     try:
         model = _compile(user_spec(mjcf, mapping, names), "mjcf")
-        reading = names if mapping.gripper.actuators is None else _with_gripper_servos(names, mapping.gripper.actuators)
-        desc = read_description(model, reading, RobotDescription(), ready_pose=mapping.arm.ready_pose,
+        g = mapping.gripper
+        desc = read_description(model, names, RobotDescription(), ready_pose=mapping.arm.ready_pose,
                                 folded_pose=mapping.arm.folded_pose or mapping.arm.ready_pose,
                                 nominal_height=mapping.nominal_height, camera_intrinsics=intrinsics,
                                 leg_torque_limits=mapping.legs.torque_limits,
-                                arm_torque_limits=mapping.arm.torque_limits)
-        robot = RobotModel(name=path, summary=mapping.summary, description=desc, names=names,
-                           build_spec=functools.partial(_build, mjcf, mapping, names), sources=str(mjcf))
+                                arm_torque_limits=mapping.arm.torque_limits,
+                                gripper={"closed": g.closed, "open": g.open, "actuators": g.actuators})
+        build = functools.partial(_build, mjcf, mapping, names, _gripper_tendons(model, names))
+        robot = RobotModel(name=path, summary=mapping.summary, description=desc, names=names, build_spec=build,
+                           sources=str(mjcf))
         _compile(robot.spec(), "mjcf")
     except ModelError as exc:
         raise ModelError(f"robot file {path}: {exc}") from None
     return robot
 
 
-def _with_gripper_servos(names: RobotNames, servos: tuple[str, str]) -> RobotNames:
-    import dataclasses
+def _gripper_tendons(model, names: RobotNames) -> frozenset[str]:
+    """Names of the tendons that the model's gripper actuators pull (made of gripper joints alone)."""
+    import mujoco
 
-    return dataclasses.replace(names, gripper_servos=servos)
+    from quadtrack.robot.gripper import driving_actuators
+
+    joints = [model.joint(n).id for n in names.gripper_joints]
+    return frozenset(model.tendon(int(model.actuator_trnid[a, 0])).name for a in driving_actuators(model, joints)
+                     if int(model.actuator_trntype[a]) == mujoco.mjtTrn.mjTRN_TENDON)
 
 
-def _build(mjcf: Path, mapping: RobotMapping, names: RobotNames, desc: RobotDescription):
-    return user_spec(mjcf, mapping, names, desc)
+def _build(mjcf: Path, mapping: RobotMapping, names: RobotNames, gripper_tendons: frozenset[str],
+           desc: RobotDescription):
+    return user_spec(mjcf, mapping, names, desc, gripper_tendons)
 
 
 def load_robot_file(path: str | Path) -> RobotModel:
@@ -302,7 +350,8 @@ def mapping_dict(robot: RobotModel, mjcf_name: str) -> dict[str, Any]:
         "legs": legs,
         "arm": {"base_body": n.arm_base_body, "joints": list(n.arm_joints), "end_effector_site": n.end_effector_site,
                 "ready_pose": list(d.arm.ready_pose), "folded_pose": list(d.arm.folded_pose)},
-        "gripper": {"joints": list(n.gripper_joints), "actuators": list(n.gripper_servos)},
+        "gripper": {"joints": list(n.gripper_joints), "actuators": list(n.gripper_servos),
+                    "closed": list(d.gripper.closed), "open": list(d.gripper.open)},
         "camera": {"name": n.onboard_camera, "third_person": n.third_person_camera,
                    "intrinsics": {"width": cam.width, "height": cam.height, "fx": cam.fx, "fy": cam.fy, "cx": cam.cx,
                                   "cy": cam.cy}},

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from quadtrack.errors import ModelError, require
 from quadtrack.geometry import camera_rotation_in_body, euler_zyx_to_matrix, matrix_to_quat, rot_x, rot_z
 from quadtrack.robot.camera_frames import PIXEL_PITCH, mujoco_from_opencv, mujoco_principal_offset
 from quadtrack.robot.description import LEG_NAMES, LEG_SIDES, JointActuation, LinkInertial, RobotDescription
@@ -218,9 +219,13 @@ def add_actuators_and_sensors(spec, desc: RobotDescription, names: RobotNames) -
         spec.add_actuator(name=motor, target=joint, trntype=mj.mjtTrn.mjTRN_JOINT, ctrlrange=(-lim, lim),
                           ctrllimited=mj.mjtLimited.mjLIMITED_TRUE)
     g = desc.gripper
-    for servo, joint in zip(names.gripper_servos, names.gripper_joints, strict=True):
+    ranges = g.law.ranges()
+    require(len(ranges) == len(names.gripper_joints), ModelError,
+            f"gripper: the description has {len(ranges)} finger joint values; the model names "
+            f"{len(names.gripper_joints)} gripper joints")
+    for servo, joint, ctrl in zip(names.gripper_servos, names.gripper_joints, ranges, strict=True):
         act = spec.add_actuator(name=servo, target=joint, trntype=mj.mjtTrn.mjTRN_JOINT,
-                                ctrlrange=(0, 0.5 * g.max_opening), forcerange=(-g.force_limit, g.force_limit),
+                                ctrlrange=ctrl, forcerange=(-g.force_limit, g.force_limit),
                                 forcelimited=mj.mjtLimited.mjLIMITED_TRUE)
         act.set_to_position(kp=g.kp)
     site = mj.mjtObj.mjOBJ_SITE

@@ -26,10 +26,10 @@ file, ``robot.mapping.load_robot_file``):
     ``foot_geoms``: the 4 foot spheres (FR, FL, RR, RL), the only leg geoms meant to touch the ground;
   - ``arm_base_body`` (frame S of the DH chain), ``arm_joints`` (dof hinges whose angle is the DH
     joint variable q), ``arm_motors`` (torque motors, same order), ``end_effector_site`` (DH frame E);
-  - ``gripper_joints`` (left, right finger slides, m, 0 = closed) and ``gripper_servos`` (position
-    actuators on them);
+  - ``gripper_joints`` (one or two finger joints, hinge or slide; the built-in's: left, right finger
+    slides, m, 0 = closed; ``robot.gripper``) and ``gripper_servos`` (a position actuator on each);
   - ``position_sensors`` / ``velocity_sensors``: jointpos / jointvel sensors of the leg, arm and
-    gripper joints, in that order (12 + dof + 2 each);
+    gripper joints, in that order (12 + dof + gripper joints each);
   - geoms of the arm and gripper in visual group ``arm_geom_group`` (so the onboard view can be
     rendered without them, an ablation).
 
@@ -70,8 +70,8 @@ class RobotNames:
     arm_joints: tuple[str, ...] = tuple(f"arm_joint{i + 1}" for i in range(6))
     arm_motors: tuple[str, ...] = tuple(f"arm_joint{i + 1}_motor" for i in range(6))
     end_effector_site: str = "end_effector"
-    gripper_joints: tuple[str, str] = ("gripper_left", "gripper_right")
-    gripper_servos: tuple[str, str] = ("gripper_left_servo", "gripper_right_servo")
+    gripper_joints: tuple[str, ...] = ("gripper_left", "gripper_right")
+    gripper_servos: tuple[str, ...] = ("gripper_left_servo", "gripper_right_servo")
     position_sensors: tuple[str, ...] = ()
     velocity_sensors: tuple[str, ...] = ()
     arm_geom_group: int = 2
@@ -83,10 +83,14 @@ class RobotNames:
             object.__setattr__(self, "position_sensors", tuple(f"{j}_pos" for j in joints))
         if not self.velocity_sensors:
             object.__setattr__(self, "velocity_sensors", tuple(f"{j}_vel" for j in joints))
-        for name, n in (("leg_joints", 12), ("leg_motors", 12), ("foot_geoms", 4), ("gripper_joints", 2),
-                        ("gripper_servos", 2)):
+        for name, n in (("leg_joints", 12), ("leg_motors", 12), ("foot_geoms", 4)):
             require(len(getattr(self, name)) == n, ModelError,
                     f"robot names: {name} needs {n} names, got {len(getattr(self, name))}")
+        require(1 <= len(self.gripper_joints) <= 2, ModelError,
+                f"robot names: gripper_joints needs 1 or 2 names, got {len(self.gripper_joints)}")
+        require(len(self.gripper_servos) == len(self.gripper_joints), ModelError,
+                f"robot names: gripper_servos needs one servo per gripper joint ({len(self.gripper_joints)}), "
+                f"got {len(self.gripper_servos)}")
         require(len(self.arm_motors) == len(self.arm_joints), ModelError,
                 f"robot names: arm_motors needs one motor per arm joint ({len(self.arm_joints)}), "
                 f"got {len(self.arm_motors)}")

@@ -18,7 +18,7 @@ What is read, all at the model's reference configuration (``qpos0``, base at the
   rigidly, fingers at their reference position) and the total (:class:`MassModel`);
 * camera: pose on the base and intrinsics (from ``sensorsize``/``focalpixel``/``principalpixel``,
   else ``fovy`` and ``resolution``);
-* gripper: opening range and servo gains.
+* gripper: its joints' closed and open values, its travel and servo gains (``robot.gripper``).
 
 The ready and folded arm poses, the nominal height and the parts a model cannot carry come from a
 template description (the mapping file's values, or the built-in robot's own).
@@ -282,7 +282,8 @@ def read_description(model, names, template: RobotDescription | None = None, *,
                      ready_pose: tuple[float, ...] | None = None, folded_pose: tuple[float, ...] | None = None,
                      nominal_height: float | None = None, camera_intrinsics: dict[str, Any] | None = None,
                      leg_torque_limits: tuple[float, float, float] | None = None,
-                     arm_torque_limits: tuple[float, ...] | None = None) -> RobotDescription:
+                     arm_torque_limits: tuple[float, ...] | None = None,
+                     gripper: dict[str, Any] | None = None) -> RobotDescription:
     """The controller's description of the robot in the compiled ``model``.
 
     Args:
@@ -297,6 +298,9 @@ def read_description(model, names, template: RobotDescription | None = None, *,
         camera_intrinsics: ``width, height, fx, fy, cx, cy`` to use instead of the model camera's.
         leg_torque_limits: (hip, thigh, calf) (N m) instead of the model's actuators'.
         arm_torque_limits: (dof,) (N m) instead of the model's actuators'.
+        gripper: what the mapping gives of the gripper (``robot.gripper``): ``closed`` and ``open``
+            (the finger joints' values, instead of the range rule), ``actuators`` (the model's own
+            gripper actuators whose gains the servos take).
 
     Raises:
         ModelError: a named element is missing, or the robot is not one the controller models.
@@ -401,31 +405,35 @@ def read_description(model, names, template: RobotDescription | None = None, *,
         frictionloss=tuple(float(model.dof_frictionloss[d]) for d in dofs),
         armature=tuple(float(model.dof_armature[d]) for d in dofs))
 
-    gripper = _gripper(model, names, template)
+    gripper_desc = _gripper(model, names, template, ee, gripper or {})
     camera = _camera(ref, names.onboard_camera, groups["trunk"], camera_intrinsics, template.camera)
     return RobotDescription(arm=arm, camera=camera, nominal_height=height, base=base_desc, leg=leg,
-                            arm_inertial=arm_inertial, gripper=gripper, mass_model=mass_model)
+                            arm_inertial=arm_inertial, gripper=gripper_desc, mass_model=mass_model)
 
 
-def _gripper(model, names, template: RobotDescription):
-    """The template's gripper with the model's opening range and servo gains."""
-    g = template.gripper
-    fields: dict[str, Any] = {}
-    joints = [element_id(model, "joint", n, f"gripper joint {n!r}") for n in names.gripper_joints]
-    uppers = [float(model.jnt_range[j, 1]) for j in joints if bool(model.jnt_limited[j])]
-    if uppers:
-        fields["max_opening"] = 2.0 * min(uppers)
-    mj = _mujoco()
-    for n in names.gripper_servos:
-        a = mj.mj_name2id(model, mj.mjtObj.mjOBJ_ACTUATOR, n)
-        if a < 0:
-            continue  # added to the model by the world's spec builder with the template's gains
-        if int(model.actuator_gaintype[a]) == mj.mjtGain.mjGAIN_FIXED and float(model.actuator_gainprm[a, 0]) > 0:
-            fields["kp"] = float(model.actuator_gainprm[a, 0])
-        if bool(model.actuator_forcelimited[a]):
-            fields["force_limit"] = float(np.max(np.abs(model.actuator_forcerange[a])))
-        break
-    return dataclasses.replace(g, **fields)
+def _gripper(model, names, template: RobotDescription, ee_site: int, given: dict[str, Any]):
+    """The template's gripper with the model's joint ends, travel and servo gains (``robot.gripper``):
+    ``given["closed"]``, ``given["open"]`` as the mapping gives them, else the range rule;
+    ``given["actuators"]`` the mapping's names of the model's own gripper actuators (each must exist
+    and move gripper joints only), else those the model has on them."""
+    from quadtrack.robot.gripper import driving_actuators, read_law, servo_gains
+
+    joints = [element_id(model, "joint", n, f"gripper.joints: joint {n!r}") for n in names.gripper_joints]
+    law = read_law(model, joints, ee_site, given.get("closed"), given.get("open"))
+    driving = driving_actuators(model, joints)
+    gripper_actuators = given.get("actuators")
+    if gripper_actuators is None:
+        actuators = driving
+    else:
+        actuators = []
+        for i, n in enumerate(gripper_actuators):
+            a = element_id(model, "actuator", n, f"gripper.actuators[{i}]: actuator {n!r}")
+            require(a in driving, ModelError, f"gripper.actuators[{i}]: actuator {n!r} does not move the gripper "
+                    f"joints {list(names.gripper_joints)} alone; allowed: an actuator on one of them or on a "
+                    "tendon of them only")
+            actuators.append(a)
+    return dataclasses.replace(template.gripper, max_opening=law.max_opening, closed=law.closed, open=law.open,
+                               **servo_gains(model, actuators, joints))
 
 
 #: Intrinsics read back from a model agree with the description's to this (relative): MuJoCo keeps a
@@ -449,4 +457,5 @@ def controller_description(robot, desc: RobotDescription | None = None) -> Robot
     given = {k: getattr(desc.camera, k) for k in ("width", "height", "fx", "fy", "cx", "cy")}
     found = _model_intrinsics(model, c, robot.names.onboard_camera)
     agree = all(abs(found[k] - v) <= INTRINSICS_TOLERANCE * max(abs(v), 1.0) for k, v in given.items())
-    return read_description(model, robot.names, desc, camera_intrinsics=given if agree else found)
+    return read_description(model, robot.names, desc, camera_intrinsics=given if agree else found,
+                            gripper={"closed": desc.gripper.closed, "open": desc.gripper.open})

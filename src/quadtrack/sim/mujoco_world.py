@@ -117,7 +117,12 @@ class MujocoWorld(Robot):
         self._s_joints = np.concatenate([self._s_leg_pos, self._s_leg_vel, self._s_arm_pos, self._s_arm_vel,
                                          self._s_grip])
         self._joint_split = (slice(0, 12), slice(12, 24), slice(24, 24 + n_arm), slice(24 + n_arm, 24 + 2 * n_arm),
-                             slice(24 + 2 * n_arm, 26 + 2 * n_arm))
+                             slice(24 + 2 * n_arm, 24 + 2 * n_arm + len(self._s_grip)))
+        self._grip_law = self.desc.gripper.law  # opening <-> finger joint values (robot.gripper)
+        grip_j = [m.joint(n).id for n in names.gripper_joints]
+        # fingers start inside their range (qpos0 is 0, outside some models' finger ranges)
+        self._grip_start = np.array([np.clip(m.qpos0[m.jnt_qposadr[j]], *m.jnt_range[j]) if m.jnt_limited[j]
+                                     else m.qpos0[m.jnt_qposadr[j]] for j in grip_j])
         self.base_body = m.body(names.base_body).id
         self.target_mocap = int(m.body_mocapid[m.body("target").id])
         base = self.base_body
@@ -152,6 +157,7 @@ class MujocoWorld(Robot):
         d.qpos[3:7] = (1.0, 0.0, 0.0, 0.0)
         d.qpos[self._leg_qadr] = self.desc.standing_leg_pose if q_legs is None else q_legs
         d.qpos[self._arm_qadr] = self.desc.arm.ready_pose if q_arm is None else q_arm
+        d.qpos[self._grip_qadr] = self._grip_start
         p0 = self.motion.position(0.0)
         free = m.joint("target_object_free").qposadr[0]
         d.qpos[free:free + 3] = p0
@@ -223,7 +229,7 @@ class MujocoWorld(Robot):
             q_legs, q_arm = quantise(q_legs, nz.joint_resolution), quantise(q_arm, nz.joint_resolution)
             dq_legs, dq_arm = quantise(dq_legs, nz.joint_rate_resolution), quantise(dq_arm, nz.joint_rate_resolution)
         grip = v[g]
-        return JointReading(float(self.data.time), q_legs, dq_legs, q_arm, dq_arm, float(grip[0] + grip[1]))
+        return JointReading(float(self.data.time), q_legs, dq_legs, q_arm, dq_arm, self._grip_law.opening(grip))
 
     def read_camera(self) -> CameraFrame | None:
         """Expose a frame now; deliver the newest one that has arrived: a frame arrives
@@ -262,8 +268,9 @@ class MujocoWorld(Robot):
         _clip_into(self._ctrl, self._arm_act, tau, self._arm_limit)
 
     def set_gripper(self, opening: float) -> None:
-        half = float(np.clip(0.5 * opening, 0.0, 0.5 * self.desc.gripper.max_opening))
-        self.data.ctrl[self._grip_act] = half
+        """Command the opening (m, 0 closes; clipped to ``[0, max_opening]``): each finger joint's servo
+        to its value at that opening (``robot.gripper.GripperLaw``)."""
+        self.data.ctrl[self._grip_act] = self._grip_law.targets(opening)
 
     # ----------------------------------------------------------------------------- rendering
     def _renderer(self, width: int, height: int):
