@@ -25,7 +25,9 @@ equality keeps.  The model's own actuators on the gripper joints, and on tendons
 joints only (the Franka hand's ``split``), are removed and replaced by one position servo per joint
 (``robot.mjcf.add_actuators_and_sensors``), so no actuator fights another; the servo's gain and
 force limit are the model's own where its actuator is a position servo on the joint itself
-(``kp = gear^2 * gain``), else the description's.
+(``kp = gear^2 * gain``), else the description's (N/m, N) taken at the end-effector point: on a
+hinge at lever ``r`` that is ``kp r^2`` (N m/rad) and ``F r`` (N m), the same stiffness and force
+at the fingertips.
 """
 
 from __future__ import annotations
@@ -54,11 +56,14 @@ class GripperLaw:
     Attributes:
         closed, open: joint values (m or rad) of the closed and open gripper, (n,).
         max_opening: ``w_max`` (m).
+        levers: per joint, the end-effector point's travel per unit of joint motion: 1 for a slide,
+            ``r`` (m/rad) for a hinge, (n,); empty: all 1.
     """
 
     closed: tuple[float, ...]
     open: tuple[float, ...]
     max_opening: float
+    levers: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         require(len(self.closed) == len(self.open) >= 1, ModelError,
@@ -123,16 +128,18 @@ def read_law(model, joint_ids: list[int], ee_site: int, closed=None, open_=None)
     data = mj.MjData(model)
     mj.mj_kinematics(model, data)
     p_E = data.site_xpos[ee_site]
-    travel = 0.0
-    for j, kind, c, o in zip(joint_ids, kinds, closed, open_, strict=True):
+    levers = []
+    for j, kind in zip(joint_ids, kinds, strict=True):
         if kind == "slide":
-            travel += abs(o - c)
+            levers.append(1.0)
         else:
-            a, x = data.xaxis[j], data.xanchor[j]
-            d = p_E - x
-            travel += float(np.linalg.norm(d - np.dot(d, a) * a)) * abs(o - c)
+            a, d = data.xaxis[j], p_E - data.xanchor[j]
+            levers.append(float(np.linalg.norm(d - np.dot(d, a) * a)))
+            require(levers[-1] > 1e-4, ModelError, f"gripper.joints: the end effector lies on hinge "
+                    f"{model.joint(j).name!r}'s axis ({levers[-1]:.2g} m from it); allowed: > 0.0001 m")
+    travel = sum(r * abs(o - c) for r, c, o in zip(levers, closed, open_, strict=True))
     _check_equalities(model, joint_ids, names, closed, open_)
-    return GripperLaw(closed, open_, travel)
+    return GripperLaw(closed, open_, travel, tuple(levers))
 
 
 def _check_equalities(model, joint_ids, names, closed, open_) -> None:

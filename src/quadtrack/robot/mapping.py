@@ -16,7 +16,8 @@ The mapping file (YAML) names, in the user's MJCF, the parts the controller and 
       base_body: arm_base                         # the arm's base frame S
       joints: [joint1, joint2, joint3, joint4, joint5, joint6]
       end_effector_site: tool                     # or end_effector_body: hand (a site is added at its origin)
-      ready_pose: [...]                           # rad, the pose the arm holds while not servoing
+      ready_pose: [...]                           # rad, optional: the pose the arm holds while not servoing;
+                                                  # else solved (robot.ready_pose: tool ahead, in the camera's view)
       folded_pose: [...]                          # rad, optional (default the ready pose)
       torque_limits: [...]                        # N m, optional: else the model's actuators'
     gripper: {joints: [left_finger, right_finger], actuators: [left_servo, right_servo]}   # actuators optional
@@ -83,7 +84,7 @@ class ArmMap(_Strict):
     joints: Annotated[tuple[_Name, ...], Field(min_length=1)]
     end_effector_site: _Name | None = None
     end_effector_body: _Name | None = None
-    ready_pose: tuple[_Number, ...]
+    ready_pose: tuple[_Number, ...] | None = None
     folded_pose: tuple[_Number, ...] | None = None
     torque_limits: tuple[_Number, ...] | None = None
 
@@ -181,7 +182,8 @@ def read_mapping(path: str | Path) -> RobotMapping:
     try:  # through JSON, as the run configuration: strict types, and JSON arrays for the tuples
         return RobotMapping.model_validate_json(json.dumps(data))
     except ValidationError as exc:
-        raise ConfigError(f"robot file {path}: {format_validation_error(exc, '', RobotMapping)}") from None
+        message = format_validation_error(exc, "", RobotMapping).removeprefix(": ")  # a whole-file check has no field
+        raise ConfigError(f"robot file {path}: {message}") from None
 
 
 def robot_names(mapping: RobotMapping) -> RobotNames:
@@ -287,12 +289,15 @@ def _load(path: str, stamp: tuple[int, ...]) -> RobotModel:
     try:
         model = _compile(user_spec(mjcf, mapping, names), "mjcf")
         g = mapping.gripper
-        desc = read_description(model, names, RobotDescription(), ready_pose=mapping.arm.ready_pose,
-                                folded_pose=mapping.arm.folded_pose or mapping.arm.ready_pose,
+        ready = mapping.arm.ready_pose or (0.0,) * len(mapping.arm.joints)  # solved below when not given
+        desc = read_description(model, names, RobotDescription(), ready_pose=ready,
+                                folded_pose=mapping.arm.folded_pose or ready,
                                 nominal_height=mapping.nominal_height, camera_intrinsics=intrinsics,
                                 leg_torque_limits=mapping.legs.torque_limits,
                                 arm_torque_limits=mapping.arm.torque_limits,
                                 gripper={"closed": g.closed, "open": g.open, "actuators": g.actuators})
+        if mapping.arm.ready_pose is None:
+            desc = _with_ready_pose(desc, mapping.arm.folded_pose)
         build = functools.partial(_build, mjcf, mapping, names, _gripper_tendons(model, names))
         robot = RobotModel(name=path, summary=mapping.summary, description=desc, names=names, build_spec=build,
                            sources=str(mjcf))
@@ -300,6 +305,17 @@ def _load(path: str, stamp: tuple[int, ...]) -> RobotModel:
     except ModelError as exc:
         raise ModelError(f"robot file {path}: {exc}") from None
     return robot
+
+
+def _with_ready_pose(desc: RobotDescription, folded: tuple[float, ...] | None) -> RobotDescription:
+    """``desc`` with the ready pose of ``robot.ready_pose``'s rule (and as the folded pose unless given)."""
+    import dataclasses
+
+    from quadtrack.robot.ready_pose import solve_ready_pose
+
+    q, _ = solve_ready_pose(desc.arm, desc.camera)
+    arm = dataclasses.replace(desc.arm, ready_pose=q, folded_pose=folded or q)
+    return dataclasses.replace(desc, arm=arm)
 
 
 def _gripper_tendons(model, names: RobotNames) -> frozenset[str]:

@@ -426,14 +426,21 @@ def _gripper(model, names, template: RobotDescription, ee_site: int, given: dict
         actuators = driving
     else:
         actuators = []
+        mj = _mujoco()
+        allowed = [model.actuator(a).name for a in driving] or ["none: leave gripper.actuators out"]
         for i, n in enumerate(gripper_actuators):
-            a = element_id(model, "actuator", n, f"gripper.actuators[{i}]: actuator {n!r}")
-            require(a in driving, ModelError, f"gripper.actuators[{i}]: actuator {n!r} does not move the gripper "
-                    f"joints {list(names.gripper_joints)} alone; allowed: an actuator on one of them or on a "
-                    "tendon of them only")
+            a = mj.mj_name2id(model, mj.mjtObj.mjOBJ_ACTUATOR, n)
+            require(a in driving, ModelError,
+                    f"gripper.actuators[{i}]: {n!r} is " + ("not an actuator of the model" if a < 0 else
+                                                          "an actuator that does not move the gripper joints alone")
+                    + f"; allowed: the model's actuators on the gripper joints or their tendons ({', '.join(allowed)})")
             actuators.append(a)
+    gains = servo_gains(model, actuators, joints)
+    if not gains:  # the description's fingertip stiffness and force, at the first joint's lever
+        r = law.levers[0]
+        gains = {"kp": template.gripper.kp * r * r, "force_limit": template.gripper.force_limit * r}
     return dataclasses.replace(template.gripper, max_opening=law.max_opening, closed=law.closed, open=law.open,
-                               **servo_gains(model, actuators, joints))
+                               **gains)
 
 
 #: Intrinsics read back from a model agree with the description's to this (relative): MuJoCo keeps a

@@ -1,0 +1,110 @@
+"""``quadtrack robot check``: what it prints, the ready pose it solves, and its one-line refusals."""
+
+import json
+import os
+import re
+
+import numpy as np
+import pytest
+import yaml
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from quadtrack.cli import main  # noqa: E402
+from quadtrack.robot.arm_kinematics import ArmKinematics  # noqa: E402
+from quadtrack.robot.catalog import default_robot  # noqa: E402
+from quadtrack.robot.mapping import load_robot_file  # noqa: E402
+from quadtrack.robot.mjcf_export import export_robot  # noqa: E402
+from quadtrack.robot.ready_pose import R_B_E_READY, ready_tool_goal  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory):
+    return export_robot(default_robot(), tmp_path_factory.mktemp("export"))
+
+
+def _mapping(tmp_path, exported, edit) -> str:
+    xml, path = exported
+    data = yaml.safe_load(path.read_text())
+    data["mjcf"] = str(xml)
+    edit(data)
+    out = tmp_path / "robot.yaml"
+    out.write_text(yaml.safe_dump(data))
+    return str(out)
+
+
+def test_check_prints_what_it_read(capsys):
+    assert main(["robot", "check", "aliengo-kinova", "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert r["mass_kg"]["total"] == pytest.approx(29.036, abs=1e-3)
+    assert r["legs"]["thigh_length"] == 0.25 and r["legs"]["standing_height"] == 0.4
+    assert r["arm"]["reach_m"] == pytest.approx(1.2337, abs=1e-4) and r["arm"]["ready_tool_in_view"] is True
+    assert r["arm"]["ready_pose_from"] == "built-in"
+    assert r["gripper"]["travel_m"] == 0.09 and r["gripper"]["open"] == [0.045, 0.045]
+    assert r["camera"]["fov_h_deg"] == pytest.approx(69.40, abs=0.01)  # the authors' 462.14 px at 640 px
+    assert r["fall"] == {"base_below_m": 0.15, "tilt_above_rad": 1.05}
+    assert main(["robot", "check", "b1-z1"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith("robot: b1-z1") and any(line.startswith("camera: ") for line in lines)
+
+
+def test_without_a_ready_pose_ik_puts_the_tool_ahead_and_in_view(tmp_path, exported, capsys):
+    def edit(data):
+        del data["arm"]["ready_pose"], data["arm"]["folded_pose"]
+    path = _mapping(tmp_path, exported, edit)
+    robot = load_robot_file(path)
+    arm, cam = robot.description.arm, robot.description.camera
+    kin = ArmKinematics(arm)
+    p_S, R_S_E = kin.forward(np.array(arm.ready_pose))
+    np.testing.assert_allclose(kin.R_B_S @ p_S + kin.t_B_S, ready_tool_goal(arm, cam), atol=1e-6)
+    np.testing.assert_allclose(kin.R_B_S @ R_S_E, R_B_E_READY, atol=1e-4)
+    assert np.all(kin.lower <= arm.ready_pose) and np.all(np.array(arm.ready_pose) <= kin.upper)
+    assert main(["robot", "check", path, "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)["arm"]
+    assert r["ready_pose_from"] == "solved" and r["ready_tool_in_view"] is True
+    u, v = r["ready_tool_pixel"]
+    assert u == pytest.approx(cam.cx, abs=0.01) and v == pytest.approx(0.1 * cam.height, abs=0.01)
+    # half the reach ahead of the arm base (the built-in's own pose: 0.70 m, this rule 0.717 m)
+    assert r["ready_tool_body_m"][0] == pytest.approx(0.1 + 0.5 * 1.2337, abs=1e-3)
+
+
+def _set(keys, value):
+    def edit(data):
+        d = data
+        for k in keys[:-1]:
+            d = d[k]
+        d[keys[-1]] = value
+    return edit
+
+
+@pytest.mark.parametrize("keys, value, match", [
+    (("legs", "FL", "hip"), "FR_hip_joint", r"legs.FL.hip: joint 'FR_hip_joint' is already legs.FR.hip; allowed: "
+                                            r"each joint in one role"),
+    (("arm", "joints"), ["RL_calf_joint", "arm_joint2", "arm_joint3", "arm_joint4", "arm_joint5", "arm_joint6"],
+     r"arm.joints\[0\]: joint 'RL_calf_joint' is already legs.RL.calf"),
+    (("gripper", "joints"), ["FR_thigh_joint", "gripper_right"],
+     r"gripper.joints\[0\]: joint 'FR_thigh_joint' is already legs.FR.thigh"),
+    (("gripper", "actuators"), ["no_such_servo", "gripper_right_servo"],
+     r"gripper.actuators\[0\]: 'no_such_servo' is not an actuator of the model; allowed: the model's actuators on "
+     r"the gripper joints or their tendons \(gripper_left_servo, gripper_right_servo\)"),
+    (("gripper", "actuators"), ["FR_hip_motor"],
+     r"gripper.actuators\[0\]: 'FR_hip_motor' is an actuator that does not move the gripper joints alone"),
+    (("gripper", "joints"), ["a", "b", "c"], r"gripper.joints: Tuple should have at most 2 items"),
+    (("gripper", "open"), [0.04], r"gripper: open has 1 values; the gripper has 2 joints"),
+    (("gripper", "closed"), None, r"gripper: give both open and closed \(one value per joint\), or neither"),
+    (("gripper", "closed"), [0.0, 0.05], r"gripper.closed: 0.05 for joint 'gripper_right' lies outside its range "
+                                         r"\[0, 0.045\]"),
+])
+def test_bad_mappings_are_refused_in_one_line(tmp_path, exported, capsys, keys, value, match):
+    def edit(data):
+        _set(keys, value)(data)
+        if value is None:
+            del data[keys[0]][keys[1]]
+        elif keys == ("gripper", "closed"):
+            data["gripper"]["open"] = [0.045, 0.045]
+    path = _mapping(tmp_path, exported, edit)
+    assert main(["robot", "check", path]) == 2
+    captured = capsys.readouterr()
+    err = captured.err.strip()
+    assert captured.out == "" and len(err.splitlines()) == 1, err
+    assert re.search(match, err), err
