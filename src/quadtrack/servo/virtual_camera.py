@@ -15,8 +15,12 @@ when the offsets do not rotate with the end effector and close otherwise.  We ke
 which is what ``h_t_dot`` really is (checked by finite differences in the tests).
 
 The offsets ``drho_i`` are given either in the end-effector frame E (the paper's eq:arm_joint:
-they turn with the gripper) or in the arm-base frame S (the authors' released code: only the
+they turn with the gripper) or fixed to the arm base (the authors' released code: only the
 end-effector position moves them, so ``e = 0`` pins the end-effector position, not its orientation).
+Fixed to the arm base, they describe the upright target's feature layout in the body frame B (for
+the authors' arm S and B are parallel) and are used in S as ``drho_i^S = R_B_S^T drho_i``, so an arm
+mounted pitched, rolled or yawed on the trunk sees the same goal ``h_t`` for the same end-effector
+point in B.
 """
 
 from __future__ import annotations
@@ -43,7 +47,8 @@ class VirtualPointsConfig:
     Attributes:
         offsets: ``drho_i`` (m, 3) in m; by default the target's feature layout, so that ``e = 0``
             when the end effector is at the grasp point.
-        frame: ``"arm_base"`` (offsets fixed in S) or ``"end_effector"`` (offsets fixed in E).
+        frame: ``"arm_base"`` (offsets fixed to the arm base, given along the body axes B) or
+            ``"end_effector"`` (offsets fixed in E).
     """
 
     offsets: tuple[tuple[float, float, float], ...] = field(default=FEATURE_OFFSETS)
@@ -82,7 +87,11 @@ class VirtualCamera:
     def __init__(self, arm: ArmKinematics, camera: CameraDescription, config: VirtualPointsConfig | None = None):
         self.arm = arm
         self.config = config or VirtualPointsConfig()
-        self.offsets = np.asarray(self.config.offsets, dtype=float)
+        self.offsets = np.asarray(self.config.offsets, dtype=float)  # the layout, as configured
+        # the offsets the chain uses: fixed to the arm base, along the body axes, into S (the mount's
+        # orientation); fixed in E as they are
+        self._rho = np.ascontiguousarray(self.offsets @ arm.R_B_S) if self.config.frame == "arm_base" \
+            else self.offsets
         self.R_B_C = camera_rotation_in_body(camera.pitch_down)
         self.t_B_c = np.asarray(camera.mount_position, dtype=float)
         self.R_C_S = self.R_B_C.T @ arm.R_B_S
@@ -93,7 +102,7 @@ class VirtualCamera:
         return virtual_camera_rotation(np.ascontiguousarray(R_I_B, dtype=float), self.R_B_C)
 
     def _offsets_in_S(self, R_S_E: np.ndarray) -> np.ndarray:
-        return self.offsets @ R_S_E.T if self.config.frame == "end_effector" else self.offsets
+        return self._rho @ R_S_E.T if self.config.frame == "end_effector" else self._rho
 
     def points_camera(self, q_arm: np.ndarray) -> np.ndarray:
         """Virtual points ``Q_ti`` (m, 3) in the camera frame (before the virtual-camera correction)."""
@@ -109,11 +118,11 @@ class VirtualCamera:
         arm-base offsets, which describe the upright target, are turned back by it so that they stay
         upright (``R_S_W' = R_B_S^T Ry(reference_pitch)^T``)."""
         p_e, R_S_E, J_e = self.arm.forward_jacobian(q_arm)
-        offsets = self.offsets
+        offsets = self._rho
         if reference_pitch != 0.0:
             R_I_B = R_I_B @ rot_y(reference_pitch).T
             if self.config.frame == "arm_base":
-                offsets = np.ascontiguousarray(offsets @ rot_y(reference_pitch) @ self.arm.R_B_S)
+                offsets = np.ascontiguousarray(self.offsets @ rot_y(reference_pitch) @ self.arm.R_B_S)
         h_t, L_t, A, Q_prime, R_Cp_C, ok = _features(np.ascontiguousarray(R_I_B, dtype=float), self.R_B_C,
                                                      self.R_C_S, self.t_C_S, offsets,
                                                      self.config.frame == "end_effector", p_e, R_S_E, J_e)
