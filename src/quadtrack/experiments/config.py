@@ -319,11 +319,29 @@ def _with_sensor_profile(data: dict[str, Any], sensors: Any) -> dict[str, Any]:
 
 
 def _with_robot(data: dict[str, Any], robot_model: Any) -> dict[str, Any]:
-    """``data`` (a resolved config as a dict) running ``robot_model``, with its description."""
+    """``data`` (a resolved config as a dict) running ``robot_model``: its description, the controller
+    values scaled to it and its own ``controller`` block over them (``experiments.controller_scaling``),
+    and a scenario's own target moved with its ready tool position."""
+    from quadtrack.experiments.controller_scaling import robot_layers, shifted_target
     from quadtrack.robot.catalog import resolve_robot
 
     robot = resolve_robot(check_robot(robot_model, "config.robot_model"))
-    return {**data, "robot_model": robot_model, "robot": to_dict(robot.description)}
+    defaults = to_dict(RunConfig(scenario="custom", target=SCENARIO_FREE_TARGET))
+    out = {**data, "robot_model": robot_model, "robot": to_dict(robot.description)}
+    for layer in robot_layers(defaults, robot):
+        out = merge(out, layer)
+    name = data.get("scenario")
+    from quadtrack.experiments.scenarios import SCENARIOS
+
+    if name in SCENARIOS and data.get("target") == to_dict(scenario_defaults(name)).get("target"):
+        out["target"] = shifted_target(out["target"], robot)
+    return out
+
+
+def robot_defaults(robot_model: str) -> RunConfig:
+    """The run configuration of ``robot_model`` with no other layer: the defaults, the values
+    derived for the robot and its own ``controller`` block (what ``walk`` takes its controller from)."""
+    return resolve([{"robot_model": robot_model, "target": SCENARIO_FREE_TARGET}])
 
 
 #: Placeholder target of a custom run until its layers give one (always replaced: ``resolve``

@@ -10,7 +10,9 @@ one-line error) and returns plain data, every figure read from the compiled mode
   (px, and whether inside it);
 * ``gripper``: joints, closed and open values, travel (m), servo gain and force limit;
 * ``camera``: resolution, focal lengths, horizontal and vertical field of view (deg), mount, tilt;
-* ``fall``: the base height and tilt that count as a fall (``sim.fall``).
+* ``fall``: the base height and tilt that count as a fall (``sim.fall``);
+* ``controller``: the similarity ratios of ``robot.scaling``, the standing height they suggest and
+  the main controller values a run of this robot starts from (``experiments.controller_scaling``).
 """
 
 from __future__ import annotations
@@ -74,8 +76,33 @@ def robot_report(robot_name: str) -> dict[str, Any]:
                    "fov_v_deg": math.degrees(2 * math.atan(0.5 * cam.height / cam.fy)),
                    "mount_position_m": list(cam.mount_position), "pitch_down_rad": cam.pitch_down},
         "fall": {"base_below_m": fall.min_height(d.nominal_height), "tilt_above_rad": fall.max_tilt},
+        "controller": _controller(robot_name, d),
     }
     return _round(report)
+
+
+#: The derived controller values the report shows (``experiments.controller_scaling.SCALED`` has all).
+SHOWN = ("locomotion.max_speed", "locomotion.gait.period", "locomotion.swing_height", "locomotion.legs.kp_swing",
+         "locomotion.legs.kd_swing", "locomotion.mpc.problem.f_max", "locomotion.mpc.problem.weights.position",
+         "behaviour.track_range", "grasp_config.open_width")
+
+
+def _controller(robot_name: str, desc) -> dict[str, Any]:
+    """The similarity ratios (``robot.scaling``), the standing height they suggest, and the
+    controller values a run of this robot starts from (derived, then the mapping's own)."""
+    from quadtrack.experiments.config import robot_defaults, to_dict
+    from quadtrack.robot.scaling import Similarity, standing_height
+
+    sim = Similarity.of(desc)
+    data = to_dict(robot_defaults(robot_name))
+    values = {}
+    for path in SHOWN:
+        v = data
+        for key in path.split("."):
+            v = v[key]
+        values[path] = v
+    return {"length_ratio": sim.length, "mass_ratio": sim.mass, "reach_ratio": sim.reach,
+            "gripper_ratio": sim.gripper, "froude_standing_height_m": standing_height(desc), **values}
 
 
 def _ready_source(robot_name: str) -> str:

@@ -20,20 +20,24 @@ def run_walk(vx: float, vy: float, yaw_rate: float, duration: float, *, backend:
              arm_pose: str = "ready", pushes=(), settle: float = 2.0, world_config=None,
              robot: str = "aliengo-kinova"):
     """Simulate and return ``(runner, metrics, resolved config dict)``."""
+    import dataclasses
+
+    from quadtrack.experiments.config import robot_defaults
     from quadtrack.experiments.walk_metrics import walk_metrics
-    from quadtrack.locomotion.controller import LocomotionConfig, LocomotionController
-    from quadtrack.locomotion.mpc import MpcConfig
+    from quadtrack.locomotion.controller import LocomotionController
     from quadtrack.robot.catalog import resolve_robot
     from quadtrack.sim.mujoco_world import MujocoWorld
     from quadtrack.sim.runner import MultiRateRunner, RunnerConfig
     from quadtrack.sim.target_motion import SegmentMotion
 
     require(duration > 0, ConfigError, f"--duration must be > 0 s, got {duration}")
-    mpc = MpcConfig() if backend is None else MpcConfig(backend=backend)
     require(arm_pose in ARM_POSES, ConfigError, f"arm pose must be one of {ARM_POSES}, got {arm_pose!r}")
     model = resolve_robot(robot)
     q_arm = None if arm_pose == "ready" else model.description.arm.folded_pose
-    config = LocomotionConfig(mpc=mpc, q_arm=q_arm)
+    # the controller scaled to the robot, with its own overrides (experiments.controller_scaling)
+    scaled = robot_defaults(robot).locomotion
+    mpc = scaled.mpc if backend is None else dataclasses.replace(scaled.mpc, backend=backend)
+    config = dataclasses.replace(scaled, mpc=mpc, q_arm=q_arm)
     runner_config = RunnerConfig(pushes=tuple(pushes))
     # the target is parked out of the way: locomotion alone
     world = MujocoWorld(SegmentMotion(np.array([-30.0, 30.0, 3.0]), []), world=world_config, robot=model)

@@ -27,6 +27,9 @@ The mapping file (YAML) names, in the user's MJCF, the parts the controller and 
       name: head_camera                           # an MJCF camera fixed to the base
       intrinsics: {width: 640, height: 480, fx: 462.14, fy: 462.14, cx: 320.0, cy: 240.0}  # optional
       third_person: chase                         # optional: a camera for videos (one is added)
+    controller:                                   # optional: the robot's own controller values, over the
+      locomotion: {swing_height: 0.06}            # ones derived by robot.scaling (sections: locomotion,
+                                                  # ibvs, behaviour, arm, grasp_config; a run's config wins)
 
 Every controller model comes from the compiled MJCF (``robot.model_reading``): masses, inertias,
 CoMs, joint and torque limits, leg geometry and the arm's serial chain.  What the world needs and
@@ -140,6 +143,11 @@ class BaseMap(_Strict):
     imu_site: _Name | None = None
 
 
+#: Sections of the run configuration a mapping file's ``controller:`` block may set (the robot's own
+#: overrides of the derived values, ``experiments.controller_scaling``).
+CONTROLLER_SECTIONS = ("locomotion", "ibvs", "behaviour", "arm", "grasp_config")
+
+
 class RobotMapping(_Strict):
     """The mapping file (see the module docstring)."""
 
@@ -151,9 +159,13 @@ class RobotMapping(_Strict):
     arm: ArmMap
     gripper: GripperMap
     camera: CameraMap
+    controller: dict[str, dict[str, Any]] | None = None
 
     @model_validator(mode="after")
     def _one_role_per_joint(self) -> RobotMapping:
+        for key in self.controller or {}:
+            if key not in CONTROLLER_SECTIONS:
+                raise ValueError(f"controller.{key}: unknown section; allowed: {', '.join(CONTROLLER_SECTIONS)}")
         seen: dict[str, str] = {}
         for field, joint in _joint_roles(self):
             if joint in seen:
@@ -300,7 +312,7 @@ def _load(path: str, stamp: tuple[int, ...]) -> RobotModel:
             desc = _with_ready_pose(desc, mapping.arm.folded_pose)
         build = functools.partial(_build, mjcf, mapping, names, _gripper_tendons(model, names))
         robot = RobotModel(name=path, summary=mapping.summary, description=desc, names=names, build_spec=build,
-                           sources=str(mjcf))
+                           sources=str(mjcf), controller=mapping.controller or {})
         _compile(robot.spec(), "mjcf")
     except ModelError as exc:
         raise ModelError(f"robot file {path}: {exc}") from None

@@ -132,6 +132,8 @@ class RobotModel:
         names: the names of the robot's elements in its MuJoCo model.
         build_spec: ``description -> mujoco.MjSpec`` of the robot alone (a fresh spec each call).
         sources: where the parameters come from (for the docs and ``quadtrack robots``).
+        controller: the robot's own controller values (a mapping file's ``controller:`` block: run
+            configuration sections), over the derived ones (``experiments.controller_scaling``).
     """
 
     name: str
@@ -140,6 +142,7 @@ class RobotModel:
     names: RobotNames = field(default_factory=RobotNames)
     build_spec: Callable[[RobotDescription], object] = _builtin_spec
     sources: str = ""
+    controller: dict = field(default_factory=dict, hash=False, compare=False)
 
     def __post_init__(self) -> None:
         require(len(self.names.arm_joints) == self.description.arm.dof, ModelError,

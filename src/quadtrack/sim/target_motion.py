@@ -276,6 +276,20 @@ def motion_from_dict(spec: Any, source: str = "target") -> TargetMotion:
     return motion
 
 
+def shifted_motion(spec: dict[str, Any], delta) -> dict[str, Any]:
+    """The motion ``spec`` (plain data, either form) moved by ``delta`` (m), (3,): its start or every
+    waypoint; velocities, timing, occlusions and heading unchanged.  Any zero component leaves that
+    coordinate exactly as given."""
+    d = [float(v) for v in delta]
+    out = dict(spec)
+    if "waypoints" in spec:
+        out["waypoints"] = [[w[0], *(c + dc if dc else c for c, dc in zip(w[1:], d, strict=True))]
+                            for w in spec["waypoints"]]
+    else:
+        out["start"] = [c + dc if dc else c for c, dc in zip(spec["start"], d, strict=True)]
+    return out
+
+
 def load_motion(path: str | Path) -> TargetMotion:
     """Read a motion from a ``.yaml``/``.yml`` or ``.json`` file."""
     from quadtrack.validation import read_data_file
