@@ -36,6 +36,8 @@ import functools
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from quadtrack.robot.description import RobotDescription
 
 #: The robot the controller was tuned on (``robot.catalog``).
@@ -43,8 +45,17 @@ REFERENCE_ROBOT = "aliengo-kinova"
 
 
 def leg_length(desc: RobotDescription) -> float:
-    """Thigh plus calf length (m): the leg length ``L`` of the Froude number."""
-    return float(desc.leg.thigh_length + desc.leg.calf_length)
+    """Thigh plus calf length (m): the leg length ``L`` of the Froude number — the mean over the legs
+    of ``|knee - thigh joint| + |foot - knee|`` when the description has legs read from a model
+    (``legs``), else the builder's ``thigh_length + calf_length``."""
+    chains = getattr(desc, "legs", None)
+    if not chains:
+        return float(desc.leg.thigh_length + desc.leg.calf_length)
+    total = 0.0
+    for leg in chains:
+        thigh, knee = (np.asarray(a, float) for a in leg.anchors[1:])
+        total += float(np.linalg.norm(knee - thigh) + np.linalg.norm(np.asarray(leg.foot, float) - knee))
+    return total / len(chains)
 
 
 @functools.cache
