@@ -22,8 +22,9 @@ joint damping      ``mu lam^(3/2)``  swing-leg ``kd`` (stiffness times time)
 The MPC's weights keep its cost the same in dimensionless errors: position ``lam^-2``, velocity
 ``lam^-1``, angular velocity ``lam``, attitude 1, force ``mu^-2``.  The arm is not a leg: the
 visual servo's distances (approach and track ranges, arm reach, engage distance, reach shift) scale
-with the arm's reach ratio ``rho`` (the sum of its link lengths, ``robot.ready_pose.arm_reach``), the
-gripper's opening command with its travel ratio ``gamma``.
+with the ratio ``rho`` of the arm's working distances (its ready end effector from its base,
+:func:`working_distance`; 0.61 m for the reference), the gripper's opening command with its travel
+ratio ``gamma``.
 
 :class:`Similarity` holds the ratios of a robot's description; ``experiments.controller_scaling``
 turns them into the run's configuration (each tuned value times its factor) — for the reference
@@ -58,6 +59,14 @@ def leg_length(desc: RobotDescription) -> float:
     return total / len(chains)
 
 
+def working_distance(desc: RobotDescription) -> float:
+    """The arm's working distance (m): its ready pose's end effector from the arm base."""
+    from quadtrack.robot.arm_kinematics import ArmKinematics
+
+    p_S, _ = ArmKinematics(desc.arm).forward(np.array(desc.arm.ready_pose))
+    return float(np.linalg.norm(p_S))
+
+
 @functools.cache
 def reference_description() -> RobotDescription:
     """The reference robot's description, read from its compiled model."""
@@ -70,7 +79,7 @@ def reference_description() -> RobotDescription:
 @dataclass(frozen=True)
 class Similarity:
     """Ratios of a robot to the reference robot (-): ``length`` ``lam``, ``mass`` ``mu``, ``reach``
-    ``rho`` (arm), ``gripper`` ``gamma`` (opening travel)."""
+    ``rho`` (the arm's working distance), ``gripper`` ``gamma`` (opening travel)."""
 
     length: float = 1.0
     mass: float = 1.0
@@ -80,12 +89,10 @@ class Similarity:
     @classmethod
     def of(cls, desc: RobotDescription) -> Similarity:
         """The ratios of ``desc`` (read from its compiled model) to the reference robot's."""
-        from quadtrack.robot.ready_pose import arm_reach
-
         ref = reference_description()
         return cls(length=leg_length(desc) / leg_length(ref),
                    mass=desc.mass_model.total_mass / ref.mass_model.total_mass,
-                   reach=arm_reach(desc.arm) / arm_reach(ref.arm),
+                   reach=working_distance(desc) / working_distance(ref),
                    gripper=desc.gripper.max_opening / ref.gripper.max_opening)
 
     def factor(self, kind: str) -> float:
