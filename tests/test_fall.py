@@ -20,15 +20,15 @@ from quadtrack.sim.faults import FaultSpec  # noqa: E402
 from quadtrack.sim.runner import Push  # noqa: E402
 
 
-def test_the_aliengo_keeps_its_fifteen_centimetres():
-    assert FallRule().min_height(0.40) == pytest.approx(0.15, abs=1e-12)
+def test_half_the_standing_height():
+    assert FallRule().min_height(0.40) == pytest.approx(0.20, abs=1e-12)
 
 
 def test_the_height_limit_scales_with_the_robot():
-    # 0.13 m was a fall under the old fixed 0.15 m; for a 0.27 m robot crouching it is not, for a 0.40 m one it is
-    assert not fallen(0.13, 1.0, 0.27)
-    assert fallen(0.13, 1.0, 0.40)
-    assert fallen(0.09, 1.0, 0.27)
+    # a Go2-class robot (0.32 m) slumped after a tilt stop at 0.12 m: the old fixed 0.15 m called it fine
+    assert fallen(0.12, math.cos(0.75), 0.32)
+    assert not fallen(0.17, 1.0, 0.32) and fallen(0.17, 1.0, 0.40)  # 0.17 m: a crouch of one, a fall of the other
+    assert not fallen(0.40 - 0.08, 1.0, 0.40)  # the behaviours' deepest crouch
 
 
 def test_tilt_is_the_angle_of_the_body_z_axis_from_the_vertical():
@@ -41,10 +41,10 @@ def test_tilt_is_the_angle_of_the_body_z_axis_from_the_vertical():
 
 def test_series_and_rule_checks():
     h = np.array([0.40, 0.39, 0.38])
-    up = np.array([1.0, 0.9, 0.3])  # the last instant tipped 1.27 rad
+    up = np.array([1.0, 0.9, 0.5])  # the last instant tipped 1.05 rad
     np.testing.assert_array_equal(fallen(h, up, 0.40), [False, False, True])
     assert ever_fallen(h, up, 0.40) and not ever_fallen(h[:2], up[:2], 0.40)
-    assert not ever_fallen(h, up, 0.40, FallRule(max_tilt=1.4))
+    assert not ever_fallen(h, up, 0.40, FallRule(max_tilt=1.1))
     for bad in ({"height_fraction": 0.0}, {"height_fraction": 1.0}, {"max_tilt": 0.0}, {"max_tilt": 3.2}):
         with pytest.raises(ConfigError, match="fall."):
             FallRule(**bad)
@@ -57,7 +57,7 @@ def test_a_walk_knocked_on_its_side_fell_and_its_safe_stop_is_counted_apart():
     assert metrics["fell"] is True
     assert "tilt" in metrics["safe_stop"]
     assert abs(log["true_rpy"][-1, 0]) > 1.3
-    assert resolved["runner"]["fall"] == {"height_fraction": 0.375, "max_tilt": 1.05}
+    assert resolved["runner"]["fall"] == {"height_fraction": 0.5, "max_tilt": 0.8}
     _, calm, _ = run_walk(0.0, 0.0, 0.0, 1.5)
     assert calm["fell"] is False and calm["safe_stop"] == ""
 
