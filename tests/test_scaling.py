@@ -110,3 +110,14 @@ def test_a_controller_block_with_an_unknown_section_is_refused(tmp_path, exporte
     err = capsys.readouterr().err.strip()
     assert "controller.gait: unknown section; allowed: locomotion, ibvs, behaviour, arm, grasp_config" in err
     assert len(err.splitlines()) == 1
+
+
+def test_a_config_layer_before_the_robot_still_wins(tmp_path, exported):
+    """``--config FILE --robot X``: the file is the run's own configuration, over X's derived values."""
+    def edit(data):
+        data["controller"] = {"locomotion": {"swing_height": 0.05}}
+    path = _mapping(tmp_path, exported, edit)
+    c = resolve([{"locomotion": {"swing_height": 0.07}}, {"robot_model": path}], "line-0.3")
+    assert c.locomotion.swing_height == 0.07
+    c = resolve([{"locomotion": {"max_speed": 0.5}}, {"robot_model": "b1-z1"}], "line-0.3")
+    assert c.locomotion.max_speed == 0.5 and c.locomotion.gait.period == pytest.approx(0.35 * math.sqrt(1.4))

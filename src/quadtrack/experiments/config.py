@@ -297,6 +297,9 @@ def resolve(layers: list[dict[str, Any]], scenario: str | None = None) -> RunCon
         raise ConfigError("a custom run needs a target motion: give --target FILE or config.target")
     else:
         scenario_defaults(name)  # the unknown-scenario error, listing the known ones
+    robot_models = [layer["robot_model"] for layer in layers if "robot_model" in layer]
+    if robot_models:  # under every layer: the controller scaled to the robot the run ends up with
+        data = _scaled_to_robot(data, robot_models[-1])
     for layer in layers:
         if "sensors" in layer:  # the profile first: the layer's own sim fields (--latency ...) refine it
             data = _with_sensor_profile(data, layer["sensors"])
@@ -319,22 +322,28 @@ def _with_sensor_profile(data: dict[str, Any], sensors: Any) -> dict[str, Any]:
 
 
 def _with_robot(data: dict[str, Any], robot_model: Any) -> dict[str, Any]:
-    """``data`` (a resolved config as a dict) running ``robot_model``: its description, the controller
-    values scaled to it and its own ``controller`` block over them (``experiments.controller_scaling``),
-    and a scenario's own target moved with its ready tool position."""
+    """``data`` (a resolved config as a dict) running ``robot_model``, with its description."""
+    from quadtrack.robot.catalog import resolve_robot
+
+    robot = resolve_robot(check_robot(robot_model, "config.robot_model"))
+    return {**data, "robot_model": robot_model, "robot": to_dict(robot.description)}
+
+
+def _scaled_to_robot(data: dict[str, Any], robot_model: Any) -> dict[str, Any]:
+    """``data`` (the scenario's defaults as a dict) with the controller values scaled to
+    ``robot_model`` and its own ``controller`` block over them (``experiments.controller_scaling``),
+    and the scenario's target moved with its ready tool position; every layer goes over this."""
     from quadtrack.experiments.controller_scaling import robot_layers, shifted_target
+    from quadtrack.experiments.scenarios import SCENARIOS
     from quadtrack.robot.catalog import resolve_robot
 
     robot = resolve_robot(check_robot(robot_model, "config.robot_model"))
     defaults = to_dict(RunConfig(scenario="custom", target=SCENARIO_FREE_TARGET))
-    out = {**data, "robot_model": robot_model, "robot": to_dict(robot.description)}
+    out = data
     for layer in robot_layers(defaults, robot):
         out = merge(out, layer)
-    name = data.get("scenario")
-    from quadtrack.experiments.scenarios import SCENARIOS
-
-    if name in SCENARIOS and data.get("target") == to_dict(scenario_defaults(name)).get("target"):
-        out["target"] = shifted_target(out["target"], robot)
+    if data.get("scenario") in SCENARIOS:
+        out = {**out, "target": shifted_target(out["target"], robot)}
     return out
 
 
