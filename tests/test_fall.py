@@ -20,14 +20,16 @@ from quadtrack.sim.faults import FaultSpec  # noqa: E402
 from quadtrack.sim.runner import Push  # noqa: E402
 
 
-def test_half_the_standing_height():
-    assert FallRule().min_height(0.40) == pytest.approx(0.20, abs=1e-12)
+def test_four_tenths_of_the_standing_height():
+    assert FallRule().min_height(0.40) == pytest.approx(0.16, abs=1e-12)
 
 
 def test_the_height_limit_scales_with_the_robot():
-    # a Go2-class robot (0.32 m) slumped after a tilt stop at 0.12 m: the old fixed 0.15 m called it fine
-    assert fallen(0.12, math.cos(0.75), 0.32)
-    assert not fallen(0.17, 1.0, 0.32) and fallen(0.17, 1.0, 0.40)  # 0.17 m: a crouch of one, a fall of the other
+    # measured on Menagerie's Go2 (0.32 m): slumped after a tilt stop at 0.12 m and 0.76 rad of roll (the old
+    # fixed 0.15 m called it upright); crouched to 0.153 m and walking on at 0.28 rad of pitch: not a fall
+    assert fallen(0.12, math.cos(0.76), 0.32)
+    assert not fallen(0.153, math.cos(0.28), 0.32)
+    assert not fallen(0.15, 1.0, 0.32) and fallen(0.15, 1.0, 0.40)  # 0.15 m: a crouch of one, a fall of the other
     assert not fallen(0.40 - 0.08, 1.0, 0.40)  # the behaviours' deepest crouch
 
 
@@ -57,7 +59,7 @@ def test_a_walk_knocked_on_its_side_fell_and_its_safe_stop_is_counted_apart():
     assert metrics["fell"] is True
     assert "tilt" in metrics["safe_stop"]
     assert abs(log["true_rpy"][-1, 0]) > 1.3
-    assert resolved["runner"]["fall"] == {"height_fraction": 0.5, "max_tilt": 0.8}
+    assert resolved["runner"]["fall"] == {"height_fraction": 0.4, "max_tilt": 0.75}
     _, calm, _ = run_walk(0.0, 0.0, 0.0, 1.5)
     assert calm["fell"] is False and calm["safe_stop"] == ""
 

@@ -42,7 +42,7 @@ def test_check_prints_what_it_read(capsys):
     assert r["arm"]["ready_pose_from"] == "built-in"
     assert r["gripper"]["travel_m"] == 0.09 and r["gripper"]["open"] == [0.045, 0.045]
     assert r["camera"]["fov_h_deg"] == pytest.approx(69.40, abs=0.01)  # the authors' 462.14 px at 640 px
-    assert r["fall"] == {"base_below_m": 0.2, "tilt_above_rad": 0.8}
+    assert r["fall"] == {"base_below_m": 0.16, "tilt_above_rad": 0.75}
     assert main(["robot", "check", "b1-z1"]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert lines[0].startswith("robot: b1-z1") and any(line.startswith("camera: ") for line in lines)

@@ -15,12 +15,12 @@ controller's own estimate (tilt, non-finite values, exceptions, failing QPs) and
 own: a safe stop that leaves the robot standing is not a fall, and a robot that falls without a
 latched stop has still fallen.
 
-``height_fraction = 0.5``: a walking robot's posture keeps its base above 0.8 of its standing height
-(the behaviours' crouch is 0.08 m of 0.40 m), while a robot collapsed on the ground lies lower (a
-Go2-class robot slumped on its side after a tilt stop: 0.12 of 0.32 m, 0.37 of it; the project's
-former fixed 0.15 m was 0.375 of the Aliengo-class robot's 0.40 m and missed that one).
-``max_tilt = 0.8`` rad (46 degrees) lies beyond any pose a trotting robot recovers from and beyond
-the safe stop's 0.7 rad, so a robot caught by the safe stop and still standing is not counted fallen.
+``height_fraction = 0.4``, ``max_tilt = 0.75`` rad (43 degrees), from what the Menagerie robots did:
+a Go2-class robot slumped on the ground after a tilt stop lay at 0.12 m of its 0.32 m (0.37) with
+0.76 rad of roll — a fall, which the project's former fixed 0.15 m missed — while one crouched to
+0.153 m (0.48) and walked on at 0.28 rad of pitch, not a fall.  A walking robot's posture keeps its
+base above 0.8 of its standing height (the behaviours' crouch is 0.08 m of 0.40 m), and the safe
+stop latches at 0.7 rad of estimated tilt, below this one.
 """
 
 from __future__ import annotations
@@ -40,8 +40,8 @@ class FallRule:
         max_tilt: the body's z axis more than this from the vertical is a fall (rad), in (0, pi).
     """
 
-    height_fraction: float = 0.5
-    max_tilt: float = 0.8
+    height_fraction: float = 0.4
+    max_tilt: float = 0.75
 
     def __post_init__(self) -> None:
         require(0.0 < self.height_fraction < 1.0, ConfigError,
