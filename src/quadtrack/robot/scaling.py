@@ -15,8 +15,8 @@ speed              ``lam^(1/2)``     body speed caps
 angular rate       ``lam^(-1/2)``    yaw-rate caps
 acceleration       1                 ``max_accel``
 force              ``mu``            MPC force bounds
-joint stiffness    ``mu lam``        swing-leg ``kp`` (N m/rad: ``m g L``)
-joint damping      ``mu lam^(3/2)``  swing-leg ``kd`` (stiffness times time)
+stiffness          ``mu / lam``      the feet's Cartesian PD ``kp`` (N/m: ``m g / L``)
+damping            ``mu lam^(-1/2)`` the feet's Cartesian PD ``kd`` (N s/m: stiffness times time)
 =================  ================  ======================================================
 
 The MPC's weights keep its cost the same in dimensionless errors: position ``lam^-2``, velocity
@@ -99,7 +99,7 @@ class Similarity:
         """The factor of a quantity of ``kind`` (one of :data:`KINDS`)."""
         lam, mu = self.length, self.mass
         factors = {"length": lam, "time": math.sqrt(lam), "speed": math.sqrt(lam), "rate": 1.0 / math.sqrt(lam),
-                   "force": mu, "stiffness": mu * lam, "damping": mu * lam * math.sqrt(lam),
+                   "force": mu, "stiffness": mu / lam, "damping": mu / math.sqrt(lam),
                    "w_position": lam ** -2, "w_velocity": 1.0 / lam, "w_omega": lam, "w_force": mu ** -2,
                    "reach": self.reach, "gripper": self.gripper}
         return factors[kind]
