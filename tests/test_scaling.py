@@ -64,10 +64,7 @@ def test_another_robot_is_dynamically_similar():
     assert _get(b, "locomotion.gait.period") * math.sqrt(G / leg_length(b1)) == pytest.approx(
         _get(a, "locomotion.gait.period") * math.sqrt(G / leg_length(ref)))
     assert _get(b, "locomotion.swing_height") / leg_length(b1) == pytest.approx(0.08 / 0.5)
-    # the feet's Cartesian stiffness per m g / L, damping per m g / L sqrt(L / g)
-    k = (b1.mass_model.total_mass * G / leg_length(b1)) / (ref.mass_model.total_mass * G / leg_length(ref))
-    assert _get(b, "locomotion.legs.kp_swing") == pytest.approx([600.0 * k] * 3)
-    assert _get(b, "locomotion.legs.kd_swing") == pytest.approx([15.0 * k * math.sqrt(s.length)] * 3)
+    assert _get(b, "locomotion.legs") == _get(a, "locomotion.legs")  # the feet's PD: tuned values (see module)
     assert _get(b, "locomotion.mpc.problem.f_max") == pytest.approx(400.0 * s.mass)
     assert _get(b, "locomotion.max_accel") == _get(a, "locomotion.max_accel")  # accelerations: g's scale
 

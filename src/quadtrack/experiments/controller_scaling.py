@@ -4,6 +4,11 @@
 and its kind of quantity; :func:`derived_layer` gives them for a robot as a configuration layer (each
 default times its factor), so that for the reference robot they are the defaults exactly.
 
+The feet's PD gains (``locomotion.legs``) are left at their tuned values: the swing law's feed-forward
+``J^T Lambda a + n`` already carries each leg's own inertia, read from the model, and on the B1-class
+robot (``lam = 1.4``, ``mu = 2.23``) scaling the PD by similarity (``mu / lam`` N/m, ``mu lam^-1/2``
+N s/m) raised ``line-0.3``'s velocity error mean from 0.0075 to 0.0184 m/s (20 s, seed 0).
+
 Precedence, lowest first, all written resolved into the run's ``config.json``:
 
 1. the defaults (tuned on the reference robot);
@@ -39,9 +44,6 @@ SCALED: tuple[tuple[str, str], ...] = (
     ("locomotion.mpc.problem.weights.velocity", "w_velocity"),
     ("locomotion.mpc.problem.weights.omega", "w_omega"),
     ("locomotion.mpc.problem.weights.force", "w_force"),
-    ("locomotion.legs.kp_swing", "stiffness"),
-    ("locomotion.legs.kd_swing", "damping"),
-    ("locomotion.legs.kd_stance", "damping"),
     ("ibvs.law.max_body_speed", "speed"),
     ("behaviour.max_forward", "speed"),
     ("behaviour.max_backward", "speed"),

@@ -82,8 +82,8 @@ def robot_report(robot_name: str) -> dict[str, Any]:
 
 
 #: The derived controller values the report shows (``experiments.controller_scaling.SCALED`` has all).
-SHOWN = ("locomotion.max_speed", "locomotion.gait.period", "locomotion.swing_height", "locomotion.legs.kp_swing",
-         "locomotion.legs.kd_swing", "locomotion.mpc.problem.f_max", "locomotion.mpc.problem.weights.position",
+SHOWN = ("locomotion.max_speed", "locomotion.max_yaw_rate", "locomotion.gait.period", "locomotion.swing_height",
+         "locomotion.mpc.problem.f_max", "locomotion.mpc.problem.weights.position", "behaviour.max_forward",
          "behaviour.track_range", "grasp_config.open_width")
 
 

@@ -15,8 +15,6 @@ speed              ``lam^(1/2)``     body speed caps
 angular rate       ``lam^(-1/2)``    yaw-rate caps
 acceleration       1                 ``max_accel``
 force              ``mu``            MPC force bounds
-stiffness          ``mu / lam``      the feet's Cartesian PD ``kp`` (N/m: ``m g / L``)
-damping            ``mu lam^(-1/2)`` the feet's Cartesian PD ``kd`` (N s/m: stiffness times time)
 =================  ================  ======================================================
 
 The MPC's weights keep its cost the same in dimensionless errors: position ``lam^-2``, velocity
@@ -99,15 +97,15 @@ class Similarity:
         """The factor of a quantity of ``kind`` (one of :data:`KINDS`)."""
         lam, mu = self.length, self.mass
         factors = {"length": lam, "time": math.sqrt(lam), "speed": math.sqrt(lam), "rate": 1.0 / math.sqrt(lam),
-                   "force": mu, "stiffness": mu / lam, "damping": mu / math.sqrt(lam),
+                   "force": mu,
                    "w_position": lam ** -2, "w_velocity": 1.0 / lam, "w_omega": lam, "w_force": mu ** -2,
                    "reach": self.reach, "gripper": self.gripper}
         return factors[kind]
 
 
 #: The kinds of quantity :meth:`Similarity.factor` knows.
-KINDS = ("length", "time", "speed", "rate", "force", "stiffness", "damping", "w_position", "w_velocity", "w_omega",
-         "w_force", "reach", "gripper")
+KINDS = ("length", "time", "speed", "rate", "force", "w_position", "w_velocity", "w_omega", "w_force", "reach",
+         "gripper")
 
 
 def standing_height(desc: RobotDescription, reference_height: float | None = None) -> float:
