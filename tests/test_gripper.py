@@ -152,3 +152,28 @@ def test_one_hinge_gripper(tmp_path, exported):
     (tmp_path / "rule").mkdir()
     rule = load_robot_file(_robot(tmp_path / "rule", exported, _z1_like, {"joints": ["gripper_left"]}))
     assert (rule.description.gripper.closed, rule.description.gripper.open) == ((0.0,), (-1.5,))
+
+
+def test_fingers_start_from_a_named_keyframe(tmp_path, exported, capsys):
+    def with_key(text):
+        model_text = _wx250s_like(text)
+        import mujoco
+
+        nq = mujoco.MjModel.from_xml_string(model_text).nq
+        qpos = ["0"] * nq
+        spec = mujoco.MjSpec.from_string(model_text)
+        m = spec.compile()
+        qpos[m.joint("gripper_left").qposadr[0]], qpos[m.joint("gripper_right").qposadr[0]] = "0.03", "-0.03"
+        return model_text.replace("</mujoco>", f'<keyframe><key name="half_open" qpos="{" ".join(qpos)}" />'
+                                                f"</keyframe></mujoco>")
+    joints = ["gripper_left", "gripper_right"]
+    robot = load_robot_file(_robot(tmp_path, exported, with_key, {"joints": joints, "keyframe": "half_open"}))
+    assert robot.description.gripper.start == (0.03, -0.03)
+    world = _world(robot)
+    np.testing.assert_allclose(world.data.qpos[[world.model.joint(n).qposadr[0] for n in joints]], [0.03, -0.03])
+    (tmp_path / "bad").mkdir()
+    path = _robot(tmp_path / "bad", exported, with_key, {"joints": joints, "keyframe": "home"})
+    assert main(["robot", "check", path]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "gripper.keyframe: the model has no keyframe 'home'; allowed: half_open" in err
+    assert len(err.splitlines()) == 1

@@ -459,6 +459,8 @@ class GripperDescription:
         closed, open: the finger joints' values (m or rad) of the closed and the open gripper, one per
             joint (``robot.gripper.GripperLaw``); empty: the built-in two slides, ``(0, 0)`` and
             ``(max_opening / 2, max_opening / 2)``.
+        start: the finger joints' values at time 0 (a keyframe's, ``gripper.keyframe`` of a mapping
+            file); empty: the model's reference values, moved into the joints' ranges.
     """
 
     palm_mass: float = 0.466
@@ -473,6 +475,7 @@ class GripperDescription:
     kp: float = 400.0
     closed: tuple[float, ...] = ()
     open: tuple[float, ...] = ()
+    start: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         if not self.closed and not self.open:  # the built-in two slides
@@ -480,6 +483,7 @@ class GripperDescription:
             object.__setattr__(self, "open", (0.5 * self.max_opening, 0.5 * self.max_opening))
         object.__setattr__(self, "closed", tuple(float(v) for v in self.closed))
         object.__setattr__(self, "open", tuple(float(v) for v in self.open))
+        object.__setattr__(self, "start", tuple(float(v) for v in self.start))
         _require_positive("gripper palm mass", self.palm_mass, "kg")
         _require_positive("gripper finger mass", self.finger_mass, "kg")
         for v in self.palm_size:

@@ -206,3 +206,22 @@ def servo_gains(model, actuators: list[int], joint_ids: list[int]) -> dict[str, 
             out["force_limit"] = gear * float(np.max(np.abs(model.actuator_forcerange[a])))
         return out
     return {}
+
+
+def keyframe_values(model, joint_ids: list[int], keyframe: str) -> tuple[float, ...]:
+    """The joints' values (m or rad) in the model's keyframe ``keyframe``, each inside its range."""
+    mj = _mujoco()
+    k = mj.mj_name2id(model, mj.mjtObj.mjOBJ_KEY, keyframe)
+    keys = [model.key(i).name for i in range(model.nkey)]
+    require(k >= 0, ModelError, f"gripper.keyframe: the model has no keyframe {keyframe!r}; allowed: "
+            f"{', '.join(keys) if keys else 'none (the model has no keyframes)'}")
+    out = []
+    for j in joint_ids:
+        v = float(model.key_qpos[k, model.jnt_qposadr[j]])
+        if bool(model.jnt_limited[j]):
+            lo, hi = (float(x) for x in model.jnt_range[j])
+            require(lo - GRIPPER_TOLERANCE <= v <= hi + GRIPPER_TOLERANCE, ModelError,
+                    f"gripper.keyframe: {keyframe!r} puts joint {model.joint(j).name!r} at {v:g}, outside its range "
+                    f"[{lo:g}, {hi:g}]")
+        out.append(v)
+    return tuple(out)

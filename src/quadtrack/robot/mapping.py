@@ -105,12 +105,14 @@ class ArmMap(_Strict):
 class GripperMap(_Strict):
     """One or two finger joints (hinge or slide); ``open`` / ``closed``: their values (m or rad) at
     the two ends, else the range rule of ``robot.gripper``; ``actuators``: the model's own gripper
-    actuators whose gains the world's servos take (else those it finds on the gripper joints)."""
+    actuators whose gains the world's servos take (else those it finds on the gripper joints);
+    ``keyframe``: a keyframe of the MJCF whose finger values the run starts from."""
 
     joints: Annotated[tuple[_Name, ...], Field(min_length=1, max_length=2)]
     open: tuple[_Number, ...] | None = None
     closed: tuple[_Number, ...] | None = None
     actuators: Annotated[tuple[_Name, ...], Field(min_length=1)] | None = None
+    keyframe: _Name | None = None
 
     @model_validator(mode="after")
     def _check(self) -> GripperMap:
@@ -307,7 +309,8 @@ def _load(path: str, stamp: tuple[int, ...]) -> RobotModel:
                                 nominal_height=mapping.nominal_height, camera_intrinsics=intrinsics,
                                 leg_torque_limits=mapping.legs.torque_limits,
                                 arm_torque_limits=mapping.arm.torque_limits,
-                                gripper={"closed": g.closed, "open": g.open, "actuators": g.actuators})
+                                gripper={"closed": g.closed, "open": g.open, "actuators": g.actuators,
+                                         "keyframe": g.keyframe})
         if mapping.arm.ready_pose is None:
             desc = _with_ready_pose(desc, mapping.arm.folded_pose)
         build = functools.partial(_build, mjcf, mapping, names, _gripper_tendons(model, names))

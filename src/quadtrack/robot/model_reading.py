@@ -416,7 +416,7 @@ def _gripper(model, names, template: RobotDescription, ee_site: int, given: dict
     ``given["closed"]``, ``given["open"]`` as the mapping gives them, else the range rule;
     ``given["actuators"]`` the mapping's names of the model's own gripper actuators (each must exist
     and move gripper joints only), else those the model has on them."""
-    from quadtrack.robot.gripper import driving_actuators, read_law, servo_gains
+    from quadtrack.robot.gripper import driving_actuators, keyframe_values, read_law, servo_gains
 
     joints = [element_id(model, "joint", n, f"gripper.joints: joint {n!r}") for n in names.gripper_joints]
     law = read_law(model, joints, ee_site, given.get("closed"), given.get("open"))
@@ -439,8 +439,10 @@ def _gripper(model, names, template: RobotDescription, ee_site: int, given: dict
     if not gains:  # the description's fingertip stiffness and force, at the first joint's lever
         r = law.levers[0]
         gains = {"kp": template.gripper.kp * r * r, "force_limit": template.gripper.force_limit * r}
+    start = template.gripper.start if given.get("keyframe") is None else \
+        keyframe_values(model, joints, given["keyframe"])
     return dataclasses.replace(template.gripper, max_opening=law.max_opening, closed=law.closed, open=law.open,
-                               **gains)
+                               start=start, **gains)
 
 
 #: Intrinsics read back from a model agree with the description's to this (relative): MuJoCo keeps a

@@ -120,9 +120,12 @@ class MujocoWorld(Robot):
                              slice(24 + 2 * n_arm, 24 + 2 * n_arm + len(self._s_grip)))
         self._grip_law = self.desc.gripper.law  # opening <-> finger joint values (robot.gripper)
         grip_j = [m.joint(n).id for n in names.gripper_joints]
-        # fingers start inside their range (qpos0 is 0, outside some models' finger ranges)
-        self._grip_start = np.array([np.clip(m.qpos0[m.jnt_qposadr[j]], *m.jnt_range[j]) if m.jnt_limited[j]
-                                     else m.qpos0[m.jnt_qposadr[j]] for j in grip_j])
+        # fingers start from the keyframe the mapping names, else inside their range (qpos0 is 0,
+        # outside some models' finger ranges)
+        start = self.desc.gripper.start
+        self._grip_start = np.array(start) if start else np.array(
+            [np.clip(m.qpos0[m.jnt_qposadr[j]], *m.jnt_range[j]) if m.jnt_limited[j] else m.qpos0[m.jnt_qposadr[j]]
+             for j in grip_j])
         self.base_body = m.body(names.base_body).id
         self.target_mocap = int(m.body_mocapid[m.body("target").id])
         base = self.base_body
