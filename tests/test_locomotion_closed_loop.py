@@ -10,6 +10,7 @@ from quadtrack.robot.description import RobotDescription
 pytest.importorskip("mujoco")
 
 
+@pytest.mark.closed_loop
 def test_trot_walks_forward_without_falling():
     from quadtrack.experiments.walk_run import run_walk
 
@@ -81,7 +82,8 @@ def test_trot_survives_frequent_qp_failures():
         def _solve(self, problem, warm_start):
             if self.rng.random() < 0.3:
                 raise SolverError("injected failure")
-            return self.inner._solve(problem, warm_start)
+            solution = self.inner.solve(problem, warm_start)
+            return solution.x, solution.iterations
 
     world, ctrl, q_arm = _walking_world(0.3)
     ctrl.mpc.solver = Flaky()
@@ -96,6 +98,7 @@ def test_trot_survives_frequent_qp_failures():
     assert log["true_position"][-1, 0] > 0.5
 
 
+@pytest.mark.closed_loop
 def test_recovers_from_a_lateral_push():
     """50 N sideways for 0.1 s while trotting at 0.3 m/s: no fall, back on the command within 1 s."""
     from quadtrack.experiments.walk_metrics import push_recovery

@@ -26,7 +26,7 @@ from quadtrack.arm.grasp import GraspController
 from quadtrack.experiments.config import RunConfig
 from quadtrack.experiments.controller_stack import build_controller, build_supervisor
 from quadtrack.experiments.run_log import RunLog
-from quadtrack.experiments.walk_metrics import position_drift_fraction
+from quadtrack.experiments.walk_metrics import PositionDrift, RunningRms
 from quadtrack.locomotion.mpc import STATUS_OK
 from quadtrack.robot.arm_kinematics import ArmKinematics
 from quadtrack.robot.catalog import resolve_robot
@@ -107,7 +107,7 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
     motion = motion_from_dict(config.target)
     model = resolve_robot(config.robot_model)
     world = MujocoWorld(motion, robot, dataclasses.replace(sim_cfg, seed=config.seed), robot=model)
-    loco, servo, dyn, arm = _controllers(config, robot, sim_cfg, model)
+    loco, servo, dyn, arm = build_controllers(config, robot, sim_cfg, model)
     supervisor = build_supervisor(config, robot, servo)
     injector = None
     if config.faults:  # at the robot's interface and through hooks on the controllers (sim.faults)
@@ -145,15 +145,17 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
     outcome.warmup_s = warm_up_kernels(config, robot, world, sim_cfg)
 
     n_steps = int(round(config.duration / world.dt))
-    log = RunLog(n_steps // runner.servo_every + 1, robot.arm.dof)
+    # streamed to disk in chunks when there is a folder for it: a long run's memory stays flat
+    log = RunLog(n_steps // runner.servo_every + 1, robot.arm.dof,
+                 spool=None if out_dir is None else out_dir / ".log-spool")
     video = None
     if config.video and out_dir is not None:
         from quadtrack.sim.video import VideoWriter
 
         video = VideoWriter(out_dir / "video.mp4", fps=config.control_rate)
     k_log = 0
-    est_err = []
-    base_est, base_true = [], []  # estimated and true base positions, for the drift fraction
+    est_err = RunningRms()
+    drift = PositionDrift()  # estimated against true base position
 
     def on_servo_tick(t: float) -> None:
         """What the experiment measures at each servo tick: the grasp's outcome and the log."""
@@ -174,9 +176,8 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
         if recorder is not None:
             recorder.on_tick(world, log, k_log, image if image is not None or not recorder.wants_images
                              else world.render_onboard())
-        est_err.append(np.linalg.norm(est.velocity - gt.base_linear_velocity()))
-        base_est.append(est.position.copy())
-        base_true.append(gt.base_position())
+        est_err.add(np.linalg.norm(est.velocity - gt.base_linear_velocity()))
+        drift.add(est.position, gt.base_position())
         k_log += 1
         if video is not None:
             from quadtrack.sim.video import side_by_side
@@ -205,19 +206,18 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
     outcome.safe_stop = None if runner.safe_state is None else runner.safe_state.to_dict()
     if injector is not None:
         outcome.faults = injector.report()
-    outcome.mpc_ms = list(runner.mpc_ms)
+    outcome.mpc_ms = runner.mpc_ms
     outcome.mpc_failures = sum(s != STATUS_OK for s in runner.mpc_status)
-    outcome.estimator_velocity_rmse_mps = float(np.sqrt(np.mean(np.square(est_err)))) if est_err else float("nan")
+    outcome.estimator_velocity_rmse_mps = est_err.value()
     outcome.model_mismatch = world.mismatch
-    if base_true:
-        outcome.estimator_position_drift_fraction = position_drift_fraction(np.array(base_est), np.array(base_true))
+    outcome.estimator_position_drift_fraction = drift.fraction()
     if grasp is not None and outcome.grasp_success is None:
         outcome.grasp_success = False
     world.close()
     return log, wall, outcome
 
 
-def _controllers(config: RunConfig, robot: RobotDescription, sim_cfg, model: RobotModel | None = None):
+def build_controllers(config: RunConfig, robot: RobotDescription, sim_cfg, model: RobotModel | None = None):
     """The controller stack of a run: locomotion, visual servo, the arm's dynamics model (from
     ``model``'s spec, default the run's robot) and its computed-torque law."""
     from quadtrack.locomotion.controller import LocomotionController
@@ -242,7 +242,7 @@ def warm_up_kernels(config: RunConfig, robot: RobotDescription, world, sim_cfg=N
     run itself starts from the same state as without it.  Returns the wall time it took (s)."""
     t0 = time.perf_counter()
     ctrl_before, noise_before = world.data.ctrl.copy(), world.noise_state  # (noisy readings draw)
-    loco, servo, dyn, arm = _controllers(config, robot, config.sim if sim_cfg is None else sim_cfg)
+    loco, servo, dyn, arm = build_controllers(config, robot, config.sim if sim_cfg is None else sim_cfg)
     imu, joints = world.read_imu(), world.read_joints()
     est = loco.update_estimator(imu, joints)
     loco.update_mpc(0.0)

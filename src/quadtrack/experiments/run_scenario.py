@@ -13,7 +13,7 @@ import numpy as np
 
 from quadtrack import interrupt
 from quadtrack.errors import ConfigError
-from quadtrack.experiments.config import RunConfig, save_config
+from quadtrack.experiments.config import RunConfig, config_digest, save_config
 
 
 def simulate(config: RunConfig, out_dir: Path | None = None, recorder=None):
@@ -21,7 +21,7 @@ def simulate(config: RunConfig, out_dir: Path | None = None, recorder=None):
     if config.world == "kinematic":
         from quadtrack.experiments.kinematic_run import run_kinematic
 
-        log, wall = run_kinematic(config)
+        log, wall = run_kinematic(config, out_dir=out_dir)
         return log, wall, {}
     from quadtrack.experiments.dynamic_run import run_dynamic
 
@@ -46,6 +46,24 @@ def simulate(config: RunConfig, out_dir: Path | None = None, recorder=None):
 
 
 
+def rendering_needs(config: RunConfig, record: tuple[str, ...] = ()) -> str | None:
+    """What in ``config`` renders images ("image features", "--video", "--record"), or None."""
+    if config.world != "dynamic":
+        return None
+    needs = [name for name, on in (("image features", config.features == "image"), ("--video", config.video),
+                                   ("--record", bool(record))) if on]
+    return " and ".join(needs) or None
+
+
+def check_renderer(config: RunConfig, record: tuple[str, ...] = ()) -> None:
+    """Before the clock starts: a run that renders needs a working ``MUJOCO_GL`` (``ConfigError``)."""
+    needs = rendering_needs(config, record)
+    if needs is not None:
+        from quadtrack.mujoco_runtime import require_renderer
+
+        require_renderer(needs)
+
+
 def execute(config: RunConfig, out_dir: Path, plots: bool = True, compare_baseline: bool = False,
             record: tuple[str, ...] = ()) -> dict[str, Any]:
     """Run ``config``, write everything to ``out_dir`` (an existing folder) and return the metrics;
@@ -57,6 +75,7 @@ def execute(config: RunConfig, out_dir: Path, plots: bool = True, compare_baseli
 
     if record and config.world != "dynamic":
         raise ConfigError(f"--record needs the dynamic world (MuJoCo), not {config.world!r}")
+    check_renderer(config, record)
     out_dir.mkdir(parents=True, exist_ok=True)
     recorder = None
     if record:
@@ -86,6 +105,8 @@ def execute(config: RunConfig, out_dir: Path, plots: bool = True, compare_baseli
         metrics["features_lost_fraction"] = 1.0 - metrics["target_in_view_fraction"]
     metrics.update(extra)
     metrics["platform"] = platform.platform()
+    # which configuration these metrics are of: a resumed sweep keeps a trial only if they match
+    metrics["config_sha256"] = config_digest((out_dir / "config.json").read_text())
     if recorder is not None:
         metrics["recordings"] = [p.name for p in recorder.paths]
     if plots and recorded:

@@ -44,9 +44,9 @@ GRIPPER_TOLERANCE = 1e-6
 
 
 def _mujoco():
-    import mujoco
+    from quadtrack.mujoco_runtime import import_mujoco
 
-    return mujoco
+    return import_mujoco()
 
 
 @dataclass(frozen=True)

@@ -241,8 +241,9 @@ def user_spec(mjcf: Path, mapping: RobotMapping, names: RobotNames, desc: RobotD
     ``desc``, also the world's actuators (replacing the model's own on the mapped joints and on
     ``gripper_tendons``, the tendons made of gripper joints alone) and sensors, with ``desc``'s
     torque limits and gripper."""
-    import mujoco
+    from quadtrack.mujoco_runtime import import_mujoco
 
+    mujoco = import_mujoco()
     from quadtrack.robot.camera_frames import PIXEL_PITCH, mujoco_principal_offset
     from quadtrack.robot.description import CameraDescription
     from quadtrack.robot.mjcf import add_actuators_and_sensors, add_third_person_camera
@@ -335,9 +336,10 @@ def _with_ready_pose(desc: RobotDescription, folded: tuple[float, ...] | None) -
 
 def _gripper_tendons(model, names: RobotNames) -> frozenset[str]:
     """Names of the tendons that the model's gripper actuators pull (made of gripper joints alone)."""
-    import mujoco
-
+    from quadtrack.mujoco_runtime import import_mujoco
     from quadtrack.robot.gripper import driving_actuators
+
+    mujoco = import_mujoco()
 
     joints = [model.joint(n).id for n in names.gripper_joints]
     return frozenset(model.tendon(int(model.actuator_trnid[a, 0])).name for a in driving_actuators(model, joints)
