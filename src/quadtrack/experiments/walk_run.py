@@ -39,10 +39,11 @@ def run_walk(vx: float, vy: float, yaw_rate: float, duration: float, *, backend:
     """Simulate and return ``(runner, metrics, resolved config dict)``.
 
     ``world_config`` (a ``WorldConfig``) is the world as given; without it the world is the sensing
-    profile ``sensors`` (:func:`walk_world`) of ``seed`` and ``friction``."""
+    profile ``sensors`` (:func:`walk_world`) of ``seed`` and ``friction``.  The controller is scaled to
+    the robot, with its own overrides (``experiments.config.robot_defaults``)."""
+    from quadtrack.experiments.config import robot_defaults
     from quadtrack.experiments.walk_metrics import walk_metrics
-    from quadtrack.locomotion.controller import LocomotionConfig, LocomotionController
-    from quadtrack.locomotion.mpc import MpcConfig
+    from quadtrack.locomotion.controller import LocomotionController
     from quadtrack.robot.catalog import resolve_robot
     from quadtrack.sim.mujoco_world import MujocoWorld
     from quadtrack.sim.runner import MultiRateRunner, RunnerConfig
@@ -51,14 +52,15 @@ def run_walk(vx: float, vy: float, yaw_rate: float, duration: float, *, backend:
     require(duration > 0, ConfigError, f"--duration must be > 0 s, got {duration}")
     if world_config is None:
         world_config = walk_world(sensors, seed, friction)
-    mpc = MpcConfig() if backend is None else MpcConfig(backend=backend)
-    if world_config.mismatch.ground_friction_range is not None or friction is not None:
-        # the controller is told the least friction it may meet (the profile's range, or the one given)
-        mpc = dataclasses.replace(mpc, problem=dataclasses.replace(mpc.problem, mu=world_config.least_friction))
     require(arm_pose in ARM_POSES, ConfigError, f"arm pose must be one of {ARM_POSES}, got {arm_pose!r}")
     model = resolve_robot(robot)
     q_arm = None if arm_pose == "ready" else model.description.arm.folded_pose
-    config = LocomotionConfig(mpc=mpc, q_arm=q_arm)
+    scaled = robot_defaults(robot).locomotion
+    mpc = scaled.mpc if backend is None else dataclasses.replace(scaled.mpc, backend=backend)
+    if world_config.mismatch.ground_friction_range is not None or friction is not None:
+        # the controller is told the least friction it may meet (the profile's range, or the one given)
+        mpc = dataclasses.replace(mpc, problem=dataclasses.replace(mpc.problem, mu=world_config.least_friction))
+    config = dataclasses.replace(scaled, mpc=mpc, q_arm=q_arm)
     runner_config = RunnerConfig(pushes=tuple(pushes))
     # the target is parked out of the way: locomotion alone
     world = MujocoWorld(SegmentMotion(np.array([-30.0, 30.0, 3.0]), []), world=world_config, robot=model)
@@ -77,7 +79,8 @@ def run_walk(vx: float, vy: float, yaw_rate: float, duration: float, *, backend:
     log = runner.log.arrays()
     metrics = walk_metrics(log, command=cmd, steady_start=config.stand_time + ramp + settle,
                            gait_period=config.gait.period, stand_time=config.stand_time,
-                           min_height=runner_config.min_height, safe_stop=runner.safe_stop,
+                           standing_height=world.desc.nominal_height,
+                           fall_rule=runner_config.fall, safe_stop=runner.safe_stop,
                            mpc_ms=runner.mpc_ms, mpc_status=runner.mpc_status, wall_s=wall,
                            sim_s=world.time())
     metrics["mpc_backend"] = ctrl.mpc.solver.name
@@ -91,7 +94,6 @@ def run_walk(vx: float, vy: float, yaw_rate: float, duration: float, *, backend:
                         "com_body_m": ctrl.com_body.tolist()},
                 "physics_dt_s": world.dt}
     return runner, metrics, resolved
-
 
 
 def plot_walk(log: dict, path: Path, title: str) -> Path:
