@@ -158,11 +158,12 @@ def _free_port() -> int:
 
 
 @pytest.mark.parametrize("address, says", [
-    (f"127.0.0.1:{_free_port()}", "nothing listening at 127.0.0.1:"),
+    ("127.0.0.1:FREE", "nothing listening at 127.0.0.1:"),  # a port free now (not in the id: xdist)
     ("no-such-host.invalid:6379", "unknown host 'no-such-host.invalid'"),
     ("10.0.0.1", "allowed: HOST:PORT, ray://HOST:PORT or auto"),
 ])
 def test_a_ray_address_that_does_not_answer_is_one_line_before_any_trial_folder(tmp_path, capsys, address, says):
+    address = address.replace("FREE", str(_free_port()))
     out = tmp_path / "kin"
     assert main(_argv(out, "--backend", "ray", "--address", address)) == 2
     err = capsys.readouterr().err.strip()
