@@ -53,8 +53,9 @@ def test_series_and_rule_checks():
 
 
 def test_a_walk_knocked_on_its_side_fell_and_its_safe_stop_is_counted_apart():
-    # 1500 N sideways for 0.1 s throws the 0.40 m robot on its side (measured: roll -1.85 rad, base 0.14 m)
-    runner, metrics, resolved = run_walk(0.0, 0.0, 0.0, 3.0, pushes=(Push((0.0, 1500.0, 0.0), 1.0, 0.1),))
+    # 3000 N sideways for 0.1 s throws the 0.40 m robot on its side (measured: roll 1.74 rad, base 0.10 m;
+    # 1500 N it now survives, landing on its feet)
+    runner, metrics, resolved = run_walk(0.0, 0.0, 0.0, 3.0, pushes=(Push((0.0, 3000.0, 0.0), 1.0, 0.1),))
     log = runner.log.arrays()
     assert metrics["fell"] is True
     assert "tilt" in metrics["safe_stop"]
