@@ -4,7 +4,8 @@
 one-line error) and returns plain data, every figure read from the compiled model the world runs:
 
 * ``mass_kg``: total, trunk (every body fixed to the base), each leg link, the arm's links;
-* ``legs``: the leg model's lengths (m) and the standing height (m);
+* ``legs``: the front-right leg's hip position, thigh and calf lengths and foot radius (m), each
+  leg's knee direction and the standing height (m);
 * ``arm``: joints, reach (the sum of its link lengths, m), mount on the trunk, the ready pose (given
   or solved, ``robot.ready_pose``) and where it puts the tool: in the body frame (m) and in the image
   (px, and whether inside it);
@@ -17,7 +18,6 @@ one-line error) and returns plain data, every figure read from the compiled mode
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from typing import Any
 
@@ -46,10 +46,18 @@ def robot_report(robot_name: str) -> dict[str, Any]:
     model = resolve_robot(robot_name)
     d = controller_description(model)
     names = model.names
-    leg = d.leg
-    links = {k: getattr(leg, k).mass for k in ("hip", "thigh", "calf") if hasattr(getattr(leg, k, None), "mass")}
-    lengths = {f.name: getattr(leg, f.name) for f in dataclasses.fields(leg) if isinstance(getattr(leg, f.name), float)
-               and f.name.endswith(("_x", "_y", "_offset", "_length", "_radius"))}
+    # the legs as the controller reads them (general chains): the front-right leg's links and lengths,
+    # every leg's knee direction
+    from quadtrack.robot.leg_reading import knee_direction
+
+    chains = d.leg_chains
+    fr = chains[0]
+    o0, o1, o2, foot = (np.asarray(v, float) for v in (*fr.anchors, fr.foot))
+    links = dict(zip(("hip", "thigh", "calf"), fr.masses, strict=True))
+    lengths = {"hip_x": round(abs(float(o0[0])), 6), "hip_y": round(abs(float(o0[1])), 6),
+               "thigh_length": round(float(np.linalg.norm(o2 - o1)), 6),
+               "calf_length": round(float(np.linalg.norm(foot - o2)), 6), "foot_radius": fr.foot_radius,
+               "knees": [knee_direction(c, d.nominal_height) for c in chains]}
     kin = ArmKinematics(d.arm)
     p_S, _ = kin.forward(np.array(d.arm.ready_pose))
     p_B = kin.R_B_S @ p_S + kin.t_B_S
