@@ -25,17 +25,19 @@ def _run(target, duration, features="ground-truth", **kw):
     return d, np.linalg.norm(d["ee"] - d["target"], axis=1), outcome
 
 
-def test_a_target_out_of_view_is_searched_for_standing_and_nodding():
-    """The first 3 s with the target 63 degrees to the left: the servo searches, the base does not
-    walk blind, and the body nods up and then down within its pitch limits (measured -0.26 rad up,
-    +0.22 rad down)."""
+def test_a_target_out_of_view_is_searched_for_by_turning_in_place():
+    """The first 3 s with the target 63 degrees to the left, never seen before: the servo searches
+    by turning toward the left in place (its scan; nothing to walk back to), never walking blind, and
+    finds it within the first quarter turn (measured: found at 1.75 s, yaw rate 0.35 rad/s on average
+    while searching)."""
     target = {"start": [0.6, 1.2, 0.50], "yaw": 1.107, "segments": [{"duration": 100, "velocity": [0.1, 0, 0]}]}
     d, _, outcome = _run(target, 3.0)
     assert not outcome.fell
-    assert np.all(d["state"] == SEARCHING) and np.all(d["lost"] > 0.5)
-    assert np.all(d["v_B_cmd"] == 0)
-    up, down = d["pitch"][d["t"] < 1.6].min(), d["pitch"][d["t"] > 1.6].max()
-    assert -0.3 < up < -0.2 and 0.15 < down < 0.25
+    searching = d["state"] == SEARCHING
+    assert searching[0] and np.all(d["v_B_cmd"][searching] == 0)
+    assert d["omega_B"][searching][:, 2].mean() > 0.2  # turning left, toward the target's side
+    seen = np.flatnonzero(d["lost"] < 0.5)
+    assert seen.size and d["t"][seen[0]] < 2.5
 
 
 @pytest.mark.closed_loop

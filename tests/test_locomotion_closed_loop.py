@@ -46,7 +46,7 @@ def test_tilt_latches_the_damped_safe_stop():
     world.mujoco.mj_forward(world.model, world.data)
     runner.run(0.05)
     assert runner.safe_stop is not None and "roll" in runner.safe_stop
-    assert runner.mpc_ms == []  # the stop latched on the first estimate: no MPC ever ran
+    assert len(runner.mpc_ms) == 0  # the stop latched on the first estimate: no MPC ever ran
     log = runner.log.arrays()
     assert np.all(log["safe_stop"] == 1.0)
     # safe-stop torques are pure joint damping
