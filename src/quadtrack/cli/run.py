@@ -21,8 +21,11 @@ from quadtrack.experiments.config import (
     read_config_file,
     resolve,
 )
-from quadtrack.experiments.run_scenario import execute
+from quadtrack.experiments.run_scenario import check_renderer, execute
 from quadtrack.output_dir import AtomicOutputDir
+
+#: how ``--via`` starts the controller node (this interpreter, this package's command line)
+CONTROL_NODE = [sys.executable, "-m", "quadtrack.cli", "node", "control"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -70,6 +73,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--record", default=None, metavar="FORMATS",
                         help="also write recording.rrd (rerun) and/or recording.mcap (ROS 2, Foxglove): rrd, mcap "
                              "or rrd,mcap (dynamic world; pip install -e '.[record]')")
+    parser.add_argument("--via", choices=("dds", "zenoh"), default=None,
+                        help="run the controller as a ROS 2 node in a second process, the simulator as another, "
+                             "over DDS or Zenoh on loopback (pip install -e '.[ros2]'; docs/ros2.md)")
 
 
 def command_line_layer(args: argparse.Namespace) -> dict[str, Any]:
@@ -122,13 +128,23 @@ def main(args: argparse.Namespace) -> int:
         record = parse_formats(args.record)
         if config.world != "dynamic":
             raise ConfigError(f"--record needs the dynamic world (MuJoCo), not {config.world!r}")
+    check_renderer(config, record)  # before the output folder and the clock
     with interrupt.stop_on_sigint():
-        with AtomicOutputDir(out_dir, overwrite=args.overwrite) as tmp:
+        output = AtomicOutputDir(out_dir, overwrite=args.overwrite)
+        with output as tmp:
+            simulator = None
+            if args.via is not None:
+                from quadtrack.ros2.split_run import simulator_via
+
+                simulator = simulator_via(args.via, CONTROL_NODE)
             metrics = execute(config, tmp, plots=not args.no_plots, compare_baseline=args.compare_baseline,
-                              record=record)
+                              record=record, simulator=simulator)
+            output.complete = metrics["status"] == "complete"
     if metrics["status"] == "interrupted":
-        print(f"quadtrack: interrupted after {metrics['simulated_s']:.2f} s of {config.duration:g} s; "
-              f"the log and metrics so far are in {out_dir}", file=sys.stderr)
+        where = (f"{out_dir} still holds the previous run (an interrupted run never replaces one)"
+                 if output.kept_old else f"the log and metrics so far are in {out_dir}")
+        print(f"quadtrack: interrupted after {metrics['simulated_s']:.2f} s of {config.duration:g} s; {where}",
+              file=sys.stderr)
         return 130
     keys = ["ee_target_distance_mean_m", "ee_target_distance_final_m", "velocity_error_mean_mps",
             "velocity_error_final_mps", "target_in_view_fraction", "target_lost", "real_time_factor"]

@@ -23,6 +23,7 @@ from quadtrack.robot.catalog import DEFAULT_ROBOT, check_robot
 from quadtrack.robot.description import RobotDescription
 from quadtrack.servo.behaviours import BehaviourConfig
 from quadtrack.servo.ibvs_controller import IbvsConfig
+from quadtrack.sim.fall import FallRule
 from quadtrack.sim.faults import FaultSpec
 from quadtrack.sim.kinematic_world import KinematicWorldConfig
 from quadtrack.sim.world_config import WorldConfig
@@ -81,6 +82,8 @@ class RunConfig:
             from, so a run records the robot it ran; :func:`resolve` sets it from ``robot_model``
             before applying the layers' own ``robot`` fields.
         faults: faults injected into the run (``sim.faults``; dynamic world; ``quadtrack faults``).
+        fall: when the run counts as a fall (``sim.fall``: relative to the robot's standing height
+            and tilt); the metrics' ``fell``, apart from ``safe_stop``.
     """
 
     scenario: str
@@ -108,6 +111,7 @@ class RunConfig:
     robot_model: str = DEFAULT_ROBOT
     robot: RobotDescription = field(default_factory=RobotDescription)
     faults: tuple[FaultSpec, ...] = ()
+    fall: FallRule = field(default_factory=FallRule)
 
     def __post_init__(self) -> None:
         if self.world not in WORLDS:
@@ -167,7 +171,8 @@ class RunConfig:
 def with_sensors(config: RunConfig, sensors: str) -> RunConfig:
     """``config`` with the sensing profile ``sensors`` (:data:`SENSORS`) applied to its world."""
     data = _with_sensor_profile(to_dict(config), sensors)
-    return dataclasses.replace(config, sensors=sensors, sim=from_dict(WorldConfig, data["sim"], "config.sim"))
+    return dataclasses.replace(config, sensors=sensors, sim=from_dict(WorldConfig, data["sim"], "config.sim"),
+                               locomotion=from_dict(LocomotionConfig, data["locomotion"], "config.locomotion"))
 
 
 def with_robot(config: RunConfig, robot_model: str) -> RunConfig:
@@ -293,6 +298,9 @@ def resolve(layers: list[dict[str, Any]], scenario: str | None = None) -> RunCon
         raise ConfigError("a custom run needs a target motion: give --target FILE or config.target")
     else:
         scenario_defaults(name)  # the unknown-scenario error, listing the known ones
+    robot_models = [layer["robot_model"] for layer in layers if "robot_model" in layer]
+    if robot_models:  # under every layer: the controller scaled to the robot the run ends up with
+        data = _scaled_to_robot(data, robot_models[-1])
     for layer in layers:
         if "sensors" in layer:  # the profile first: the layer's own sim fields (--latency ...) refine it
             data = _with_sensor_profile(data, layer["sensors"])
@@ -311,7 +319,12 @@ def _with_sensor_profile(data: dict[str, Any], sensors: Any) -> dict[str, Any]:
     from quadtrack.sim.sensor_models import ideal_world, realistic_world
 
     sim = from_dict(WorldConfig, data["sim"], "config.sim")
-    return {**data, "sim": to_dict(realistic_world(sim) if sensors == "realistic" else ideal_world(sim))}
+    if sensors != "realistic":
+        return {**data, "sim": to_dict(ideal_world(sim))}
+    sim = realistic_world(sim)
+    # the controller is told the least friction the profile's floors may have (never the one drawn)
+    locomotion = merge(data["locomotion"], {"mpc": {"problem": {"mu": sim.least_friction}}})
+    return {**data, "sim": to_dict(sim), "locomotion": locomotion}
 
 
 def _with_robot(data: dict[str, Any], robot_model: Any) -> dict[str, Any]:
@@ -322,6 +335,30 @@ def _with_robot(data: dict[str, Any], robot_model: Any) -> dict[str, Any]:
     return {**data, "robot_model": robot_model, "robot": to_dict(robot.description)}
 
 
+def _scaled_to_robot(data: dict[str, Any], robot_model: Any) -> dict[str, Any]:
+    """``data`` (the scenario's defaults as a dict) with the controller values scaled to
+    ``robot_model`` and its own ``controller`` block over them (``experiments.controller_scaling``),
+    and the scenario's target moved with its ready tool position; every layer goes over this."""
+    from quadtrack.experiments.controller_scaling import robot_layers, shifted_target
+    from quadtrack.experiments.scenarios import SCENARIOS
+    from quadtrack.robot.catalog import resolve_robot
+
+    robot = resolve_robot(check_robot(robot_model, "config.robot_model"))
+    defaults = to_dict(RunConfig(scenario="custom", target=SCENARIO_FREE_TARGET))
+    out = data
+    for layer in robot_layers(defaults, robot):
+        out = merge(out, layer)
+    if data.get("scenario") in SCENARIOS:
+        out = {**out, "target": shifted_target(out["target"], robot)}
+    return out
+
+
+def robot_defaults(robot_model: str) -> RunConfig:
+    """The run configuration of ``robot_model`` with no other layer: the defaults, the values
+    derived for the robot and its own ``controller`` block (what ``walk`` takes its controller from)."""
+    return resolve([{"robot_model": robot_model, "target": SCENARIO_FREE_TARGET}])
+
+
 #: Placeholder target of a custom run until its layers give one (always replaced: ``resolve``
 #: builds a custom run only when a layer carries a target).
 SCENARIO_FREE_TARGET: dict[str, Any] = {"waypoints": [[0.0, 0.0, 0.0, 0.0]]}
@@ -329,6 +366,13 @@ SCENARIO_FREE_TARGET: dict[str, Any] = {"waypoints": [[0.0, 0.0, 0.0, 0.0]]}
 
 def save_config(config: RunConfig, path: Path) -> None:
     path.write_text(json.dumps(to_dict(config), indent=2) + "\n")
+
+
+def config_digest(config_text: str) -> str:
+    """The SHA-256 (hex) of a ``config.json`` text: ``metrics.json`` names the configuration it ran."""
+    import hashlib
+
+    return hashlib.sha256(config_text.encode()).hexdigest()
 
 
 def read_config_file(path: str | Path) -> dict[str, Any]:

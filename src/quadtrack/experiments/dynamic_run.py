@@ -26,20 +26,18 @@ from quadtrack.arm.grasp import GraspController
 from quadtrack.experiments.config import RunConfig
 from quadtrack.experiments.controller_stack import build_controller, build_supervisor
 from quadtrack.experiments.run_log import RunLog
-from quadtrack.experiments.walk_metrics import position_drift_fraction
+from quadtrack.experiments.walk_metrics import PositionDrift, RunningRms
 from quadtrack.locomotion.mpc import STATUS_OK
 from quadtrack.robot.arm_kinematics import ArmKinematics
 from quadtrack.robot.catalog import resolve_robot
 from quadtrack.robot.description import RobotDescription
 from quadtrack.robot.model import RobotModel
+from quadtrack.sim.fall import fallen
 from quadtrack.sim.servo_loop import ServoLoop, true_pixels
 from quadtrack.sim.target_motion import motion_from_dict
 from quadtrack.state import BaseState
 from quadtrack.vision.camera import PinholeCamera
 
-#: The object is let go from its carrier this long (s) after the gripper is told to close (the
-#: fingers' travel time); until then the servo keeps tracking the moving target.
-RELEASE_DELAY = 0.3
 #: A held object stays within this distance (m) of the end effector.
 HELD_DISTANCE = 0.04
 
@@ -54,6 +52,7 @@ class DynamicOutcome:
     released_at: float | None = None
     grasp_error_m: float | None = None
     grasp_success: bool | None = None
+    grasp_attempts: int = 0
     mpc_ms: list[float] = field(default_factory=list)
     mpc_failures: int = 0
     frames_missing: int = 0
@@ -96,7 +95,6 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
 
     from quadtrack.locomotion.blas_threads import limit_blas_threads
     from quadtrack.sim.mujoco_world import MujocoWorld
-    from quadtrack.sim.runner import MultiRateRunner, RunnerConfig
 
     limit_blas_threads(1)  # small matrices: BLAS threads cost more than they save (locomotion.blas_threads)
     robot = robot or config.robot
@@ -106,36 +104,16 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
     motion = motion_from_dict(config.target)
     model = resolve_robot(config.robot_model)
     world = MujocoWorld(motion, robot, dataclasses.replace(sim_cfg, seed=config.seed), robot=model)
-    loco, servo, dyn, arm = build_controllers(config, robot, sim_cfg, model)
-    supervisor = build_supervisor(config, robot, servo)
     injector = None
     if config.faults:  # at the robot's interface and through hooks on the controllers (sim.faults)
         from quadtrack.sim.faults import FaultInjector
 
         injector = FaultInjector(config.faults, config.seed)
         world = injector.wrap(world)
-        injector.attach(loco, servo, arm)
-    detector = _detector(config, sim_cfg) if config.features == "image" else None
-    camera = PinholeCamera(robot.camera)
-    grasp = GraspController(config.grasp_config) if config.grasp else None
+    stack = build_stack(config, robot, world, sim_cfg, model, injector)
+    loco, servo, servo_loop, runner, camera = stack.loco, stack.servo, stack.servo_loop, stack.runner, stack.camera
+    grasp = servo_loop.grasp
     outcome = DynamicOutcome()
-    state = {"t": None}
-
-    physics_dt = world.dt
-
-    def arm_torques(t: float, j, est) -> np.ndarray:
-        """The computed-torque law, run by the multi-rate runner at its torque rate."""
-        dt_arm = 0.0 if state["t"] is None else t - state["t"]
-        state["t"] = t
-        dyn.update(est.position, est.R_I_B, est.velocity, est.omega_body, j.q_legs, j.dq_legs, j.q_arm, j.dq_arm)
-        return arm.torques(max(dt_arm, physics_dt), j.q_arm, j.dq_arm)
-
-    servo_loop = ServoLoop(world, loco, servo, arm, camera, supervisor=supervisor, detector=detector,
-                           features=config.features, hidden=motion.hidden_at,
-                           features_hook=None if injector is None else injector.features, grasp=grasp)
-    runner = MultiRateRunner(world, loco, RunnerConfig(torque_rate_hz=config.arm_rate,
-                                                       servo_rate_hz=config.control_rate, log=False),
-                             arm_controller=arm_torques, servo=servo_loop)
     if out_dir is not None:
         from quadtrack.experiments.nan_dump import dump_on_non_finite
 
@@ -143,15 +121,17 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
     outcome.warmup_s = warm_up_kernels(config, robot, world, sim_cfg)
 
     n_steps = int(round(config.duration / world.dt))
-    log = RunLog(n_steps // runner.servo_every + 1, robot.arm.dof)
+    # streamed to disk in chunks when there is a folder for it: a long run's memory stays flat
+    log = RunLog(n_steps // runner.servo_every + 1, robot.arm.dof,
+                 spool=None if out_dir is None else out_dir / ".log-spool")
     video = None
     if config.video and out_dir is not None:
         from quadtrack.sim.video import VideoWriter
 
         video = VideoWriter(out_dir / "video.mp4", fps=config.control_rate)
     k_log = 0
-    est_err = []
-    base_est, base_true = [], []  # estimated and true base positions, for the drift fraction
+    est_err = RunningRms()
+    drift = PositionDrift()  # estimated against true base position
 
     def on_servo_tick(t: float) -> None:
         """What the experiment measures at each servo tick: the grasp's outcome and the log."""
@@ -172,9 +152,8 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
         if recorder is not None:
             recorder.on_tick(world, log, k_log, image if image is not None or not recorder.wants_images
                              else world.render_onboard())
-        est_err.append(np.linalg.norm(est.velocity - gt.base_linear_velocity()))
-        base_est.append(est.position.copy())
-        base_true.append(gt.base_position())
+        est_err.add(np.linalg.norm(est.velocity - gt.base_linear_velocity()))
+        drift.add(est.position, gt.base_position())
         k_log += 1
         if video is not None:
             from quadtrack.sim.video import side_by_side
@@ -183,9 +162,11 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
             video.append(side_by_side(onboard, world.render_third_person()))
 
     def done() -> bool:
-        """Checked after each servo tick's physics step: a fallen base stays down for far longer than a
-        tick; a judged grasp leaves nothing to measure."""
-        if world.ground_truth.base_position()[2] < 0.15:
+        """Checked after each servo tick's physics step (``sim.fall``, relative to the robot's standing
+        height): a fallen base stays down for far longer than a tick; a judged grasp leaves nothing to
+        measure."""
+        gt = world.ground_truth
+        if fallen(gt.base_position()[2], gt.base_rotation()[2, 2], robot.nominal_height, config.fall):
             outcome.fell = True
         return outcome.grasp_success is not None
 
@@ -199,18 +180,74 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
     log.truncate(k_log)
     outcome.frames_missing, outcome.last_frame_t = servo_loop.frames_missing, servo_loop.last_frame_t
     outcome.safe_stop = None if runner.safe_state is None else runner.safe_state.to_dict()
+    outcome.grasp_attempts = 0 if grasp is None else grasp.attempts
     if injector is not None:
         outcome.faults = injector.report()
-    outcome.mpc_ms = list(runner.mpc_ms)
+    outcome.mpc_ms = runner.mpc_ms
     outcome.mpc_failures = sum(s != STATUS_OK for s in runner.mpc_status)
-    outcome.estimator_velocity_rmse_mps = float(np.sqrt(np.mean(np.square(est_err)))) if est_err else float("nan")
+    outcome.estimator_velocity_rmse_mps = est_err.value()
     outcome.model_mismatch = world.mismatch
-    if base_true:
-        outcome.estimator_position_drift_fraction = position_drift_fraction(np.array(base_est), np.array(base_true))
+    outcome.estimator_position_drift_fraction = drift.fraction()
     if grasp is not None and outcome.grasp_success is None:
         outcome.grasp_success = False
     world.close()
     return log, wall, outcome
+
+
+@dataclass
+class ControllerStack:
+    """The controllers of a full-dynamics run wired to a robot: what ``build_stack`` returns.
+
+    Attributes: loco (``LocomotionController``), servo (``IbvsController``), servo_loop
+    (``sim.servo_loop.ServoLoop``, 30 Hz), runner (``sim.runner.MultiRateRunner``, every rate),
+    camera (the camera model).
+    """
+
+    loco: object
+    servo: object
+    servo_loop: ServoLoop
+    runner: object
+    camera: PinholeCamera
+
+
+def build_stack(config: RunConfig, robot: RobotDescription, world, sim_cfg, model: RobotModel | None = None,
+                injector=None) -> ControllerStack:
+    """The one place the controller stack is built: locomotion, servo and behaviours, the arm's
+    computed torque, the servo loop and the multi-rate runner, driving ``world``.
+
+    ``world`` is anything with the ``Robot`` interface plus ``step()``, ``dt`` and ``desc``: the
+    ``MujocoWorld`` in process, or a robot reached over ROS 2 (``quadtrack.ros2``).  ``sim_cfg``: the
+    world's configuration (the marker layout the detector is told).  ``injector``: the fault
+    injector whose controller hooks to attach, or None.
+    """
+    from quadtrack.sim.runner import MultiRateRunner, RunnerConfig
+
+    loco, servo, dyn, arm = build_controllers(config, robot, sim_cfg, model)
+    supervisor = build_supervisor(config, robot, servo)
+    if injector is not None:
+        injector.attach(loco, servo, arm)
+    detector = _detector(config, sim_cfg) if config.features == "image" else None
+    camera = PinholeCamera(robot.camera)
+    grasp = GraspController(config.grasp_config) if config.grasp else None
+    state = {"t": None}
+    physics_dt = world.dt
+
+    def arm_torques(t: float, j, est) -> np.ndarray:
+        """The computed-torque law, run by the multi-rate runner at its torque rate."""
+        dt_arm = 0.0 if state["t"] is None else t - state["t"]
+        state["t"] = t
+        dyn.update(est.position, est.R_I_B, est.velocity, est.omega_body, j.q_legs, j.dq_legs, j.q_arm, j.dq_arm)
+        return arm.torques(max(dt_arm, physics_dt), j.q_arm, j.dq_arm)
+
+    motion = motion_from_dict(config.target)
+    servo_loop = ServoLoop(world, loco, servo, arm, camera, supervisor=supervisor, detector=detector,
+                           features=config.features, hidden=motion.hidden_at,
+                           features_hook=None if injector is None else injector.features, grasp=grasp)
+    runner = MultiRateRunner(world, loco, RunnerConfig(torque_rate_hz=config.arm_rate,
+                                                       servo_rate_hz=config.control_rate, log=False,
+                                                       fall=config.fall),
+                             arm_controller=arm_torques, servo=servo_loop)
+    return ControllerStack(loco, servo, servo_loop, runner, camera)
 
 
 def build_controllers(config: RunConfig, robot: RobotDescription, sim_cfg, model: RobotModel | None = None):
@@ -238,39 +275,51 @@ def warm_up_kernels(config: RunConfig, robot: RobotDescription, world, sim_cfg=N
     run itself starts from the same state as without it.  Returns the wall time it took (s)."""
     t0 = time.perf_counter()
     ctrl_before, noise_before = world.data.ctrl.copy(), world.noise_state  # (noisy readings draw)
+    tau_arm = warm_up_controllers(config, robot, world.read_imu(), world.read_joints(), sim_cfg)
+    world.set_arm_torques(tau_arm)
+    world.set_leg_torques(np.zeros(12))
+    world.data.ctrl[:] = ctrl_before
+    world.noise_state = noise_before
+    return time.perf_counter() - t0
+
+
+def warm_up_controllers(config: RunConfig, robot: RobotDescription, imu, joints, sim_cfg=None) -> np.ndarray:
+    """The controllers' part of :func:`warm_up_kernels`: every loop once on throwaway copies, fed
+    the readings ``imu`` and ``joints``; returns the throwaway arm torques (dof,).  A controller
+    whose robot is in another process (``quadtrack.ros2``) calls it with the first readings."""
     loco, servo, dyn, arm = build_controllers(config, robot, config.sim if sim_cfg is None else sim_cfg)
-    imu, joints = world.read_imu(), world.read_joints()
     est = loco.update_estimator(imu, joints)
     loco.update_mpc(0.0)
     loco.leg_torques(0.0, joints)
     loco.walk.stance_trust(loco.walk.t0 + 0.01, loco.config.trust_window)  # the walking gait's kernels
     dyn.update(est.position, est.R_I_B, est.velocity, est.omega_body, joints.q_legs, joints.dq_legs, joints.q_arm,
                joints.dq_arm)
-    world.set_arm_torques(arm.torques(world.dt, joints.q_arm, joints.dq_arm))
-    world.set_leg_torques(np.zeros(12))
+    tau_arm = arm.torques(config.sim.timestep, joints.q_arm, joints.dq_arm)
     base = BaseState(R_I_B=est.R_I_B, omega_B=est.omega_body, v_B=est.velocity)
     servo.virtual.features(joints.q_arm, est.R_I_B)
     servo.step(0.0, 1.0 / config.control_rate, None, base, joints.q_arm)
-    world.data.ctrl[:] = ctrl_before
-    world.noise_state = noise_before
-    return time.perf_counter() - t0
+    return tau_arm
 
 
 def _judge_grasp(t: float, grasp: GraspController, loop: ServoLoop, world, outcome: DynamicOutcome) -> None:
-    """The grasp's outcome from the truth: when the fingers closed and how far from the grasp point;
-    ``RELEASE_DELAY`` later the carrier lets the object go, and ``hold_time`` after that the object
-    must still be in the hand."""
+    """The grasp's outcome from the truth: when the fingers closed and how far from the grasp point.
+    Once the gripper says it holds something (``GraspController.held``, its fingers' opening
+    ``settle`` s after closing), the carrier lets the object go, and ``hold_time`` after that the
+    object must still be in the hand.  A miss (the gripper reopens) forgets the close."""
     gt = world.ground_truth
     if loop.grasp_just_closed:
         outcome.grasp_closed_at = t
         outcome.grasp_error_m = float(np.linalg.norm(gt.end_effector_position() - gt.target_position()))
     if outcome.grasp_closed_at is None:
         return
-    since = t - outcome.grasp_closed_at
-    if since >= RELEASE_DELAY and outcome.released_at is None:
+    if not grasp.closed and outcome.released_at is None:  # missed: the fingers reopened
+        outcome.grasp_closed_at = outcome.grasp_error_m = None
+        return
+    if grasp.held and outcome.released_at is None:
         world.release_target()
         outcome.released_at = t
         loop.holding = True
-    if outcome.grasp_success is None and since >= RELEASE_DELAY + grasp.config.hold_time:
+    if outcome.grasp_success is None and outcome.released_at is not None \
+            and t - outcome.released_at >= grasp.config.hold_time:
         held = np.linalg.norm(gt.object_position() - gt.end_effector_position()) <= HELD_DISTANCE
         outcome.grasp_success = bool(held)

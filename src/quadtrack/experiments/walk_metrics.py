@@ -13,7 +13,9 @@ by several cm/s, and the requirement ("steady-state velocity error") is about th
   walked (the true base's horizontal path length); leg odometry has no absolute position, so this
   says how consistently the estimator integrates its own velocity.  ``None`` below 0.1 m walked.
 * ``roll_pitch_rms_rad``: RMS of ``sqrt(roll^2 + pitch^2)`` over the run.
-* ``fell``: the safe stop latched, or the base dropped below ``min_height``.
+* ``fell``: the robot fell at some instant (``sim.fall.fallen``: base below a fraction of its
+  standing height, or tipped beyond the rule's tilt), on the ground truth.
+* ``safe_stop``: the latched safe stop in words (``""`` without one), counted apart from falls.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from quadtrack.locomotion.mpc import STATUS_OK
+from quadtrack.sim.fall import body_up_z, ever_fallen
 
 Array = np.ndarray
 
@@ -43,17 +46,51 @@ def position_drift_fraction(est_position: Array, true_position: Array) -> float 
 
     Returns:
         ``|p_est[-1] - p_true[-1]| / sum |Δ p_true,xy|``, or ``None`` when less than
-        :data:`MIN_DRIFT_DISTANCE` was walked.
+        :data:`MIN_DRIFT_DISTANCE` was walked (or there are no samples).
     """
-    est, true = np.asarray(est_position, float), np.asarray(true_position, float)
-    walked = float(np.sum(np.linalg.norm(np.diff(true[:, :2], axis=0), axis=1))) if len(true) > 1 else 0.0
-    if walked < MIN_DRIFT_DISTANCE:
-        return None
-    return float(np.linalg.norm(est[-1] - true[-1]) / walked)
+    drift = PositionDrift()
+    for est, true in zip(np.asarray(est_position, float), np.asarray(true_position, float), strict=True):
+        drift.add(est, true)
+    return drift.fraction()
+
+
+class PositionDrift:
+    """:func:`position_drift_fraction` one sample at a time, in constant memory (a run's loop)."""
+
+    def __init__(self) -> None:
+        self.walked = 0.0
+        self._est: Array | None = None
+        self._true: Array | None = None
+
+    def add(self, est: Array, true: Array) -> None:
+        """The estimated and true base positions (world, m), (3,), of the next instant."""
+        true = np.array(true, float)
+        if self._true is not None:
+            self.walked += float(np.linalg.norm(true[:2] - self._true[:2]))
+        self._est, self._true = np.array(est, float), true
+
+    def fraction(self) -> float | None:
+        if self._true is None or self.walked < MIN_DRIFT_DISTANCE:
+            return None
+        return float(np.linalg.norm(self._est - self._true) / self.walked)
+
+
+class RunningRms:
+    """The root mean square of a stream of numbers (NaN before the first), in constant memory."""
+
+    def __init__(self) -> None:
+        self.total, self.count = 0.0, 0
+
+    def add(self, value: float) -> None:
+        self.total += float(value) ** 2
+        self.count += 1
+
+    def value(self) -> float:
+        return float(np.sqrt(self.total / self.count)) if self.count else float("nan")
 
 
 def walk_metrics(log: dict[str, Array], *, command: Array, steady_start: float, gait_period: float,
-                 stand_time: float, min_height: float, safe_stop: str | None, mpc_ms: list[float],
+                 stand_time: float, standing_height: float, fall_rule, safe_stop: str | None, mpc_ms: list[float],
                  mpc_status: list[str], wall_s: float, sim_s: float) -> dict:
     t = log["t"]
     cmd = np.asarray(command, float)
@@ -77,8 +114,7 @@ def walk_metrics(log: dict[str, Array], *, command: Array, steady_start: float, 
     ev = log["est_velocity"][walking] - log["true_velocity"][walking]
     out["estimator_velocity_rmse_mps"] = float(np.sqrt(np.mean(np.sum(ev ** 2, axis=1)))) if len(ev) else float("nan")
     out["estimator_position_drift_fraction"] = position_drift_fraction(log["est_position"], log["true_position"])
-    fell = safe_stop is not None or bool(np.any(log["true_position"][:, 2] < min_height))
-    out["fell"] = fell
+    out["fell"] = ever_fallen(log["true_position"][:, 2], body_up_z(log["true_rpy"]), standing_height, fall_rule)
     out["safe_stop"] = safe_stop or ""
     rp = log["true_rpy"][:, :2]
     out["roll_pitch_rms_rad"] = float(np.sqrt(np.mean(np.sum(rp ** 2, axis=1))))

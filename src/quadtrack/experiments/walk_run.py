@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 from dataclasses import asdict
@@ -16,24 +17,50 @@ from quadtrack.errors import ConfigError, require
 ARM_POSES = ("ready", "folded")
 
 
+def walk_world(sensors: str, seed: int, friction: float | None = None):
+    """The ``WorldConfig`` of a walk: the sensing profile ``sensors`` (``"ideal"`` or ``"realistic"``,
+    ``sim.sensor_models``) drawn from ``seed``; ``friction`` (> 0) fixes the ground's friction instead of
+    the profile's draw."""
+    from quadtrack.sim.sensor_models import ideal_world, realistic_world
+    from quadtrack.sim.world_config import WorldConfig
+
+    require(sensors in ("ideal", "realistic"), ConfigError,
+            f"--sensors must be ideal or realistic, got {sensors!r}")
+    base = WorldConfig(seed=seed) if friction is None else WorldConfig(seed=seed, ground_friction=friction)
+    world = realistic_world(base) if sensors == "realistic" else ideal_world(base)
+    if friction is not None:
+        world = dataclasses.replace(world, mismatch=dataclasses.replace(world.mismatch, ground_friction_range=None))
+    return world
+
+
 def run_walk(vx: float, vy: float, yaw_rate: float, duration: float, *, backend: str | None = None,
              arm_pose: str = "ready", pushes=(), settle: float = 2.0, world_config=None,
-             robot: str = "aliengo-kinova"):
-    """Simulate and return ``(runner, metrics, resolved config dict)``."""
+             robot: str = "aliengo-kinova", sensors: str = "ideal", seed: int = 0, friction: float | None = None):
+    """Simulate and return ``(runner, metrics, resolved config dict)``.
+
+    ``world_config`` (a ``WorldConfig``) is the world as given; without it the world is the sensing
+    profile ``sensors`` (:func:`walk_world`) of ``seed`` and ``friction``.  The controller is scaled to
+    the robot, with its own overrides (``experiments.config.robot_defaults``)."""
+    from quadtrack.experiments.config import robot_defaults
     from quadtrack.experiments.walk_metrics import walk_metrics
-    from quadtrack.locomotion.controller import LocomotionConfig, LocomotionController
-    from quadtrack.locomotion.mpc import MpcConfig
+    from quadtrack.locomotion.controller import LocomotionController
     from quadtrack.robot.catalog import resolve_robot
     from quadtrack.sim.mujoco_world import MujocoWorld
     from quadtrack.sim.runner import MultiRateRunner, RunnerConfig
     from quadtrack.sim.target_motion import SegmentMotion
 
     require(duration > 0, ConfigError, f"--duration must be > 0 s, got {duration}")
-    mpc = MpcConfig() if backend is None else MpcConfig(backend=backend)
+    if world_config is None:
+        world_config = walk_world(sensors, seed, friction)
     require(arm_pose in ARM_POSES, ConfigError, f"arm pose must be one of {ARM_POSES}, got {arm_pose!r}")
     model = resolve_robot(robot)
     q_arm = None if arm_pose == "ready" else model.description.arm.folded_pose
-    config = LocomotionConfig(mpc=mpc, q_arm=q_arm)
+    scaled = robot_defaults(robot).locomotion
+    mpc = scaled.mpc if backend is None else dataclasses.replace(scaled.mpc, backend=backend)
+    if world_config.mismatch.ground_friction_range is not None or friction is not None:
+        # the controller is told the least friction it may meet (the profile's range, or the one given)
+        mpc = dataclasses.replace(mpc, problem=dataclasses.replace(mpc.problem, mu=world_config.least_friction))
+    config = dataclasses.replace(scaled, mpc=mpc, q_arm=q_arm)
     runner_config = RunnerConfig(pushes=tuple(pushes))
     # the target is parked out of the way: locomotion alone
     world = MujocoWorld(SegmentMotion(np.array([-30.0, 30.0, 3.0]), []), world=world_config, robot=model)
@@ -52,18 +79,21 @@ def run_walk(vx: float, vy: float, yaw_rate: float, duration: float, *, backend:
     log = runner.log.arrays()
     metrics = walk_metrics(log, command=cmd, steady_start=config.stand_time + ramp + settle,
                            gait_period=config.gait.period, stand_time=config.stand_time,
-                           min_height=runner_config.min_height, safe_stop=runner.safe_stop,
+                           standing_height=world.desc.nominal_height,
+                           fall_rule=runner_config.fall, safe_stop=runner.safe_stop,
                            mpc_ms=runner.mpc_ms, mpc_status=runner.mpc_status, wall_s=wall,
                            sim_s=world.time())
     metrics["mpc_backend"] = ctrl.mpc.solver.name
-    resolved = {"robot": robot, "command": {"vx": vx, "vy": vy, "yaw_rate": yaw_rate}, "duration_s": duration,
+    metrics["ground_friction"] = float(world.mismatch.get("ground_friction", world_config.ground_friction))
+    resolved = {"robot": robot, "sensors": sensors, "seed": seed, "world": asdict(world_config),
+                "mismatch_drawn": world.mismatch, "command": {"vx": vx, "vy": vy, "yaw_rate": yaw_rate},
+                "duration_s": duration,
                 "arm_pose": arm_pose, "q_arm_hold": list(runner.q_arm_hold),
                 "locomotion": config.to_dict(), "runner": asdict(runner_config),
                 "srb": {"mass_kg": ctrl.srb.mass, "inertia_kgm2": ctrl.srb.inertia,
                         "com_body_m": ctrl.com_body.tolist()},
                 "physics_dt_s": world.dt}
     return runner, metrics, resolved
-
 
 
 def plot_walk(log: dict, path: Path, title: str) -> Path:

@@ -452,9 +452,15 @@ class GripperDescription:
         palm_size: full extents of the palm box along x_E, y_E, z_E (m), (3,).
         palm_depth: distance from the palm face to E along z_E (m).
         finger_length: along z_E (m).  finger_width: along x_E (m).  finger_thickness: along y_E (m).
-        max_opening: largest gap between the fingers (m).
-        force_limit: grip force limit of the position servo (N).
-        kp: position gain of the finger servo (N/m).
+        max_opening: largest gap between the fingers (m); for a user's gripper the travel of the
+            end-effector point between closed and open (``robot.gripper``).
+        force_limit: grip force limit of the position servo (N, or N m on a hinge).
+        kp: position gain of the finger servo (N/m, or N m/rad on a hinge).
+        closed, open: the finger joints' values (m or rad) of the closed and the open gripper, one per
+            joint (``robot.gripper.GripperLaw``); empty: the built-in two slides, ``(0, 0)`` and
+            ``(max_opening / 2, max_opening / 2)``.
+        start: the finger joints' values at time 0 (a keyframe's, ``gripper.keyframe`` of a mapping
+            file); empty: the model's reference values, moved into the joints' ranges.
     """
 
     palm_mass: float = 0.466
@@ -467,8 +473,17 @@ class GripperDescription:
     max_opening: float = 0.09
     force_limit: float = 20.0
     kp: float = 400.0
+    closed: tuple[float, ...] = ()
+    open: tuple[float, ...] = ()
+    start: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
+        if not self.closed and not self.open:  # the built-in two slides
+            object.__setattr__(self, "closed", (0.0, 0.0))
+            object.__setattr__(self, "open", (0.5 * self.max_opening, 0.5 * self.max_opening))
+        object.__setattr__(self, "closed", tuple(float(v) for v in self.closed))
+        object.__setattr__(self, "open", tuple(float(v) for v in self.open))
+        object.__setattr__(self, "start", tuple(float(v) for v in self.start))
         _require_positive("gripper palm mass", self.palm_mass, "kg")
         _require_positive("gripper finger mass", self.finger_mass, "kg")
         for v in self.palm_size:
@@ -481,6 +496,13 @@ class GripperDescription:
     def mass(self) -> float:
         """Palm and both fingers (kg)."""
         return self.palm_mass + 2 * self.finger_mass
+
+    @property
+    def law(self):
+        """Joint targets and opening (``robot.gripper.GripperLaw``)."""
+        from quadtrack.robot.gripper import GripperLaw
+
+        return GripperLaw(self.closed, self.open, self.max_opening)
 
 
 @dataclass(frozen=True)
@@ -588,12 +610,16 @@ class RobotDescription:
         camera: the onboard RGB camera.
         nominal_height: standing height of the body frame origin above the ground (m).
         base: the trunk's mass properties and size.
-        leg: one leg (all four are mirror images; order :data:`LEG_NAMES`).
+        leg: the builder's leg (the built-in robots' four legs are its mirror images; order
+            :data:`LEG_NAMES`).
         arm_inertial: the arm's masses, torque limits and joint parameters.
         gripper: the 2-finger gripper on the arm.
         mass_model: the mass properties read from a compiled model (``robot.model_reading``); when
             given, the single-rigid-body model and :attr:`total_mass` come from it, not from
             ``base``, ``arm_inertial`` and ``gripper`` (which then only build a model).
+        legs: the four legs read from a compiled model (``robot.leg_chain.LegChain``, any
+            three-hinge geometry, each leg its own); when given, every controller leg model and the
+            standing pose come from them, not from ``leg``.
     """
 
     arm: ArmDescription = field(default_factory=ArmDescription)
@@ -604,6 +630,7 @@ class RobotDescription:
     arm_inertial: ArmInertialDescription = field(default_factory=ArmInertialDescription)
     gripper: GripperDescription = field(default_factory=GripperDescription)
     mass_model: MassModel | None = None
+    legs: tuple[LegChain, LegChain, LegChain, LegChain] | None = None
 
     def __post_init__(self) -> None:
         require(self.nominal_height > 0, ModelError,
@@ -620,17 +647,37 @@ class RobotDescription:
             require(math.hypot(link.a, link.d) > 1e-6 or abs(math.sin(link.alpha)) > 1e-6, ModelError,
                     f"arm link {i + 1} has zero length (a = d = 0) and no twist (alpha = 0 or pi): joints "
                     f"{i + 1} and {i + 2} would share one axis; give |a| or |d| > 0 m, or a twist")
-        self.leg.standing_pose(self.nominal_height)  # raises if the legs cannot reach it
+        if self.legs is not None:
+            require(len(self.legs) == 4, ModelError, f"legs: {len(self.legs)} leg chains; 4 are needed")
+        self.standing_leg_pose  # noqa: B018 (raises if the legs cannot reach the nominal height)
+
+    @property
+    def leg_chains(self) -> tuple[LegChain, ...]:
+        """The four legs as general chains (``robot.leg_chain.LegChain``, :data:`LEG_NAMES` order):
+        ``legs`` when the description was read from a model, else the builder's ``leg`` mirrored."""
+        if self.legs is not None:
+            return self.legs
+        return tuple(LegChain.from_leg_description(self.leg, k) for k in range(4))
 
     @property
     def total_mass(self) -> float:
         """Trunk, four legs, arm and gripper (kg)."""
         if self.mass_model is not None:
             return self.mass_model.total_mass
-        return self.base.mass + 4 * self.leg.mass + self.arm_inertial.mass + self.gripper.mass
+        return self.base.mass + self.legs_mass + self.arm_inertial.mass + self.gripper.mass
+
+    @property
+    def legs_mass(self) -> float:
+        """The four legs' mass (kg)."""
+        return float(sum(chain.mass for chain in self.leg_chains))
 
     @property
     def standing_leg_pose(self) -> tuple[float, ...]:
         """Leg joint angles (rad), (12,) in :data:`LEG_NAMES` order, of the nominal standing pose
-        (body frame origin at ``nominal_height``, feet below the thigh joints)."""
-        return tuple(self.leg.standing_pose(self.nominal_height)) * 4
+        (body frame origin at ``nominal_height``, feet below the thigh joints:
+        ``LegChain.standing_pose``)."""
+        return tuple(v for chain in self.leg_chains for v in chain.standing_pose(self.nominal_height))
+
+
+# at the end: leg_chain needs this module's JointActuation, this module's RobotDescription.legs its LegChain
+from quadtrack.robot.leg_chain import LegChain  # noqa: E402

@@ -6,8 +6,9 @@ The mapping file (YAML) names, in the user's MJCF, the parts the controller and 
     summary: my quadruped with my arm # one line for listings (optional)
     nominal_height: 0.40              # standing height of the base body's origin (m)
     base: {body: trunk, imu_site: imu}            # the free body; imu_site optional (added at its origin)
-    legs:                                         # FR, FL, RR, RL: hip abduction, thigh, calf joints and foot sphere
-      FR: {hip: FR_hip_joint, thigh: FR_thigh_joint, calf: FR_calf_joint, foot: FR_foot}
+    legs:                                         # FR, FL, RR, RL: hip abduction, thigh, calf joints and foot
+      FR: {hip: FR_hip_joint, thigh: FR_thigh_joint, calf: FR_calf_joint, foot: FR_foot}   # foot: geom, site or body
+      RR: {..., knee: forward}                    # only where the knee's range bends both ways
       FL: {...}
       RR: {...}
       RL: {...}
@@ -16,14 +17,20 @@ The mapping file (YAML) names, in the user's MJCF, the parts the controller and 
       base_body: arm_base                         # the arm's base frame S
       joints: [joint1, joint2, joint3, joint4, joint5, joint6]
       end_effector_site: tool                     # or end_effector_body: hand (a site is added at its origin)
-      ready_pose: [...]                           # rad, the pose the arm holds while not servoing
+      ready_pose: [...]                           # rad, optional: the pose the arm holds while not servoing;
+                                                  # else solved (robot.ready_pose: tool ahead, in the camera's view)
       folded_pose: [...]                          # rad, optional (default the ready pose)
       torque_limits: [...]                        # N m, optional: else the model's actuators'
     gripper: {joints: [left_finger, right_finger], actuators: [left_servo, right_servo]}   # actuators optional
+    # or one joint, hinge or slide, with its ends (else the range rule of robot.gripper):
+    #   gripper: {joints: [jointGripper], open: [-1.5], closed: [0.0]}
     camera:
       name: head_camera                           # an MJCF camera fixed to the base
       intrinsics: {width: 640, height: 480, fx: 462.14, fy: 462.14, cx: 320.0, cy: 240.0}  # optional
       third_person: chase                         # optional: a camera for videos (one is added)
+    controller:                                   # optional: the robot's own controller values, over the
+      locomotion: {swing_height: 0.06}            # ones derived by robot.scaling (sections: locomotion,
+                                                  # ibvs, behaviour, arm, grasp_config; a run's config wins)
 
 Every controller model comes from the compiled MJCF (``robot.model_reading``): masses, inertias,
 CoMs, joint and torque limits, leg geometry and the arm's serial chain.  What the world needs and
@@ -40,7 +47,7 @@ from __future__ import annotations
 import functools
 import json
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
@@ -60,12 +67,15 @@ class _Strict(BaseModel):
 
 
 class LegMap(_Strict):
-    """One leg: its hip abduction, thigh and calf hinges and its foot (a sphere geom on the calf)."""
+    """One leg: its hip abduction, thigh and calf (knee) hinges, its foot (a sphere geom on the calf,
+    a site next to one, or the calf body with one) and, when the knee's range bends both ways, the
+    way it bends standing (``forward``: the knee ahead of the thigh-to-foot line, ANYmal's rear legs)."""
 
     hip: _Name
     thigh: _Name
     calf: _Name
     foot: _Name
+    knee: Literal["forward", "backward"] | None = None
 
 
 class LegsMap(_Strict):
@@ -81,7 +91,7 @@ class ArmMap(_Strict):
     joints: Annotated[tuple[_Name, ...], Field(min_length=1)]
     end_effector_site: _Name | None = None
     end_effector_body: _Name | None = None
-    ready_pose: tuple[_Number, ...]
+    ready_pose: tuple[_Number, ...] | None = None
     folded_pose: tuple[_Number, ...] | None = None
     torque_limits: tuple[_Number, ...] | None = None
 
@@ -97,8 +107,26 @@ class ArmMap(_Strict):
 
 
 class GripperMap(_Strict):
-    joints: tuple[_Name, _Name]
-    actuators: tuple[_Name, _Name] | None = None
+    """One or two finger joints (hinge or slide); ``open`` / ``closed``: their values (m or rad) at
+    the two ends, else the range rule of ``robot.gripper``; ``actuators``: the model's own gripper
+    actuators whose gains the world's servos take (else those it finds on the gripper joints);
+    ``keyframe``: a keyframe of the MJCF whose finger values the run starts from."""
+
+    joints: Annotated[tuple[_Name, ...], Field(min_length=1, max_length=2)]
+    open: tuple[_Number, ...] | None = None
+    closed: tuple[_Number, ...] | None = None
+    actuators: Annotated[tuple[_Name, ...], Field(min_length=1)] | None = None
+    keyframe: _Name | None = None
+
+    @model_validator(mode="after")
+    def _check(self) -> GripperMap:
+        if (self.open is None) != (self.closed is None):
+            raise ValueError("give both open and closed (one value per joint), or neither")
+        for name in ("open", "closed"):
+            value = getattr(self, name)
+            if value is not None and len(value) != len(self.joints):
+                raise ValueError(f"{name} has {len(value)} values; the gripper has {len(self.joints)} joints")
+        return self
 
 
 class Intrinsics(_Strict):
@@ -121,6 +149,11 @@ class BaseMap(_Strict):
     imu_site: _Name | None = None
 
 
+#: Sections of the run configuration a mapping file's ``controller:`` block may set (the robot's own
+#: overrides of the derived values, ``experiments.controller_scaling``).
+CONTROLLER_SECTIONS = ("locomotion", "ibvs", "behaviour", "arm", "grasp_config")
+
+
 class RobotMapping(_Strict):
     """The mapping file (see the module docstring)."""
 
@@ -132,6 +165,28 @@ class RobotMapping(_Strict):
     arm: ArmMap
     gripper: GripperMap
     camera: CameraMap
+    controller: dict[str, dict[str, Any]] | None = None
+
+    @model_validator(mode="after")
+    def _one_role_per_joint(self) -> RobotMapping:
+        for key in self.controller or {}:
+            if key not in CONTROLLER_SECTIONS:
+                raise ValueError(f"controller.{key}: unknown section; allowed: {', '.join(CONTROLLER_SECTIONS)}")
+        seen: dict[str, str] = {}
+        for field, joint in _joint_roles(self):
+            if joint in seen:
+                raise ValueError(f"{field}: joint {joint!r} is already {seen[joint]}; allowed: each joint in one "
+                                 "role (one leg joint, one arm joint or one gripper joint)")
+            seen[joint] = field
+        return self
+
+
+def _joint_roles(mapping: RobotMapping) -> list[tuple[str, str]]:
+    """(field, joint name) of every joint the mapping names, legs first."""
+    out = [(f"legs.{leg}.{j}", getattr(getattr(mapping.legs, leg), j)) for leg in LEG_NAMES for j in LEG_JOINTS]
+    out += [(f"arm.joints[{i}]", n) for i, n in enumerate(mapping.arm.joints)]
+    out += [(f"gripper.joints[{i}]", n) for i, n in enumerate(mapping.gripper.joints)]
+    return out
 
 
 def read_mapping(path: str | Path) -> RobotMapping:
@@ -145,7 +200,8 @@ def read_mapping(path: str | Path) -> RobotMapping:
     try:  # through JSON, as the run configuration: strict types, and JSON arrays for the tuples
         return RobotMapping.model_validate_json(json.dumps(data))
     except ValidationError as exc:
-        raise ConfigError(f"robot file {path}: {format_validation_error(exc, '', RobotMapping)}") from None
+        message = format_validation_error(exc, "", RobotMapping).removeprefix(": ")  # a whole-file check has no field
+        raise ConfigError(f"robot file {path}: {message}") from None
 
 
 def robot_names(mapping: RobotMapping) -> RobotNames:
@@ -183,14 +239,18 @@ def _subtree(body) -> list:
     return out
 
 
-def user_spec(mjcf: Path, mapping: RobotMapping, names: RobotNames, desc: RobotDescription | None = None):
+def user_spec(mjcf: Path, mapping: RobotMapping, names: RobotNames, desc: RobotDescription | None = None,
+              gripper_tendons: frozenset[str] = frozenset()):
     """The user's MJCF as a ``mujoco.MjSpec`` with the sites and cameras the world needs; with
-    ``desc``, also the world's actuators (replacing the model's own on the mapped joints) and
-    sensors, with ``desc``'s torque limits and gripper."""
-    import mujoco
+    ``desc``, also the world's actuators (replacing the model's own on the mapped joints and on
+    ``gripper_tendons``, the tendons made of gripper joints alone) and sensors, with ``desc``'s
+    torque limits and gripper."""
+    from quadtrack.mujoco_runtime import import_mujoco
 
+    mujoco = import_mujoco()
     from quadtrack.robot.camera_frames import PIXEL_PITCH, mujoco_principal_offset
     from quadtrack.robot.description import CameraDescription
+    from quadtrack.robot.foot_naming import name_feet
     from quadtrack.robot.mjcf import add_actuators_and_sensors, add_third_person_camera
 
     try:
@@ -198,6 +258,7 @@ def user_spec(mjcf: Path, mapping: RobotMapping, names: RobotNames, desc: RobotD
     except ValueError as exc:
         raise ModelError(f"mjcf: MuJoCo cannot load {mjcf}: {' '.join(str(exc).split())}") from None
     base = _find(spec, "body", mapping.base.body, "base.body")
+    name_feet(spec, _feet(mapping), PREFIX)
     if mapping.base.imu_site is None:
         base.add_site(name=names.imu_site, size=(0.01, 0.01, 0.01))
     if mapping.arm.end_effector_body is not None:
@@ -219,11 +280,17 @@ def user_spec(mjcf: Path, mapping: RobotMapping, names: RobotNames, desc: RobotD
                 geom.group = names.arm_geom_group
     if desc is not None:
         mapped = set(names.joints)
+        tendon = mujoco.mjtTrn.mjTRN_TENDON
         for actuator in list(spec.actuators):
-            if actuator.target in mapped:
+            on_tendon = actuator.trntype == tendon and actuator.target in gripper_tendons
+            if on_tendon or (actuator.trntype != tendon and actuator.target in mapped):
                 spec.delete(actuator)
         add_actuators_and_sensors(spec, desc, names)
     return spec
+
+
+def _feet(mapping: RobotMapping) -> dict[str, str]:
+    return {leg: getattr(mapping.legs, leg).foot for leg in LEG_NAMES}
 
 
 def _compile(spec, where: str):
@@ -245,29 +312,61 @@ def _load(path: str, stamp: tuple[int, ...]) -> RobotModel:
     names = robot_names(mapping)
     intrinsics = None if mapping.camera.intrinsics is None else mapping.camera.intrinsics.model_dump()
     try:
-        model = _compile(user_spec(mjcf, mapping, names), "mjcf")
-        reading = names if mapping.gripper.actuators is None else _with_gripper_servos(names, mapping.gripper.actuators)
-        desc = read_description(model, reading, RobotDescription(), ready_pose=mapping.arm.ready_pose,
-                                folded_pose=mapping.arm.folded_pose or mapping.arm.ready_pose,
+        import dataclasses
+
+        from quadtrack.robot.foot_naming import name_feet
+
+        spec = user_spec(mjcf, mapping, names)
+        # the feet by their geoms' names (user_spec named the unnamed ones: this finds them again)
+        names = dataclasses.replace(names, foot_geoms=name_feet(spec, _feet(mapping), PREFIX))
+        model = _compile(spec, "mjcf")
+        g = mapping.gripper
+        ready = mapping.arm.ready_pose or (0.0,) * len(mapping.arm.joints)  # solved below when not given
+        desc = read_description(model, names, RobotDescription(), ready_pose=ready,
+                                folded_pose=mapping.arm.folded_pose or ready,
                                 nominal_height=mapping.nominal_height, camera_intrinsics=intrinsics,
                                 leg_torque_limits=mapping.legs.torque_limits,
-                                arm_torque_limits=mapping.arm.torque_limits)
-        robot = RobotModel(name=path, summary=mapping.summary, description=desc, names=names,
-                           build_spec=functools.partial(_build, mjcf, mapping, names), sources=str(mjcf))
+                                arm_torque_limits=mapping.arm.torque_limits,
+                                knees=tuple(getattr(mapping.legs, leg).knee for leg in LEG_NAMES),
+                                gripper={"closed": g.closed, "open": g.open, "actuators": g.actuators,
+                                         "keyframe": g.keyframe})
+        if mapping.arm.ready_pose is None:
+            desc = _with_ready_pose(desc, mapping.arm.folded_pose)
+        build = functools.partial(_build, mjcf, mapping, names, _gripper_tendons(model, names))
+        robot = RobotModel(name=path, summary=mapping.summary, description=desc, names=names, build_spec=build,
+                           sources=str(mjcf), controller=mapping.controller or {})
         _compile(robot.spec(), "mjcf")
     except ModelError as exc:
         raise ModelError(f"robot file {path}: {exc}") from None
     return robot
 
 
-def _with_gripper_servos(names: RobotNames, servos: tuple[str, str]) -> RobotNames:
+def _with_ready_pose(desc: RobotDescription, folded: tuple[float, ...] | None) -> RobotDescription:
+    """``desc`` with the ready pose of ``robot.ready_pose``'s rule (and as the folded pose unless given)."""
     import dataclasses
 
-    return dataclasses.replace(names, gripper_servos=servos)
+    from quadtrack.robot.ready_pose import solve_ready_pose
+
+    q, _ = solve_ready_pose(desc.arm, desc.camera)
+    arm = dataclasses.replace(desc.arm, ready_pose=q, folded_pose=folded or q)
+    return dataclasses.replace(desc, arm=arm)
 
 
-def _build(mjcf: Path, mapping: RobotMapping, names: RobotNames, desc: RobotDescription):
-    return user_spec(mjcf, mapping, names, desc)
+def _gripper_tendons(model, names: RobotNames) -> frozenset[str]:
+    """Names of the tendons that the model's gripper actuators pull (made of gripper joints alone)."""
+    from quadtrack.mujoco_runtime import import_mujoco
+    from quadtrack.robot.gripper import driving_actuators
+
+    mujoco = import_mujoco()
+
+    joints = [model.joint(n).id for n in names.gripper_joints]
+    return frozenset(model.tendon(int(model.actuator_trnid[a, 0])).name for a in driving_actuators(model, joints)
+                     if int(model.actuator_trntype[a]) == mujoco.mjtTrn.mjTRN_TENDON)
+
+
+def _build(mjcf: Path, mapping: RobotMapping, names: RobotNames, gripper_tendons: frozenset[str],
+           desc: RobotDescription):
+    return user_spec(mjcf, mapping, names, desc, gripper_tendons)
 
 
 def load_robot_file(path: str | Path) -> RobotModel:
@@ -295,6 +394,11 @@ def mapping_dict(robot: RobotModel, mjcf_name: str) -> dict[str, Any]:
     legs: dict[str, Any] = {leg: {"hip": n.leg_joints[3 * k], "thigh": n.leg_joints[3 * k + 1],
                                   "calf": n.leg_joints[3 * k + 2], "foot": n.foot_geoms[k]}
                             for k, leg in enumerate(LEG_NAMES)}
+    from quadtrack.robot.leg_reading import knee_direction
+
+    for leg, chain in zip(LEG_NAMES, d.leg_chains, strict=True):
+        if chain.joints[2].lower < 0.0 < chain.joints[2].upper:  # a range that bends both ways: say which
+            legs[leg]["knee"] = knee_direction(chain, d.nominal_height)
     cam = d.camera
     return {
         "mjcf": mjcf_name, "summary": robot.summary, "nominal_height": d.nominal_height,
@@ -302,7 +406,8 @@ def mapping_dict(robot: RobotModel, mjcf_name: str) -> dict[str, Any]:
         "legs": legs,
         "arm": {"base_body": n.arm_base_body, "joints": list(n.arm_joints), "end_effector_site": n.end_effector_site,
                 "ready_pose": list(d.arm.ready_pose), "folded_pose": list(d.arm.folded_pose)},
-        "gripper": {"joints": list(n.gripper_joints), "actuators": list(n.gripper_servos)},
+        "gripper": {"joints": list(n.gripper_joints), "actuators": list(n.gripper_servos),
+                    "closed": list(d.gripper.closed), "open": list(d.gripper.open)},
         "camera": {"name": n.onboard_camera, "third_person": n.third_person_camera,
                    "intrinsics": {"width": cam.width, "height": cam.height, "fx": cam.fx, "fy": cam.fy, "cx": cam.cx,
                                   "cy": cam.cy}},

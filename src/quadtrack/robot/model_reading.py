@@ -7,18 +7,16 @@ user's MJCF and the built-in robot's own model give their controller models the 
 
 What is read, all at the model's reference configuration (``qpos0``, base at the origin):
 
-* legs: joint anchors, axes and the foot sphere, which must have the topology of
-  :class:`~quadtrack.robot.description.LegDescription` (hip abduction about body x at height 0,
-  thigh offset along y, thigh and calf about y, foot straight below the knee, four mirror images);
-  link masses, CoMs and inertias (the diagonal in body axes: the leg model has no products of
-  inertia), joint ranges, damping, friction, armature and torque limits;
+* legs: four general three-hinge chains (``robot.leg_reading``): joint anchors and axes, the foot
+  sphere (named by geom, site or body), link masses, CoMs and full inertias, joint ranges, damping,
+  friction, armature and torque limits, each leg its own;
 * arm: the serial chain from the arm base S to the end effector (each joint's placement, axis and
   pivot), joint limits, torque limits;
 * mass: the trunk (every body fixed to the base), each arm link (the bodies its joint moves
   rigidly, fingers at their reference position) and the total (:class:`MassModel`);
 * camera: pose on the base and intrinsics (from ``sensorsize``/``focalpixel``/``principalpixel``,
   else ``fovy`` and ``resolution``);
-* gripper: opening range and servo gains.
+* gripper: its joints' closed and open values, its travel and servo gains (``robot.gripper``).
 
 The ready and folded arm poses, the nominal height and the parts a model cannot carry come from a
 template description (the mapping file's values, or the built-in robot's own).
@@ -38,7 +36,6 @@ from quadtrack.geometry import camera_rotation_in_body, matrix_to_euler_zyx, mat
 from quadtrack.robot.camera_frames import R_OPENCV_MUJOCO
 from quadtrack.robot.description import (
     LEG_NAMES,
-    LEG_SIDES,
     ArmDescription,
     ArmInertialDescription,
     BaseDescription,
@@ -46,23 +43,22 @@ from quadtrack.robot.description import (
     CameraDescription,
     ChainJoint,
     JointActuation,
-    LegDescription,
-    LinkInertial,
     MassModel,
     RobotDescription,
     SerialChain,
 )
+from quadtrack.robot.leg_reading import read_legs
 
-#: Geometry the leg model assumes holds to this (m, and unit vectors' components).
+#: The camera's orientation must be the controller's camera model's to this (unit vectors' components).
 LEG_TOLERANCE = 1e-6
 
 _LEG_LINKS = ("hip", "thigh", "calf")
 
 
 def _mujoco():
-    import mujoco
+    from quadtrack.mujoco_runtime import import_mujoco
 
-    return mujoco
+    return import_mujoco()
 
 
 def element_id(model, kind: str, name: str, role: str) -> int:
@@ -198,41 +194,9 @@ def torque_limit(model, joint_id: int, role: str, given: float | None = None) ->
     return min(limits)
 
 
-def _leg_geometry(ref: _Reference, k: int, joints: tuple[int, int, int], foot: int, name: str) -> dict[str, float]:
-    """The leg model's lengths of leg ``k`` (m), or a one-line ModelError saying which assumption fails."""
-    model, data = ref.model, ref.data
-    sx, sy = LEG_SIDES[k]
-    o = [ref.point(data.xanchor[j]) for j in joints]
-    a = [ref.vector(data.xaxis[j]) for j in joints]
-    p = ref.point(data.geom_xpos[foot])
-    tol = LEG_TOLERANCE
-
-    def need(cond: bool, what: str) -> None:
-        require(bool(cond), ModelError, f"leg {name}: {what} (the controller's leg model: hip abduction about body x "
-                "at the body's height, thigh offset along y, thigh and calf about y, foot straight below the knee)")
-
-    need(np.allclose(a[0], (1, 0, 0), atol=tol), f"the hip joint's axis is {np.round(a[0], 6).tolist()}, not +x")
-    for i in (1, 2):
-        need(np.allclose(a[i], (0, 1, 0), atol=tol),
-             f"the {_LEG_LINKS[i]} joint's axis is {np.round(a[i], 6).tolist()}, not +y")
-    need(abs(o[0][2]) < tol, f"the hip joint is {o[0][2]:.6g} m above the body origin, not at its height")
-    need(o[0][0] * sx > 0 and o[0][1] * sy > 0, f"the hip joint at {np.round(o[0], 6).tolist()} is not on the "
-         f"{'front' if sx > 0 else 'rear'} {'left' if sy > 0 else 'right'}")
-    d = o[1] - o[0]
-    need(abs(d[0]) < tol and abs(d[2]) < tol and d[1] * sy >= -tol, "the thigh joint is not offset from the hip "
-         "along y, outwards")
-    l1 = o[2] - o[1]
-    need(abs(l1[0]) < tol and abs(l1[1]) < tol and l1[2] < 0, "the knee is not straight below the thigh joint")
-    l2 = p - o[2]
-    need(abs(l2[0]) < tol and abs(l2[1]) < tol and l2[2] < 0, "the foot is not straight below the knee")
-    mj = _mujoco()
-    need(int(model.geom_type[foot]) == mj.mjtGeom.mjGEOM_SPHERE, "the foot geom must be a sphere")
-    return {"hip_x": abs(float(o[0][0])), "hip_y": abs(float(o[0][1])), "thigh_offset": abs(float(d[1])),
-            "thigh_length": float(-l1[2]), "calf_length": float(-l2[2]), "foot_radius": float(model.geom_size[foot, 0])}
-
-
 def _actuation(model, j: int, role: str, given: float | None) -> JointActuation:
-    require(bool(model.jnt_limited[j]), ModelError, f"{role}: the joint must have a range (limited)")
+    require(bool(model.jnt_limited[j]), ModelError,
+            f"{role}: the joint has no range (not limited); allowed: a limited hinge (give it a range in the MJCF)")
     lo, hi = (float(v) for v in model.jnt_range[j])
     dof = int(model.jnt_dofadr[j])
     return JointActuation(lower=lo, upper=hi, torque_limit=torque_limit(model, j, role, given),
@@ -282,7 +246,9 @@ def read_description(model, names, template: RobotDescription | None = None, *,
                      ready_pose: tuple[float, ...] | None = None, folded_pose: tuple[float, ...] | None = None,
                      nominal_height: float | None = None, camera_intrinsics: dict[str, Any] | None = None,
                      leg_torque_limits: tuple[float, float, float] | None = None,
-                     arm_torque_limits: tuple[float, ...] | None = None) -> RobotDescription:
+                     arm_torque_limits: tuple[float, ...] | None = None,
+                     knees: tuple[str | None, ...] | None = None,
+                     gripper: dict[str, Any] | None = None) -> RobotDescription:
     """The controller's description of the robot in the compiled ``model``.
 
     Args:
@@ -297,6 +263,11 @@ def read_description(model, names, template: RobotDescription | None = None, *,
         camera_intrinsics: ``width, height, fx, fy, cx, cy`` to use instead of the model camera's.
         leg_torque_limits: (hip, thigh, calf) (N m) instead of the model's actuators'.
         arm_torque_limits: (dof,) (N m) instead of the model's actuators'.
+        knees: per leg ``"forward"``, ``"backward"`` or None: the knee's bending direction in the
+            standing pose (None: from the knee joint's range, ``robot.leg_reading``).
+        gripper: what the mapping gives of the gripper (``robot.gripper``): ``closed`` and ``open``
+            (the finger joints' values, instead of the range rule), ``actuators`` (the model's own
+            gripper actuators whose gains the servos take).
 
     Raises:
         ModelError: a named element is missing, or the robot is not one the controller models.
@@ -309,6 +280,9 @@ def read_description(model, names, template: RobotDescription | None = None, *,
     base = ref.base
     require(len(names.leg_joints) == 12 and len(names.foot_geoms) == 4, ModelError,
             "legs: 4 legs of 3 joints (hip, thigh, calf) and a foot each are needed")
+    repeated = sorted({n for n in names.leg_joints if list(names.leg_joints).count(n) > 1})
+    require(not repeated, ModelError, f"legs: joint {repeated[0] if repeated else ''!r} is given to more than one "
+            "leg joint; allowed: 12 different joints")
     leg_j = [[_hinge(model, names.leg_joints[3 * k + i], f"leg {LEG_NAMES[k]} {_LEG_LINKS[i]} joint")
               for i in range(3)] for k in range(4)]
     arm_j = [_hinge(model, n, f"arm joint {i + 1}") for i, n in enumerate(names.arm_joints)]
@@ -319,29 +293,18 @@ def read_description(model, names, template: RobotDescription | None = None, *,
     owners.update({int(model.jnt_bodyid[j]): f"arm:{i}" for i, j in enumerate(arm_j)})
     groups = _groups(model, base, owners)
 
-    # legs
-    geometry, feet = [], []
-    for k, leg in enumerate(LEG_NAMES):
-        foot = element_id(model, "geom", names.foot_geoms[k], f"leg {leg} foot")
-        require(int(model.geom_bodyid[foot]) in groups[f"{leg}:2"], ModelError,
-                f"leg {leg} has no foot: geom {names.foot_geoms[k]!r} is not on its calf")
-        feet.append(foot)
-        geometry.append(_leg_geometry(ref, k, tuple(leg_j[k]), foot, leg))
-    for k in range(1, 4):
-        for key, v in geometry[k].items():
-            require(abs(v - geometry[0][key]) < LEG_TOLERANCE, ModelError,
-                    f"leg {LEG_NAMES[k]}: {key} {v:.6g} m differs from leg FR's {geometry[0][key]:.6g} m; "
-                    "the controller's leg model needs four mirror-image legs")
-    links = {}
-    for i, link in enumerate(_LEG_LINKS):
-        mass, com, inertia = ref.inertia(groups[f"FR:{i}"])
-        anchor = ref.point(ref.data.xanchor[leg_j[0][i]])
-        links[link] = LinkInertial(mass, tuple(float(v) for v in com - anchor),
-                                   tuple(float(v) for v in np.diag(inertia)))
-    acts = {f"{link}_joint": _actuation(model, leg_j[0][i], f"leg FR {link} joint",
-                                        None if leg_torque_limits is None else leg_torque_limits[i])
-            for i, link in enumerate(_LEG_LINKS)}
-    leg = LegDescription(**geometry[0], **links, **acts, foot_friction=template.leg.foot_friction)
+    # legs: four general three-hinge chains (robot.leg_reading)
+    def actuation(k: int, i: int, j: int) -> JointActuation:
+        return _actuation(model, j, f"leg {LEG_NAMES[k]} {_LEG_LINKS[i]} joint",
+                          None if leg_torque_limits is None else leg_torque_limits[i])
+
+    if knees is None and template.legs is not None:  # a description's own model: its knees bend its way
+        knees = tuple(chain.bend for chain in template.legs)
+    chains = read_legs(ref, leg_j, list(names.foot_geoms), groups, actuation, knees)
+    # the builder's leg stays the template's (the read chains are what the controller uses); its
+    # actuation is the front-right leg's, as the world's motors are
+    leg = dataclasses.replace(template.leg, hip_joint=chains[0].joints[0], thigh_joint=chains[0].joints[1],
+                              calf_joint=chains[0].joints[2])
 
     # arm chain
     s_body = element_id(model, "body", names.arm_base_body, "arm base body")
@@ -401,31 +364,44 @@ def read_description(model, names, template: RobotDescription | None = None, *,
         frictionloss=tuple(float(model.dof_frictionloss[d]) for d in dofs),
         armature=tuple(float(model.dof_armature[d]) for d in dofs))
 
-    gripper = _gripper(model, names, template)
+    gripper_desc = _gripper(model, names, template, ee, gripper or {})
     camera = _camera(ref, names.onboard_camera, groups["trunk"], camera_intrinsics, template.camera)
     return RobotDescription(arm=arm, camera=camera, nominal_height=height, base=base_desc, leg=leg,
-                            arm_inertial=arm_inertial, gripper=gripper, mass_model=mass_model)
+                            arm_inertial=arm_inertial, gripper=gripper_desc, mass_model=mass_model, legs=chains)
 
 
-def _gripper(model, names, template: RobotDescription):
-    """The template's gripper with the model's opening range and servo gains."""
-    g = template.gripper
-    fields: dict[str, Any] = {}
-    joints = [element_id(model, "joint", n, f"gripper joint {n!r}") for n in names.gripper_joints]
-    uppers = [float(model.jnt_range[j, 1]) for j in joints if bool(model.jnt_limited[j])]
-    if uppers:
-        fields["max_opening"] = 2.0 * min(uppers)
-    mj = _mujoco()
-    for n in names.gripper_servos:
-        a = mj.mj_name2id(model, mj.mjtObj.mjOBJ_ACTUATOR, n)
-        if a < 0:
-            continue  # added to the model by the world's spec builder with the template's gains
-        if int(model.actuator_gaintype[a]) == mj.mjtGain.mjGAIN_FIXED and float(model.actuator_gainprm[a, 0]) > 0:
-            fields["kp"] = float(model.actuator_gainprm[a, 0])
-        if bool(model.actuator_forcelimited[a]):
-            fields["force_limit"] = float(np.max(np.abs(model.actuator_forcerange[a])))
-        break
-    return dataclasses.replace(g, **fields)
+def _gripper(model, names, template: RobotDescription, ee_site: int, given: dict[str, Any]):
+    """The template's gripper with the model's joint ends, travel and servo gains (``robot.gripper``):
+    ``given["closed"]``, ``given["open"]`` as the mapping gives them, else the range rule;
+    ``given["actuators"]`` the mapping's names of the model's own gripper actuators (each must exist
+    and move gripper joints only), else those the model has on them."""
+    from quadtrack.robot.gripper import driving_actuators, keyframe_values, read_law, servo_gains
+
+    joints = [element_id(model, "joint", n, f"gripper.joints: joint {n!r}") for n in names.gripper_joints]
+    law = read_law(model, joints, ee_site, given.get("closed"), given.get("open"))
+    driving = driving_actuators(model, joints)
+    gripper_actuators = given.get("actuators")
+    if gripper_actuators is None:
+        actuators = driving
+    else:
+        actuators = []
+        mj = _mujoco()
+        allowed = [model.actuator(a).name for a in driving] or ["none: leave gripper.actuators out"]
+        for i, n in enumerate(gripper_actuators):
+            a = mj.mj_name2id(model, mj.mjtObj.mjOBJ_ACTUATOR, n)
+            require(a in driving, ModelError,
+                    f"gripper.actuators[{i}]: {n!r} is " + ("not an actuator of the model" if a < 0 else
+                                                          "an actuator that does not move the gripper joints alone")
+                    + f"; allowed: the model's actuators on the gripper joints or their tendons ({', '.join(allowed)})")
+            actuators.append(a)
+    gains = servo_gains(model, actuators, joints)
+    if not gains:  # the description's fingertip stiffness and force, at the first joint's lever
+        r = law.levers[0]
+        gains = {"kp": template.gripper.kp * r * r, "force_limit": template.gripper.force_limit * r}
+    start = template.gripper.start if given.get("keyframe") is None else \
+        keyframe_values(model, joints, given["keyframe"])
+    return dataclasses.replace(template.gripper, max_opening=law.max_opening, closed=law.closed, open=law.open,
+                               start=start, **gains)
 
 
 #: Intrinsics read back from a model agree with the description's to this (relative): MuJoCo keeps a
@@ -449,4 +425,5 @@ def controller_description(robot, desc: RobotDescription | None = None) -> Robot
     given = {k: getattr(desc.camera, k) for k in ("width", "height", "fx", "fy", "cx", "cy")}
     found = _model_intrinsics(model, c, robot.names.onboard_camera)
     agree = all(abs(found[k] - v) <= INTRINSICS_TOLERANCE * max(abs(v), 1.0) for k, v in given.items())
-    return read_description(model, robot.names, desc, camera_intrinsics=given if agree else found)
+    return read_description(model, robot.names, desc, camera_intrinsics=given if agree else found,
+                            gripper={"closed": desc.gripper.closed, "open": desc.gripper.open})

@@ -11,6 +11,8 @@ was rendered and the recording does not want one).  The same writers serve ``qua
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 from quadtrack.errors import ConfigError
@@ -35,13 +37,14 @@ class Recording:
         formats: any of ``FORMATS``.
         out_dir: where ``recording.rrd`` / ``recording.mcap`` go.
         title: the run's name, shown by the viewers.
+        config_json: the run's configuration (``config.json``'s text), kept in the MCAP metadata.
     """
 
-    def __init__(self, formats: tuple[str, ...], out_dir: Path, title: str):
+    def __init__(self, formats: tuple[str, ...], out_dir: Path, title: str, config_json: str = "{}"):
         self.writers = []
         try:
             for fmt in formats:
-                self.writers.append(_writer(fmt, out_dir / FORMATS[fmt], title))
+                self.writers.append(_writer(fmt, out_dir / FORMATS[fmt], title, config_json))
         except ImportError as exc:
             raise ConfigError(f"recordings need the record extra: pip install -e '.[record]' ({exc.name} missing)"
                               ) from None
@@ -49,25 +52,46 @@ class Recording:
         self.wants_images = True
 
     def on_tick(self, world, log, k: int, image) -> None:
-        """Row ``k`` of ``log`` (a ``RunLog`` or its ``data`` dict) with ``world`` in that tick's state."""
-        data = getattr(log, "data", log)
+        """Row ``k`` of ``log`` (a ``RunLog``, whose rows may be streamed to disk but for the current
+        ones, or a dict of whole channels) with ``world`` in that tick's state."""
+        data = log.window() if hasattr(log, "window") else log
         for w in self.writers:
-            w.on_tick(world, data, k, image)
+            with _naming(w.path):
+                w.on_tick(world, data, k, image)
 
     def close(self) -> None:
+        """Close every writer (all of them, even after one fails; the first error is raised)."""
+        error = None
         for w in self.writers:
-            w.close()
+            try:
+                with _naming(w.path):
+                    w.close()
+            except OSError as exc:
+                error = error or exc
+        if error is not None:
+            raise error
 
     @property
     def paths(self) -> list[Path]:
         return [w.path for w in self.writers]
 
 
-def _writer(fmt: str, path: Path, title: str):
+@contextmanager
+def _naming(path: Path) -> Iterator[None]:
+    """An ``OSError`` (a full disk) raised by a writer names its file (a buffered write's does not)."""
+    try:
+        yield
+    except OSError as exc:
+        if exc.filename is None:
+            raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from None
+        raise
+
+
+def _writer(fmt: str, path: Path, title: str, config_json: str):
     if fmt == "rrd":
         from quadtrack.experiments.recording.rerun_writer import RerunWriter
 
         return RerunWriter(path, title)
     from quadtrack.experiments.recording.mcap_writer import McapWriter
 
-    return McapWriter(path, title)
+    return McapWriter(path, title, config_json)

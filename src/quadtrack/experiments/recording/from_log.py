@@ -54,7 +54,11 @@ def export(config: RunConfig, log: dict, out_dir: Path, formats: tuple[str, ...]
         raise ConfigError(f"log.npz lacks {', '.join(missing)} (a run made before recordings existed); "
                           "repeat it with quadtrack run --config DIR/config.json")
     world = world_of(config)
-    recording = Recording(formats, out_dir, config.scenario)
+    import json
+
+    from quadtrack.experiments.config import to_dict
+
+    recording = Recording(formats, out_dir, config.scenario, json.dumps(to_dict(config), indent=2))
     try:
         for k in range(len(log["t"])):
             restore(world, log, k)
@@ -66,5 +70,7 @@ def export(config: RunConfig, log: dict, out_dir: Path, formats: tuple[str, ...]
 
 
 def load_log(path: Path) -> dict[str, np.ndarray]:
-    with np.load(path) as npz:
-        return {k: npz[k] for k in npz.files}
+    """A run's ``log.npz``; a damaged file is a ``ConfigError`` naming it."""
+    from quadtrack.validation import read_npz
+
+    return read_npz(path, "log")

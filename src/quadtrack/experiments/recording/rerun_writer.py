@@ -20,14 +20,19 @@ from pathlib import Path
 import numpy as np
 
 from quadtrack.experiments.recording.scene import (
+    PathTrace,
     body_names,
     centroid_pixel,
     detected_pixels,
     matrix_to_xyzw,
-    path,
     xyzw,
 )
 from quadtrack.vision.camera import PinholeCamera
+
+#: servo ticks (30 Hz) between checks that rerun's file sink is still writing (one a second)
+CHECK_EVERY = 30
+#: how long (s) a check waits for the sink to catch up
+FLUSH_TIMEOUT_S = 30.0
 
 TIMELINE = "sim_time"
 JPEG_QUALITY = 85
@@ -50,15 +55,26 @@ class RerunWriter:
     """Streams a run to ``path`` (see the module docstring)."""
 
     def __init__(self, path: Path, title: str):
+        import os
+
+        # rerun's Rust side logs a failed write in several lines of its own; the run reports it in one
+        # (``_write_error``).  A user's own RUST_LOG is kept.
+        os.environ.setdefault("RUST_LOG", "off")
         import rerun as rr
 
         self.rr = rr
         self.path = path
-        self.rec = rr.RecordingStream("quadtrack", recording_id=title)
+        # a recording id of its own per run (two runs opened together stay apart); the title is
+        # the recording's name
+        import uuid
+
+        self.rec = rr.RecordingStream("quadtrack", recording_id=f"{title}-{uuid.uuid4()}")
         self.rec.set_log_time_enabled(False)  # one timeline, the simulated time: no wall-clock stamps
         self.rec.save(str(path))
+        self._ticks = 0
         self._started = False
         self.camera: PinholeCamera | None = None
+        self.traces = {name: PathTrace(name) for name in ("target", "ee")}  # drawn as they grow
 
     def _start(self, world, log: dict) -> None:
         rr, rec, model = self.rr, self.rec, world.model
@@ -134,12 +150,45 @@ class RerunWriter:
         for name in ("h_o", "h_t"):
             uv = centroid_pixel(self.camera, log[name][k])
             rec.log(f"world/camera/image/{name}", rr.Points2D(np.zeros((0, 2)) if uv is None else [uv]))
-        rec.log("world/paths/target", rr.LineStrips3D([path(log, "target", k)]))
-        rec.log("world/paths/end_effector", rr.LineStrips3D([path(log, "ee", k)]))
+        rec.log("world/paths/target", rr.LineStrips3D([self.traces["target"].update(log, k)]))
+        rec.log("world/paths/end_effector", rr.LineStrips3D([self.traces["ee"].update(log, k)]))
         for entity, channel, _ in SERIES:
             rec.log(entity, rr.Scalars(np.atleast_1d(log[channel][k])))
         rec.log("plots/commands/q_arm_dot", rr.Scalars(log["q_arm_dot_cmd"][k]))
+        self._ticks += 1
+        if self._ticks % CHECK_EVERY == 0:
+            self._flush()
+
+    def _flush(self) -> None:
+        """Wait until rerun's file sink has written what was logged; its failure (it only logs the
+        cause, a full disk say, and stops) is an ``OSError`` naming the file and, where a test write
+        beside it shows one, the cause."""
+        try:
+            self.rec.flush(timeout_sec=FLUSH_TIMEOUT_S)
+        except RuntimeError as exc:
+            raise _write_error(self.path, exc) from None
 
     def close(self) -> None:
-        self.rec.flush()
-        self.rec.disconnect()
+        try:
+            self._flush()
+        finally:
+            self.rec.disconnect()
+
+
+def _write_error(path: Path, exc: Exception) -> OSError:
+    """The error of a sink that stopped writing ``path``: what writing a block beside it raises
+    now (ENOSPC, EROFS, ...), or EIO with rerun's own words."""
+    import errno
+    import os
+
+    probe = path.with_name(f".{path.name}.{os.getpid()}.probe")
+    try:
+        with open(probe, "wb") as f:
+            f.write(b"\0" * 65536)
+            f.flush()
+            os.fsync(f.fileno())
+    except OSError as found:
+        return OSError(found.errno, found.strerror or str(found), str(path))
+    finally:
+        probe.unlink(missing_ok=True)
+    return OSError(errno.EIO, f"rerun stopped writing the recording ({exc})", str(path))
