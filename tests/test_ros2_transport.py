@@ -9,7 +9,6 @@ import time
 
 import pytest
 
-pytestmark = pytest.mark.system
 psutil = pytest.importorskip("psutil")
 pytest.importorskip("rosbags")
 
@@ -58,6 +57,7 @@ def _exchange(a, b, n: int = 5) -> list[str]:
     return got
 
 
+@pytest.mark.system
 def test_dds_round_trip_on_loopback():
     cfg = TransportConfig(kind="dds", domain_id=random.randint(1, 200))
     before = _sockets()
@@ -67,6 +67,7 @@ def test_dds_round_trip_on_loopback():
         assert _sockets_ok("dds", before) == []
 
 
+@pytest.mark.system
 def test_zenoh_round_trip_on_loopback():
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     router = TransportConfig(kind="zenoh", zenoh_mode="router", zenoh_listen=(endpoint,), zenoh_connect=())
@@ -78,6 +79,7 @@ def test_zenoh_round_trip_on_loopback():
         assert _sockets_ok("zenoh", before) == []
 
 
+@pytest.mark.system
 def test_raw_zenoh_third_party_decodes_with_rosbags():
     import zenoh
     from rosbags.typesys import Stores, get_typestore
@@ -104,6 +106,7 @@ def test_raw_zenoh_third_party_decodes_with_rosbags():
     assert any("/MP/%/%/quadtrack_sim/%joint_states/sensor_msgs::msg::dds_::JointState_/RIHS01_" in t for t in tokens)
 
 
+@pytest.mark.system
 def test_raw_cyclonedds_third_party_decodes_with_rosbags():
     from cyclonedds.core import Listener
     from cyclonedds.domain import DomainParticipant
