@@ -154,8 +154,8 @@ def test_the_scan_images_every_direction_around_it(robot):
     seen = np.zeros(len(points), bool)
     yaw, rates, pitches = 0.0, [], []
     turns = len(sup.scan_pitches())
-    # pitch slews between turns take a little longer than the turns themselves
-    for k in range(int(round((turns * 2 * math.pi / c.search_yaw_rate + 2.0) / DT))):
+    # pitch slews between turns take a little longer than the turns themselves; first the look
+    for k in range(int(round((c.search_look_time + turns * 2 * math.pi / c.search_yaw_rate + 2.0) / DT))):
         cp, sp = math.cos(sup.pitch), math.sin(sup.pitch)
         R = np.array([[math.cos(yaw), -math.sin(yaw), 0.0], [math.sin(yaw), math.cos(yaw), 0.0], [0, 0, 1.0]]) @ \
             np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
@@ -170,7 +170,10 @@ def test_the_scan_images_every_direction_around_it(robot):
         rates.append(out.command.omega_B[2])
         pitches.append(sup.pitch)
         yaw += out.command.omega_B[2] * DT
-    assert np.allclose(rates, rates[0]) and abs(rates[0]) == pytest.approx(c.search_yaw_rate)
+    n_look = int(math.ceil(c.search_look_time / DT - 1e-9))
+    assert np.all(np.array(rates[:n_look]) == 0.0) and min(pitches[:n_look]) < -0.9 * c.max_pitch  # looked up
+    turning = rates[n_look:]
+    assert np.allclose(turning, turning[0]) and abs(turning[0]) == pytest.approx(c.search_yaw_rate)
     assert min(pitches) < -0.9 * c.max_pitch and max(pitches) > 0.9 * c.max_pitch_down
     assert seen.all(), points[~seen]
 

@@ -25,19 +25,20 @@ def _run(target, duration, features="ground-truth", **kw):
     return d, np.linalg.norm(d["ee"] - d["target"], axis=1), outcome
 
 
-def test_a_target_out_of_view_is_searched_for_by_turning_in_place():
-    """The first 3 s with the target 63 degrees to the left, never seen before: the servo searches
-    by turning toward the left in place (its scan; nothing to walk back to), never walking blind, and
-    finds it within the first quarter turn (measured: found at 1.75 s, yaw rate 0.35 rad/s on average
-    while searching)."""
+def test_a_target_out_of_view_is_searched_for_by_looking_then_turning_in_place():
+    """The first 5 s with the target 63 degrees to the left, never seen before: the servo searches in
+    place (nothing to walk back to), never walking blind: it looks up and down ahead, then turns toward
+    the left and finds the target within the first quarter turn."""
     target = {"start": [0.6, 1.2, 0.50], "yaw": 1.107, "segments": [{"duration": 100, "velocity": [0.1, 0, 0]}]}
-    d, _, outcome = _run(target, 3.0)
+    d, _, outcome = _run(target, 5.0)
     assert not outcome.fell
     searching = d["state"] == SEARCHING
     assert searching[0] and np.all(d["v_B_cmd"][searching] == 0)
-    assert d["omega_B"][searching][:, 2].mean() > 0.2  # turning left, toward the target's side
+    look = d["t"] < 2.0
+    assert d["pitch"][look].min() < -0.2  # looked up first
+    assert d["omega_B"][searching & ~look][:, 2].mean() > 0.2  # then turned left, toward the target's side
     seen = np.flatnonzero(d["lost"] < 0.5)
-    assert seen.size and d["t"][seen[0]] < 2.5
+    assert seen.size and d["t"][seen[0]] < 4.5
 
 
 @pytest.mark.closed_loop

@@ -79,12 +79,12 @@ def test_a_circle_is_tracked():
 
 def test_a_target_out_of_view_is_searched_for_turned_to_and_tracked():
     """A target 90 deg to the left, facing the robot's side: out of view at the start, so the base must
-    turn (yaw) to see it, then face the board's heading (measured: found at 1.57 s by the scan's first
-    turn, 0.026 m; with the earlier nod-first search, 4.6 s)."""
+    turn (yaw) to see it, then face the board's heading (measured: found at 3.9 s, the 2.4 s look up
+    and down, then the scan's first turn; 0.026 m)."""
     log, m = _kinematic({"start": [0.3, 1.3, 0.57], "yaw": math.pi / 2,
                          "segments": [{"duration": 25, "velocity": [0, 0, 0]}]}, duration=25.0)
     assert m["state_fractions"]["searching"] > 0.03
-    assert m["target_acquired_at_s"] is not None and m["target_acquired_at_s"] < 2.0
+    assert m["target_acquired_at_s"] is not None and m["target_acquired_at_s"] < 4.5
     assert m["converged_at_s"] is not None
     assert not m["target_lost"]
     assert m["ee_target_distance_mean_m"] <= 0.035

@@ -123,6 +123,11 @@ class RunConfig:
         if self.behaviours == "auto":
             paper = self.observer in PAPER_OBSERVERS
             object.__setattr__(self, "behaviours", "paper" if paper else "full")
+        if self.observer in PAPER_OBSERVERS and self.ibvs.latency_compensation:
+            # the paper's observers take the frames as delivered, as the paper does: carried forward,
+            # the features doubled the STO's distance under 50 ms of latency (0.018 m against 0.008 m,
+            # tests/test_paper_scenarios.py); the compensation serves the kalman track's delayed fix
+            object.__setattr__(self, "ibvs", dataclasses.replace(self.ibvs, latency_compensation=False))
         if not 0 <= self.seed <= MAX_SEED:
             raise ConfigError(f"seed must lie in [0, {MAX_SEED}], got {self.seed}")
         if not 1.0 <= self.control_rate <= 1000.0:

@@ -14,7 +14,10 @@ position (the base estimator's, never the simulator's) plus the track's relative
 last frame with features.  It first walks back to where the whole layout was in view, ``track_range``
 from that point on the line of sight, facing it (within ``return_tolerance``; at most
 ``return_timeout`` s: a stumble or a prediction that ran on carries the robot away from a target
-that did not move).  Then it scans: whole turns in place at
+that did not move).  A target never seen yet (nothing to walk back to) is first looked for up and
+down where the robot stands (``search_look_time``: half of it at the nose-up scan pitch, half at the
+nose-down one), which finds a target just above or below the view ahead (a high or low target).
+Then it scans: whole turns in place at
 ``search_yaw_rate``, toward the side the point lies on, each turn at the next camera pitch of
 :meth:`Supervisor.scan_pitches` (level, nose up, nose down).  Coverage: one turn images every
 azimuth (a frame every ``search_yaw_rate / 30`` rad, far below the camera's ~69 degree width) over
@@ -60,6 +63,8 @@ class BehaviourConfig:
         yaw_gain: rate (1/s) at which the body turns: toward the target's bearing from the arm base
             while approaching or predicting, to the target's own heading (facing it) while tracking.
         search_yaw_rate: turning rate (rad/s) while searching.
+        search_look_time: how long (s) the search for a target never seen looks up, then down, before
+            its first turn (0: no look).
         return_tolerance: the search's walk back ends within this distance (m) of the point
             ``track_range`` from the last-seen position (and facing it within half ``track_bearing``).
         return_timeout: longest walk back (s) before the scan.
@@ -84,6 +89,7 @@ class BehaviourConfig:
     predict_time: float = 2.5
     yaw_gain: float = 1.5
     search_yaw_rate: float = 0.7
+    search_look_time: float = 2.4
     max_forward: float = 1.0
     max_backward: float = 0.75
     max_lateral: float = 0.75
@@ -108,8 +114,9 @@ class BehaviourConfig:
                      "pitch_rate", "return_tolerance"):
             if not getattr(self, name) > 0:
                 raise ConfigError(f"behaviours {name} must be > 0, got {getattr(self, name)}")
-        if not self.return_timeout >= 0:
-            raise ConfigError(f"behaviours return_timeout must be >= 0 s, got {self.return_timeout}")
+        for name in ("return_timeout", "search_look_time"):
+            if not getattr(self, name) >= 0:
+                raise ConfigError(f"behaviours {name} must be >= 0 s, got {getattr(self, name)}")
         if not self.track_range < self.approach_range:
             raise ConfigError(f"behaviours track_range must be below approach_range ({self.approach_range} m), "
                               f"got {self.track_range}")
@@ -157,6 +164,7 @@ class Supervisor:
         #: when the present search's scan began (s), and its sense of turning (+1 left, -1 right)
         self._scan_start: float | None = None
         self._scan_direction = 1.0
+        self._look_time = 0.0
 
     # ----------------------------------------------------------------------------- geometry
     def _target_in_body(self, R_I_B: np.ndarray) -> np.ndarray:
@@ -300,8 +308,12 @@ class Supervisor:
             # the turn's sense is fixed at the scan's start: toward the side the point lies on
             self._returned, self._scan_start = True, t
             self._scan_direction = 1.0 if self.last_bearing >= 0 else -1.0
+            self._look_time = c.search_look_time if self.last_seen_world is None else 0.0
         levels = self.scan_pitches()
-        turn = int((t - self._scan_start) * c.search_yaw_rate / (2.0 * math.pi))
+        since = t - self._scan_start
+        if since < self._look_time:  # look up, then down, before turning
+            return np.zeros(3), 0.0, levels[1] if since < 0.5 * self._look_time else levels[2]
+        turn = int((since - self._look_time) * c.search_yaw_rate / (2.0 * math.pi))
         return np.zeros(3), self._scan_direction * c.search_yaw_rate, levels[turn % len(levels)]
 
     def _ready(self, q_arm: np.ndarray) -> np.ndarray:

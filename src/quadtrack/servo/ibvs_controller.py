@@ -62,7 +62,7 @@ class IbvsConfig:
             not removed); the law is otherwise the same.
         latency_compensation: read each frame with the camera's pose at its exposure and carry it
             forward to now (``servo.exposure``).  ``False`` is the ablation that reads a late frame
-            as if it were current.
+            as if it were current, and what a run with the paper's observers resolves to.
     """
 
     observer: str = "sto"
