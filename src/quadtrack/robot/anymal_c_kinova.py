@@ -36,7 +36,7 @@ from quadtrack.robot.description import (
     JointActuation,
     RobotDescription,
 )
-from quadtrack.robot.leg_chain import LegChain, mirror_inertia, mirror_vector
+from quadtrack.robot.leg_chain import LegChain, mirrored_leg_fields
 from quadtrack.robot.leg_reading import knee_bend
 
 #: Front-right leg, body frame at the reference configuration (m): HAA anchor, HFE offset from it,
@@ -66,23 +66,12 @@ ANYMAL_KNEES = {"FR": "backward", "FL": "backward", "RR": "forward", "RL": "forw
 def anymal_leg(k: int) -> LegChain:
     """Leg ``k`` (``LEG_NAMES``) of the ANYmal C, its knee bending as :data:`ANYMAL_KNEES` says:
     ANYmal's legs mirror in y left to right and in x front to hind, every link."""
-    sx, sy = LEG_SIDES[k]
-    o0 = mirror_vector(ANYMAL_HAA, sx, sy, True)
-    o1 = o0 + mirror_vector(ANYMAL_HFE_OFFSET, sx, sy, True)
-    o2 = o1 + mirror_vector(ANYMAL_KFE_OFFSET, sx, sy, True)
-    foot = o2 + mirror_vector(ANYMAL_FOOT_OFFSET, sx, sy, True)
-    anchors = (o0, o1, o2)
     lo, hi = ANYMAL_HAA_RANGE
-    haa = (lo, hi) if sy < 0 else (-hi, -lo)
+    haa = (lo, hi) if LEG_SIDES[k][1] < 0 else (-hi, -lo)
     joints = tuple(JointActuation(a, b, ANYMAL_TORQUE, damping=0.1, frictionloss=0.1, armature=0.01)
                    for a, b in (haa, ANYMAL_CONTINUOUS, ANYMAL_CONTINUOUS))
-    fields = dict(
-        name=LEG_NAMES[k], anchors=tuple(tuple(float(v) for v in o) for o in anchors),
-        axes=((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 1.0, 0.0)), foot=tuple(float(v) for v in foot),
-        foot_radius=ANYMAL_FOOT_RADIUS, masses=tuple(m for m, _, _ in ANYMAL_LINKS),
-        coms=tuple(tuple(float(v) for v in anchors[i] + mirror_vector(com, sx, sy, True))
-                   for i, (_, com, _) in enumerate(ANYMAL_LINKS)),
-        inertias=tuple(mirror_inertia(I, sx, sy, True) for _, _, I in ANYMAL_LINKS), joints=joints)
+    fields = mirrored_leg_fields(k, ANYMAL_HAA, (ANYMAL_HFE_OFFSET, ANYMAL_KFE_OFFSET, ANYMAL_FOOT_OFFSET),
+                                 ANYMAL_FOOT_RADIUS, ANYMAL_LINKS, joints, (True, True, True))
     return LegChain(**fields, bend=knee_bend(fields, ANYMAL_KNEES[LEG_NAMES[k]], LEG_NAMES[k]))
 
 

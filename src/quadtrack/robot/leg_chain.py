@@ -185,6 +185,31 @@ def mirror_inertia(inertia, sx: float, sy: float, flip_x: bool) -> tuple[float, 
     return (xx, yy, zz, fx * fy * xy, fx * xz, fy * yz)
 
 
+def mirrored_leg_fields(k: int, hip, offsets, foot_radius: float, links, joints, flips) -> dict:
+    """:class:`LegChain`'s fields (all but ``bend``) of leg ``k`` (``LEG_NAMES``) from a published
+    front-right leg: the hip anchor (3,) (m, body frame), ``offsets`` = (thigh anchor from the hip,
+    knee from the thigh, foot from the knee) (m), ``links`` = three ``(mass kg, CoM from the link's
+    anchor (3,) m, inertia about the CoM (xx, yy, zz, xy, xz, yz) kg m^2)``, the leg's ``joints``
+    (three ``JointActuation``), and ``flips``: per link (hip, thigh, calf) whether it also mirrors in
+    x front to rear (:func:`mirror_vector`); the hip's anchor and each offset mirror as the link that
+    holds them."""
+    from quadtrack.robot.description import LEG_NAMES, LEG_SIDES
+
+    sx, sy = LEG_SIDES[k]
+    o0 = mirror_vector(hip, sx, sy, flips[0])
+    o1 = o0 + mirror_vector(offsets[0], sx, sy, flips[1])
+    o2 = o1 + mirror_vector(offsets[1], sx, sy, flips[2])
+    foot = o2 + mirror_vector(offsets[2], sx, sy, flips[2])
+    anchors = (o0, o1, o2)
+    return dict(name=LEG_NAMES[k], anchors=tuple(_t(o) for o in anchors),
+                axes=((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 1.0, 0.0)), foot=_t(foot),
+                foot_radius=float(foot_radius), masses=tuple(m for m, _, _ in links),
+                coms=tuple(_t(anchors[i] + mirror_vector(com, sx, sy, flips[i]))
+                           for i, (_, com, _) in enumerate(links)),
+                inertias=tuple(mirror_inertia(inertia, sx, sy, flips[i]) for i, (_, _, inertia) in enumerate(links)),
+                joints=tuple(joints))
+
+
 def _t(v) -> Vec3:
     return (float(v[0]), float(v[1]), float(v[2]))
 

@@ -24,7 +24,6 @@ Sources:
 from __future__ import annotations
 
 from quadtrack.robot.description import (
-    LEG_NAMES,
     LEG_SIDES,
     ArmDescription,
     BaseDescription,
@@ -32,7 +31,7 @@ from quadtrack.robot.description import (
     JointActuation,
     RobotDescription,
 )
-from quadtrack.robot.leg_chain import LegChain, mirror_inertia, mirror_vector
+from quadtrack.robot.leg_chain import LegChain, mirrored_leg_fields
 from quadtrack.robot.unitree_b1_z1 import Z1_FOLDED_POSE, z1_inertial, z1_links
 
 #: Front-right leg, body frame at the reference configuration (m): hip anchor, thigh anchor offset
@@ -58,23 +57,12 @@ GO2_THIGH_RANGE = {"front": (-1.5708, 3.4907), "rear": (-0.5236, 4.5379)}
 def go2_leg(k: int) -> LegChain:
     """Leg ``k`` (``LEG_NAMES``) of the Go2: the hips mirror in x front to rear (their motor
     housings), thigh and calf do not (the same parts front and rear); left mirrors right in y."""
-    sx, sy = LEG_SIDES[k]
-    o0 = mirror_vector(GO2_HIP, sx, sy, flip_x=True)
-    o1 = o0 + mirror_vector(GO2_THIGH_OFFSET, sx, sy, False)
-    o2 = o1 + mirror_vector(GO2_KNEE_OFFSET, sx, sy, False)
-    foot = o2 + mirror_vector(GO2_FOOT_OFFSET, sx, sy, False)
-    anchors = (o0, o1, o2)
-    coms = tuple(tuple(float(v) for v in anchors[i] + mirror_vector(com, sx, sy, flip_x=(i == 0)))
-                 for i, (_, com, _) in enumerate(GO2_LINKS))
-    inertias = tuple(mirror_inertia(I, sx, sy, flip_x=(i == 0)) for i, (_, _, I) in enumerate(GO2_LINKS))
-    thigh = GO2_THIGH_RANGE["front" if sx > 0 else "rear"]
+    thigh = GO2_THIGH_RANGE["front" if LEG_SIDES[k][0] > 0 else "rear"]
     joints = tuple(JointActuation(lo, hi, tau, damping=0.1, frictionloss=0.2, armature=0.01)
                    for (lo, hi), tau in zip((GO2_HIP_RANGE, thigh, GO2_KNEE_RANGE), GO2_TORQUES, strict=True))
-    return LegChain(name=LEG_NAMES[k], anchors=tuple(tuple(float(v) for v in o) for o in anchors),
-                    axes=((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 1.0, 0.0)),
-                    foot=tuple(float(v) for v in foot), foot_radius=GO2_FOOT_RADIUS,
-                    masses=tuple(m for m, _, _ in GO2_LINKS), coms=coms, inertias=inertias, joints=joints,
-                    bend=-1.0)
+    fields = mirrored_leg_fields(k, GO2_HIP, (GO2_THIGH_OFFSET, GO2_KNEE_OFFSET, GO2_FOOT_OFFSET), GO2_FOOT_RADIUS,
+                                 GO2_LINKS, joints, (True, False, False))
+    return LegChain(**fields, bend=-1.0)
 
 
 #: Z1 ready pose on the Go2 (rad): E 0.60 m ahead of the arm base and 0.183 m above it (at the
