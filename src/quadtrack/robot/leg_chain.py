@@ -71,22 +71,12 @@ class LegChain:
         """Leg ``index`` of the builder's Aliengo-class ``leg`` (``LegDescription``; the geometry
         ``robot.mjcf`` builds): front-right values mirrored in y for the left legs and in x for the
         rear hips' CoMs, link frames parallel to B at the reference configuration."""
-        from quadtrack.robot.description import LEG_NAMES, LEG_SIDES
-
-        sx, sy = LEG_SIDES[index]
-        o0 = np.array([sx * leg.hip_x, sy * leg.hip_y, 0.0])
-        o1 = o0 + (0.0, sy * leg.thigh_offset, 0.0)
-        o2 = o1 + (0.0, 0.0, -leg.thigh_length)
-        foot = o2 + (0.0, 0.0, -leg.calf_length)
-        coms, inertias = [], []
-        for origin, link, flip_x in ((o0, leg.hip, True), (o1, leg.thigh, False), (o2, leg.calf, False)):
-            coms.append(_t(origin + mirror_vector(link.com, sx, sy, flip_x)))
-            inertias.append((*(float(v) for v in link.inertia), 0.0, 0.0, 0.0))
-        return cls(name=LEG_NAMES[index], anchors=(_t(o0), _t(o1), _t(o2)),
-                   axes=((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 1.0, 0.0)), foot=_t(foot),
-                   foot_radius=float(leg.foot_radius), masses=(leg.hip.mass, leg.thigh.mass, leg.calf.mass),
-                   coms=tuple(coms), inertias=tuple(inertias),
-                   joints=(leg.hip_joint, leg.thigh_joint, leg.calf_joint), bend=-1.0)
+        links = [(link.mass, link.com, (*link.inertia, 0.0, 0.0, 0.0)) for link in (leg.hip, leg.thigh, leg.calf)]
+        fields = mirrored_leg_fields(index, (leg.hip_x, -leg.hip_y, 0.0),
+                                     ((0.0, -leg.thigh_offset, 0.0), (0.0, 0.0, -leg.thigh_length),
+                                      (0.0, 0.0, -leg.calf_length)), leg.foot_radius, links,
+                                     (leg.hip_joint, leg.thigh_joint, leg.calf_joint), (True, False, False))
+        return cls(**fields, bend=-1.0)
 
     @property
     def mass(self) -> float:
