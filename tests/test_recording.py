@@ -50,6 +50,10 @@ def _mcap(path: Path) -> tuple[dict, dict[str, list]]:
     return schemas, messages
 
 
+def epoch_s(run: Path) -> float:
+    return int(_metadata(run / "recording.mcap")["quadtrack"]["epoch_ns"]) * 1e-9
+
+
 def _stamp(msg) -> float:
     return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
 
@@ -60,7 +64,13 @@ def test_mcap_has_ros2_topics_one_message_per_tick_and_the_logged_values(recorde
     schemas, messages = _mcap(recorded / "recording.mcap")
     assert schemas == TOPICS
     once = {"/tf_static", "/robot_description"}
-    assert {topic: len(m) for topic, m in messages.items()} == {topic: 1 if topic in once else n for topic in TOPICS}
+    # the images at recording.image_rate (10 Hz): the first tick at or after each 0.1 s
+    images = len(np.unique(np.floor(t * 10 + 1e-6)))
+    per_topic = {topic: 1 if topic in once else n for topic in TOPICS}
+    per_topic.update({"/camera/image/compressed": images, "/camera/camera_info": images})
+    assert {topic: len(m) for topic, m in messages.items()} == per_topic
+    stamps = np.array([_stamp(m) for _, m, _ in messages["/camera/image/compressed"]]) - epoch_s(recorded)
+    assert np.all(np.diff(stamps) > 0.099) and np.all(np.diff(stamps) < 0.134)
     assert "<mujoco" in messages["/robot_description"][0][1].data
     meta = _metadata(recorded / "recording.mcap")
     assert meta["config"]["config_json"] == (recorded / "config.json").read_text()
@@ -104,6 +114,67 @@ def test_mcap_has_ros2_topics_one_message_per_tick_and_the_logged_values(recorde
     assert len(sizes) == 1, sizes
     image = messages["/camera/image/compressed"][K][1]
     assert image.format == "jpeg" and bytes(image.data[:2]) == b"\xff\xd8"  # a JPEG's start-of-image marker
+
+
+def test_mcap_of_2t_seconds_is_at_most_2_1_times_the_mcap_of_t(recorded, tmp_path):
+    # the first T s of the run and the whole 2T s, written by the same writer (quadtrack export):
+    # the frames no longer make the file grow faster than its run (experiments.recording.settings)
+    from quadtrack.experiments.config import read_config_file, resolve
+    from quadtrack.experiments.recording.from_log import export
+
+    config = resolve([read_config_file(recorded / "config.json")], None)
+    log = _log(recorded)
+    half = int(np.sum(log["t"] <= log["t"][-1] / 2 + 1e-9))
+    sizes = []
+    for name, rows in (("T", half), ("2T", len(log["t"]))):
+        (tmp_path / name).mkdir()
+        path = export(config, {k: v[:rows] for k, v in log.items()}, tmp_path / name, ("mcap",))[0]
+        sizes.append(path.stat().st_size)
+    assert sizes[1] <= 2.1 * sizes[0], sizes
+    assert sizes[1] >= 1.7 * sizes[0], sizes  # and it does grow with the run
+
+
+def test_mcap_has_the_controller_topics_of_the_node_and_rosbags_decodes_every_message(recorded):
+    from rosbags.typesys import Stores, get_typestore
+
+    from quadtrack.experiments.recording import controller_topics as C
+    from quadtrack.ros2 import topics as T
+    from quadtrack.servo.behaviours import BEHAVIOURS
+
+    log = _log(recorded)
+    schemas, messages = _mcap(recorded / "recording.mcap")
+    # the node's topics with the node's types (one builder: recording.controller_topics)
+    for topic in (*T.COMMAND_TOPICS, *C.INTERNAL_TYPES):
+        assert schemas[topic] == T.TYPES[topic] and len(messages[topic]) == len(log["t"]), topic
+    status = messages[C.BEHAVIOUR][K][1].status[0]
+    values = {kv.key: kv.value for kv in status.values}
+    assert status.message == BEHAVIOURS[int(log["state"][K])]
+    for name in ("e", "h_o", "h_t", "v_B_cmd", "q_arm_dot_cmd"):  # exact decimal floats
+        np.testing.assert_array_equal([float(x) for x in values[name].split()], log[name][K], err_msg=name)
+    body = messages[C.BODY_COMMAND][K][1].twist
+    np.testing.assert_array_equal([body.linear.x, body.linear.y, body.linear.z], log["v_B_cmd"][K])
+    np.testing.assert_array_equal([body.angular.x, body.angular.y, body.angular.z], log["omega_B_cmd"][K])
+    assert messages[C.MPC_TIME][K][1].data == log["mpc_ms"][K]
+    grf = messages[C.CONTACT_FORCES][K][1]
+    assert [(d.label, d.size, d.stride) for d in grf.layout.dim] == [("feet", 4, 12), ("xyz", 3, 3)]
+    np.testing.assert_array_equal(grf.data, log["grf"][K])
+    assert 0.5 * 9.81 * 30 < np.sum(np.reshape(grf.data, (4, 3))[:, 2]) < 2 * 9.81 * 60  # carries the robot
+    # the leg commands are the actuators' inputs: with unit gears, the efforts of /joint_states
+    legs = messages[C.LEG_CMD][K][1]
+    assert legs.layout.dim[0].label == "legs" and len(legs.data) == 12
+    np.testing.assert_allclose(legs.data, messages["/joint_states"][K][1].effort[:12], atol=1e-9)
+    dof = log["q_arm"].shape[1]
+    assert len(messages[C.ARM_CMD][K][1].data) == dof
+    opening = messages[C.GRIPPER_CMD][K][1].data
+    assert len(opening) == 1 and abs(opening[0] - log["gripper_opening"][K]) < 5e-3
+    # every message of every topic decodes in rosbags with the Humble type store, to the same values
+    # as mcap-ros2-support's decoder
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    for topic, items in messages.items():
+        for _, decoded, data in items:
+            ours = store.deserialize_cdr(data, schemas[topic])
+            if topic in (C.LEG_CMD, C.CONTACT_FORCES):
+                np.testing.assert_array_equal(ours.data, decoded.data)
 
 
 def _rrd_columns(path: Path) -> dict[str, dict[str, list]]:

@@ -89,7 +89,7 @@ def test_the_nodes_messages_match_mcap_ros2(distro):
         (T.IMU, T.imu_msg(ImuReading(0.5, np.array([0.1, 0.2, 0.3]), np.array([0, 0, 9.81]), None))),
         (T.IMAGE, T.image_msg(None, 1.0)),
         (T.CAMERA_INFO, T.camera_info_msg(1.0, np.array([[462.1, 0, 320], [0, 462.1, 240], [0, 0, 1]]), 640, 480)),
-        (T.LEG_CMD, T.array_msg(np.linspace(-30, 30, 12), "legs")),
+        (T.LEG_CMD, T.array_msg(np.linspace(-30, 30, 12), ("legs", 12))),
         (T.BEHAVIOUR, T.diagnostic_msg(0.1, "behaviour", "tracking", {"e": np.array([0.1, -0.2, 1 / 3]), "lost": 0})),
         (T.CLOCK, T.clock_msg(12.345)),
     ]
@@ -140,7 +140,7 @@ def test_hand_computed_vector3_stamped_alignment():
 def test_round_trip_is_exact_for_floats():
     ser = serializer()
     x = np.array([np.pi, -1e-300, 1 / 3, np.nextafter(1.0, 2.0)])
-    msg = ser.deserialize(T.F64, ser.serialize(T.F64, T.array_msg(x, "x")))
+    msg = ser.deserialize(T.F64, ser.serialize(T.F64, T.array_msg(x, ("x", x.size))))
     assert np.array_equal(msg.data, x)
 
 

@@ -18,6 +18,7 @@ from pydantic import ConfigDict, TypeAdapter, ValidationError, with_config
 from quadtrack.arm.computed_torque import ArmControlConfig
 from quadtrack.arm.grasp import GraspConfig
 from quadtrack.errors import ConfigError
+from quadtrack.experiments.recording.settings import RecordingConfig
 from quadtrack.locomotion.controller import LocomotionConfig
 from quadtrack.robot.catalog import DEFAULT_ROBOT, check_robot
 from quadtrack.robot.description import RobotDescription
@@ -84,6 +85,7 @@ class RunConfig:
         faults: faults injected into the run (``sim.faults``; dynamic world; ``quadtrack faults``).
         fall: when the run counts as a fall (``sim.fall``: relative to the robot's standing height
             and tilt); the metrics' ``fell``, apart from ``safe_stop``.
+        recording: what ``--record`` / ``quadtrack export`` keep (``experiments.recording.settings``).
     """
 
     scenario: str
@@ -112,6 +114,7 @@ class RunConfig:
     robot: RobotDescription = field(default_factory=RobotDescription)
     faults: tuple[FaultSpec, ...] = ()
     fall: FallRule = field(default_factory=FallRule)
+    recording: RecordingConfig = field(default_factory=RecordingConfig)
 
     def __post_init__(self) -> None:
         if self.world not in WORLDS:

@@ -15,7 +15,8 @@ from quadtrack.servo.states import LOST, TRACKING
 from quadtrack.state import BaseState
 
 #: name -> number of columns (1 for scalars)
-CHANNELS_3 = ("ee", "target", "target_velocity", "v_T_hat", "e", "h_o", "h_t", "v_B", "v_B_cmd", "omega_B", "p_B")
+CHANNELS_3 = ("ee", "target", "target_velocity", "v_T_hat", "e", "h_o", "h_t", "v_B", "v_B_cmd", "omega_B", "p_B",
+              "omega_B_cmd")
 
 
 class RunLog:
@@ -23,7 +24,8 @@ class RunLog:
 
     Channels (all world frame unless named otherwise): ``t`` (s); ``ee``, ``target`` (m);
     ``target_velocity``, ``v_T_hat`` (m/s); ``e``, ``h_o``, ``h_t`` (camera frame); ``v_B``, ``v_B_cmd``
-    (m/s); ``omega_B`` (rad/s, body frame); ``p_B`` (m); ``roll``, ``pitch`` (rad); ``q_arm`` (rad),
+    (m/s); ``omega_B`` (rad/s, body frame), ``omega_B_cmd`` (the servo's angular-rate command, rad/s,
+    body frame); ``p_B`` (m); ``roll``, ``pitch`` (rad); ``q_arm`` (rad),
     ``q_arm_dot_cmd`` (rad/s); ``lost``, ``coasting`` (features missing, last command held),
     ``arm_active`` (0/1); ``state``: the behaviour, an index into ``servo.behaviours.BEHAVIOURS``;
     ``target_visible`` (0/1, ground truth for the metrics): the target was not hidden and all its
@@ -115,6 +117,7 @@ class RunLog:
         for name, value in (("target", target), ("target_velocity", target_velocity),
                             ("v_T_hat", out.v_T_hat_world), ("e", out.e), ("h_o", out.h_o), ("h_t", out.h_t),
                             ("v_B", base.v_B), ("v_B_cmd", out.command.v_B), ("omega_B", base.omega_B),
+                            ("omega_B_cmd", out.command.omega_B),
                             ("p_B", p_B)):
             d[name][k] = value
         d["q_arm"][k] = q_arm
@@ -123,7 +126,7 @@ class RunLog:
 
     #: the channels of a row that the servo's side of a run computes (``record`` without the truth)
     SERVO_CHANNELS = ("t", "roll", "pitch", "lost", "coasting", "arm_active", "state", "v_T_hat", "e", "h_o", "h_t",
-                      "v_B", "v_B_cmd", "omega_B", "p_B", "q_arm_dot_cmd")
+                      "v_B", "v_B_cmd", "omega_B", "omega_B_cmd", "p_B", "q_arm_dot_cmd")
 
     def record_row(self, k: int, values: dict, reason: str) -> None:
         """Row ``k`` from channel values computed elsewhere (another process's ``record``: the
@@ -157,7 +160,7 @@ class RunLog:
         for name, value in (("qpos", d.qpos), ("qvel", d.qvel), ("mocap_pos", d.mocap_pos.reshape(-1)),
                             ("imu_gyro", gyro), ("imu_accel", accel), ("imu_quat", quat),
                             ("q_legs", joints.q_legs), ("dq_legs", joints.dq_legs), ("dq_arm", joints.dq_arm),
-                            ("gripper_opening", joints.gripper_opening), ("grf", np.reshape(grf, -1)),
+                            ("gripper_opening", joints.gripper_opening), ("grf", np.reshape(grf, -1)), ("ctrl", d.ctrl),
                             ("mpc_ms", mpc_ms), ("pixels", px)):
             value = np.asarray(value, float)
             if name not in self.data:

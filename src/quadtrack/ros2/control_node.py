@@ -19,6 +19,7 @@ import numpy as np
 
 from quadtrack.errors import ConfigError
 from quadtrack.experiments.config import RunConfig
+from quadtrack.experiments.recording.controller_topics import internal_messages
 from quadtrack.experiments.recording.ros_messages import serializer
 from quadtrack.experiments.run_log import RunLog
 from quadtrack.locomotion.mpc import STATUS_OK
@@ -63,12 +64,13 @@ class _TimedRobot(RemoteRobot):
         super().step()
 
 
-def run_control(config: RunConfig, transport, timeout_s: float = 60.0, harness: bool = False) -> dict:
+def run_control(config: RunConfig, transport, timeout_s: float = 60.0, harness: bool = False, inbox=None) -> dict:
     """Run the controller of ``config`` against the robot node on ``transport``; returns its report.
 
     It starts once a subscriber of each command topic is there (the robot's driver), and with
     ``harness`` also of ``/quadtrack/behaviour`` and ``/quadtrack/loop`` (the simulator node of
-    ``quadtrack run --via``, which builds the run's log from them)."""
+    ``quadtrack run --via``, which builds the run's log from them).  ``inbox``: where the sensors
+    come from (default: ``transport``'s subscriptions; a replay's bag, ``ros2.replay``)."""
     from quadtrack.experiments.dynamic_run import build_stack, warm_up_controllers
     from quadtrack.locomotion.blas_threads import limit_blas_threads
     from quadtrack.robot.catalog import resolve_robot
@@ -82,7 +84,7 @@ def run_control(config: RunConfig, transport, timeout_s: float = 60.0, harness: 
     dt = config.sim.timestep
     torque_every = steps_per_tick(config.arm_rate, dt)
     remote = _TimedRobot(transport, robot, dt, steps_per_tick(config.control_rate, dt), timeout_s=timeout_s,
-                         torque_every=torque_every, torque_period=torque_every * dt)
+                         torque_every=torque_every, torque_period=torque_every * dt, inbox=inbox)
     stack = build_stack(config, robot, remote, sim_cfg, model)
     loop, runner = stack.servo_loop, stack.runner
     ser = serializer()
@@ -100,17 +102,16 @@ def run_control(config: RunConfig, transport, timeout_s: float = 60.0, harness: 
         out, base, est = loop.out, loop.base, stack.loco.estimate
         log.record(ticks, t=t, out=out, base=base, q_arm=loop.joints.q_arm, ee=None, target=nan3,
                    target_velocity=nan3, p_B=est.position, state=out.state)
-        values = {name: log.data[name][ticks] for name in RunLog.SERVO_CHANNELS}
-        publish(T.TARGET_VELOCITY, T.twist_msg(t, T.WORLD_FRAME, out.v_T_hat_world, np.zeros(3)))
-        publish(T.BODY_COMMAND, T.twist_msg(t, T.WORLD_FRAME, out.command.v_B, out.command.omega_B))
+        row = {name: log.data[name][ticks] for name in RunLog.SERVO_CHANNELS}
+        mpc_ms = runner.mpc_ms[-1] if runner.mpc_ms else np.nan
+        for topic, message in internal_messages(row, out.reason or "", stack.loco.grf, mpc_ms).items():
+            publish(topic, message)
         publish(T.BASE_ESTIMATE, {"header": {"stamp": T.time_msg(T.ns(t)), "frame_id": T.WORLD_FRAME},
                                   "child_frame_id": T.BASE_FRAME,
                                   "pose": {"pose": {"position": T.vec(est.position),
                                                     "orientation": T.xyzw_dict(_xyzw(est.R_I_B))}},
                                   "twist": {"twist": {"linear": T.vec(est.velocity),
                                                       "angular": T.vec(est.omega_body)}}})
-        publish(T.BEHAVIOUR, T.diagnostic_msg(t, "behaviour", _state_name(out.state),
-                                              {**values, "reason": out.reason or ""}))
         ticks += 1
 
     needed = [*remote.publishers.values(), *([pubs[T.BEHAVIOUR], pubs[T.LOOP]] if harness else [])]
@@ -144,9 +145,3 @@ def _xyzw(R: np.ndarray) -> np.ndarray:
     from quadtrack.experiments.recording.scene import matrix_to_xyzw
 
     return matrix_to_xyzw(R)
-
-
-def _state_name(state: int) -> str:
-    from quadtrack.servo.behaviours import BEHAVIOURS
-
-    return BEHAVIOURS[int(state)] if 0 <= int(state) < len(BEHAVIOURS) else str(state)

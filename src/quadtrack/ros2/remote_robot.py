@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from quadtrack.errors import ConfigError
+from quadtrack.experiments.recording.controller_topics import command_messages
 from quadtrack.experiments.recording.ros_messages import serializer, stamp_ns
 from quadtrack.ros2 import topics as T
 from quadtrack.ros2.inbox import Inbox
@@ -31,12 +32,15 @@ class RemoteRobot(Robot):
         desc: the robot's description (the controller's own model of it).
         dt: the simulator's physics step (s).  servo_every: physics steps per camera tick.
         timeout_s: how long a step waits for the simulator (s).
+        inbox: where the sensors come from (default: an ``Inbox`` on ``transport``; a replay's
+            ``ros2.replay.BagInbox``).
     """
 
-    def __init__(self, transport, desc, dt: float, servo_every: int, timeout_s: float = 30.0):
+    def __init__(self, transport, desc, dt: float, servo_every: int, timeout_s: float = 30.0, inbox=None):
         self.desc, self._dt, self.servo_every = desc, float(dt), int(servo_every)
         self.dof = desc.arm.dof
-        self.inbox = Inbox(transport, {t: T.TYPES[t] for t in T.CONTROL_INPUTS}, timeout_s)
+        self.inbox = inbox if inbox is not None else Inbox(transport, {t: T.TYPES[t] for t in T.CONTROL_INPUTS},
+                                                           timeout_s)
         self.publishers = {t: transport.publisher(t, T.TYPES[t]) for t in T.COMMAND_TOPICS}
         self.ser = serializer()
         self.k = 0
@@ -107,11 +111,8 @@ class RemoteRobot(Robot):
     def step(self) -> None:
         """Publish this step's commands (held torques are sent again), then wait for the next step's
         sensors."""
-        ser, pub = self.ser, self.publishers
-        pub[T.LEG_CMD].publish(ser.serialize(T.F64, T.array_msg(self.tau_legs, "legs")))
-        pub[T.ARM_CMD].publish(ser.serialize(T.F64, T.array_msg(self.tau_arm, "arm")))
-        grip = [] if self.gripper is None else [self.gripper]
-        pub[T.GRIPPER_CMD].publish(ser.serialize(T.F64, T.array_msg(grip, "gripper")))
+        for topic, message in command_messages(self.tau_legs, self.tau_arm, self.gripper).items():
+            self.publishers[topic].publish(self.ser.serialize(T.TYPES[topic], message))
         self.gripper = None
         self.k += 1
         self.t += self._dt  # as MuJoCo advances data.time

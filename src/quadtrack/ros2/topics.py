@@ -35,41 +35,49 @@ from __future__ import annotations
 
 import numpy as np
 
+from quadtrack.experiments.recording import controller_topics as C
+from quadtrack.experiments.recording.controller_topics import (
+    ARM_CMD,
+    BEHAVIOUR,
+    BODY_COMMAND,
+    CONTACT_FORCES,
+    F64,
+    GRIPPER_CMD,
+    LEG_CMD,
+    MPC_TIME,
+    TARGET_VELOCITY,
+    array_msg,
+    diagnostic_msg,
+    ns,
+    twist_msg,
+    vec,
+)
 from quadtrack.experiments.recording.ros_messages import header, stamp_ns, time_msg
 from quadtrack.state import CameraFrame, ImuReading, JointReading
 
+__all__ = ["ARM_CMD", "BEHAVIOUR", "BODY_COMMAND", "CONTACT_FORCES", "F64", "GRIPPER_CMD", "LEG_CMD", "MPC_TIME",
+           "TARGET_VELOCITY", "array_msg", "diagnostic_msg", "ns", "time_msg", "twist_msg", "vec"]
 CLOCK, JOINTS, IMU = "/clock", "/joint_states", "/imu"
 IMAGE, CAMERA_INFO, FEATURES = "/camera/image_raw", "/camera/camera_info", "/camera/features"
-LEG_CMD, ARM_CMD, GRIPPER_CMD = "/leg_effort_controller/commands", "/arm_effort_controller/commands", \
-    "/gripper_controller/commands"
-TARGET_VELOCITY, BODY_COMMAND = "/quadtrack/target_velocity", "/quadtrack/body_command"
-BASE_ESTIMATE, BEHAVIOUR, LOOP = "/quadtrack/base_estimate", "/quadtrack/behaviour", "/quadtrack/loop"
-F64 = "std_msgs/msg/Float64MultiArray"
+BASE_ESTIMATE, LOOP = "/quadtrack/base_estimate", "/quadtrack/loop"
 #: topic -> ROS 2 message type
 TYPES = {
     CLOCK: "rosgraph_msgs/msg/Clock", JOINTS: "sensor_msgs/msg/JointState", IMU: "sensor_msgs/msg/Imu",
     IMAGE: "sensor_msgs/msg/Image", CAMERA_INFO: "sensor_msgs/msg/CameraInfo",
     FEATURES: "geometry_msgs/msg/PolygonStamped",
-    LEG_CMD: F64, ARM_CMD: F64, GRIPPER_CMD: F64,
-    TARGET_VELOCITY: "geometry_msgs/msg/TwistStamped", BODY_COMMAND: "geometry_msgs/msg/TwistStamped",
-    BASE_ESTIMATE: "nav_msgs/msg/Odometry", BEHAVIOUR: "diagnostic_msgs/msg/DiagnosticArray",
-    LOOP: "diagnostic_msgs/msg/DiagnosticArray",
+    **C.COMMAND_TYPES, **C.INTERNAL_TYPES,
+    BASE_ESTIMATE: "nav_msgs/msg/Odometry", LOOP: "diagnostic_msgs/msg/DiagnosticArray",
 }
 SENSOR_TOPICS = (CLOCK, JOINTS, IMU, IMAGE, CAMERA_INFO)
 #: what the controller node subscribes to (the lockstep waits for a subscriber of each)
 CONTROL_INPUTS = (CLOCK, JOINTS, IMU, IMAGE)
-COMMAND_TOPICS = (LEG_CMD, ARM_CMD, GRIPPER_CMD)
-INTERNAL_TOPICS = (TARGET_VELOCITY, BODY_COMMAND, BASE_ESTIMATE, BEHAVIOUR)
+COMMAND_TOPICS = tuple(C.COMMAND_TYPES)
+INTERNAL_TOPICS = (*C.INTERNAL_TYPES, BASE_ESTIMATE)
 BASE_FRAME, CAMERA_FRAME, WORLD_FRAME = "base", "camera_optical", "world"
 
 
-def ns(t: float) -> int:
-    """Seconds as integer ns (the stamps of the messages)."""
-    return int(round(t * 1e9))
 
 
-def vec(v) -> dict:
-    return {"x": float(v[0]), "y": float(v[1]), "z": float(v[2])}
 
 
 def xyzw_dict(q_xyzw) -> dict:
@@ -137,27 +145,10 @@ def camera_info_msg(t: float, K: np.ndarray, width: int, height: int) -> dict:
             "d": [0.0] * 5, "k": K.reshape(-1), "r": np.eye(3).reshape(-1), "p": P.reshape(-1)}
 
 
-def array_msg(values, label: str) -> dict:
-    """``std_msgs/Float64MultiArray``: one dimension named ``label``."""
-    v = np.asarray(values, float).reshape(-1)
-    return {"layout": {"dim": [{"label": label, "size": v.size, "stride": v.size}], "data_offset": 0}, "data": v}
 
 
-def twist_msg(t: float, frame: str, linear, angular) -> dict:
-    return {"header": header(ns(t), frame), "twist": {"linear": vec(linear), "angular": vec(angular)}}
 
 
-def diagnostic_msg(t: float, name: str, message: str, values: dict) -> dict:
-    """``diagnostic_msgs/DiagnosticArray`` with one status; floats as ``repr`` (exact round trip)."""
-    def text(v) -> str:
-        if isinstance(v, np.ndarray | list | tuple):
-            return " ".join(repr(float(x)) for x in np.asarray(v, float).reshape(-1))
-        return repr(float(v)) if isinstance(v, float | np.floating) else str(v)
-
-    return {"header": header(ns(t), ""), "status": [{"level": 0, "name": name, "message": message,
-                                                      "hardware_id": "quadtrack",
-                                                      "values": [{"key": k, "value": text(v)}
-                                                                 for k, v in values.items()]}]}
 
 
 def diagnostic_values(msg) -> dict[str, str]:

@@ -41,6 +41,8 @@ def restore(world, log: dict, k: int) -> None:
     d.qpos[:] = log["qpos"][k]
     d.qvel[:] = log["qvel"][k]
     d.mocap_pos[:] = log["mocap_pos"][k].reshape(d.mocap_pos.shape)
+    if "ctrl" in log:  # the commands the actuators held (a log made before the channel existed: zero)
+        d.ctrl[:] = log["ctrl"][k]
     d.time = float(log["t"][k])
     world.mujoco.mj_forward(world.model, d)
 

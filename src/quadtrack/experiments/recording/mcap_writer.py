@@ -5,10 +5,13 @@ the bytes the ROS 2 nodes of ``quadtrack.ros2`` send) against the ROS 2 Humble m
 definitions, the same text ``ros2 bag record`` writes as the schema.  Stamps and log times are the
 wall-clock time of the recording's start (``epoch_ns`` in the MCAP metadata ``quadtrack``) plus
 the simulated time, so the viewers show a date, not 1970; the run's configuration is the MCAP
-metadata ``config`` (``config_json``).  One message per 30 Hz tick on each topic of ``TOPICS``:
+metadata ``config`` (``config_json``), whose ``recording`` settings (``RecordingConfig``) choose the
+image rate, the JPEG quality and the chunks' compression.  One message per 30 Hz tick on each
+topic of ``TOPICS`` but the images:
 
-* ``/camera/image/compressed`` — the onboard image (JPEG), frame ``camera_optical`` (OpenCV axes);
-  only on ticks that have an image;
+* ``/camera/image/compressed`` — the onboard image (JPEG of quality ``recording.jpeg_quality``),
+  frame ``camera_optical`` (OpenCV axes), at ``recording.image_rate`` (the first tick with an image
+  at or after each period; ``experiments.recording.settings`` says why 10 Hz by default);
 * ``/camera/camera_info`` — the pinhole model (``K``, ``P``, no distortion) of each image;
 * ``/joint_states`` — leg and arm encoders and the two fingers, position (rad, m), velocity
   (rad/s), effort (the actuators' joint forces, N m, N);
@@ -25,7 +28,14 @@ metadata ``config`` (``config_json``).  One message per 30 Hz tick on each topic
 * ``/tf_static`` — once: the bodies fixed to their parent, and ``camera_optical`` (OpenCV axes) on
   the camera's body;
 * ``/robot_description`` — once: the robot's MJCF (``std_msgs/String``; ROS 2 tools that expect a
-  URDF see the text).
+  URDF see the text);
+* the controller's topics, as the controller node publishes them (``recording.controller_topics``,
+  the one builder of both): the three command arrays (the commands the actuators hold at the tick,
+  i.e. of the last physics step; the gripper's as the opening its servos hold), the target
+  estimate, the body command, the behaviour with the visual error ``e`` and the servo's row, the
+  MPC's last update time and its contact forces.  The loss ``reason`` is empty here (the log keeps
+  it per episode, not per row); ``/quadtrack/base_estimate`` is the node's only (the log has no
+  estimated yaw).
 """
 
 from __future__ import annotations
@@ -34,9 +44,9 @@ from pathlib import Path
 
 import numpy as np
 
+from quadtrack.experiments.recording import controller_topics as C
 from quadtrack.experiments.recording.scene import body_names, matrix_to_xyzw, velocity, xyzw
 
-JPEG_QUALITY = 85
 #: topic -> ROS 2 message type
 TOPICS = {
     "/camera/image/compressed": "sensor_msgs/msg/CompressedImage",
@@ -54,6 +64,8 @@ TOPICS = {
     "/tf": "tf2_msgs/msg/TFMessage",
     "/tf_static": "tf2_msgs/msg/TFMessage",
     "/robot_description": "std_msgs/msg/String",
+    **C.COMMAND_TYPES,
+    **C.INTERNAL_TYPES,
 }
 #: ROS distribution whose message definitions are written as the schemas
 DISTRO = "ROS2_HUMBLE"
@@ -118,19 +130,32 @@ def _robot_xml(world) -> str:
     return exact_xml(world.robot.spec(world.desc))
 
 
+def recording_settings(config_json: str):
+    """The ``recording`` settings of a run's configuration text (the defaults where it has none)."""
+    import json
+
+    from quadtrack.experiments.config import from_dict
+    from quadtrack.experiments.recording.settings import RecordingConfig
+
+    data = json.loads(config_json) if config_json.strip() else {}
+    return from_dict(RecordingConfig, data.get("recording", {}), "config.recording")
+
+
 class McapWriter:
     """Streams a run to ``path`` (see the module docstring)."""
 
     def __init__(self, path: Path, title: str, config_json: str = "{}", epoch_ns: int | None = None):
         import time
 
-        from mcap.writer import Writer
+        from mcap.writer import CompressionType, Writer
 
         from quadtrack.experiments.recording.ros_messages import Serializer
 
+        self.settings = recording_settings(config_json)
         self.path = path
         self._file = open(path, "wb")  # noqa: SIM115 (closed in close())
-        self.writer = Writer(self._file)
+        self.writer = Writer(self._file, compression=CompressionType[self.settings.compression.upper()])
+        self._next_image_t = -np.inf
         self.writer.start(profile="ros2", library="quadtrack")
         self.ser = Serializer(DISTRO)
         self.epoch_ns = time.time_ns() if epoch_ns is None else int(epoch_ns)
@@ -160,6 +185,10 @@ class McapWriter:
         self.finger_qadr = np.array([int(m.joint(j).qposadr[0]) for j in grip])
         self.finger_vadr = np.array([int(m.joint(j).dofadr[0]) for j in grip])
         self.effort_adr = np.array([int(m.joint(j).dofadr[0]) for j in self.joint_names])
+        names = world.names
+        self.actuators = [np.array([int(m.actuator(a).id) for a in group], dtype=int)
+                          for group in (names.leg_motors, names.arm_motors, names.gripper_servos)]
+        self.gripper_law = world.desc.gripper.law
         from quadtrack.vision.camera import PinholeCamera
 
         cam = world.desc.camera
@@ -196,9 +225,13 @@ class McapWriter:
         if not self._started:
             self._start(world)
             self._static(t, world)
-        if image is not None:
+        if image is not None and t + 1e-9 >= self._next_image_t:
+            period = 1.0 / self.settings.image_rate
+            self._next_image_t = t + period if self._next_image_t == -np.inf else self._next_image_t + period
+            while self._next_image_t <= t + 1e-9:  # a gap of more than one period: the next one after t
+                self._next_image_t += period
             ok, jpeg = self.cv2.imencode(".jpg", self.cv2.cvtColor(image, self.cv2.COLOR_RGB2BGR),
-                                         [self.cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY])
+                                         [self.cv2.IMWRITE_JPEG_QUALITY, self.settings.jpeg_quality])
             if ok:
                 self._write("/camera/image/compressed", t,
                             {"header": _header(t, "camera_optical"), "format": "jpeg", "data": jpeg.tobytes()})
@@ -247,6 +280,18 @@ class McapWriter:
             _marker(t, "end_effector_path", 4, ee_piece, (0.16, 0.78, 0.31, 1.0), 0.01, k + 1),
             _marker(t, "features", 7, features, (1.0, 0.9, 0.0, 1.0), 0.03)]})
         self._write("/tf", t, {"transforms": self._tf(t, d, self.moving)})
+        self._controller(t, world, log, k)
+
+    def _controller(self, t: float, world, log: dict, k: int) -> None:
+        """The controller's topics of row ``k`` (see the module docstring)."""
+        ctrl = log["ctrl"][k] if "ctrl" in log else world.data.ctrl
+        legs, arm, grip = (np.asarray(ctrl, float)[ids] for ids in self.actuators)
+        messages = C.command_messages(legs, arm, self.gripper_law.opening(grip))
+        if "omega_B_cmd" in log:  # a log made before the channel existed has no servo row to show
+            row = {name: log[name][k] for name in C.ROW_CHANNELS}
+            messages.update(C.internal_messages(row, "", np.reshape(log["grf"][k], (4, 3)), float(log["mpc_ms"][k])))
+        for topic, message in messages.items():
+            self._write(topic, t, message)
 
     def close(self) -> None:
         self.writer.finish()
