@@ -70,7 +70,7 @@ def test_mcap_has_ros2_topics_one_message_per_tick_and_the_logged_values(recorde
     per_topic.update({"/camera/image/compressed": images, "/camera/camera_info": images})
     assert {topic: len(m) for topic, m in messages.items()} == per_topic
     stamps = np.array([_stamp(m) for _, m, _ in messages["/camera/image/compressed"]]) - epoch_s(recorded)
-    assert np.all(np.diff(stamps) > 0.099) and np.all(np.diff(stamps) < 0.134)
+    assert np.all(np.diff(stamps) > 0.098) and np.all(np.diff(stamps) < 0.134)  # 3 or 4 camera ticks
     assert "<mujoco" in messages["/robot_description"][0][1].data
     meta = _metadata(recorded / "recording.mcap")
     assert meta["config"]["config_json"] == (recorded / "config.json").read_text()
@@ -88,7 +88,7 @@ def test_mcap_has_ros2_topics_one_message_per_tick_and_the_logged_values(recorde
     np.testing.assert_allclose(np.sum(joints.position[-2:]), log["gripper_opening"][K], atol=1e-9)
     log_time, imu, _ = messages["/imu"][K]
     assert log_time == epoch + round(t[K] * 1e9) and abs(_stamp(imu) - epoch * 1e-9 - t[K]) < 1e-6
-    info = messages["/camera/camera_info"][K][1]
+    info = messages["/camera/camera_info"][K // 3][1]
     assert (info.width, info.height) == (640, 480) and info.k[0] == pytest.approx(462.14, abs=0.5)
     gyro = imu.angular_velocity
     np.testing.assert_array_equal([gyro.x, gyro.y, gyro.z], log["imu_gyro"][K])
@@ -112,7 +112,7 @@ def test_mcap_has_ros2_topics_one_message_per_tick_and_the_logged_values(recorde
     # markers grow linearly with its length)
     sizes = {len(data) for _, _, data in messages["/markers"][1:]}
     assert len(sizes) == 1, sizes
-    image = messages["/camera/image/compressed"][K][1]
+    image = messages["/camera/image/compressed"][K // 3][1]
     assert image.format == "jpeg" and bytes(image.data[:2]) == b"\xff\xd8"  # a JPEG's start-of-image marker
 
 

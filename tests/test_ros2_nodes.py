@@ -15,36 +15,10 @@ from quadtrack.errors import ConfigError  # noqa: E402
 from quadtrack.experiments.recording.ros_messages import serializer  # noqa: E402
 from quadtrack.ros2 import topics as T  # noqa: E402
 from quadtrack.ros2.inbox import LinkTimeout  # noqa: E402
+from quadtrack.ros2.memory_transport import MemoryTransport  # noqa: E402
 from quadtrack.ros2.remote_robot import RemoteRobot  # noqa: E402
-from quadtrack.ros2.transport import Publisher, Received, Transport, TransportConfig  # noqa: E402
+from quadtrack.ros2.transport import TransportConfig  # noqa: E402
 from quadtrack.state import ImuReading, JointReading  # noqa: E402
-
-
-class MemoryTransport(Transport):
-    """Synchronous in-process delivery: publish calls every subscriber of the topic at once."""
-
-    def __init__(self, bus: dict):
-        super().__init__(TransportConfig(), "memory")
-        self.bus = bus
-
-    def publisher(self, topic, msgtype, qos=None):
-        bus = self.bus
-
-        class _Pub(Publisher):
-            def publish(self, cdr):
-                for cb in bus.get(topic, []):
-                    cb(cdr, Received(0, 0))
-
-            def matched(self):
-                return bool(bus.get(topic))
-
-        return _Pub()
-
-    def subscribe(self, topic, msgtype, callback, qos=None):
-        self.bus.setdefault(topic, []).append(callback)
-
-    def close(self):
-        pass
 
 
 class _Desc:

@@ -3,6 +3,9 @@
 ``quadtrack node sim SCENARIO --transport dds`` serves the scenario's world; ``quadtrack node
 control --transport dds --robot R`` (or ``--config DIR/config.json``) runs the controller against
 whatever publishes the sensors (the sim node, a robot driver).  Loopback only unless ``--lan``.
+``--bag PATH`` also writes the node's traffic to an MCAP bag (``ros2.bag``); ``quadtrack node
+control --from BAG.mcap`` replays such a bag into the controller and compares its commands with
+the recorded ones (``ros2.replay``; exit 1 when they differ by more than the tolerance).
 """
 
 from __future__ import annotations
@@ -37,6 +40,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--realtime", action="store_true", help="sim: pace the simulator by the wall clock")
     parser.add_argument("--harness", action="store_true",
                         help="control: wait for a subscriber of the internals too (quadtrack run --via)")
+    parser.add_argument("--bag", type=Path, default=None, metavar="PATH.mcap",
+                        help="also write every message this node sends and receives to an MCAP bag")
+    parser.add_argument("--from", dest="from_bag", type=Path, default=None, metavar="BAG.mcap",
+                        help="control: replay a node's bag (--bag) and compare the commands with the recorded ones")
     parser.add_argument("--timeout", type=validation.positive_float, default=60.0,
                         help="seconds to wait for the other node (default 60)")
 
@@ -64,15 +71,50 @@ def run_config(args: argparse.Namespace):
     return resolve(layers, scenario)
 
 
-def main(args: argparse.Namespace) -> int:
-    tc = transport_config(args)
-    config = run_config(args)
+def replay(args: argparse.Namespace) -> int:
+    """``node control --from BAG``: 0 when the replayed commands match the recorded ones, else 1."""
+    from quadtrack.experiments.config import resolve
+    from quadtrack.ros2.replay import bag_config
+    from quadtrack.ros2.replay import replay as run_replay
+
+    if args.role != "control":
+        raise ConfigError("--from replays a bag into the controller: use it with node control")
+    if args.bag is not None or args.config is not None or args.robot is not None or args.scenario is not None:
+        raise ConfigError("--from takes the run's configuration from the bag: drop --bag, --config, --robot "
+                          "and SCENARIO")
+    layer = {k: getattr(args, k) for k in ("duration", "seed") if getattr(args, k) is not None}
+    config = resolve([bag_config(args.from_bag), layer])
+    report = run_replay(args.from_bag, config)
+    print(json.dumps(report, indent=2))
+    return 0 if report["replay"]["match"] else 1
+
+
+def open_node_transport(args: argparse.Namespace, config, node: str):
+    """The node's transport; with ``--bag``, tapped into the bag (``ros2.bag``)."""
     from quadtrack.ros2.transport import open_transport
 
+    transport = open_transport(transport_config(args), node)
+    if args.bag is None:
+        return transport
+    from quadtrack.experiments.config import to_dict
+    from quadtrack.ros2.bag import BagTransport
+
+    try:
+        return BagTransport(transport, args.bag, json.dumps(to_dict(config), indent=2))
+    except OSError as exc:
+        transport.close()
+        raise ConfigError(f"--bag {args.bag}: cannot write it ({exc.strerror})") from None
+
+
+def main(args: argparse.Namespace) -> int:
+    if args.from_bag is not None:
+        return replay(args)
+    transport_config(args)  # bad transport settings first
+    config = run_config(args)
     if args.role == "control":
         from quadtrack.ros2.control_node import run_control
 
-        with open_transport(tc, "quadtrack_control") as transport:
+        with open_node_transport(args, config, "quadtrack_control") as transport:
             report = run_control(config, transport, timeout_s=args.timeout, harness=args.harness)
         print(json.dumps(report, indent=2))
         return 0
@@ -82,7 +124,7 @@ def main(args: argparse.Namespace) -> int:
     from quadtrack.ros2.sim_node import SimNode
 
     check_node_config(config)
-    with open_transport(tc, "quadtrack_sim") as transport:
+    with open_node_transport(args, config, "quadtrack_sim") as transport:
         node = SimNode(config, transport, realtime=args.realtime, timeout_s=args.timeout)
         try:
             outcome = node.run()

@@ -1,0 +1,161 @@
+"""A node's bag (``--bag``) and its replay into the controller (``quadtrack node control --from``):
+both nodes in one process on the in-memory transport (no socket), the simulator's traffic tapped
+into a bag; the replayed controller's commands equal the recorded ones; a bag that is not one
+exits 2 with one line."""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rosbags")
+pytest.importorskip("mcap")
+
+from quadtrack.cli import main  # noqa: E402
+from quadtrack.experiments.recording.ros_messages import serializer  # noqa: E402
+from quadtrack.ros2 import topics as T  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def bag(tmp_path_factory):
+    """0.2 s of line-0.3, the simulator node's traffic in ``bag.mcap``."""
+    import json
+
+    from quadtrack.experiments.config import resolve, to_dict
+    from quadtrack.ros2.bag import BagTransport
+    from quadtrack.ros2.control_node import run_control
+    from quadtrack.ros2.memory_transport import MemoryTransport
+    from quadtrack.ros2.sim_node import SimNode
+
+    path = tmp_path_factory.mktemp("bag") / "bag.mcap"
+    config = resolve([{"duration": 0.2}], "line-0.3")
+    bus: dict = {}
+    sim_transport = BagTransport(MemoryTransport(bus, "sim"), path, json.dumps(to_dict(config)))
+    outcome = {}
+
+    def simulate() -> None:  # the world renders on this thread: it is also closed here (EGL)
+        node = SimNode(config, sim_transport, timeout_s=600)
+        try:
+            outcome["sim"] = node.run()
+        finally:
+            node.close()
+
+    sim = threading.Thread(target=simulate)
+    sim.start()
+    try:
+        report = run_control(config, MemoryTransport(bus, "control"), timeout_s=600)
+    finally:
+        sim.join(timeout=600)
+        sim_transport.close()
+    assert report["steps"] == 200 and outcome["sim"].steps == 200
+    return path
+
+
+def _messages(path):
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as f:
+        out: dict[str, list] = {}
+        for _, channel, message in make_reader(f).iter_messages(log_time_order=True):
+            out.setdefault(channel.topic, []).append(message.data)
+    return out
+
+
+def test_the_bag_has_every_step_and_decodes_in_rosbags(bag):
+    from rosbags.typesys import Stores, get_typestore
+
+    messages = _messages(bag)
+    # the sensors of 201 steps (the last one's too: the controller's last step waits for it),
+    # the commands of 200, an image each camera tick (33 steps)
+    assert {t: len(messages[t]) for t in (T.CLOCK, T.JOINTS, T.IMU)} == dict.fromkeys((T.CLOCK, T.JOINTS, T.IMU), 201)
+    assert len(messages[T.IMAGE]) == 7 and all(len(messages[t]) == 200 for t in T.COMMAND_TOPICS)
+    store = get_typestore(Stores.ROS2_JAZZY)
+    for topic, items in messages.items():
+        for data in items:
+            store.deserialize_cdr(data, T.TYPES[topic])
+    clock = [store.deserialize_cdr(d, T.TYPES[T.CLOCK]).clock for d in messages[T.CLOCK]]
+    assert [c.sec * 10**9 + c.nanosec for c in clock] == [T.ns(k * 0.001) for k in range(201)]
+
+
+def test_replay_gives_the_recorded_commands(bag, capsys):
+    import json
+
+    assert main(["node", "control", "--from", str(bag)]) == 0
+    report = json.loads(capsys.readouterr().out)["replay"]
+    assert report["match"] and report["max_abs_diff"] == 0.0  # bit for bit on the machine that recorded
+    assert all(v["compared"] == v["recorded"] == 200 for v in report["topics"].values())
+
+
+def test_replay_finds_a_changed_command(bag, tmp_path, capsys):
+    import json
+
+    from mcap.reader import make_reader
+    from mcap.writer import Writer
+
+    # the bag with one leg torque of step 100 raised by 1e-3 N m
+    ser, out = serializer(), tmp_path / "changed.mcap"
+    with open(bag, "rb") as f, open(out, "wb") as g:
+        reader, writer = make_reader(f), Writer(g)
+        writer.start(profile="ros2", library="test")
+        for m in reader.iter_metadata():
+            writer.add_metadata(m.name, dict(m.metadata))
+        schemas, channels, k = {}, {}, 0
+        for schema, channel, message in reader.iter_messages(log_time_order=True):
+            if schema.id not in schemas:
+                schemas[schema.id] = writer.register_schema(schema.name, schema.encoding, schema.data)
+            if channel.id not in channels:
+                channels[channel.id] = writer.register_channel(channel.topic, "cdr", schemas[schema.id])
+            data = message.data
+            if channel.topic == T.LEG_CMD:
+                if k == 100:
+                    msg = ser.deserialize(T.F64, data)
+                    data = ser.serialize(T.F64, T.array_msg(msg.data + np.eye(12)[3] * 1e-3, ("legs", 12)))
+                k += 1
+            writer.add_message(channels[channel.id], log_time=message.log_time, data=data,
+                               publish_time=message.publish_time)
+        writer.finish()
+    assert main(["node", "control", "--from", str(out)]) == 1
+    report = json.loads(capsys.readouterr().out)["replay"]
+    assert not report["match"] and report["max_abs_diff"] == pytest.approx(1e-3, rel=1e-6)
+
+
+def _bag_with(path, topics, config: bool):
+    from mcap.writer import Writer
+
+    with open(path, "wb") as f:
+        writer = Writer(f)
+        writer.start(profile="ros2", library="test")
+        if config:
+            writer.add_metadata("config", {"config_json": '{"scenario": "line-0.3"}'})
+        ser = serializer()
+        for topic in topics:
+            schema = writer.register_schema(T.TYPES[topic], "ros2msg", ser.msgdef(T.TYPES[topic]).encode())
+            channel = writer.register_channel(topic, "cdr", schema)
+            writer.add_message(channel, log_time=0, data=ser.serialize(T.TYPES[topic], {}), publish_time=0)
+        writer.finish()
+    return path
+
+
+@pytest.mark.parametrize("make, match", [
+    (lambda p: _bag_with(p, (T.JOINTS, T.IMU), True), "no /clock, /camera/image_raw, /leg_effort_controller"),
+    (lambda p: _bag_with(p, (*T.CONTROL_INPUTS, *T.COMMAND_TOPICS), False), "no config metadata"),
+    (lambda p: p.write_bytes(b"not an mcap") and p, "not a readable MCAP file"),
+    (lambda p: p, "no such file"),
+])
+def test_a_bag_without_what_a_replay_needs_exits_2_with_one_line(make, match, tmp_path, capsys):
+    path = make(tmp_path / "x.mcap")
+    assert main(["node", "control", "--from", str(path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert match in err and len(err.splitlines()) == 1, err
+
+
+def test_a_runs_recording_is_not_a_bag(tmp_path, capsys):
+    # recording.mcap has the controller's topics at 30 Hz but no /clock, no raw images
+    from quadtrack.experiments.recording.mcap_writer import TOPICS
+
+    topics = [t for t in TOPICS if t in T.TYPES]
+    _bag_with(tmp_path / "recording.mcap", topics, True)
+    assert main(["node", "control", "--from", str(tmp_path / "recording.mcap")]) == 2
+    assert "no /clock, /camera/image_raw" in capsys.readouterr().err
