@@ -82,7 +82,7 @@ def test_what_the_nodes_cannot_run_is_a_config_error():
 
     base = resolve([{"duration": 1.0}], "line-0.3")
     check_node_config(base)
-    for change, field in ((dict(world="kinematic"), "world"), (dict(features="ground-truth"), "features")):
+    for change, field in ((dict(world="kinematic"), "world"), (dict(grasp=True), "grasp")):
         with pytest.raises(ConfigError, match=field):
             check_node_config(dataclasses.replace(base, **change))
 

@@ -18,19 +18,18 @@ from quadtrack.experiments.recording.ros_messages import serializer  # noqa: E40
 from quadtrack.ros2 import topics as T  # noqa: E402
 
 
-@pytest.fixture(scope="module")
-def bag(tmp_path_factory):
-    """0.2 s of line-0.3, the simulator node's traffic in ``bag.mcap``."""
+def _split_run(config, path):
+    """The simulator node (its traffic tapped into the bag ``path``) and the controller node of
+    ``config``, on two threads of this process over the in-memory transport; (controller report,
+    simulator outcome)."""
     import json
 
-    from quadtrack.experiments.config import resolve, to_dict
+    from quadtrack.experiments.config import to_dict
     from quadtrack.ros2.bag import BagTransport
     from quadtrack.ros2.control_node import run_control
     from quadtrack.ros2.memory_transport import MemoryTransport
     from quadtrack.ros2.sim_node import SimNode
 
-    path = tmp_path_factory.mktemp("bag") / "bag.mcap"
-    config = resolve([{"duration": 0.2}], "line-0.3")
     bus: dict = {}
     sim_transport = BagTransport(MemoryTransport(bus, "sim"), path, json.dumps(to_dict(config)))
     outcome = {}
@@ -45,12 +44,43 @@ def bag(tmp_path_factory):
     sim = threading.Thread(target=simulate)
     sim.start()
     try:
-        report = run_control(config, MemoryTransport(bus, "control"), timeout_s=600)
+        report = run_control(config, MemoryTransport(bus, "control"), timeout_s=600, harness=True)
     finally:
         sim.join(timeout=600)
         sim_transport.close()
-    assert report["steps"] == 200 and outcome["sim"].steps == 200
+    return report, outcome["sim"]
+
+
+@pytest.fixture(scope="module")
+def bag(tmp_path_factory):
+    """0.2 s of line-0.3, the simulator node's traffic in ``bag.mcap``."""
+    from quadtrack.experiments.config import resolve
+
+    path = tmp_path_factory.mktemp("bag") / "bag.mcap"
+    report, sim = _split_run(resolve([{"duration": 0.2}], "line-0.3"), path)
+    assert report["steps"] == 200 and sim.steps == 200
     return path
+
+
+def test_features_on_their_topic_drive_the_controller_as_the_true_points_do_in_process(tmp_path):
+    # features = ground-truth over ROS 2: the simulator publishes the true points on /camera/features
+    # (float32 pixels) and renders nothing; the run is the in-process ablation's up to that rounding
+    from quadtrack.experiments.config import resolve
+    from quadtrack.experiments.dynamic_run import run_dynamic
+
+    config = resolve([{"duration": 0.5, "features": "ground-truth"}], "line-0.3")
+    _, sim = _split_run(config, tmp_path / "features.mcap")
+    log, _, _ = run_dynamic(config)
+    split = sim.log.data
+    assert len(split["t"]) == len(log.data["t"]) == 15
+    np.testing.assert_array_equal(split["t"], log.data["t"])
+    np.testing.assert_allclose(split["e"], log.data["e"], atol=1e-6)
+    np.testing.assert_allclose(split["v_B_cmd"], log.data["v_B_cmd"], atol=1e-5)
+    assert np.abs(split["e"]).max() > 1e-2  # a servo that moves
+    messages = _messages(tmp_path / "features.mcap")
+    assert T.IMAGE not in messages and len(messages[T.FEATURES]) == 16
+    points = serializer().deserialize(T.TYPES[T.FEATURES], messages[T.FEATURES][3]).polygon.points
+    assert len(points) == 4 and all(0 < p.x < 640 and 0 < p.y < 480 for p in points)
 
 
 def _messages(path):

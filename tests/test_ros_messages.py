@@ -92,6 +92,11 @@ def test_the_nodes_messages_match_mcap_ros2(distro):
         (T.LEG_CMD, T.array_msg(np.linspace(-30, 30, 12), ("legs", 12))),
         (T.BEHAVIOUR, T.diagnostic_msg(0.1, "behaviour", "tracking", {"e": np.array([0.1, -0.2, 1 / 3]), "lost": 0})),
         (T.CLOCK, T.clock_msg(12.345)),
+        (T.FEATURES, T.features_msg(0.033, np.array([[320.25, 240.5], [1.0, 479.75]]))),
+        (T.FEATURES, T.features_msg(0.066, None)),
+        (T.MPC_TIME, {"data": 0.53}),
+        (T.CONTACT_FORCES, T.array_msg(np.arange(12.0), ("feet", 4), ("xyz", 3))),
+        (T.BODY_COMMAND, T.twist_msg(0.1, "world", [0.3, 0, 0], [0, 0, 0.2])),
     ]
     for topic, message in messages:
         msgtype = T.TYPES[topic]
@@ -168,3 +173,25 @@ def test_unknown_type_and_field_are_config_errors():
         ser.serialize("std_msgs/msg/String", {"dat": "x"})
     with pytest.raises(ConfigError, match="fixed array of 9"):
         ser.serialize("sensor_msgs/msg/Imu", {"orientation_covariance": [0.0] * 8})
+
+
+def test_feature_points_cross_as_float32_pixels():
+    ser = serializer()
+    pixels = np.array([[320.123456789, 240.987654321], [639.999, 0.001]])
+    msg = ser.deserialize(T.TYPES[T.FEATURES], ser.serialize(T.TYPES[T.FEATURES], T.features_msg(1.5, pixels)))
+    frame = T.feature_frame(msg)
+    assert frame.t == 1.5 and msg.header.frame_id == "camera_optical"
+    np.testing.assert_allclose(frame.pixels, pixels, atol=6.2e-5)  # float32: 2^-14 px below 1024 px
+    empty = ser.deserialize(T.TYPES[T.FEATURES], ser.serialize(T.TYPES[T.FEATURES], T.features_msg(1.5, None)))
+    assert T.feature_frame(empty).pixels is None
+
+
+def test_hand_computed_contact_forces_layout():
+    # (offsets after the encapsulation header) layout.dim: 2 (uint32); "feet": length 5 with the NUL
+    # (4..13), 3 bytes of padding, size 4, stride 12 (16..24); "xyz": length 4 (24..32), size 3,
+    # stride 3 (..40); data_offset 0; data: length 12 (44..48), the doubles from 48 (aligned: no padding)
+    data = serializer().serialize(T.F64, T.array_msg(np.arange(12.0), ("feet", 4), ("xyz", 3)))
+    expect = (b"\x00\x01\x00\x00" + struct.pack("<I", 2) + struct.pack("<I", 5) + b"feet\x00" + b"\x00" * 3
+              + struct.pack("<II", 4, 12) + struct.pack("<I", 4) + b"xyz\x00" + struct.pack("<II", 3, 3)
+              + struct.pack("<I", 0) + struct.pack("<I", 12) + struct.pack("<12d", *range(12)))
+    assert data == expect

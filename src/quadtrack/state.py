@@ -89,6 +89,20 @@ class CameraFrame:
 
 
 @dataclass(frozen=True)
+class FeatureFrame:
+    """The feature points a detector found in one image (a camera node's ``/camera/features``).
+
+    Attributes:
+        t: time at which the image was exposed (s).
+        pixels: the points' pixel coordinates (u, v) (n, 2), in the detector's order; None: no
+            detection in that image.
+    """
+
+    t: float
+    pixels: np.ndarray | None
+
+
+@dataclass(frozen=True)
 class BaseState:
     """Estimated base state fed to the servo.
 

@@ -26,6 +26,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--robot", type=options.robot, default=None, metavar="NAME|FILE.yaml", help=options.ROBOT_HELP)
     parser.add_argument("--duration", type=validation.positive_float, default=None, help="simulated time in s")
     parser.add_argument("--seed", type=validation.seed, default=None, help="random seed")
+    parser.add_argument("--features", choices=("image", "ground-truth"), default=None,
+                        help="image (the simulator publishes /camera/image_raw) or ground-truth (the true "
+                             "points on /camera/features, geometry_msgs/PolygonStamped: no rendering in the loop)")
     parser.add_argument("--transport", choices=("dds", "zenoh"), default="dds", help="middleware (default dds)")
     parser.add_argument("--domain-id", type=int, default=0, help="ROS_DOMAIN_ID (default 0)")
     parser.add_argument("--zenoh-mode", choices=("peer", "router", "client"), default="peer")
@@ -63,7 +66,7 @@ def run_config(args: argparse.Namespace):
     from quadtrack.experiments.config import read_config_file, resolve
 
     layers = [read_config_file(args.config)] if args.config is not None else []
-    layer = {k: getattr(args, k) for k in ("duration", "seed") if getattr(args, k) is not None}
+    layer = {k: getattr(args, k) for k in ("duration", "seed", "features") if getattr(args, k) is not None}
     if args.robot is not None:
         layer["robot_model"] = args.robot
     layers.append(layer)

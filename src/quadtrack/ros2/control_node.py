@@ -2,7 +2,8 @@
 built in its one place (``experiments.dynamic_run.build_stack``) and driven by the one multi-rate
 runner (``sim.runner.MultiRateRunner``), against a robot reached over ROS 2 (``RemoteRobot``).
 
-It subscribes to ``/joint_states``, ``/imu``, ``/camera/image_raw`` and ``/clock``; publishes the
+It subscribes to ``/joint_states``, ``/imu``, ``/camera/image_raw`` (with ground-truth features:
+the points of ``/camera/features``, the simulator's projection of the true ones) and ``/clock``; publishes the
 three command arrays every physics step, and at each camera tick its internals (target estimate,
 body command, base estimate, behaviour, ``ros2.topics``).  At the end it publishes
 ``/quadtrack/loop``: servo ticks, MPC update times, the per-step compute time of the loop, the
@@ -33,9 +34,6 @@ def check_node_config(config: RunConfig) -> None:
     """What a run over ROS 2 cannot do yet, as a ``ConfigError`` naming the field."""
     if config.world != "dynamic":
         raise ConfigError(f"world {config.world!r}: the ROS 2 nodes run the dynamic world only")
-    if config.features != "image":
-        raise ConfigError(f"features {config.features!r}: over ROS 2 the controller sees images only "
-                          "(the ground-truth ablation reads the simulator's truth)")
     if config.faults:
         raise ConfigError("faults: fault injection is not available over ROS 2 (run it in process)")
     if config.grasp:
@@ -84,8 +82,12 @@ def run_control(config: RunConfig, transport, timeout_s: float = 60.0, harness: 
     dt = config.sim.timestep
     torque_every = steps_per_tick(config.arm_rate, dt)
     remote = _TimedRobot(transport, robot, dt, steps_per_tick(config.control_rate, dt), timeout_s=timeout_s,
-                         torque_every=torque_every, torque_period=torque_every * dt, inbox=inbox)
+                         torque_every=torque_every, torque_period=torque_every * dt, inbox=inbox,
+                         features=config.features)
     stack = build_stack(config, robot, remote, sim_cfg, model)
+    if config.features == "ground-truth":
+        # the truth is the simulator's: here the points arrive on /camera/features (ros2.topics)
+        stack.servo_loop.features = "points"
     loop, runner = stack.servo_loop, stack.runner
     ser = serializer()
     pubs = {t: transport.publisher(t, T.TYPES[t]) for t in (*T.INTERNAL_TOPICS, T.LOOP)}

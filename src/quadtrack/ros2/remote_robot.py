@@ -21,7 +21,7 @@ from quadtrack.experiments.recording.ros_messages import serializer, stamp_ns
 from quadtrack.ros2 import topics as T
 from quadtrack.ros2.inbox import Inbox
 from quadtrack.sim.robot_interface import Robot
-from quadtrack.state import CameraFrame, ImuReading, JointReading
+from quadtrack.state import CameraFrame, FeatureFrame, ImuReading, JointReading
 
 
 class RemoteRobot(Robot):
@@ -34,13 +34,17 @@ class RemoteRobot(Robot):
         timeout_s: how long a step waits for the simulator (s).
         inbox: where the sensors come from (default: an ``Inbox`` on ``transport``; a replay's
             ``ros2.replay.BagInbox``).
+        features: ``"image"`` (``/camera/image_raw``, :meth:`read_camera`) or ``"ground-truth"``
+            (the points of ``/camera/features``, :meth:`read_features`).
     """
 
-    def __init__(self, transport, desc, dt: float, servo_every: int, timeout_s: float = 30.0, inbox=None):
+    def __init__(self, transport, desc, dt: float, servo_every: int, timeout_s: float = 30.0, inbox=None,
+                 features: str = "image"):
         self.desc, self._dt, self.servo_every = desc, float(dt), int(servo_every)
         self.dof = desc.arm.dof
-        self.inbox = inbox if inbox is not None else Inbox(transport, {t: T.TYPES[t] for t in T.CONTROL_INPUTS},
-                                                           timeout_s)
+        inputs = T.control_inputs(features)
+        self.camera_topic = inputs[-1]
+        self.inbox = inbox if inbox is not None else Inbox(transport, {t: T.TYPES[t] for t in inputs}, timeout_s)
         self.publishers = {t: transport.publisher(t, T.TYPES[t]) for t in T.COMMAND_TOPICS}
         self.ser = serializer()
         self.k = 0
@@ -50,6 +54,7 @@ class RemoteRobot(Robot):
         self.imu: ImuReading | None = None
         self.joints: JointReading | None = None
         self.frame: CameraFrame | None = None
+        self.features: FeatureFrame | None = None
         self.exposures: dict[int, float] = {}  # stamp (ns) -> the simulator's float time of that step
 
     @property
@@ -64,7 +69,7 @@ class RemoteRobot(Robot):
     def _receive(self, first_timeout_s: float | None = None) -> None:
         ib = self.inbox
         joints, imu = ib.take(T.JOINTS, first_timeout_s), ib.take(T.IMU)
-        image = ib.take(T.IMAGE) if self.k % self.servo_every == 0 else None
+        image = ib.take(self.camera_topic) if self.k % self.servo_every == 0 else None
         clock = ib.take(T.CLOCK)
         t_ns = T.ns(self.t)
         self.exposures[t_ns] = self.t
@@ -76,7 +81,10 @@ class RemoteRobot(Robot):
         self.joints = j._replace(t=self.t)
         self.imu = i._replace(t=self.t)
         self.frame = None
-        if image is not None:
+        if image is not None and self.camera_topic == T.FEATURES:
+            exposed = stamp_ns(image.header.stamp)
+            self.features = FeatureFrame(self.exposures.get(exposed, exposed * 1e-9), T.feature_frame(image).pixels)
+        elif image is not None:
             frame = T.camera_frame(image)
             if frame is not None:
                 exposed = stamp_ns(image.header.stamp)
@@ -98,6 +106,10 @@ class RemoteRobot(Robot):
 
     def read_camera(self) -> CameraFrame | None:
         return self.frame
+
+    def read_features(self) -> FeatureFrame | None:
+        """The newest feature points received (``/camera/features``), or None before the first."""
+        return self.features
 
     def set_leg_torques(self, tau: np.ndarray) -> None:
         self.tau_legs = np.array(tau, float)

@@ -1,7 +1,8 @@
 """Replay a node's bag into the controller (``quadtrack node control --from BAG.mcap``).
 
 The bag (``ros2.bag``, ``--bag`` of either node) holds the sensors of every physics step
-(``/joint_states``, ``/imu``, ``/clock``; ``/camera/image_raw`` each camera tick) and the commands
+(``/joint_states``, ``/imu``, ``/clock``; ``/camera/image_raw``, or ``/camera/features``, each
+camera tick) and the commands
 the controller sent back.  The replay builds the controller of the bag's configuration (its MCAP
 metadata ``config``) in its one place and runs it with the one multi-rate runner
 (``control_node.run_control``), exactly as the live node, but its robot reads the recorded
@@ -58,7 +59,7 @@ def bag_config(path: Path) -> dict:
         topics = {c.topic for c in summary.channels.values()} if summary is not None else set()
         counts = summary.statistics.channel_message_counts if summary and summary.statistics else {}
         present = {summary.channels[cid].topic for cid, n in counts.items() if n > 0} if counts else topics
-        missing = [t for t in NEEDED if t not in present]
+        missing = [t for t in NEEDED if t not in present and not (t == T.IMAGE and T.FEATURES in present)]
         if missing:
             raise ConfigError(f"--from {path}: no {', '.join(missing)} messages; a replay needs a node's bag of "
                               "every physics step (quadtrack node sim|control --bag PATH), not a run's recording")
@@ -159,7 +160,7 @@ def replay(path: Path, config) -> dict:
     from quadtrack.ros2.control_node import run_control
 
     transport = ReplayTransport()
-    inbox = BagInbox(path, {t: T.TYPES[t] for t in T.CONTROL_INPUTS})
+    inbox = BagInbox(path, {t: T.TYPES[t] for t in T.control_inputs(config.features)})
     try:
         report = run_control(config, transport, inbox=inbox)
     finally:

@@ -3,7 +3,8 @@ sensors and ``/clock`` and applying the commands it receives (``ros2.topics``).
 
 On the simulator's clock (ROS 2's ``use_sim_time``), each physics step k is a lockstep with the
 controller node: publish ``/joint_states`` and ``/imu`` of t_k (and, on a camera tick,
-``/camera/image_raw`` and ``/camera/camera_info``), then ``/clock`` = t_k; wait for the three
+``/camera/image_raw``, or with ground-truth features the true points on ``/camera/features``, and
+``/camera/camera_info``), then ``/clock`` = t_k; wait for the three
 command arrays of step k; apply them; advance the physics.  A machine slower than real time runs
 the same loop, only slower.  With ``realtime`` the loop is also paced by the wall clock (a step
 never starts before its wall-clock time), as a robot would be.
@@ -92,9 +93,13 @@ class SimNode:
         self._publish(T.JOINTS, T.joint_state_msg(joints, self.joint_names, fingers, efforts))
         self._publish(T.IMU, T.imu_msg(w.read_imu()))
         if tick:
-            frame = w.read_camera() if self.config.features == "image" else None
-            cam = w.desc.camera
-            self._publish(T.IMAGE, T.image_msg(frame, t))
+            cam, frame = w.desc.camera, None
+            if self.config.features == "image":
+                frame = w.read_camera()
+                self._publish(T.IMAGE, T.image_msg(frame, t))
+            else:  # the points a detector would find: the true ones, none while the target is hidden
+                pixels = None if self.motion.hidden_at(t) else true_pixels(w, self.camera)
+                self._publish(T.FEATURES, T.features_msg(t, pixels))
             self._publish(T.CAMERA_INFO, T.camera_info_msg(t if frame is None else frame.t, self.camera.K,
                                                            cam.width, cam.height))
             self._record_truth(t, joints)
@@ -121,7 +126,8 @@ class SimNode:
         """Simulate ``config.duration`` s in lockstep with the controller node; returns the outcome."""
         w = self.world
         # the controller's subscriptions first: a sensor sent before it listens would be lost
-        wait_matched([self.publishers[t] for t in T.CONTROL_INPUTS], STARTUP_TIMEOUT_S, self.inbox.alive)
+        wait_matched([self.publishers[t] for t in T.control_inputs(self.config.features)], STARTUP_TIMEOUT_S,
+                     self.inbox.alive)
         n = int(round(self.config.duration / w.dt))
         fell = False
         start = time.perf_counter()

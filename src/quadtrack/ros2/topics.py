@@ -9,9 +9,13 @@ Sensors (the simulator or a robot driver publishes them):
 | ``/joint_states`` | ``sensor_msgs/JointState`` | legs (12), arm (dof), fingers (2): position, velocity, effort |
 | ``/imu`` | ``sensor_msgs/Imu`` | gyro (rad/s), specific force (m/s^2), frame ``base`` (1) |
 | ``/camera/image_raw`` | ``sensor_msgs/Image`` | ``rgb8``, stamp = exposure; 0 x 0: no new frame this tick |
+| ``/camera/features`` | ``geometry_msgs/PolygonStamped`` | the detected points (u, v, 0) px, stamp = exposure (2) |
 | ``/camera/camera_info`` | ``sensor_msgs/CameraInfo`` | pinhole ``K``, ``P``, no distortion, frame ``camera_optical`` |
 
-(1) orientation covariance[0] = -1 when the IMU gives no orientation (ROS's convention).  Units SI:
+(1) orientation covariance[0] = -1 when the IMU gives no orientation (ROS's convention).
+(2) instead of the image with ``features = "ground-truth"``: a detector elsewhere (the simulator
+projects the true points), so that rendering and detection are not in the loop; no points: no
+detection.  Units SI:
 rad, rad/s, N m; the fingers' positions in m.
 
 Commands (the controller publishes them), one ``std_msgs/Float64MultiArray`` per command interface,
@@ -53,7 +57,7 @@ from quadtrack.experiments.recording.controller_topics import (
     vec,
 )
 from quadtrack.experiments.recording.ros_messages import header, stamp_ns, time_msg
-from quadtrack.state import CameraFrame, ImuReading, JointReading
+from quadtrack.state import CameraFrame, FeatureFrame, ImuReading, JointReading
 
 __all__ = ["ARM_CMD", "BEHAVIOUR", "BODY_COMMAND", "CONTACT_FORCES", "F64", "GRIPPER_CMD", "LEG_CMD", "MPC_TIME",
            "TARGET_VELOCITY", "array_msg", "diagnostic_msg", "ns", "time_msg", "twist_msg", "vec"]
@@ -68,9 +72,16 @@ TYPES = {
     **C.COMMAND_TYPES, **C.INTERNAL_TYPES,
     BASE_ESTIMATE: "nav_msgs/msg/Odometry", LOOP: "diagnostic_msgs/msg/DiagnosticArray",
 }
-SENSOR_TOPICS = (CLOCK, JOINTS, IMU, IMAGE, CAMERA_INFO)
-#: what the controller node subscribes to (the lockstep waits for a subscriber of each)
+SENSOR_TOPICS = (CLOCK, JOINTS, IMU, IMAGE, FEATURES, CAMERA_INFO)
+#: what the controller node subscribes to (the lockstep waits for a subscriber of each): the image,
+#: or with ``features = "ground-truth"`` the feature points (``control_inputs``)
 CONTROL_INPUTS = (CLOCK, JOINTS, IMU, IMAGE)
+
+
+def control_inputs(features: str) -> tuple[str, ...]:
+    """The controller's input topics for a run's ``features``: ``"image"`` reads
+    ``/camera/image_raw``, ``"ground-truth"`` the points on ``/camera/features``."""
+    return CONTROL_INPUTS if features == "image" else (CLOCK, JOINTS, IMU, FEATURES)
 COMMAND_TOPICS = tuple(C.COMMAND_TYPES)
 INTERNAL_TOPICS = (*C.INTERNAL_TYPES, BASE_ESTIMATE)
 BASE_FRAME, CAMERA_FRAME, WORLD_FRAME = "base", "camera_optical", "world"
@@ -135,6 +146,22 @@ def camera_frame(msg) -> CameraFrame | None:
         return None
     image = np.asarray(msg.data, np.uint8).reshape(msg.height, msg.width, 3)
     return CameraFrame(stamp_ns(msg.header.stamp) * 1e-9, image)
+
+
+def features_msg(t: float, pixels) -> dict:
+    """``/camera/features``: the feature points detected in the image exposed at ``t``, as a
+    ``geometry_msgs/PolygonStamped`` in frame ``camera_optical``: one ``Point32`` per point, x = u,
+    y = v (px, float32: 1e-4 px at 1000 px), z = 0; no points: no detection in that image."""
+    uv = np.zeros((0, 2)) if pixels is None else np.reshape(pixels, (-1, 2))
+    points = [{"x": float(u), "y": float(v), "z": 0.0} for u, v in uv]
+    return {"header": header(ns(t), CAMERA_FRAME), "polygon": {"points": points}}
+
+
+def feature_frame(msg) -> FeatureFrame:
+    """The ``FeatureFrame`` of a decoded ``/camera/features`` (stamp in s)."""
+    pts = msg.polygon.points
+    pixels = np.array([[p.x, p.y] for p in pts], float) if pts else None
+    return FeatureFrame(stamp_ns(msg.header.stamp) * 1e-9, pixels)
 
 
 def camera_info_msg(t: float, K: np.ndarray, width: int, height: int) -> dict:

@@ -29,8 +29,9 @@ from quadtrack.state import BaseState
 from quadtrack.vision.camera import PinholeCamera
 from quadtrack.vision.detectors import is_rgb_image
 
-#: ``ServoLoop.features``: detections on the rendered image, or the true points (ablation)
-FEATURE_SOURCES = ("image", "ground-truth")
+#: ``ServoLoop.features``: detections on the rendered image, the true points (ablation), or the
+#: points a detector elsewhere found (the robot's ``read_features()``: a ROS 2 features topic)
+FEATURE_SOURCES = ("image", "ground-truth", "points")
 
 
 def true_pixels(world, camera: PinholeCamera) -> np.ndarray | None:
@@ -148,6 +149,13 @@ class ServoLoop:
         While the target is ``hidden`` there are none."""
         if self.features == "ground-truth":
             return (None if hidden else true_pixels(self.world, self.camera)), None
+        if self.features == "points":
+            points = self.world.read_features()
+            if points is None or points.t <= self.last_frame_t:
+                self.frames_missing += 1
+                return None, None
+            self.last_frame_t = self.exposed_at = points.t
+            return (None if hidden else points.pixels), None
         frame = self.world.read_camera()
         # none arrived, a stale camera's old frame again, or a corrupt one: no measurement
         if frame is None or frame.t <= self.last_frame_t or not is_rgb_image(frame.image):
