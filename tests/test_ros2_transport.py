@@ -142,3 +142,63 @@ def test_a_lan_endpoint_needs_the_lan_option():
     with pytest.raises(ConfigError, match="127.0.0.1"):
         TransportConfig(kind="zenoh", zenoh_listen=("tcp/0.0.0.0:7447",))
     TransportConfig(kind="zenoh", lan=True, zenoh_listen=("tcp/0.0.0.0:7447",))
+
+
+@pytest.mark.system
+def test_a_raw_zenoh_third_party_decodes_every_message_of_a_split_run_and_no_socket_is_off_host():
+    # both nodes of a 0.1 s run (features on /camera/features, the controller's topics), the
+    # simulator the router; a raw zenoh client subscribed to everything decodes each message with
+    # rosbags by the type named in its key
+    import threading
+    from collections import Counter
+
+    import zenoh
+    from rosbags.typesys import Stores, get_typestore
+
+    from quadtrack.experiments.config import resolve
+    from quadtrack.ros2 import topics as T
+    from quadtrack.ros2.control_node import run_control
+    from quadtrack.ros2.sim_node import SimNode
+
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    router = TransportConfig(kind="zenoh", zenoh_mode="router", zenoh_listen=(endpoint,), zenoh_connect=())
+    peer = TransportConfig(kind="zenoh", zenoh_mode="peer", zenoh_connect=(endpoint,))
+    config = resolve([{"duration": 0.1, "features": "ground-truth"}], "line-0.3")
+    conf = zenoh.Config()
+    conf.insert_json5("mode", '"client"')
+    conf.insert_json5("connect/endpoints", f'["{endpoint}"]')
+    conf.insert_json5("scouting/multicast/enabled", "false")  # the third party's own sockets too
+    store, got = get_typestore(Stores.ROS2_JAZZY), []
+    before = _sockets()
+    with open_transport(router, "quadtrack_sim") as sim_t, open_transport(peer, "quadtrack_control") as ctl_t:
+        with zenoh.open(conf) as raw:
+            raw.declare_subscriber("0/**", lambda s: got.append((str(s.key_expr), s.payload.to_bytes())))
+            outcome = {}
+
+            def simulate() -> None:
+                node = SimNode(config, sim_t, timeout_s=600)
+                try:
+                    outcome["sim"] = node.run()
+                finally:
+                    node.close()
+
+            sim = threading.Thread(target=simulate)
+            sim.start()
+            run_control(config, ctl_t, timeout_s=600, harness=True)
+            sim.join(timeout=600)
+            time.sleep(0.3)
+            bad = _sockets_ok("zenoh", before)
+    assert bad == []
+    counts = Counter()
+    for key, payload in got:
+        dds_type = key.split("/")[-2]  # <domain>/<topic>/<pkg>::msg::dds_::<T>_/<hash>
+        pkg, _, _, name = dds_type.split("::")
+        topic = "/" + "/".join(key.split("/")[1:-2])
+        assert T.TYPES[topic] == f"{pkg}/msg/{name[:-1]}", key
+        store.deserialize_cdr(payload, T.TYPES[topic])
+        counts[topic] += 1
+    assert counts[T.JOINTS] == counts[T.CLOCK] == 101 and counts[T.FEATURES] == 4
+    assert all(counts[t] == 100 for t in T.COMMAND_TOPICS)
+    ticks = int(outcome["sim"].controller["servo_ticks"])
+    assert ticks == 3 and all(counts[t] == ticks for t in T.INTERNAL_TOPICS)
+    assert counts[T.LOOP] == 1 and T.IMAGE not in counts
