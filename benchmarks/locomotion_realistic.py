@@ -1,6 +1,6 @@
 """Locomotion alone under the realistic sensing profile, beside the ideal one (issue 18).
 
-Runs ``quadtrack.experiments.walk_run.run_walk`` (what ``quadtrack walk --sensors S --seed N`` runs)
+Runs ``quadtrack.experiments.run.walk_run.run_walk`` (what ``quadtrack walk --sensors S --seed N`` runs)
 for the commands the behaviours give: 0.3, 0.6 and 1.0 m/s forward, 0.3 m/s sideways and 0.2 m/s
 forward with 0.5 rad/s turning, each over ``--seeds`` (the realistic profile draws the ground's
 friction in [0.5, 1.0], the link masses ±10 % and the IMU and encoder errors from the seed), and
@@ -55,7 +55,7 @@ def table(rows: list[dict]) -> str:
 
 
 def main() -> None:
-    from quadtrack.experiments.walk_run import run_walk
+    from quadtrack.experiments.run.walk_run import run_walk
     from quadtrack.locomotion.blas_threads import limit_blas_threads
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])

@@ -1,6 +1,6 @@
 """Check the locomotion targets of issue 4 in the MuJoCo world and write a table.
 
-Runs ``quadtrack.experiments.walk_run.run_walk`` with the arm folded for each command of the
+Runs ``quadtrack.experiments.run.walk_run.run_walk`` with the arm folded for each command of the
 operating envelope (forward 0-0.5 m/s, lateral +-0.3 m/s, yaw +-0.5 rad/s), a 60 s run at 0.5 m/s
 and a 50 N / 0.1 s lateral push, and writes ``benchmarks/locomotion_targets.json``.
 
@@ -37,8 +37,8 @@ KEYS = ("velocity_tracking_error_mean_mps", "yaw_rate_error_mean_rps", "estimato
 
 
 def main() -> None:
-    from quadtrack.experiments.walk_metrics import push_recovery
-    from quadtrack.experiments.walk_run import run_walk
+    from quadtrack.experiments.measure.walk_metrics import push_recovery
+    from quadtrack.experiments.run.walk_run import run_walk
     from quadtrack.locomotion.blas_threads import limit_blas_threads
     from quadtrack.sim.runner import Push
 

@@ -63,7 +63,7 @@ def pytest_terminal_summary(terminalreporter, config: pytest.Config) -> None:
 
 @pytest.fixture(scope="session")
 def _static_world_once():
-    from quadtrack.experiments.scenarios import get_scenario
+    from quadtrack.experiments.run.scenarios import get_scenario
     from quadtrack.sim.mujoco_world import MujocoWorld
 
     w = MujocoWorld(get_scenario("static").motion)

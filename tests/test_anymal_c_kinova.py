@@ -56,7 +56,7 @@ def test_ready_pose_holds_the_tool_at_the_default_robots_grasp_height_and_orient
 
 @pytest.mark.closed_loop
 def test_walks_on_the_anymal_c_kinova():
-    from quadtrack.experiments.walk_run import run_walk
+    from quadtrack.experiments.run.walk_run import run_walk
 
     _, metrics, _ = run_walk(0.3, 0.0, 0.0, 8.0, arm_pose="folded", robot="anymal-c-kinova")
     assert not metrics["fell"] and metrics["velocity_tracking_error_mean_mps"] < 0.02
@@ -65,9 +65,9 @@ def test_walks_on_the_anymal_c_kinova():
 @pytest.mark.closed_loop
 @pytest.mark.parametrize("seed", range(5))
 def test_tracks_and_grasps_on_the_anymal_c_kinova(seed):
-    from quadtrack.experiments.config import resolve
-    from quadtrack.experiments.dynamic_run import run_dynamic
-    from quadtrack.experiments.metrics import compute_metrics
+    from quadtrack.experiments.measure.metrics import compute_metrics
+    from quadtrack.experiments.run.config import resolve
+    from quadtrack.experiments.run.dynamic_run import run_dynamic
 
     config = resolve([{"robot_model": "anymal-c-kinova", "seed": seed}], "line-0.3")
     log, _, outcome = run_dynamic(config)

@@ -101,7 +101,7 @@ def test_tracks_a_rotating_body_and_estimates_the_tilt_axes_bias():
 @pytest.mark.closed_loop
 def test_closed_loop_walk_with_realistic_sensors_keeps_roll_and_pitch():
     pytest.importorskip("mujoco")
-    from quadtrack.experiments.walk_run import run_walk
+    from quadtrack.experiments.run.walk_run import run_walk
     from quadtrack.sim.sensor_models import realistic_world
     from quadtrack.sim.world_config import WorldConfig
 

@@ -17,7 +17,7 @@ import pytest
 
 from quadtrack import mujoco_runtime
 from quadtrack.cli import main
-from quadtrack.experiments.config import resolve, save_config
+from quadtrack.experiments.run.config import resolve, save_config
 from quadtrack.output_lock import lock_path
 
 

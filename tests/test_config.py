@@ -6,7 +6,7 @@ import json
 import pytest
 
 from quadtrack.errors import ConfigError
-from quadtrack.experiments.config import RunConfig, from_dict, load_config, save_config, scenario_defaults, to_dict
+from quadtrack.experiments.run.config import RunConfig, from_dict, load_config, save_config, scenario_defaults, to_dict
 
 
 def test_default_config_round_trips(tmp_path):

@@ -8,7 +8,7 @@ import pytest
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from quadtrack.errors import ConfigError  # noqa: E402
-from quadtrack.experiments.scenarios import get_scenario  # noqa: E402
+from quadtrack.experiments.run.scenarios import get_scenario  # noqa: E402
 from quadtrack.vision.camera import PinholeCamera  # noqa: E402
 from quadtrack.vision.detectors import BoundingBoxFeatures, Box, BoxDetector, make_detector, marker_centre  # noqa: E402
 

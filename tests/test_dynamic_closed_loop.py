@@ -9,10 +9,10 @@ from checks import falls_behind
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from quadtrack.experiments.config import RunConfig  # noqa: E402
-from quadtrack.experiments.dynamic_run import run_dynamic  # noqa: E402
-from quadtrack.experiments.metrics import compute_metrics  # noqa: E402
-from quadtrack.experiments.scenarios import get_scenario  # noqa: E402
+from quadtrack.experiments.measure.metrics import compute_metrics  # noqa: E402
+from quadtrack.experiments.run.config import RunConfig  # noqa: E402
+from quadtrack.experiments.run.dynamic_run import run_dynamic  # noqa: E402
+from quadtrack.experiments.run.scenarios import get_scenario  # noqa: E402
 
 
 def _config(name, duration, **kw):
@@ -77,9 +77,9 @@ def test_kernel_warm_up_leaves_the_world_as_it_was():
     """warm_up_kernels only reads the world: state, commands and the noise generator are unchanged."""
     import dataclasses
 
-    from quadtrack.experiments.config import RunConfig
-    from quadtrack.experiments.dynamic_run import warm_up_kernels
-    from quadtrack.experiments.scenarios import get_scenario
+    from quadtrack.experiments.run.config import RunConfig
+    from quadtrack.experiments.run.dynamic_run import warm_up_kernels
+    from quadtrack.experiments.run.scenarios import get_scenario
     from quadtrack.sim.mujoco_world import MujocoWorld
     from quadtrack.sim.target_motion import motion_from_dict
     from quadtrack.sim.world_config import SensorNoise

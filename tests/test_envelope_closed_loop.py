@@ -11,8 +11,8 @@ import pytest
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from quadtrack.experiments.config import RunConfig  # noqa: E402
-from quadtrack.experiments.dynamic_run import run_dynamic  # noqa: E402
+from quadtrack.experiments.run.config import RunConfig  # noqa: E402
+from quadtrack.experiments.run.dynamic_run import run_dynamic  # noqa: E402
 from quadtrack.servo.states import LOST, SEARCHING, TRACKING  # noqa: E402
 
 

@@ -10,10 +10,10 @@ import pytest
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from quadtrack.errors import ConfigError  # noqa: E402
-from quadtrack.experiments.config import RunConfig  # noqa: E402
-from quadtrack.experiments.dynamic_run import run_dynamic  # noqa: E402
-from quadtrack.experiments.scenarios import get_scenario  # noqa: E402
-from quadtrack.experiments.walk_run import run_walk  # noqa: E402
+from quadtrack.experiments.run.config import RunConfig  # noqa: E402
+from quadtrack.experiments.run.dynamic_run import run_dynamic  # noqa: E402
+from quadtrack.experiments.run.scenarios import get_scenario  # noqa: E402
+from quadtrack.experiments.run.walk_run import run_walk  # noqa: E402
 from quadtrack.geometry import euler_zyx_to_matrix  # noqa: E402
 from quadtrack.sim.fall import FallRule, body_up_z, ever_fallen, fallen  # noqa: E402
 from quadtrack.sim.faults import FaultSpec  # noqa: E402

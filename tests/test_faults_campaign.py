@@ -9,7 +9,7 @@ import json
 
 import pytest
 
-from quadtrack.experiments.fault_campaign import campaign, run_class
+from quadtrack.experiments.campaigns.fault_campaign import campaign, run_class
 
 CLASSES = {fc.name: fc for fc in campaign()}
 IMAGE = [n for n, fc in CLASSES.items() if fc.features == "image"]
@@ -33,7 +33,7 @@ def test_a_class_whose_expectation_fails_is_reported_not_survived(tmp_path):
     """The judge can say no: a NaN gyro that is *expected* not to stop the robot fails the class."""
     import dataclasses
 
-    from quadtrack.experiments.fault_campaign import no_stop
+    from quadtrack.experiments.campaigns.fault_campaign import no_stop
 
     fc = dataclasses.replace(CLASSES["sensor_nan_gyro"], expect=no_stop())
     row = run_class(fc, tmp_path)
@@ -45,8 +45,8 @@ def test_the_safe_stop_is_in_the_run_metrics(tmp_path):
     import dataclasses
 
     from quadtrack.cli import main
-    from quadtrack.experiments.config import save_config
-    from quadtrack.experiments.fault_campaign import _config
+    from quadtrack.experiments.campaigns.fault_campaign import _config
+    from quadtrack.experiments.run.config import save_config
 
     config = dataclasses.replace(_config(CLASSES["exception_mpc"]), duration=2.0)
     save_config(config, tmp_path / "config.json")

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from quadtrack.errors import ConfigError
-from quadtrack.experiments.config import RunConfig
-from quadtrack.experiments.kinematic_run import build_controller
+from quadtrack.experiments.run.config import RunConfig
+from quadtrack.experiments.run.kinematic_run import build_controller
 from quadtrack.geometry import euler_zyx_to_matrix
 from quadtrack.servo.ibvs_controller import BaseState, IbvsConfig
 

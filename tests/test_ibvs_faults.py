@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from quadtrack.experiments.config import RunConfig
-from quadtrack.experiments.kinematic_run import build_controller, run_kinematic
-from quadtrack.experiments.metrics import compute_metrics
+from quadtrack.experiments.measure.metrics import compute_metrics
+from quadtrack.experiments.run.config import RunConfig
+from quadtrack.experiments.run.kinematic_run import build_controller, run_kinematic
 from quadtrack.state import BaseState
 
 
@@ -69,7 +69,7 @@ def test_target_leaving_the_view_stops_the_robot():
 def test_start_up_before_the_first_detection_is_acquisition_not_a_loss():
     """Camera latency at start-up: the servo has nothing yet.  That is acquisition (timed by
     target_acquired_at_s), not target_lost; a loss after the target was seen still counts."""
-    from quadtrack.experiments.run_log import RunLog
+    from quadtrack.experiments.measure.run_log import RunLog
 
     n = 60
     log = RunLog(n, 6)

@@ -6,9 +6,9 @@ import math
 import numpy as np
 import pytest
 
-from quadtrack.experiments.config import RunConfig
-from quadtrack.experiments.kinematic_run import run_kinematic
-from quadtrack.experiments.metrics import compute_metrics
+from quadtrack.experiments.measure.metrics import compute_metrics
+from quadtrack.experiments.run.config import RunConfig
+from quadtrack.experiments.run.kinematic_run import run_kinematic
 from quadtrack.geometry import skew
 from quadtrack.robot.description import RobotDescription
 from quadtrack.sim.kinematic_world import KinematicWorld

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 from checks import falls_behind
-from quadtrack.experiments.config import RunConfig
-from quadtrack.experiments.kinematic_run import run_kinematic
-from quadtrack.experiments.metrics import compute_metrics
-from quadtrack.experiments.scenarios import get_scenario
+from quadtrack.experiments.measure.metrics import compute_metrics
+from quadtrack.experiments.run.config import RunConfig
+from quadtrack.experiments.run.kinematic_run import run_kinematic
+from quadtrack.experiments.run.scenarios import get_scenario
 from quadtrack.sim.kinematic_world import KinematicWorldConfig
 
 

@@ -204,7 +204,7 @@ def test_no_private_names_across_modules():
 
 @pytest.mark.parametrize("source, expected", [
     ("from quadtrack.sim.mujoco_world import MujocoWorld\n", "may not import sim"),
-    ("def f():\n    from quadtrack.experiments import scenarios\n", "may not import experiments"),
+    ("def f():\n    from quadtrack.experiments.run import scenarios\n", "may not import experiments"),
     ("import importlib\nimportlib.import_module('quadtrack.cli')\n", "may not import cli"),
     ("from quadtrack.arm.grasp import GraspConfig\n", "stay apart"),
 ])

@@ -12,7 +12,7 @@ pytest.importorskip("mujoco")
 
 @pytest.mark.closed_loop
 def test_trot_walks_forward_without_falling():
-    from quadtrack.experiments.walk_run import run_walk
+    from quadtrack.experiments.run.walk_run import run_walk
 
     runner, metrics, resolved = run_walk(0.4, 0.0, 0.0, 3.5, arm_pose="folded", settle=1.0)
     log = runner.log.arrays()
@@ -101,7 +101,7 @@ def test_trot_survives_frequent_qp_failures():
 @pytest.mark.closed_loop
 def test_recovers_from_a_lateral_push():
     """50 N sideways for 0.1 s while trotting at 0.3 m/s: no fall, back on the command within 1 s."""
-    from quadtrack.experiments.walk_metrics import push_recovery
+    from quadtrack.experiments.measure.walk_metrics import push_recovery
     from quadtrack.sim.runner import MultiRateRunner, Push, RunnerConfig
 
     world, ctrl, q_arm = _walking_world(0.3)

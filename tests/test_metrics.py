@@ -5,8 +5,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from quadtrack.experiments.metrics import CONVERGENCE_HOLD_S, CONVERGENCE_RADIUS, compute_metrics
-from quadtrack.experiments.run_log import RunLog
+from quadtrack.experiments.measure.metrics import CONVERGENCE_HOLD_S, CONVERGENCE_RADIUS, compute_metrics
+from quadtrack.experiments.measure.run_log import RunLog
 from quadtrack.servo.behaviours import BEHAVIOURS, LOST, SEARCHING, TRACKING
 
 RATE = 30.0

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from quadtrack.experiments import motion_families as mf
+from quadtrack.experiments.campaigns import motion_families as mf
 from quadtrack.sim.target_motion import motion_from_dict
 
 SEEDS = st.integers(0, 2**32 - 1)

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from quadtrack.cli import main
-from quadtrack.experiments import motion_families as mf
-from quadtrack.experiments import motion_sweep as ms
-from quadtrack.experiments.config import load_config
+from quadtrack.experiments.campaigns import motion_families as mf
+from quadtrack.experiments.campaigns import motion_sweep as ms
+from quadtrack.experiments.run.config import load_config
 
 
 def test_trial_configs_cycle_the_families_and_hold_the_drawn_motion():
@@ -60,7 +60,7 @@ def test_motion_summary_known_answers():
 
 
 def test_never_acquired_or_a_safe_stop_fails():
-    from quadtrack.experiments.trial_judge import judge_trial
+    from quadtrack.experiments.measure.trial_judge import judge_trial
 
     assert judge_trial(metrics(acquisitions=0, convergence_time_s=None), "follow").reason == "never acquired"
     stop = judge_trial(metrics(safe_stop={"cause": "non-finite state"}), "follow")

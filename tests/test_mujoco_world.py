@@ -304,7 +304,7 @@ def test_renders_headless_even_when_mujoco_was_imported_first():
 
     code = ("import mujoco\n"  # before quadtrack: MuJoCo picks GLFW, which has no display here
             "from quadtrack.sim.mujoco_world import MujocoWorld\n"
-            "from quadtrack.experiments.scenarios import get_scenario\n"
+            "from quadtrack.experiments.run.scenarios import get_scenario\n"
             "w = MujocoWorld(get_scenario('static').motion)\n"
             "print(w.render_onboard().shape)\n")
     env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY", "PYOPENGL_PLATFORM")}

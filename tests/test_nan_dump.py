@@ -6,12 +6,12 @@ import json
 import numpy as np
 import pytest
 
-from quadtrack.experiments.nan_dump import DUMP_NAME, STATE_KEYS, compare_dumps, load_dump, write_dump
+from quadtrack.experiments.debug.nan_dump import DUMP_NAME, STATE_KEYS, compare_dumps, load_dump, write_dump
 
 
 @pytest.fixture(scope="module")
 def dump(tmp_path_factory):
-    from quadtrack.experiments.fault_campaign import T_FAULT, FaultClass, _run
+    from quadtrack.experiments.campaigns.fault_campaign import T_FAULT, FaultClass, _run
     from quadtrack.sim.faults import FaultSpec
 
     out = tmp_path_factory.mktemp("nan")

@@ -21,7 +21,7 @@ CONTROLLER_PACKAGES = ("servo", "arm", "vision", "locomotion")
 #: In ``locomotion`` but not controller code: the multi-rate loop that drives a world and logs its
 #: truth for the metrics, and the ``quadtrack walk`` command with its metrics.
 HARNESS_MODULES = ("quadtrack.sim.runner", "quadtrack.cli.walk",
-                   "quadtrack.experiments.walk_metrics")
+                   "quadtrack.experiments.measure.walk_metrics")
 #: The one ``sim`` module controller code may import: the MuJoCo loader (the arm's dynamics model is
 #: a MuJoCo model of its own), which exposes no world.
 ALLOWED_SIM_IMPORTS = ("quadtrack.mujoco_runtime",)
@@ -78,7 +78,7 @@ class TruthGuard:
 def guarded_world(monkeypatch):
     """Every ``GroundTruth`` method and the world's ``data`` / ``model`` attributes go through the guard;
     the worlds built and the controller stacks of the run are collected."""
-    from quadtrack.experiments import dynamic_run
+    from quadtrack.experiments.run import dynamic_run
     from quadtrack.sim import mujoco_world as MW
 
     guard = TruthGuard()
@@ -140,9 +140,9 @@ def _reachable(roots, limit=20000):
 
 
 def _short_run(sensors: str):
-    from quadtrack.experiments.config import RunConfig, with_sensors
-    from quadtrack.experiments.dynamic_run import run_dynamic
-    from quadtrack.experiments.scenarios import get_scenario
+    from quadtrack.experiments.run.config import RunConfig, with_sensors
+    from quadtrack.experiments.run.dynamic_run import run_dynamic
+    from quadtrack.experiments.run.scenarios import get_scenario
 
     sc = get_scenario("line-0.3")
     config = with_sensors(RunConfig(scenario=sc.name, duration=1.2, settle=0.5, target=sc.motion.to_dict()), sensors)

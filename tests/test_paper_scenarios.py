@@ -11,10 +11,10 @@ import pytest
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from quadtrack.experiments.config import RunConfig  # noqa: E402
-from quadtrack.experiments.dynamic_run import run_dynamic  # noqa: E402
-from quadtrack.experiments.metrics import compute_metrics  # noqa: E402
-from quadtrack.experiments.scenarios import get_scenario  # noqa: E402
+from quadtrack.experiments.measure.metrics import compute_metrics  # noqa: E402
+from quadtrack.experiments.run.config import RunConfig  # noqa: E402
+from quadtrack.experiments.run.dynamic_run import run_dynamic  # noqa: E402
+from quadtrack.experiments.run.scenarios import get_scenario  # noqa: E402
 
 #: scenario -> (distance mean, velocity error mean) measured over t >= 10 s (m, m/s)
 MEASURED = {"static": (0.0065, 0.0074), "line-0.3": (0.0082, 0.0090), "line-0.5": (0.0094, 0.0091),

@@ -7,7 +7,7 @@ import re
 import pytest
 
 from quadtrack.cli import main
-from quadtrack.experiments.reproduce_plan import build_plan
+from quadtrack.experiments.campaigns.reproduce_plan import build_plan
 
 
 def test_the_plan_runs_the_paper_s_setting_with_its_seeds():

@@ -8,7 +8,7 @@ import pytest
 
 from quadtrack.cli import main
 from quadtrack.errors import ConfigError, ModelError
-from quadtrack.experiments.config import RunConfig, resolve, to_dict, with_robot
+from quadtrack.experiments.run.config import RunConfig, resolve, to_dict, with_robot
 from quadtrack.robot.catalog import BUILTIN, DEFAULT_ROBOT, catalog_lines, check_robot, resolve_robot
 from quadtrack.robot.description import RobotDescription
 from quadtrack.robot.model import RobotModel, RobotNames

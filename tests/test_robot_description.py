@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from quadtrack.errors import ConfigError, ModelError
-from quadtrack.experiments.scenarios import get_scenario
+from quadtrack.experiments.run.scenarios import get_scenario
 from quadtrack.robot.arm_kinematics import ArmKinematics
 from quadtrack.robot.description import (
     LEG_NAMES,

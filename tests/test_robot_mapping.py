@@ -67,9 +67,9 @@ def test_export_writes_an_mjcf_and_a_mapping_that_load_back_to_the_same_robot(ex
 
 def test_round_trip_run_gives_the_builtin_metrics(exported):
     """``quadtrack robot export`` then ``--robot DIR/aliengo-kinova.yaml``: the same run (short)."""
-    from quadtrack.experiments.config import resolve
-    from quadtrack.experiments.dynamic_run import run_dynamic
-    from quadtrack.experiments.metrics import compute_metrics
+    from quadtrack.experiments.measure.metrics import compute_metrics
+    from quadtrack.experiments.run.config import resolve
+    from quadtrack.experiments.run.dynamic_run import run_dynamic
 
     _, path = exported
     metrics = []

@@ -103,7 +103,7 @@ def test_a_missing_simulator_times_out():
 
 
 def test_what_the_nodes_cannot_run_is_a_config_error():
-    from quadtrack.experiments.config import resolve
+    from quadtrack.experiments.run.config import resolve
     from quadtrack.ros2.control_node import check_node_config
 
     base = resolve([{"duration": 1.0}], "line-0.3")
@@ -137,8 +137,8 @@ def test_transport_settings_are_checked():
 def test_split_run_is_the_in_process_run(tmp_path, via):
     pytest.importorskip("cyclonedds" if via == "dds" else "zenoh")
     from quadtrack.cli.run import CONTROL_NODE
-    from quadtrack.experiments.config import resolve
-    from quadtrack.experiments.run_scenario import execute
+    from quadtrack.experiments.run.config import resolve
+    from quadtrack.experiments.run.run_scenario import execute
     from quadtrack.ros2.split_run import simulator_via
 
     config = resolve([{"duration": 0.5}], "line-0.3")

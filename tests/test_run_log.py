@@ -6,8 +6,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from quadtrack.experiments.log_spool import NpzChannels
-from quadtrack.experiments.run_log import RunLog
+from quadtrack.experiments.measure.log_spool import NpzChannels
+from quadtrack.experiments.measure.run_log import RunLog
 
 DOF = 6
 

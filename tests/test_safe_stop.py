@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from quadtrack.experiments.walk_run import walk_world
+from quadtrack.experiments.run.walk_run import walk_world
 from quadtrack.locomotion.controller import LocomotionConfig, LocomotionController
 from quadtrack.robot.catalog import resolve_robot
 from quadtrack.robot.model_reading import controller_description

@@ -10,8 +10,8 @@ import yaml
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from quadtrack.cli import main  # noqa: E402
-from quadtrack.experiments.config import SCENARIO_FREE_TARGET, RunConfig, resolve, to_dict  # noqa: E402
-from quadtrack.experiments.controller_scaling import SCALED, derived_layer  # noqa: E402
+from quadtrack.experiments.run.config import SCENARIO_FREE_TARGET, RunConfig, resolve, to_dict  # noqa: E402
+from quadtrack.experiments.run.controller_scaling import SCALED, derived_layer  # noqa: E402
 from quadtrack.robot.catalog import default_robot, resolve_robot  # noqa: E402
 from quadtrack.robot.mjcf_export import export_robot  # noqa: E402
 from quadtrack.robot.model_reading import controller_description  # noqa: E402

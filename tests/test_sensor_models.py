@@ -66,7 +66,7 @@ def test_bias_random_walk_grows_as_sqrt_time():
 
 
 def _world(world_cfg, seed=0):
-    from quadtrack.experiments.scenarios import scenario_world
+    from quadtrack.experiments.run.scenarios import scenario_world
 
     pytest.importorskip("mujoco")
     return scenario_world("line-0.3", world=dataclasses.replace(world_cfg, seed=seed))

@@ -86,8 +86,8 @@ def test_frozen_and_corrupt_frames(world):
 
 
 def test_outlier_markers_are_drawn_and_the_detector_ignores_them(world):
-    from quadtrack.experiments.config import RunConfig
-    from quadtrack.experiments.dynamic_run import _detector
+    from quadtrack.experiments.run.config import RunConfig
+    from quadtrack.experiments.run.dynamic_run import _detector
     from quadtrack.vision.detectors import ArucoFeatureDetector
 
     robot = FaultInjector((FaultSpec("marker_outliers", 0.0, magnitude=4),)).wrap(world)
@@ -103,8 +103,8 @@ def test_outlier_markers_are_drawn_and_the_detector_ignores_them(world):
 def test_copies_of_the_target_markers_elsewhere_do_not_move_the_features(world):
     """Markers with the target's own ids pasted at the image border: the board homography (RANSAC
     over every detection) keeps the real ones, so the features are those of the clean image."""
-    from quadtrack.experiments.config import RunConfig
-    from quadtrack.experiments.dynamic_run import _detector
+    from quadtrack.experiments.run.config import RunConfig
+    from quadtrack.experiments.run.dynamic_run import _detector
 
     robot = FaultInjector((FaultSpec("marker_duplicates", 0.0, magnitude=4),)).wrap(world)
     image = robot.read_camera().image

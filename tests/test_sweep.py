@@ -15,7 +15,7 @@ import psutil
 import pytest
 
 from quadtrack.cli import main
-from quadtrack.experiments.sweep_trials import TIMING_CHANNELS, TIMING_FIELDS, comparable
+from quadtrack.experiments.campaigns.sweep_trials import TIMING_CHANNELS, TIMING_FIELDS, comparable
 
 #: two short full-dynamics trials (ground-truth features: a few seconds each)
 SWEEP = ["sweep", "line-0.3", "--trials", "2", "--workers", "2", "--seed", "3", "--features", "ground-truth",

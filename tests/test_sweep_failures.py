@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from quadtrack.cli import main
-from quadtrack.experiments.sweep_trials import comparable
+from quadtrack.experiments.campaigns.sweep_trials import comparable
 from quadtrack.output_lock import OutputLock
 
 SEEDS = (7, 8, 9)
@@ -122,8 +122,8 @@ def test_prepare_keeps_only_a_whole_result_of_this_very_trial(tmp_path):
     configuration's metrics are each named and the folder is emptied for a rerun."""
     import dataclasses
 
-    from quadtrack.experiments.config import resolve
-    from quadtrack.experiments.sweep_trials import Trial, commit, prepare, run_trial
+    from quadtrack.experiments.campaigns.sweep_trials import Trial, commit, prepare, run_trial
+    from quadtrack.experiments.run.config import resolve
 
     trial = Trial(resolve([{"world": "kinematic", "duration": 2.0, "seed": 7}], "static"))
     files = run_trial(trial)

@@ -1,6 +1,6 @@
 """The scenario sweep's summary: every trial judged by experiments.trial_judge, falls and safe stops apart."""
 
-from quadtrack.experiments.sweep_summary import summarize
+from quadtrack.experiments.campaigns.sweep_summary import summarize
 
 
 def _row(seed, **kw):

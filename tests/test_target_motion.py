@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from quadtrack.errors import ConfigError
-from quadtrack.experiments.scenarios import SCENARIOS, get_scenario
+from quadtrack.experiments.run.scenarios import SCENARIOS, get_scenario
 from quadtrack.sim.target_motion import load_motion, motion_from_dict
 
 

@@ -7,8 +7,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from quadtrack.experiments.config import RunConfig
-from quadtrack.experiments.kinematic_run import build_controller
+from quadtrack.experiments.run.config import RunConfig
+from quadtrack.experiments.run.kinematic_run import build_controller
 from quadtrack.geometry import euler_zyx_to_matrix, rot_z
 from quadtrack.servo.super_twisting_observer import SuperTwistingObserver
 from quadtrack.servo.target_geometry import layout_fix, layout_heading

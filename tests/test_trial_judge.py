@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from quadtrack.experiments.trial_judge import judge_trial, tally, wilson_interval
+from quadtrack.experiments.measure.trial_judge import judge_trial, tally, wilson_interval
 
 GOOD = {"fell": False, "safe_stop": None, "acquisitions": 1, "convergence_time_s": 2.0, "tracked_fraction": 0.95,
         "grasp_closed_at_s": 5.0, "grasp_success": True}

@@ -120,7 +120,7 @@ def test_the_model_compiles_with_the_description_s_masses():
 
 
 def test_the_controller_stands_and_trots_in_place_on_it():
-    from quadtrack.experiments.walk_run import run_walk
+    from quadtrack.experiments.run.walk_run import run_walk
 
     runner, metrics, resolved = run_walk(0.0, 0.0, 0.0, 2.0, arm_pose="ready", settle=0.5, robot="b1-z1")
     log = runner.log.arrays()
@@ -135,7 +135,7 @@ def test_the_controller_stands_and_trots_in_place_on_it():
 
 
 def _b1_config(scenario: str, duration: float):
-    from quadtrack.experiments.config import resolve
+    from quadtrack.experiments.run.config import resolve
 
     return resolve([{"robot_model": "b1-z1", "duration": duration}], scenario)
 
@@ -143,8 +143,8 @@ def _b1_config(scenario: str, duration: float):
 @pytest.mark.closed_loop
 def test_tracks_the_moving_target_on_the_b1_z1():
     """``quadtrack run line-0.3 --robot b1-z1``, 12 s (the full 30 s run: README)."""
-    from quadtrack.experiments.dynamic_run import run_dynamic
-    from quadtrack.experiments.metrics import compute_metrics
+    from quadtrack.experiments.measure.metrics import compute_metrics
+    from quadtrack.experiments.run.dynamic_run import run_dynamic
 
     config = _b1_config("line-0.3", 12.0)
     assert config.robot == DESC and config.behaviours == "full"
@@ -159,7 +159,7 @@ def test_tracks_the_moving_target_on_the_b1_z1():
 
 @pytest.mark.closed_loop
 def test_grasps_a_static_target_on_the_b1_z1():
-    from quadtrack.experiments.dynamic_run import run_dynamic
+    from quadtrack.experiments.run.dynamic_run import run_dynamic
 
     _, _, outcome = run_dynamic(_b1_config("grasp-static", 25.0))
     # measured: closed at 0.012 m from the grasp point, held

@@ -55,7 +55,7 @@ def test_standing_pose_and_ready_pose():
 
 @pytest.mark.closed_loop
 def test_walks_on_the_go2_z1():
-    from quadtrack.experiments.walk_run import run_walk
+    from quadtrack.experiments.run.walk_run import run_walk
 
     _, metrics, _ = run_walk(0.3, 0.0, 0.0, 8.0, arm_pose="folded", robot="go2-z1")
     # measured 0.0025 m/s, roll-pitch rms 0.034 rad
@@ -65,9 +65,9 @@ def test_walks_on_the_go2_z1():
 @pytest.mark.closed_loop
 @pytest.mark.parametrize("seed", range(5))
 def test_tracks_and_grasps_on_the_go2_z1(seed):
-    from quadtrack.experiments.config import resolve
-    from quadtrack.experiments.dynamic_run import run_dynamic
-    from quadtrack.experiments.metrics import compute_metrics
+    from quadtrack.experiments.measure.metrics import compute_metrics
+    from quadtrack.experiments.run.config import resolve
+    from quadtrack.experiments.run.dynamic_run import run_dynamic
 
     config = resolve([{"robot_model": "go2-z1", "seed": seed}], "line-0.3")
     log, _, outcome = run_dynamic(config)

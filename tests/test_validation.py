@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 
 from quadtrack.cli import main
 from quadtrack.errors import ConfigError
-from quadtrack.experiments.config import (
+from quadtrack.experiments.run.config import (
     MAX_DURATION,
     RunConfig,
     load_config,
@@ -24,7 +24,7 @@ from quadtrack.experiments.config import (
     scenario_defaults,
     to_dict,
 )
-from quadtrack.experiments.scenarios import SCENARIOS
+from quadtrack.experiments.run.scenarios import SCENARIOS
 from quadtrack.sim.target_motion import TargetMotion, load_motion, motion_from_dict
 from quadtrack.validation import MAX_SEED, read_data_file
 

@@ -24,7 +24,7 @@ def test_a_realistic_walk_records_its_profile_seed_and_the_friction_told_to_the_
 
 
 def test_a_fixed_friction_and_bad_input(tmp_path, capsys):
-    from quadtrack.experiments.walk_run import walk_world
+    from quadtrack.experiments.run.walk_run import walk_world
 
     world = walk_world("realistic", 0, friction=0.7)
     assert world.mismatch.ground_friction_range is None and world.least_friction == 0.7

@@ -47,9 +47,9 @@ def _breakdown(stats: pstats.Stats) -> dict[str, float]:
 
 
 def run(args: argparse.Namespace) -> dict[str, Any]:
-    from quadtrack.experiments.config import RunConfig
-    from quadtrack.experiments.dynamic_run import run_dynamic
-    from quadtrack.experiments.scenarios import get_scenario
+    from quadtrack.experiments.run.config import RunConfig
+    from quadtrack.experiments.run.dynamic_run import run_dynamic
+    from quadtrack.experiments.run.scenarios import get_scenario
 
     scenario = get_scenario(args.scenario)
     import os

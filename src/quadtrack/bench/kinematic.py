@@ -17,9 +17,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> dict[str, Any]:
-    from quadtrack.experiments.config import RunConfig
-    from quadtrack.experiments.kinematic_run import run_kinematic
-    from quadtrack.experiments.scenarios import get_scenario
+    from quadtrack.experiments.run.config import RunConfig
+    from quadtrack.experiments.run.kinematic_run import run_kinematic
+    from quadtrack.experiments.run.scenarios import get_scenario
 
     scenario = get_scenario(args.scenario)
     config = RunConfig(scenario=scenario.name, world="kinematic", duration=scenario.duration,

@@ -48,10 +48,10 @@ def open_loop(discretization: str, rate: float) -> dict[str, float]:
 
 
 def closed_loop(discretization: str) -> dict[str, float]:
-    from quadtrack.experiments.config import RunConfig
-    from quadtrack.experiments.kinematic_run import run_kinematic
-    from quadtrack.experiments.metrics import compute_metrics
-    from quadtrack.experiments.scenarios import get_scenario
+    from quadtrack.experiments.measure.metrics import compute_metrics
+    from quadtrack.experiments.run.config import RunConfig
+    from quadtrack.experiments.run.kinematic_run import run_kinematic
+    from quadtrack.experiments.run.scenarios import get_scenario
     from quadtrack.servo.ibvs_controller import IbvsConfig
     from quadtrack.servo.super_twisting_observer import StoConfig
 

@@ -22,7 +22,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> dict:
     import os
 
-    from quadtrack.experiments.scenarios import scenario_world
+    from quadtrack.experiments.run.scenarios import scenario_world
     from quadtrack.mujoco_runtime import import_mujoco
     from quadtrack.sim.standing import hold_standing
 

@@ -17,10 +17,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     from quadtrack.errors import ConfigError
-    from quadtrack.experiments.config import load_config
     from quadtrack.experiments.recording import parse_formats
     from quadtrack.experiments.recording.from_log import export, load_log
-    from quadtrack.experiments.run_scenario import check_renderer
+    from quadtrack.experiments.run.config import load_config
+    from quadtrack.experiments.run.run_scenario import check_renderer
     from quadtrack.output_dir import writable_dir
 
     formats = parse_formats(args.to)

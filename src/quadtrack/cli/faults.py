@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 from quadtrack.errors import ConfigError
-from quadtrack.experiments.fault_campaign import DURATION, T_FAULT, campaign, run_class
+from quadtrack.experiments.campaigns.fault_campaign import DURATION, T_FAULT, campaign, run_class
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

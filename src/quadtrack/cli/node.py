@@ -53,7 +53,7 @@ def transport_config(args: argparse.Namespace):
 
 
 def run_config(args: argparse.Namespace):
-    from quadtrack.experiments.config import read_config_file, resolve
+    from quadtrack.experiments.run.config import read_config_file, resolve
 
     layers = [read_config_file(args.config)] if args.config is not None else []
     layer = {k: getattr(args, k) for k in ("duration", "seed") if getattr(args, k) is not None}

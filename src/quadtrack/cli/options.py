@@ -26,7 +26,7 @@ ROBOT_HELP = "robot: a built-in name (`quadtrack robots`; default aliengo-kinova
 def add_ray_options(parser: argparse.ArgumentParser, address_help: str) -> None:
     """``--address`` and ``--connect-timeout``, shared by the commands that can run on Ray."""
     from quadtrack import validation
-    from quadtrack.experiments.sweep_ray import CONNECT_TIMEOUT_S
+    from quadtrack.experiments.campaigns.sweep_ray import CONNECT_TIMEOUT_S
 
     parser.add_argument("--address", default=None, help=address_help)
     parser.add_argument("--connect-timeout", type=validation.positive_float, default=CONNECT_TIMEOUT_S,

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from quadtrack import validation
 from quadtrack.cli import options
-from quadtrack.experiments.sweep_backends import BACKENDS
+from quadtrack.experiments.campaigns.sweep_backends import BACKENDS
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -32,12 +32,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     from quadtrack.errors import ConfigError
-    from quadtrack.experiments import motion_sweep
-    from quadtrack.experiments.reproduce_plan import build_plan
-    from quadtrack.experiments.reproduce_report import write_report
-    from quadtrack.experiments.sweep_backends import run_trials
-    from quadtrack.experiments.sweep_summary import plot_summary, summarize
-    from quadtrack.experiments.sweep_trials import row, write_atomic
+    from quadtrack.experiments.campaigns import motion_sweep
+    from quadtrack.experiments.campaigns.reproduce_plan import build_plan
+    from quadtrack.experiments.campaigns.reproduce_report import write_report
+    from quadtrack.experiments.campaigns.sweep_backends import run_trials
+    from quadtrack.experiments.campaigns.sweep_summary import plot_summary, summarize
+    from quadtrack.experiments.campaigns.sweep_trials import row, write_atomic
     from quadtrack.output_dir import locked_dir
 
     if args.address is not None and args.backend != "ray":

@@ -50,7 +50,7 @@ def main(args: argparse.Namespace) -> int:
 def _check(args: argparse.Namespace) -> int:
     import json
 
-    from quadtrack.experiments.robot_check import report_lines, robot_report
+    from quadtrack.experiments.debug.robot_check import report_lines, robot_report
 
     report = robot_report(args.robot)
     print(json.dumps(report, indent=2) if args.json else "\n".join(report_lines(report)))

@@ -10,7 +10,7 @@ from typing import Any
 from quadtrack import interrupt, validation
 from quadtrack.cli import options
 from quadtrack.errors import ConfigError
-from quadtrack.experiments.config import (
+from quadtrack.experiments.run.config import (
     BEHAVIOUR_MODES,
     DETECTORS,
     FEATURES,
@@ -21,7 +21,7 @@ from quadtrack.experiments.config import (
     read_config_file,
     resolve,
 )
-from quadtrack.experiments.run_scenario import check_renderer, execute
+from quadtrack.experiments.run.run_scenario import check_renderer, execute
 from quadtrack.output_dir import AtomicOutputDir
 
 #: how ``--via`` starts the controller node (this interpreter, this package's command line)

@@ -10,7 +10,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from quadtrack.experiments.scenarios import SCENARIOS
+    from quadtrack.experiments.run.scenarios import SCENARIOS
 
     for s in SCENARIOS.values():
         print(f"{s.name:14s} {s.duration:5.0f} s  {s.summary}")

@@ -19,7 +19,10 @@ from pathlib import Path
 
 from quadtrack import validation
 from quadtrack.cli import options
-from quadtrack.experiments.config import (
+from quadtrack.experiments.campaigns.sweep_backends import BACKENDS, run_trials
+from quadtrack.experiments.campaigns.sweep_summary import plot_summary, summarize
+from quadtrack.experiments.campaigns.sweep_trials import Trial, row, trial_config
+from quadtrack.experiments.run.config import (
     BEHAVIOUR_MODES,
     FEATURES,
     OBSERVERS,
@@ -29,9 +32,6 @@ from quadtrack.experiments.config import (
     with_robot,
     with_sensors,
 )
-from quadtrack.experiments.sweep_backends import BACKENDS, run_trials
-from quadtrack.experiments.sweep_summary import plot_summary, summarize
-from quadtrack.experiments.sweep_trials import Trial, row, trial_config
 
 #: Most trials of one sweep, and most worker processes.
 MAX_TRIALS = 100_000
@@ -80,7 +80,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def main(args: argparse.Namespace) -> int:
 
     from quadtrack.errors import ConfigError
-    from quadtrack.experiments.scenarios import get_scenario
+    from quadtrack.experiments.run.scenarios import get_scenario
     from quadtrack.output_dir import locked_dir
 
     if args.seed + args.trials - 1 > validation.MAX_SEED:
@@ -88,7 +88,7 @@ def main(args: argparse.Namespace) -> int:
                           f"{validation.MAX_SEED}; allowed: seed + trials - 1 <= {validation.MAX_SEED}")
     if args.address is not None and args.backend != "ray":
         raise ConfigError("--address joins a Ray cluster: it needs --backend ray")
-    from quadtrack.experiments import motion_sweep
+    from quadtrack.experiments.campaigns import motion_sweep
 
     motions = args.scenario in motion_sweep.SWEEPS
     if motions:  # the motion-family benchmark draws each trial's motion (experiments.motion_sweep)

@@ -29,7 +29,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     from quadtrack.errors import ConfigError
-    from quadtrack.experiments.scenarios import scenario_world
+    from quadtrack.experiments.run.scenarios import scenario_world
     from quadtrack.mujoco_runtime import require_renderer
     from quadtrack.output_dir import check_output_file
     from quadtrack.robot.catalog import resolve_robot

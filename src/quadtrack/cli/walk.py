@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from quadtrack.errors import ConfigError, require
-from quadtrack.experiments.walk_run import ARM_POSES, run_walk, write_walk
+from quadtrack.experiments.run.walk_run import ARM_POSES, run_walk, write_walk
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -82,7 +82,7 @@ def main(args: argparse.Namespace) -> int:
         metrics = {"status": status, **metrics}
         log = runner.log.arrays()
         if pushes:
-            from quadtrack.experiments.walk_metrics import push_recovery
+            from quadtrack.experiments.measure.walk_metrics import push_recovery
 
             metrics.update(push_recovery(log, args.push_time, args.push_duration,
                                          np.array([args.vx, args.vy, args.yaw_rate])))

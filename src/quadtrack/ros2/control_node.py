@@ -1,5 +1,5 @@
 """The controller as a ROS 2 node (``quadtrack node control``): the project's controller stack,
-built in its one place (``experiments.dynamic_run.build_stack``) and driven by the one multi-rate
+built in its one place (``experiments.run.dynamic_run.build_stack``) and driven by the one multi-rate
 runner (``sim.runner.MultiRateRunner``), against a robot reached over ROS 2 (``RemoteRobot``).
 
 It subscribes to ``/joint_states``, ``/imu``, ``/camera/image_raw`` and ``/clock``; publishes the
@@ -18,9 +18,9 @@ import time
 import numpy as np
 
 from quadtrack.errors import ConfigError
-from quadtrack.experiments.config import RunConfig
+from quadtrack.experiments.measure.run_log import RunLog
 from quadtrack.experiments.recording.ros_messages import serializer
-from quadtrack.experiments.run_log import RunLog
+from quadtrack.experiments.run.config import RunConfig
 from quadtrack.locomotion.mpc import STATUS_OK
 from quadtrack.ros2 import topics as T
 from quadtrack.ros2.remote_robot import RemoteRobot
@@ -69,7 +69,7 @@ def run_control(config: RunConfig, transport, timeout_s: float = 60.0, harness: 
     It starts once a subscriber of each command topic is there (the robot's driver), and with
     ``harness`` also of ``/quadtrack/behaviour`` and ``/quadtrack/loop`` (the simulator node of
     ``quadtrack run --via``, which builds the run's log from them)."""
-    from quadtrack.experiments.dynamic_run import build_stack, warm_up_controllers
+    from quadtrack.experiments.run.dynamic_run import build_stack, warm_up_controllers
     from quadtrack.locomotion.blas_threads import limit_blas_threads
     from quadtrack.robot.catalog import resolve_robot
 

@@ -1,6 +1,6 @@
 """The robot as the controller node sees it over ROS 2: the ``Robot`` interface on topics.
 
-``RemoteRobot`` is what ``experiments.dynamic_run.build_stack`` wires the controller stack to in
+``RemoteRobot`` is what ``experiments.run.dynamic_run.build_stack`` wires the controller stack to in
 place of the in-process ``MujocoWorld``: readings come from ``/joint_states``, ``/imu`` and
 ``/camera/image_raw``, torques and the gripper go out as the three command arrays of
 ``ros2.topics``, and :meth:`step` is the lockstep of ``use_sim_time``: it publishes the commands of

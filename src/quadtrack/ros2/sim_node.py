@@ -21,9 +21,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from quadtrack.experiments.config import RunConfig
+from quadtrack.experiments.measure.run_log import RunLog
 from quadtrack.experiments.recording.ros_messages import serializer, stamp_ns
-from quadtrack.experiments.run_log import RunLog
+from quadtrack.experiments.run.config import RunConfig
 from quadtrack.ros2 import topics as T
 from quadtrack.ros2.inbox import Inbox
 from quadtrack.ros2.transport import wait_matched

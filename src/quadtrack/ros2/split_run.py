@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 
 from quadtrack.errors import ConfigError
-from quadtrack.experiments.config import RunConfig
+from quadtrack.experiments.run.config import RunConfig
 from quadtrack.ros2.transport import TransportConfig, open_transport
 
 

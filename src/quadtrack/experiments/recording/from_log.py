@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 
 from quadtrack.errors import ConfigError
-from quadtrack.experiments.config import RunConfig
 from quadtrack.experiments.recording import Recording
+from quadtrack.experiments.run.config import RunConfig
 
 #: the channels a log needs for a recording (``RunLog.record_state``)
 STATE_CHANNELS = ("qpos", "qvel", "mocap_pos", "imu_gyro", "q_legs", "grf", "pixels")
@@ -56,7 +56,7 @@ def export(config: RunConfig, log: dict, out_dir: Path, formats: tuple[str, ...]
     world = world_of(config)
     import json
 
-    from quadtrack.experiments.config import to_dict
+    from quadtrack.experiments.run.config import to_dict
 
     recording = Recording(formats, out_dir, config.scenario, json.dumps(to_dict(config), indent=2))
     try:

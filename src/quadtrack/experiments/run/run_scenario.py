@@ -13,17 +13,17 @@ import numpy as np
 
 from quadtrack import interrupt
 from quadtrack.errors import ConfigError
-from quadtrack.experiments.config import RunConfig, config_digest, save_config
+from quadtrack.experiments.run.config import RunConfig, config_digest, save_config
 
 
 def simulate(config: RunConfig, out_dir: Path | None = None, recorder=None):
     """Run ``config`` in its world: ``(log, wall_s, extra metrics)``; ``recorder`` sees each tick."""
     if config.world == "kinematic":
-        from quadtrack.experiments.kinematic_run import run_kinematic
+        from quadtrack.experiments.run.kinematic_run import run_kinematic
 
         log, wall = run_kinematic(config, out_dir=out_dir)
         return log, wall, {}
-    from quadtrack.experiments.dynamic_run import run_dynamic
+    from quadtrack.experiments.run.dynamic_run import run_dynamic
 
     log, wall, outcome = run_dynamic(config, out_dir=out_dir, recorder=recorder)
     ms = np.asarray(outcome.mpc_ms) if outcome.mpc_ms else np.array([np.nan])
@@ -73,7 +73,7 @@ def execute(config: RunConfig, out_dir: Path, plots: bool = True, compare_baseli
 
     ``status`` is ``"interrupted"`` when a SIGINT ended the run early (:mod:`.interrupt`); the log
     and the metrics then cover the time simulated until then."""
-    from quadtrack.experiments.metrics import compute_metrics
+    from quadtrack.experiments.measure.metrics import compute_metrics
 
     if record and config.world != "dynamic":
         raise ConfigError(f"--record needs the dynamic world (MuJoCo), not {config.world!r}")
@@ -112,7 +112,7 @@ def execute(config: RunConfig, out_dir: Path, plots: bool = True, compare_baseli
     if recorder is not None:
         metrics["recordings"] = [p.name for p in recorder.paths]
     if plots and recorded:
-        from quadtrack.experiments.plots import plot_run
+        from quadtrack.experiments.measure.plots import plot_run
 
         baseline = None
         if compare_baseline and config.observer != "none" and status == "complete":

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from quadtrack.experiments.run_log import RunLog
+from quadtrack.experiments.measure.run_log import RunLog
 
 AXES = ("x", "y", "z")
 

@@ -40,9 +40,9 @@ def run_walk(vx: float, vy: float, yaw_rate: float, duration: float, *, backend:
 
     ``world_config`` (a ``WorldConfig``) is the world as given; without it the world is the sensing
     profile ``sensors`` (:func:`walk_world`) of ``seed`` and ``friction``.  The controller is scaled to
-    the robot, with its own overrides (``experiments.config.robot_defaults``)."""
-    from quadtrack.experiments.config import robot_defaults
-    from quadtrack.experiments.walk_metrics import walk_metrics
+    the robot, with its own overrides (``experiments.run.config.robot_defaults``)."""
+    from quadtrack.experiments.measure.walk_metrics import walk_metrics
+    from quadtrack.experiments.run.config import robot_defaults
     from quadtrack.locomotion.controller import LocomotionController
     from quadtrack.robot.catalog import resolve_robot
     from quadtrack.sim.mujoco_world import MujocoWorld

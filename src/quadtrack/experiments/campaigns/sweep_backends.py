@@ -7,7 +7,7 @@ transient error (``sweep_trials.TRANSIENT``) up to ``sweep_trials.MAX_RETRIES`` 
 that the trial is recorded as failed ("worker lost").
 
 The Ray backend (a private loopback instance, or a cluster at ``--address``) is
-:mod:`quadtrack.experiments.sweep_ray`.
+:mod:`quadtrack.experiments.campaigns.sweep_ray`.
 
 *Interruption* (both backends).  SIGINT (Ctrl-C) or SIGTERM to the sweep's process ends it: its
 workers are terminated (each removes its scratch directory first), finished trials stay committed,
@@ -25,9 +25,17 @@ import signal
 import sys
 from collections.abc import Callable, Sequence
 
-from quadtrack.experiments.sweep_ray import CONNECT_TIMEOUT_S, connect, run_ray, shutdown
-from quadtrack.experiments.sweep_signals import SweepInterrupted, signals_raise
-from quadtrack.experiments.sweep_trials import MAX_RETRIES, TRANSIENT, Trial, commit, error_files, prepare, run_trial
+from quadtrack.experiments.campaigns.sweep_ray import CONNECT_TIMEOUT_S, connect, run_ray, shutdown
+from quadtrack.experiments.campaigns.sweep_signals import SweepInterrupted, signals_raise
+from quadtrack.experiments.campaigns.sweep_trials import (
+    MAX_RETRIES,
+    TRANSIENT,
+    Trial,
+    commit,
+    error_files,
+    prepare,
+    run_trial,
+)
 
 BACKENDS = ("local", "ray")
 #: a worker's errors that retrying on the same machine cannot help (its disk is full or read-only)
@@ -52,7 +60,7 @@ def run_trials(trials: Sequence[Trial], out, workers: int, backend: str, address
     far the sweep got."""
     from tqdm import tqdm
 
-    from quadtrack.experiments.run_scenario import check_renderer, rendering_needs
+    from quadtrack.experiments.run.run_scenario import check_renderer, rendering_needs
 
     rendering = [t.config for t in trials if rendering_needs(t.config) is not None]
     if address is None and rendering:

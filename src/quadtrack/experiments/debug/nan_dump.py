@@ -38,7 +38,7 @@ STATE_KEYS = ("t", "step", "mj_state", "ctrl", "estimator_x", "estimator_P", "gr
 
 def capture(config, world, runner, stop) -> dict[str, np.ndarray]:
     """The dump's contents now (at the latch ``stop``, a ``SafeStop``)."""
-    from quadtrack.experiments.config import to_dict
+    from quadtrack.experiments.run.config import to_dict
 
     mj, m, d = world.mujoco, world.model, world.data
     spec = mj.mjtState.mjSTATE_FULLPHYSICS
@@ -110,8 +110,8 @@ def compare_dumps(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> dict[st
 
 def replay(path: Path) -> dict:
     """Rerun the dump at ``path``; returns ``{"identical", "t_s", "step", "max_abs_difference": {...}}``."""
-    from quadtrack.experiments.config import RunConfig, from_dict
-    from quadtrack.experiments.dynamic_run import run_dynamic
+    from quadtrack.experiments.run.config import RunConfig, from_dict
+    from quadtrack.experiments.run.dynamic_run import run_dynamic
 
     dump = load_dump(path)
     try:

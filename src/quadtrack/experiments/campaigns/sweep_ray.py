@@ -17,8 +17,8 @@ import os
 from collections.abc import Sequence
 
 from quadtrack.errors import ConfigError, QuadtrackError
-from quadtrack.experiments.sweep_signals import SweepInterrupted, forget_signal, last_signal, signals_raise
-from quadtrack.experiments.sweep_trials import MAX_RETRIES, TRANSIENT, Trial, error_files, run_trial
+from quadtrack.experiments.campaigns.sweep_signals import SweepInterrupted, forget_signal, last_signal, signals_raise
+from quadtrack.experiments.campaigns.sweep_trials import MAX_RETRIES, TRANSIENT, Trial, error_files, run_trial
 
 #: Ray's shared-memory object store for a local instance (bytes): a trial's result is a few hundred kB
 LOCAL_OBJECT_STORE_BYTES = 200 * 1024**2

@@ -60,7 +60,7 @@ from typing import Any
 
 import numpy as np
 
-from quadtrack.experiments.run_log import RunLog
+from quadtrack.experiments.measure.run_log import RunLog
 from quadtrack.servo.behaviours import BEHAVIOURS
 
 #: End-effector-target distance (m) within which the target counts as tracked.

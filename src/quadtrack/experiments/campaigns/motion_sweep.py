@@ -39,10 +39,10 @@ from typing import Any
 import numpy as np
 
 from quadtrack.errors import ConfigError
-from quadtrack.experiments import motion_families as mf
-from quadtrack.experiments.config import RunConfig
-from quadtrack.experiments.metrics import CONVERGENCE_RADIUS
-from quadtrack.experiments.trial_judge import TRACKED_MIN, Verdict, judge_trial, tally
+from quadtrack.experiments.campaigns import motion_families as mf
+from quadtrack.experiments.measure.metrics import CONVERGENCE_RADIUS
+from quadtrack.experiments.measure.trial_judge import TRACKED_MIN, Verdict, judge_trial, tally
+from quadtrack.experiments.run.config import RunConfig
 
 #: the search time is summarised over the loss episodes whose target stayed within this distance (m)
 SEARCH_RANGE = 3.0

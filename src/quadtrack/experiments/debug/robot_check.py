@@ -98,7 +98,7 @@ SHOWN = ("locomotion.max_speed", "locomotion.max_yaw_rate", "locomotion.gait.per
 def _controller(robot_name: str, desc) -> dict[str, Any]:
     """The similarity ratios (``robot.scaling``), the standing height they suggest, and the
     controller values a run of this robot starts from (derived, then the mapping's own)."""
-    from quadtrack.experiments.config import robot_defaults, to_dict
+    from quadtrack.experiments.run.config import robot_defaults, to_dict
     from quadtrack.robot.scaling import Similarity, standing_height
 
     sim = Similarity.of(desc)

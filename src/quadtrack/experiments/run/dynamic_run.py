@@ -23,10 +23,10 @@ import numpy as np
 from quadtrack.arm.computed_torque import ComputedTorqueArm
 from quadtrack.arm.dynamics_model import ControllerDynamics
 from quadtrack.arm.grasp import GraspController
-from quadtrack.experiments.config import RunConfig
-from quadtrack.experiments.controller_stack import build_controller, build_supervisor
-from quadtrack.experiments.run_log import RunLog
-from quadtrack.experiments.walk_metrics import PositionDrift, RunningRms
+from quadtrack.experiments.measure.run_log import RunLog
+from quadtrack.experiments.measure.walk_metrics import PositionDrift, RunningRms
+from quadtrack.experiments.run.config import RunConfig
+from quadtrack.experiments.run.controller_stack import build_controller, build_supervisor
 from quadtrack.locomotion.mpc import STATUS_OK
 from quadtrack.robot.arm_kinematics import ArmKinematics
 from quadtrack.robot.catalog import resolve_robot
@@ -115,7 +115,7 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
     grasp = servo_loop.grasp
     outcome = DynamicOutcome()
     if out_dir is not None:
-        from quadtrack.experiments.nan_dump import dump_on_non_finite
+        from quadtrack.experiments.debug.nan_dump import dump_on_non_finite
 
         runner.on_safe_stop = dump_on_non_finite(config, world, runner, out_dir)
     outcome.warmup_s = warm_up_kernels(config, robot, world, sim_cfg)

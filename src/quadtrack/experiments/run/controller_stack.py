@@ -12,7 +12,7 @@ import dataclasses
 
 import numpy as np
 
-from quadtrack.experiments.config import RunConfig
+from quadtrack.experiments.run.config import RunConfig
 from quadtrack.robot.arm_kinematics import ArmKinematics
 from quadtrack.robot.description import RobotDescription
 from quadtrack.servo.behaviours import Supervisor

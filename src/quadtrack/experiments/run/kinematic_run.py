@@ -8,9 +8,9 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from quadtrack.experiments.config import RunConfig
-from quadtrack.experiments.controller_stack import build_controller, build_supervisor
-from quadtrack.experiments.run_log import RunLog
+from quadtrack.experiments.measure.run_log import RunLog
+from quadtrack.experiments.run.config import RunConfig
+from quadtrack.experiments.run.controller_stack import build_controller, build_supervisor
 from quadtrack.interrupt import requested as interrupt_requested
 from quadtrack.robot.description import RobotDescription
 from quadtrack.sim.kinematic_world import KinematicWorld

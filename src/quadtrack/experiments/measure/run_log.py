@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from quadtrack.experiments.log_spool import CHUNK_ROWS, NpzChannels, Spool
+from quadtrack.experiments.measure.log_spool import CHUNK_ROWS, NpzChannels, Spool
 from quadtrack.geometry import matrix_to_euler_zyx
 from quadtrack.servo.ibvs_controller import IbvsOutput
 from quadtrack.servo.states import LOST, TRACKING

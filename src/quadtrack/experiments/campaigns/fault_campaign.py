@@ -223,7 +223,7 @@ def within_joint_limits(r: Result) -> str | None:
 def invalid_configs(out_dir: Path, command_line: Callable[[list[str]], int] | None = None) -> str:
     """Malformed configurations: each refused with a ``ConfigError`` that names the field; and, given
     the ``quadtrack`` entry point ``command_line`` (argv -> exit status), one through the command line."""
-    from quadtrack.experiments.config import RunConfig, from_dict, merge, scenario_defaults, to_dict
+    from quadtrack.experiments.run.config import RunConfig, from_dict, merge, scenario_defaults, to_dict
 
     cases = [
         ({"scenario": "static", "duration": -1.0}, "duration"),
@@ -264,7 +264,7 @@ def invalid_configs(out_dir: Path, command_line: Callable[[list[str]], int] | No
 
 def nan_dump_replay(out_dir: Path) -> str:
     """A NaN in the gyro latches the stop and writes a dump; ``quadtrack replay`` reproduces it."""
-    from quadtrack.experiments.nan_dump import DUMP_NAME, replay
+    from quadtrack.experiments.debug.nan_dump import DUMP_NAME, replay
 
     dump_dir = out_dir / "nan_dump"
     r = _run(FaultClass("nan_dump", "", (FaultSpec("sensor", T_FAULT, 0.1, channel="gyro", index=1),)), dump_dir)
@@ -361,8 +361,8 @@ def campaign(command_line: Callable[[list[str]], int] | None = None) -> list[Fau
 
 # ---------------------------------------------------------------------------------------- running
 def _config(fc: FaultClass, sensors: str = "ideal"):
-    from quadtrack.experiments.config import RunConfig, with_sensors
-    from quadtrack.experiments.scenarios import get_scenario
+    from quadtrack.experiments.run.config import RunConfig, with_sensors
+    from quadtrack.experiments.run.scenarios import get_scenario
 
     sc = get_scenario("line-0.3")
     # the paper's mode (its STO and law): a lost target stops the commands rather than being searched for
@@ -373,8 +373,8 @@ def _config(fc: FaultClass, sensors: str = "ideal"):
 
 
 def _run(fc: FaultClass, out_dir: Path | None = None, sensors: str = "ideal") -> Result:
-    from quadtrack.experiments.dynamic_run import run_dynamic
-    from quadtrack.experiments.metrics import compute_metrics
+    from quadtrack.experiments.measure.metrics import compute_metrics
+    from quadtrack.experiments.run.dynamic_run import run_dynamic
 
     config = _config(fc, sensors)
     log, _, outcome = run_dynamic(config, out_dir=out_dir)

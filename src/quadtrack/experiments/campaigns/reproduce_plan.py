@@ -23,8 +23,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from quadtrack.experiments.config import RunConfig, resolve, with_sensors
-from quadtrack.experiments.sweep_trials import Trial
+from quadtrack.experiments.campaigns.sweep_trials import Trial
+from quadtrack.experiments.run.config import RunConfig, resolve, with_sensors
 
 #: the paper's grasp results on hardware (text of Sec. IV-B): success rate, mean grasp error (m)
 PAPER_GRASP = {"grasp-static": (0.96, 0.03), "grasp-0.1": (0.82, 0.06)}
@@ -62,7 +62,7 @@ class Part:
 
 def _config(scenario: str, duration: float | None, **layer: Any) -> RunConfig:
     """The paper's setting (the STO observer, whatever the project's default) of ``scenario``."""
-    from quadtrack.experiments.scenarios import get_scenario
+    from quadtrack.experiments.run.scenarios import get_scenario
 
     layer.setdefault("observer", "sto")
     if duration is not None:
@@ -78,7 +78,7 @@ def _run(key: str, title: str, config: RunConfig, command: str, figures, paper: 
 def build_plan(grasp_trials: int = 50, motion_trials: int = 6, duration: float | None = None) -> list[Part]:
     """The report's parts; ``duration`` (s) caps every run's simulated time (a quick look, not the
     paper's experiment); ``grasp_trials`` / ``motion_trials`` size the sweeps (0 leaves one out)."""
-    from quadtrack.experiments.sweep_trials import trial_config
+    from quadtrack.experiments.campaigns.sweep_trials import trial_config
 
     cap = "" if duration is None else f" --duration {duration:g}"
     parts = [
@@ -148,7 +148,7 @@ def build_plan(grasp_trials: int = 50, motion_trials: int = 6, duration: float |
                           (("summary.png", f"{name}: grasp error per trial (green: success)"),),
                           f"On hardware: success {rate:.0%}, grasp error mean {err} m.", name))
     if motion_trials > 0:
-        from quadtrack.experiments import motion_sweep
+        from quadtrack.experiments.campaigns import motion_sweep
 
         configs = motion_sweep.trial_configs("motions", motion_trials, MOTION_SEED, duration=duration)
         trials = tuple(Trial(c, folder=f"motions/trial_{c.seed:04d}") for c in configs)

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from quadtrack.experiments.trial_judge import judge_trial, tally
+from quadtrack.experiments.measure.trial_judge import judge_trial, tally
 
 
 def summarize(rows: list[dict[str, Any]], grasp: bool) -> dict[str, Any]:

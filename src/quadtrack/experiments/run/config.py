@@ -248,7 +248,7 @@ def from_dict(cls: type, data: Any, where: str = "config") -> Any:
 
 def scenario_defaults(name: str) -> RunConfig:
     """The configuration of the named scenario with every other field at its default."""
-    from quadtrack.experiments.scenarios import get_scenario
+    from quadtrack.experiments.run.scenarios import get_scenario
 
     scenario = get_scenario(name)
     return RunConfig(scenario=name, duration=scenario.duration, target=scenario.motion.to_dict(),
@@ -279,7 +279,7 @@ def resolve(layers: list[dict[str, Any]], scenario: str | None = None) -> RunCon
     """The run configuration from override layers (a config file, the command line), applied in
     order on the defaults of ``scenario`` (or of the ``scenario`` the layers name).  A name that
     is not a known scenario is a custom run and needs a ``target``."""
-    from quadtrack.experiments.scenarios import SCENARIOS
+    from quadtrack.experiments.run.scenarios import SCENARIOS
 
     name = scenario
     for layer in layers:
@@ -344,8 +344,8 @@ def _scaled_to_robot(data: dict[str, Any], robot_model: Any) -> dict[str, Any]:
     """``data`` (the scenario's defaults as a dict) with the controller values scaled to
     ``robot_model`` and its own ``controller`` block over them (``experiments.controller_scaling``),
     and the scenario's target moved with its ready tool position; every layer goes over this."""
-    from quadtrack.experiments.controller_scaling import robot_layers, shifted_target
-    from quadtrack.experiments.scenarios import SCENARIOS
+    from quadtrack.experiments.run.controller_scaling import robot_layers, shifted_target
+    from quadtrack.experiments.run.scenarios import SCENARIOS
     from quadtrack.robot.catalog import resolve_robot
 
     robot = resolve_robot(check_robot(robot_model, "config.robot_model"))

@@ -11,7 +11,7 @@ import platform
 from pathlib import Path
 from typing import Any
 
-from quadtrack.experiments.reproduce_plan import PAPER_GRASP, Part
+from quadtrack.experiments.campaigns.reproduce_plan import PAPER_GRASP, Part
 
 STYLE = """body{font-family:system-ui,sans-serif;max-width:1200px;margin:2em auto;padding:0 1em;color:#222}
 table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:4px 8px;text-align:left}

@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from quadtrack.experiments.config import RunConfig, config_digest, to_dict
+from quadtrack.experiments.run.config import RunConfig, config_digest, to_dict
 from quadtrack.validation import npz_problem
 
 #: the file whose presence says a trial finished; written last
@@ -88,7 +88,7 @@ def run_trial(trial: Trial) -> dict[str, bytes]:
 
     The scratch directory is removed before returning, so nothing is left on a worker machine.
     """
-    from quadtrack.experiments.run_scenario import execute
+    from quadtrack.experiments.run.run_scenario import execute
 
     config = trial.config
     with tempfile.TemporaryDirectory(prefix=f"quadtrack-trial{config.seed}-") as scratch:
