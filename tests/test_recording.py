@@ -119,8 +119,8 @@ def test_mcap_has_ros2_topics_one_message_per_tick_and_the_logged_values(recorde
 def test_mcap_of_2t_seconds_is_at_most_2_1_times_the_mcap_of_t(recorded, tmp_path):
     # the first T s of the run and the whole 2T s, written by the same writer (quadtrack export):
     # the frames no longer make the file grow faster than its run (experiments.recording.settings)
-    from quadtrack.experiments.config import read_config_file, resolve
     from quadtrack.experiments.recording.from_log import export
+    from quadtrack.experiments.run.config import read_config_file, resolve
 
     config = resolve([read_config_file(recorded / "config.json")], None)
     log = _log(recorded)

@@ -24,7 +24,7 @@ def _split_run(config, path):
     simulator outcome)."""
     import json
 
-    from quadtrack.experiments.config import to_dict
+    from quadtrack.experiments.run.config import to_dict
     from quadtrack.ros2.bag import BagTransport
     from quadtrack.ros2.control_node import run_control
     from quadtrack.ros2.memory_transport import MemoryTransport
@@ -54,7 +54,7 @@ def _split_run(config, path):
 @pytest.fixture(scope="module")
 def bag(tmp_path_factory):
     """0.2 s of line-0.3, the simulator node's traffic in ``bag.mcap``."""
-    from quadtrack.experiments.config import resolve
+    from quadtrack.experiments.run.config import resolve
 
     path = tmp_path_factory.mktemp("bag") / "bag.mcap"
     report, sim = _split_run(resolve([{"duration": 0.2}], "line-0.3"), path)
@@ -65,8 +65,8 @@ def bag(tmp_path_factory):
 def test_features_on_their_topic_drive_the_controller_as_the_true_points_do_in_process(tmp_path):
     # features = ground-truth over ROS 2: the simulator publishes the true points on /camera/features
     # (float32 pixels) and renders nothing; the run is the in-process ablation's up to that rounding
-    from quadtrack.experiments.config import resolve
-    from quadtrack.experiments.dynamic_run import run_dynamic
+    from quadtrack.experiments.run.config import resolve
+    from quadtrack.experiments.run.dynamic_run import run_dynamic
 
     config = resolve([{"duration": 0.5, "features": "ground-truth"}], "line-0.3")
     _, sim = _split_run(config, tmp_path / "features.mcap")

@@ -155,7 +155,7 @@ def test_a_raw_zenoh_third_party_decodes_every_message_of_a_split_run_and_no_soc
     import zenoh
     from rosbags.typesys import Stores, get_typestore
 
-    from quadtrack.experiments.config import resolve
+    from quadtrack.experiments.run.config import resolve
     from quadtrack.ros2 import topics as T
     from quadtrack.ros2.control_node import run_control
     from quadtrack.ros2.sim_node import SimNode

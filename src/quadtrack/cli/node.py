@@ -63,7 +63,7 @@ def transport_config(args: argparse.Namespace):
 
 
 def run_config(args: argparse.Namespace):
-    from quadtrack.experiments.config import read_config_file, resolve
+    from quadtrack.experiments.run.config import read_config_file, resolve
 
     layers = [read_config_file(args.config)] if args.config is not None else []
     layer = {k: getattr(args, k) for k in ("duration", "seed", "features") if getattr(args, k) is not None}
@@ -76,7 +76,7 @@ def run_config(args: argparse.Namespace):
 
 def replay(args: argparse.Namespace) -> int:
     """``node control --from BAG``: 0 when the replayed commands match the recorded ones, else 1."""
-    from quadtrack.experiments.config import resolve
+    from quadtrack.experiments.run.config import resolve
     from quadtrack.ros2.replay import bag_config
     from quadtrack.ros2.replay import replay as run_replay
 
@@ -99,7 +99,7 @@ def open_node_transport(args: argparse.Namespace, config, node: str):
     transport = open_transport(transport_config(args), node)
     if args.bag is None:
         return transport
-    from quadtrack.experiments.config import to_dict
+    from quadtrack.experiments.run.config import to_dict
     from quadtrack.ros2.bag import BagTransport
 
     try:

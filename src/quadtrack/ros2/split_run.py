@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 
 from quadtrack.errors import ConfigError
-from quadtrack.experiments.config import RunConfig
+from quadtrack.experiments.run.config import RunConfig
 from quadtrack.ros2.transport import TransportConfig, open_transport
 
 
@@ -44,7 +44,7 @@ def transports(kind: str) -> tuple[TransportConfig, list[str]]:
 
 
 def simulator_via(kind: str, control_command: list[str], realtime: bool = False):
-    """The ``simulator`` argument of ``experiments.run_scenario.execute`` for a run across ``kind``;
+    """The ``simulator`` argument of ``experiments.run.run_scenario.execute`` for a run across ``kind``;
     ``control_command``: the command line that starts ``quadtrack node control`` (the caller's,
     e.g. ``[python, -m, <the command-line package>, node, control]``)."""
 

@@ -30,8 +30,8 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from quadtrack.experiments.measure.run_log import RunLog
 from quadtrack.experiments.recording.ros_messages import header
-from quadtrack.experiments.run_log import RunLog
 
 LEG_CMD, ARM_CMD, GRIPPER_CMD = "/leg_effort_controller/commands", "/arm_effort_controller/commands", \
     "/gripper_controller/commands"

@@ -134,8 +134,8 @@ def recording_settings(config_json: str):
     """The ``recording`` settings of a run's configuration text (the defaults where it has none)."""
     import json
 
-    from quadtrack.experiments.config import from_dict
     from quadtrack.experiments.recording.settings import RecordingConfig
+    from quadtrack.experiments.run.config import from_dict
 
     data = json.loads(config_json) if config_json.strip() else {}
     return from_dict(RecordingConfig, data.get("recording", {}), "config.recording")
