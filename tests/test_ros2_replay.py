@@ -5,8 +5,6 @@ exits 2 with one line."""
 
 from __future__ import annotations
 
-import threading
-
 import numpy as np
 import pytest
 
@@ -26,29 +24,15 @@ def _split_run(config, path):
 
     from quadtrack.experiments.run.config import to_dict
     from quadtrack.ros2.bag import BagTransport
-    from quadtrack.ros2.control_node import run_control
     from quadtrack.ros2.memory_transport import MemoryTransport
-    from quadtrack.ros2.sim_node import SimNode
+    from quadtrack.ros2.split_run import run_on_threads
 
     bus: dict = {}
     sim_transport = BagTransport(MemoryTransport(bus, "sim"), path, json.dumps(to_dict(config)))
-    outcome = {}
-
-    def simulate() -> None:  # the world renders on this thread: it is also closed here (EGL)
-        node = SimNode(config, sim_transport, timeout_s=600)
-        try:
-            outcome["sim"] = node.run()
-        finally:
-            node.close()
-
-    sim = threading.Thread(target=simulate)
-    sim.start()
     try:
-        report = run_control(config, MemoryTransport(bus, "control"), timeout_s=600, harness=True)
+        return run_on_threads(config, sim_transport, MemoryTransport(bus, "control"))
     finally:
-        sim.join(timeout=600)
         sim_transport.close()
-    return report, outcome["sim"]
 
 
 @pytest.fixture(scope="module")

@@ -149,7 +149,6 @@ def test_a_raw_zenoh_third_party_decodes_every_message_of_a_split_run_and_no_soc
     # both nodes of a 0.1 s run (features on /camera/features, the controller's topics), the
     # simulator the router; a raw zenoh client subscribed to everything decodes each message with
     # rosbags by the type named in its key
-    import threading
     from collections import Counter
 
     import zenoh
@@ -157,8 +156,7 @@ def test_a_raw_zenoh_third_party_decodes_every_message_of_a_split_run_and_no_soc
 
     from quadtrack.experiments.run.config import resolve
     from quadtrack.ros2 import topics as T
-    from quadtrack.ros2.control_node import run_control
-    from quadtrack.ros2.sim_node import SimNode
+    from quadtrack.ros2.split_run import run_on_threads
 
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     router = TransportConfig(kind="zenoh", zenoh_mode="router", zenoh_listen=(endpoint,), zenoh_connect=())
@@ -173,19 +171,7 @@ def test_a_raw_zenoh_third_party_decodes_every_message_of_a_split_run_and_no_soc
     with open_transport(router, "quadtrack_sim") as sim_t, open_transport(peer, "quadtrack_control") as ctl_t:
         with zenoh.open(conf) as raw:
             raw.declare_subscriber("0/**", lambda s: got.append((str(s.key_expr), s.payload.to_bytes())))
-            outcome = {}
-
-            def simulate() -> None:
-                node = SimNode(config, sim_t, timeout_s=600)
-                try:
-                    outcome["sim"] = node.run()
-                finally:
-                    node.close()
-
-            sim = threading.Thread(target=simulate)
-            sim.start()
-            run_control(config, ctl_t, timeout_s=600, harness=True)
-            sim.join(timeout=600)
+            _, sim = run_on_threads(config, sim_t, ctl_t)
             time.sleep(0.3)
             bad = _sockets_ok("zenoh", before)
     assert bad == []
@@ -199,6 +185,6 @@ def test_a_raw_zenoh_third_party_decodes_every_message_of_a_split_run_and_no_soc
         counts[topic] += 1
     assert counts[T.JOINTS] == counts[T.CLOCK] == 101 and counts[T.FEATURES] == 4
     assert all(counts[t] == 100 for t in T.COMMAND_TOPICS)
-    ticks = int(outcome["sim"].controller["servo_ticks"])
+    ticks = int(sim.controller["servo_ticks"])
     assert ticks == 3 and all(counts[t] == ticks for t in T.INTERNAL_TOPICS)
     assert counts[T.LOOP] == 1 and T.IMAGE not in counts

@@ -14,6 +14,7 @@ period after its sensors arrived) and the latency of each topic it received.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import time
 
 import numpy as np
@@ -48,18 +49,27 @@ class _TimedRobot(RemoteRobot):
         self.torque_every, self.torque_period = torque_every, torque_period
         self.compute_s: list[float] = []
         self.misses = 0
+        self.servo_tick_misses = 0  # of ``misses``: on a step that also ran the servo (30 Hz)
         self.received_at = time.perf_counter()
+        #: publications that wait until this step's commands are out (the internals: they are not
+        #: what the robot waits for)
+        self.deferred: list = []
 
     def _receive(self, first_timeout_s: float | None = None) -> None:
         super()._receive(first_timeout_s)
         self.received_at = time.perf_counter()
 
     def step(self) -> None:
+        self.send_commands()
         busy = time.perf_counter() - self.received_at
         self.compute_s.append(busy)
         if self.k % self.torque_every == 0 and busy > self.torque_period:
             self.misses += 1
-        super().step()
+            self.servo_tick_misses += self.k % self.servo_every == 0
+        for publish in self.deferred:
+            publish()
+        self.deferred.clear()
+        self.advance()
 
 
 def run_control(config: RunConfig, transport, timeout_s: float = 60.0, harness: bool = False, inbox=None) -> dict:
@@ -99,6 +109,17 @@ def run_control(config: RunConfig, transport, timeout_s: float = 60.0, harness: 
     def publish(topic: str, message: dict) -> None:
         pubs[topic].publish(ser.serialize(T.TYPES[topic], message))
 
+    def publish_internals(row: dict, reason: str, grf, mpc_ms: float, pose: tuple, t: float) -> None:
+        position, R_I_B, velocity, omega_body = pose
+        internals = internal_messages(row, reason, grf, mpc_ms)
+        internals[T.BASE_ESTIMATE] = {"header": {"stamp": T.time_msg(T.ns(t)), "frame_id": T.WORLD_FRAME},
+                                      "child_frame_id": T.BASE_FRAME,
+                                      "pose": {"pose": {"position": T.vec(position),
+                                                        "orientation": T.xyzw_dict(_xyzw(R_I_B))}},
+                                      "twist": {"twist": {"linear": T.vec(velocity), "angular": T.vec(omega_body)}}}
+        for topic, message in internals.items():
+            publish(topic, message)
+
     def on_servo_tick(t: float) -> None:
         nonlocal ticks
         out, base, est = loop.out, loop.base, stack.loco.estimate
@@ -106,14 +127,11 @@ def run_control(config: RunConfig, transport, timeout_s: float = 60.0, harness: 
                    target_velocity=nan3, p_B=est.position, state=out.state)
         row = {name: log.data[name][ticks] for name in RunLog.SERVO_CHANNELS}
         mpc_ms = runner.mpc_ms[-1] if runner.mpc_ms else np.nan
-        for topic, message in internal_messages(row, out.reason or "", stack.loco.grf, mpc_ms).items():
-            publish(topic, message)
-        publish(T.BASE_ESTIMATE, {"header": {"stamp": T.time_msg(T.ns(t)), "frame_id": T.WORLD_FRAME},
-                                  "child_frame_id": T.BASE_FRAME,
-                                  "pose": {"pose": {"position": T.vec(est.position),
-                                                    "orientation": T.xyzw_dict(_xyzw(est.R_I_B))}},
-                                  "twist": {"twist": {"linear": T.vec(est.velocity),
-                                                      "angular": T.vec(est.omega_body)}}})
+        pose = (est.position.copy(), est.R_I_B.copy(), est.velocity.copy(), est.omega_body.copy())
+        # built, serialized and sent once this step's commands are out: the torque loop does not
+        # wait on them (the row's values are copied now)
+        snapshot = ({k: np.array(v) for k, v in row.items()}, out.reason or "", stack.loco.grf.copy(), mpc_ms, pose, t)
+        remote.deferred.append(functools.partial(publish_internals, *snapshot))
         ticks += 1
 
     needed = [*remote.publishers.values(), *([pubs[T.BEHAVIOUR], pubs[T.LOOP]] if harness else [])]
@@ -130,6 +148,7 @@ def run_control(config: RunConfig, transport, timeout_s: float = 60.0, harness: 
     n_torque = len(compute[::torque_every])
     report = {"servo_ticks": ticks, "steps": remote.k, "wall_s": wall,
               "torque_ticks": n_torque, "deadline_misses": remote.misses,
+              "deadline_misses_on_servo_ticks": remote.servo_tick_misses,
               "deadline_miss_fraction": remote.misses / max(1, n_torque),
               "step_compute_ms_p50": float(np.percentile(compute, 50)) if compute.size else float("nan"),
               "step_compute_ms_p99": float(np.percentile(compute, 99)) if compute.size else float("nan"),

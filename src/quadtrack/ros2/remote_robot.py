@@ -123,9 +123,17 @@ class RemoteRobot(Robot):
     def step(self) -> None:
         """Publish this step's commands (held torques are sent again), then wait for the next step's
         sensors."""
+        self.send_commands()
+        self.advance()
+
+    def send_commands(self) -> None:
+        """Publish this step's three command arrays."""
         for topic, message in command_messages(self.tau_legs, self.tau_arm, self.gripper).items():
             self.publishers[topic].publish(self.ser.serialize(T.TYPES[topic], message))
         self.gripper = None
+
+    def advance(self) -> None:
+        """The next physics step: its time, and the simulator's sensors of it (waited for)."""
         self.k += 1
         self.t += self._dt  # as MuJoCo advances data.time
         self._receive()

@@ -110,3 +110,36 @@ def _child_env() -> dict:
     src = str(Path(__file__).resolve().parents[2])
     env["PYTHONPATH"] = src + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
     return env
+
+
+def run_on_threads(config: RunConfig, sim_transport, control_transport, timeout_s: float = 600.0):
+    """Both nodes of ``config`` in this process: the simulator node on a thread of its own (its world
+    renders there, and is closed there: an EGL context belongs to its thread), the controller node
+    on this one, each on its transport (``ros2.memory_transport``, or two middleware sessions);
+    returns (the controller's report, the simulator's ``SimOutcome``)."""
+    import threading
+
+    from quadtrack.ros2.control_node import run_control
+    from quadtrack.ros2.sim_node import SimNode
+
+    outcome, errors = {}, []
+
+    def simulate() -> None:
+        try:
+            node = SimNode(config, sim_transport, timeout_s=timeout_s)
+            try:
+                outcome["sim"] = node.run()
+            finally:
+                node.close()
+        except Exception as exc:  # noqa: BLE001 - raised again on the caller's thread
+            errors.append(exc)
+
+    sim = threading.Thread(target=simulate, name="quadtrack_sim")
+    sim.start()
+    try:
+        report = run_control(config, control_transport, timeout_s=timeout_s, harness=True)
+    finally:
+        sim.join(timeout=timeout_s)
+    if errors:
+        raise errors[0]
+    return report, outcome["sim"]
