@@ -195,3 +195,18 @@ def test_hand_computed_contact_forces_layout():
               + struct.pack("<II", 4, 12) + struct.pack("<I", 4) + b"xyz\x00" + struct.pack("<II", 3, 3)
               + struct.pack("<I", 0) + struct.pack("<I", 12) + struct.pack("<12d", *range(12)))
     assert data == expect
+
+
+@pytest.mark.parametrize("gripper", [None, 0.042])
+def test_command_encoder_gives_the_bytes_of_the_command_messages(gripper):
+    # the per-step fast path (layouts built once) against the dicts through the generic builder
+    # and against mcap-ros2-support
+    from quadtrack.experiments.recording.controller_topics import CommandEncoder, command_messages
+
+    ser = serializer()
+    legs, arm = np.linspace(-33.5, 33.5, 12), np.array([1e-300, -2.0, np.pi, 0.0, 5.5, -1 / 3])
+    fast = CommandEncoder(ser).encode(legs, arm, gripper)
+    for topic, message in command_messages(legs, arm, gripper).items():
+        assert fast[topic] == ser.serialize(T.F64, message), topic
+        assert fast[topic] == mcap_bytes(ser, T.F64, _as_dict(ser.build(T.F64, message))), topic
+    assert ser.deserialize(T.F64, fast[T.GRIPPER_CMD]).data.tolist() == ([] if gripper is None else [gripper])

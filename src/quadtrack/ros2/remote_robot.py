@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from quadtrack.errors import ConfigError
-from quadtrack.experiments.recording.controller_topics import command_messages
+from quadtrack.experiments.recording.controller_topics import CommandEncoder
 from quadtrack.experiments.recording.ros_messages import serializer, stamp_ns
 from quadtrack.ros2 import topics as T
 from quadtrack.ros2.inbox import Inbox
@@ -47,6 +47,7 @@ class RemoteRobot(Robot):
         self.inbox = inbox if inbox is not None else Inbox(transport, {t: T.TYPES[t] for t in inputs}, timeout_s)
         self.publishers = {t: transport.publisher(t, T.TYPES[t]) for t in T.COMMAND_TOPICS}
         self.ser = serializer()
+        self.commands = CommandEncoder(self.ser)
         self.k = 0
         self.t = 0.0
         self.tau_legs, self.tau_arm = np.zeros(12), np.zeros(self.dof)
@@ -128,8 +129,8 @@ class RemoteRobot(Robot):
 
     def send_commands(self) -> None:
         """Publish this step's three command arrays."""
-        for topic, message in command_messages(self.tau_legs, self.tau_arm, self.gripper).items():
-            self.publishers[topic].publish(self.ser.serialize(T.TYPES[topic], message))
+        for topic, cdr in self.commands.encode(self.tau_legs, self.tau_arm, self.gripper).items():
+            self.publishers[topic].publish(cdr)
         self.gripper = None
 
     def advance(self) -> None:

@@ -94,6 +94,36 @@ def command_messages(tau_legs, tau_arm, gripper: float | None) -> dict[str, dict
             GRIPPER_CMD: array_msg([] if gripper is None else [gripper], ("gripper", 0 if gripper is None else 1))}
 
 
+class CommandEncoder:
+    """The CDR bytes of the three command arrays, each physics step: ``command_messages``' content,
+    with each array's layout built once (typed, per dimension) and only the values new each step,
+    so that the torque loop does not rebuild the same layout from dicts 1000 times a second.
+
+    Args:
+        ser: the serializer (``ros_messages.Serializer``).
+    """
+
+    def __init__(self, ser):
+        self.ser = ser
+        self._cls = ser.store.types[F64]
+        self._layouts: dict[tuple[str, int], object] = {}
+
+    def _layout(self, label: str, size: int):
+        key = (label, size)
+        if key not in self._layouts:
+            self._layouts[key] = self.ser.build(F64, array_msg(np.zeros(size), (label, size))).layout
+        return self._layouts[key]
+
+    def encode(self, tau_legs, tau_arm, gripper: float | None) -> dict[str, bytes]:
+        """Topic -> CDR bytes of the three command arrays (as ``command_messages``)."""
+        out = {}
+        for topic, label, values in ((LEG_CMD, "legs", tau_legs), (ARM_CMD, "arm", tau_arm),
+                                     (GRIPPER_CMD, "gripper", [] if gripper is None else [gripper])):
+            v = np.array(values, dtype=np.float64).reshape(-1)
+            out[topic] = self.ser.serialize(F64, self._cls(layout=self._layout(label, v.size), data=v))
+        return out
+
+
 def behaviour_name(state: int) -> str:
     """The behaviour's name of a log's ``state`` index (``servo.behaviours.BEHAVIOURS``)."""
     from quadtrack.servo.behaviours import BEHAVIOURS

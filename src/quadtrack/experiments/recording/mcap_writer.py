@@ -169,10 +169,11 @@ class McapWriter:
         self._started = False
 
     def _write(self, topic: str, t: float, message: dict) -> None:
+        self._write_cdr(topic, t, self.ser.serialize(TOPICS[topic], _restamp(message, self.epoch_ns)))
+
+    def _write_cdr(self, topic: str, t: float, cdr: bytes) -> None:
         ns = self.epoch_ns + int(round(t * 1e9))
-        message = _restamp(message, self.epoch_ns)
-        self.writer.add_message(self.channels[topic], log_time=ns, data=self.ser.serialize(TOPICS[topic], message),
-                                publish_time=ns)
+        self.writer.add_message(self.channels[topic], log_time=ns, data=cdr, publish_time=ns)
 
     def _start(self, world) -> None:
         import cv2
@@ -189,6 +190,7 @@ class McapWriter:
         self.actuators = [np.array([int(m.actuator(a).id) for a in group], dtype=int)
                           for group in (names.leg_motors, names.arm_motors, names.gripper_servos)]
         self.gripper_law = world.desc.gripper.law
+        self.commands = C.CommandEncoder(self.ser)
         from quadtrack.vision.camera import PinholeCamera
 
         cam = world.desc.camera
@@ -286,12 +288,13 @@ class McapWriter:
         """The controller's topics of row ``k`` (see the module docstring)."""
         ctrl = log["ctrl"][k] if "ctrl" in log else world.data.ctrl
         legs, arm, grip = (np.asarray(ctrl, float)[ids] for ids in self.actuators)
-        messages = C.command_messages(legs, arm, self.gripper_law.opening(grip))
+        for topic, cdr in self.commands.encode(legs, arm, self.gripper_law.opening(grip)).items():
+            self._write_cdr(topic, t, cdr)
         if "omega_B_cmd" in log:  # a log made before the channel existed has no servo row to show
             row = {name: log[name][k] for name in C.ROW_CHANNELS}
-            messages.update(C.internal_messages(row, "", np.reshape(log["grf"][k], (4, 3)), float(log["mpc_ms"][k])))
-        for topic, message in messages.items():
-            self._write(topic, t, message)
+            for topic, message in C.internal_messages(row, "", np.reshape(log["grf"][k], (4, 3)),
+                                                      float(log["mpc_ms"][k])).items():
+                self._write(topic, t, message)
 
     def close(self) -> None:
         self.writer.finish()
