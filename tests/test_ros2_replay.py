@@ -58,8 +58,8 @@ def test_features_on_their_topic_drive_the_controller_as_the_true_points_do_in_p
     split = sim.log.data
     assert len(split["t"]) == len(log.data["t"]) == 15
     np.testing.assert_array_equal(split["t"], log.data["t"])
-    np.testing.assert_allclose(split["e"], log.data["e"], atol=1e-6)
-    np.testing.assert_allclose(split["v_B_cmd"], log.data["v_B_cmd"], atol=1e-5)
+    np.testing.assert_allclose(split["e"], log.data["e"], atol=1e-7)  # measured 1.5e-8
+    np.testing.assert_allclose(split["v_B_cmd"], log.data["v_B_cmd"], atol=1e-5)  # 2.7e-6 of 1 m/s
     assert np.abs(split["e"]).max() > 1e-2  # a servo that moves
     messages = _messages(tmp_path / "features.mcap")
     assert T.IMAGE not in messages and len(messages[T.FEATURES]) == 16
