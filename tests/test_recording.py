@@ -295,3 +295,18 @@ def test_two_recordings_get_different_rerun_ids(tmp_path):
     finally:
         a.close()
         b.close()
+
+
+@pytest.mark.parametrize("setting, match", [
+    ({"compression": "gzip"}, "recording.compression 'gzip': allowed none, lz4, zstd"),
+    ({"image_rate": 0.0}, "recording.image_rate must lie in (0, 1000] Hz, got 0.0"),
+    ({"jpeg_quality": 101}, "recording.jpeg_quality must lie in [1, 100], got 101"),
+])
+def test_bad_recording_settings_exit_2_with_one_line(setting, match, tmp_path, capsys):
+    import json
+
+    (tmp_path / "c.json").write_text(json.dumps({"recording": setting}))
+    argv = ["run", "line-0.3", "--config", str(tmp_path / "c.json"), "--record", "mcap", "--out", str(tmp_path / "x")]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert match in err and len(err.splitlines()) == 1, err
