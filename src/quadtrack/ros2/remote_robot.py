@@ -23,6 +23,9 @@ from quadtrack.ros2.inbox import Inbox
 from quadtrack.sim.robot_interface import Robot
 from quadtrack.state import CameraFrame, FeatureFrame, ImuReading, JointReading
 
+#: physics steps whose float time is kept for the images' exposure stamps (10 s at 1 kHz)
+MAX_EXPOSURES = 10000
+
 
 class RemoteRobot(Robot):
     """Sensors and actuators of a robot (or simulator) node.
@@ -90,10 +93,10 @@ class RemoteRobot(Robot):
             if frame is not None:
                 exposed = stamp_ns(image.header.stamp)
                 self.frame = CameraFrame(self.exposures.get(exposed, exposed * 1e-9), frame.image)
-        # exposures older than a few seconds are no longer delivered
-        if len(self.exposures) > 20000:
-            for key in sorted(self.exposures)[:10000]:
-                del self.exposures[key]
+        # exposures older than a few seconds are no longer delivered: drop the oldest, one per step
+        # (a dict keeps insertion order, i.e. time order), so that no step pays for a pruning
+        if len(self.exposures) > MAX_EXPOSURES:
+            del self.exposures[next(iter(self.exposures))]
 
     # ------------------------------------------------------------------ Robot interface
     def time(self) -> float:
