@@ -18,21 +18,16 @@ projects the true points), so that rendering and detection are not in the loop; 
 detection.  Units SI:
 rad, rad/s, N m; the fingers' positions in m.
 
-Commands (the controller publishes them), one ``std_msgs/Float64MultiArray`` per command interface,
-the message ros2_control's forward command controllers (``effort_controllers/JointGroupEffortController``,
-``position_controllers/JointGroupPositionController``) take, so a robot running ros2_control
-takes them unchanged: ``/leg_effort_controller/commands`` (12, N m, joint order of
-``/joint_states``), ``/arm_effort_controller/commands`` (dof, N m),
-``/gripper_controller/commands`` (the finger opening, m; empty: keep the last one).
-
-Controller internals, stamped with the tick's time: ``/quadtrack/target_velocity``
-(``geometry_msgs/TwistStamped``, the observer's ``v_T_hat``, world frame), ``/quadtrack/body_command``
-(``TwistStamped``, ``v_B^d`` world frame and the yaw rate), ``/quadtrack/base_estimate``
+Commands and internals (the controller publishes them) are built in
+``experiments.recording.controller_topics``, for the node and for ``recording.mcap`` alike: one
+``std_msgs/Float64MultiArray`` per command interface (``/leg_effort_controller/commands``,
+``/arm_effort_controller/commands``, ``/gripper_controller/commands``: what ros2_control's forward
+command controllers take), and at each camera tick ``/quadtrack/target_velocity``,
+``/quadtrack/body_command``, ``/quadtrack/behaviour``, ``/quadtrack/mpc_solve_time`` and
+``/quadtrack/contact_forces``.  This module adds the node's ``/quadtrack/base_estimate``
 (``nav_msgs/Odometry``: pose in ``world``; twist.linear the world-frame velocity, twist.angular
-the body-frame rate, as the servo takes them), ``/quadtrack/behaviour``
-(``diagnostic_msgs/DiagnosticArray``: the behaviour and the servo's internals ``e``, ``h_o``,
-``h_t``, ``q_arm_dot`` as exact decimal floats) and ``/quadtrack/loop`` (period and deadline
-misses of the torque loop).
+the body-frame rate, as the servo takes them) and ``/quadtrack/loop`` (the torque loop's
+deadline misses, compute per step, latency per topic; once, at the end).
 """
 
 from __future__ import annotations
