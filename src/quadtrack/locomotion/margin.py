@@ -11,7 +11,14 @@ at each MPC tick from what the controller already has (never the simulator):
 * tilt ``theta = max(|roll|, |pitch|)`` of the estimate, less the pitch the posture commands;
 * torque ``tau = max_j |tau_j| / tau_max`` of the last leg torques (stance and swing);
 
-and scales the commanded planar velocity and yaw rate by::
+A slip must persist: the slip the governor reacts to is the least of the last ``slip_persistence``
+s of readings (an erosion filter), then low-passed.  A foot that lands while the body is still
+changing speed or height reads up to 1.3 m/s for the one or two ticks of its impact, decaying
+within 30 ms (measured in a realistic-sensing tracking run, ``docs/realistic.md``); the low-pass
+alone let each such touchdown slow the robot to half its command, every step.  A slip that ends in
+a fall lasts a stance or more, so waiting ``slip_persistence`` costs it nothing.
+
+The governor scales the commanded planar velocity and yaw rate by::
 
     k = max(min_scale, 1 - max(r(s; slip), r(theta; tilt), r(tau; torque)))
     r(x; (start, stop)) = clip((x - start) / (stop - start), 0, 1)
@@ -28,6 +35,7 @@ legs (the estimator believes them), only its consequences, tilt and torque.
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 from quadtrack.errors import ConfigError, require
@@ -43,6 +51,8 @@ class MarginConfig:
         min_scale: least command scale.
         recovery_rate: rate (1/s) at which the scale returns toward 1.
         window: time constant (s) of the slip's and the torque's low-pass filter.
+        slip_persistence: least duration (s) of a slip: the slip used is the least reading over the
+            last ``slip_persistence`` s (0: every reading).
     """
 
     enabled: bool = True
@@ -52,6 +62,7 @@ class MarginConfig:
     min_scale: float = 0.2
     recovery_rate: float = 0.5
     window: float = 0.05
+    slip_persistence: float = 0.05
 
     def __post_init__(self) -> None:
         for name in ("slip", "tilt", "torque"):
@@ -62,6 +73,8 @@ class MarginConfig:
         require(0 < self.min_scale <= 1, ConfigError, f"margin min_scale must be in (0, 1], got {self.min_scale}")
         require(self.recovery_rate > 0 and self.window > 0, ConfigError,
                 "margin recovery_rate and window must be > 0")
+        require(math.isfinite(self.slip_persistence) and self.slip_persistence >= 0, ConfigError,
+                f"margin slip_persistence must be a duration >= 0 s, got {self.slip_persistence}")
 
 
 def _ramp(x: float, bounds: tuple[float, float]) -> float:
@@ -78,6 +91,14 @@ class MarginGovernor:
         self.scale = 1.0
         self.slip = self.tilt = self.torque = 0.0
         self._t: float | None = None
+        self._slips: deque[tuple[float, float]] = deque()
+
+    def _persistent_slip(self, t: float, slip: float) -> float:
+        """The least slip reading (m/s) over the last ``slip_persistence`` s, this one included."""
+        self._slips.append((t, slip))
+        while self._slips[0][0] < t - self.config.slip_persistence - 1e-9:
+            self._slips.popleft()
+        return min(s for _, s in self._slips)
 
     def update(self, t: float, slip: float, tilt: float, torque: float) -> float:
         """The scale at ``t`` (s) from the stance-foot slip (m/s), tilt (rad) and torque fraction."""
@@ -85,7 +106,7 @@ class MarginGovernor:
         dt = 0.0 if self._t is None else max(t - self._t, 0.0)
         self._t = t
         a = 1.0 - math.exp(-dt / c.window) if dt > 0 else 1.0
-        self.slip += a * (slip - self.slip)
+        self.slip += a * (self._persistent_slip(t, slip) - self.slip)
         self.torque += a * (torque - self.torque)
         self.tilt = tilt
         if not c.enabled:
