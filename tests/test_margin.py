@@ -41,8 +41,8 @@ def test_a_touchdown_transient_is_not_a_slip_but_a_sustained_slip_is():
     for 0.1 s slows the robot once it has lasted ``slip_persistence``."""
     c = MarginConfig()
     touchdown = [0.01] * 10 + [0.0] * 3 + [1.34, 0.53, 0.15, 0.04] + [0.01] * 14
+    g = MarginGovernor(c)
     for period in range(3):  # three steps in a row
-        g = MarginGovernor(c) if period == 0 else g
         for k, slip in enumerate(touchdown):
             assert g.update((period * len(touchdown) + k) * 0.01, slip, 0.0, 0.0) == 1.0
     g = MarginGovernor(c)
