@@ -16,7 +16,8 @@ def _tick(rng, k):
     """A servo output, base state and the simulator/sensor objects of one tick (random values; the
     target lost on a pattern that crosses chunk boundaries, with a change of reason)."""
     lost = (k % 7) in (3, 4, 5)
-    command = SimpleNamespace(arm_active=bool(k % 2), v_B=rng.normal(size=3), q_arm_dot=rng.normal(size=DOF))
+    command = SimpleNamespace(arm_active=bool(k % 2), v_B=rng.normal(size=3), omega_B=rng.normal(size=3),
+                              q_arm_dot=rng.normal(size=DOF))
     out = SimpleNamespace(lost=lost, coasting=k % 5 == 0, command=command, v_T_hat_world=rng.normal(size=3),
                           e=rng.normal(size=3), h_o=rng.normal(size=3), h_t=rng.normal(size=3),
                           reason="occluded" if k % 7 == 3 else "out of view")
@@ -24,7 +25,7 @@ def _tick(rng, k):
     R = np.array([[np.cos(angle), -np.sin(angle), 0], [np.sin(angle), np.cos(angle), 0], [0, 0, 1]])
     base = SimpleNamespace(R_I_B=R, v_B=rng.normal(size=3), omega_B=rng.normal(size=3))
     world = SimpleNamespace(data=SimpleNamespace(qpos=rng.normal(size=26), qvel=rng.normal(size=25),
-                                                 mocap_pos=rng.normal(size=(1, 3))))
+                                                 mocap_pos=rng.normal(size=(1, 3)), ctrl=rng.normal(size=20)))
     joints = SimpleNamespace(q_legs=rng.normal(size=12), dq_legs=rng.normal(size=12), dq_arm=rng.normal(size=DOF),
                              gripper_opening=rng.uniform())
     imu = SimpleNamespace(gyro=rng.normal(size=3), accel=rng.normal(size=3), quat=None if k % 4 else np.ones(4))
@@ -59,7 +60,7 @@ def test_a_streamed_log_writes_the_same_files_as_one_in_memory(tmp_path, chunk):
     streamed.save(tmp_path / "s")
     assert (tmp_path / "s" / "log.csv").read_bytes() == (tmp_path / "w" / "log.csv").read_bytes()
     a, b = np.load(tmp_path / "w" / "log.npz"), np.load(tmp_path / "s" / "log.npz")
-    assert a.files == b.files and len(a.files) == 34
+    assert a.files == b.files and len(a.files) == 36  # with omega_B_cmd and ctrl
     for name in a.files:
         assert a[name].shape == b[name].shape and a[name].tobytes() == b[name].tobytes(), name
     assert streamed.reasons == whole.reasons and len(whole.reasons) > 3
