@@ -314,3 +314,23 @@ def test_a_record_is_typed_as_numba_types_its_fields():
     assert typeof(model, Purpose.argument) is typeof(model, Purpose.argument)
     other = model._replace(params=np.asfortranarray(PARAMS))
     assert typeof(other, Purpose.argument) == _typeof_tuple(other, None) != typeof(model, Purpose.argument)
+
+
+def test_only_modules_that_define_kernels_key_the_cache():
+    """A module that only calls kernels (the runner) can change without a recompile; one that
+    defines a kernel or a kernel's parameter record cannot."""
+    from quadtrack.jit import _defines_kernels
+
+    assert not _defines_kernels(b"from quadtrack.jit import all_finite\nall_finite(x)\n")
+    assert _defines_kernels(b"from quadtrack.jit import jit\n\n@jit\ndef f(x):\n    return x\n")
+    assert _defines_kernels(b"@record\nclass P(NamedTuple):\n    a: float\n")
+    assert _defines_kernels(b"g = jit(f)\n")
+
+
+def test_clip_into_clips_in_place_and_keeps_nan():
+    from quadtrack.jit import clip_into, reference
+
+    for fn in (clip_into, reference(clip_into)):
+        out = np.zeros(5)
+        fn(out, np.array([4, 0, 2]), np.array([3.0, -9.0, np.nan]), np.array([1.0, 2.0, 5.0]))
+        assert out[4] == 1.0 and out[0] == -2.0 and np.isnan(out[2]) and out[1] == out[3] == 0.0

@@ -13,7 +13,8 @@ needs no compiler at install time, and caches the machine code (``cache=True``),
 first run on a machine (or after a kernel's source changed) pays the compilation.
 
 The cache lives in ``$XDG_CACHE_HOME/quadtrack/numba/<digest>`` (``~/.cache`` by default), the
-digest taken over the source of every module that defines kernels.  Numba by itself re-checks only
+digest taken over the source of every module that defines kernels (or the records they take;
+a module that only calls them is left out, so editing it keeps the cache).  Numba by itself re-checks only
 the file of the function it loads, so a kernel that inlines one from another file (the torque
 kernel calls ``swing.swing_point``) would keep stale machine code after that other file changed;
 a new digest after any such change means a clean compile instead.  ``NUMBA_CACHE_DIR``, when set,
@@ -56,7 +57,7 @@ def cache_dir() -> Path | None:
     digest = hashlib.sha256()
     for path in sorted(package.rglob("*.py")):
         text = path.read_bytes()
-        if b"quadtrack.jit import" in text or path.name == "jit.py":  # (this file has a kernel too)
+        if _defines_kernels(text):
             digest.update(path.relative_to(package).as_posix().encode() + b"\0" + text)
     root = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "quadtrack" / "numba"
     key = digest.hexdigest()[:16]
@@ -72,6 +73,13 @@ def cache_dir() -> Path | None:
     warnings.warn(f"quadtrack: no writable folder for the compiled-kernel cache ({root}, {fallback}); every run "
                   "compiles the kernels again", stacklevel=2)
     return None
+
+
+def _defines_kernels(source: bytes) -> bool:
+    """Whether a module's source defines kernels or the parameter records they take (a module
+    that only calls kernels, such as the runner, can change without recompiling them)."""
+    return any(line.lstrip().startswith((b"@jit", b"@record")) or b"= jit(" in line or b"= record(" in line
+               for line in source.splitlines())
 
 
 def _writable(folder: Path) -> bool:
@@ -145,3 +153,16 @@ def all_finite(x):
         if not np.isfinite(x[i]):
             return False
     return True
+
+
+@jit
+def clip_into(out, index, x, limit):
+    """``out[index] = clip(x, -limit, limit)`` (a NaN stays NaN, as with ``np.clip``): the actuator
+    commands, written in place at the torque rate."""
+    for i in range(x.shape[0]):
+        v = x[i]
+        if v > limit[i]:
+            v = limit[i]
+        elif v < -limit[i]:
+            v = -limit[i]
+        out[index[i]] = v

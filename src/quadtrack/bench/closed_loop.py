@@ -1,48 +1,81 @@
 """``quadtrack bench closed-loop``: wall time of the full-dynamics loop, from images and from
-ground-truth features (targets: a 20 s scenario with 30 Hz images in <= 40 s; >= 5x real time with
-ground-truth features), with a breakdown of where the time goes.
+ground-truth features, against bare physics, and (``--profile``) where every second goes.
 
 Each mode first runs a short warm-up (``warmup_s`` of wall, reported): it loads the compiled
-kernels (``quadtrack.jit``; on a machine's very first run it compiles them, about 30 s) and the
-renderer, a once-per-process cost that is not the loop's speed.  The timed figure is the
-closed loop itself (``run_dynamic``'s wall time, model building excluded)."""
+kernels (``quadtrack.jit``; on a machine's very first run it compiles them) and the renderer, a
+once-per-process cost that is not the loop's speed.  The timed figure is the closed loop itself
+(``run_dynamic``'s wall time, model building excluded).
+
+``bare_physics_s``: the same number of physics steps of the same model with the last torques held
+(``mj_step``, no controller, the robot standing): the floor the loop cannot go below.  With
+``--profile`` the loop is timed stage by stage in the runner's own loop (``sim.stage_clock``:
+physics, sensors, each controller loop, the servo's camera, render, detection, observer, law and
+behaviours, logging, and the runner's own Python as ``python overhead``); ``unaccounted_s`` is the
+loop's wall time less the stages' sum, ``timer_cost_s`` the timers' own estimated share (inside the
+stages).  ``--modes`` picks the loops to time (default both)."""
 
 from __future__ import annotations
 
 import argparse
-import cProfile
-import pstats
+import dataclasses
+import os
+import time
 from typing import Any
 
 from quadtrack import validation
+
+MODES = ("image", "ground-truth")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scenario", default="line-0.3")
     parser.add_argument("--duration", type=validation.positive_float, default=20.0)
-    parser.add_argument("--profile", action="store_true", help="add a per-stage breakdown (slower)")
+    parser.add_argument("--profile", action="store_true", help="time every stage of the loop")
+    parser.add_argument("--modes", default=",".join(MODES),
+                        help=f"comma-separated loops to time, of {', '.join(MODES)}")
+    parser.add_argument("--sensors", choices=("ideal", "realistic"), default="ideal",
+                        help="the sensor profile of the timed runs (realistic: camera latency, noise)")
 
 
-STAGES = {
-    "render": ("mjr_render", "mjr_readPixels"),
-    "detector": ("detectMarkers",),
-    "leg_torques": ("leg_torques",),
-    "mpc": ("update_mpc",),
-    "estimator": ("update_estimator",),
-    "arm": ("torques", "update"),
-    "physics": ("mj_step1", "mj_step2"),
-}
+def _modes(text: str) -> list[str]:
+    modes = [m.strip() for m in text.split(",") if m.strip()]
+    bad = [m for m in modes if m not in MODES]
+    if bad or not modes:
+        from quadtrack.errors import ConfigError
+
+        raise ConfigError(f"--modes: {text!r} names {bad or 'nothing'}; allowed: {', '.join(MODES)}")
+    return modes
 
 
-def _breakdown(stats: pstats.Stats) -> dict[str, float]:
-    out = {}
-    for stage, names in STAGES.items():
-        total = 0.0
-        for (file, _, func), (_, _, _, cum, _) in stats.stats.items():
-            matched = any(n == func or f".{n}" in func or f" {n}" in func or f"'{n}'" in func for n in names)
-            if matched and (stage != "arm" or "arm/" in file):
-                total += cum
-        out[f"profile_{stage}_s"] = round(total, 3)
+def bare_physics_s(scenario: str, steps: int) -> float:
+    """Wall time (s) of ``steps`` physics steps of ``scenario``'s world, standing, torques held."""
+    from quadtrack.experiments.scenarios import scenario_world
+    from quadtrack.mujoco_runtime import import_mujoco
+    from quadtrack.sim.standing import hold_standing
+
+    mujoco = import_mujoco()
+    world = scenario_world(scenario)
+    hold_standing(world, 200)  # settle the contacts first
+    t0 = time.perf_counter()
+    mujoco.mj_step(world.model, world.data, nstep=steps)
+    wall = time.perf_counter() - t0
+    world.close()
+    return wall
+
+
+def profile_figures(clock, wall: float, prefix: str) -> dict[str, Any]:
+    """The stage table of one profiled run as flat figures ``PREFIX.profile.STAGE_s`` (largest
+    first) with the unaccounted time and the timers' own cost."""
+    out: dict[str, Any] = {}
+    for row in clock.table():
+        name = row["stage"].replace(" ", "_")
+        out[f"{prefix}.profile.{name}_s"] = round(row["seconds"], 4)
+        if row["us_per_call"] is not None:
+            out[f"{prefix}.profile.{name}_us_per_call"] = round(row["us_per_call"], 2)
+    accounted = sum(clock.seconds.values())
+    out[f"{prefix}.unaccounted_s"] = round(wall - accounted, 4)
+    out[f"{prefix}.unaccounted_fraction"] = round((wall - accounted) / wall, 4)
+    out[f"{prefix}.timer_cost_s"] = round(clock.cost_per_call() * sum(clock.calls.values()), 4)
     return out
 
 
@@ -50,28 +83,35 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     from quadtrack.experiments.config import RunConfig
     from quadtrack.experiments.dynamic_run import run_dynamic
     from quadtrack.experiments.scenarios import get_scenario
+    from quadtrack.sim.stage_clock import StageClock
 
     scenario = get_scenario(args.scenario)
-    import os
-
     # the machine's load when the bench started: wall times on a shared machine are upper bounds
-    figures: dict[str, Any] = {"scenario": scenario.name, "simulated_s": args.duration,
+    figures: dict[str, Any] = {"scenario": scenario.name, "simulated_s": args.duration, "sensors": args.sensors,
                                "load_average_1min": round(os.getloadavg()[0], 2)}
-    import dataclasses
-    import time
+    base = RunConfig(scenario=scenario.name, duration=args.duration, settle=args.duration / 2,
+                     target=scenario.motion.to_dict())
+    if args.sensors != "ideal":
+        from quadtrack.experiments.config import with_sensors
 
-    for features in ("image", "ground-truth"):
-        config = RunConfig(scenario=scenario.name, duration=args.duration, settle=args.duration / 2,
-                           target=scenario.motion.to_dict(), features=features)
+        base = with_sensors(base, args.sensors)
+    for features in _modes(args.modes):
+        config = dataclasses.replace(base, features=features)
         t0 = time.perf_counter()
         run_dynamic(dataclasses.replace(config, duration=0.6, settle=0.3))
         figures[f"{features}.warmup_s"] = round(time.perf_counter() - t0, 2)
-        if args.profile:
-            prof = cProfile.Profile()
-            _, wall, _ = prof.runcall(run_dynamic, config)
-            figures.update({f"{features}.{k}": v for k, v in _breakdown(pstats.Stats(prof)).items()})
-        else:
-            _, wall, _ = run_dynamic(config)
-        figures[f"{features}.wall_s"] = round(wall, 2)
+        clock = StageClock() if args.profile else None
+        _, wall, _ = run_dynamic(config, clock=clock)
+        figures[f"{features}.wall_s"] = round(wall, 3)
         figures[f"{features}.real_time_factor"] = round(args.duration / wall, 3)
+        if clock is not None:
+            figures.update(profile_figures(clock, wall, features))
+    steps = int(round(args.duration / base.sim.timestep))
+    bare = bare_physics_s(scenario.name, steps)
+    figures["bare_physics_s"] = round(bare, 3)
+    for features in _modes(args.modes):
+        figures[f"{features}.wall_over_bare_physics"] = round(figures[f"{features}.wall_s"] / bare, 2)
+        physics = figures.get(f"{features}.profile.physics_s")
+        if physics is not None:
+            figures[f"{features}.physics_in_loop_over_bare"] = round(physics / bare, 2)
     return figures

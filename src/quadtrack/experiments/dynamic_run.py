@@ -85,113 +85,151 @@ def _bbox_offsets(sim_world) -> np.ndarray:
 
 
 def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
-                out_dir: Path | None = None, recorder=None) -> tuple[RunLog, float, DynamicOutcome]:
+                out_dir: Path | None = None, recorder=None, clock=None) -> tuple[RunLog, float, DynamicOutcome]:
     """Run the closed loop; returns the 30 Hz log, the wall time (s) and the dynamic outcome.
 
     A grasp run ends as soon as the grasp has been judged (``hold_time`` after the release).
-    ``recorder`` (``experiments.recording.Recording``) is given each logged servo tick.
+    ``recorder`` (``experiments.recording.Recording``) is given each logged servo tick.  ``clock``
+    (``sim.stage_clock.StageClock``, or None): time every stage of the loop in it (a profile).
     """
-    import dataclasses
-
     from quadtrack.locomotion.blas_threads import limit_blas_threads
-    from quadtrack.sim.mujoco_world import MujocoWorld
 
     limit_blas_threads(1)  # small matrices: BLAS threads cost more than they save (locomotion.blas_threads)
     robot = robot or config.robot
+    model = resolve_robot(config.robot_model)
+    world, injector, sim_cfg = build_world(config, robot, model)
+    stack = build_stack(config, robot, world, sim_cfg, model, injector)
+    outcome = DynamicOutcome()
+    if out_dir is not None:
+        from quadtrack.experiments.nan_dump import dump_on_non_finite
+
+        stack.runner.on_safe_stop = dump_on_non_finite(config, world, stack.runner, out_dir)
+    outcome.warmup_s = warm_up_kernels(config, robot, world, sim_cfg)
+    ticks = ServoTickLog(config, world, stack, outcome, out_dir, recorder)
+    on_tick, done = ticks.on_servo_tick, ticks.done
+    if clock is not None:
+        from quadtrack.sim.stage_clock import instrument_runner
+
+        instrument_runner(clock, stack.runner)
+        on_tick, done = clock.timed(on_tick, "logging"), clock.timed(done, "fall check")
+        if ticks.video is not None:
+            clock.wrap(ticks.video, "append", "video encode")
+            clock.wrap(world, "render_third_person", "video render")
+        clock.start()
+    start = time.perf_counter()
+    try:
+        stack.runner.run(config.duration, on_tick, done)
+    finally:
+        ticks.close()
+    wall = time.perf_counter() - start
+    if clock is not None:
+        clock.stop()
+    ticks.finish()
+    world.close()
+    return ticks.log, wall, outcome
+
+
+def build_world(config: RunConfig, robot: RobotDescription, model: RobotModel):
+    """The run's ``MujocoWorld`` (wrapped by the fault injector when the run injects faults), the
+    injector (or None) and the world's configuration (a bounding-box detector sees an object)."""
+    import dataclasses
+
+    from quadtrack.sim.mujoco_world import MujocoWorld
+
     sim_cfg = config.sim
     if config.detector == "bbox" and sim_cfg.target_kind == "markers":
         sim_cfg = dataclasses.replace(sim_cfg, target_kind="object")
-    motion = motion_from_dict(config.target)
-    model = resolve_robot(config.robot_model)
-    world = MujocoWorld(motion, robot, dataclasses.replace(sim_cfg, seed=config.seed), robot=model)
+    world = MujocoWorld(motion_from_dict(config.target), robot, dataclasses.replace(sim_cfg, seed=config.seed),
+                        robot=model)
     injector = None
     if config.faults:  # at the robot's interface and through hooks on the controllers (sim.faults)
         from quadtrack.sim.faults import FaultInjector
 
         injector = FaultInjector(config.faults, config.seed)
         world = injector.wrap(world)
-    stack = build_stack(config, robot, world, sim_cfg, model, injector)
-    loco, servo, servo_loop, runner, camera = stack.loco, stack.servo, stack.servo_loop, stack.runner, stack.camera
-    grasp = servo_loop.grasp
-    outcome = DynamicOutcome()
-    if out_dir is not None:
-        from quadtrack.experiments.nan_dump import dump_on_non_finite
+    return world, injector, sim_cfg
 
-        runner.on_safe_stop = dump_on_non_finite(config, world, runner, out_dir)
-    outcome.warmup_s = warm_up_kernels(config, robot, world, sim_cfg)
 
-    n_steps = int(round(config.duration / world.dt))
-    # streamed to disk in chunks when there is a folder for it: a long run's memory stays flat
-    log = RunLog(n_steps // runner.servo_every + 1, robot.arm.dof,
-                 spool=None if out_dir is None else out_dir / ".log-spool")
-    video = None
-    if config.video and out_dir is not None:
-        from quadtrack.sim.video import VideoWriter
+class ServoTickLog:
+    """What the experiment measures at each servo tick (the 30 Hz log, the grasp's outcome, the
+    estimator's errors, the video and the recording) and, after the run, the outcome's figures."""
 
-        video = VideoWriter(out_dir / "video.mp4", fps=config.control_rate)
-    k_log = 0
-    est_err = RunningRms()
-    drift = PositionDrift()  # estimated against true base position
+    def __init__(self, config: RunConfig, world, stack: ControllerStack, outcome: DynamicOutcome,
+                 out_dir: Path | None, recorder) -> None:
+        self.config, self.world, self.stack, self.outcome, self.recorder = config, world, stack, outcome, recorder
+        self.motion = motion_from_dict(config.target)
+        n_steps = int(round(config.duration / world.dt))
+        # streamed to disk in chunks when there is a folder for it: a long run's memory stays flat
+        self.log = RunLog(n_steps // stack.runner.servo_every + 1, world.desc.arm.dof,
+                          spool=None if out_dir is None else out_dir / ".log-spool")
+        self.video = None
+        if config.video and out_dir is not None:
+            from quadtrack.sim.video import VideoWriter
 
-    def on_servo_tick(t: float) -> None:
-        """What the experiment measures at each servo tick: the grasp's outcome and the log."""
-        nonlocal k_log
-        out, base, joints, est = servo_loop.out, servo_loop.base, servo_loop.joints, loco.estimate
-        holding = servo_loop.holding  # as the servo saw it at this tick
-        if grasp is not None:
-            _judge_grasp(t, grasp, servo_loop, world, outcome)
+            self.video = VideoWriter(out_dir / "video.mp4", fps=config.control_rate)
+        self.k = 0
+        self.est_err = RunningRms()
+        self.drift = PositionDrift()  # estimated against true base position
+
+    def on_servo_tick(self, t: float) -> None:
+        """The grasp's outcome, the log row, the estimator's errors and the frames of this tick."""
+        world, loop, loco, k = self.world, self.stack.servo_loop, self.stack.loco, self.k
+        out, base, joints, est = loop.out, loop.base, loop.joints, loco.estimate
+        holding = loop.holding  # as the servo saw it at this tick
+        if loop.grasp is not None:
+            _judge_grasp(t, loop.grasp, loop, world, self.outcome)
         gt = world.ground_truth
         # once grasped, "the target" is the object in the hand
         target = gt.object_position() if holding else gt.target_position()
-        log.record(k_log, t=t, out=out, base=base, q_arm=joints.q_arm, ee=gt.end_effector_position(),
-                   target=target, target_velocity=gt.target_velocity(), p_B=est.position, state=out.state,
-                   visible=not motion.hidden_at(t) and true_pixels(world, camera) is not None)
-        log.record_state(k_log, world, joints, loco.last_imu, loco.grf,
-                         runner.mpc_ms[-1] if runner.mpc_ms else np.nan, servo_loop.pixels, servo.n_points)
-        image = servo_loop.image
-        if recorder is not None:
-            recorder.on_tick(world, log, k_log, image if image is not None or not recorder.wants_images
-                             else world.render_onboard())
-        est_err.add(np.linalg.norm(est.velocity - gt.base_linear_velocity()))
-        drift.add(est.position, gt.base_position())
-        k_log += 1
-        if video is not None:
+        self.log.record(k, t=t, out=out, base=base, q_arm=joints.q_arm, ee=gt.end_effector_position(),
+                        target=target, target_velocity=gt.target_velocity(), p_B=est.position, state=out.state,
+                        visible=not self.motion.hidden_at(t) and true_pixels(world, self.stack.camera) is not None)
+        mpc_ms = self.stack.runner.mpc_ms
+        self.log.record_state(k, world, joints, loco.last_imu, loco.grf, mpc_ms[-1] if mpc_ms else np.nan,
+                              loop.pixels, self.stack.servo.n_points)
+        image = loop.image
+        if self.recorder is not None:
+            self.recorder.on_tick(world, self.log, k, image if image is not None or not self.recorder.wants_images
+                                  else world.render_onboard())
+        self.est_err.add(np.linalg.norm(est.velocity - gt.base_linear_velocity()))
+        self.drift.add(est.position, gt.base_position())
+        self.k += 1
+        if self.video is not None:
             from quadtrack.sim.video import side_by_side
 
             onboard = image if image is not None else world.render_onboard()
-            video.append(side_by_side(onboard, world.render_third_person()))
+            self.video.append(side_by_side(onboard, world.render_third_person()))
 
-    def done() -> bool:
+    def done(self) -> bool:
         """Checked after each servo tick's physics step (``sim.fall``, relative to the robot's standing
         height): a fallen base stays down for far longer than a tick; a judged grasp leaves nothing to
         measure."""
-        gt = world.ground_truth
-        if fallen(gt.base_position()[2], gt.base_rotation()[2, 2], robot.nominal_height, config.fall):
-            outcome.fell = True
-        return outcome.grasp_success is not None
+        gt = self.world.ground_truth
+        if fallen(gt.base_position()[2], gt.base_rotation()[2, 2], self.world.desc.nominal_height, self.config.fall):
+            self.outcome.fell = True
+        return self.outcome.grasp_success is not None
 
-    start = time.perf_counter()
-    try:
-        runner.run(config.duration, on_servo_tick, done)
-    finally:
-        if video is not None:
-            video.close()
-    wall = time.perf_counter() - start
-    log.truncate(k_log)
-    outcome.frames_missing, outcome.last_frame_t = servo_loop.frames_missing, servo_loop.last_frame_t
-    outcome.safe_stop = None if runner.safe_state is None else runner.safe_state.to_dict()
-    outcome.grasp_attempts = 0 if grasp is None else grasp.attempts
-    if injector is not None:
-        outcome.faults = injector.report()
-    outcome.mpc_ms = runner.mpc_ms
-    outcome.mpc_failures = sum(s != STATUS_OK for s in runner.mpc_status)
-    outcome.estimator_velocity_rmse_mps = est_err.value()
-    outcome.model_mismatch = world.mismatch
-    outcome.estimator_position_drift_fraction = drift.fraction()
-    if grasp is not None and outcome.grasp_success is None:
-        outcome.grasp_success = False
-    world.close()
-    return log, wall, outcome
+    def close(self) -> None:
+        if self.video is not None:
+            self.video.close()
+
+    def finish(self) -> None:
+        """The outcome's figures from the runner, the servo loop and the measurements (after the run)."""
+        outcome, runner, loop = self.outcome, self.stack.runner, self.stack.servo_loop
+        self.log.truncate(self.k)
+        outcome.frames_missing, outcome.last_frame_t = loop.frames_missing, loop.last_frame_t
+        outcome.safe_stop = None if runner.safe_state is None else runner.safe_state.to_dict()
+        outcome.grasp_attempts = 0 if loop.grasp is None else loop.grasp.attempts
+        injector = self.stack.injector
+        if injector is not None:
+            outcome.faults = injector.report()
+        outcome.mpc_ms = runner.mpc_ms
+        outcome.mpc_failures = sum(s != STATUS_OK for s in runner.mpc_status)
+        outcome.estimator_velocity_rmse_mps = self.est_err.value()
+        outcome.model_mismatch = self.world.mismatch
+        outcome.estimator_position_drift_fraction = self.drift.fraction()
+        if loop.grasp is not None and outcome.grasp_success is None:
+            outcome.grasp_success = False
 
 
 @dataclass
@@ -200,7 +238,7 @@ class ControllerStack:
 
     Attributes: loco (``LocomotionController``), servo (``IbvsController``), servo_loop
     (``sim.servo_loop.ServoLoop``, 30 Hz), runner (``sim.runner.MultiRateRunner``, every rate),
-    camera (the camera model).
+    camera (the camera model), injector (the fault injector attached, or None).
     """
 
     loco: object
@@ -208,6 +246,7 @@ class ControllerStack:
     servo_loop: ServoLoop
     runner: object
     camera: PinholeCamera
+    injector: object = None
 
 
 def build_stack(config: RunConfig, robot: RobotDescription, world, sim_cfg, model: RobotModel | None = None,
@@ -229,16 +268,6 @@ def build_stack(config: RunConfig, robot: RobotDescription, world, sim_cfg, mode
     detector = _detector(config, sim_cfg) if config.features == "image" else None
     camera = PinholeCamera(robot.camera)
     grasp = GraspController(config.grasp_config) if config.grasp else None
-    state = {"t": None}
-    physics_dt = world.dt
-
-    def arm_torques(t: float, j, est) -> np.ndarray:
-        """The computed-torque law, run by the multi-rate runner at its torque rate."""
-        dt_arm = 0.0 if state["t"] is None else t - state["t"]
-        state["t"] = t
-        dyn.update(est.position, est.R_I_B, est.velocity, est.omega_body, j.q_legs, j.dq_legs, j.q_arm, j.dq_arm)
-        return arm.torques(max(dt_arm, physics_dt), j.q_arm, j.dq_arm)
-
     motion = motion_from_dict(config.target)
     servo_loop = ServoLoop(world, loco, servo, arm, camera, supervisor=supervisor, detector=detector,
                            features=config.features, hidden=motion.hidden_at,
@@ -246,8 +275,25 @@ def build_stack(config: RunConfig, robot: RobotDescription, world, sim_cfg, mode
     runner = MultiRateRunner(world, loco, RunnerConfig(torque_rate_hz=config.arm_rate,
                                                        servo_rate_hz=config.control_rate, log=False,
                                                        fall=config.fall),
-                             arm_controller=arm_torques, servo=servo_loop)
-    return ControllerStack(loco, servo, servo_loop, runner, camera)
+                             arm_controller=ArmTorqueLoop(dyn, arm, world.dt), servo=servo_loop)
+    return ControllerStack(loco, servo, servo_loop, runner, camera, injector)
+
+
+class ArmTorqueLoop:
+    """The arm's computed-torque law as the multi-rate runner's arm controller
+    ``(t, joints, estimate) -> tau_arm (dof,)``, run at its torque rate: the controller's dynamics
+    model updated from the estimate and the encoders, then the law over the time since its last
+    tick (at least one physics step ``physics_dt``, s)."""
+
+    def __init__(self, dyn: ControllerDynamics, arm: ComputedTorqueArm, physics_dt: float) -> None:
+        self.dyn, self.arm, self.physics_dt = dyn, arm, physics_dt
+        self.last_t: float | None = None
+
+    def __call__(self, t: float, j, est) -> np.ndarray:
+        dt_arm = 0.0 if self.last_t is None else t - self.last_t
+        self.last_t = t
+        self.dyn.update(est.position, est.R_I_B, est.velocity, est.omega_body, j.q_legs, j.dq_legs, j.q_arm, j.dq_arm)
+        return self.arm.torques(max(dt_arm, self.physics_dt), j.q_arm, j.dq_arm)
 
 
 def build_controllers(config: RunConfig, robot: RobotDescription, sim_cfg, model: RobotModel | None = None):

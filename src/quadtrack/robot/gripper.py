@@ -70,6 +70,11 @@ class GripperLaw:
                 f"gripper: closed has {len(self.closed)} values and open {len(self.open)}; give one per joint")
         require(self.max_opening > 0 and math.isfinite(self.max_opening), ModelError,
                 f"gripper: the opening travel is {self.max_opening} m; allowed: > 0 (open and closed must differ)")
+        # the opening's constants, once: it is read with every encoder reading (500 Hz)
+        c, o = np.asarray(self.closed, float), np.asarray(self.open, float)
+        object.__setattr__(self, "_closed", c)
+        object.__setattr__(self, "_direction", np.sign(o - c))
+        object.__setattr__(self, "_travel", np.sum(np.abs(o - c)))
 
     def fraction(self, opening: float) -> float:
         """``s`` (-) of a commanded opening (m)."""
@@ -82,9 +87,7 @@ class GripperLaw:
 
     def opening(self, q) -> float:
         """The opening (m) of joint values ``q`` (n,)."""
-        c, o = np.asarray(self.closed, float), np.asarray(self.open, float)
-        travel = o - c
-        return float(self.max_opening * np.dot(np.sign(travel), np.asarray(q, float) - c) / np.sum(np.abs(travel)))
+        return float(self.max_opening * np.dot(self._direction, np.asarray(q, float) - self._closed) / self._travel)
 
     def ranges(self) -> list[tuple[float, float]]:
         """Each joint's ``(low, high)`` between its two ends (a servo's control range)."""

@@ -30,7 +30,7 @@ import numpy as np
 
 from quadtrack.errors import ConfigError
 from quadtrack.geometry import quat_to_matrix, rot_z
-from quadtrack.jit import jit
+from quadtrack.jit import clip_into
 from quadtrack.mujoco_runtime import import_mujoco
 from quadtrack.robot.camera_frames import opencv_from_mujoco
 from quadtrack.robot.description import RobotDescription
@@ -262,13 +262,13 @@ class MujocoWorld(Robot):
         tau = np.asarray(tau, dtype=float)
         if tau.shape != (12,):
             raise ConfigError(f"leg torques must have shape (12,), got {tau.shape}")
-        _clip_into(self._ctrl, self._leg_act, tau, self._leg_limit)
+        clip_into(self._ctrl, self._leg_act, tau, self._leg_limit)
 
     def set_arm_torques(self, tau: np.ndarray) -> None:
         tau = np.asarray(tau, dtype=float)
         if tau.shape != self._arm_shape:
             raise ConfigError(f"arm torques must have shape {self._arm_shape}, got {tau.shape}")
-        _clip_into(self._ctrl, self._arm_act, tau, self._arm_limit)
+        clip_into(self._ctrl, self._arm_act, tau, self._arm_limit)
 
     def set_gripper(self, opening: float) -> None:
         """Command the opening (m, 0 closes; clipped to ``[0, max_opening]``): each finger joint's servo
@@ -401,14 +401,3 @@ class GroundTruth:
                     out[self._sim.foot_geoms.tolist().index(other)] = True
         return out
 
-
-@jit
-def _clip_into(ctrl, index, tau, limit):
-    """``ctrl[index] = clip(tau, -limit, limit)`` (a NaN stays NaN, as with ``np.clip``)."""
-    for i in range(tau.shape[0]):
-        v = tau[i]
-        if v > limit[i]:
-            v = limit[i]
-        elif v < -limit[i]:
-            v = -limit[i]
-        ctrl[index[i]] = v

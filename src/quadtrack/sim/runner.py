@@ -118,6 +118,9 @@ class RunnerConfig:
 #: The controllers without which the robot cannot walk: a fault in one of them stands at once.
 LOCOMOTION_LOOPS = ("estimator", "MPC", "leg torques")
 
+#: What a guarded controller call returns once its exception has latched the safe stop.
+FAILED = object()
+
 #: What latched a safe stop (``SafeStop.cause``).
 SAFE_STOP_CAUSES = ("tilt", "non_finite", "exception", "qp_failures")
 
@@ -272,11 +275,27 @@ class MultiRateRunner:
         return (slow and not np.any(self.ctrl.command)) or t - self.safe_state.t >= self.config.brake_timeout
 
     def step(self) -> None:
-        """One physics step with every loop that is due."""
-        w, ctrl, c = self.world, self.ctrl, self.config
+        """One physics step with every loop that is due, in the order estimator, MPC, torques."""
+        w = self.world
         t = w.time()
         t0 = time.perf_counter()
-        # which loops are due (``_due``, written out: this runs every physics step)
+        est_due, mpc_due, tau_due = self._due(t)
+        # the encoders are read only on the steps where a loop uses them
+        joints = self._read_joints(t) if (est_due or tau_due) else None
+        if est_due:
+            self._estimator_tick(t, joints)
+        if (self.safe_state is None or self.braking) and (mpc_due or self.ctrl.mpc_stale(t)):
+            self._mpc_tick(t, joints)
+        if tau_due:
+            self._torque_tick(t, joints)
+        if self.config.pushes:
+            self._apply_pushes(t)
+        w.step()
+        self.wall_s += time.perf_counter() - t0
+        self.steps += 1
+
+    def _due(self, t: float) -> tuple[bool, bool, bool]:
+        """Which of the estimator, MPC and torque loops are due at ``t``; advances their clocks."""
         est_due, mpc_due, tau_due = t + 1e-9 >= self._next_est, t + 1e-9 >= self._next_mpc, t + 1e-9 >= self._next_tau
         if est_due:
             self._next_est = self._advance_tick(self._next_est, self._est_period, t)
@@ -284,73 +303,75 @@ class MultiRateRunner:
             self._next_mpc = self._advance_tick(self._next_mpc, self._mpc_period, t)
         if tau_due:
             self._next_tau = self._advance_tick(self._next_tau, self._tau_period, t)
-        # the encoders are read only on the steps where a loop uses them
-        joints = w.read_joints() if (est_due or tau_due) else None
-        # every controller call is guarded: a controller that raises latches the safe stop, it never
-        # ends the loop (the actuators must keep receiving safe torques)
-        if joints is not None:
-            if self.safe_state is None and not _joints_finite(joints):
-                self.latch(t, "non_finite", "non-finite joint encoder reading", joints)
-            self._last_joints = joints
-        if est_due:
-            imu = w.read_imu()
-            if self.safe_state is None and not _imu_finite(imu):
-                self.latch(t, "non_finite", "non-finite IMU reading", joints)
-            try:
-                est = ctrl.update_estimator(imu, joints)
-            except Exception as exc:  # noqa: BLE001 - any controller fault latches the stop
-                self.latch_exception(t, "estimator", exc, joints)
-            else:
-                if self.safe_state is None or self.braking:
-                    self._check_estimate(t, est, joints)
-        walking = self.safe_state is None or self.braking
-        if walking and (mpc_due or ctrl.mpc_stale(t)):
-            try:
-                out = ctrl.update_mpc(t)
-            except Exception as exc:  # noqa: BLE001
-                self.latch_exception(t, "MPC", exc, joints)
-            else:
-                self.mpc_ms.append(out.build_ms + out.solve_ms)
-                self.mpc_status.append(out.status)
-                self._mpc_fallbacks = 0 if out.status == STATUS_OK else self._mpc_fallbacks + 1
-                if self._mpc_fallbacks >= c.max_mpc_failures:
-                    self.latch(t, "qp_failures", f"{self._mpc_fallbacks} MPC updates in a row fell back "
-                                                 f"({out.message})", joints)
-        if tau_due:
-            if self.braking and self._brake_done(t):
-                self._stand(t, joints)
-            if self.safe_state is None or self.braking:
-                try:
-                    self._tau = ctrl.leg_torques(t, joints)
-                except Exception as exc:  # noqa: BLE001
-                    self.latch_exception(t, "leg torques", exc, joints)
-                else:
-                    if not all_finite(self._tau):
-                        self.latch(t, "non_finite", "non-finite leg torques", joints)
-            if self.safe_state is not None and not self.braking:
-                self._tau = self._safe_leg_torques(t, joints)
-            w.set_leg_torques(self._tau)
-            tau_arm = None
-            if self.arm_controller is not None and self.safe_state is None:
-                try:
-                    tau_arm = self.arm_controller(t, joints, ctrl.estimate)
-                except Exception as exc:  # noqa: BLE001
-                    self.latch_exception(t, "arm controller", exc, joints)
-                else:
-                    if not all_finite(tau_arm):
-                        self.latch(t, "non_finite", "non-finite arm torques", joints, brake=True)
-                        tau_arm = None
-            if tau_arm is None:
-                q_arm, dq_arm = np.asarray(joints.q_arm, float), np.asarray(joints.dq_arm, float)
-                tau_arm = _finite(self._arm_kp * (self.q_arm_hold - q_arm) - self._arm_kd * dq_arm)
-            w.set_arm_torques(tau_arm)
-            if c.log:
-                self._log(t, joints)
-        if c.pushes:
-            self._apply_pushes(t)
-        w.step()
-        self.wall_s += time.perf_counter() - t0
-        self.steps += 1
+        return est_due, mpc_due, tau_due
+
+    def _read_joints(self, t: float):
+        """The encoders, checked: a non-finite reading latches the safe stop."""
+        joints = self.world.read_joints()
+        if self.safe_state is None and not _joints_finite(joints):
+            self.latch(t, "non_finite", "non-finite joint encoder reading", joints)
+        self._last_joints = joints
+        return joints
+
+    def _guarded(self, t: float, where: str, joints, fn: Callable, *args):
+        """``fn(*args)``, or ``FAILED`` once the exception it raised has latched the safe stop: a
+        controller that raises never ends the loop (the actuators must keep receiving safe torques)."""
+        try:
+            return fn(*args)
+        except Exception as exc:  # noqa: BLE001 - any controller fault latches the stop
+            self.latch_exception(t, where, exc, joints)
+            return FAILED
+
+    def _estimator_tick(self, t: float, joints) -> None:
+        imu = self.world.read_imu()
+        if self.safe_state is None and not _imu_finite(imu):
+            self.latch(t, "non_finite", "non-finite IMU reading", joints)
+        est = self._guarded(t, "estimator", joints, self.ctrl.update_estimator, imu, joints)
+        if est is not FAILED and (self.safe_state is None or self.braking):
+            self._check_estimate(t, est, joints)
+
+    def _mpc_tick(self, t: float, joints) -> None:
+        out = self._guarded(t, "MPC", joints, self.ctrl.update_mpc, t)
+        if out is FAILED:
+            return
+        self.mpc_ms.append(out.build_ms + out.solve_ms)
+        self.mpc_status.append(out.status)
+        self._mpc_fallbacks = 0 if out.status == STATUS_OK else self._mpc_fallbacks + 1
+        if self._mpc_fallbacks >= self.config.max_mpc_failures:
+            self.latch(t, "qp_failures", f"{self._mpc_fallbacks} MPC updates in a row fell back "
+                                         f"({out.message})", joints)
+
+    def _torque_tick(self, t: float, joints) -> None:
+        """The legs' and the arm's torques (the safe stop's once latched), then the log row."""
+        if self.braking and self._brake_done(t):
+            self._stand(t, joints)
+        if self.safe_state is None or self.braking:
+            tau = self._guarded(t, "leg torques", joints, self.ctrl.leg_torques, t, joints)
+            if tau is not FAILED:
+                self._tau = tau
+                if not all_finite(tau):
+                    self.latch(t, "non_finite", "non-finite leg torques", joints)
+        if self.safe_state is not None and not self.braking:
+            self._tau = self._safe_leg_torques(t, joints)
+        self.world.set_leg_torques(self._tau)
+        self.world.set_arm_torques(self._arm_torques(t, joints))
+        if self.config.log:
+            self._log(t, joints)
+
+    def _arm_torques(self, t: float, joints) -> Array:
+        """The arm controller's torques, or the PD hold (no controller, a safe stop, or a fault)."""
+        tau_arm = None
+        if self.arm_controller is not None and self.safe_state is None:
+            tau_arm = self._guarded(t, "arm controller", joints, self.arm_controller, t, joints, self.ctrl.estimate)
+            if tau_arm is FAILED:
+                tau_arm = None
+            elif not all_finite(tau_arm):
+                self.latch(t, "non_finite", "non-finite arm torques", joints, brake=True)
+                tau_arm = None
+        if tau_arm is None:
+            q_arm, dq_arm = np.asarray(joints.q_arm, float), np.asarray(joints.dq_arm, float)
+            tau_arm = _finite(self._arm_kp * (self.q_arm_hold - q_arm) - self._arm_kd * dq_arm)
+        return tau_arm
 
     def _check_estimate(self, t: float, est, joints) -> None:
         if not (all_finite(est.position) and all_finite(est.velocity) and all_finite(est.rpy)
