@@ -82,9 +82,9 @@ def test_a_missing_attribute_stays_missing():
 
 def test_a_profiled_run_is_the_same_run_and_names_its_stages():
     pytest.importorskip("mujoco")
-    from quadtrack.experiments.config import RunConfig
-    from quadtrack.experiments.dynamic_run import run_dynamic
-    from quadtrack.experiments.scenarios import get_scenario
+    from quadtrack.experiments.run.config import RunConfig
+    from quadtrack.experiments.run.dynamic_run import run_dynamic
+    from quadtrack.experiments.run.scenarios import get_scenario
 
     scenario = get_scenario("line-0.3")
     config = RunConfig(scenario=scenario.name, duration=0.8, settle=0.4, target=scenario.motion.to_dict(),

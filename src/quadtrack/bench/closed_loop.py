@@ -49,7 +49,7 @@ def _modes(text: str) -> list[str]:
 
 def bare_physics_s(scenario: str, steps: int) -> float:
     """Wall time (s) of ``steps`` physics steps of ``scenario``'s world, standing, torques held."""
-    from quadtrack.experiments.scenarios import scenario_world
+    from quadtrack.experiments.run.scenarios import scenario_world
     from quadtrack.mujoco_runtime import import_mujoco
     from quadtrack.sim.standing import hold_standing
 
@@ -80,9 +80,9 @@ def profile_figures(clock, wall: float, prefix: str) -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> dict[str, Any]:
-    from quadtrack.experiments.config import RunConfig
-    from quadtrack.experiments.dynamic_run import run_dynamic
-    from quadtrack.experiments.scenarios import get_scenario
+    from quadtrack.experiments.run.config import RunConfig
+    from quadtrack.experiments.run.dynamic_run import run_dynamic
+    from quadtrack.experiments.run.scenarios import get_scenario
     from quadtrack.sim.stage_clock import StageClock
 
     scenario = get_scenario(args.scenario)
@@ -92,7 +92,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     base = RunConfig(scenario=scenario.name, duration=args.duration, settle=args.duration / 2,
                      target=scenario.motion.to_dict())
     if args.sensors != "ideal":
-        from quadtrack.experiments.config import with_sensors
+        from quadtrack.experiments.run.config import with_sensors
 
         base = with_sensors(base, args.sensors)
     for features in _modes(args.modes):
