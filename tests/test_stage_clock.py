@@ -103,3 +103,22 @@ def test_a_profiled_run_is_the_same_run_and_names_its_stages():
     assert clock.calls["leg torques"] == 400  # 500 Hz
     assert clock.calls["MPC"] >= 80  # 100 Hz, and out of turn at a stance change
     assert sum(clock.seconds.values()) == pytest.approx(wall, rel=0.02)
+
+
+def test_the_benchs_profile_figures_account_for_the_wall_time():
+    from quadtrack.bench.closed_loop import profile_figures
+
+    fake = FakeTime()
+    clock = StageClock(now=fake)
+    step = clock.timed(lambda: fake.spend(0.002), "physics")
+    clock.start()
+    for _ in range(10):
+        step()
+        fake.spend(0.001)
+    clock.stop()
+    f = profile_figures(clock, wall=0.031, prefix="ground-truth")
+    assert f["ground-truth.profile.physics_s"] == pytest.approx(0.02)
+    assert f["ground-truth.profile.physics_us_per_call"] == pytest.approx(2000.0)
+    assert f["ground-truth.profile.python_overhead_s"] == pytest.approx(0.01)
+    assert f["ground-truth.unaccounted_s"] == pytest.approx(0.001)  # the wall measured outside the clock
+    assert f["ground-truth.unaccounted_fraction"] == pytest.approx(0.001 / 0.031, abs=1e-4)

@@ -12,7 +12,9 @@ once-per-process cost that is not the loop's speed.  The timed figure is the clo
 physics, sensors, each controller loop, the servo's camera, render, detection, observer, law and
 behaviours, logging, and the runner's own Python as ``python overhead``); ``unaccounted_s`` is the
 loop's wall time less the stages' sum, ``timer_cost_s`` the timers' own estimated share (inside the
-stages).  ``--modes`` picks the loops to time (default both)."""
+stages).  ``--modes`` picks the loops to time (default both).  ``cpu_s``: the process's CPU time over
+the timed loop (all threads); on a shared machine its ratios (``cpu_over_bare_physics_cpu``, and the
+profile with ``--clock cpu``) move far less with the load than wall times do."""
 
 from __future__ import annotations
 
@@ -35,6 +37,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"comma-separated loops to time, of {', '.join(MODES)}")
     parser.add_argument("--sensors", choices=("ideal", "realistic"), default="ideal",
                         help="the sensor profile of the timed runs (realistic: camera latency, noise)")
+    parser.add_argument("--clock", choices=("wall", "cpu"), default="wall",
+                        help="the profile's time source: wall (perf_counter) or this process's CPU time "
+                             "(process_time: all its threads, the renderer's included; steadier on a loaded machine)")
 
 
 def _modes(text: str) -> list[str]:
@@ -47,8 +52,8 @@ def _modes(text: str) -> list[str]:
     return modes
 
 
-def bare_physics_s(scenario: str, steps: int) -> float:
-    """Wall time (s) of ``steps`` physics steps of ``scenario``'s world, standing, torques held."""
+def bare_physics_s(scenario: str, steps: int) -> tuple[float, float]:
+    """Wall and CPU time (s) of ``steps`` physics steps of ``scenario``'s world, standing, torques held."""
     from quadtrack.experiments.run.scenarios import scenario_world
     from quadtrack.mujoco_runtime import import_mujoco
     from quadtrack.sim.standing import hold_standing
@@ -56,11 +61,11 @@ def bare_physics_s(scenario: str, steps: int) -> float:
     mujoco = import_mujoco()
     world = scenario_world(scenario)
     hold_standing(world, 200)  # settle the contacts first
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     mujoco.mj_step(world.model, world.data, nstep=steps)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     world.close()
-    return wall
+    return wall, cpu
 
 
 def profile_figures(clock, wall: float, prefix: str) -> dict[str, Any]:
@@ -100,18 +105,24 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         t0 = time.perf_counter()
         run_dynamic(dataclasses.replace(config, duration=0.6, settle=0.3))
         figures[f"{features}.warmup_s"] = round(time.perf_counter() - t0, 2)
-        clock = StageClock() if args.profile else None
+        clock = None
+        if args.profile:
+            clock = StageClock(now=time.process_time if args.clock == "cpu" else time.perf_counter)
+        c0 = time.process_time()
         _, wall, _ = run_dynamic(config, clock=clock)
         figures[f"{features}.wall_s"] = round(wall, 3)
+        figures[f"{features}.cpu_s"] = round(time.process_time() - c0, 3)
         figures[f"{features}.real_time_factor"] = round(args.duration / wall, 3)
         if clock is not None:
-            figures.update(profile_figures(clock, wall, features))
+            figures.update(profile_figures(clock, clock.wall_s if args.clock == "cpu" else wall, features))
     steps = int(round(args.duration / base.sim.timestep))
-    bare = bare_physics_s(scenario.name, steps)
-    figures["bare_physics_s"] = round(bare, 3)
+    bare, bare_cpu = bare_physics_s(scenario.name, steps)
+    figures["bare_physics_s"], figures["bare_physics_cpu_s"] = round(bare, 3), round(bare_cpu, 3)
     for features in _modes(args.modes):
         figures[f"{features}.wall_over_bare_physics"] = round(figures[f"{features}.wall_s"] / bare, 2)
+        figures[f"{features}.cpu_over_bare_physics_cpu"] = round(figures[f"{features}.cpu_s"] / bare_cpu, 2)
         physics = figures.get(f"{features}.profile.physics_s")
         if physics is not None:
-            figures[f"{features}.physics_in_loop_over_bare"] = round(physics / bare, 2)
+            figures[f"{features}.physics_in_loop_over_bare"] = round(physics / (bare_cpu if args.clock == "cpu"
+                                                                                 else bare), 2)
     return figures

@@ -84,7 +84,7 @@ class StageClock:
 
     def cost_per_call(self, repeats: int = 20000) -> float:
         """The wrapper's own cost per timed call (s), measured on an empty function."""
-        probe = StageClock()
+        probe = StageClock(self.now)
         empty = probe.timed(lambda: None, "probe")
         t0 = time.perf_counter()
         for _ in range(repeats):
