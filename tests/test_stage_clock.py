@@ -122,3 +122,18 @@ def test_the_benchs_profile_figures_account_for_the_wall_time():
     assert f["ground-truth.profile.python_overhead_s"] == pytest.approx(0.01)
     assert f["ground-truth.unaccounted_s"] == pytest.approx(0.001)  # the wall measured outside the clock
     assert f["ground-truth.unaccounted_fraction"] == pytest.approx(0.001 / 0.031, abs=1e-4)
+
+
+def test_the_loops_physics_is_replayed_step_for_step():
+    """Every physics step of the loop is recorded and stepped again (the gait's own physics)."""
+    pytest.importorskip("mujoco")
+    from quadtrack.bench.closed_loop import replayed_physics_s
+    from quadtrack.experiments.run.config import RunConfig
+    from quadtrack.experiments.run.scenarios import get_scenario
+
+    scenario = get_scenario("line-0.3")
+    config = RunConfig(scenario=scenario.name, duration=0.3, settle=0.1, target=scenario.motion.to_dict(),
+                       features="ground-truth")
+    seconds, steps = replayed_physics_s(config)
+    assert steps == 300
+    assert 0.0 < seconds < 10.0

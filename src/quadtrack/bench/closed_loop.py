@@ -7,8 +7,11 @@ once-per-process cost that is not the loop's speed.  The timed figure is the clo
 (``run_dynamic``'s wall time, model building excluded).
 
 ``bare_physics_s``: the same number of physics steps of the same model with the last torques held
-(``mj_step``, no controller, the robot standing): the floor the loop cannot go below.  With
-``--profile`` the loop is timed stage by stage in the runner's own loop (``sim.stage_clock``:
+(``mj_step``, no controller, the robot standing): the floor the loop cannot go below.
+``replayed_physics_s`` (with ``--profile``): the physics of the ground-truth loop's own states,
+stepped again one by one without the controllers: the gait's contacts and solver iterations,
+without the loop's interference.  With ``--profile`` the loop is timed stage by stage in the
+runner's own loop (``sim.stage_clock``:
 physics, sensors, each controller loop, the servo's camera, render, detection, observer, law and
 behaviours, logging, and the runner's own Python as ``python overhead``); ``unaccounted_s`` is the
 loop's wall time less the stages' sum, ``timer_cost_s`` the timers' own estimated share (inside the
@@ -68,6 +71,45 @@ def bare_physics_s(scenario: str, steps: int) -> tuple[float, float]:
     return wall, cpu
 
 
+def replayed_physics_s(config) -> tuple[float, int]:
+    """Physics alone on the states a closed loop went through: ``config`` is run (its servo, its
+    controllers), the simulator's whole state recorded before each physics step; each state is then
+    set again and its step (``MujocoWorld.step``: integrate, move the target, recompute) timed on its
+    own.  Returns (seconds of those steps, steps): the trot's own contacts and solver iterations,
+    without the controllers' Python running between the steps (what the bare figure lacks is the
+    gait; what the loop's physics stage adds on top of this is the rest of the loop's interference)."""
+    import numpy as np
+
+    from quadtrack.experiments.run.dynamic_run import build_stack, build_world
+    from quadtrack.robot.catalog import resolve_robot
+
+    model = resolve_robot(config.robot_model)
+    world, _, sim_cfg = build_world(config, config.robot, model)
+    stack = build_stack(config, config.robot, world, sim_cfg, model)
+    mj, m, d = world.mujoco, world.model, world.data
+    spec = mj.mjtState.mjSTATE_INTEGRATION  # everything mj_step reads, the solver's warm start included
+    states = []
+    step = world.step
+
+    def recording_step(n: int = 1) -> None:
+        state = np.empty(mj.mj_stateSize(m, spec))
+        mj.mj_getState(m, d, state, spec)
+        states.append(state)
+        step(n)
+
+    world.step = recording_step
+    stack.runner.run(config.duration)
+    total = 0.0
+    for state in states:
+        mj.mj_setState(m, d, state, spec)
+        mj.mj_step1(m, d)  # what the loop's previous step left for the integration
+        t0 = time.perf_counter()
+        step()
+        total += time.perf_counter() - t0
+    world.close()
+    return total, len(states)
+
+
 def profile_figures(clock, wall: float, prefix: str) -> dict[str, Any]:
     """The stage table of one profiled run as flat figures ``PREFIX.profile.STAGE_s`` (largest
     first) with the unaccounted time and the timers' own cost."""
@@ -116,6 +158,9 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         if clock is not None:
             figures.update(profile_figures(clock, clock.wall_s if args.clock == "cpu" else wall, features))
     steps = int(round(args.duration / base.sim.timestep))
+    if args.profile:
+        replayed, n = replayed_physics_s(dataclasses.replace(base, features="ground-truth"))
+        figures["replayed_physics_s"] = round(replayed * steps / n, 3)
     bare, bare_cpu = bare_physics_s(scenario.name, steps)
     figures["bare_physics_s"], figures["bare_physics_cpu_s"] = round(bare, 3), round(bare_cpu, 3)
     for features in _modes(args.modes):
