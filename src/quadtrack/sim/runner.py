@@ -36,7 +36,6 @@ is read only for the log (``RunnerLog``, walking metrics), never handed to a con
 
 from __future__ import annotations
 
-import time
 from array import array
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
@@ -213,7 +212,6 @@ class MultiRateRunner:
         self._tau = np.zeros(12)
         self._arm_kp, self._arm_kd = np.asarray(c.arm_kp, float), np.asarray(c.arm_kd, float)
         self.steps = 0  # physics steps taken
-        self.wall_s = 0.0  # controller and physics, s
 
     @staticmethod
     def _advance_tick(next_t: float, period: float, t: float) -> float:
@@ -278,7 +276,6 @@ class MultiRateRunner:
         """One physics step with every loop that is due, in the order estimator, MPC, torques."""
         w = self.world
         t = w.time()
-        t0 = time.perf_counter()
         est_due, mpc_due, tau_due = self._due(t)
         # the encoders are read only on the steps where a loop uses them
         joints = self._read_joints(t) if (est_due or tau_due) else None
@@ -291,7 +288,6 @@ class MultiRateRunner:
         if self.config.pushes:
             self._apply_pushes(t)
         w.step()
-        self.wall_s += time.perf_counter() - t0
         self.steps += 1
 
     def _due(self, t: float) -> tuple[bool, bool, bool]:
