@@ -14,17 +14,20 @@ without the loop's interference.  With ``--profile`` the loop is timed stage by 
 runner's own loop (``sim.stage_clock``:
 physics, sensors, each controller loop, the servo's camera, render, detection, observer, law and
 behaviours, logging, and the runner's own Python as ``python overhead``); ``unaccounted_s`` is the
-loop's wall time less the stages' sum, ``timer_cost_s`` the timers' own estimated share (inside the
-stages).  ``--modes`` picks the loops to time (default both).  ``cpu_s``: the process's CPU time over
-the timed loop (all threads); on a shared machine its ratios (``cpu_over_bare_physics_cpu``, and the
-profile with ``--clock cpu``) move far less with the load than wall times do."""
+loop's wall time less the stages' sum, ``timer_cost_s`` the timers' own estimated share (inside the stages).
+``--modes`` picks the loops to time (default both); ``--video`` writes each run's video as ``quadtrack run
+--video`` does (its stages: ``video render``, ``video encode``).  ``cpu_s``: the process's CPU time
+over the timed loop (all threads); on a shared machine its ratios (``cpu_over_bare_physics_cpu``,
+and the profile with ``--clock cpu``) move far less with the load than wall times do."""
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
 import os
+import tempfile
 import time
+from pathlib import Path
 from typing import Any
 
 from quadtrack import validation
@@ -40,6 +43,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"comma-separated loops to time, of {', '.join(MODES)}")
     parser.add_argument("--sensors", choices=("ideal", "realistic"), default="ideal",
                         help="the sensor profile of the timed runs (realistic: camera latency, noise)")
+    parser.add_argument("--video", action="store_true",
+                        help="write the run's video too (into a temporary folder): its rendering and encoding timed")
     parser.add_argument("--clock", choices=("wall", "cpu"), default="wall",
                         help="the profile's time source: wall (perf_counter) or this process's CPU time "
                              "(process_time: all its threads, the renderer's included; steadier on a loaded machine)")
@@ -143,15 +148,16 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
 
         base = with_sensors(base, args.sensors)
     for features in _modes(args.modes):
-        config = dataclasses.replace(base, features=features)
+        config = dataclasses.replace(base, features=features, video=args.video)
         t0 = time.perf_counter()
-        run_dynamic(dataclasses.replace(config, duration=0.6, settle=0.3))
+        run_dynamic(dataclasses.replace(config, duration=0.6, settle=0.3, video=False))
         figures[f"{features}.warmup_s"] = round(time.perf_counter() - t0, 2)
         clock = None
         if args.profile:
             clock = StageClock(now=time.process_time if args.clock == "cpu" else time.perf_counter)
-        c0 = time.process_time()
-        _, wall, _ = run_dynamic(config, clock=clock)
+        with tempfile.TemporaryDirectory(prefix="quadtrack-bench-") as scratch:
+            c0 = time.process_time()
+            _, wall, _ = run_dynamic(config, out_dir=Path(scratch) if args.video else None, clock=clock)
         figures[f"{features}.wall_s"] = round(wall, 3)
         figures[f"{features}.cpu_s"] = round(time.process_time() - c0, 3)
         figures[f"{features}.real_time_factor"] = round(args.duration / wall, 3)
