@@ -80,6 +80,19 @@ def _transition(dt: float, q_jerk: float, q_camera_velocity: float) -> tuple[np.
     return F, Q
 
 
+_I3, _I9 = np.eye(3), np.eye(9)
+_I3.flags.writeable = _I9.flags.writeable = False
+
+
+@functools.lru_cache(maxsize=64)
+def _measurement_matrix(age: float) -> np.ndarray:
+    """``H = [I, -age I, age^2/2 I]`` (3, 9) of a fix exposed ``age`` s ago (read-only; the ages a
+    camera's fixed latency gives repeat)."""
+    H = np.hstack([_I3, -age * _I3, 0.5 * age * age * _I3])
+    H.flags.writeable = False
+    return H
+
+
 class TargetKalmanObserver:
     """State ``x = (p, v_T, a_T)`` (9,) and covariance ``P`` (9, 9); see the module docstring."""
 
@@ -101,11 +114,11 @@ class TargetKalmanObserver:
         return _transition(float(dt), float(self.config.q_jerk), float(self.config.q_camera_velocity))
 
     def _measurement_covariance(self, fix: TargetFix) -> np.ndarray:
-        d = max(float(np.linalg.norm(fix.p_rel)), 0.05)
+        x, y, z = fix.p_rel.tolist()
+        d = max(math.sqrt(x * x + y * y + z * z), 0.05)
         s = self.config.sigma_angle
         lateral, radial = (s * d) ** 2, (s * d * d / self.layout_height) ** 2
-        u = fix.ray[:, None]
-        return lateral * np.eye(3) + (radial - lateral) * (u @ u.T)
+        return lateral * _I3 + (radial - lateral) * np.outer(fix.ray, fix.ray)
 
     # ----------------------------------------------------------------------------- interface
     def reset(self, fix: TargetFix) -> None:
@@ -139,7 +152,7 @@ class TargetKalmanObserver:
         motion run backwards, ``z = p - v_T age + a_T age^2 / 2``: ``H = [I, -age I, age^2/2 I]``
         (3, 9) (``age = 0``: the fix is the position)."""
         R = self._measurement_covariance(fix)
-        H = np.hstack([np.eye(3), -age * np.eye(3), 0.5 * age * age * np.eye(3)])
+        H = _measurement_matrix(float(age))
         PHt = self.P @ H.T
         S = H @ PHt + R
         innovation = fix.p_rel - H @ self.x
@@ -153,7 +166,7 @@ class TargetKalmanObserver:
         self.rejections = 0
         K = PHt @ S_inv
         self.x = self.x + K @ innovation
-        IKH = np.eye(9) - K @ H
+        IKH = _I9 - K @ H
         self.P = IKH @ self.P @ IKH.T + K @ R @ K.T  # Joseph form: stays symmetric positive definite
         return True
 
