@@ -198,3 +198,21 @@ def test_a_dead_observer_fails_both_sto_checks():
         _check_converges_with_slow_turning(ZeroVelocityObserver())
     with pytest.raises(AssertionError):
         _check_cannot_follow_fast_turning(ZeroVelocityObserver())
+
+
+@pytest.mark.parametrize("layout", [
+    # three columns of two (distinct heights per column), off-centre: the heading from three positions
+    np.array([[0.0, 0.1, 0.0], [0.0, 0.1, -0.2], [0.05, -0.1, 0.02], [0.05, -0.1, -0.15], [0.1, 0.0, 0.1],
+              [0.1, 0.0, -0.1]]),
+    # one column of three: the range from its slope, no heading
+    np.array([[0.0, 0.0, 0.0], [0.0, 0.0, -0.1], [0.0, 0.0, -0.25]]),
+])
+def test_layout_fix_recovers_the_position_of_other_layouts(layout):
+    p, heading = np.array([1.2, -0.3, 0.15]), 0.4
+    pts = p + layout @ rot_z(heading if len(layout) == 6 else 0.0).T
+    fix = layout_fix(pts / np.linalg.norm(pts, axis=1, keepdims=True), layout)
+    np.testing.assert_allclose(fix.p_rel, p, atol=1e-12)
+    if len(layout) == 6:
+        assert fix.heading == pytest.approx(heading, abs=1e-12)
+    else:
+        assert fix.heading is None

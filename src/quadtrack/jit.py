@@ -103,6 +103,40 @@ if ENABLED:
         CACHING = False
 
 
+def cache_is_cold() -> bool:
+    """Whether compiled kernels are cached on disk and none is there yet (a machine's first run, or
+    the first after a kernel's source changed: a new digest, an empty folder)."""
+    if not (ENABLED and CACHING) or not _numba.config.CACHE_DIR:
+        return False
+    return not any(Path(_numba.config.CACHE_DIR).rglob("*.nbi"))
+
+
+def compile_aside(warm: Callable[[], object]) -> Callable[[], None]:
+    """On a cold cache, run ``warm`` (calls that compile some kernels) in a forked process while
+    this one goes on compiling the others, so that a first run compiles on two cores.
+
+    Returns the function to call before this process makes those calls itself: it waits for the
+    child, whose machine code is then in the shared cache, so the calls load it instead of
+    compiling (the same code either way: Numba compiles the same source for the same types).
+    The child's results are thrown away; if it fails, this process simply compiles the kernels
+    itself.  With a warm cache, one CPU, no ``fork`` (Windows) or no caching it does nothing."""
+    if not cache_is_cold() or not hasattr(os, "fork") or len(os.sched_getaffinity(0)) < 2:
+        return lambda: None
+    pid = os.fork()
+    if pid == 0:  # the child: compile, write the cache, leave without Python's exit handlers
+        code = 1
+        try:
+            warm()
+            code = 0
+        finally:
+            os._exit(code)
+
+    def wait() -> None:
+        os.waitpid(pid, 0)
+
+    return wait
+
+
 def jit(fn: F) -> F:
     """``numba.njit(cache=True)(fn)`` when available, else ``fn``.  ``fn.py_func`` (Numba) or
     ``reference(fn)`` gives the Python original."""

@@ -104,7 +104,7 @@ def _columns(rays: np.ndarray, layout: _Layout) -> _Columns | None:
     if min(horiz) < 1e-6:
         return None
     rx, ry, rz = rays[:, 0].tolist(), rays[:, 1].tolist(), rays[:, 2].tolist()
-    tan_el = [z / h for z, h in zip(rz, horiz)]
+    tan_el = [z / h for z, h in zip(rz, horiz, strict=True)]
     dist = [0.0] * len(horiz)
     positions = []
     for idx, dz, var, _offset in layout.columns:
@@ -113,7 +113,7 @@ def _columns(rays: np.ndarray, layout: _Layout) -> _Columns | None:
         t = [tan_el[i] for i in idx]
         t_mean = _mean(t)
         slope = 0.0
-        for dz_j, t_j in zip(dz, t):
+        for dz_j, t_j in zip(dz, t, strict=True):
             slope += dz_j * (t_j - t_mean)
         slope /= var
         if not slope > 1e-3:
@@ -144,7 +144,7 @@ def layout_fix(rays_world: np.ndarray, offsets: np.ndarray, min_range: float = 0
     cx, cy = layout.centre
     x = _mean([p[0] for p in cols.positions]) - (c * cx - s * cy)
     y = _mean([p[1] for p in cols.positions]) - (s * cx + c * cy)
-    height = _mean([t * d - rz for t, d, rz in zip(cols.tan_el, cols.dist, layout.heights)])
+    height = _mean([t * d - rz for t, d, rz in zip(cols.tan_el, cols.dist, layout.heights, strict=True)])
     p_rel = np.array([x, y, height])
     n = math.sqrt(x * x + y * y + height * height)
     return TargetFix(p_rel=p_rel, range_h=float(np.hypot(x, y)), ray=p_rel / n, heading=heading)
@@ -157,7 +157,7 @@ def point_distances(rays_world: np.ndarray, offsets: np.ndarray) -> np.ndarray |
     cols, _ = _fit(rays_world, offsets)
     if cols is None:
         return None
-    return np.array([d / h for d, h in zip(cols.dist, cols.horiz)])
+    return np.array([d / h for d, h in zip(cols.dist, cols.horiz, strict=True)])
 
 
 def _heading(positions: list[tuple[float, float]], col_offsets: list[tuple[float, float]]) -> float:
@@ -165,7 +165,7 @@ def _heading(positions: list[tuple[float, float]], col_offsets: list[tuple[float
     px, py = _mean([p[0] for p in positions]), _mean([p[1] for p in positions])
     ox, oy = _mean([o[0] for o in col_offsets]), _mean([o[1] for o in col_offsets])
     cross = dot = None
-    for (Px, Py), (Ox, Oy) in zip(positions, col_offsets):
+    for (Px, Py), (Ox, Oy) in zip(positions, col_offsets, strict=True):
         dPx, dPy, dRx, dRy = Px - px, Py - py, Ox - ox, Oy - oy
         c_i, d_i = dRx * dPy - dRy * dPx, dRx * dPx + dRy * dPy
         cross, dot = (c_i, d_i) if cross is None else (cross + c_i, dot + d_i)

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from quadtrack import jit
 from quadtrack.arm.computed_torque import ComputedTorqueArm
 from quadtrack.arm.dynamics_model import ControllerDynamics
 from quadtrack.arm.grasp import GraspController
@@ -335,16 +336,21 @@ def warm_up_controllers(config: RunConfig, robot: RobotDescription, imu, joints,
     whose robot is in another process (``quadtrack.ros2``) calls it with the first readings."""
     loco, servo, dyn, arm = build_controllers(config, robot, config.sim if sim_cfg is None else sim_cfg)
     est = loco.update_estimator(imu, joints)
+
+    def arm_loop() -> np.ndarray:
+        dyn.update(est.position, est.R_I_B, est.velocity, est.omega_body, joints.q_legs, joints.dq_legs,
+                   joints.q_arm, joints.dq_arm)
+        return arm.torques(config.sim.timestep, joints.q_arm, joints.dq_arm)
+
+    arm_compiled = jit.compile_aside(arm_loop)  # a first run: the arm's kernels on the other core
     loco.update_mpc(0.0)
     loco.leg_torques(0.0, joints)
     loco.walk.stance_trust(loco.walk.t0 + 0.01, loco.config.trust_window)  # the walking gait's kernels
-    dyn.update(est.position, est.R_I_B, est.velocity, est.omega_body, joints.q_legs, joints.dq_legs, joints.q_arm,
-               joints.dq_arm)
-    tau_arm = arm.torques(config.sim.timestep, joints.q_arm, joints.dq_arm)
     base = BaseState(R_I_B=est.R_I_B, omega_B=est.omega_body, v_B=est.velocity)
     servo.virtual.features(joints.q_arm, est.R_I_B)
     servo.step(0.0, 1.0 / config.control_rate, None, base, joints.q_arm)
-    return tau_arm
+    arm_compiled()
+    return arm_loop()
 
 
 def _judge_grasp(t: float, grasp: GraspController, loop: ServoLoop, world, outcome: DynamicOutcome) -> None:
