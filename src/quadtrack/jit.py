@@ -93,6 +93,11 @@ def _writable(folder: Path) -> bool:
     return True
 
 
+def cache_is_empty(folder: str | Path | None) -> bool:
+    """Whether the cache folder holds no compiled kernel (no Numba index file)."""
+    return folder is not None and not any(Path(folder).rglob("*.nbi"))
+
+
 #: whether compiled kernels are cached on disk (off only when no folder at all can be written)
 CACHING = True
 if ENABLED:
@@ -102,25 +107,29 @@ if ENABLED:
     elif not os.environ.get("NUMBA_CACHE_DIR"):
         CACHING = False
 
+#: whether this process started with an empty kernel cache (a machine's first run, or the first
+#: after a kernel's source changed: a new digest, an empty folder), before it compiled anything
+COLD_START = ENABLED and CACHING and cache_is_empty(_numba.config.CACHE_DIR or None)
 
-def cache_is_cold() -> bool:
-    """Whether compiled kernels are cached on disk and none is there yet (a machine's first run, or
-    the first after a kernel's source changed: a new digest, an empty folder)."""
-    if not (ENABLED and CACHING) or not _numba.config.CACHE_DIR:
-        return False
-    return not any(Path(_numba.config.CACHE_DIR).rglob("*.nbi"))
+
+def usable_cpus() -> int:
+    """CPUs this process may run on (its affinity where the platform tells it)."""
+    if hasattr(os, "sched_getaffinity"):
+        return len(os.sched_getaffinity(0))
+    return os.cpu_count() or 1
 
 
 def compile_aside(warm: Callable[[], object]) -> Callable[[], None]:
-    """On a cold cache, run ``warm`` (calls that compile some kernels) in a forked process while
-    this one goes on compiling the others, so that a first run compiles on two cores.
+    """In a process that started with an empty cache (``COLD_START``), run ``warm`` (calls that
+    compile some kernels) in a forked process while this one goes on compiling the others, so
+    that a first run compiles on two cores.
 
     Returns the function to call before this process makes those calls itself: it waits for the
     child, whose machine code is then in the shared cache, so the calls load it instead of
     compiling (the same code either way: Numba compiles the same source for the same types).
     The child's results are thrown away; if it fails, this process simply compiles the kernels
-    itself.  With a warm cache, one CPU, no ``fork`` (Windows) or no caching it does nothing."""
-    if not cache_is_cold() or not hasattr(os, "fork") or len(os.sched_getaffinity(0)) < 2:
+    itself.  Otherwise (a warm cache, one CPU, no ``fork`` (Windows), no caching) it does nothing."""
+    if not COLD_START or not hasattr(os, "fork") or usable_cpus() < 2:
         return lambda: None
     pid = os.fork()
     if pid == 0:  # the child: compile, write the cache, leave without Python's exit handlers
