@@ -26,7 +26,9 @@ package's sources (Numba's own fallback), which may be read-only or shared.
 from __future__ import annotations
 
 import hashlib
+import multiprocessing
 import os
+import sys
 import tempfile
 import warnings
 from collections.abc import Callable
@@ -128,22 +130,15 @@ def compile_aside(warm: Callable[[], object]) -> Callable[[], None]:
     child, whose machine code is then in the shared cache, so the calls load it instead of
     compiling (the same code either way: Numba compiles the same source for the same types).
     The child's results are thrown away; if it fails, this process simply compiles the kernels
-    itself.  Otherwise (a warm cache, one CPU, no ``fork`` (Windows), no caching) it does nothing."""
-    if not COLD_START or not hasattr(os, "fork") or usable_cpus() < 2:
+    itself.  Otherwise (a warm cache, one CPU, not Linux (fork is unsafe on macOS, absent on
+    Windows), no caching) it does nothing."""
+    if not COLD_START or not sys.platform.startswith("linux") or usable_cpus() < 2:
         return lambda: None
-    pid = os.fork()
-    if pid == 0:  # the child: compile, write the cache, leave without Python's exit handlers
-        code = 1
-        try:
-            warm()
-            code = 0
-        finally:
-            os._exit(code)
-
-    def wait() -> None:
-        os.waitpid(pid, 0)
-
-    return wait
+    sys.stdout.flush()  # the child flushes its copy of the buffers as it exits
+    sys.stderr.flush()
+    child = multiprocessing.get_context("fork").Process(target=warm, name="quadtrack-compile", daemon=True)
+    child.start()
+    return child.join
 
 
 def jit(fn: F) -> F:
