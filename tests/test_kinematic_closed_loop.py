@@ -102,8 +102,8 @@ def test_a_hidden_target_is_a_loss_episode_of_the_targets_doing_and_is_regained(
     log, _ = run_kinematic(config)
     m = compute_metrics(log, config.settle)
     (ev,) = m["lost_events"]
-    assert 8.0 < ev["start_s"] <= 8.0 + config.ibvs.max_dropout + 1.5 / config.control_rate
-    assert 9.0 < ev["end_s"] <= 9.0 + 1.5 / config.control_rate
+    assert 8.0 < ev["start_s"] <= 8.0 + config.ibvs.max_dropout + 1.5 * config.rates.servo_dt
+    assert 9.0 < ev["end_s"] <= 9.0 + 1.5 * config.rates.servo_dt
     assert ev["target_caused"] and m["reacquisitions"] == 1 and m["acquisitions"] == 2
     assert not log.data["target_visible"][(log.data["t"] > 8.0) & (log.data["t"] < 9.0)].any()
     assert m["convergence_time_s"] is not None and m["converged_at_s"] < 8.0

@@ -36,12 +36,13 @@ def test_tilt_latches_the_damped_safe_stop():
     from quadtrack.locomotion.controller import LocomotionController
     from quadtrack.sim.mujoco_world import MujocoWorld
     from quadtrack.sim.runner import MultiRateRunner, RunnerConfig
+    from quadtrack.sim.safe_stop_limits import SafeStopLimits
     from quadtrack.sim.target_motion import SegmentMotion
 
     world = MujocoWorld(SegmentMotion(np.array([-30.0, 30.0, 3.0]), []))
     ctrl = LocomotionController(world.desc)
     # a tilt limit the standing robot already exceeds: the stop must latch and stay latched
-    runner = MultiRateRunner(world, ctrl, RunnerConfig(tilt_limit=1e-4))
+    runner = MultiRateRunner(world, ctrl, RunnerConfig(safe_stop=SafeStopLimits(tilt_limit=1e-4)))
     world.data.qpos[3:7] = (np.cos(0.05), np.sin(0.05), 0.0, 0.0)  # 0.1 rad roll
     world.mujoco.mj_forward(world.model, world.data)
     runner.run(0.05)
@@ -50,7 +51,7 @@ def test_tilt_latches_the_damped_safe_stop():
     log = runner.log.arrays()
     assert np.all(log["safe_stop"] == 1.0)
     # safe-stop torques are pure joint damping
-    assert np.allclose(log["tau"], -runner.config.safe_damping * log["dq_legs"])
+    assert np.allclose(log["tau"], -runner.config.safe_stop.safe_damping * log["dq_legs"])
 
 
 def _walking_world(vx: float):
@@ -217,6 +218,6 @@ def test_repeated_qp_failures_latch_the_safe_stop():
     stop = runner.safe_state
     assert stop is not None and stop.cause == "qp_failures"
     # it took exactly max_mpc_failures fallbacks in a row, and then the MPC stopped running
-    n = runner.config.max_mpc_failures
+    n = runner.config.safe_stop.max_mpc_failures
     assert ctrl.mpc.failures == n and "ok" not in runner.mpc_status[-n:] and runner.mpc_status[-n - 1] == "ok"
     assert world.ground_truth.base_position()[2] > 0.35

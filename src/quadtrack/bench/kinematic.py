@@ -30,4 +30,4 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             "simulated_s": config.duration, "wall_s_best": round(best, 4),
             "real_time_factor_best": round(config.duration / best, 1),
             "real_time_factor_median": round(config.duration / sorted(walls)[len(walls) // 2], 1),
-            "servo_step_us": round(1e6 * best / (config.duration * config.control_rate), 1)}
+            "servo_step_us": round(1e6 * best / (config.duration * config.rates.servo_hz), 1)}

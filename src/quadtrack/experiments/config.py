@@ -26,6 +26,9 @@ from quadtrack.servo.ibvs_controller import IbvsConfig
 from quadtrack.sim.fall import FallRule
 from quadtrack.sim.faults import FaultSpec
 from quadtrack.sim.kinematic_world import KinematicWorldConfig
+from quadtrack.sim.rates import Rates
+from quadtrack.sim.safe_stop_limits import SafeStopLimits
+from quadtrack.sim.servo_loop import FEATURE_SOURCES
 from quadtrack.sim.world_config import WorldConfig
 from quadtrack.validation import MAX_SEED, check_plain_data, format_validation_error, read_data_file
 
@@ -34,7 +37,8 @@ OBSERVERS = ("sto", "none", "kalman")
 BEHAVIOUR_MODES = ("auto", "paper", "full")
 #: the paper's observers run the paper's law alone unless the behaviours are asked for
 PAPER_OBSERVERS = ("sto", "none")
-FEATURES = ("image", "ground-truth")
+#: where the servo's features come from (``sim.servo_loop``, their one definition)
+FEATURES = FEATURE_SOURCES
 DETECTORS = ("markers", "bbox")
 #: ``ideal``: the simulator's exact readings; ``realistic``: ``sim.sensor_models`` (datasheet errors,
 #: camera latency and drops, model mismatch, the controller's own attitude estimate).
@@ -63,7 +67,6 @@ class RunConfig:
         seed: seed of every random number in the run.
         duration: simulated time (s).
         settle: metrics called "mean" average over ``t >= settle`` (s).
-        control_rate: camera / servo rate (Hz).
         target: the target motion in the ``--target FILE`` format (resolved).
         grasp: close the gripper and judge the grasp (the ``grasp-*`` scenarios; dynamic world).
         features: ``"image"`` (detector on the rendered image) or ``"ground-truth"`` (an ablation:
@@ -72,15 +75,19 @@ class RunConfig:
         sensors: one of :data:`SENSORS`; ``realistic`` has been applied to ``sim``
             (:func:`with_sensors`), whose fields say exactly what the run simulated.
         video: write ``video.mp4`` (onboard and third-person views; dynamic world).
-        arm_rate: rate of the arm's computed-torque loop (Hz).
+        rates: every loop's rate (``sim.rates``: physics, torques, estimator, MPC, servo); the
+            physics step ``sim.timestep`` and the estimator's ``locomotion.estimator.rate_hz``
+            are set from it (the file holds only the rates block, their one source).
+        safe_stop: what latches the safe stop and how the robot then stands (``sim.safe_stop_limits``).
         ibvs: servo configuration.  kinematic: kinematic-world configuration.
         sim: MuJoCo world.  locomotion: legged controller.  arm: arm torque loop.  grasp_config: grasp.
         robot_model: the robot (``--robot``): a built-in robot's name (``quadtrack robots``) or a
             mapping file (``.yaml``) of a user's MJCF; it gives the simulated model and the
             default of ``robot``.
         robot: the robot description (every mass, length and limit) the controller's models come
-            from, so a run records the robot it ran; :func:`resolve` sets it from ``robot_model``
-            before applying the layers' own ``robot`` fields.
+            from, so a run records the robot it ran; left out (None), it is ``robot_model``'s own,
+            and :func:`resolve` sets it from ``robot_model`` before applying the layers' own
+            ``robot`` fields (a refinement of that robot: a heavier trunk, other limits).
         faults: faults injected into the run (``sim.faults``; dynamic world; ``quadtrack faults``).
         fall: when the run counts as a fall (``sim.fall``: relative to the robot's standing height
             and tilt); the metrics' ``fell``, apart from ``safe_stop``.
@@ -93,14 +100,14 @@ class RunConfig:
     seed: int = 0
     duration: float = 30.0
     settle: float = 10.0
-    control_rate: float = 30.0
     target: dict[str, Any] = field(default_factory=dict)
     grasp: bool = False
     features: str = "image"
     detector: str = "markers"
     sensors: str = "ideal"
     video: bool = False
-    arm_rate: float = 500.0
+    rates: Rates = field(default_factory=Rates)
+    safe_stop: SafeStopLimits = field(default_factory=SafeStopLimits)
     ibvs: IbvsConfig = field(default_factory=IbvsConfig)
     behaviour: BehaviourConfig = field(default_factory=BehaviourConfig)
     kinematic: KinematicWorldConfig = field(default_factory=KinematicWorldConfig)
@@ -109,7 +116,7 @@ class RunConfig:
     arm: ArmControlConfig = field(default_factory=ArmControlConfig)
     grasp_config: GraspConfig = field(default_factory=GraspConfig)
     robot_model: str = DEFAULT_ROBOT
-    robot: RobotDescription = field(default_factory=RobotDescription)
+    robot: RobotDescription | None = None
     faults: tuple[FaultSpec, ...] = ()
     fall: FallRule = field(default_factory=FallRule)
 
@@ -130,12 +137,11 @@ class RunConfig:
             object.__setattr__(self, "ibvs", dataclasses.replace(self.ibvs, latency_compensation=False))
         if not 0 <= self.seed <= MAX_SEED:
             raise ConfigError(f"seed must lie in [0, {MAX_SEED}], got {self.seed}")
-        if not 1.0 <= self.control_rate <= 1000.0:
-            raise ConfigError(f"control_rate must lie in [1, 1000] Hz, got {self.control_rate}")
-        step = 1.0 / self.control_rate
+        step = self.rates.servo_dt
         if not step <= self.duration <= MAX_DURATION:
             raise ConfigError(f"duration must lie in [{step:.4g}, {MAX_DURATION:g}] s (at least one servo step of "
-                              f"1/control_rate), got {self.duration}")
+                              f"1/rates.servo_hz), got {self.duration}")
+        self._apply_rates()
         if not 0 <= self.settle < self.duration:
             raise ConfigError(f"settle must lie in [0, duration) s, got {self.settle} (duration {self.duration})")
         if self.features not in FEATURES:
@@ -146,13 +152,22 @@ class RunConfig:
             raise ConfigError("sensors 'realistic' needs world 'dynamic' (the kinematic world has no sensors)")
         if self.detector not in DETECTORS:
             raise ConfigError(f"unknown detector {self.detector!r}; allowed: {', '.join(DETECTORS)}")
-        if not 1.0 <= self.arm_rate <= 10_000.0:
-            raise ConfigError(f"arm_rate must lie in [1, 10000] Hz, got {self.arm_rate}")
         if self.world == "kinematic":
             self._check_kinematic()
         check_robot(self.robot_model, "robot_model")
+        if self.robot is None:
+            from quadtrack.robot.catalog import resolve_robot
+
+            object.__setattr__(self, "robot", resolve_robot(self.robot_model).description)
         if self.faults and self.world != "dynamic":
             raise ConfigError("faults: fault injection needs the dynamic world (world = dynamic)")
+
+    def _apply_rates(self) -> None:
+        """The layers' own rate fields from the rates block (their one source in a run)."""
+        sim = dataclasses.replace(self.sim, timestep=self.rates.physics_dt)
+        estimator = dataclasses.replace(self.locomotion.estimator, rate_hz=self.rates.estimator_hz)
+        object.__setattr__(self, "sim", sim)
+        object.__setattr__(self, "locomotion", dataclasses.replace(self.locomotion, estimator=estimator))
 
     def _check_kinematic(self) -> None:
         """The kinematic world has no renderer, no camera timing, no gripper and no IMU or
@@ -173,6 +188,16 @@ class RunConfig:
                 raise ConfigError(f"the kinematic world cannot honour {name}: {why}; use --world dynamic")
 
 
+def runner_config(config: RunConfig):
+    """The multi-rate runner's configuration from the run's: its rates block, safe-stop limits and
+    fall rule (the run logs on its own): a ``sim.runner.RunnerConfig``."""
+    from quadtrack.sim.runner import RunnerConfig
+
+    r = config.rates
+    return RunnerConfig(torque_rate_hz=r.torque_hz, mpc_rate_hz=r.mpc_hz, servo_rate_hz=r.servo_hz,
+                        safe_stop=config.safe_stop, fall=config.fall, log=False)
+
+
 def with_sensors(config: RunConfig, sensors: str) -> RunConfig:
     """``config`` with the sensing profile ``sensors`` (:data:`SENSORS`) applied to its world."""
     data = _with_sensor_profile(to_dict(config), sensors)
@@ -187,8 +212,25 @@ def with_robot(config: RunConfig, robot_model: str) -> RunConfig:
                                robot=from_dict(RobotDescription, data["robot"], "config.robot"))
 
 
+#: Fields of a run's layers that its ``rates`` block sets (``RunConfig._apply_rates``): a run's file
+#: leaves them out, and a layer that gives one is told where the rate lives.
+RATE_FIELDS: dict[tuple[str, ...], str] = {("sim", "timestep"): "rates.physics_hz",
+                                           ("locomotion", "estimator", "rate_hz"): "rates.estimator_hz"}
+#: Former top-level rate fields and where they live now.
+RENAMED_FIELDS: dict[str, str] = {"control_rate": "rates.servo_hz", "arm_rate": "rates.torque_hz"}
+
+
 def to_dict(obj: Any) -> Any:
-    """Plain JSON-ready structure of a (nested) dataclass."""
+    """Plain JSON-ready structure of a (nested) dataclass; a :class:`RunConfig`'s without the
+    fields its rates block sets (:data:`RATE_FIELDS`)."""
+    if isinstance(obj, RunConfig):
+        out = {f.name: to_dict(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+        for path in RATE_FIELDS:
+            parent = out
+            for key in path[:-1]:
+                parent = parent[key]
+            del parent[path[-1]]
+        return out
     if dataclasses.is_dataclass(obj):
         return {f.name: to_dict(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
     if isinstance(obj, tuple | list):
@@ -255,6 +297,25 @@ def scenario_defaults(name: str) -> RunConfig:
                      grasp=scenario.grasp)
 
 
+def check_layer_rates(layer: dict[str, Any], where: str = "config") -> None:
+    """Refuse a layer that sets a rate outside the ``rates`` block (:data:`RATE_FIELDS`,
+    :data:`RENAMED_FIELDS`): one line naming the field and where its rate lives."""
+    for name, home in RENAMED_FIELDS.items():
+        if name in layer:
+            raise ConfigError(f"{where}.{name} ({layer[name]!r}) is not a field; the rate is {home} "
+                              f"(the rates block: {', '.join(f.name for f in dataclasses.fields(Rates))})")
+    for path, home in RATE_FIELDS.items():
+        node: Any = layer
+        for key in path:
+            node = node.get(key, _ABSENT) if isinstance(node, dict) else _ABSENT
+        if node is not _ABSENT:
+            raise ConfigError(f"{where}.{'.'.join(path)} ({node!r}) is set by {home}; give that instead "
+                              "(a run's rates have one source, its rates block)")
+
+
+_ABSENT = object()
+
+
 def merge(base: dict[str, Any], override: dict[str, Any]) -> dict[str, Any]:
     """``override`` on ``base``: mappings merge key by key, anything else (a list, a number, the
     target motion as a whole) is replaced.  A layer that sets ``duration`` but not ``settle``
@@ -288,6 +349,8 @@ def resolve(layers: list[dict[str, Any]], scenario: str | None = None) -> RunCon
                 raise ConfigError(f"SCENARIO {scenario!r} and config.scenario {layer['scenario']!r} differ; "
                                   "allowed: the same name, or only one of them")
             name = layer["scenario"]
+    for layer in layers:
+        check_layer_rates(layer)
     has_target = any("target" in layer for layer in layers)
     if name is None and has_target:
         name = "custom"

@@ -18,18 +18,19 @@ from quadtrack.robot.description import RobotDescription
 from quadtrack.servo.behaviours import Supervisor
 from quadtrack.servo.ibvs_controller import IbvsController
 from quadtrack.servo.virtual_camera import VirtualCamera, VirtualPointsConfig
+from quadtrack.sim.target_scene import servo_feature_offsets
 from quadtrack.vision.camera import PinholeCamera
 
 
-def build_controller(robot: RobotDescription, config: RunConfig,
-                     feature_offsets: np.ndarray | None = None) -> IbvsController:
+def build_controller(robot: RobotDescription, config: RunConfig) -> IbvsController:
     """The servo from the robot description; the observer choice of the run wins over ``ibvs``.
 
-    ``feature_offsets`` (m, 3) replaces the default feature layout of the virtual points (the
-    bounding-box path sees the corners of the object's face, not the marker centres)."""
+    The virtual points take the layout the target's board is drawn from (``config.sim``'s
+    ``feature_side`` / ``feature_drop``; the board's corners for the bounding-box detector), so
+    ``e = 0`` at the grasp pose whatever the board (``sim.target_scene.servo_feature_offsets``)."""
     ibvs = dataclasses.replace(config.ibvs, observer=config.observer)
-    points = VirtualPointsConfig() if feature_offsets is None else VirtualPointsConfig(
-        offsets=tuple(tuple(map(float, p)) for p in feature_offsets))
+    layout = servo_feature_offsets(config.sim, config.detector)
+    points = VirtualPointsConfig(offsets=tuple(tuple(map(float, p)) for p in layout))
     virtual = VirtualCamera(ArmKinematics(robot.arm), robot.camera, points)
     return IbvsController(PinholeCamera(robot.camera), virtual, np.asarray(robot.arm.ready_pose), ibvs)
 

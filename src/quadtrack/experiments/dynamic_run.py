@@ -1,8 +1,8 @@
 """The paper's closed loop in full dynamics: MuJoCo quadruped manipulator, rendered camera images.
 
-Rates (ARCHITECTURE.md), all run by ``sim.runner.MultiRateRunner``: physics 1 kHz; estimator
-400 Hz, MPC 100 Hz, leg torques and the arm's computed torque ``arm_rate`` (500 Hz); camera,
-detector, servo and observer ``control_rate`` (30 Hz, ``sim.servo_loop``).  Each loop holds its
+Rates (the run's ``rates`` block, ``sim.rates``), all run by ``sim.runner.MultiRateRunner``:
+physics 1 kHz; estimator 400 Hz, MPC 100 Hz, leg torques and the arm's computed torque 500 Hz;
+camera, detector, servo and observer 30 Hz (``sim.servo_loop``).  Each loop holds its
 output until its next tick.  This module builds the controllers and the world, and measures.
 
 What the controller sees: the rendered onboard image (or, as the named ablation
@@ -23,7 +23,7 @@ import numpy as np
 from quadtrack.arm.computed_torque import ComputedTorqueArm
 from quadtrack.arm.dynamics_model import ControllerDynamics
 from quadtrack.arm.grasp import GraspController
-from quadtrack.experiments.config import RunConfig
+from quadtrack.experiments.config import RunConfig, runner_config
 from quadtrack.experiments.controller_stack import build_controller, build_supervisor
 from quadtrack.experiments.run_log import RunLog
 from quadtrack.experiments.walk_metrics import PositionDrift, RunningRms
@@ -32,7 +32,7 @@ from quadtrack.robot.arm_kinematics import ArmKinematics
 from quadtrack.robot.catalog import resolve_robot
 from quadtrack.robot.description import RobotDescription
 from quadtrack.robot.model import RobotModel
-from quadtrack.sim.fall import fallen
+from quadtrack.sim.fall import fallen_now
 from quadtrack.sim.servo_loop import ServoLoop, true_pixels
 from quadtrack.sim.target_motion import motion_from_dict
 from quadtrack.state import BaseState
@@ -75,15 +75,6 @@ def _detector(config: RunConfig, sim_world):
     return make_detector("markers", centres=np.column_stack([-F[:, 1], F[:, 2]]), marker_side=sim_world.marker_side)
 
 
-def _bbox_offsets(sim_world) -> np.ndarray:
-    """Feature layout of the bounding-box path: the corners of the object's front face."""
-    from quadtrack.sim.target_scene import board_side
-
-    B, drop = board_side(sim_world), sim_world.feature_drop
-    return np.array([[0, B / 2, -drop + B / 2], [0, -B / 2, -drop + B / 2],
-                     [0, -B / 2, -drop - B / 2], [0, B / 2, -drop - B / 2]])
-
-
 def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
                 out_dir: Path | None = None, recorder=None) -> tuple[RunLog, float, DynamicOutcome]:
     """Run the closed loop; returns the 30 Hz log, the wall time (s) and the dynamic outcome.
@@ -118,7 +109,7 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
         from quadtrack.experiments.nan_dump import dump_on_non_finite
 
         runner.on_safe_stop = dump_on_non_finite(config, world, runner, out_dir)
-    outcome.warmup_s = warm_up_kernels(config, robot, world, sim_cfg)
+    outcome.warmup_s = warm_up_kernels(config, robot, world)
 
     n_steps = int(round(config.duration / world.dt))
     # streamed to disk in chunks when there is a folder for it: a long run's memory stays flat
@@ -128,7 +119,7 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
     if config.video and out_dir is not None:
         from quadtrack.sim.video import VideoWriter
 
-        video = VideoWriter(out_dir / "video.mp4", fps=config.control_rate)
+        video = VideoWriter(out_dir / "video.mp4", fps=config.rates.servo_hz)
     k_log = 0
     est_err = RunningRms()
     drift = PositionDrift()  # estimated against true base position
@@ -166,7 +157,7 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
         height): a fallen base stays down for far longer than a tick; a judged grasp leaves nothing to
         measure."""
         gt = world.ground_truth
-        if fallen(gt.base_position()[2], gt.base_rotation()[2, 2], robot.nominal_height, config.fall):
+        if fallen_now(gt, robot.nominal_height, config.fall):
             outcome.fell = True
         return outcome.grasp_success is not None
 
@@ -220,9 +211,9 @@ def build_stack(config: RunConfig, robot: RobotDescription, world, sim_cfg, mode
     world's configuration (the marker layout the detector is told).  ``injector``: the fault
     injector whose controller hooks to attach, or None.
     """
-    from quadtrack.sim.runner import MultiRateRunner, RunnerConfig
+    from quadtrack.sim.runner import MultiRateRunner
 
-    loco, servo, dyn, arm = build_controllers(config, robot, sim_cfg, model)
+    loco, servo, dyn, arm = build_controllers(config, robot, model)
     supervisor = build_supervisor(config, robot, servo)
     if injector is not None:
         injector.attach(loco, servo, arm)
@@ -243,14 +234,11 @@ def build_stack(config: RunConfig, robot: RobotDescription, world, sim_cfg, mode
     servo_loop = ServoLoop(world, loco, servo, arm, camera, supervisor=supervisor, detector=detector,
                            features=config.features, hidden=motion.hidden_at,
                            features_hook=None if injector is None else injector.features, grasp=grasp)
-    runner = MultiRateRunner(world, loco, RunnerConfig(torque_rate_hz=config.arm_rate,
-                                                       servo_rate_hz=config.control_rate, log=False,
-                                                       fall=config.fall),
-                             arm_controller=arm_torques, servo=servo_loop)
+    runner = MultiRateRunner(world, loco, runner_config(config), arm_controller=arm_torques, servo=servo_loop)
     return ControllerStack(loco, servo, servo_loop, runner, camera)
 
 
-def build_controllers(config: RunConfig, robot: RobotDescription, sim_cfg, model: RobotModel | None = None):
+def build_controllers(config: RunConfig, robot: RobotDescription, model: RobotModel | None = None):
     """The controller stack of a run: locomotion, visual servo, the arm's dynamics model (from
     ``model``'s spec, default the run's robot) and its computed-torque law."""
     from quadtrack.locomotion.controller import LocomotionController
@@ -260,7 +248,7 @@ def build_controllers(config: RunConfig, robot: RobotDescription, sim_cfg, model
     # the controller's models from the robot's compiled model, the same way for a built-in robot and a user's MJCF
     ctrl = controller_description(model, robot)
     loco = LocomotionController(ctrl, config.locomotion)
-    servo = build_controller(ctrl, config, _bbox_offsets(sim_cfg) if config.detector == "bbox" else None)
+    servo = build_controller(ctrl, config)
     kin = ArmKinematics(ctrl.arm)
     dyn = ControllerDynamics(robot, model)
     arm = ComputedTorqueArm(dyn, np.array(ctrl.arm.ready_pose), kin.lower, kin.upper,
@@ -268,14 +256,14 @@ def build_controllers(config: RunConfig, robot: RobotDescription, sim_cfg, model
     return loco, servo, dyn, arm
 
 
-def warm_up_kernels(config: RunConfig, robot: RobotDescription, world, sim_cfg=None) -> float:
+def warm_up_kernels(config: RunConfig, robot: RobotDescription, world) -> float:
     """Run every controller loop once on throwaway copies (fresh estimator, MPC, arm model and
     servo, fed the world's readings at t = 0), so that the compiled kernels are loaded — or, on a
     machine's first run, compiled — before the timed loop starts.  The world is only read; the
     run itself starts from the same state as without it.  Returns the wall time it took (s)."""
     t0 = time.perf_counter()
     ctrl_before, noise_before = world.data.ctrl.copy(), world.noise_state  # (noisy readings draw)
-    tau_arm = warm_up_controllers(config, robot, world.read_imu(), world.read_joints(), sim_cfg)
+    tau_arm = warm_up_controllers(config, robot, world.read_imu(), world.read_joints())
     world.set_arm_torques(tau_arm)
     world.set_leg_torques(np.zeros(12))
     world.data.ctrl[:] = ctrl_before
@@ -283,11 +271,11 @@ def warm_up_kernels(config: RunConfig, robot: RobotDescription, world, sim_cfg=N
     return time.perf_counter() - t0
 
 
-def warm_up_controllers(config: RunConfig, robot: RobotDescription, imu, joints, sim_cfg=None) -> np.ndarray:
+def warm_up_controllers(config: RunConfig, robot: RobotDescription, imu, joints) -> np.ndarray:
     """The controllers' part of :func:`warm_up_kernels`: every loop once on throwaway copies, fed
     the readings ``imu`` and ``joints``; returns the throwaway arm torques (dof,).  A controller
     whose robot is in another process (``quadtrack.ros2``) calls it with the first readings."""
-    loco, servo, dyn, arm = build_controllers(config, robot, config.sim if sim_cfg is None else sim_cfg)
+    loco, servo, dyn, arm = build_controllers(config, robot)
     est = loco.update_estimator(imu, joints)
     loco.update_mpc(0.0)
     loco.leg_torques(0.0, joints)
@@ -297,7 +285,7 @@ def warm_up_controllers(config: RunConfig, robot: RobotDescription, imu, joints,
     tau_arm = arm.torques(config.sim.timestep, joints.q_arm, joints.dq_arm)
     base = BaseState(R_I_B=est.R_I_B, omega_B=est.omega_body, v_B=est.velocity)
     servo.virtual.features(joints.q_arm, est.R_I_B)
-    servo.step(0.0, 1.0 / config.control_rate, None, base, joints.q_arm)
+    servo.step(0.0, config.rates.servo_dt, None, base, joints.q_arm)
     return tau_arm
 
 

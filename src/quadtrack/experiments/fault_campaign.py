@@ -34,6 +34,7 @@ import numpy as np
 
 from quadtrack.errors import ConfigError
 from quadtrack.sim.faults import FaultSpec
+from quadtrack.sim.rates import Rates
 
 #: lowest true base height (m) and largest tilt (rad) at the end that count as standing
 STANDING_HEIGHT = 0.28
@@ -42,7 +43,8 @@ STANDING_TILT = 0.35
 T_FAULT = 1.5
 #: simulated time of each run (s)
 DURATION = 3.0
-SERVO_DT = 1.0 / 30.0
+#: the servo period of the campaign's runs (s): the default rates' (``sim.rates``)
+SERVO_DT = Rates().servo_dt
 
 
 @dataclass

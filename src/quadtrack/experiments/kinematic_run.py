@@ -1,4 +1,4 @@
-"""The closed loop in the kinematic world: servo at ``control_rate``, world integrated in between.
+"""The closed loop in the kinematic world: servo at ``rates.servo_hz``, world integrated in between.
 
 The servo is the same stack as in full dynamics (``controller_stack``): the paper's law alone, or
 the behaviours around it, whose yaw rate and posture the kinematic base follows."""
@@ -15,6 +15,7 @@ from quadtrack.interrupt import requested as interrupt_requested
 from quadtrack.robot.description import RobotDescription
 from quadtrack.sim.kinematic_world import KinematicWorld
 from quadtrack.sim.target_motion import motion_from_dict
+from quadtrack.sim.target_scene import servo_feature_offsets
 
 __all__ = ["build_controller", "run_kinematic"]
 
@@ -25,10 +26,12 @@ def run_kinematic(config: RunConfig, robot: RobotDescription | None = None,
     the log streams its rows to disk there as it goes (``RunLog``'s spool)."""
     robot = robot or config.robot
     motion = motion_from_dict(config.target)
-    world = KinematicWorld(robot, motion, config.kinematic, seed=config.seed)
+    # the target's points from the layout the servo's virtual points take (``sim.target_scene``)
+    world = KinematicWorld(robot, motion, config.kinematic, seed=config.seed,
+                           feature_offsets=servo_feature_offsets(config.sim, config.detector))
     controller = build_controller(robot, config)
     supervisor = build_supervisor(config, robot, controller)
-    dt = 1.0 / config.control_rate
+    dt = config.rates.servo_dt
     steps = int(round(config.duration / dt))
     log = RunLog(steps, robot.arm.dof, spool=None if out_dir is None else out_dir / ".log-spool")
     start = time.perf_counter()

@@ -121,7 +121,7 @@ def replay(path: Path) -> dict:
     config = from_dict(RunConfig, data, f"{path}:config")
     t_latch = float(dump["t"])
     # to the latch and one servo period beyond it (the latch happens inside that run, at the same step)
-    config = dataclasses.replace(config, duration=t_latch + 2.0 / config.control_rate, settle=0.0, video=False)
+    config = dataclasses.replace(config, duration=t_latch + 2.0 / config.rates.servo_hz, settle=0.0, video=False)
     with tempfile.TemporaryDirectory(prefix="quadtrack-replay-") as tmp:
         run_dynamic(config, out_dir=Path(tmp))
         again = Path(tmp) / DUMP_NAME

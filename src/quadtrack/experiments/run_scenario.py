@@ -95,10 +95,10 @@ def execute(config: RunConfig, out_dir: Path, plots: bool = True, compare_baseli
     metrics: dict[str, Any] = {
         "status": status,
         "scenario": config.scenario, "world": config.world, "observer": config.observer, "seed": config.seed,
-        "duration_s": config.duration, "settle_s": config.settle, "control_rate_hz": config.control_rate,
+        "duration_s": config.duration, "settle_s": config.settle, "control_rate_hz": config.rates.servo_hz,
     }
     # a grasp run may end early: the real-time factor is of the time actually simulated
-    simulated = float(log.data["t"][-1] + 1.0 / config.control_rate) if len(log.data["t"]) else 0.0
+    simulated = float(log.data["t"][-1] + config.rates.servo_dt) if len(log.data["t"]) else 0.0
     metrics.update(simulated_s=simulated, wall_time_s=wall,
                    real_time_factor=simulated / wall if wall > 0 else float("inf"))
     recorded = len(log.data["t"]) > 0

@@ -9,10 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from quadtrack.errors import ConfigError
+from quadtrack.sim.scene import TARGET_START
 from quadtrack.sim.target_motion import Segment, SegmentMotion, TargetMotion
-
-#: Default start of the grasp point (m) — about 1 m in front of the camera.
-TARGET_START = (1.30, 0.0, 0.57)
 
 
 @dataclass(frozen=True)

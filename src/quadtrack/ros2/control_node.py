@@ -80,8 +80,8 @@ def run_control(config: RunConfig, transport, timeout_s: float = 60.0, harness: 
     if config.detector == "bbox" and sim_cfg.target_kind == "markers":
         sim_cfg = dataclasses.replace(sim_cfg, target_kind="object")
     dt = config.sim.timestep
-    torque_every = steps_per_tick(config.arm_rate, dt)
-    remote = _TimedRobot(transport, robot, dt, steps_per_tick(config.control_rate, dt), timeout_s=timeout_s,
+    torque_every = steps_per_tick(config.rates.torque_hz, dt)
+    remote = _TimedRobot(transport, robot, dt, steps_per_tick(config.rates.servo_hz, dt), timeout_s=timeout_s,
                          torque_every=torque_every, torque_period=torque_every * dt)
     stack = build_stack(config, robot, remote, sim_cfg, model)
     loop, runner = stack.servo_loop, stack.runner
@@ -118,7 +118,7 @@ def run_control(config: RunConfig, transport, timeout_s: float = 60.0, harness: 
     remote.start()
     # load (or compile) the kernels on throwaway copies with the first readings, as in process,
     # while the simulator waits for the first commands
-    warm_up_controllers(config, robot, remote.imu, remote.joints, sim_cfg)
+    warm_up_controllers(config, robot, remote.imu, remote.joints)
     wall0 = time.perf_counter()
     runner.run(config.duration, on_servo_tick)
     wall = time.perf_counter() - wall0

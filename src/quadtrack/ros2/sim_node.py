@@ -27,6 +27,7 @@ from quadtrack.experiments.run_log import RunLog
 from quadtrack.ros2 import topics as T
 from quadtrack.ros2.inbox import Inbox
 from quadtrack.ros2.transport import wait_matched
+from quadtrack.sim.fall import fallen_now
 from quadtrack.sim.runner import steps_per_tick
 from quadtrack.sim.servo_loop import true_pixels
 from quadtrack.vision.camera import PinholeCamera
@@ -76,7 +77,7 @@ class SimNode:
         self.effort_adr = np.array([int(m.joint(j).dofadr[0]) for j in self.joint_names])
         self.publishers = {t: transport.publisher(t, T.TYPES[t]) for t in T.SENSOR_TOPICS}
         self.inbox = Inbox(transport, {t: T.TYPES[t] for t in (*T.COMMAND_TOPICS, T.BEHAVIOUR, T.LOOP)}, timeout_s)
-        self.servo_every = steps_per_tick(config.control_rate, world.dt)
+        self.servo_every = steps_per_tick(config.rates.servo_hz, world.dt)
         self.truth: dict[int, dict] = {}
 
     def _publish(self, topic: str, message: dict) -> None:
@@ -129,7 +130,7 @@ class SimNode:
             self.publish_sensors(k % self.servo_every == 0)
             self.apply_commands(first=k == 0)
             w.step()
-            fell = fell or w.ground_truth.base_position()[2] < 0.15
+            fell = fell or fallen_now(w.ground_truth, self.config.robot.nominal_height, self.config.fall)
             if self.realtime:
                 delay = start + (k + 1) * w.dt - time.perf_counter()
                 if delay > 0:

@@ -80,6 +80,12 @@ def fallen(height, up_z, standing_height: float, rule: FallRule | None = None):
     return bool(out) if out.ndim == 0 else out
 
 
+def fallen_now(ground_truth, standing_height: float, rule: FallRule | None = None) -> bool:
+    """Whether the simulated robot has fallen at this instant, from the world's ground truth
+    (``base_position()``, ``base_rotation()``; :func:`fallen`): what every run judges a fall by."""
+    return fallen(ground_truth.base_position()[2], ground_truth.base_rotation()[2, 2], standing_height, rule)
+
+
 def ever_fallen(height, up_z, standing_height: float, rule: FallRule | None = None) -> bool:
     """Whether the robot fell at any instant of a time series (n,) (:func:`fallen`)."""
     return bool(np.any(fallen(np.atleast_1d(height), np.atleast_1d(up_z), standing_height, rule)))

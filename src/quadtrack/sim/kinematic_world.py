@@ -68,10 +68,14 @@ def _lag(x0, x_cmd, tau: float, duration: float):
 
 
 class KinematicWorld:
-    """Body + arm + camera + moving target, integrated kinematically."""
+    """Body + arm + camera + moving target, integrated kinematically.
+
+    ``feature_offsets``: the target's feature points from the grasp point (m), (4, 3), in the target
+    frame before its heading (``state.feature_layout``; default :data:`state.FEATURE_OFFSETS`): a run
+    passes the layout its servo's virtual points are built from."""
 
     def __init__(self, robot: RobotDescription, motion: TargetMotion, config: KinematicWorldConfig | None = None,
-                 seed: int = 0):
+                 seed: int = 0, feature_offsets: np.ndarray | None = None):
         self.robot = robot
         self.config = config or KinematicWorldConfig()
         self.motion = motion
@@ -80,7 +84,8 @@ class KinematicWorld:
         self.R_B_C = camera_rotation_in_body(robot.camera.pitch_down)
         self.t_B_c = np.asarray(robot.camera.mount_position, dtype=float)
         # the board's layout turned to the target frame's heading, as the MuJoCo world draws it
-        self.feature_offsets = np.asarray(FEATURE_OFFSETS, dtype=float) @ rot_z(float(motion.yaw)).T
+        layout = FEATURE_OFFSETS if feature_offsets is None else feature_offsets
+        self.feature_offsets = np.asarray(layout, dtype=float) @ rot_z(float(motion.yaw)).T
         self.rng = np.random.default_rng(seed)
         self.t = 0.0
         self.nominal_height = float(robot.nominal_height)

@@ -48,6 +48,8 @@ from quadtrack.jit import all_finite
 from quadtrack.locomotion.controller import LocomotionController
 from quadtrack.locomotion.mpc import STATUS_OK
 from quadtrack.sim.fall import FallRule
+from quadtrack.sim.rates import Rates
+from quadtrack.sim.safe_stop_limits import SafeStopLimits
 
 Array = np.ndarray
 
@@ -64,37 +66,23 @@ class Push:
 @dataclass(frozen=True)
 class RunnerConfig:
     """Attributes:
-        torque_rate_hz, mpc_rate_hz, servo_rate_hz: loop rates (Hz); the estimator's is in the
-            controller config; the servo's is used when the runner has a servo loop.
-        tilt_limit: |roll| or |pitch| (rad) that latches the safe stop.
+        torque_rate_hz, mpc_rate_hz, servo_rate_hz: loop rates (Hz), by default ``sim.rates.Rates``'
+            (a run takes them from its ``rates`` block); the estimator's is in the controller
+            config; the servo's is used when the runner has a servo loop.
+        safe_stop: what latches the safe stop and how the robot then stands, and the arm's hold
+            gains (``sim.safe_stop_limits``).
         fall: when the run counts as a fall (``sim.fall``: relative to the robot's standing height and
             its tilt, on the ground truth); judged by the experiment, apart from the safe stop.
-        safe_damping: joint damping of the safe stop (N m s/rad).
-        safe_stand_kp, safe_stand_kd: leg PD gains of the safe stand (N m/rad, N m s/rad).
-        safe_stand_time: time (s) over which the safe stand's reference moves to the standing pose.
-        max_mpc_failures: consecutive MPC fallbacks that latch the safe stop.
-        brake_speed: estimated planar speed (m/s) below which a braking safe stop stands.
-        brake_timeout: longest braking (s) before the stand.
-        arm_kp, arm_kd: arm hold PD gains per joint (N m/rad, N m s/rad), (dof,).
         pushes: disturbances applied to the base.
         log: keep the per-torque-tick time series (``MultiRateRunner.log``: ground truth and
             estimate, for walking metrics); a caller that logs on its own turns it off.
     """
 
-    torque_rate_hz: float = 500.0
-    mpc_rate_hz: float = 100.0
-    servo_rate_hz: float = 30.0
-    tilt_limit: float = 0.7
+    torque_rate_hz: float = Rates.torque_hz
+    mpc_rate_hz: float = Rates.mpc_hz
+    servo_rate_hz: float = Rates.servo_hz
+    safe_stop: SafeStopLimits = field(default_factory=SafeStopLimits)
     fall: FallRule = field(default_factory=FallRule)
-    safe_damping: float = 2.0
-    safe_stand_kp: float = 300.0
-    safe_stand_kd: float = 6.0
-    safe_stand_time: float = 0.5
-    max_mpc_failures: int = 10
-    brake_speed: float = 0.1
-    brake_timeout: float = 3.0
-    arm_kp: tuple[float, ...] = (150.0, 150.0, 150.0, 20.0, 20.0, 20.0)
-    arm_kd: tuple[float, ...] = (6.0, 6.0, 6.0, 0.5, 0.5, 0.5)
     pushes: tuple[Push, ...] = ()
     log: bool = True
 
@@ -102,17 +90,6 @@ class RunnerConfig:
         for name in ("torque_rate_hz", "mpc_rate_hz", "servo_rate_hz"):
             v = getattr(self, name)
             require(1 <= v <= 10000, ConfigError, f"{name} must be in [1, 10000] Hz, got {v}")
-        require(0 < self.tilt_limit < 1.6, ConfigError,
-                f"tilt_limit must be in (0, 1.6) rad, got {self.tilt_limit}")
-        for name in ("safe_damping", "safe_stand_kp", "safe_stand_kd"):
-            v = getattr(self, name)
-            require(v >= 0, ConfigError, f"{name} must be >= 0, got {v}")
-        require(self.safe_stand_time > 0, ConfigError, f"safe_stand_time must be > 0 s, got {self.safe_stand_time}")
-        require(self.brake_speed > 0 and self.brake_timeout >= 0, ConfigError,
-                f"brake_speed must be > 0 m/s and brake_timeout >= 0 s, got {self.brake_speed}, "
-                f"{self.brake_timeout}")
-        require(self.max_mpc_failures >= 1, ConfigError,
-                f"max_mpc_failures must be >= 1, got {self.max_mpc_failures}")
 
 
 #: The controllers without which the robot cannot walk: a fault in one of them stands at once.
@@ -208,7 +185,7 @@ class MultiRateRunner:
         self.mpc_ms = array("d")  # per MPC update (ms); packed floats: a long run's memory stays small
         self.mpc_status: list[str] = []
         self._tau = np.zeros(12)
-        self._arm_kp, self._arm_kd = np.asarray(c.arm_kp, float), np.asarray(c.arm_kd, float)
+        self._arm_kp, self._arm_kd = np.asarray(c.safe_stop.arm_kp, float), np.asarray(c.safe_stop.arm_kd, float)
         self.steps = 0  # physics steps taken
         self.wall_s = 0.0  # controller and physics, s
 
@@ -268,8 +245,9 @@ class MultiRateRunner:
     def _brake_done(self, t: float) -> bool:
         """The braking robot is slow enough (or has braked long enough) to stand."""
         est = self.ctrl.estimate
-        slow = est is not None and float(np.hypot(est.velocity[0], est.velocity[1])) < self.config.brake_speed
-        return (slow and not np.any(self.ctrl.command)) or t - self.safe_state.t >= self.config.brake_timeout
+        limits = self.config.safe_stop
+        slow = est is not None and float(np.hypot(est.velocity[0], est.velocity[1])) < limits.brake_speed
+        return (slow and not np.any(self.ctrl.command)) or t - self.safe_state.t >= limits.brake_timeout
 
     def step(self) -> None:
         """One physics step with every loop that is due."""
@@ -313,7 +291,7 @@ class MultiRateRunner:
                 self.mpc_ms.append(out.build_ms + out.solve_ms)
                 self.mpc_status.append(out.status)
                 self._mpc_fallbacks = 0 if out.status == STATUS_OK else self._mpc_fallbacks + 1
-                if self._mpc_fallbacks >= c.max_mpc_failures:
+                if self._mpc_fallbacks >= c.safe_stop.max_mpc_failures:
                     self.latch(t, "qp_failures", f"{self._mpc_fallbacks} MPC updates in a row fell back "
                                                  f"({out.message})", joints)
         if tau_due:
@@ -358,14 +336,14 @@ class MultiRateRunner:
             self.latch(t, "non_finite", "non-finite state estimate (a faulty IMU or encoder reading)", joints)
             return
         roll, pitch = est.rpy[0], est.rpy[1]
-        if max(abs(roll), abs(pitch)) > self.config.tilt_limit:
+        if max(abs(roll), abs(pitch)) > self.config.safe_stop.tilt_limit:
             self.latch(t, "tilt", f"|roll|={abs(roll):.2f} or |pitch|={abs(pitch):.2f} rad exceeds "
-                                  f"{self.config.tilt_limit} rad", joints)
+                                  f"{self.config.safe_stop.tilt_limit} rad", joints)
 
     def _safe_leg_torques(self, t: float, joints) -> Array:
         """The latched stop's leg torques (12,): damping, or the PD stand; zero where a reading is not
         finite, so a faulty encoder cannot turn them into NaN."""
-        c, stop = self.config, self.safe_state
+        c, stop = self.config.safe_stop, self.safe_state
         dq = np.asarray(joints.dq_legs, float)
         if stop.action == "damp":
             return _finite(-c.safe_damping * dq)

@@ -16,11 +16,15 @@ from quadtrack.robot.description import RobotDescription
 from quadtrack.robot.model import RobotModel
 from quadtrack.sim.world_config import WorldConfig
 
-DEFAULT_TARGET_START = (1.30, 0.0, 0.57)
+#: The grasp point's default start in the world (m), (3,): 1.3 m ahead of the robot's start, at the
+#: height of the arm's ready end-effector position, about 1 m in front of the camera.  The paper's
+#: scenarios start here (``experiments.scenarios``); a robot of another size moves it with its ready
+#: tool position (``experiments.controller_scaling.shifted_target``).
+TARGET_START = (1.30, 0.0, 0.57)
 
 
 def world_spec(robot: RobotModel, desc: RobotDescription, world: WorldConfig,
-               target_start: np.ndarray = DEFAULT_TARGET_START):
+               target_start: np.ndarray = TARGET_START):
     """The world's ``mujoco.MjSpec``: the robot's spec from ``desc``, with the physics options, the
     ground, the light and the target added.
 
@@ -59,7 +63,7 @@ def world_spec(robot: RobotModel, desc: RobotDescription, world: WorldConfig,
 
 
 def build_model(desc: RobotDescription | None = None, world: WorldConfig | None = None,
-                target_start: np.ndarray = DEFAULT_TARGET_START, robot: RobotModel | None = None):
+                target_start: np.ndarray = TARGET_START, robot: RobotModel | None = None):
     """Compiled ``mujoco.MjModel`` of the robot in its world (defaults: the default robot, its own
     description and the nominal world)."""
     from quadtrack.robot.catalog import default_robot

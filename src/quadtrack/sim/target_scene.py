@@ -25,6 +25,18 @@ def feature_offsets(world: WorldConfig) -> np.ndarray:
     return feature_layout(world.feature_side, world.feature_drop)
 
 
+def bbox_feature_offsets(world: WorldConfig) -> np.ndarray:
+    """Feature points of the bounding-box path relative to the grasp point in T (m), (4, 3): the
+    corners of the board's face (the object's outline the detector boxes), in the layout's order."""
+    return feature_layout(board_side(world), world.feature_drop)
+
+
+def servo_feature_offsets(world: WorldConfig, detector: str) -> np.ndarray:
+    """The layout (4, 3) (m) the servo's virtual points take for ``detector`` (``"markers"``: the
+    marker centres, ``"bbox"``: the board's corners), from the same fields the board is drawn from."""
+    return bbox_feature_offsets(world) if detector == "bbox" else feature_offsets(world)
+
+
 def marker_corner_offsets(world: WorldConfig) -> np.ndarray:
     """Corners of each marker relative to the grasp point in T (m), (4 markers, 4 corners, 3).
 

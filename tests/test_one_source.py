@@ -1,0 +1,228 @@
+"""Each constant and convention a run depends on has one source (issue 20): gravity, the feature
+layout, the rates, the fall judge, the target's start, the MPC status values, the feature sources.
+
+Two kinds of check: behaviour (change the one source and everything that depends on it follows)
+and the source text, read with ``ast`` (no second literal of the constant anywhere in ``src/``).
+"""
+
+from __future__ import annotations
+
+import ast
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from quadtrack.experiments.config import RATE_FIELDS, RunConfig, runner_config, to_dict
+from quadtrack.geometry import GRAVITY
+from quadtrack.sim.rates import Rates
+
+SRC = Path(__file__).resolve().parents[1] / "src" / "quadtrack"
+
+
+def _trees() -> dict[str, ast.AST]:
+    return {str(p.relative_to(SRC)): ast.parse(p.read_text(), filename=str(p)) for p in sorted(SRC.rglob("*.py"))}
+
+
+TREES = _trees()
+
+
+def _numbers(tree: ast.AST) -> list[tuple[int, float]]:
+    return [(n.lineno, n.value) for n in ast.walk(tree)
+            if isinstance(n, ast.Constant) and isinstance(n.value, float)]
+
+
+def _places(predicate) -> list[str]:
+    return [f"{name}:{line}" for name, tree in TREES.items() for line, v in _numbers(tree) if predicate(v)]
+
+
+# --- gravity ----------------------------------------------------------------------------------------
+def test_gravity_is_written_once_and_the_simulated_world_takes_it():
+    # sim/sensor_models.py's G is the datasheets' unit g (9.80665 m/s^2 by definition), not the world's
+    assert _places(lambda v: v in (9.81, 9.8, 9.80665)) == ["geometry.py:29", "sim/sensor_models.py:43"]
+    pytest.importorskip("mujoco")
+    from quadtrack.sim.scene import build_model
+
+    np.testing.assert_array_equal(build_model().opt.gravity, [0.0, 0.0, -GRAVITY])
+
+
+# --- the feature layout --------------------------------------------------------------------------
+@pytest.mark.parametrize("detector", ["markers", "bbox"])
+@pytest.mark.parametrize("side, drop", [(0.2, 0.15), (0.3, 0.1), (0.16, 0.25)])
+def test_the_servos_virtual_points_take_the_layout_the_board_is_drawn_from(detector, side, drop):
+    from quadtrack.experiments.controller_stack import build_controller
+    from quadtrack.sim.target_scene import board_side
+    from quadtrack.state import feature_layout
+
+    base = RunConfig(scenario="static", detector=detector)
+    sim = dataclasses.replace(base.sim, feature_side=side, feature_drop=drop, marker_side=min(0.08, side / 3))
+    config = dataclasses.replace(base, sim=sim)
+    offsets = build_controller(config.robot, config).virtual.offsets
+    # the board's marker centres, or the corners of the board's face the bounding box outlines
+    expected = feature_layout(side, drop) if detector == "markers" else feature_layout(board_side(sim), drop)
+    np.testing.assert_array_equal(offsets, expected)
+
+
+def test_the_kinematic_target_carries_the_servos_layout():
+    from quadtrack.experiments import kinematic_run
+    from quadtrack.sim.kinematic_world import KinematicWorld
+    from quadtrack.sim.target_motion import motion_from_dict
+
+    seen = []
+
+    class Recording(KinematicWorld):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            seen.append(self.feature_offsets.copy())
+
+    base = RunConfig(scenario="static", world="kinematic", duration=0.1, settle=0.0,
+                     target={"start": [1.3, 0.0, 0.57], "segments": [{"duration": 1.0, "velocity": [0, 0, 0]}]})
+    config = dataclasses.replace(base, sim=dataclasses.replace(base.sim, feature_side=0.3, marker_side=0.05))
+    mp = pytest.MonkeyPatch()
+    mp.setattr(kinematic_run, "KinematicWorld", Recording)
+    try:
+        kinematic_run.run_kinematic(config)
+    finally:
+        mp.undo()
+    servo_layout = kinematic_run.build_controller(config.robot, config).virtual.offsets
+    assert motion_from_dict(config.target).yaw == 0.0
+    np.testing.assert_array_equal(seen[0], servo_layout)
+
+
+# --- the rates ---------------------------------------------------------------------------------------
+def _leaves(data, prefix=()):
+    if isinstance(data, dict):
+        for k, v in data.items():
+            yield from _leaves(v, (*prefix, k))
+    else:
+        yield prefix
+
+
+def test_a_runs_file_holds_each_rate_once_in_its_rates_block():
+    paths = list(_leaves(to_dict(RunConfig(scenario="static"))))
+    rate_like = [p for p in paths if p[-1].endswith(("_hz", "timestep"))]
+    assert sorted(rate_like) == sorted(("rates", f.name) for f in dataclasses.fields(Rates))
+    assert not any(p in paths for p in RATE_FIELDS)
+
+
+def test_every_loop_takes_its_rate_from_the_rates_block():
+    rates = Rates(physics_hz=2000.0, torque_hz=1000.0, estimator_hz=500.0, mpc_hz=50.0, servo_hz=20.0)
+    config = RunConfig(scenario="static", rates=rates)
+    assert config.sim.timestep == 1.0 / 2000.0
+    assert config.locomotion.estimator.rate_hz == 500.0
+    runner = runner_config(config)
+    assert (runner.torque_rate_hz, runner.mpc_rate_hz, runner.servo_rate_hz) == (1000.0, 50.0, 20.0)
+    assert runner.safe_stop is config.safe_stop and runner.fall is config.fall
+
+
+def test_the_defaults_are_the_papers_rates_in_one_place():
+    from quadtrack.locomotion.estimator import EstimatorConfig
+    from quadtrack.sim.runner import RunnerConfig
+    from quadtrack.sim.world_config import WorldConfig
+
+    r, runner = Rates(), RunnerConfig()
+    assert (r.physics_hz, r.torque_hz, r.estimator_hz, r.mpc_hz, r.servo_hz) == (1000.0, 500.0, 400.0, 100.0, 30.0)
+    assert (runner.torque_rate_hz, runner.mpc_rate_hz, runner.servo_rate_hz) == (r.torque_hz, r.mpc_hz, r.servo_hz)
+    assert WorldConfig().timestep == r.physics_dt and EstimatorConfig().rate_hz == r.estimator_hz
+    # no loop's period written out anywhere else (1 / 30, 1.0 / 400.0 ...); sim/sensor_models.py's
+    # one-frame camera latency and jitter are the camera's, a datasheet figure, not the servo's rate
+    periods = []
+    for name, tree in TREES.items():
+        if name == "sim/sensor_models.py":
+            continue
+        for n in ast.walk(tree):
+            if (isinstance(n, ast.BinOp) and isinstance(n.op, ast.Div) and isinstance(n.right, ast.Constant)
+                    and n.right.value in (30, 30.0, 400, 400.0, 100, 100.0, 500, 500.0)
+                    and isinstance(n.left, ast.Constant) and n.left.value == 1):
+                periods.append(f"{name}:{n.lineno}")
+    assert periods == [], periods
+
+
+@pytest.mark.parametrize("layer, field", [
+    ({"sim": {"timestep": 0.002}}, "rates.physics_hz"),
+    ({"locomotion": {"estimator": {"rate_hz": 200.0}}}, "rates.estimator_hz"),
+    ({"control_rate": 60.0}, "rates.servo_hz"),
+    ({"arm_rate": 1000.0}, "rates.torque_hz"),
+])
+def test_a_rate_given_outside_the_block_is_refused_naming_its_home(layer, field):
+    from quadtrack.errors import ConfigError
+    from quadtrack.experiments.config import resolve
+
+    with pytest.raises(ConfigError, match=field.replace(".", r"\.")):
+        resolve([layer], "static")
+
+
+def test_the_fault_campaigns_servo_period_is_the_rates():
+    from quadtrack.experiments.fault_campaign import SERVO_DT
+
+    assert SERVO_DT == Rates().servo_dt
+
+
+# --- the fall judge ----------------------------------------------------------------------------------
+def test_a_fall_is_judged_only_by_sim_fall():
+    """No base height compared with a number outside ``sim.fall`` (a fixed 0.15 m once sat in two
+    modules beside the robot-relative rule)."""
+    hits = []
+    for name, tree in TREES.items():
+        if name == "sim/fall.py":
+            continue
+        for n in ast.walk(tree):
+            if isinstance(n, ast.Compare):
+                sides = [n.left, *n.comparators]
+                height = any(isinstance(x, ast.Subscript) and "base_position()" in ast.unparse(x) for x in sides)
+                if height and any(isinstance(x, ast.Constant) for x in sides):
+                    hits.append(f"{name}:{n.lineno}: {ast.unparse(n)}")
+    assert hits == [], hits
+
+
+def test_fallen_now_is_the_rule_on_the_ground_truth():
+    from quadtrack.sim.fall import FallRule, fallen_now
+
+    class Truth:
+        def __init__(self, z, tilt):
+            self.z, self.tilt = z, tilt
+
+        def base_position(self):
+            return np.array([0.0, 0.0, self.z])
+
+        def base_rotation(self):
+            c, s = math.cos(self.tilt), math.sin(self.tilt)
+            return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+    rule = FallRule()
+    low = rule.min_height(0.4)
+    assert not fallen_now(Truth(low + 1e-6, 0.0), 0.4, rule)
+    assert fallen_now(Truth(low - 1e-6, 0.0), 0.4, rule)
+    assert fallen_now(Truth(0.4, rule.max_tilt + 1e-6), 0.4, rule)
+    assert not fallen_now(Truth(0.4, rule.max_tilt - 1e-6), 0.4, rule)
+
+
+# --- the target's start, the MPC status, the feature sources --------------------------------------
+def test_the_target_start_is_written_once():
+    from quadtrack.experiments import scenarios
+    from quadtrack.sim import scene
+
+    assert scenarios.TARGET_START is scene.TARGET_START
+    tuples = [f"{name}:{n.lineno}" for name, tree in TREES.items() for n in ast.walk(tree)
+              if isinstance(n, ast.Tuple) and len(n.elts) == 3
+              and all(isinstance(e, ast.Constant) for e in n.elts)
+              and [e.value for e in n.elts] == list(scene.TARGET_START)]
+    assert tuples == ["sim/scene.py:23"], tuples
+
+
+def test_the_mpc_status_is_never_compared_as_a_literal():
+    from quadtrack.locomotion.mpc import STATUS_OK
+
+    hits = [f"{name}:{n.lineno}" for name, tree in TREES.items() for n in ast.walk(tree)
+            if isinstance(n, ast.Compare)
+            and any(isinstance(c, ast.Constant) and c.value == STATUS_OK for c in [n.left, *n.comparators])]
+    assert hits == [], hits
+
+
+def test_the_feature_sources_are_one_tuple():
+    from quadtrack.experiments.config import FEATURES
+    from quadtrack.sim.servo_loop import FEATURE_SOURCES
+
+    assert FEATURES is FEATURE_SOURCES
