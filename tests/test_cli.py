@@ -77,3 +77,22 @@ def test_console_script_lists_scenarios():
     exe = shutil.which("quadtrack") or f"{sys.executable} -m quadtrack.cli"
     result = subprocess.run([*exe.split(), "scenarios"], capture_output=True, text=True, check=True)
     assert "line-0.3" in result.stdout and "s-curve" in result.stdout
+
+
+def test_a_dynamic_run_repeats_bit_for_bit_from_its_config(tmp_path):
+    """``quadtrack run line-0.3 --config runs/x/config.json`` reproduces ``runs/x``: every logged
+    channel and every metric but the wall-clock ones (the file holds every rate and limit)."""
+    pytest.importorskip("mujoco")
+    first, again = tmp_path / "x", tmp_path / "again"
+    assert main(["run", "line-0.3", "--duration", "0.5", "--settle", "0", "--out", str(first), "--no-plots"]) == 0
+    assert main(["run", "line-0.3", "--config", str(first / "config.json"), "--out", str(again),
+                 "--no-plots"]) == 0
+    assert (first / "config.json").read_text() == (again / "config.json").read_text()
+    a, b = np.load(first / "log.npz"), np.load(again / "log.npz")
+    assert sorted(a.files) == sorted(b.files)
+    timed = {"mpc_ms"}  # the MPC's update time (ms), a wall-clock reading
+    for name in sorted(set(a.files) - timed):
+        np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+    wall = {"wall_time_s", "real_time_factor", "mpc_solve_ms_median", "mpc_solve_ms_p99", "kernel_warmup_s"}
+    ma, mb = (json.loads((d / "metrics.json").read_text()) for d in (first, again))
+    assert {k: v for k, v in ma.items() if k not in wall} == {k: v for k, v in mb.items() if k not in wall}

@@ -46,3 +46,27 @@ def test_the_no_virtual_camera_ablation_round_trips(tmp_path):
     assert load_config(tmp_path / "c.json") == config
     with pytest.raises(ConfigError, match="virtual_camera"):
         from_dict(RunConfig, {"scenario": "line-0.3", "ibvs": {"virtual_camera": "false"}})
+
+
+def test_the_robot_description_is_the_named_robots_unless_given():
+    from quadtrack.robot.catalog import resolve_robot
+
+    go2 = dataclasses.replace(scenario_defaults("static"), robot_model="go2-z1", robot=None)
+    assert go2.robot == resolve_robot("go2-z1").description != scenario_defaults("static").robot
+    # a file without a description runs the named robot's (never the default robot's)
+    data = to_dict(go2)
+    del data["robot"]
+    assert from_dict(RunConfig, data).robot == go2.robot
+
+
+def test_a_runs_file_holds_its_rates_and_safe_stop_limits(tmp_path):
+    from quadtrack.sim.rates import Rates
+    from quadtrack.sim.safe_stop_limits import SafeStopLimits
+
+    config = dataclasses.replace(scenario_defaults("static"), rates=Rates(mpc_hz=50.0, physics_hz=2000.0),
+                                 safe_stop=SafeStopLimits(tilt_limit=0.5))
+    save_config(config, tmp_path / "c.json")
+    data = json.loads((tmp_path / "c.json").read_text())
+    assert data["rates"]["mpc_hz"] == 50.0 and data["safe_stop"]["tilt_limit"] == 0.5
+    again = load_config(tmp_path / "c.json")
+    assert again == config and again.sim.timestep == 0.0005
