@@ -104,11 +104,17 @@ def euler_zyx_to_matrix(yaw, pitch, roll):
 
 
 @jit
+def yaw_of(R):
+    """The heading ``yaw`` (rad) of ``R = Rz(yaw) Ry(pitch) Rx(roll)``: ``atan2(R_10, R_00)``."""
+    return math.atan2(R[1, 0], R[0, 0])
+
+
+@jit
 def matrix_to_euler_zyx(R):
     """Inverse of :func:`euler_zyx_to_matrix`: ``(yaw, pitch, roll)`` (3,) in rad, pitch in
     ``[-pi/2, pi/2]``: ``pitch = -asin(R_20)``, ``roll = atan2(R_21, R_22)``, ``yaw = atan2(R_10, R_00)``."""
     out = np.empty(3)
-    out[0] = math.atan2(R[1, 0], R[0, 0])
+    out[0] = yaw_of(R)
     out[1] = -math.asin(min(max(R[2, 0], -1.0), 1.0))
     out[2] = math.atan2(R[2, 1], R[2, 2])
     return out
@@ -117,7 +123,7 @@ def matrix_to_euler_zyx(R):
 @jit
 def yaw_only(R):
     """The heading part ``Rz(yaw)`` (3, 3) of ``R = Rz(yaw) Ry(pitch) Rx(roll)``."""
-    return rot_z(math.atan2(R[1, 0], R[0, 0]))
+    return rot_z(yaw_of(R))
 
 
 @jit

@@ -17,7 +17,7 @@ from typing import NamedTuple
 import numpy as np
 
 from quadtrack.errors import ModelError
-from quadtrack.geometry import euler_zyx_to_matrix, quat_to_matrix
+from quadtrack.geometry import quat_to_matrix
 from quadtrack.jit import jit
 from quadtrack.robot.description import ArmDescription, SerialChain
 
@@ -66,8 +66,7 @@ class ArmKinematics:
         self.arm = arm
         serial = arm.serial_chain
         self.dof = serial.dof
-        roll, pitch, yaw = arm.mount_rpy
-        self.R_B_S = euler_zyx_to_matrix(yaw, pitch, roll)
+        self.R_B_S = arm.mount_rotation()
         self.t_B_S = np.asarray(arm.mount_position, dtype=float)
         self.lower = np.array([-np.inf if j.lower is None else j.lower for j in serial.joints])
         self.upper = np.array([np.inf if j.upper is None else j.upper for j in serial.joints])

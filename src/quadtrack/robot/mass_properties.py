@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from quadtrack.geometry import euler_zyx_to_matrix, rot_x, rot_z
+from quadtrack.geometry import rot_x, rot_z
 from quadtrack.robot.arm_kinematics import ArmKinematics
 from quadtrack.robot.description import BodyInertia, RobotDescription
 
@@ -116,8 +116,7 @@ def arm_inertia_in_body(desc: RobotDescription, q: np.ndarray | None = None) -> 
     chain_frames = kin.frames(q)
     frames = [chain_frames[i] @ _rz4(-link.theta_offset) for i, link in enumerate(desc.arm.links)]
     frames.append(chain_frames[-1])
-    roll, pitch, yaw = desc.arm.mount_rpy
-    R_B_S = euler_zyx_to_matrix(yaw, pitch, roll)
+    R_B_S = desc.arm.mount_rotation()
     t_B_S = np.asarray(desc.arm.mount_position, dtype=float)
     ai = desc.arm_inertial
     base = RigidInertia(ai.base_mass, np.array([0.0, 0.0, -0.5 * ai.base_height]),

@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 
 from quadtrack.errors import ModelError, require
-from quadtrack.geometry import camera_rotation_in_body, euler_zyx_to_matrix, matrix_to_quat, rot_x, rot_z
+from quadtrack.geometry import camera_rotation_in_body, matrix_to_quat, rot_x, rot_z
 from quadtrack.robot.camera_frames import PIXEL_PITCH, mujoco_from_opencv, mujoco_principal_offset
 from quadtrack.robot.description import LEG_NAMES, LEG_SIDES, JointActuation, LinkInertial, RobotDescription
 from quadtrack.robot.mass_properties import arm_link_inertials, cylinder_inertia, gripper_inertial
@@ -152,9 +152,8 @@ def _dh_fixed(link) -> np.ndarray:
 
 def _add_arm(mj, base, desc: RobotDescription, names: RobotNames) -> None:
     ai, links, group = desc.arm_inertial, desc.arm.links, names.arm_geom_group
-    roll, pitch, yaw = desc.arm.mount_rpy
     body = base.add_body(name=names.arm_base_body, pos=desc.arm.mount_position,
-                         quat=matrix_to_quat(euler_zyx_to_matrix(yaw, pitch, roll)))
+                         quat=matrix_to_quat(desc.arm.mount_rotation()))
     _inertial(body, ai.base_mass, (0, 0, -0.5 * ai.base_height),
               cylinder_inertia(ai.base_mass, ai.base_radius, ai.base_height))
     _geom(mj, body, "arm_base_geom", "cylinder", (ai.base_radius, 0.5 * ai.base_height), (0.15, 0.15, 0.15, 1),

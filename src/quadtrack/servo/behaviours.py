@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from quadtrack.errors import ConfigError
-from quadtrack.geometry import rot_z, yaw_only
+from quadtrack.geometry import rot_z, yaw_of, yaw_only
 from quadtrack.servo.ibvs_controller import IbvsController, IbvsOutput
 from quadtrack.servo.reference_law import ReferenceCommand
 from quadtrack.servo.states import APPROACHING, BEHAVIOURS, GRASPING, LOST, SEARCHING, TRACKING
@@ -267,7 +267,7 @@ class Supervisor:
         if self.state in (TRACKING, GRASPING) and heading is not None:
             # near the target, face it: the virtual points (fixed to the arm base) then have the
             # board's attitude, and the gripper meets the object square on
-            yaw = math.atan2(R[1, 0], R[0, 0])
+            yaw = yaw_of(R)
             yaw_rate = c.yaw_gain * ((heading - yaw + math.pi) % (2 * math.pi) - math.pi)
         cmd = out.command
         dof = len(q_arm)
