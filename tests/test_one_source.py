@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from quadtrack.experiments.config import RATE_FIELDS, RunConfig, runner_config, to_dict
+from quadtrack.experiments.run.config import RATE_FIELDS, RunConfig, runner_config, to_dict
 from quadtrack.geometry import GRAVITY
 from quadtrack.sim.rates import Rates
 
@@ -52,7 +52,7 @@ def test_gravity_is_written_once_and_the_simulated_world_takes_it():
 @pytest.mark.parametrize("detector", ["markers", "bbox"])
 @pytest.mark.parametrize("side, drop", [(0.2, 0.15), (0.3, 0.1), (0.16, 0.25)])
 def test_the_servos_virtual_points_take_the_layout_the_board_is_drawn_from(detector, side, drop):
-    from quadtrack.experiments.controller_stack import build_controller
+    from quadtrack.experiments.run.controller_stack import build_controller
     from quadtrack.sim.target_scene import board_side
     from quadtrack.state import feature_layout
 
@@ -66,7 +66,7 @@ def test_the_servos_virtual_points_take_the_layout_the_board_is_drawn_from(detec
 
 
 def test_the_kinematic_target_carries_the_servos_layout():
-    from quadtrack.experiments import kinematic_run
+    from quadtrack.experiments.run import kinematic_run
     from quadtrack.sim.kinematic_world import KinematicWorld
     from quadtrack.sim.target_motion import motion_from_dict
 
@@ -148,14 +148,14 @@ def test_the_defaults_are_the_papers_rates_in_one_place():
 ])
 def test_a_rate_given_outside_the_block_is_refused_naming_its_home(layer, field):
     from quadtrack.errors import ConfigError
-    from quadtrack.experiments.config import resolve
+    from quadtrack.experiments.run.config import resolve
 
     with pytest.raises(ConfigError, match=field.replace(".", r"\.")):
         resolve([layer], "static")
 
 
 def test_the_fault_campaigns_servo_period_is_the_rates():
-    from quadtrack.experiments.fault_campaign import SERVO_DT
+    from quadtrack.experiments.campaigns.fault_campaign import SERVO_DT
 
     assert SERVO_DT == Rates().servo_dt
 
@@ -201,7 +201,7 @@ def test_fallen_now_is_the_rule_on_the_ground_truth():
 
 # --- the target's start, the MPC status, the feature sources --------------------------------------
 def test_the_target_start_is_written_once():
-    from quadtrack.experiments import scenarios
+    from quadtrack.experiments.run import scenarios
     from quadtrack.sim import scene
 
     assert scenarios.TARGET_START is scene.TARGET_START
@@ -222,7 +222,7 @@ def test_the_mpc_status_is_never_compared_as_a_literal():
 
 
 def test_the_feature_sources_are_one_tuple():
-    from quadtrack.experiments.config import FEATURES
+    from quadtrack.experiments.run.config import FEATURES
     from quadtrack.sim.servo_loop import FEATURE_SOURCES
 
     assert FEATURES is FEATURE_SOURCES
