@@ -13,6 +13,8 @@ Every import counts: module level, inside functions, ``importlib.import_module("
 and the ``"quadtrack...."`` module paths of a command table.  A private name (``_x``) is never
 reached from another module: not by ``from m import _x``, not by ``m._x`` on an imported module,
 and not by ``obj._x`` in a module that does not itself define ``_x``.
+
+Inside a layer the imports form no circle (``KNOWN_CIRCLES`` lists those left, with the reason).
 """
 
 from __future__ import annotations
@@ -171,6 +173,97 @@ def privacy_violations() -> list[str]:
             elif node.attr not in own:
                 bad.append(f"{rel}:{node.lineno} reads .{node.attr}, private to another module")
     return bad
+
+
+#: Import circles left standing, each with its reason (a circle is one module needing another that
+#: needs it back, at any depth and wherever the import sits, a function body included).
+KNOWN_CIRCLES: dict[frozenset[str], str] = {
+    frozenset({"quadtrack.ros2.transport", "quadtrack.ros2.dds", "quadtrack.ros2.zenoh_transport"}):
+        "open_transport, the interface's factory, picks an implementation that imports the interface; "
+        "the factory in a module of its own ends it (ros2/, its owner's)",
+}
+
+
+def import_graph() -> dict[str, set[str]]:
+    """module -> the project modules it imports.  A submodule's import of its own package
+    (``quadtrack.cli.run`` naming ``quadtrack.cli``) is no edge: Python imports the package first."""
+    graph = {}
+    for module, path in MODULES.items():
+        graph[module] = {t for _, t, _ in _imports(module, path)
+                         if t in MODULES and t != module and not module.startswith(t + ".")}
+    return graph
+
+
+def import_circles(graph: dict[str, set[str]]) -> list[frozenset[str]]:
+    """The strongly connected components of more than one module (Tarjan's algorithm, iterative)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    out = []
+    for root in graph:
+        if root in index:
+            continue
+        work = [(root, iter(sorted(graph[root])))]
+        index[root] = low[root] = len(index)
+        stack.append(root)
+        on_stack.add(root)
+        while work:
+            v, children = work[-1]
+            for w in children:
+                if w not in index:
+                    index[w] = low[w] = len(index)
+                    stack.append(w)
+                    on_stack.add(w)
+                    work.append((w, iter(sorted(graph[w]))))
+                    break
+                if w in on_stack:
+                    low[v] = min(low[v], index[w])
+            else:
+                work.pop()
+                if work:
+                    low[work[-1][0]] = min(low[work[-1][0]], low[v])
+                if low[v] == index[v]:
+                    component = set()
+                    while True:
+                        w = stack.pop()
+                        on_stack.discard(w)
+                        component.add(w)
+                        if w == v:
+                            break
+                    if len(component) > 1:
+                        out.append(frozenset(component))
+    return out
+
+
+def test_no_import_circles_inside_a_layer():
+    circles = import_circles(import_graph())
+    unknown = [sorted(c) for c in circles if c not in KNOWN_CIRCLES]
+    assert not unknown, "\n".join(" <-> ".join(c) for c in unknown)
+    stale = [sorted(c) for c in KNOWN_CIRCLES if c not in circles]
+    assert not stale, f"no longer circles (drop them from KNOWN_CIRCLES): {stale}"
+
+
+@pytest.mark.parametrize("graph, expected", [
+    ({"a": {"b"}, "b": {"a"}, "c": set()}, [{"a", "b"}]),
+    ({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}, [{"a", "b", "c"}]),
+    ({"a": {"b"}, "b": {"c"}, "c": set()}, []),
+    ({"a": {"b"}, "b": {"a"}, "c": {"d"}, "d": {"c"}}, [{"a", "b"}, {"c", "d"}]),
+])
+def test_the_circle_finder_finds_every_circle(graph, expected):
+    assert sorted(map(sorted, import_circles(graph))) == sorted(map(sorted, expected))
+
+
+def test_the_check_sees_a_lazy_circle(monkeypatch):
+    # two planted modules, each importing the other inside a function: one circle
+    a, b = SRC / "locomotion" / "planted_a.py", SRC / "locomotion" / "planted_b.py"
+    monkeypatch.setitem(MODULES, "quadtrack.locomotion.planted_a", a)
+    monkeypatch.setitem(MODULES, "quadtrack.locomotion.planted_b", b)
+    monkeypatch.setattr(Path, "read_text", _reader({
+        a: "def f():\n    from quadtrack.locomotion import planted_b\n",
+        b: "def g():\n    from quadtrack.locomotion.planted_a import f\n"}))
+    circles = import_circles(import_graph())
+    assert frozenset({"quadtrack.locomotion.planted_a", "quadtrack.locomotion.planted_b"}) in circles
 
 
 def test_every_module_has_a_layer():

@@ -23,9 +23,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from quadtrack.cli.main import main as command_line
-
-    classes = campaign(command_line)
+    classes = campaign(args.command_line)  # the command line itself (cli.main), for the refusal checks
     if args.list:
         for fc in classes:
             print(f"{fc.name:28s} {fc.what}")

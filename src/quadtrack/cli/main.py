@@ -76,6 +76,8 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--json", action="store_true", help="print the figures as JSON")
         importlib.import_module(module_name).add_arguments(p)
     bench.set_defaults(_main=_bench_main)
+    # a command that drives the command line itself (faults: its refusal checks) is handed it here
+    parser.set_defaults(command_line=main)
     return parser
 
 

@@ -13,7 +13,7 @@ import argparse
 import json
 from pathlib import Path
 
-from quadtrack.experiments.debug.nan_dump import replay
+from quadtrack.experiments.debug.nan_replay import replay
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -31,6 +31,8 @@ from quadtrack.robot.arm_description import (  # the arm's part, re-exported: on
     chain_from_dh,
     kinova_j2n6s300_links,
 )
+from quadtrack.robot.leg_chain import LegChain
+from quadtrack.robot.leg_joints import LEG_NAMES, LEG_SIDES, JointActuation
 from quadtrack.robot.quantity_checks import require_inertia, require_nonnegative, require_positive
 
 __all__ = [
@@ -99,14 +101,6 @@ class CameraDescription:
 # single-rigid-body model; everything above this line is unchanged.
 # --------------------------------------------------------------------------------------------------
 
-#: Leg order used everywhere (joint vectors, foot arrays, contact flags): front-right, front-left,
-#: rear-right, rear-left.  Each leg has the joints (hip abduction, thigh, calf), so a 12-vector of
-#: leg joints is ``[FR_hip, FR_thigh, FR_calf, FL_hip, ..., RL_calf]``.
-LEG_NAMES: tuple[str, str, str, str] = ("FR", "FL", "RR", "RL")
-
-#: Signs (x, y) of each leg's hip position in the body frame, in :data:`LEG_NAMES` order.
-LEG_SIDES: tuple[tuple[float, float], ...] = ((1.0, -1.0), (1.0, 1.0), (-1.0, -1.0), (-1.0, 1.0))
-
 
 @dataclass(frozen=True)
 class BaseDescription:
@@ -153,34 +147,6 @@ class LinkInertial:
     def __post_init__(self) -> None:
         require_positive("link mass", self.mass, "kg")
         require_inertia("link inertia", self.inertia)
-
-
-@dataclass(frozen=True)
-class JointActuation:
-    """Actuator and passive joint parameters of one joint type.
-
-    Attributes:
-        lower, upper: position limits (rad).
-        torque_limit: peak torque (N m).
-        damping: viscous damping (N m s/rad).
-        frictionloss: dry friction (N m).
-        armature: reflected rotor inertia (kg m^2).
-    """
-
-    lower: float
-    upper: float
-    torque_limit: float
-    damping: float = 0.1
-    frictionloss: float = 0.2
-    armature: float = 0.01
-
-    def __post_init__(self) -> None:
-        require(self.lower < self.upper, ModelError,
-                f"joint limits must satisfy lower < upper, got [{self.lower}, {self.upper}]")
-        require_positive("torque limit", self.torque_limit, "N m")
-        require_nonnegative("joint damping", self.damping, "N m s/rad")
-        require_nonnegative("joint frictionloss", self.frictionloss, "N m")
-        require_nonnegative("joint armature", self.armature, "kg m^2")
 
 
 @dataclass(frozen=True)
@@ -378,5 +344,3 @@ class RobotDescription:
         return tuple(v for chain in self.leg_chains for v in chain.standing_pose(self.nominal_height))
 
 
-# at the end: leg_chain needs this module's JointActuation, this module's RobotDescription.legs its LegChain
-from quadtrack.robot.leg_chain import LegChain  # noqa: E402

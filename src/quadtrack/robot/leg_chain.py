@@ -23,6 +23,7 @@ import numpy as np
 
 from quadtrack.errors import ModelError, require
 from quadtrack.robot import leg_chain_kernels as K
+from quadtrack.robot.leg_joints import LEG_NAMES, LEG_SIDES, JointActuation
 
 Vec3 = tuple[float, float, float]
 
@@ -183,8 +184,6 @@ def mirrored_leg_fields(k: int, hip, offsets, foot_radius: float, links, joints,
     (three ``JointActuation``), and ``flips``: per link (hip, thigh, calf) whether it also mirrors in
     x front to rear (:func:`mirror_vector`); the hip's anchor and each offset mirror as the link that
     holds them."""
-    from quadtrack.robot.description import LEG_NAMES, LEG_SIDES
-
     sx, sy = LEG_SIDES[k]
     o0 = mirror_vector(hip, sx, sy, flips[0])
     o1 = o0 + mirror_vector(offsets[0], sx, sy, flips[1])
@@ -202,8 +201,3 @@ def mirrored_leg_fields(k: int, hip, offsets, foot_radius: float, links, joints,
 
 def _t(v) -> Vec3:
     return (float(v[0]), float(v[1]), float(v[2]))
-
-
-# at the end: description imports this module at its own end (RobotDescription.legs), this one its
-# JointActuation, whichever is imported first
-from quadtrack.robot.description import JointActuation  # noqa: E402

@@ -29,7 +29,7 @@ from quadtrack.geometry import camera_rotation_in_body, matrix_to_quat, rot_x, r
 from quadtrack.robot.camera_frames import PIXEL_PITCH, mujoco_from_opencv, mujoco_principal_offset
 from quadtrack.robot.description import LEG_NAMES, LEG_SIDES, JointActuation, LinkInertial, RobotDescription
 from quadtrack.robot.mass_properties import arm_link_inertials, cylinder_inertia, gripper_inertial
-from quadtrack.robot.model import RobotNames
+from quadtrack.robot.robot_names import RobotNames
 
 #: Collision bits (contype, conaffinity): robot geoms touch the ground and the graspable object but
 #: not each other; the fingers also touch the object's own bit.

@@ -266,7 +266,8 @@ def invalid_configs(out_dir: Path, command_line: Callable[[list[str]], int] | No
 
 def nan_dump_replay(out_dir: Path) -> str:
     """A NaN in the gyro latches the stop and writes a dump; ``quadtrack replay`` reproduces it."""
-    from quadtrack.experiments.debug.nan_dump import DUMP_NAME, replay
+    from quadtrack.experiments.debug.nan_dump import DUMP_NAME
+    from quadtrack.experiments.debug.nan_replay import replay
 
     dump_dir = out_dir / "nan_dump"
     r = _run(FaultClass("nan_dump", "", (FaultSpec("sensor", T_FAULT, 0.1, channel="gyro", index=1),)), dump_dir)

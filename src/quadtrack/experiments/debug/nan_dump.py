@@ -11,18 +11,17 @@ the estimate or a torque), the run writes ``nan_dump.npz`` into its output folde
 * ``estimator_x``, ``estimator_P``: the Kalman estimator's state and covariance; ``grf``: the MPC's
   forces; ``command``: the locomotion command applied; ``safe_stop_json``: the latch record.
 
-``quadtrack replay DUMP`` reruns the configuration from its start, deterministically (the same
-seed, no wall-clock dependence when the MPC has no time budget), to the same latch, and compares
-every array of the dump with the rerun's (``compare_dumps``).
+``quadtrack replay DUMP`` (``experiments.debug.nan_replay``) reruns the configuration from its
+start, deterministically (the same seed, no wall-clock dependence when the MPC has no time
+budget), to the same latch, and compares every array of the dump with the rerun's
+(``compare_dumps``).
 """
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import logging
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -106,28 +105,3 @@ def compare_dumps(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> dict[st
                 diff = np.abs(x - y)
             out[key] = float(np.max(np.where(np.isnan(diff), np.inf, diff)))
     return out
-
-
-def replay(path: Path) -> dict:
-    """Rerun the dump at ``path``; returns ``{"identical", "t_s", "step", "max_abs_difference": {...}}``."""
-    from quadtrack.experiments.run.config import RunConfig, from_dict
-    from quadtrack.experiments.run.dynamic_run import run_dynamic
-
-    dump = load_dump(path)
-    try:
-        data = json.loads(str(dump["config_json"]))
-    except json.JSONDecodeError as exc:
-        raise ConfigError(f"dump {path}: config_json is not valid JSON: {exc}") from None
-    config = from_dict(RunConfig, data, f"{path}:config")
-    t_latch = float(dump["t"])
-    # to the latch and one servo period beyond it (the latch happens inside that run, at the same step)
-    config = dataclasses.replace(config, duration=t_latch + 2.0 / config.rates.servo_hz, settle=0.0, video=False)
-    with tempfile.TemporaryDirectory(prefix="quadtrack-replay-") as tmp:
-        run_dynamic(config, out_dir=Path(tmp))
-        again = Path(tmp) / DUMP_NAME
-        if not again.exists():
-            return {"identical": False, "t_s": t_latch, "step": int(dump["step"]),
-                    "why": "the rerun did not latch a NaN safe stop", "max_abs_difference": {}}
-        diff = compare_dumps(dump, load_dump(again))
-    return {"identical": all(v == 0.0 for v in diff.values()), "t_s": t_latch, "step": int(dump["step"]),
-            "max_abs_difference": diff}
