@@ -85,3 +85,17 @@ def test_no_function_takes_more_than_8_parameters_but_the_listed():
 def test_the_count_is_of_parameters_without_self(source, expected):
     fn = next(n for n in ast.walk(ast.parse(source)) if isinstance(n, ast.FunctionDef))
     assert parameter_count(fn) == expected
+
+
+def test_the_tests_oracles_have_no_second_version_in_src():
+    """What ``tests/oracle_*.py`` defines (front doors and NumPy oracles only the tests call) is
+    defined nowhere in ``src/``: the loop has one implementation, the compiled one."""
+    tests = Path(__file__).resolve().parent
+    oracle_names = {n.name for p in tests.glob("oracle_*.py") for n in ast.parse(p.read_text()).body
+                    if isinstance(n, ast.FunctionDef | ast.ClassDef)}
+    assert {"leg_torques", "LegReference", "SwingTrajectory", "reference_trajectory", "state_vector",
+            "centroid_rate", "sphere_point_rate"} <= oracle_names
+    in_src = sorted({name.split("::")[1] for name, _ in _functions()} & oracle_names)
+    classes = sorted({n.name for p in SRC.rglob("*.py") for n in ast.walk(ast.parse(p.read_text()))
+                      if isinstance(n, ast.ClassDef)} & oracle_names)
+    assert not in_src and not classes, in_src + classes

@@ -115,8 +115,7 @@ def test_config_round_trips_through_json():
 def _matrix_form_torques(ctrl, t, joints, swing_start):
     """The torque tick's references written with numpy and SwingTrajectory (the form the float loop
     replaced), then eq:leg_control."""
-    from quadtrack.locomotion.leg_control import LegReference, leg_torques
-    from quadtrack.locomotion.swing import SwingTrajectory
+    from oracle_legs import LegReference, SwingTrajectory, leg_torques
 
     est, gait = ctrl.estimate, ctrl.gait_at(t)
     stance, R = gait.contact(t), est.R_I_B

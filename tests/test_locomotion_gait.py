@@ -5,10 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from oracle_legs import SwingTrajectory
 from quadtrack.errors import ConfigError
 from quadtrack.locomotion.footholds import FootholdConfig, raibert_footholds
 from quadtrack.locomotion.gait import STAND, GaitConfig, PhaseGait
-from quadtrack.locomotion.swing import SwingTrajectory, quintic
+from quadtrack.locomotion.swing import quintic
 
 SHOULDERS = np.array([[0.24, -0.134, 0], [0.24, 0.134, 0], [-0.24, -0.134, 0], [-0.24, 0.134, 0]])
 

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from oracle_legs import LegReference, leg_torques
 from quadtrack.geometry import euler_zyx_to_matrix
-from quadtrack.locomotion.leg_control import LegControlConfig, LegReference, leg_torques
+from quadtrack.locomotion.leg_control import LegControlConfig
 from quadtrack.locomotion.leg_model import make_leg_models
 from quadtrack.robot.description import LegDescription
 

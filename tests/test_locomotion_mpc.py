@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
+from oracle_srb import reference_trajectory, state_vector
 from quadtrack.errors import ConfigError, SolverError
 from quadtrack.geometry import rot_z, skew
 from quadtrack.locomotion.mpc import (
@@ -20,10 +21,9 @@ from quadtrack.locomotion.mpc_problem import (
     BodyCommand,
     MpcProblemConfig,
     build_mpc_qp,
-    reference_trajectory,
 )
 from quadtrack.locomotion.qp_solvers import QpSolver, available_backends, kkt_residuals, make_solver
-from quadtrack.locomotion.srb_model import GRAV, NU, NX, OMEGA, POS, THETA, VEL, SrbParams, state_vector
+from quadtrack.locomotion.srb_model import GRAV, NU, NX, OMEGA, POS, THETA, VEL, SrbParams
 
 FEET = np.array([[0.24, 0.134, -0.38], [0.24, -0.134, -0.38], [-0.24, 0.134, -0.38], [-0.24, -0.134, -0.38]])
 SRB = SrbParams()

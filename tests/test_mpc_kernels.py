@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from oracle_srb import reference_trajectory, state_vector
 from quadtrack.errors import ConfigError
 from quadtrack.locomotion import mpc_kernels
 from quadtrack.locomotion.mpc import STATUS_OK, STATUS_WEIGHT_SPLIT, ConvexMpc, MpcConfig
@@ -18,10 +19,9 @@ from quadtrack.locomotion.mpc_problem import (
     BodyCommand,
     MpcProblemConfig,
     build_mpc_qp,
-    reference_trajectory,
 )
 from quadtrack.locomotion.qp_solvers import bounds_crossed, stack_bounds
-from quadtrack.locomotion.srb_model import GRAV, NU, NX, OMEGA, POS, THETA, VEL, SrbParams, state_vector
+from quadtrack.locomotion.srb_model import GRAV, NU, NX, OMEGA, POS, THETA, VEL, SrbParams
 
 FEET = np.array([[0.24, 0.134, -0.38], [0.24, -0.134, -0.38], [-0.24, 0.134, -0.38], [-0.24, -0.134, -0.38]])
 SRB = SrbParams(mass=26.3, inertia=((0.12, 0.003, -0.01), (0.003, 0.45, 0.002), (-0.01, 0.002, 0.47)))

@@ -120,10 +120,11 @@ def test_copies_of_the_target_markers_elsewhere_do_not_move_the_features(world):
 
 
 def test_an_infeasible_copy_is_found_infeasible_by_the_backend():
+    from oracle_srb import state_vector
     from quadtrack.locomotion.mpc import ConvexMpc
     from quadtrack.locomotion.mpc_problem import BodyCommand
     from quadtrack.locomotion.qp_solvers import make_solver
-    from quadtrack.locomotion.srb_model import SrbParams, state_vector
+    from quadtrack.locomotion.srb_model import SrbParams
 
     feet = np.array([[0.24, 0.134, 0.0], [0.24, -0.134, 0.0], [-0.24, 0.134, 0.0], [-0.24, -0.134, 0.0]])
     x0 = state_vector([0, 0, 0], [0, 0, 0.38], [0, 0, 0], [0, 0, 0])

@@ -56,9 +56,10 @@ def record_trot(vx: float, seconds: float) -> list[tuple]:
 
 
 def synthetic_trot(vx: float, seconds: float) -> list[tuple]:
+    from quadtrack.geometry import GRAVITY
     from quadtrack.locomotion.gait import PhaseGait
     from quadtrack.locomotion.mpc_problem import BodyCommand
-    from quadtrack.locomotion.srb_model import state_vector
+    from quadtrack.locomotion.srb_model import com_state
 
     gait = PhaseGait()
     hips = np.array([[0.24, -0.134], [0.24, 0.134], [-0.24, -0.134], [-0.24, 0.134]])
@@ -67,7 +68,9 @@ def synthetic_trot(vx: float, seconds: float) -> list[tuple]:
         t = 0.01 * k
         p = np.array([vx * t, 0.0, 0.46])
         rp = 0.02 * np.sin(2 * np.pi * t / gait.config.period + np.array([0.0, 1.0]))
-        x0 = state_vector([rp[0], rp[1], 0.0], p, [0.1 * rp[1], 0.1 * rp[0], 0], [vx, 0, 0])
+        # the loop's own state builder (plan_inputs): the CoM at the frame's origin, level heading
+        x0 = com_state(np.array([rp[0], rp[1], 0.0]), p, np.array([vx, 0.0, 0.0]), np.eye(3),
+                       np.array([0.1 * rp[1], 0.1 * rp[0], 0.0]), np.zeros(3), GRAVITY)
         feet = np.zeros((4, 3))
         feet[:, :2] = p[:2] + hips
         contacts = gait.schedule(t, 10, 0.03)

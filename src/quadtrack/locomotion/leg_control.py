@@ -22,8 +22,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from quadtrack.errors import ConfigError, require
-from quadtrack.locomotion import leg_kernels as K
-from quadtrack.locomotion.leg_model import LegModel
 
 Array = np.ndarray
 
@@ -57,42 +55,3 @@ class LegControlConfig:
     def gain_rows(self) -> Array:
         """(4, 3) rows ``kp_stance, kd_stance, kp_swing, kd_swing`` for ``leg_kernels``."""
         return np.array([self.kp_stance, self.kd_stance, self.kp_swing, self.kd_swing], dtype=float)
-
-
-@dataclass
-class LegReference:
-    """References of the four feet in B: position (m), velocity (m/s), acceleration (m/s^2), each (4, 3)."""
-
-    p: Array
-    v: Array
-    a: Array
-
-
-def leg_torques(
-    models: list[LegModel],
-    q: Array,
-    dq: Array,
-    stance: Array,
-    ref: LegReference,
-    grf_world: Array,
-    R_I_B: Array,
-    config: LegControlConfig,
-) -> Array:
-    """Joint torques (12,) (N m) in ``LEG_NAMES`` order.
-
-    Args:
-        models: the four leg models.  q, dq: leg joints (12,) (rad, rad/s).
-        stance: (4,) bool, which legs apply the MPC force.
-        ref: foot references in B.  grf_world: MPC ground reaction forces (4, 3), world (N).
-        R_I_B: estimated base attitude (3, 3).
-    """
-    params = np.array([m.params for m in models])
-    return K.leg_control_law(params, np.asarray(q, float).reshape(12), np.asarray(dq, float).reshape(12),
-                             np.asarray(stance, dtype=np.bool_), _f64(ref.p), _f64(ref.v), _f64(ref.a),
-                             _f64(grf_world), _f64(R_I_B), config.gain_rows(), bool(config.swing_feedforward),
-                             float(config.torque_scale))
-
-
-def _f64(x) -> Array:
-    # one memory layout for the compiled kernel (one specialisation, no copies when already right)
-    return np.ascontiguousarray(x, dtype=float)

@@ -147,7 +147,7 @@ class ConvexMpc:
 
         Args:
             t: controller time (s); only differences matter (plan replay, warm start shift).
-            x0: SRB state (13,) — see ``srb_model.state_vector`` (CoM position, world velocities).
+            x0: SRB state (13,) — see ``srb_model.com_state`` (CoM position, world velocities).
             foot_positions: world foot positions (m): (4, 3) now, or (N, 4, 3) per step (current
                 positions for stance feet, planned footholds for feet that touch down later).
             contacts: (N, 4) bool stance schedule, row ``k`` for the interval ``[t + k dt, t + (k+1) dt)``.

@@ -60,7 +60,10 @@ def integrate_command(x, y, yaw, vx, vy, yaw_rate, dt):
 @jit
 def reference_kernel(x0, vx, vy, yaw_rate, height, pitch, has_origin, ox, oy, oyaw, dt, x_ref):
     """Fill ``x_ref`` (N, 13) with the command integrated from ``(x, y, yaw)`` of ``x0`` (or the
-    origin when ``has_origin``), as ``mpc_problem.reference_trajectory`` documents.
+    origin ``(ox, oy, oyaw)`` (m, m, rad) when ``has_origin``): roll zero, pitch ``pitch``, height
+    ``height`` (sec:mpc: "the desired position and Euler angles can be obtained by integrating").
+    A caller that integrates its own origin from the command (clamped near the robot) gets
+    integral action on the velocity error from the position weights.
 
     Step ``k`` (1..N): ``(x, y, psi)_k`` is ``integrate_command`` of ``(x, y, psi)_{k-1}``; velocity
     ``Rz(psi_k) [vx, vy]``;

@@ -36,7 +36,7 @@ import numpy as np
 
 from quadtrack.errors import ConfigError, require
 from quadtrack.jit import all_finite, record
-from quadtrack.locomotion.mpc_kernels import condense_kernel, predict_kernel, reference_kernel
+from quadtrack.locomotion.mpc_kernels import condense_kernel, predict_kernel
 from quadtrack.locomotion.srb_model import N_LEGS, NU, NX, SrbParams
 
 Array = np.ndarray
@@ -212,29 +212,6 @@ class BodyCommand:
     yaw_rate: float = 0.0
     height: float = 0.40
     pitch: float = 0.0
-
-
-def reference_trajectory(x0: Array, command: BodyCommand, horizon: int, dt: float,
-                         origin: Array | None = None) -> Array:
-    """``X_ref`` (N, 13) integrated from the command, starting at ``origin = (x, y, yaw)`` (m, m, rad)
-    — by default the current planar position and yaw of ``x0``.
-
-    A caller that integrates its own reference origin from the command (and clamps it near the
-    robot) gets integral action on the velocity error from the position weights.
-
-    Roll is zero, pitch ``command.pitch``, height ``command.height``; step ``k`` (1..N) has yaw
-    ``psi_0 + k dt r`` and planar velocity ``Rz(psi_k) [vx, vy]`` (sec:mpc: "the desired position and
-    Euler angles can be obtained by integrating").
-    """
-    x0 = np.ascontiguousarray(x0, dtype=float)
-    x_ref = np.empty((horizon, NX))
-    has_origin = origin is not None
-    ox = oy = oyaw = 0.0
-    if has_origin:
-        ox, oy, oyaw = float(origin[0]), float(origin[1]), float(origin[2])
-    reference_kernel(x0, float(command.vx), float(command.vy), float(command.yaw_rate), float(command.height),
-                     float(command.pitch), has_origin, ox, oy, oyaw, float(dt), x_ref)
-    return x_ref
 
 
 def build_mpc_qp(

@@ -132,10 +132,3 @@ def com_state(rpy, position, velocity, R, omega_world, com_body, gravity):
     x0[11] = velocity[2] + (w[0] * rc[1] - w[1] * rc[0])
     x0[12] = gravity
     return x0
-
-
-def state_vector(rpy: Array, p: Array, omega_world: Array, v_world: Array, gravity: float = GRAVITY) -> Array:
-    """``x`` (13,) from roll-pitch-yaw (rad), CoM position (m), world angular velocity (rad/s) and
-    world CoM velocity (m/s): :func:`com_state` with the CoM at the frame's origin."""
-    f = lambda v: np.ascontiguousarray(v, dtype=float)  # noqa: E731
-    return com_state(f(rpy), f(p), f(v_world), np.eye(3), f(omega_world), np.zeros(3), float(gravity))

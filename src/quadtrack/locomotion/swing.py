@@ -14,11 +14,8 @@ feed-forward of eq:swing_leg_control see a continuous reference.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
-from quadtrack.errors import ConfigError, require
 from quadtrack.jit import jit
 
 Array = np.ndarray
@@ -34,29 +31,10 @@ def quintic(s: float) -> tuple[float, float, float]:
     return b, db, ddb
 
 
-@dataclass(frozen=True)
-class SwingTrajectory:
-    """One swing from ``p0`` to ``pf`` (world, m, (3,)) lasting ``duration`` (s) with apex ``height`` (m)."""
-
-    p0: Array
-    pf: Array
-    duration: float
-    height: float = 0.08
-
-    def __post_init__(self) -> None:
-        require(self.duration > 0, ConfigError, f"swing duration must be > 0 s, got {self.duration}")
-        require(self.height >= 0, ConfigError, f"swing height must be >= 0 m, got {self.height}")
-
-    def evaluate(self, s: float) -> tuple[Array, Array, Array]:
-        """Position (m), velocity (m/s), acceleration (m/s^2), each (3,), at progress ``s`` in [0, 1]."""
-        p0, pf = tuple(np.asarray(self.p0, float).tolist()), tuple(np.asarray(self.pf, float).tolist())
-        out = swing_point(p0, pf, float(self.duration), float(self.height), float(s))
-        return np.array(out[0:3]), np.array(out[3:6]), np.array(out[6:9])
-
-
 @jit
 def swing_point(p0, pf, duration: float, height: float, s: float) -> tuple[float, ...]:
-    """``SwingTrajectory(p0, pf, duration, height).evaluate(s)`` as nine floats ``(p, v, a)``, for the
+    """One swing from ``p0`` to ``pf`` lasting ``duration`` (s) with apex ``height`` (m) above the
+    higher end, at progress ``s`` in [0, 1]: position, velocity, acceleration as nine floats ``(p, v, a)``, for the
     torque loop (``p0``, ``pf``: three floats each as tuples, world (m); compiled, ``leg_kernels``
     calls it)."""
     T = duration

@@ -3,9 +3,10 @@
 Equations (paper labels):
 
 * eq:SphericalProjection  ``s_i = q_i / |q_i| = Q_i / |Q_i|``
-* eq:KinematicSphere      ``s_i_dot = -[Omega_c]x s_i - pi_i / r_i (v_c - v_T)``, ``pi_i = I - s_i s_i^T``
-* eq:ho                   ``h = (1/m) sum s_i``,  ``L = (1/m) sum pi_i / |Q_i|``
-* eq:ho_dot               ``h_dot = -[Omega_c]x h - L (v_c - v_T)``
+* eq:ho                   ``h = (1/m) sum s_i``,  ``L = (1/m) sum pi_i / |Q_i|``, ``pi_i = I - s_i s_i^T``
+
+(eq:KinematicSphere and eq:ho_dot, the rates these obey, are the tests' oracles:
+``tests/oracle_spherical.py``.)
 
 ``L`` needs the depths ``|Q_i|``; the controller computes it only for the virtual points of the arm
 (whose depths follow from kinematics).  The target's ``h_o`` needs image rays only.
@@ -16,7 +17,6 @@ from __future__ import annotations
 import numpy as np
 
 from quadtrack.errors import FeatureError
-from quadtrack.geometry import skew
 
 #: The fewest points for which L is positive definite (paper, after eq:ho_ho_dot).
 MIN_POINTS = 2
@@ -57,20 +57,3 @@ def interaction_matrix(points: np.ndarray) -> np.ndarray:
     r = np.linalg.norm(points, axis=1)
     outer = np.einsum("mi,mj->mij", s, s)
     return ((np.eye(3)[None] - outer) / r[:, None, None]).mean(axis=0)
-
-
-def sphere_point_rate(points: np.ndarray, omega_c: np.ndarray, v_c: np.ndarray, v_t: np.ndarray) -> np.ndarray:
-    """``s_i_dot`` (m, 3) of points Q_i (m, 3) moving at ``v_t`` seen by a camera moving at
-    ``(v_c, omega_c)``, all in the camera frame — eq:KinematicSphere."""
-    s = spherical_projection(points)
-    r = np.linalg.norm(points, axis=1)
-    rot = -(s @ skew(omega_c).T)
-    dv = np.asarray(v_c) - np.asarray(v_t)
-    trans = -(dv[None, :] - (s @ dv)[:, None] * s) / r[:, None]
-    return rot + trans
-
-
-def centroid_rate(points: np.ndarray, omega_c: np.ndarray, v_c: np.ndarray, v_t: np.ndarray) -> np.ndarray:
-    """``h_dot = -[Omega_c]x h - L (v_c - v_T)`` (3,) — eq:ho_dot."""
-    h = centroid(spherical_projection(points))
-    return -skew(omega_c) @ h - interaction_matrix(points) @ (np.asarray(v_c) - np.asarray(v_t))
