@@ -221,45 +221,74 @@ class Supervisor:
              grasping: bool = False, exposed_at: float | None = None) -> IbvsOutput:
         """One 30 Hz update: the servo's output with the behaviour's commands, state and posture
         (``exposed_at``: when the frame of ``pixels`` was exposed, ``IbvsController.step``)."""
-        c = self.config
         out = self.ibvs.step(t, dt, pixels, base, q_arm, reference_pitch=self.pitch, ready_shift=self.reach_shift,
                              exposed_at=exposed_at)
-        track = self.ibvs.track
         R = base.R_I_B
-        if not out.lost and not out.coasting:
+        seen = not out.lost and not out.coasting
+        have_track, p_B = self._observe(t, seen, R)
+        self.state = self._next_state(t, out.lost, grasping, have_track)
+        camera_world = self._remember(t, seen, base)
+        search = self._search(t, R, camera_world) if self.state == SEARCHING else None
+        self._slew_posture(dt, self._target_height(have_track, base), None if search is None else search[2])
+        cmd = self._command(out.command, q_arm, search, self._yaw_rate(R, p_B), R)
+        v_hat = self.ibvs.track.velocity if have_track else out.v_T_hat_world
+        if self.ibvs.observer is not None:
+            v_hat = out.v_T_hat_world
+        return dataclasses.replace(out, command=cmd, state=self.state, posture=(self.height_offset, self.pitch),
+                                   v_T_hat_world=v_hat)
+
+    def _observe(self, t: float, seen: bool, R_I_B: np.ndarray) -> tuple[bool, np.ndarray | None]:
+        """``(have_track, target in the body (3,) or None)`` of this tick; a seen target renews
+        ``last_seen_t`` and the bearing."""
+        if seen:
             self.last_seen_t = t
-        have_track = track.initialized and self.last_seen_t is not None
-        p_B = self._target_in_body(R) if have_track else None
+        have_track = self.ibvs.track.initialized and self.last_seen_t is not None
+        p_B = self._target_in_body(R_I_B) if have_track else None
         if p_B is not None:
             self.last_bearing = self._bearing(p_B)
+        return have_track, p_B
 
-        if out.lost:
+    def _next_state(self, t: float, lost: bool, grasping: bool, have_track: bool) -> int:
+        """The behaviour after this tick (module docstring): lost or searching without a detection,
+        grasping on request, else tracking near and ahead, approaching otherwise (with hysteresis)."""
+        c = self.config
+        if lost:
             recent = have_track and t - self.last_seen_t <= c.predict_time
-            self.state = LOST if recent else SEARCHING
-        elif grasping:
-            self.state = GRASPING
-        else:
-            range_h = float(np.hypot(*track.position[:2]))
-            bearing = abs(self.last_bearing)
-            if self.state == TRACKING:
-                leave = range_h > c.approach_range or bearing > 2.0 * c.track_bearing
-                self.state = APPROACHING if leave else TRACKING
-            else:
-                near = range_h <= c.track_range and bearing <= c.track_bearing
-                self.state = TRACKING if near else APPROACHING
-        target_height = None
-        if have_track and base.p_B is not None and self.state != SEARCHING:
-            camera_height = float(base.p_B[2] + (R @ self.t_B_c)[2])
-            target_height = camera_height + float(track.position[2])
+            return LOST if recent else SEARCHING
+        if grasping:
+            return GRASPING
+        track = self.ibvs.track
+        range_h = float(np.hypot(*track.position[:2]))
+        bearing = abs(self.last_bearing)
+        if self.state == TRACKING:
+            leave = range_h > c.approach_range or bearing > 2.0 * c.track_bearing
+            return APPROACHING if leave else TRACKING
+        near = range_h <= c.track_range and bearing <= c.track_bearing
+        return TRACKING if near else APPROACHING
+
+    def _remember(self, t: float, seen: bool, base: BaseState) -> np.ndarray | None:
+        """The search's clock (reset outside a search, started at its first tick) and the world
+        point where the target was last seen; returns the camera's world position (3,) or None."""
         if self.state != SEARCHING:
             self.search_start, self._scan_start, self._returned = None, None, False
         elif self.search_start is None:
             self.search_start = t
+        R = base.R_I_B
         camera_world = None if base.p_B is None else np.asarray(base.p_B, float) + R @ self.t_B_c
-        if not out.lost and not out.coasting and camera_world is not None and track.initialized:
-            self.last_seen_world = camera_world + track.position
-        search = self._search(t, R, camera_world) if self.state == SEARCHING else None
-        self._slew_posture(dt, target_height, None if search is None else search[2])
+        if seen and camera_world is not None and self.ibvs.track.initialized:
+            self.last_seen_world = camera_world + self.ibvs.track.position
+        return camera_world
+
+    def _target_height(self, have_track: bool, base: BaseState) -> float | None:
+        """The tracked target's height above the ground (m), or None when there is none to keep in view."""
+        if not (have_track and base.p_B is not None and self.state != SEARCHING):
+            return None
+        camera_height = float(base.p_B[2] + (base.R_I_B @ self.t_B_c)[2])
+        return camera_height + float(self.ibvs.track.position[2])
+
+    def _yaw_rate(self, R_I_B: np.ndarray, p_B: np.ndarray | None) -> float:
+        """Turn toward the target's bearing; near it (tracking, grasping) to the board's heading."""
+        c = self.config
         yaw_rate = c.yaw_gain * self.last_bearing if p_B is not None else 0.0
         heading = self.ibvs.target_heading
         if heading is not None:
@@ -267,9 +296,14 @@ class Supervisor:
         if self.state in (TRACKING, GRASPING) and heading is not None:
             # near the target, face it: the virtual points (fixed to the arm base) then have the
             # board's attitude, and the gripper meets the object square on
-            yaw = yaw_of(R)
+            yaw = yaw_of(R_I_B)
             yaw_rate = c.yaw_gain * ((heading - yaw + math.pi) % (2 * math.pi) - math.pi)
-        cmd = out.command
+        return yaw_rate
+
+    def _command(self, cmd: ReferenceCommand, q_arm: np.ndarray, search, yaw_rate: float,
+                 R_I_B: np.ndarray) -> ReferenceCommand:
+        """The state's command: the search's or the follow's walk with the arm back at ready, or the
+        paper's law (tracking, grasping); limited in speed and yaw rate."""
         dof = len(q_arm)
         if self.state == SEARCHING:
             v, yaw_rate, _ = search
@@ -277,13 +311,8 @@ class Supervisor:
         elif self.state in (LOST, APPROACHING):
             v = self._follow()
             cmd = ReferenceCommand(v, np.zeros(3), self._ready(q_arm) if dof else np.zeros(0), False)
-        v_B, yaw_rate = self._limit(cmd.v_B, yaw_rate, R)
-        cmd = ReferenceCommand(v_B, np.array([0.0, 0.0, yaw_rate]), cmd.q_arm_dot, cmd.arm_active)
-        v_hat = track.velocity if have_track else out.v_T_hat_world
-        if self.ibvs.observer is not None:
-            v_hat = out.v_T_hat_world
-        return dataclasses.replace(out, command=cmd, state=self.state, posture=(self.height_offset, self.pitch),
-                                   v_T_hat_world=v_hat)
+        v_B, yaw_rate = self._limit(cmd.v_B, yaw_rate, R_I_B)
+        return ReferenceCommand(v_B, np.array([0.0, 0.0, yaw_rate]), cmd.q_arm_dot, cmd.arm_active)
 
     def _search(self, t: float, R_I_B: np.ndarray, camera_world: np.ndarray | None
                 ) -> tuple[np.ndarray, float, float | None]:
