@@ -277,21 +277,10 @@ def read_description(model, names, template: RobotDescription | None = None, *,
     folded = tuple(template.arm.folded_pose if folded_pose is None else folded_pose)
     height = template.nominal_height if nominal_height is None else float(nominal_height)
     ref = _Reference(model, names.base_body)
-    base = ref.base
-    require(len(names.leg_joints) == 12 and len(names.foot_geoms) == 4, ModelError,
-            "legs: 4 legs of 3 joints (hip, thigh, calf) and a foot each are needed")
-    repeated = sorted({n for n in names.leg_joints if list(names.leg_joints).count(n) > 1})
-    require(not repeated, ModelError, f"legs: joint {repeated[0] if repeated else ''!r} is given to more than one "
-            "leg joint; allowed: 12 different joints")
-    leg_j = [[_hinge(model, names.leg_joints[3 * k + i], f"leg {LEG_NAMES[k]} {_LEG_LINKS[i]} joint")
-              for i in range(3)] for k in range(4)]
-    arm_j = [_hinge(model, n, f"arm joint {i + 1}") for i, n in enumerate(names.arm_joints)]
-    require(len(arm_j) == len(ready) == len(folded), ModelError,
-            f"arm: the model's arm has {len(arm_j)} joints; the ready and folded poses have {len(ready)} and "
-            f"{len(folded)}")
+    leg_j, arm_j = _joints(model, names, len(ready), len(folded))
     owners = {int(model.jnt_bodyid[j]): f"{LEG_NAMES[k]}:{i}" for k in range(4) for i, j in enumerate(leg_j[k])}
     owners.update({int(model.jnt_bodyid[j]): f"arm:{i}" for i, j in enumerate(arm_j)})
-    groups = _groups(model, base, owners)
+    groups = _groups(model, ref.base, owners)
 
     # legs: four general three-hinge chains (robot.leg_reading)
     def actuation(k: int, i: int, j: int) -> JointActuation:
@@ -306,7 +295,44 @@ def read_description(model, names, template: RobotDescription | None = None, *,
     leg = dataclasses.replace(template.leg, hip_joint=chains[0].joints[0], thigh_joint=chains[0].joints[1],
                               calf_joint=chains[0].joints[2])
 
-    # arm chain
+    chain, T_B_S, inertials, ee = _arm_chain(model, ref, names, arm_j, groups)
+    yaw, pitch, roll = matrix_to_euler_zyx(T_B_S[:3, :3])
+    arm = ArmDescription(links=(), chain=chain, mount_position=tuple(float(v) for v in T_B_S[:3, 3]),
+                         mount_rpy=(float(roll), float(pitch), float(yaw)), ready_pose=ready, folded_pose=folded)
+
+    # mass
+    trunk = _in_frame(np.eye(4), *ref.inertia(groups["trunk"]))
+    mass_model = MassModel(trunk=trunk, arm_links=tuple(inertials),
+                           total_mass=float(model.body_subtreemass[ref.base]))
+    t = trunk.inertia
+    base_desc = BaseDescription(mass=trunk.mass, inertia=(t[0], t[1], t[2]), com=trunk.com, size=template.base.size)
+    arm_inertial = _arm_inertial(model, names, template.arm_inertial, arm_j, inertials, arm_torque_limits)
+    gripper_desc = _gripper(model, names, template, ee, gripper or {})
+    camera = _camera(ref, names.onboard_camera, groups["trunk"], camera_intrinsics, template.camera)
+    return RobotDescription(arm=arm, camera=camera, nominal_height=height, base=base_desc, leg=leg,
+                            arm_inertial=arm_inertial, gripper=gripper_desc, mass_model=mass_model, legs=chains)
+
+
+def _joints(model, names, n_ready: int, n_folded: int) -> tuple[list[list[int]], list[int]]:
+    """The leg joints' ids (4 legs x (hip, thigh, calf)) and the arm's (dof), checked: 12 different
+    leg hinges, and as many arm joints as the ready and folded poses have angles."""
+    require(len(names.leg_joints) == 12 and len(names.foot_geoms) == 4, ModelError,
+            "legs: 4 legs of 3 joints (hip, thigh, calf) and a foot each are needed")
+    repeated = sorted({n for n in names.leg_joints if list(names.leg_joints).count(n) > 1})
+    require(not repeated, ModelError, f"legs: joint {repeated[0] if repeated else ''!r} is given to more than one "
+            "leg joint; allowed: 12 different joints")
+    leg_j = [[_hinge(model, names.leg_joints[3 * k + i], f"leg {LEG_NAMES[k]} {_LEG_LINKS[i]} joint")
+              for i in range(3)] for k in range(4)]
+    arm_j = [_hinge(model, n, f"arm joint {i + 1}") for i, n in enumerate(names.arm_joints)]
+    require(len(arm_j) == n_ready == n_folded, ModelError,
+            f"arm: the model's arm has {len(arm_j)} joints; the ready and folded poses have {n_ready} and "
+            f"{n_folded}")
+    return leg_j, arm_j
+
+
+def _arm_chain(model, ref, names, arm_j: list[int], groups):
+    """The arm as a serial chain from its base body S to the end-effector site, with ``T_B_S``
+    (4, 4), each link's inertia in its joint's frame and the site's id."""
     s_body = element_id(model, "body", names.arm_base_body, "arm base body")
     T_B_S = ref.body(s_body)
     prev_body, T_prev = s_body, T_B_S
@@ -339,23 +365,19 @@ def read_description(model, names, template: RobotDescription | None = None, *,
     F_E = np.linalg.solve(T_prev, T_E)
     chain = SerialChain(tuple(joints), ee_pos=tuple(float(v) for v in F_E[:3, 3]),
                         ee_quat=tuple(float(v) for v in matrix_to_quat(F_E[:3, :3])))
-    yaw, pitch, roll = matrix_to_euler_zyx(T_B_S[:3, :3])
-    arm = ArmDescription(links=(), chain=chain, mount_position=tuple(float(v) for v in T_B_S[:3, 3]),
-                         mount_rpy=(float(roll), float(pitch), float(yaw)), ready_pose=ready, folded_pose=folded)
+    return chain, T_B_S, inertials, ee
 
-    # mass
-    trunk = _in_frame(np.eye(4), *ref.inertia(groups["trunk"]))
-    mass_model = MassModel(trunk=trunk, arm_links=tuple(inertials), total_mass=float(model.body_subtreemass[base]))
-    t = trunk.inertia
-    base_desc = BaseDescription(mass=trunk.mass, inertia=(t[0], t[1], t[2]), com=trunk.com, size=template.base.size)
+
+def _arm_inertial(model, names, ti, arm_j: list[int], inertials, arm_torque_limits):
+    """The arm's masses, torque limits and passive joint terms from the model (``ti``, the
+    template's, gives what a model does not carry: the base's size, the links' radii)."""
     dof = len(arm_j)
-    ti = template.arm_inertial
     same = len(ti.link_masses) == dof
     peaks = tuple(torque_limit(model, j, f"arm joint {i + 1} {names.arm_joints[i]!r}",
                                None if arm_torque_limits is None else arm_torque_limits[i])
                   for i, j in enumerate(arm_j))
     dofs = [int(model.jnt_dofadr[j]) for j in arm_j]
-    arm_inertial = ArmInertialDescription(
+    return ArmInertialDescription(
         base_mass=ti.base_mass, base_radius=ti.base_radius, base_height=ti.base_height,
         link_masses=tuple(li.mass for li in inertials), link_radii=ti.link_radii if same else (0.03,) * dof,
         torque_limits=peaks,
@@ -363,11 +385,6 @@ def read_description(model, names, template: RobotDescription | None = None, *,
         damping=tuple(float(model.dof_damping[d]) for d in dofs),
         frictionloss=tuple(float(model.dof_frictionloss[d]) for d in dofs),
         armature=tuple(float(model.dof_armature[d]) for d in dofs))
-
-    gripper_desc = _gripper(model, names, template, ee, gripper or {})
-    camera = _camera(ref, names.onboard_camera, groups["trunk"], camera_intrinsics, template.camera)
-    return RobotDescription(arm=arm, camera=camera, nominal_height=height, base=base_desc, leg=leg,
-                            arm_inertial=arm_inertial, gripper=gripper_desc, mass_model=mass_model, legs=chains)
 
 
 def _gripper(model, names, template: RobotDescription, ee_site: int, given: dict[str, Any]):
