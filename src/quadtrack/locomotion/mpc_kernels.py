@@ -172,13 +172,21 @@ def condense_kernel(x0, x_ref, r_feet, contacts, model, H, g, var_index, rzt, b_
     The outputs are the caller's arrays (Numba returns arrays to Python at a cost of about 1 us
     each, more than some of the sums below).
     """
-    I_inv, w, mass, dt, alpha = model.I_inv, model.w, model.mass, model.dt, model.alpha
-    N = x_ref.shape[0]
-    h = 0.5 * dt * dt
-    dt2 = dt * dt
-    inv_m2 = 1.0 / (mass * mass)
+    rz_sums = _yaw_frames(x0, x_ref, rzt)
+    _angular_inputs(rzt, model.I_inv, r_feet, b_omega)
+    start = _stance_variables(contacts, var_index)
+    T, WT = _step_maps(rzt, rz_sums, model.w, model.dt)
+    bv, comp = _variable_columns(b_omega, var_index, start)
+    _hessian(T, WT, bv, comp, start, model, H)
+    e = _free_response(x0, x_ref, rz_sums, model.dt)
+    _gradient(T, e, b_omega, var_index, start, model, g)
 
-    # Rz_k^T at the start of each step and its running sum sum_{l<=k} Rz_l^T
+
+@jit
+def _yaw_frames(x0, x_ref, rzt):
+    """Fill ``rzt`` (N, 3, 3) with ``Rz_k^T`` at the start of each step (yaw of ``x0``, then of the
+    reference); returns their running sums ``sum_{l<=k} Rz_l^T`` (N, 3, 3)."""
+    N = x_ref.shape[0]
     rzt[:] = 0.0
     csum = np.empty((N, 3, 3))
     for k in range(N):
@@ -188,8 +196,13 @@ def condense_kernel(x0, x_ref, r_feet, contacts, model, H, g, var_index, rzt, b_
         for a in range(3):
             for b in range(3):
                 csum[k, a, b] = rzt[k, a, b] if k == 0 else csum[k - 1, a, b] + rzt[k, a, b]
+    return csum
 
-    # B_omega,k = (Rz_k I_B^-1) Rz_k^T [r_i]x, (N, 3, 12)
+
+@jit
+def _angular_inputs(rzt, I_inv, r_feet, b_omega):
+    """Fill ``b_omega`` (N, 3, 12) with ``B_omega,k = (Rz_k I_B^-1) Rz_k^T [r_i]x``."""
+    N = rzt.shape[0]
     RI = np.empty((3, 3))
     Iw = np.empty((3, 3))
     for k in range(N):
@@ -205,7 +218,12 @@ def condense_kernel(x0, x_ref, r_feet, contacts, model, H, g, var_index, rzt, b_
                 for b in range(3):
                     b_omega[k, a, 3 * i + b] = Iw[a, 0] * sk[0, b] + Iw[a, 1] * sk[1, b] + Iw[a, 2] * sk[2, b]
 
-    # variables: the stance columns, step by step (the order of flatnonzero over the (N, 12) input)
+
+@jit
+def _stance_variables(contacts, var_index):
+    """Fill ``var_index`` (n,) with the stance columns step by step (the order of flatnonzero over
+    the (N, 12) input); returns each step's first variable, (N + 1,) (the last: n)."""
+    N = contacts.shape[0]
     n = var_index.size
     start = np.zeros(N + 1, dtype=np.int64)
     v = 0
@@ -217,18 +235,32 @@ def condense_kernel(x0, x_ref, r_feet, contacts, model, H, g, var_index, rzt, b_
                     var_index[v] = 12 * k + 3 * i + c
                     v += 1
     start[N] = n
+    return start
 
-    # T_kj (k >= j), (N, N, 3, 3); zero above the diagonal
+
+@jit
+def _step_maps(rzt, csum, w, dt):
+    """``T_kj`` (k >= j) (N, N, 3, 3), how step j's angular input reaches the attitude at step k,
+    zero above the diagonal, and ``W_Theta T_kj``."""
+    N = rzt.shape[0]
+    h = 0.5 * dt * dt
+    dt2 = dt * dt
     T = np.zeros((N, N, 3, 3))
-    WT = np.zeros((N, N, 3, 3))  # W_Theta T_kj
+    WT = np.zeros((N, N, 3, 3))
     for j in range(N):
         for k in range(j, N):
             for a in range(3):
                 for b in range(3):
                     T[k, j, a, b] = h * rzt[j, a, b] + dt2 * (csum[k, a, b] - csum[j, a, b])
                     WT[k, j, a, b] = w[a] * T[k, j, a, b]
+    return T, WT
 
-    # per variable: its column of B_omega (3, n) and its force component (x, y, z = 0, 1, 2)
+
+@jit
+def _variable_columns(b_omega, var_index, start):
+    """Per variable: its column of ``B_omega`` (3, n) and its force component (x, y, z = 0, 1, 2), (n,)."""
+    N = b_omega.shape[0]
+    n = var_index.size
     bv = np.empty((3, n))
     comp = np.empty(n, dtype=np.int64)
     for k in range(N):
@@ -237,8 +269,18 @@ def condense_kernel(x0, x_ref, r_feet, contacts, model, H, g, var_index, rzt, b_
             comp[v] = col % 3
             for a in range(3):
                 bv[a, v] = b_omega[k, a, col]
+    return bv, comp
 
-    # the upper triangle, block row j <= block column l, rows written contiguously
+
+@jit
+def _hessian(T, WT, bv, comp, start, model, H):
+    """Fill ``H`` (n, n): the upper triangle block row j <= block column l, rows written
+    contiguously, plus ``2 alpha`` on the diagonal, then mirrored."""
+    w, dt, alpha = model.w, model.dt, model.alpha
+    N = T.shape[0]
+    n = bv.shape[1]
+    dt2 = dt * dt
+    inv_m2 = 1.0 / (model.mass * model.mass)
     Q = np.empty((3, n))      # M_jl B_omega,l of the column block's variables
     D = np.zeros((3, n))      # D_c / m^2 of those with force component c, 0 for the others
     d = np.empty(3)
@@ -287,8 +329,14 @@ def condense_kernel(x0, x_ref, r_feet, contacts, model, H, g, var_index, rzt, b_
         for b in range(a + 1, n):
             H[b, a] = H[a, b]
 
-    # free response error e_k = A_k x0 - x_ref,k (x_{k+1} with no input), then g per step
-    e = np.empty((N, 12))  # the g state has no weight
+
+@jit
+def _free_response(x0, x_ref, csum, dt):
+    """The free response's error ``e_k = A_k x0 - x_ref,k`` (N, 12) (``x_{k+1}`` with no input, in
+    closed form; the g state has no weight)."""
+    N = x_ref.shape[0]
+    h = 0.5 * dt * dt
+    e = np.empty((N, 12))
     g0 = x0[12]
     for k in range(N):
         t = (k + 1) * dt
@@ -300,6 +348,15 @@ def condense_kernel(x0, x_ref, r_feet, contacts, model, H, g, var_index, rzt, b_
             e[k, 9 + a] = x0[9 + a] - x_ref[k, 9 + a]
         e[k, 5] -= (k + 1) * (k + 1) * h * g0
         e[k, 11] -= t * g0
+    return e
+
+
+@jit
+def _gradient(T, e, b_omega, var_index, start, model, g):
+    """Fill ``g`` (n,) from the free response's error ``e``, step by step."""
+    w, dt, mass = model.w, model.dt, model.mass
+    N = T.shape[0]
+    dt2 = dt * dt
     u_rot = np.empty(3)
     u_lin = np.empty(3)
     for j in range(N):
