@@ -23,9 +23,7 @@ from quadtrack.arm.dynamics_model import set_floating_state
 from quadtrack.geometry import euler_zyx_to_matrix, matrix_to_euler_zyx, matrix_to_quat, quat_to_matrix
 from quadtrack.jit import ENABLED
 from quadtrack.locomotion import estimator_kernels as EK
-from quadtrack.locomotion import leg_kernels as LK
 from quadtrack.locomotion.estimator import EstimatorConfig, LinearKalmanEstimator, sparse_rows
-from quadtrack.locomotion.leg_control import LegControlConfig
 from quadtrack.locomotion.leg_model import make_leg_models
 from quadtrack.robot.description import LegDescription
 
@@ -301,16 +299,3 @@ def test_virtual_features_kernel_equals_numpy(frame):
         f = vc.features(q, R)
         for got, expected in zip((f.h_t, f.L_t, f.A, f.Q_prime, f.R_Cp_C), _features_numpy(vc, q, R), strict=True):
             np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12)
-
-
-@pytest.mark.skipif(not ENABLED, reason="Numba types only compiled calls")
-def test_a_record_is_typed_as_numba_types_its_fields():
-    """``jit.record`` keeps a record's type per instance: the type Numba gives the same tuple, and a
-    new record with other field types gets its own."""
-    from numba.core.typing.typeof import Purpose, _typeof_tuple, typeof
-
-    model = LK.LegTickModel(PARAMS, LegControlConfig().gain_rows(), 0.5, 0.175, 0.08, 0.02, True, 0.9)
-    assert typeof(model, Purpose.argument) == _typeof_tuple(model, None)
-    assert typeof(model, Purpose.argument) is typeof(model, Purpose.argument)
-    other = model._replace(params=np.asfortranarray(PARAMS))
-    assert typeof(other, Purpose.argument) == _typeof_tuple(other, None) != typeof(model, Purpose.argument)

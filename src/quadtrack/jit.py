@@ -103,35 +103,6 @@ def jit(fn: F) -> F:
     return _numba.njit(cache=CACHING, nogil=True)(fn)
 
 
-def record(cls: type) -> type:
-    """Class decorator for a ``NamedTuple`` parameter record passed to kernels.
-
-    Numba types a NamedTuple argument field by field in Python on every call (its native type
-    check handles only plain tuples), a few microseconds for a record of arrays at every tick.  A
-    record is built once and passed each tick, so its type is computed once per instance and kept
-    with the instance (a strong reference, so that its ``id`` is not reused while cached); the
-    fields' types cannot change under an existing record (an array's dtype, rank and layout are
-    fixed)."""
-    if not ENABLED:
-        return cls
-    from numba.core.typing.typeof import _typeof_tuple, typeof_impl
-
-    cache: dict[int, tuple] = {}
-
-    @typeof_impl.register(cls)
-    def _typeof_record(val, c):
-        hit = cache.get(id(val))
-        if hit is not None and hit[0] is val:
-            return hit[1]
-        ty = _typeof_tuple(val, c)
-        if len(cache) >= 256:  # records are few; tests make many
-            cache.clear()
-        cache[id(val)] = (val, ty)
-        return ty
-
-    return cls
-
-
 def reference(fn: Callable) -> Callable:
     """The Python original of a kernel made by :func:`jit` (the function itself when not compiled)."""
     return getattr(fn, "py_func", fn)

@@ -14,7 +14,7 @@ from typing import NamedTuple
 import numpy as np
 
 from quadtrack.geometry import GRAVITY, matrix_to_euler_zyx, quat_to_matrix
-from quadtrack.jit import jit, record
+from quadtrack.jit import jit
 from quadtrack.locomotion.leg_kernels import foot_kinematics
 
 Array = np.ndarray
@@ -74,7 +74,6 @@ def leg_measurement(params, R, gyro, q, dq, weight, noise):
     return y, r
 
 
-@record
 class FilterModel(NamedTuple):
     """The filter's constants (built once from the legs and ``EstimatorConfig``).
 

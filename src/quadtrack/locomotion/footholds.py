@@ -26,7 +26,7 @@ import numpy as np
 
 from quadtrack.errors import ConfigError, require
 from quadtrack.geometry import GRAVITY
-from quadtrack.jit import jit, record
+from quadtrack.jit import jit
 
 Array = np.ndarray
 
@@ -67,7 +67,6 @@ class FootholdConfig:
                               max_offset=float(self.max_offset), z=float(self.ground_height + self.foot_radius))
 
 
-@record
 class FootholdParams(NamedTuple):
     """The foothold law's constants (``FootholdConfig.params``): capture gain ``k`` (s), turning
     gain ``turn_gain = h / (2 g)`` (s^2; 0 without the turning term), ``max_offset`` (m) and the

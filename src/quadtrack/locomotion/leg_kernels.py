@@ -18,7 +18,7 @@ from typing import NamedTuple
 import numpy as np
 
 from quadtrack.geometry import GRAVITY, inv3
-from quadtrack.jit import jit, record
+from quadtrack.jit import jit
 from quadtrack.locomotion.swing import swing_point
 from quadtrack.robot.leg_chain_kernels import (  # noqa: F401 (the leg's formulas, re-exported for the loop)
     LIMITS,
@@ -169,7 +169,6 @@ def leg_control_law(params, q, dq, stance, ref_p, ref_v, ref_a, grf, R, gains, f
     return tau
 
 
-@record
 class LegTickModel(NamedTuple):
     """The torque tick's constants for one gait (built once from the description and the config).
 
@@ -191,7 +190,6 @@ class LegTickModel(NamedTuple):
     scale: float
 
 
-@record
 class LegTickWork(NamedTuple):
     """What the torque tick writes in place: the world lift-off points ``swing_start`` (4, 3) (m),
     each written when its leg lifts off, and the last tick's stance flags ``was_stance`` (4,) bool."""

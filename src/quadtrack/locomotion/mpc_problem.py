@@ -35,7 +35,7 @@ from typing import NamedTuple
 import numpy as np
 
 from quadtrack.errors import ConfigError, require
-from quadtrack.jit import all_finite, record
+from quadtrack.jit import all_finite
 from quadtrack.locomotion.mpc_kernels import condense_kernel, predict_kernel
 from quadtrack.locomotion.srb_model import N_LEGS, NU, NX, SrbParams
 
@@ -262,7 +262,6 @@ def build_mpc_qp(
                      x0=x0, x_ref=x_ref, linearisation=Linearisation(rzt, b_omega, srb, config))
 
 
-@record
 class MpcModel(NamedTuple):
     """The condensed QP's constants for one body and problem (built once, ``mpc_model``): the
     parameter record of ``mpc_kernels.condense_kernel``.

@@ -21,7 +21,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from quadtrack.jit import jit, record
+from quadtrack.jit import jit
 from quadtrack.locomotion.footholds import FootholdParams, raibert_footholds
 from quadtrack.locomotion.gait import contact_table, phase_and_contact, time_to_next_switch, touchdown_times
 from quadtrack.locomotion.leg_kernels import feet_in_world
@@ -30,7 +30,6 @@ from quadtrack.locomotion.srb_model import com_state
 Array = np.ndarray
 
 
-@record
 class PlanModel(NamedTuple):
     """The constants of ``plan_inputs`` (built from the description and the config; again when the
     arm's pose changes the CoM).
