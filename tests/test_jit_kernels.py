@@ -193,11 +193,11 @@ def test_floating_state_quaternion_matches_geometry(angles):
 @pytest.mark.parametrize("t", [0.2, 0.61, 1.234, 2.0])
 def test_plan_inputs_equal_the_numpy_composition(t):
     """plan_inputs (one compiled call) against the gait, footholds and SRB functions it fuses."""
-    from oracle_srb import state_vector
     from quadtrack.geometry import rot_z
     from quadtrack.locomotion.controller import LocomotionController
     from quadtrack.locomotion.footholds import raibert_footholds
     from quadtrack.locomotion.plan_inputs import plan_inputs
+    from quadtrack.locomotion.srb_model import state_vector
 
     ctrl = LocomotionController()
     c, walk, fc = ctrl.config, ctrl.walk, ctrl.footholds_config
@@ -299,3 +299,23 @@ def test_virtual_features_kernel_equals_numpy(frame):
         f = vc.features(q, R)
         for got, expected in zip((f.h_t, f.L_t, f.A, f.Q_prime, f.R_Cp_C), _features_numpy(vc, q, R), strict=True):
             np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12)
+
+
+def test_only_modules_that_define_kernels_key_the_cache():
+    """A module that only calls kernels (the runner) can change without a recompile; one that
+    defines a kernel or a kernel's parameter record cannot."""
+    from quadtrack.jit import _defines_kernels
+
+    assert not _defines_kernels(b"from quadtrack.jit import all_finite\nall_finite(x)\n")
+    assert _defines_kernels(b"from quadtrack.jit import jit\n\n@jit\ndef f(x):\n    return x\n")
+    assert _defines_kernels(b"class P(NamedTuple):\n    a: float\n")  # a record a kernel may take
+    assert _defines_kernels(b"g = jit(f)\n")
+
+
+def test_clip_into_clips_in_place_and_keeps_nan():
+    from quadtrack.jit import clip_into, reference
+
+    for fn in (clip_into, reference(clip_into)):
+        out = np.zeros(5)
+        fn(out, np.array([4, 0, 2]), np.array([3.0, -9.0, np.nan]), np.array([1.0, 2.0, 5.0]))
+        assert out[4] == 1.0 and out[0] == -2.0 and np.isnan(out[2]) and out[1] == out[3] == 0.0

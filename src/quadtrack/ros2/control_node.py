@@ -2,7 +2,8 @@
 built in its one place (``experiments.run.dynamic_run.build_stack``) and driven by the one multi-rate
 runner (``sim.runner.MultiRateRunner``), against a robot reached over ROS 2 (``RemoteRobot``).
 
-It subscribes to ``/joint_states``, ``/imu``, ``/camera/image_raw`` and ``/clock``; publishes the
+It subscribes to ``/joint_states``, ``/imu``, ``/camera/image_raw`` (with ground-truth features:
+the points of ``/camera/features``, the simulator's projection of the true ones) and ``/clock``; publishes the
 three command arrays every physics step, and at each camera tick its internals (target estimate,
 body command, base estimate, behaviour, ``ros2.topics``).  At the end it publishes
 ``/quadtrack/loop``: servo ticks, MPC update times, the per-step compute time of the loop, the
@@ -13,12 +14,14 @@ period after its sensors arrived) and the latency of each topic it received.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import time
 
 import numpy as np
 
 from quadtrack.errors import ConfigError
 from quadtrack.experiments.measure.run_log import RunLog
+from quadtrack.experiments.recording.controller_topics import internal_messages
 from quadtrack.experiments.recording.ros_messages import serializer
 from quadtrack.experiments.run.config import RunConfig
 from quadtrack.locomotion.mpc import STATUS_OK
@@ -32,9 +35,6 @@ def check_node_config(config: RunConfig) -> None:
     """What a run over ROS 2 cannot do yet, as a ``ConfigError`` naming the field."""
     if config.world != "dynamic":
         raise ConfigError(f"world {config.world!r}: the ROS 2 nodes run the dynamic world only")
-    if config.features != "image":
-        raise ConfigError(f"features {config.features!r}: over ROS 2 the controller sees images only "
-                          "(the ground-truth ablation reads the simulator's truth)")
     if config.faults:
         raise ConfigError("faults: fault injection is not available over ROS 2 (run it in process)")
     if config.grasp:
@@ -49,26 +49,36 @@ class _TimedRobot(RemoteRobot):
         self.torque_every, self.torque_period = torque_every, torque_period
         self.compute_s: list[float] = []
         self.misses = 0
+        self.servo_tick_misses = 0  # of ``misses``: on a step that also ran the servo (30 Hz)
         self.received_at = time.perf_counter()
+        #: publications that wait until this step's commands are out (the internals: they are not
+        #: what the robot waits for)
+        self.deferred: list = []
 
     def _receive(self, first_timeout_s: float | None = None) -> None:
         super()._receive(first_timeout_s)
         self.received_at = time.perf_counter()
 
     def step(self) -> None:
+        self.send_commands()
         busy = time.perf_counter() - self.received_at
         self.compute_s.append(busy)
         if self.k % self.torque_every == 0 and busy > self.torque_period:
             self.misses += 1
-        super().step()
+            self.servo_tick_misses += self.k % self.servo_every == 0
+        for publish in self.deferred:
+            publish()
+        self.deferred.clear()
+        self.advance()
 
 
-def run_control(config: RunConfig, transport, timeout_s: float = 60.0, harness: bool = False) -> dict:
+def run_control(config: RunConfig, transport, timeout_s: float = 60.0, harness: bool = False, inbox=None) -> dict:
     """Run the controller of ``config`` against the robot node on ``transport``; returns its report.
 
     It starts once a subscriber of each command topic is there (the robot's driver), and with
     ``harness`` also of ``/quadtrack/behaviour`` and ``/quadtrack/loop`` (the simulator node of
-    ``quadtrack run --via``, which builds the run's log from them)."""
+    ``quadtrack run --via``, which builds the run's log from them).  ``inbox``: where the sensors
+    come from (default: ``transport``'s subscriptions; a replay's bag, ``ros2.replay``)."""
     from quadtrack.experiments.run.dynamic_run import build_stack, warm_up_controllers
     from quadtrack.locomotion.blas_threads import limit_blas_threads
     from quadtrack.robot.catalog import resolve_robot
@@ -82,8 +92,12 @@ def run_control(config: RunConfig, transport, timeout_s: float = 60.0, harness: 
     dt = config.sim.timestep
     torque_every = steps_per_tick(config.rates.torque_hz, dt)
     remote = _TimedRobot(transport, robot, dt, steps_per_tick(config.rates.servo_hz, dt), timeout_s=timeout_s,
-                         torque_every=torque_every, torque_period=torque_every * dt)
+                         torque_every=torque_every, torque_period=torque_every * dt, inbox=inbox,
+                         features=config.features)
     stack = build_stack(config, robot, remote, sim_cfg, model)
+    if config.features == "ground-truth":
+        # the truth is the simulator's: here the points arrive on /camera/features (ros2.topics)
+        stack.servo_loop.features = "points"
     loop, runner = stack.servo_loop, stack.runner
     ser = serializer()
     pubs = {t: transport.publisher(t, T.TYPES[t]) for t in (*T.INTERNAL_TOPICS, T.LOOP)}
@@ -95,22 +109,29 @@ def run_control(config: RunConfig, transport, timeout_s: float = 60.0, harness: 
     def publish(topic: str, message: dict) -> None:
         pubs[topic].publish(ser.serialize(T.TYPES[topic], message))
 
+    def publish_internals(row: dict, reason: str, grf, mpc_ms: float, pose: tuple, t: float) -> None:
+        position, R_I_B, velocity, omega_body = pose
+        internals = internal_messages(row, reason, grf, mpc_ms)
+        internals[T.BASE_ESTIMATE] = {"header": {"stamp": T.time_msg(T.ns(t)), "frame_id": T.WORLD_FRAME},
+                                      "child_frame_id": T.BASE_FRAME,
+                                      "pose": {"pose": {"position": T.vec(position),
+                                                        "orientation": T.xyzw_dict(_xyzw(R_I_B))}},
+                                      "twist": {"twist": {"linear": T.vec(velocity), "angular": T.vec(omega_body)}}}
+        for topic, message in internals.items():
+            publish(topic, message)
+
     def on_servo_tick(t: float) -> None:
         nonlocal ticks
         out, base, est = loop.out, loop.base, stack.loco.estimate
         log.record(ticks, t=t, out=out, base=base, q_arm=loop.joints.q_arm, ee=None, target=nan3,
                    target_velocity=nan3, p_B=est.position, state=out.state)
-        values = {name: log.data[name][ticks] for name in RunLog.SERVO_CHANNELS}
-        publish(T.TARGET_VELOCITY, T.twist_msg(t, T.WORLD_FRAME, out.v_T_hat_world, np.zeros(3)))
-        publish(T.BODY_COMMAND, T.twist_msg(t, T.WORLD_FRAME, out.command.v_B, out.command.omega_B))
-        publish(T.BASE_ESTIMATE, {"header": {"stamp": T.time_msg(T.ns(t)), "frame_id": T.WORLD_FRAME},
-                                  "child_frame_id": T.BASE_FRAME,
-                                  "pose": {"pose": {"position": T.vec(est.position),
-                                                    "orientation": T.xyzw_dict(_xyzw(est.R_I_B))}},
-                                  "twist": {"twist": {"linear": T.vec(est.velocity),
-                                                      "angular": T.vec(est.omega_body)}}})
-        publish(T.BEHAVIOUR, T.diagnostic_msg(t, "behaviour", _state_name(out.state),
-                                              {**values, "reason": out.reason or ""}))
+        row = {name: log.data[name][ticks] for name in RunLog.SERVO_CHANNELS}
+        mpc_ms = runner.mpc_ms[-1] if runner.mpc_ms else np.nan
+        pose = (est.position.copy(), est.R_I_B.copy(), est.velocity.copy(), est.omega_body.copy())
+        # built, serialized and sent once this step's commands are out: the torque loop does not
+        # wait on them (the row's values are copied now)
+        snapshot = ({k: np.array(v) for k, v in row.items()}, out.reason or "", stack.loco.grf.copy(), mpc_ms, pose, t)
+        remote.deferred.append(functools.partial(publish_internals, *snapshot))
         ticks += 1
 
     needed = [*remote.publishers.values(), *([pubs[T.BEHAVIOUR], pubs[T.LOOP]] if harness else [])]
@@ -127,6 +148,7 @@ def run_control(config: RunConfig, transport, timeout_s: float = 60.0, harness: 
     n_torque = len(compute[::torque_every])
     report = {"servo_ticks": ticks, "steps": remote.k, "wall_s": wall,
               "torque_ticks": n_torque, "deadline_misses": remote.misses,
+              "deadline_misses_on_servo_ticks": remote.servo_tick_misses,
               "deadline_miss_fraction": remote.misses / max(1, n_torque),
               "step_compute_ms_p50": float(np.percentile(compute, 50)) if compute.size else float("nan"),
               "step_compute_ms_p99": float(np.percentile(compute, 99)) if compute.size else float("nan"),
@@ -144,9 +166,3 @@ def _xyzw(R: np.ndarray) -> np.ndarray:
     from quadtrack.experiments.recording.scene import matrix_to_xyzw
 
     return matrix_to_xyzw(R)
-
-
-def _state_name(state: int) -> str:
-    from quadtrack.servo.behaviours import BEHAVIOURS
-
-    return BEHAVIOURS[int(state)] if 0 <= int(state) < len(BEHAVIOURS) else str(state)

@@ -9,67 +9,81 @@ Sensors (the simulator or a robot driver publishes them):
 | ``/joint_states`` | ``sensor_msgs/JointState`` | legs (12), arm (dof), fingers (2): position, velocity, effort |
 | ``/imu`` | ``sensor_msgs/Imu`` | gyro (rad/s), specific force (m/s^2), frame ``base`` (1) |
 | ``/camera/image_raw`` | ``sensor_msgs/Image`` | ``rgb8``, stamp = exposure; 0 x 0: no new frame this tick |
+| ``/camera/features`` | ``geometry_msgs/PolygonStamped`` | the detected points (u, v, 0) px, stamp = exposure (2) |
 | ``/camera/camera_info`` | ``sensor_msgs/CameraInfo`` | pinhole ``K``, ``P``, no distortion, frame ``camera_optical`` |
 
-(1) orientation covariance[0] = -1 when the IMU gives no orientation (ROS's convention).  Units SI:
+(1) orientation covariance[0] = -1 when the IMU gives no orientation (ROS's convention).
+(2) instead of the image with ``features = "ground-truth"``: a detector elsewhere (the simulator
+projects the true points), so that rendering and detection are not in the loop; no points: no
+detection.  Units SI:
 rad, rad/s, N m; the fingers' positions in m.
 
-Commands (the controller publishes them), one ``std_msgs/Float64MultiArray`` per command interface,
-the message ros2_control's forward command controllers (``effort_controllers/JointGroupEffortController``,
-``position_controllers/JointGroupPositionController``) take, so a robot running ros2_control
-takes them unchanged: ``/leg_effort_controller/commands`` (12, N m, joint order of
-``/joint_states``), ``/arm_effort_controller/commands`` (dof, N m),
-``/gripper_controller/commands`` (the finger opening, m; empty: keep the last one).
-
-Controller internals, stamped with the tick's time: ``/quadtrack/target_velocity``
-(``geometry_msgs/TwistStamped``, the observer's ``v_T_hat``, world frame), ``/quadtrack/body_command``
-(``TwistStamped``, ``v_B^d`` world frame and the yaw rate), ``/quadtrack/base_estimate``
+Commands and internals (the controller publishes them) are built in
+``experiments.recording.controller_topics``, for the node and for ``recording.mcap`` alike: one
+``std_msgs/Float64MultiArray`` per command interface (``/leg_effort_controller/commands``,
+``/arm_effort_controller/commands``, ``/gripper_controller/commands``: what ros2_control's forward
+command controllers take), and at each camera tick ``/quadtrack/target_velocity``,
+``/quadtrack/body_command``, ``/quadtrack/behaviour``, ``/quadtrack/mpc_solve_time`` and
+``/quadtrack/contact_forces``.  This module adds the node's ``/quadtrack/base_estimate``
 (``nav_msgs/Odometry``: pose in ``world``; twist.linear the world-frame velocity, twist.angular
-the body-frame rate, as the servo takes them), ``/quadtrack/behaviour``
-(``diagnostic_msgs/DiagnosticArray``: the behaviour and the servo's internals ``e``, ``h_o``,
-``h_t``, ``q_arm_dot`` as exact decimal floats) and ``/quadtrack/loop`` (period and deadline
-misses of the torque loop).
+the body-frame rate, as the servo takes them) and ``/quadtrack/loop`` (the torque loop's
+deadline misses, compute per step, latency per topic; once, at the end).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from quadtrack.experiments.recording import controller_topics as C
+from quadtrack.experiments.recording.controller_topics import (
+    ARM_CMD,
+    BEHAVIOUR,
+    BODY_COMMAND,
+    CONTACT_FORCES,
+    F64,
+    GRIPPER_CMD,
+    LEG_CMD,
+    MPC_TIME,
+    TARGET_VELOCITY,
+    array_msg,
+    diagnostic_msg,
+    ns,
+    twist_msg,
+    vec,
+)
 from quadtrack.experiments.recording.ros_messages import header, stamp_ns, time_msg
-from quadtrack.state import CameraFrame, ImuReading, JointReading
+from quadtrack.state import CameraFrame, FeatureFrame, ImuReading, JointReading
 
+__all__ = ["ARM_CMD", "BEHAVIOUR", "BODY_COMMAND", "CONTACT_FORCES", "F64", "GRIPPER_CMD", "LEG_CMD", "MPC_TIME",
+           "TARGET_VELOCITY", "array_msg", "diagnostic_msg", "ns", "time_msg", "twist_msg", "vec"]
 CLOCK, JOINTS, IMU = "/clock", "/joint_states", "/imu"
 IMAGE, CAMERA_INFO, FEATURES = "/camera/image_raw", "/camera/camera_info", "/camera/features"
-LEG_CMD, ARM_CMD, GRIPPER_CMD = "/leg_effort_controller/commands", "/arm_effort_controller/commands", \
-    "/gripper_controller/commands"
-TARGET_VELOCITY, BODY_COMMAND = "/quadtrack/target_velocity", "/quadtrack/body_command"
-BASE_ESTIMATE, BEHAVIOUR, LOOP = "/quadtrack/base_estimate", "/quadtrack/behaviour", "/quadtrack/loop"
-F64 = "std_msgs/msg/Float64MultiArray"
+BASE_ESTIMATE, LOOP = "/quadtrack/base_estimate", "/quadtrack/loop"
 #: topic -> ROS 2 message type
 TYPES = {
     CLOCK: "rosgraph_msgs/msg/Clock", JOINTS: "sensor_msgs/msg/JointState", IMU: "sensor_msgs/msg/Imu",
     IMAGE: "sensor_msgs/msg/Image", CAMERA_INFO: "sensor_msgs/msg/CameraInfo",
     FEATURES: "geometry_msgs/msg/PolygonStamped",
-    LEG_CMD: F64, ARM_CMD: F64, GRIPPER_CMD: F64,
-    TARGET_VELOCITY: "geometry_msgs/msg/TwistStamped", BODY_COMMAND: "geometry_msgs/msg/TwistStamped",
-    BASE_ESTIMATE: "nav_msgs/msg/Odometry", BEHAVIOUR: "diagnostic_msgs/msg/DiagnosticArray",
-    LOOP: "diagnostic_msgs/msg/DiagnosticArray",
+    **C.COMMAND_TYPES, **C.INTERNAL_TYPES,
+    BASE_ESTIMATE: "nav_msgs/msg/Odometry", LOOP: "diagnostic_msgs/msg/DiagnosticArray",
 }
-SENSOR_TOPICS = (CLOCK, JOINTS, IMU, IMAGE, CAMERA_INFO)
-#: what the controller node subscribes to (the lockstep waits for a subscriber of each)
+SENSOR_TOPICS = (CLOCK, JOINTS, IMU, IMAGE, FEATURES, CAMERA_INFO)
+#: what the controller node subscribes to (the lockstep waits for a subscriber of each): the image,
+#: or with ``features = "ground-truth"`` the feature points (``control_inputs``)
 CONTROL_INPUTS = (CLOCK, JOINTS, IMU, IMAGE)
-COMMAND_TOPICS = (LEG_CMD, ARM_CMD, GRIPPER_CMD)
-INTERNAL_TOPICS = (TARGET_VELOCITY, BODY_COMMAND, BASE_ESTIMATE, BEHAVIOUR)
+
+
+def control_inputs(features: str) -> tuple[str, ...]:
+    """The controller's input topics for a run's ``features``: ``"image"`` reads
+    ``/camera/image_raw``, ``"ground-truth"`` the points on ``/camera/features``."""
+    return CONTROL_INPUTS if features == "image" else (CLOCK, JOINTS, IMU, FEATURES)
+COMMAND_TOPICS = tuple(C.COMMAND_TYPES)
+INTERNAL_TOPICS = (*C.INTERNAL_TYPES, BASE_ESTIMATE)
 BASE_FRAME, CAMERA_FRAME, WORLD_FRAME = "base", "camera_optical", "world"
 
 
-def ns(t: float) -> int:
-    """Seconds as integer ns (the stamps of the messages)."""
-    return int(round(t * 1e9))
 
 
-def vec(v) -> dict:
-    return {"x": float(v[0]), "y": float(v[1]), "z": float(v[2])}
 
 
 def xyzw_dict(q_xyzw) -> dict:
@@ -129,6 +143,22 @@ def camera_frame(msg) -> CameraFrame | None:
     return CameraFrame(stamp_ns(msg.header.stamp) * 1e-9, image)
 
 
+def features_msg(t: float, pixels) -> dict:
+    """``/camera/features``: the feature points detected in the image exposed at ``t``, as a
+    ``geometry_msgs/PolygonStamped`` in frame ``camera_optical``: one ``Point32`` per point, x = u,
+    y = v (px, float32: 1e-4 px at 1000 px), z = 0; no points: no detection in that image."""
+    uv = np.zeros((0, 2)) if pixels is None else np.reshape(pixels, (-1, 2))
+    points = [{"x": float(u), "y": float(v), "z": 0.0} for u, v in uv]
+    return {"header": header(ns(t), CAMERA_FRAME), "polygon": {"points": points}}
+
+
+def feature_frame(msg) -> FeatureFrame:
+    """The ``FeatureFrame`` of a decoded ``/camera/features`` (stamp in s)."""
+    pts = msg.polygon.points
+    pixels = np.array([[p.x, p.y] for p in pts], float) if pts else None
+    return FeatureFrame(stamp_ns(msg.header.stamp) * 1e-9, pixels)
+
+
 def camera_info_msg(t: float, K: np.ndarray, width: int, height: int) -> dict:
     """``sensor_msgs/CameraInfo`` of a pinhole camera ``K`` (3, 3) px, no distortion."""
     K = np.asarray(K, float)
@@ -137,27 +167,10 @@ def camera_info_msg(t: float, K: np.ndarray, width: int, height: int) -> dict:
             "d": [0.0] * 5, "k": K.reshape(-1), "r": np.eye(3).reshape(-1), "p": P.reshape(-1)}
 
 
-def array_msg(values, label: str) -> dict:
-    """``std_msgs/Float64MultiArray``: one dimension named ``label``."""
-    v = np.asarray(values, float).reshape(-1)
-    return {"layout": {"dim": [{"label": label, "size": v.size, "stride": v.size}], "data_offset": 0}, "data": v}
 
 
-def twist_msg(t: float, frame: str, linear, angular) -> dict:
-    return {"header": header(ns(t), frame), "twist": {"linear": vec(linear), "angular": vec(angular)}}
 
 
-def diagnostic_msg(t: float, name: str, message: str, values: dict) -> dict:
-    """``diagnostic_msgs/DiagnosticArray`` with one status; floats as ``repr`` (exact round trip)."""
-    def text(v) -> str:
-        if isinstance(v, np.ndarray | list | tuple):
-            return " ".join(repr(float(x)) for x in np.asarray(v, float).reshape(-1))
-        return repr(float(v)) if isinstance(v, float | np.floating) else str(v)
-
-    return {"header": header(ns(t), ""), "status": [{"level": 0, "name": name, "message": message,
-                                                      "hardware_id": "quadtrack",
-                                                      "values": [{"key": k, "value": text(v)}
-                                                                 for k, v in values.items()]}]}
 
 
 def diagnostic_values(msg) -> dict[str, str]:
