@@ -152,7 +152,7 @@ class ConvexMpc:
                 positions for stance feet, planned footholds for feet that touch down later).
             contacts: (N, 4) bool stance schedule, row ``k`` for the interval ``[t + k dt, t + (k+1) dt)``.
             command: body-frame velocity, yaw rate, height.
-            origin: ``(x, y, yaw)`` where the reference starts (``reference_trajectory``); default
+            origin: ``(x, y, yaw)`` where the reference starts (``mpc_kernels.reference_kernel``); default
                 the current state.
         """
         problem_config = self.config.problem
@@ -195,7 +195,7 @@ class ConvexMpc:
         origin_arr = NO_ORIGIN if origin is None else np.ascontiguousarray(origin, dtype=float)
         if origin_arr.shape != (3,):
             raise ConfigError(f"reference origin must be (x, y, yaw), got shape {origin_arr.shape}")
-        # one compiled call: finiteness, x_ref (reference_trajectory), r_feet (the lever arms)
+        # one compiled call: finiteness, x_ref (mpc_kernels.reference_kernel), r_feet (the lever arms)
         x0 = np.ascontiguousarray(x0)
         x_ref, r_feet = np.empty((N, NX)), np.empty((N, N_LEGS, 3))
         status = mpc_inputs_kernel(x0, np.ascontiguousarray(feet), origin is not None, origin_arr,
