@@ -193,11 +193,11 @@ def test_floating_state_quaternion_matches_geometry(angles):
 @pytest.mark.parametrize("t", [0.2, 0.61, 1.234, 2.0])
 def test_plan_inputs_equal_the_numpy_composition(t):
     """plan_inputs (one compiled call) against the gait, footholds and SRB functions it fuses."""
+    from oracle_srb import state_vector
     from quadtrack.geometry import rot_z
     from quadtrack.locomotion.controller import LocomotionController
     from quadtrack.locomotion.footholds import raibert_footholds
     from quadtrack.locomotion.plan_inputs import plan_inputs
-    from quadtrack.locomotion.srb_model import state_vector
 
     ctrl = LocomotionController()
     c, walk, fc = ctrl.config, ctrl.walk, ctrl.footholds_config

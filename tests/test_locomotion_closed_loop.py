@@ -186,7 +186,7 @@ def test_a_controller_exception_latches_the_safe_stand_and_the_robot_stands():
     assert seen == [stop]  # the hook is called once, at the latch
     log = runner.log.arrays()
     after = log["t"] >= stop.t
-    c, q_stand = runner.config, np.array(world.desc.standing_leg_pose)
+    c, q_stand = runner.config.safe_stop, np.array(world.desc.standing_leg_pose)
     q0 = log["q_legs"][after][0]
     s = np.minimum(1.0, (log["t"][after] - stop.t) / c.safe_stand_time)[:, None]
     q_ref = q0 + s * (q_stand - q0)
