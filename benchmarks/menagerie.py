@@ -12,9 +12,8 @@ For each combination (:data:`COMBINATIONS`) this script
    field of view) and a grasp site between the fingers (its z axis the approach, its y axis the
    fingers' closing direction, the convention of ``robot.description``'s end effector);
 3. writes ``OUT/NAME/NAME.xml`` (the composed MJCF, meshes referenced by absolute path: nothing of
-   Menagerie is copied) and ``OUT/NAME/NAME.yaml`` (the mapping file of ``--robot FILE.yaml``); the
-   arm's ready pose is solved here by damped least squares (tool ahead of the arm base at about
-   half its reach, approach axis along body +x) unless the mapping may leave it out;
+   Menagerie is copied) and ``OUT/NAME/NAME.yaml`` (the mapping file of ``--robot FILE.yaml``): names
+   only, the standing height and the arm's ready pose left to quadtrack's rules, as a new user would;
 4. runs the issue's checks (``quadtrack robot check`` when the CLI has it, ``walk --vx 0.3
    --duration 8``, ``run line-0.3 --duration 20``, ``run grasp-static``) on each seed and prints one
    table row per combination and seed (a refusal shows as its one-line message).
@@ -38,9 +37,6 @@ from pathlib import Path
 
 import numpy as np
 
-#: Standing height of the base over the leg's full length (hip to foot centre, straight leg), plus
-#: the foot radius: 0.7 gives 0.38 m for the Aliengo's 0.5 m leg (its nominal 0.40 m is 0.747).
-STANDING_RATIO = 0.7
 #: Name prefixes of the attached arm's and hand's elements (MuJoCo's attach needs one to keep names unique).
 ARM_PREFIX, HAND_PREFIX = "arm/", "hand/"
 
@@ -224,84 +220,10 @@ def compose(menagerie: Path, quad: Quadruped, arm: Arm):
     return spec, dropped
 
 
-def _leg_length(model, data, joints) -> tuple[float, float]:
-    """Thigh-joint-to-foot length of a straight leg (thigh joint to knee plus knee to foot centre,
-    m) and the foot radius (m) of one leg ``(hip, thigh, knee, foot)``."""
-    o1, o2 = (data.xanchor[model.joint(j).id] for j in joints[1:3])
-    foot, radius = _foot(model, data, joints[3])
-    return float(np.linalg.norm(o2 - o1) + np.linalg.norm(foot - o2)), radius
-
-
-def _foot(model, data, name: str):
-    import mujoco
-
-    g = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)
-    if g < 0:
-        b = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
-        s = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, name)
-        body = b if b >= 0 else int(model.site_bodyid[s])
-        spheres = [i for i in range(model.ngeom) if model.geom_bodyid[i] == body
-                   and model.geom_type[i] == mujoco.mjtGeom.mjGEOM_SPHERE
-                   and (model.geom_contype[i] or model.geom_conaffinity[i])]
-        g = spheres[0]
-    return data.geom_xpos[g].copy(), float(model.geom_size[g, 0])
-
-
-def ready_pose(model, arm: Arm, base: str, iterations: int = 400) -> list[float]:
-    """Arm joint angles (rad) with the grasp site ahead of the arm base at about half the arm's
-    reach, level with it plus a quarter reach, its z axis along body +x and y along body y (damped
-    least squares from a few starts, within the joint ranges)."""
-    import mujoco
-
-    data = mujoco.MjData(model)
-    mujoco.mj_kinematics(model, data)
-    b = model.body(base).id
-    s = model.site("grasp_site").id
-    jid = [model.joint(j).id for j in arm.joints]
-    qadr = np.array([model.jnt_qposadr[j] for j in jid])
-    dadr = np.array([model.jnt_dofadr[j] for j in jid])
-    lo = np.array([model.jnt_range[j, 0] if model.jnt_limited[j] else -np.pi for j in jid])
-    hi = np.array([model.jnt_range[j, 1] if model.jnt_limited[j] else np.pi for j in jid])
-    anchors = [data.xanchor[j].copy() for j in jid] + [data.site_xpos[s].copy()]
-    reach = sum(float(np.linalg.norm(anchors[i + 1] - anchors[i])) for i in range(len(anchors) - 1))
-    R_B = data.xmat[b].reshape(3, 3).copy()
-    p0 = anchors[0]
-    target = p0 + R_B @ np.array([0.5 * reach, 0.0, 0.25 * reach])
-    R_goal = R_B @ np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])
-    best, best_err = None, np.inf
-    rng = np.random.default_rng(0)
-    for start in range(12):
-        q = 0.5 * (lo + hi) if start == 0 else rng.uniform(lo, hi)
-        for _ in range(iterations):
-            data.qpos[qadr] = q
-            mujoco.mj_kinematics(model, data)
-            mujoco.mj_comPos(model, data)
-            R = data.site_xmat[s].reshape(3, 3)
-            e_p = target - data.site_xpos[s]
-            e_r = 0.5 * sum(np.cross(R[:, i], R_goal[:, i]) for i in range(3))
-            e = np.concatenate([e_p, 0.3 * e_r])
-            jp, jr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
-            mujoco.mj_jacSite(model, data, jp, jr, s)
-            J = np.vstack([jp[:, dadr], 0.3 * jr[:, dadr]])
-            dq = J.T @ np.linalg.solve(J @ J.T + 1e-4 * np.eye(6), e)
-            q = np.clip(q + np.clip(dq, -0.2, 0.2), lo, hi)
-        err = float(np.linalg.norm(e))
-        if err < best_err:
-            best, best_err = q.copy(), err
-    return [float(v) for v in best], best_err
-
-
-def mapping(name: str, quad: Quadruped, arm: Arm, model, xml_name: str) -> tuple[dict, float]:
-    import mujoco
-
-    data = mujoco.MjData(model)
-    mujoco.mj_kinematics(model, data)
-    lengths = [_leg_length(model, data, joints) for joints in quad.legs.values()]
-    leg_len = float(np.mean([a for a, _ in lengths]))
-    radius = float(np.mean([r for _, r in lengths]))
-    height = STANDING_RATIO * leg_len + radius
+def mapping(quad: Quadruped, arm: Arm, xml_name: str) -> dict:
+    """The mapping file's data: the names only; the standing height and the ready pose are left to
+    quadtrack's rules (``robot.scaling``, ``robot.ready_pose``), as a new user would leave them."""
     arm = named(arm)
-    q_ready, err = ready_pose(model, arm, quad.base)
     legs: dict = {}
     for k, (hip, thigh, knee, foot) in quad.legs.items():
         legs[k] = {"hip": hip, "thigh": thigh, "calf": knee, "foot": foot}
@@ -315,34 +237,30 @@ def mapping(name: str, quad: Quadruped, arm: Arm, model, xml_name: str) -> tuple
         "mjcf": xml_name,
         "summary": f"Menagerie {quad.file.split('/')[0]} with {arm.file.split('/')[0] or 'its own arm'}"
                    + (" and the Franka hand" if arm.hand else ""),
-        "nominal_height": round(height, 4),
         "base": {"body": quad.base},
         "legs": legs,
-        "arm": {"base_body": arm_base, "joints": list(arm.joints), "end_effector_site": "grasp_site",
-                "ready_pose": [round(v, 6) for v in q_ready]},
+        "arm": {"base_body": arm_base, "joints": list(arm.joints), "end_effector_site": "grasp_site"},
         "gripper": gripper,
         "camera": {"name": "front_camera",
                    "intrinsics": {"width": 640, "height": 480, "fx": 462.14, "fy": 462.14, "cx": 319.5,
                                   "cy": 239.5}},
-    }, err
+    }
 
 
-def write(menagerie: Path, out: Path, name: str) -> tuple[Path, list[str], float]:
-    """Compose combination ``name`` into ``out/name/``; its mapping file's path, the dropped meshes
-    and the ready pose's IK residual."""
+def write(menagerie: Path, out: Path, name: str) -> tuple[Path, list[str]]:
+    """Compose combination ``name`` into ``out/name/``; its mapping file's path and the dropped meshes."""
     import yaml
 
     quad, arm = QUADRUPEDS[COMBINATIONS[name][0]], ARMS[COMBINATIONS[name][1]]
     spec, dropped = compose(menagerie, quad, arm)
-    model = spec.compile()
+    spec.compile()  # a composition MuJoCo refuses stops here, before any file is written
     folder = out / name
     folder.mkdir(parents=True, exist_ok=True)
     xml = folder / f"{name}.xml"
     xml.write_text(spec.to_xml())
-    data, err = mapping(name, quad, arm, model, xml.name)
     path = folder / f"{name}.yaml"
-    path.write_text(yaml.safe_dump(data, sort_keys=False))
-    return path, dropped, err
+    path.write_text(yaml.safe_dump(mapping(quad, arm, xml.name), sort_keys=False))
+    return path, dropped
 
 
 def _quadtrack() -> list[str]:
@@ -424,8 +342,8 @@ def main(argv: list[str] | None = None) -> int:
     warnings.filterwarnings("ignore", message="Attach conflict")
     rows = []
     for n in names:
-        path, dropped, err = write(args.menagerie.resolve(), args.out.resolve(), n)
-        print(f"{n}: wrote {path} (dropped meshes: {len(dropped)}; ready-pose IK residual {err:.2e})", flush=True)
+        path, dropped = write(args.menagerie.resolve(), args.out.resolve(), n)
+        print(f"{n}: wrote {path} (dropped meshes: {len(dropped)})", flush=True)
         for seed in args.seeds if args.checks else []:
             cells = check(path, path.parent, seed, args.checks, args.timeout)
             rows.append((n, seed, cells))

@@ -71,7 +71,7 @@ def robot_report(robot_name: str) -> dict[str, Any]:
         "robot": model.name, "summary": model.summary,
         "mass_kg": {"total": d.mass_model.total_mass, "trunk": d.mass_model.trunk.mass, "leg_links": links,
                     "arm_links": sum(li.mass for li in d.mass_model.arm_links)},
-        "legs": {**lengths, "standing_height": d.nominal_height},
+        "legs": {**lengths, "standing_height": d.nominal_height, "standing_height_from": _height_source(robot_name)},
         "arm": {"joints": list(names.arm_joints), "reach_m": arm_reach(d.arm),
                 "mount_position_m": list(d.arm.mount_position), "mount_rpy_rad": list(d.arm.mount_rpy),
                 "ready_pose_rad": list(d.arm.ready_pose), "ready_pose_from": _ready_source(robot_name),
@@ -110,7 +110,7 @@ def _controller(robot_name: str, desc) -> dict[str, Any]:
             v = v[key]
         values[path] = v
     return {"length_ratio": sim.length, "mass_ratio": sim.mass, "reach_ratio": sim.reach,
-            "gripper_ratio": sim.gripper, "froude_standing_height_m": standing_height(desc), **values}
+            "gripper_ratio": sim.gripper, "derived_standing_height_m": standing_height(desc), **values}
 
 
 def _ready_source(robot_name: str) -> str:
@@ -122,6 +122,17 @@ def _ready_source(robot_name: str) -> str:
     from quadtrack.robot.mapping import read_mapping
 
     return "mapping" if read_mapping(robot_name).arm.ready_pose is not None else "solved"
+
+
+def _height_source(robot_name: str) -> str:
+    """Where the standing height comes from: ``built-in``, ``mapping`` or ``derived`` (``robot.scaling``)."""
+    from quadtrack.robot.catalog import is_mapping_file
+
+    if not is_mapping_file(robot_name):
+        return "built-in"
+    from quadtrack.robot.mapping import read_mapping
+
+    return "mapping" if read_mapping(robot_name).nominal_height is not None else "derived"
 
 
 def report_lines(report: dict[str, Any]) -> list[str]:

@@ -4,7 +4,7 @@ The mapping file (YAML) names, in the user's MJCF, the parts the controller and 
 
     mjcf: my_robot.xml                # relative to this file
     summary: my quadruped with my arm # one line for listings (optional)
-    nominal_height: 0.40              # standing height of the base body's origin (m)
+    nominal_height: 0.40              # standing height of the base body's origin (m); optional (robot.scaling)
     base: {body: trunk, imu_site: imu}            # the free body; imu_site optional (added at its origin)
     legs:                                         # FR, FL, RR, RL: hip abduction, thigh, calf joints and foot
       FR: {hip: FR_hip_joint, thigh: FR_thigh_joint, calf: FR_calf_joint, foot: FR_foot}   # foot: geom, site or body
@@ -159,7 +159,7 @@ class RobotMapping(_Strict):
 
     mjcf: _Name
     summary: str = "a user's MJCF robot"
-    nominal_height: Annotated[float, Field(gt=0, allow_inf_nan=False)]
+    nominal_height: Annotated[float, Field(gt=0, allow_inf_nan=False)] | None = None
     base: BaseMap
     legs: LegsMap
     arm: ArmMap
@@ -324,7 +324,8 @@ def _load(path: str, stamp: tuple[int, ...]) -> RobotModel:
         ready = mapping.arm.ready_pose or (0.0,) * len(mapping.arm.joints)  # solved below when not given
         desc = read_description(model, names, RobotDescription(), ready_pose=ready,
                                 folded_pose=mapping.arm.folded_pose or ready,
-                                nominal_height=mapping.nominal_height, camera_intrinsics=intrinsics,
+                                nominal_height=mapping.nominal_height, derive_height=True,
+                                camera_intrinsics=intrinsics,
                                 leg_torque_limits=mapping.legs.torque_limits,
                                 arm_torque_limits=mapping.arm.torque_limits,
                                 knees=tuple(getattr(mapping.legs, leg).knee for leg in LEG_NAMES),

@@ -248,7 +248,7 @@ def read_description(model, names, template: RobotDescription | None = None, *,
                      leg_torque_limits: tuple[float, float, float] | None = None,
                      arm_torque_limits: tuple[float, ...] | None = None,
                      knees: tuple[str | None, ...] | None = None,
-                     gripper: dict[str, Any] | None = None) -> RobotDescription:
+                     gripper: dict[str, Any] | None = None, derive_height: bool = False) -> RobotDescription:
     """The controller's description of the robot in the compiled ``model``.
 
     Args:
@@ -260,6 +260,8 @@ def read_description(model, names, template: RobotDescription | None = None, *,
         ready_pose, folded_pose: arm joint angles (rad), (dof,), instead of the template's (which
             must then have the model's number of arm joints).
         nominal_height: standing height (m) instead of the template's.
+        derive_height: without ``nominal_height``, the standing height of the scaling rule
+            (``robot.scaling.derived_standing_height`` of the legs read) instead of the template's.
         camera_intrinsics: ``width, height, fx, fy, cx, cy`` to use instead of the model camera's.
         leg_torque_limits: (hip, thigh, calf) (N m) instead of the model's actuators'.
         arm_torque_limits: (dof,) (N m) instead of the model's actuators'.
@@ -301,6 +303,10 @@ def read_description(model, names, template: RobotDescription | None = None, *,
     if knees is None and template.legs is not None:  # a description's own model: its knees bend its way
         knees = tuple(chain.bend for chain in template.legs)
     chains = read_legs(ref, leg_j, list(names.foot_geoms), groups, actuation, knees)
+    if nominal_height is None and derive_height:
+        from quadtrack.robot.scaling import derived_standing_height
+
+        height = derived_standing_height(chains)
     # the builder's leg stays the template's (the read chains are what the controller uses); its
     # actuation is the front-right leg's, as the world's motors are
     leg = dataclasses.replace(template.leg, hip_joint=chains[0].joints[0], thigh_joint=chains[0].joints[1],

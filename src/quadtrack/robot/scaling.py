@@ -108,8 +108,33 @@ KINDS = ("length", "time", "speed", "rate", "force", "w_position", "w_velocity",
          "gripper")
 
 
-def standing_height(desc: RobotDescription, reference_height: float | None = None) -> float:
-    """The derived standing height (m): the reference robot's, times ``lam``."""
-    ref = reference_description()
-    h0 = ref.nominal_height if reference_height is None else reference_height
-    return h0 * leg_length(desc) / leg_length(ref)
+def _leg_lengths(chains) -> np.ndarray:
+    """Each leg's thigh-joint-to-knee plus knee-to-foot length (m), (4,)."""
+    return np.array([float(np.linalg.norm(np.subtract(c.anchors[2], c.anchors[1]))
+                           + np.linalg.norm(np.subtract(c.foot, c.anchors[2]))) for c in chains])
+
+
+def leg_extension(chains, height: float) -> float:
+    """How far the legs stand stretched at base height ``height`` (m), (-): the mean over the legs of
+    the thigh joint's height over the foot centre, ``z_thigh + height - r``, over the leg length ``L``
+    (``z_thigh`` the thigh joint's z in the body frame, ``r`` the foot radius); 1 is a straight leg."""
+    drop = np.array([float(c.anchors[1][2]) + height - float(c.foot_radius) for c in chains])
+    return float(np.mean(drop / _leg_lengths(chains)))
+
+
+def derived_standing_height(chains, extension: float | None = None) -> float:
+    """The derived standing height (m) of the base body's origin for four leg chains: the legs
+    stretched as far as the reference robot's at its standing height (``e = leg_extension``, about
+    0.75 for the 0.40 m Aliengo-class robot; or ``extension``), ``h = mean_k(e L_k - z_thigh,k + r_k)``.
+    It is dynamic similarity's ``lam h_0`` with the robot's own thigh-joint height and foot radius in
+    place of scaled ones; for the reference robot it is its own standing height."""
+    if extension is None:
+        ref = reference_description()
+        extension = leg_extension(ref.leg_chains, ref.nominal_height)
+    h = extension * _leg_lengths(chains) - np.array([float(c.anchors[1][2]) - float(c.foot_radius) for c in chains])
+    return float(np.mean(h))
+
+
+def standing_height(desc: RobotDescription) -> float:
+    """:func:`derived_standing_height` of ``desc``'s legs (m)."""
+    return derived_standing_height(desc.leg_chains)
