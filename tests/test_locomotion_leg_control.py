@@ -43,9 +43,11 @@ def test_swing_feedforward_produces_the_reference_acceleration():
     tau = leg_torques(MODELS, Q, dq, stance, _ref_at(Q, dq, a_ref), np.zeros((4, 3)), R,
                       LegControlConfig(torque_scale=1.0)).reshape(4, 3)
     g_B = R.T @ np.array([0, 0, -9.81])
+    leg = LegDescription()
+    b = np.array([j.damping for j in (leg.hip_joint, leg.thigh_joint, leg.calf_joint)])  # the joints' damping
     for i, m in enumerate(MODELS):
         qi, dqi = Q[3 * i:3 * i + 3], dq[3 * i:3 * i + 3]
-        qdd = np.linalg.solve(m.mass_matrix(qi), tau[i] - m.nonlinear(qi, dqi, g_B))
+        qdd = np.linalg.solve(m.mass_matrix(qi), tau[i] - m.nonlinear(qi, dqi, g_B) - b * dqi)
         foot_acc = m.jacobian(qi) @ qdd + m.jacobian_dot_qdot(qi, dqi)
         assert np.allclose(foot_acc, a_ref[i], atol=1e-4)
 
@@ -80,6 +82,8 @@ def _leg_torques_matrix_form(models, q, dq, stance, ref, grf_world, R_I_B, confi
             kp, kd = np.asarray(config.kp_swing), np.asarray(config.kd_swing)
             ff = J.T @ m.operational_inertia(q[i]) @ (ref.a[i] - m.jacobian_dot_qdot(q[i], dq[i])) \
                 + m.nonlinear(q[i], dq[i], g_B)
+        if config.damping_compensation:
+            ff = ff + np.array([j.damping for j in m.chain.joints]) * dq[i]
         tau[i] = np.clip(J.T @ (kp * (ref.p[i] - p) + kd * (ref.v[i] - v)) + ff,
                          -config.torque_scale * m.torque_limits, config.torque_scale * m.torque_limits)
     return tau.reshape(-1)
@@ -99,3 +103,32 @@ def test_scalar_torque_loop_equals_the_matrix_form():
         tau = leg_torques(MODELS, q, dq, stance, ref, f, R, cfg)
         assert np.allclose(tau, _leg_torques_matrix_form(MODELS, q, dq, stance, ref, f, R, cfg), rtol=1e-9,
                            atol=1e-9)
+
+
+def test_damped_joints_get_the_reference_acceleration_with_damping_compensation():
+    """A joint's viscous damping ``b`` (Menagerie's Unitree legs: 2 N m s/rad) takes ``b dq`` from the
+    motor: the law adds it back, so the swing foot still gets its reference acceleration; without
+    the compensation it misses by ``J M^-1 b dq``."""
+    import dataclasses
+
+    leg = LegDescription()
+    damped = dataclasses.replace(leg, **{name: dataclasses.replace(getattr(leg, name), damping=2.0)
+                                         for name in ("hip_joint", "thigh_joint", "calf_joint")})
+    models = make_leg_models(damped)
+    rng = np.random.default_rng(1)
+    dq = rng.normal(0, 4.0, 12)
+    a_ref = rng.normal(0, 5.0, (4, 3))
+    R = euler_zyx_to_matrix(0.0, 0.1, 0.05)
+    g_B = R.T @ np.array([0, 0, -9.81])
+    ref = _ref_at(Q, dq, a_ref)
+    misses = []
+    for on in (True, False):
+        tau = leg_torques(models, Q, dq, np.zeros(4, bool), ref, np.zeros((4, 3)), R,
+                          LegControlConfig(damping_compensation=on)).reshape(4, 3)
+        for i, m in enumerate(models):
+            qi, dqi = Q[3 * i:3 * i + 3], dq[3 * i:3 * i + 3]
+            # the joint's damping torque -b dq acts on the leg as in MuJoCo's passive forces
+            qdd = np.linalg.solve(m.mass_matrix(qi), tau[i] - m.nonlinear(qi, dqi, g_B) - 2.0 * dqi)
+            misses.append((on, float(np.linalg.norm(m.jacobian(qi) @ qdd + m.jacobian_dot_qdot(qi, dqi) - a_ref[i]))))
+    assert max(e for on, e in misses if on) < 1e-4
+    assert min(e for on, e in misses if not on) > 1.0  # m/s^2: what the damping costs uncompensated

@@ -36,6 +36,8 @@ class LegControlConfig:
         kp_swing, kd_swing: swing PD gains (N/m, N s/m), (3,).
         kp_stance, kd_stance: stance PD gains (N/m, N s/m), (3,).
         swing_feedforward: include ``J^T Lambda (a_ref - Jdot qd) + n`` (eq:swing_leg_control).
+        damping_compensation: add the model's joint viscous damping times the joint velocity,
+            ``b dq`` (``leg_kernels.leg_control_law``).
         torque_scale: fraction of the actuator limit allowed at the output, in (0, 1].
     """
 
@@ -44,6 +46,7 @@ class LegControlConfig:
     kp_stance: tuple[float, float, float] = (0.0, 0.0, 0.0)
     kd_stance: tuple[float, float, float] = (3.0, 3.0, 3.0)
     swing_feedforward: bool = True
+    damping_compensation: bool = True
     torque_scale: float = 1.0
 
     def __post_init__(self) -> None:
@@ -53,6 +56,14 @@ class LegControlConfig:
                     f"leg gain {name} must be three values >= 0, got {v}")
         require(0 < self.torque_scale <= 1, ConfigError,
                 f"torque_scale must be in (0, 1], got {self.torque_scale}")
+
+    def leg_params(self, rows) -> Array:
+        """The leg parameter rows (4, N_PARAMS) the law uses: ``rows``, without the joints' damping
+        when :attr:`damping_compensation` is off."""
+        params = np.array(rows, dtype=float)
+        if not self.damping_compensation:
+            params[:, K.DAMPING:K.DAMPING + 3] = 0.0
+        return params
 
     def gain_rows(self) -> Array:
         """(4, 3) rows ``kp_stance, kd_stance, kp_swing, kd_swing`` for ``leg_kernels``."""
@@ -86,7 +97,7 @@ def leg_torques(
         ref: foot references in B.  grf_world: MPC ground reaction forces (4, 3), world (N).
         R_I_B: estimated base attitude (3, 3).
     """
-    params = np.array([m.params for m in models])
+    params = config.leg_params([m.params for m in models])
     return K.leg_control_law(params, np.asarray(q, float).reshape(12), np.asarray(dq, float).reshape(12),
                              np.asarray(stance, dtype=np.bool_), _f64(ref.p), _f64(ref.v), _f64(ref.a),
                              _f64(grf_world), _f64(R_I_B), config.gain_rows(), bool(config.swing_feedforward),

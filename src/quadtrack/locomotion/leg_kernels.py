@@ -21,6 +21,7 @@ from quadtrack.geometry import GRAVITY, inv3
 from quadtrack.jit import jit, record
 from quadtrack.locomotion.swing import swing_point
 from quadtrack.robot.leg_chain_kernels import (  # noqa: F401 (the leg's formulas, re-exported for the loop)
+    DAMPING,
     LIMITS,
     N_PARAMS,
     foot_kinematics,
@@ -117,7 +118,10 @@ def foot_references(q, stance, R, p_base, v_base, w_body, swing_start, footholds
 @jit
 def leg_control_law(params, q, dq, stance, ref_p, ref_v, ref_a, grf, R, gains, feedforward, scale):
     """eq:leg_control for the four legs: joint torques (12,) (N m), clipped to ``scale`` times the
-    torque limits.
+    torque limits, plus each joint's viscous damping times its velocity ``b_j dq_j`` (the params'
+    ``DAMPING``; zero when ``LegControlConfig.damping_compensation`` is off): the law is written for
+    an undamped joint, and a joint's damping (2 N m s/rad on Menagerie's Unitree legs, 20 N m at
+    10 rad/s of swing) would otherwise brake every swing.
 
     Args:
         params: (4, N_PARAMS) leg parameter rows.  q, dq: leg joints (12,) (rad, rad/s).
@@ -159,9 +163,10 @@ def leg_control_law(params, q, dq, stance, ref_p, ref_v, ref_a, grf, R, gains, f
         e0 = gains[k, 0] * (ref_p[i, 0] - p[0]) + gains[k + 1, 0] * (ref_v[i, 0] - u0)
         e1 = gains[k, 1] * (ref_p[i, 1] - p[1]) + gains[k + 1, 1] * (ref_v[i, 1] - u1)
         e2 = gains[k, 2] * (ref_p[i, 2] - p[2]) + gains[k + 1, 2] * (ref_v[i, 2] - u2)
-        t0 = J[0] * e0 + J[3] * e1 + J[6] * e2 + ff0
-        t1 = J[1] * e0 + J[4] * e1 + J[7] * e2 + ff1
-        t2 = J[2] * e0 + J[5] * e1 + J[8] * e2 + ff2
+        # + b dq: the torque the joint's own viscous damping takes from the motor (params' DAMPING)
+        t0 = J[0] * e0 + J[3] * e1 + J[6] * e2 + ff0 + prm[DAMPING] * d0
+        t1 = J[1] * e0 + J[4] * e1 + J[7] * e2 + ff1 + prm[DAMPING + 1] * d1
+        t2 = J[2] * e0 + J[5] * e1 + J[8] * e2 + ff2 + prm[DAMPING + 2] * d2
         l0, l1, l2 = scale * prm[LIMITS], scale * prm[LIMITS + 1], scale * prm[LIMITS + 2]
         tau[3 * i] = min(max(t0, -l0), l0)
         tau[3 * i + 1] = min(max(t1, -l1), l1)

@@ -106,6 +106,7 @@ class LegChain:
         prm[K.ARMATURE:K.ARMATURE + 3] = [j.armature for j in self.joints]
         prm[K.LIMITS:K.LIMITS + 3] = self.torque_limits
         prm[K.AXIS_CODE:K.AXIS_CODE + 3] = [K.axis_code(a) for a in self.axes]
+        prm[K.DAMPING:K.DAMPING + 3] = [j.damping for j in self.joints]
         return prm
 
     def forward(self, q) -> np.ndarray:

@@ -40,11 +40,11 @@ from quadtrack.jit import jit
 
 #: Parameter row of one leg (float64), all in B at the reference configuration: joint anchors (3 x
 #: 3), joint axes (3 x 3, unit), foot centre (3), link masses (3), link CoMs (3 x 3), link inertias
-#: about their CoMs (3 x 6: xx, yy, zz, xy, xz, yz), joint armatures (3), torque limits (3), and per
+#: about their CoMs (3 x 6: xx, yy, zz, xy, xz, yz), joint armatures (3), torque limits (3), per
 #: joint an axis code (3): ``+-1, +-2, +-3`` when the axis is exactly ``+-x, +-y, +-z`` of B, else 0
-#: (:func:`axis_code`).
-ANCHOR, AXIS, FOOT, MASS, COM, INERTIA, ARMATURE, LIMITS, AXIS_CODE = 0, 9, 18, 21, 24, 33, 51, 54, 57
-N_PARAMS = 60
+#: (:func:`axis_code`), and the joints' viscous damping (3, N m s/rad).
+ANCHOR, AXIS, FOOT, MASS, COM, INERTIA, ARMATURE, LIMITS, AXIS_CODE, DAMPING = 0, 9, 18, 21, 24, 33, 51, 54, 57, 60
+N_PARAMS = 63
 
 
 def axis_code(axis) -> float:
