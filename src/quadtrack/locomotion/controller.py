@@ -146,8 +146,8 @@ class LocomotionController:
         # the torque tick's constants, per gait (stand, walk)
         self._tick_models = tuple(
             leg_kernels.LegTickModel(lc.leg_params(self._leg_params), self._leg_gains, float(gait.duty),
-                                     float(c.gait.swing_duration), float(c.swing_height), float(c.touchdown_depth), bool(lc.swing_feedforward),
-                                     float(lc.torque_scale)) for gait in (STAND, c.gait))
+                                     float(c.gait.swing_duration), float(c.swing_height), float(c.touchdown_depth),
+                                     bool(lc.swing_feedforward), float(lc.torque_scale)) for gait in (STAND, c.gait))
         self._joints = None
         self.last_imu = None  # the IMU reading the estimator last used (for the run's log)
         self.last_mpc: MpcOutput | None = None
