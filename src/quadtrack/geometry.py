@@ -44,20 +44,25 @@ def skew(v):
 def inv3(M):
     """Inverse (3, 3) of a (3, 3) matrix by its adjugate, ``adj(M) / det(M)`` (several times faster
     than ``np.linalg.inv`` at this size); raises ``LinAlgError`` when ``|det M| < 1e-300``."""
-    a, b, c = M[0, 0], M[0, 1], M[0, 2]
-    d, e, f = M[1, 0], M[1, 1], M[1, 2]
-    g, h, i = M[2, 0], M[2, 1], M[2, 2]
+    r = inv3_rows((M[0, 0], M[0, 1], M[0, 2], M[1, 0], M[1, 1], M[1, 2], M[2, 0], M[2, 1], M[2, 2]))
     co = np.empty((3, 3))
-    co[0, 0], co[0, 1], co[0, 2] = e * i - f * h, c * h - b * i, b * f - c * e
-    co[1, 0], co[1, 1], co[1, 2] = f * g - d * i, a * i - c * g, c * d - a * f
-    co[2, 0], co[2, 1], co[2, 2] = d * h - e * g, b * g - a * h, a * e - b * d
-    det = a * co[0, 0] + b * co[1, 0] + c * co[2, 0]
+    for k in range(9):
+        co[k // 3, k % 3] = r[k]
+    return co
+
+
+@jit
+def inv3_rows(m):
+    """:func:`inv3` of a row-major 9-tuple, as a row-major 9-tuple (no array: the compiled loops
+    call it per leg and tick)."""
+    a, b, c, d, e, f, g, h, i = m
+    c00, c01, c02 = e * i - f * h, c * h - b * i, b * f - c * e
+    c10, c11, c12 = f * g - d * i, a * i - c * g, c * d - a * f
+    c20, c21, c22 = d * h - e * g, b * g - a * h, a * e - b * d
+    det = a * c00 + b * c10 + c * c20
     if abs(det) < 1e-300:
         raise np.linalg.LinAlgError("singular 3x3 matrix")
-    for r in range(3):
-        for k in range(3):
-            co[r, k] = co[r, k] / det
-    return co
+    return (c00 / det, c01 / det, c02 / det, c10 / det, c11 / det, c12 / det, c20 / det, c21 / det, c22 / det)
 
 
 @jit

@@ -17,7 +17,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from quadtrack.geometry import GRAVITY, inv3
+from quadtrack.geometry import GRAVITY, inv3_rows
 from quadtrack.jit import jit, record
 from quadtrack.locomotion.swing import swing_point
 from quadtrack.robot.leg_chain_kernels import (  # noqa: F401 (the leg's formulas, re-exported for the loop)
@@ -25,10 +25,15 @@ from quadtrack.robot.leg_chain_kernels import (  # noqa: F401 (the leg's formula
     LIMITS,
     N_PARAMS,
     foot_kinematics,
+    foot_kinematics_cs,
     jdot_qdot,
+    jdot_qdot_cs,
+    joint_trig,
     mass_matrix,
+    mass_matrix_cs,
     mass_moment,
     nonlinear_torques,
+    nonlinear_torques_cs,
 )
 
 Array = np.ndarray
@@ -36,36 +41,57 @@ Array = np.ndarray
 @jit
 def operational_inertia(J, M, damping):
     """``Lambda = (J M^-1 J^T + damping I)^-1`` (3, 3) (kg) from the row-major 9-tuples ``J``, ``M``."""
-    Mm = np.empty((3, 3))
-    for r in range(3):
-        for c in range(3):
-            Mm[r, c] = M[3 * r + c]
-    Mi = inv3(Mm)
-    X = np.empty(9)
-    for r in range(3):
-        for c in range(3):
-            X[3 * r + c] = J[3 * r] * Mi[0, c] + J[3 * r + 1] * Mi[1, c] + J[3 * r + 2] * Mi[2, c]
-    S = np.empty((3, 3))
-    for r in range(3):
-        for c in range(3):
-            S[r, c] = X[3 * r] * J[3 * c] + X[3 * r + 1] * J[3 * c + 1] + X[3 * r + 2] * J[3 * c + 2]
-        S[r, r] += damping
-    return inv3(S)
+    L = operational_inertia_rows(J, M, damping)
+    out = np.empty((3, 3))
+    for k in range(9):
+        out[k // 3, k % 3] = L[k]
+    return out
+
+
+@jit
+def operational_inertia_rows(J, M, damping):
+    """:func:`operational_inertia` as a row-major 9-tuple (no arrays in the torque loop)."""
+    Mi = inv3_rows(M)
+    X = (J[0] * Mi[0] + J[1] * Mi[3] + J[2] * Mi[6], J[0] * Mi[1] + J[1] * Mi[4] + J[2] * Mi[7],
+         J[0] * Mi[2] + J[1] * Mi[5] + J[2] * Mi[8],
+         J[3] * Mi[0] + J[4] * Mi[3] + J[5] * Mi[6], J[3] * Mi[1] + J[4] * Mi[4] + J[5] * Mi[7],
+         J[3] * Mi[2] + J[4] * Mi[5] + J[5] * Mi[8],
+         J[6] * Mi[0] + J[7] * Mi[3] + J[8] * Mi[6], J[6] * Mi[1] + J[7] * Mi[4] + J[8] * Mi[7],
+         J[6] * Mi[2] + J[7] * Mi[5] + J[8] * Mi[8])
+    s00 = X[0] * J[0] + X[1] * J[1] + X[2] * J[2] + damping
+    s01 = X[0] * J[3] + X[1] * J[4] + X[2] * J[5]
+    s02 = X[0] * J[6] + X[1] * J[7] + X[2] * J[8]
+    s10 = X[3] * J[0] + X[4] * J[1] + X[5] * J[2]
+    s11 = X[3] * J[3] + X[4] * J[4] + X[5] * J[5] + damping
+    s12 = X[3] * J[6] + X[4] * J[7] + X[5] * J[8]
+    s20 = X[6] * J[0] + X[7] * J[1] + X[8] * J[2]
+    s21 = X[6] * J[3] + X[7] * J[4] + X[8] * J[5]
+    s22 = X[6] * J[6] + X[7] * J[7] + X[8] * J[8] + damping
+    return inv3_rows((s00, s01, s02, s10, s11, s12, s20, s21, s22))
 
 
 @jit
 def swing_feedforward(prm, q0, q1, q2, d0, d1, d2, ax, ay, az, gx, gy, gz, damping):
     """``J^T Lambda (a_ref - Jdot dq) + n`` (3-tuple, N m) of eq:swing_leg_control: the torque that
     gives the foot the reference acceleration ``a_ref`` (B, m/s^2) under gravity ``g`` (B, m/s^2)."""
-    M = mass_matrix(prm, q1, q2)
-    n0, n1, n2 = nonlinear_torques(prm, q0, q1, q2, d0, d1, d2, gx, gy, gz)
-    _, J = foot_kinematics(prm, q0, q1, q2)
-    L = operational_inertia(J, M, damping)
-    j0, j1, j2 = jdot_qdot(prm, q0, q1, q2, d0, d1, d2)
-    e0, e1, e2 = ax - j0, ay - j1, az - j2
-    f0 = L[0, 0] * e0 + L[0, 1] * e1 + L[0, 2] * e2
-    f1 = L[1, 0] * e0 + L[1, 1] * e1 + L[1, 2] * e2
-    f2 = L[2, 0] * e0 + L[2, 1] * e1 + L[2, 2] * e2
+    trig = joint_trig(q0, q1, q2)
+    c0, s0, c1, s1, c2, s2 = trig
+    _, J = foot_kinematics_cs(prm, c0, s0, c1, s1, c2, s2)
+    return _swing_torque(prm, trig, J, d0, d1, d2, (ax, ay, az), (gx, gy, gz), damping)
+
+
+@jit
+def _swing_torque(prm, trig, J, d0, d1, d2, a, g, damping):
+    """:func:`swing_feedforward` from the joints' :func:`joint_trig` and the foot Jacobian ``J``
+    (row-major 9-tuple) the caller already has; ``a``, ``g``: 3-tuples."""
+    M = mass_matrix_cs(prm, trig[2], trig[3], trig[4], trig[5])
+    n0, n1, n2 = nonlinear_torques_cs(prm, trig, d0, d1, d2, g[0], g[1], g[2])
+    L = operational_inertia_rows(J, M, damping)
+    j0, j1, j2 = jdot_qdot_cs(prm, trig, d0, d1, d2)
+    e0, e1, e2 = a[0] - j0, a[1] - j1, a[2] - j2
+    f0 = L[0] * e0 + L[1] * e1 + L[2] * e2
+    f1 = L[3] * e0 + L[4] * e1 + L[5] * e2
+    f2 = L[6] * e0 + L[7] * e1 + L[8] * e2
     return (J[0] * f0 + J[3] * f1 + J[6] * f2 + n0,
             J[1] * f0 + J[4] * f1 + J[7] * f2 + n1,
             J[2] * f0 + J[5] * f1 + J[8] * f2 + n2)
@@ -138,7 +164,8 @@ def leg_control_law(params, q, dq, stance, ref_p, ref_v, ref_a, grf, R, gains, f
         prm = params[i]
         q0, q1, q2 = q[3 * i], q[3 * i + 1], q[3 * i + 2]
         d0, d1, d2 = dq[3 * i], dq[3 * i + 1], dq[3 * i + 2]
-        p, J = foot_kinematics(prm, q0, q1, q2)
+        trig = joint_trig(q0, q1, q2)
+        p, J = foot_kinematics_cs(prm, trig[0], trig[1], trig[2], trig[3], trig[4], trig[5])
         # foot velocity relative to the body, in B: J dq
         u0 = J[0] * d0 + J[1] * d1 + J[2] * d2
         u1 = J[3] * d0 + J[4] * d1 + J[5] * d2
@@ -156,8 +183,8 @@ def leg_control_law(params, q, dq, stance, ref_p, ref_v, ref_a, grf, R, gains, f
         else:
             k = 2
             if feedforward:
-                ff0, ff1, ff2 = swing_feedforward(prm, q0, q1, q2, d0, d1, d2, ref_a[i, 0], ref_a[i, 1],
-                                                  ref_a[i, 2], gx, gy, gz, 1e-6)
+                ff0, ff1, ff2 = _swing_torque(prm, trig, J, d0, d1, d2, (ref_a[i, 0], ref_a[i, 1], ref_a[i, 2]),
+                                              (gx, gy, gz), 1e-6)
             else:
                 ff0, ff1, ff2 = 0.0, 0.0, 0.0
         e0 = gains[k, 0] * (ref_p[i, 0] - p[0]) + gains[k + 1, 0] * (ref_v[i, 0] - u0)

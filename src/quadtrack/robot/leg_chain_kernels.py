@@ -165,8 +165,21 @@ def chain_points(prm, q0, q1, q2):
 def foot_kinematics(prm, q0, q1, q2):
     """Foot centre ``p`` (3-tuple, B, m) and Jacobian ``J = dp/dq`` (row-major 9-tuple, m/rad),
     column ``j`` ``a_j x (p - o_j)`` (columns 1 and 2 formed in A, then turned into B)."""
-    c0, s0 = math.cos(q0), math.sin(q0)
-    o2, a2, pa = _outboard(prm, math.cos(q1), math.sin(q1), math.cos(q2), math.sin(q2))
+    c0, s0, c1, s1, c2, s2 = joint_trig(q0, q1, q2)
+    return foot_kinematics_cs(prm, c0, s0, c1, s1, c2, s2)
+
+
+@jit
+def joint_trig(q0, q1, q2):
+    """``(cos q0, sin q0, cos q1, sin q1, cos q2, sin q2)``: what the ``*_cs`` kernels take, so that a
+    caller that needs several of them computes the sines and cosines once."""
+    return math.cos(q0), math.sin(q0), math.cos(q1), math.sin(q1), math.cos(q2), math.sin(q2)
+
+
+@jit
+def foot_kinematics_cs(prm, c0, s0, c1, s1, c2, s2):
+    """:func:`foot_kinematics` from the joints' cosines and sines (:func:`joint_trig`)."""
+    o2, a2, pa = _outboard(prm, c1, s1, c2, s2)
     a0, o0 = _vec(prm, AXIS), _vec(prm, ANCHOR)
     k1 = _cross(_vec(prm, AXIS + 3), _sub(pa, _vec(prm, ANCHOR + 3)))
     k2 = _cross(a2, _sub(pa, o2))
@@ -192,6 +205,12 @@ def mass_moment(prm, q0, q1, q2):
 
 @jit
 def mass_matrix(prm, q1, q2):
+    """:func:`mass_matrix_cs` at thigh and knee angles ``q1``, ``q2`` (rad)."""
+    return mass_matrix_cs(prm, math.cos(q1), math.sin(q1), math.cos(q2), math.sin(q2))
+
+
+@jit
+def mass_matrix_cs(prm, c1, s1, c2, s2):
     """Joint-space inertia ``M(q)`` (row-major 9-tuple, kg m^2), armature included (independent of
     the abduction angle ``q0``)::
 
@@ -199,9 +218,9 @@ def mass_matrix(prm, q1, q2):
 
     each link's term in its own reference axes (link k's frame turned back by ``R_k``), where its CoM
     offset ``c_k - o_k``, inertia ``I_k^0`` and axis ``a_k^0`` are constants and only the inboard axes
-    and anchors turn: ``x' = Rot(a_k^0, -q_k) x`` from link k-1's axes to link k's.
+    and anchors turn: ``x' = Rot(a_k^0, -q_k) x`` from link k-1's axes to link k's.  ``c1, s1, c2,
+    s2``: the thigh and knee angles' cosines and sines.
     """
-    c1, s1, c2, s2 = math.cos(q1), math.sin(q1), math.cos(q2), math.sin(q2)
     o0, o1, o2 = _vec(prm, ANCHOR), _vec(prm, ANCHOR + 3), _vec(prm, ANCHOR + 6)
     a0, a1, a2 = _vec(prm, AXIS), _vec(prm, AXIS + 3), _vec(prm, AXIS + 6)
     m0, m1, m2 = prm[MASS], prm[MASS + 1], prm[MASS + 2]
@@ -264,9 +283,16 @@ def _forward(prm, o2, a2, d0, d1, d2, acc0):
 @jit
 def jdot_qdot(prm, q0, q1, q2, d0, d1, d2):
     """``Jdot dq`` (3-tuple, m/s^2): the foot's acceleration in B at zero joint acceleration."""
-    o2, a2, p = _outboard(prm, math.cos(q1), math.sin(q1), math.cos(q2), math.sin(q2))
+    return jdot_qdot_cs(prm, joint_trig(q0, q1, q2), d0, d1, d2)
+
+
+@jit
+def jdot_qdot_cs(prm, trig, d0, d1, d2):
+    """:func:`jdot_qdot` from the joints' cosines and sines ``trig`` (:func:`joint_trig`)."""
+    c0, s0, c1, s1, c2, s2 = trig
+    o2, a2, p = _outboard(prm, c1, s1, c2, s2)
     _, _, w2, _, al2, _, acc2 = _forward(prm, o2, a2, d0, d1, d2, (0.0, 0.0, 0.0))
-    return _rj(prm, 0, math.cos(q0), math.sin(q0), _point_acceleration(acc2, al2, w2, _sub(p, o2)))
+    return _rj(prm, 0, c0, s0, _point_acceleration(acc2, al2, w2, _sub(p, o2)))
 
 
 @jit
@@ -281,6 +307,12 @@ def _link_force(prm, k, acc, al, w):
 
 @jit
 def nonlinear_torques(prm, q0, q1, q2, d0, d1, d2, gx, gy, gz):
+    """:func:`nonlinear_torques_cs` at the joint angles ``q`` (rad)."""
+    return nonlinear_torques_cs(prm, joint_trig(q0, q1, q2), d0, d1, d2, gx, gy, gz)
+
+
+@jit
+def nonlinear_torques_cs(prm, trig, d0, d1, d2, gx, gy, gz):
     """``n = C(q, dq) dq + G(q)`` (3-tuple, N m) of eq:swing_leg_control by recursive Newton-Euler
     with zero joint acceleration, gravity ``(gx, gy, gz)`` in B (m/s^2) (a base acceleration of
     ``-g`` stands in for gravity).
@@ -291,14 +323,14 @@ def nonlinear_torques(prm, q0, q1, q2, d0, d1, d2, gx, gy, gz):
     acceleration ``acc_k = (acc_{k-1} + al_{k-1} x e + w_{k-1} x (w_{k-1} x e))'`` with ``e = o_k^0 -
     o_{k-1}^0``.  Backward: ``f_k = F_k + f_{k+1}``, moment about ``o_k``: ``n_k = N_k + r_k x F_k +
     n_{k+1} + e x f_{k+1}`` (the outboard ones carried back by ``Rot(a_{k+1}^0, q_{k+1})``),
-    ``tau_k = a_k . n_k``.
+    ``tau_k = a_k . n_k``.  ``trig``: :func:`joint_trig` of the joint angles.
     """
-    c1, s1, c2, s2 = math.cos(q1), math.sin(q1), math.cos(q2), math.sin(q2)
+    c0, s0, c1, s1, c2, s2 = trig
     o0, o1, o2 = _vec(prm, ANCHOR), _vec(prm, ANCHOR + 3), _vec(prm, ANCHOR + 6)
     a0, a1, a2 = _vec(prm, AXIS), _vec(prm, AXIS + 3), _vec(prm, AXIS + 6)
     e01, e12 = _sub(o1, o0), _sub(o2, o1)
     # link 0: w = a_0 dq_0 (a_0 is fixed in its axes), al = 0
-    acc0 = _rj(prm, 0, math.cos(q0), -math.sin(q0), (-gx, -gy, -gz))
+    acc0 = _rj(prm, 0, c0, -s0, (-gx, -gy, -gz))
     w0 = _scale(d0, a0)
     # link 1
     acc1 = _rj(prm, 1, c1, -s1, _add(acc0, _cross(w0, _cross(w0, e01))))
