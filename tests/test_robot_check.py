@@ -1,5 +1,6 @@
 """``quadtrack robot check``: what it prints, the ready pose it solves, and its one-line refusals."""
 
+import dataclasses
 import json
 import os
 import re
@@ -108,3 +109,25 @@ def test_bad_mappings_are_refused_in_one_line(tmp_path, exported, capsys, keys, 
     err = captured.err.strip()
     assert captured.out == "" and len(err.splitlines()) == 1, err
     assert re.search(match, err), err
+
+
+def test_without_a_nominal_height_the_standing_height_is_derived(tmp_path, exported, capsys):
+    """The reference robot's own model without ``nominal_height`` stands at its own 0.40 m (the rule's
+    extension is its own); the same legs 20 % longer stand 20 % higher above the same thigh joints."""
+    from quadtrack.robot.scaling import derived_standing_height, leg_extension
+
+    path = _mapping(tmp_path, exported, lambda data: data.pop("nominal_height"))
+    desc = load_robot_file(path).description
+    assert desc.nominal_height == pytest.approx(0.40, abs=1e-12)
+    assert leg_extension(desc.leg_chains, 0.40) == pytest.approx(0.747, abs=1e-3)
+    assert main(["robot", "check", path, "--json"]) == 0
+    legs = json.loads(capsys.readouterr().out)["legs"]
+    assert legs["standing_height"] == 0.4 and legs["standing_height_from"] == "derived"
+    longer = []
+    for c in desc.leg_chains:  # knee and foot 20 % further from the thigh joint
+        o1 = np.asarray(c.anchors[1])
+        knee = o1 + 1.2 * (np.asarray(c.anchors[2]) - o1)
+        foot = knee + 1.2 * (np.asarray(c.foot) - np.asarray(c.anchors[2]))
+        longer.append(dataclasses.replace(c, anchors=(c.anchors[0], c.anchors[1], tuple(knee)), foot=tuple(foot)))
+    z1, r = float(desc.leg_chains[0].anchors[1][2]), float(desc.leg_chains[0].foot_radius)
+    assert derived_standing_height(longer) == pytest.approx(1.2 * (0.40 + z1 - r) - z1 + r, abs=1e-9)
