@@ -107,6 +107,7 @@ class LegChain:
         prm[K.LIMITS:K.LIMITS + 3] = self.torque_limits
         prm[K.AXIS_CODE:K.AXIS_CODE + 3] = [K.axis_code(a) for a in self.axes]
         prm[K.DAMPING:K.DAMPING + 3] = [j.damping for j in self.joints]
+        prm[K.CONSTANT:K.CONSTANT + 21] = K.constant_terms(prm)
         return prm
 
     def forward(self, q) -> np.ndarray:

@@ -42,9 +42,11 @@ from quadtrack.jit import jit
 #: 3), joint axes (3 x 3, unit), foot centre (3), link masses (3), link CoMs (3 x 3), link inertias
 #: about their CoMs (3 x 6: xx, yy, zz, xy, xz, yz), joint armatures (3), torque limits (3), per
 #: joint an axis code (3): ``+-1, +-2, +-3`` when the axis is exactly ``+-x, +-y, +-z`` of B, else 0
-#: (:func:`axis_code`), and the joints' viscous damping (3, N m s/rad).
-ANCHOR, AXIS, FOOT, MASS, COM, INERTIA, ARMATURE, LIMITS, AXIS_CODE, DAMPING = 0, 9, 18, 21, 24, 33, 51, 54, 57, 60
-N_PARAMS = 63
+#: (:func:`axis_code`), the joints' viscous damping (3, N m s/rad), and ``CONSTANT``: the terms of
+#: :func:`mass_matrix_cs` that do not depend on ``q`` (:func:`constant_terms`, 21), computed once.
+ANCHOR, AXIS, FOOT, MASS, COM, INERTIA, ARMATURE, LIMITS, AXIS_CODE, DAMPING, CONSTANT = (
+    0, 9, 18, 21, 24, 33, 51, 54, 57, 60, 63)
+N_PARAMS = 84
 
 
 def axis_code(axis) -> float:
@@ -222,36 +224,55 @@ def mass_matrix_cs(prm, c1, s1, c2, s2):
     s2``: the thigh and knee angles' cosines and sines.
     """
     o0, o1, o2 = _vec(prm, ANCHOR), _vec(prm, ANCHOR + 3), _vec(prm, ANCHOR + 6)
-    a0, a1, a2 = _vec(prm, AXIS), _vec(prm, AXIS + 3), _vec(prm, AXIS + 6)
-    m0, m1, m2 = prm[MASS], prm[MASS + 1], prm[MASS + 2]
-    I0, I1, I2 = INERTIA, INERTIA + 6, INERTIA + 12
-    # link 0 (the hip link turns about a_0 only: its term is constant)
-    v00 = _cross(a0, _sub(_vec(prm, COM), o0))
-    M00 = prm[ARMATURE] + m0 * _dot(v00, v00) + _dot(a0, _sym(prm, I0, a0))
+    a0, a1 = _vec(prm, AXIS), _vec(prm, AXIS + 3)
+    m1, m2 = prm[MASS + 1], prm[MASS + 2]
+    I1, I2 = INERTIA + 6, INERTIA + 12
+    k = CONSTANT  # the q-independent terms (constant_terms)
+    r1, v11, w1 = _vec(prm, k + 3), _vec(prm, k + 6), _vec(prm, k + 9)
+    r2, v22, w2 = _vec(prm, k + 12), _vec(prm, k + 15), _vec(prm, k + 18)
     # link 1, in its axes: a_0' = Rot(a_1, -q_1) a_0, c_1 - o_0 = (c_1^0 - o_1^0) + Rot(a_1, -q_1) (o_1^0 - o_0^0)
-    r1 = _sub(_vec(prm, COM + 3), o1)
     u0 = _rj(prm, 1, c1, -s1, a0)
     e01 = _rj(prm, 1, c1, -s1, _sub(o1, o0))
-    v10, v11 = _cross(u0, _add(r1, e01)), _cross(a1, r1)
-    w0, w1 = _sym(prm, I1, u0), _sym(prm, I1, a1)
-    M00 += m1 * _dot(v10, v10) + _dot(u0, w0)
+    v10 = _cross(u0, _add(r1, e01))
+    w0 = _sym(prm, I1, u0)
+    M00 = prm[k] + m1 * _dot(v10, v10) + _dot(u0, w0)
     M01 = m1 * _dot(v10, v11) + _dot(u0, w1)
-    M11 = prm[ARMATURE + 1] + m1 * _dot(v11, v11) + _dot(a1, w1)
+    M11 = prm[k + 1]
     # link 2, in its axes: the two inboard axes and anchors turned once more by Rot(a_2, -q_2)
-    r2 = _sub(_vec(prm, COM + 6), o2)
     u0 = _rj(prm, 2, c2, -s2, u0)
     u1 = _rj(prm, 2, c2, -s2, a1)
     b1 = _add(r2, _rj(prm, 2, c2, -s2, _sub(o2, o1)))
     b0 = _add(b1, _rj(prm, 2, c2, -s2, e01))
-    v20, v21, v22 = _cross(u0, b0), _cross(u1, b1), _cross(a2, r2)
-    w0, w1, w2 = _sym(prm, I2, u0), _sym(prm, I2, u1), _sym(prm, I2, a2)
+    v20, v21 = _cross(u0, b0), _cross(u1, b1)
+    w0, w1 = _sym(prm, I2, u0), _sym(prm, I2, u1)
     M00 += m2 * _dot(v20, v20) + _dot(u0, w0)
     M01 += m2 * _dot(v20, v21) + _dot(u0, w1)
     M02 = m2 * _dot(v20, v22) + _dot(u0, w2)
     M11 += m2 * _dot(v21, v21) + _dot(u1, w1)
     M12 = m2 * _dot(v21, v22) + _dot(u1, w2)
-    M22 = prm[ARMATURE + 2] + m2 * _dot(v22, v22) + _dot(a2, w2)
-    return M00, M01, M02, M01, M11, M12, M02, M12, M22
+    return M00, M01, M02, M01, M11, M12, M02, M12, prm[k + 2]
+
+
+@jit
+def constant_terms(prm):
+    """The q-independent terms of :func:`mass_matrix_cs` (21-tuple), each link's in its own axes:
+    ``M00`` of the hip link, ``armature_0 + m_0 |a_0 x (c_0 - o_0)|^2 + a_0 . I_0 a_0``; ``M11`` of
+    the thigh link, ``armature_1 + m_1 |v_11|^2 + a_1 . w_1``; all of ``M22``,
+    ``armature_2 + m_2 |v_22|^2 + a_2 . w_2``; then ``r_1 = c_1 - o_1``, ``v_11 = a_1 x r_1``,
+    ``w_1 = I_1 a_1``, ``r_2 = c_2 - o_2``, ``v_22 = a_2 x r_2``, ``w_2 = I_2 a_2`` (3 each); the
+    layout ``CONSTANT`` of the parameter row, filled by ``LegChain.params``."""
+    o0, o1, o2 = _vec(prm, ANCHOR), _vec(prm, ANCHOR + 3), _vec(prm, ANCHOR + 6)
+    a0, a1, a2 = _vec(prm, AXIS), _vec(prm, AXIS + 3), _vec(prm, AXIS + 6)
+    v00 = _cross(a0, _sub(_vec(prm, COM), o0))
+    M00 = prm[ARMATURE] + prm[MASS] * _dot(v00, v00) + _dot(a0, _sym(prm, INERTIA, a0))
+    r1 = _sub(_vec(prm, COM + 3), o1)
+    v11, w1 = _cross(a1, r1), _sym(prm, INERTIA + 6, a1)
+    M11 = prm[ARMATURE + 1] + prm[MASS + 1] * _dot(v11, v11) + _dot(a1, w1)
+    r2 = _sub(_vec(prm, COM + 6), o2)
+    v22, w2 = _cross(a2, r2), _sym(prm, INERTIA + 12, a2)
+    M22 = prm[ARMATURE + 2] + prm[MASS + 2] * _dot(v22, v22) + _dot(a2, w2)
+    return (M00, M11, M22, r1[0], r1[1], r1[2], v11[0], v11[1], v11[2], w1[0], w1[1], w1[2],
+            r2[0], r2[1], r2[2], v22[0], v22[1], v22[2], w2[0], w2[1], w2[2])
 
 
 @jit
