@@ -15,36 +15,10 @@ from quadtrack.errors import ConfigError  # noqa: E402
 from quadtrack.experiments.recording.ros_messages import serializer  # noqa: E402
 from quadtrack.ros2 import topics as T  # noqa: E402
 from quadtrack.ros2.inbox import LinkTimeout  # noqa: E402
+from quadtrack.ros2.memory_transport import MemoryTransport  # noqa: E402
 from quadtrack.ros2.remote_robot import RemoteRobot  # noqa: E402
-from quadtrack.ros2.transport import Publisher, Received, Transport, TransportConfig  # noqa: E402
+from quadtrack.ros2.transport import TransportConfig  # noqa: E402
 from quadtrack.state import ImuReading, JointReading  # noqa: E402
-
-
-class MemoryTransport(Transport):
-    """Synchronous in-process delivery: publish calls every subscriber of the topic at once."""
-
-    def __init__(self, bus: dict):
-        super().__init__(TransportConfig(), "memory")
-        self.bus = bus
-
-    def publisher(self, topic, msgtype, qos=None):
-        bus = self.bus
-
-        class _Pub(Publisher):
-            def publish(self, cdr):
-                for cb in bus.get(topic, []):
-                    cb(cdr, Received(0, 0))
-
-            def matched(self):
-                return bool(bus.get(topic))
-
-        return _Pub()
-
-    def subscribe(self, topic, msgtype, callback, qos=None):
-        self.bus.setdefault(topic, []).append(callback)
-
-    def close(self):
-        pass
 
 
 class _Desc:
@@ -103,12 +77,12 @@ def test_a_missing_simulator_times_out():
 
 
 def test_what_the_nodes_cannot_run_is_a_config_error():
-    from quadtrack.experiments.config import resolve
+    from quadtrack.experiments.run.config import resolve
     from quadtrack.ros2.control_node import check_node_config
 
     base = resolve([{"duration": 1.0}], "line-0.3")
     check_node_config(base)
-    for change, field in ((dict(world="kinematic"), "world"), (dict(features="ground-truth"), "features")):
+    for change, field in ((dict(world="kinematic"), "world"), (dict(grasp=True), "grasp")):
         with pytest.raises(ConfigError, match=field):
             check_node_config(dataclasses.replace(base, **change))
 
@@ -137,8 +111,8 @@ def test_transport_settings_are_checked():
 def test_split_run_is_the_in_process_run(tmp_path, via):
     pytest.importorskip("cyclonedds" if via == "dds" else "zenoh")
     from quadtrack.cli.run import CONTROL_NODE
-    from quadtrack.experiments.config import resolve
-    from quadtrack.experiments.run_scenario import execute
+    from quadtrack.experiments.run.config import resolve
+    from quadtrack.experiments.run.run_scenario import execute
     from quadtrack.ros2.split_run import simulator_via
 
     config = resolve([{"duration": 0.5}], "line-0.3")

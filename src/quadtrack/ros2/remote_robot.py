@@ -1,6 +1,6 @@
 """The robot as the controller node sees it over ROS 2: the ``Robot`` interface on topics.
 
-``RemoteRobot`` is what ``experiments.dynamic_run.build_stack`` wires the controller stack to in
+``RemoteRobot`` is what ``experiments.run.dynamic_run.build_stack`` wires the controller stack to in
 place of the in-process ``MujocoWorld``: readings come from ``/joint_states``, ``/imu`` and
 ``/camera/image_raw``, torques and the gripper go out as the three command arrays of
 ``ros2.topics``, and :meth:`step` is the lockstep of ``use_sim_time``: it publishes the commands of
@@ -16,11 +16,15 @@ from __future__ import annotations
 import numpy as np
 
 from quadtrack.errors import ConfigError
+from quadtrack.experiments.recording.controller_topics import CommandEncoder
 from quadtrack.experiments.recording.ros_messages import serializer, stamp_ns
 from quadtrack.ros2 import topics as T
 from quadtrack.ros2.inbox import Inbox
 from quadtrack.sim.robot_interface import Robot
-from quadtrack.state import CameraFrame, ImuReading, JointReading
+from quadtrack.state import CameraFrame, FeatureFrame, ImuReading, JointReading
+
+#: physics steps whose float time is kept for the images' exposure stamps (10 s at 1 kHz)
+MAX_EXPOSURES = 10000
 
 
 class RemoteRobot(Robot):
@@ -31,14 +35,22 @@ class RemoteRobot(Robot):
         desc: the robot's description (the controller's own model of it).
         dt: the simulator's physics step (s).  servo_every: physics steps per camera tick.
         timeout_s: how long a step waits for the simulator (s).
+        inbox: where the sensors come from (default: an ``Inbox`` on ``transport``; a replay's
+            ``ros2.replay.BagInbox``).
+        features: ``"image"`` (``/camera/image_raw``, :meth:`read_camera`) or ``"ground-truth"``
+            (the points of ``/camera/features``, :meth:`read_features`).
     """
 
-    def __init__(self, transport, desc, dt: float, servo_every: int, timeout_s: float = 30.0):
+    def __init__(self, transport, desc, dt: float, servo_every: int, timeout_s: float = 30.0, inbox=None,
+                 features: str = "image"):
         self.desc, self._dt, self.servo_every = desc, float(dt), int(servo_every)
         self.dof = desc.arm.dof
-        self.inbox = Inbox(transport, {t: T.TYPES[t] for t in T.CONTROL_INPUTS}, timeout_s)
+        inputs = T.control_inputs(features)
+        self.camera_topic = inputs[-1]
+        self.inbox = inbox if inbox is not None else Inbox(transport, {t: T.TYPES[t] for t in inputs}, timeout_s)
         self.publishers = {t: transport.publisher(t, T.TYPES[t]) for t in T.COMMAND_TOPICS}
         self.ser = serializer()
+        self.commands = CommandEncoder(self.ser)
         self.k = 0
         self.t = 0.0
         self.tau_legs, self.tau_arm = np.zeros(12), np.zeros(self.dof)
@@ -46,6 +58,7 @@ class RemoteRobot(Robot):
         self.imu: ImuReading | None = None
         self.joints: JointReading | None = None
         self.frame: CameraFrame | None = None
+        self.features: FeatureFrame | None = None
         self.exposures: dict[int, float] = {}  # stamp (ns) -> the simulator's float time of that step
 
     @property
@@ -60,7 +73,7 @@ class RemoteRobot(Robot):
     def _receive(self, first_timeout_s: float | None = None) -> None:
         ib = self.inbox
         joints, imu = ib.take(T.JOINTS, first_timeout_s), ib.take(T.IMU)
-        image = ib.take(T.IMAGE) if self.k % self.servo_every == 0 else None
+        image = ib.take(self.camera_topic) if self.k % self.servo_every == 0 else None
         clock = ib.take(T.CLOCK)
         t_ns = T.ns(self.t)
         self.exposures[t_ns] = self.t
@@ -72,15 +85,18 @@ class RemoteRobot(Robot):
         self.joints = j._replace(t=self.t)
         self.imu = i._replace(t=self.t)
         self.frame = None
-        if image is not None:
+        if image is not None and self.camera_topic == T.FEATURES:
+            exposed = stamp_ns(image.header.stamp)
+            self.features = FeatureFrame(self.exposures.get(exposed, exposed * 1e-9), T.feature_frame(image).pixels)
+        elif image is not None:
             frame = T.camera_frame(image)
             if frame is not None:
                 exposed = stamp_ns(image.header.stamp)
                 self.frame = CameraFrame(self.exposures.get(exposed, exposed * 1e-9), frame.image)
-        # exposures older than a few seconds are no longer delivered
-        if len(self.exposures) > 20000:
-            for key in sorted(self.exposures)[:10000]:
-                del self.exposures[key]
+        # exposures older than a few seconds are no longer delivered: drop the oldest, one per step
+        # (a dict keeps insertion order, i.e. time order), so that no step pays for a pruning
+        if len(self.exposures) > MAX_EXPOSURES:
+            del self.exposures[next(iter(self.exposures))]
 
     # ------------------------------------------------------------------ Robot interface
     def time(self) -> float:
@@ -95,6 +111,10 @@ class RemoteRobot(Robot):
     def read_camera(self) -> CameraFrame | None:
         return self.frame
 
+    def read_features(self) -> FeatureFrame | None:
+        """The newest feature points received (``/camera/features``), or None before the first."""
+        return self.features
+
     def set_leg_torques(self, tau: np.ndarray) -> None:
         self.tau_legs = np.array(tau, float)
 
@@ -107,12 +127,17 @@ class RemoteRobot(Robot):
     def step(self) -> None:
         """Publish this step's commands (held torques are sent again), then wait for the next step's
         sensors."""
-        ser, pub = self.ser, self.publishers
-        pub[T.LEG_CMD].publish(ser.serialize(T.F64, T.array_msg(self.tau_legs, "legs")))
-        pub[T.ARM_CMD].publish(ser.serialize(T.F64, T.array_msg(self.tau_arm, "arm")))
-        grip = [] if self.gripper is None else [self.gripper]
-        pub[T.GRIPPER_CMD].publish(ser.serialize(T.F64, T.array_msg(grip, "gripper")))
+        self.send_commands()
+        self.advance()
+
+    def send_commands(self) -> None:
+        """Publish this step's three command arrays."""
+        for topic, cdr in self.commands.encode(self.tau_legs, self.tau_arm, self.gripper).items():
+            self.publishers[topic].publish(cdr)
         self.gripper = None
+
+    def advance(self) -> None:
+        """The next physics step: its time, and the simulator's sensors of it (waited for)."""
         self.k += 1
         self.t += self._dt  # as MuJoCo advances data.time
         self._receive()
