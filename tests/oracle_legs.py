@@ -43,7 +43,7 @@ def leg_torques(
         ref: foot references in B.  grf_world: MPC ground reaction forces (4, 3), world (N).
         R_I_B: estimated base attitude (3, 3).
     """
-    params = np.array([m.params for m in models])
+    params = config.leg_params([m.params for m in models])
     return K.leg_control_law(params, np.asarray(q, float).reshape(12), np.asarray(dq, float).reshape(12),
                              np.asarray(stance, dtype=np.bool_), _f64(ref.p), _f64(ref.v), _f64(ref.a),
                              _f64(grf_world), _f64(R_I_B), config.gain_rows(), bool(config.swing_feedforward),

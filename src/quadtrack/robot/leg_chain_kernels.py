@@ -40,11 +40,13 @@ from quadtrack.jit import jit
 
 #: Parameter row of one leg (float64), all in B at the reference configuration: joint anchors (3 x
 #: 3), joint axes (3 x 3, unit), foot centre (3), link masses (3), link CoMs (3 x 3), link inertias
-#: about their CoMs (3 x 6: xx, yy, zz, xy, xz, yz), joint armatures (3), torque limits (3), and per
+#: about their CoMs (3 x 6: xx, yy, zz, xy, xz, yz), joint armatures (3), torque limits (3), per
 #: joint an axis code (3): ``+-1, +-2, +-3`` when the axis is exactly ``+-x, +-y, +-z`` of B, else 0
-#: (:func:`axis_code`).
-ANCHOR, AXIS, FOOT, MASS, COM, INERTIA, ARMATURE, LIMITS, AXIS_CODE = 0, 9, 18, 21, 24, 33, 51, 54, 57
-N_PARAMS = 60
+#: (:func:`axis_code`), the joints' viscous damping (3, N m s/rad), and ``CONSTANT``: the terms of
+#: :func:`mass_matrix_cs` that do not depend on ``q`` (:func:`constant_terms`, 21), computed once.
+ANCHOR, AXIS, FOOT, MASS, COM, INERTIA, ARMATURE, LIMITS, AXIS_CODE, DAMPING, CONSTANT = (
+    0, 9, 18, 21, 24, 33, 51, 54, 57, 60, 63)
+N_PARAMS = 84
 
 
 def axis_code(axis) -> float:
@@ -165,8 +167,21 @@ def chain_points(prm, q0, q1, q2):
 def foot_kinematics(prm, q0, q1, q2):
     """Foot centre ``p`` (3-tuple, B, m) and Jacobian ``J = dp/dq`` (row-major 9-tuple, m/rad),
     column ``j`` ``a_j x (p - o_j)`` (columns 1 and 2 formed in A, then turned into B)."""
-    c0, s0 = math.cos(q0), math.sin(q0)
-    o2, a2, pa = _outboard(prm, math.cos(q1), math.sin(q1), math.cos(q2), math.sin(q2))
+    c0, s0, c1, s1, c2, s2 = joint_trig(q0, q1, q2)
+    return foot_kinematics_cs(prm, c0, s0, c1, s1, c2, s2)
+
+
+@jit
+def joint_trig(q0, q1, q2):
+    """``(cos q0, sin q0, cos q1, sin q1, cos q2, sin q2)``: what the ``*_cs`` kernels take, so that a
+    caller that needs several of them computes the sines and cosines once."""
+    return math.cos(q0), math.sin(q0), math.cos(q1), math.sin(q1), math.cos(q2), math.sin(q2)
+
+
+@jit
+def foot_kinematics_cs(prm, c0, s0, c1, s1, c2, s2):
+    """:func:`foot_kinematics` from the joints' cosines and sines (:func:`joint_trig`)."""
+    o2, a2, pa = _outboard(prm, c1, s1, c2, s2)
     a0, o0 = _vec(prm, AXIS), _vec(prm, ANCHOR)
     k1 = _cross(_vec(prm, AXIS + 3), _sub(pa, _vec(prm, ANCHOR + 3)))
     k2 = _cross(a2, _sub(pa, o2))
@@ -192,6 +207,12 @@ def mass_moment(prm, q0, q1, q2):
 
 @jit
 def mass_matrix(prm, q1, q2):
+    """:func:`mass_matrix_cs` at thigh and knee angles ``q1``, ``q2`` (rad)."""
+    return mass_matrix_cs(prm, math.cos(q1), math.sin(q1), math.cos(q2), math.sin(q2))
+
+
+@jit
+def mass_matrix_cs(prm, c1, s1, c2, s2):
     """Joint-space inertia ``M(q)`` (row-major 9-tuple, kg m^2), armature included (independent of
     the abduction angle ``q0``)::
 
@@ -199,40 +220,59 @@ def mass_matrix(prm, q1, q2):
 
     each link's term in its own reference axes (link k's frame turned back by ``R_k``), where its CoM
     offset ``c_k - o_k``, inertia ``I_k^0`` and axis ``a_k^0`` are constants and only the inboard axes
-    and anchors turn: ``x' = Rot(a_k^0, -q_k) x`` from link k-1's axes to link k's.
+    and anchors turn: ``x' = Rot(a_k^0, -q_k) x`` from link k-1's axes to link k's.  ``c1, s1, c2,
+    s2``: the thigh and knee angles' cosines and sines.
     """
-    c1, s1, c2, s2 = math.cos(q1), math.sin(q1), math.cos(q2), math.sin(q2)
     o0, o1, o2 = _vec(prm, ANCHOR), _vec(prm, ANCHOR + 3), _vec(prm, ANCHOR + 6)
-    a0, a1, a2 = _vec(prm, AXIS), _vec(prm, AXIS + 3), _vec(prm, AXIS + 6)
-    m0, m1, m2 = prm[MASS], prm[MASS + 1], prm[MASS + 2]
-    I0, I1, I2 = INERTIA, INERTIA + 6, INERTIA + 12
-    # link 0 (the hip link turns about a_0 only: its term is constant)
-    v00 = _cross(a0, _sub(_vec(prm, COM), o0))
-    M00 = prm[ARMATURE] + m0 * _dot(v00, v00) + _dot(a0, _sym(prm, I0, a0))
+    a0, a1 = _vec(prm, AXIS), _vec(prm, AXIS + 3)
+    m1, m2 = prm[MASS + 1], prm[MASS + 2]
+    I1, I2 = INERTIA + 6, INERTIA + 12
+    k = CONSTANT  # the q-independent terms (constant_terms)
+    r1, v11, w1 = _vec(prm, k + 3), _vec(prm, k + 6), _vec(prm, k + 9)
+    r2, v22, w2 = _vec(prm, k + 12), _vec(prm, k + 15), _vec(prm, k + 18)
     # link 1, in its axes: a_0' = Rot(a_1, -q_1) a_0, c_1 - o_0 = (c_1^0 - o_1^0) + Rot(a_1, -q_1) (o_1^0 - o_0^0)
-    r1 = _sub(_vec(prm, COM + 3), o1)
     u0 = _rj(prm, 1, c1, -s1, a0)
     e01 = _rj(prm, 1, c1, -s1, _sub(o1, o0))
-    v10, v11 = _cross(u0, _add(r1, e01)), _cross(a1, r1)
-    w0, w1 = _sym(prm, I1, u0), _sym(prm, I1, a1)
-    M00 += m1 * _dot(v10, v10) + _dot(u0, w0)
+    v10 = _cross(u0, _add(r1, e01))
+    w0 = _sym(prm, I1, u0)
+    M00 = prm[k] + m1 * _dot(v10, v10) + _dot(u0, w0)
     M01 = m1 * _dot(v10, v11) + _dot(u0, w1)
-    M11 = prm[ARMATURE + 1] + m1 * _dot(v11, v11) + _dot(a1, w1)
+    M11 = prm[k + 1]
     # link 2, in its axes: the two inboard axes and anchors turned once more by Rot(a_2, -q_2)
-    r2 = _sub(_vec(prm, COM + 6), o2)
     u0 = _rj(prm, 2, c2, -s2, u0)
     u1 = _rj(prm, 2, c2, -s2, a1)
     b1 = _add(r2, _rj(prm, 2, c2, -s2, _sub(o2, o1)))
     b0 = _add(b1, _rj(prm, 2, c2, -s2, e01))
-    v20, v21, v22 = _cross(u0, b0), _cross(u1, b1), _cross(a2, r2)
-    w0, w1, w2 = _sym(prm, I2, u0), _sym(prm, I2, u1), _sym(prm, I2, a2)
+    v20, v21 = _cross(u0, b0), _cross(u1, b1)
+    w0, w1 = _sym(prm, I2, u0), _sym(prm, I2, u1)
     M00 += m2 * _dot(v20, v20) + _dot(u0, w0)
     M01 += m2 * _dot(v20, v21) + _dot(u0, w1)
     M02 = m2 * _dot(v20, v22) + _dot(u0, w2)
     M11 += m2 * _dot(v21, v21) + _dot(u1, w1)
     M12 = m2 * _dot(v21, v22) + _dot(u1, w2)
-    M22 = prm[ARMATURE + 2] + m2 * _dot(v22, v22) + _dot(a2, w2)
-    return M00, M01, M02, M01, M11, M12, M02, M12, M22
+    return M00, M01, M02, M01, M11, M12, M02, M12, prm[k + 2]
+
+
+@jit
+def constant_terms(prm):
+    """The q-independent terms of :func:`mass_matrix_cs` (21-tuple), each link's in its own axes:
+    ``M00`` of the hip link, ``armature_0 + m_0 |a_0 x (c_0 - o_0)|^2 + a_0 . I_0 a_0``; ``M11`` of
+    the thigh link, ``armature_1 + m_1 |v_11|^2 + a_1 . w_1``; all of ``M22``,
+    ``armature_2 + m_2 |v_22|^2 + a_2 . w_2``; then ``r_1 = c_1 - o_1``, ``v_11 = a_1 x r_1``,
+    ``w_1 = I_1 a_1``, ``r_2 = c_2 - o_2``, ``v_22 = a_2 x r_2``, ``w_2 = I_2 a_2`` (3 each); the
+    layout ``CONSTANT`` of the parameter row, filled by ``LegChain.params``."""
+    o0, o1, o2 = _vec(prm, ANCHOR), _vec(prm, ANCHOR + 3), _vec(prm, ANCHOR + 6)
+    a0, a1, a2 = _vec(prm, AXIS), _vec(prm, AXIS + 3), _vec(prm, AXIS + 6)
+    v00 = _cross(a0, _sub(_vec(prm, COM), o0))
+    M00 = prm[ARMATURE] + prm[MASS] * _dot(v00, v00) + _dot(a0, _sym(prm, INERTIA, a0))
+    r1 = _sub(_vec(prm, COM + 3), o1)
+    v11, w1 = _cross(a1, r1), _sym(prm, INERTIA + 6, a1)
+    M11 = prm[ARMATURE + 1] + prm[MASS + 1] * _dot(v11, v11) + _dot(a1, w1)
+    r2 = _sub(_vec(prm, COM + 6), o2)
+    v22, w2 = _cross(a2, r2), _sym(prm, INERTIA + 12, a2)
+    M22 = prm[ARMATURE + 2] + prm[MASS + 2] * _dot(v22, v22) + _dot(a2, w2)
+    return (M00, M11, M22, r1[0], r1[1], r1[2], v11[0], v11[1], v11[2], w1[0], w1[1], w1[2],
+            r2[0], r2[1], r2[2], v22[0], v22[1], v22[2], w2[0], w2[1], w2[2])
 
 
 @jit
@@ -264,9 +304,16 @@ def _forward(prm, o2, a2, d0, d1, d2, acc0):
 @jit
 def jdot_qdot(prm, q0, q1, q2, d0, d1, d2):
     """``Jdot dq`` (3-tuple, m/s^2): the foot's acceleration in B at zero joint acceleration."""
-    o2, a2, p = _outboard(prm, math.cos(q1), math.sin(q1), math.cos(q2), math.sin(q2))
+    return jdot_qdot_cs(prm, joint_trig(q0, q1, q2), d0, d1, d2)
+
+
+@jit
+def jdot_qdot_cs(prm, trig, d0, d1, d2):
+    """:func:`jdot_qdot` from the joints' cosines and sines ``trig`` (:func:`joint_trig`)."""
+    c0, s0, c1, s1, c2, s2 = trig
+    o2, a2, p = _outboard(prm, c1, s1, c2, s2)
     _, _, w2, _, al2, _, acc2 = _forward(prm, o2, a2, d0, d1, d2, (0.0, 0.0, 0.0))
-    return _rj(prm, 0, math.cos(q0), math.sin(q0), _point_acceleration(acc2, al2, w2, _sub(p, o2)))
+    return _rj(prm, 0, c0, s0, _point_acceleration(acc2, al2, w2, _sub(p, o2)))
 
 
 @jit
@@ -281,6 +328,12 @@ def _link_force(prm, k, acc, al, w):
 
 @jit
 def nonlinear_torques(prm, q0, q1, q2, d0, d1, d2, gx, gy, gz):
+    """:func:`nonlinear_torques_cs` at the joint angles ``q`` (rad)."""
+    return nonlinear_torques_cs(prm, joint_trig(q0, q1, q2), d0, d1, d2, gx, gy, gz)
+
+
+@jit
+def nonlinear_torques_cs(prm, trig, d0, d1, d2, gx, gy, gz):
     """``n = C(q, dq) dq + G(q)`` (3-tuple, N m) of eq:swing_leg_control by recursive Newton-Euler
     with zero joint acceleration, gravity ``(gx, gy, gz)`` in B (m/s^2) (a base acceleration of
     ``-g`` stands in for gravity).
@@ -291,14 +344,14 @@ def nonlinear_torques(prm, q0, q1, q2, d0, d1, d2, gx, gy, gz):
     acceleration ``acc_k = (acc_{k-1} + al_{k-1} x e + w_{k-1} x (w_{k-1} x e))'`` with ``e = o_k^0 -
     o_{k-1}^0``.  Backward: ``f_k = F_k + f_{k+1}``, moment about ``o_k``: ``n_k = N_k + r_k x F_k +
     n_{k+1} + e x f_{k+1}`` (the outboard ones carried back by ``Rot(a_{k+1}^0, q_{k+1})``),
-    ``tau_k = a_k . n_k``.
+    ``tau_k = a_k . n_k``.  ``trig``: :func:`joint_trig` of the joint angles.
     """
-    c1, s1, c2, s2 = math.cos(q1), math.sin(q1), math.cos(q2), math.sin(q2)
+    c0, s0, c1, s1, c2, s2 = trig
     o0, o1, o2 = _vec(prm, ANCHOR), _vec(prm, ANCHOR + 3), _vec(prm, ANCHOR + 6)
     a0, a1, a2 = _vec(prm, AXIS), _vec(prm, AXIS + 3), _vec(prm, AXIS + 6)
     e01, e12 = _sub(o1, o0), _sub(o2, o1)
     # link 0: w = a_0 dq_0 (a_0 is fixed in its axes), al = 0
-    acc0 = _rj(prm, 0, math.cos(q0), -math.sin(q0), (-gx, -gy, -gz))
+    acc0 = _rj(prm, 0, c0, -s0, (-gx, -gy, -gz))
     w0 = _scale(d0, a0)
     # link 1
     acc1 = _rj(prm, 1, c1, -s1, _add(acc0, _cross(w0, _cross(w0, e01))))
