@@ -23,9 +23,7 @@ from quadtrack.arm.dynamics_model import set_floating_state
 from quadtrack.geometry import euler_zyx_to_matrix, matrix_to_euler_zyx, matrix_to_quat, quat_to_matrix
 from quadtrack.jit import ENABLED
 from quadtrack.locomotion import estimator_kernels as EK
-from quadtrack.locomotion import leg_kernels as LK
 from quadtrack.locomotion.estimator import EstimatorConfig, LinearKalmanEstimator, sparse_rows
-from quadtrack.locomotion.leg_control import LegControlConfig
 from quadtrack.locomotion.leg_model import make_leg_models
 from quadtrack.robot.description import LegDescription
 
@@ -195,11 +193,11 @@ def test_floating_state_quaternion_matches_geometry(angles):
 @pytest.mark.parametrize("t", [0.2, 0.61, 1.234, 2.0])
 def test_plan_inputs_equal_the_numpy_composition(t):
     """plan_inputs (one compiled call) against the gait, footholds and SRB functions it fuses."""
+    from oracle_srb import state_vector
     from quadtrack.geometry import rot_z
     from quadtrack.locomotion.controller import LocomotionController
     from quadtrack.locomotion.footholds import raibert_footholds
     from quadtrack.locomotion.plan_inputs import plan_inputs
-    from quadtrack.locomotion.srb_model import state_vector
 
     ctrl = LocomotionController()
     c, walk, fc = ctrl.config, ctrl.walk, ctrl.footholds_config
@@ -303,19 +301,6 @@ def test_virtual_features_kernel_equals_numpy(frame):
             np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12)
 
 
-@pytest.mark.skipif(not ENABLED, reason="Numba types only compiled calls")
-def test_a_record_is_typed_as_numba_types_its_fields():
-    """``jit.record`` keeps a record's type per instance: the type Numba gives the same tuple, and a
-    new record with other field types gets its own."""
-    from numba.core.typing.typeof import Purpose, _typeof_tuple, typeof
-
-    model = LK.LegTickModel(PARAMS, LegControlConfig().gain_rows(), 0.5, 0.175, 0.08, 0.02, True, 0.9)
-    assert typeof(model, Purpose.argument) == _typeof_tuple(model, None)
-    assert typeof(model, Purpose.argument) is typeof(model, Purpose.argument)
-    other = model._replace(params=np.asfortranarray(PARAMS))
-    assert typeof(other, Purpose.argument) == _typeof_tuple(other, None) != typeof(model, Purpose.argument)
-
-
 def test_only_modules_that_define_kernels_key_the_cache():
     """A module that only calls kernels (the runner) can change without a recompile; one that
     defines a kernel or a kernel's parameter record cannot."""
@@ -323,7 +308,7 @@ def test_only_modules_that_define_kernels_key_the_cache():
 
     assert not _defines_kernels(b"from quadtrack.jit import all_finite\nall_finite(x)\n")
     assert _defines_kernels(b"from quadtrack.jit import jit\n\n@jit\ndef f(x):\n    return x\n")
-    assert _defines_kernels(b"@record\nclass P(NamedTuple):\n    a: float\n")
+    assert _defines_kernels(b"class P(NamedTuple):\n    a: float\n")  # a record a kernel may take
     assert _defines_kernels(b"g = jit(f)\n")
 
 

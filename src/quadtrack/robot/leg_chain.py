@@ -23,6 +23,7 @@ import numpy as np
 
 from quadtrack.errors import ModelError, require
 from quadtrack.robot import leg_chain_kernels as K
+from quadtrack.robot.leg_joints import LEG_NAMES, LEG_SIDES, JointActuation
 
 Vec3 = tuple[float, float, float]
 
@@ -106,6 +107,8 @@ class LegChain:
         prm[K.ARMATURE:K.ARMATURE + 3] = [j.armature for j in self.joints]
         prm[K.LIMITS:K.LIMITS + 3] = self.torque_limits
         prm[K.AXIS_CODE:K.AXIS_CODE + 3] = [K.axis_code(a) for a in self.axes]
+        prm[K.DAMPING:K.DAMPING + 3] = [j.damping for j in self.joints]
+        prm[K.CONSTANT:K.CONSTANT + 21] = K.constant_terms(prm)
         return prm
 
     def forward(self, q) -> np.ndarray:
@@ -183,8 +186,6 @@ def mirrored_leg_fields(k: int, hip, offsets, foot_radius: float, links, joints,
     (three ``JointActuation``), and ``flips``: per link (hip, thigh, calf) whether it also mirrors in
     x front to rear (:func:`mirror_vector`); the hip's anchor and each offset mirror as the link that
     holds them."""
-    from quadtrack.robot.description import LEG_NAMES, LEG_SIDES
-
     sx, sy = LEG_SIDES[k]
     o0 = mirror_vector(hip, sx, sy, flips[0])
     o1 = o0 + mirror_vector(offsets[0], sx, sy, flips[1])
@@ -202,8 +203,3 @@ def mirrored_leg_fields(k: int, hip, offsets, foot_radius: float, links, joints,
 
 def _t(v) -> Vec3:
     return (float(v[0]), float(v[1]), float(v[2]))
-
-
-# at the end: description imports this module at its own end (RobotDescription.legs), this one its
-# JointActuation, whichever is imported first
-from quadtrack.robot.description import JointActuation  # noqa: E402

@@ -38,6 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from quadtrack.robot.description import RobotDescription
+from quadtrack.robot.standing_height import derived_standing_height, leg_extension  # noqa: F401 (re-exported)
 
 #: The robot the controller was tuned on (``robot.catalog``).
 REFERENCE_ROBOT = "aliengo-kinova"
@@ -108,8 +109,6 @@ KINDS = ("length", "time", "speed", "rate", "force", "w_position", "w_velocity",
          "gripper")
 
 
-def standing_height(desc: RobotDescription, reference_height: float | None = None) -> float:
-    """The derived standing height (m): the reference robot's, times ``lam``."""
-    ref = reference_description()
-    h0 = ref.nominal_height if reference_height is None else reference_height
-    return h0 * leg_length(desc) / leg_length(ref)
+def standing_height(desc: RobotDescription) -> float:
+    """:func:`derived_standing_height` of ``desc``'s legs (m)."""
+    return derived_standing_height(desc.leg_chains)

@@ -34,6 +34,7 @@ import numpy as np
 
 from quadtrack.errors import ConfigError
 from quadtrack.sim.faults import FaultSpec
+from quadtrack.sim.rates import Rates
 
 #: lowest true base height (m) and largest tilt (rad) at the end that count as standing
 STANDING_HEIGHT = 0.28
@@ -42,7 +43,8 @@ STANDING_TILT = 0.35
 T_FAULT = 1.5
 #: simulated time of each run (s)
 DURATION = 3.0
-SERVO_DT = 1.0 / 30.0
+#: the servo period of the campaign's runs (s): the default rates' (``sim.rates``)
+SERVO_DT = Rates().servo_dt
 
 
 @dataclass
@@ -264,7 +266,8 @@ def invalid_configs(out_dir: Path, command_line: Callable[[list[str]], int] | No
 
 def nan_dump_replay(out_dir: Path) -> str:
     """A NaN in the gyro latches the stop and writes a dump; ``quadtrack replay`` reproduces it."""
-    from quadtrack.experiments.debug.nan_dump import DUMP_NAME, replay
+    from quadtrack.experiments.debug.nan_dump import DUMP_NAME
+    from quadtrack.experiments.debug.nan_replay import replay
 
     dump_dir = out_dir / "nan_dump"
     r = _run(FaultClass("nan_dump", "", (FaultSpec("sensor", T_FAULT, 0.1, channel="gyro", index=1),)), dump_dir)
