@@ -41,8 +41,9 @@ def test_swing_feedforward_produces_the_reference_acceleration():
     a_ref = rng.normal(0, 5.0, (4, 3))
     R = euler_zyx_to_matrix(0.0, 0.1, 0.05)
     stance = np.zeros(4, bool)
+    # every joint's damping compensated (the built-in legs' is below the default threshold)
     tau = leg_torques(MODELS, Q, dq, stance, _ref_at(Q, dq, a_ref), np.zeros((4, 3)), R,
-                      LegControlConfig(torque_scale=1.0)).reshape(4, 3)
+                      LegControlConfig(torque_scale=1.0, damping_compensation_min=0.0)).reshape(4, 3)
     g_B = R.T @ np.array([0, 0, -9.81])
     leg = LegDescription()
     b = np.array([j.damping for j in (leg.hip_joint, leg.thigh_joint, leg.calf_joint)])  # the joints' damping
@@ -92,7 +93,7 @@ def _leg_torques_matrix_form(models, q, dq, stance, ref, grf_world, R_I_B, confi
 
 def test_scalar_torque_loop_equals_the_matrix_form():
     rng = np.random.default_rng(7)
-    cfg = LegControlConfig(torque_scale=0.8)
+    cfg = LegControlConfig(torque_scale=0.8, damping_compensation_min=0.0)  # every joint's damping compensated
     for _ in range(20):
         q = Q + rng.normal(0, 0.2, 12)
         dq = rng.normal(0, 3.0, 12)
@@ -133,3 +134,29 @@ def test_damped_joints_get_the_reference_acceleration_with_damping_compensation(
             misses.append((on, float(np.linalg.norm(m.jacobian(qi) @ qdd + m.jacobian_dot_qdot(qi, dqi) - a_ref[i]))))
     assert max(e for on, e in misses if on) < 1e-4
     assert min(e for on, e in misses if not on) > 1.0  # m/s^2: what the damping costs uncompensated
+
+
+def test_damping_is_compensated_only_where_it_rivals_the_swing_laws_own():
+    """``damping_compensation_min``: a joint's damping is compensated where it is at least that fraction
+    of ``min(kd_swing) l^2`` (``l`` the joint's distance to the foot at the reference configuration)."""
+    import dataclasses
+
+    from quadtrack.robot.leg_chain_kernels import ANCHOR, DAMPING, FOOT
+
+    leg = LegDescription()
+    rows = np.array([m.params for m in MODELS])
+    cfg = LegControlConfig()
+    lever = np.linalg.norm(rows[:, None, FOOT:FOOT + 3] - rows[:, ANCHOR:ANCHOR + 9].reshape(4, 3, 3), axis=2)
+    law = min(cfg.kd_swing) * lever**2
+    # the built-in legs' 0.1 N m s/rad is a small fraction of the law's damping: left alone
+    assert np.all(rows[:, DAMPING:DAMPING + 3] < cfg.damping_compensation_min * law)
+    assert np.all(cfg.leg_params(rows)[:, DAMPING:DAMPING + 3] == 0.0)
+    damped = dataclasses.replace(leg, **{name: dataclasses.replace(getattr(leg, name), damping=2.0)
+                                         for name in ("hip_joint", "thigh_joint", "calf_joint")})
+    drows = np.array([m.params for m in make_leg_models(damped)])
+    assert np.all(cfg.leg_params(drows)[:, DAMPING:DAMPING + 3] == 2.0)  # Menagerie-like: every joint
+    # the threshold between the two: joints whose share of the law's damping is above it are kept
+    mid = LegControlConfig(damping_compensation_min=float(np.median(2.0 / law)))
+    kept = mid.leg_params(drows)[:, DAMPING:DAMPING + 3] > 0
+    assert np.array_equal(kept, 2.0 >= mid.damping_compensation_min * law) and 0 < kept.sum() < 12
+    assert np.all(LegControlConfig(damping_compensation=False).leg_params(drows)[:, DAMPING:DAMPING + 3] == 0.0)

@@ -17,12 +17,13 @@ The arithmetic is ``leg_kernels.leg_control_law`` (compiled).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from quadtrack.errors import ConfigError, require
-from quadtrack.robot.leg_chain_kernels import DAMPING
+from quadtrack.robot.leg_chain_kernels import ANCHOR, DAMPING, FOOT
 
 Array = np.ndarray
 
@@ -36,7 +37,13 @@ class LegControlConfig:
         kp_stance, kd_stance: stance PD gains (N/m, N s/m), (3,).
         swing_feedforward: include ``J^T Lambda (a_ref - Jdot qd) + n`` (eq:swing_leg_control).
         damping_compensation: add the model's joint viscous damping times the joint velocity,
-            ``b dq`` (``leg_kernels.leg_control_law``).
+            ``b dq`` (``leg_kernels.leg_control_law``), on the joints where it matters (below).
+        damping_compensation_min: a joint's damping ``b_j`` is compensated where it is at least this
+            fraction of the damping the swing law itself puts on the joint, ``min(kd_swing) l_j^2``
+            (``l_j`` the joint's distance to the foot, m).  Menagerie's Unitree legs (2 N m s/rad,
+            about 3x the law's on the knee) need it; the built-in legs' 0.1 N m s/rad (a tenth of
+            the law's) do not, and compensating them raised the reference robot's line-0.3
+            velocity error from 0.012 to 0.021 m/s.
         torque_scale: fraction of the actuator limit allowed at the output, in (0, 1].
     """
 
@@ -46,6 +53,7 @@ class LegControlConfig:
     kd_stance: tuple[float, float, float] = (3.0, 3.0, 3.0)
     swing_feedforward: bool = True
     damping_compensation: bool = True
+    damping_compensation_min: float = 0.25
     torque_scale: float = 1.0
 
     def __post_init__(self) -> None:
@@ -53,15 +61,20 @@ class LegControlConfig:
             v = getattr(self, name)
             require(len(v) == 3 and all(g >= 0 for g in v), ConfigError,
                     f"leg gain {name} must be three values >= 0, got {v}")
+        require(math.isfinite(self.damping_compensation_min) and self.damping_compensation_min >= 0, ConfigError,
+                f"damping_compensation_min must be >= 0, got {self.damping_compensation_min}")
         require(0 < self.torque_scale <= 1, ConfigError,
                 f"torque_scale must be in (0, 1], got {self.torque_scale}")
 
     def leg_params(self, rows) -> Array:
-        """The leg parameter rows (4, N_PARAMS) the law uses: ``rows``, without the joints' damping
-        when :attr:`damping_compensation` is off."""
+        """The leg parameter rows (4, N_PARAMS) the law uses: ``rows``, with the joints' damping kept
+        only where it is compensated (:attr:`damping_compensation`, :attr:`damping_compensation_min`)."""
         params = np.array(rows, dtype=float)
-        if not self.damping_compensation:
-            params[:, DAMPING:DAMPING + 3] = 0.0
+        anchors = params[:, ANCHOR:ANCHOR + 9].reshape(4, 3, 3)
+        lever = np.linalg.norm(params[:, None, FOOT:FOOT + 3] - anchors, axis=2)  # (4, 3) m
+        b = params[:, DAMPING:DAMPING + 3]
+        keep = self.damping_compensation & (b >= self.damping_compensation_min * min(self.kd_swing) * lever**2)
+        params[:, DAMPING:DAMPING + 3] = np.where(keep, b, 0.0)
         return params
 
     def gain_rows(self) -> Array:
