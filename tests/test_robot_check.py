@@ -7,7 +7,6 @@ import re
 
 import numpy as np
 import pytest
-import yaml
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -17,21 +16,12 @@ from quadtrack.robot.catalog import default_robot  # noqa: E402
 from quadtrack.robot.mapping import load_robot_file  # noqa: E402
 from quadtrack.robot.mjcf_export import export_robot  # noqa: E402
 from quadtrack.robot.ready_pose import R_B_E_READY, ready_tool_goal  # noqa: E402
+from robot_files import edited_mapping  # noqa: E402
 
 
 @pytest.fixture(scope="module")
 def exported(tmp_path_factory):
     return export_robot(default_robot(), tmp_path_factory.mktemp("export"))
-
-
-def _mapping(tmp_path, exported, edit) -> str:
-    xml, path = exported
-    data = yaml.safe_load(path.read_text())
-    data["mjcf"] = str(xml)
-    edit(data)
-    out = tmp_path / "robot.yaml"
-    out.write_text(yaml.safe_dump(data))
-    return str(out)
 
 
 def test_check_prints_what_it_read(capsys):
@@ -52,7 +42,7 @@ def test_check_prints_what_it_read(capsys):
 def test_without_a_ready_pose_ik_puts_the_tool_ahead_and_in_view(tmp_path, exported, capsys):
     def edit(data):
         del data["arm"]["ready_pose"], data["arm"]["folded_pose"]
-    path = _mapping(tmp_path, exported, edit)
+    path = edited_mapping(tmp_path, exported, edit)
     robot = load_robot_file(path)
     arm, cam = robot.description.arm, robot.description.camera
     kin = ArmKinematics(arm)
@@ -103,7 +93,7 @@ def test_bad_mappings_are_refused_in_one_line(tmp_path, exported, capsys, keys, 
             del data[keys[0]][keys[1]]
         elif keys == ("gripper", "closed"):
             data["gripper"]["open"] = [0.045, 0.045]
-    path = _mapping(tmp_path, exported, edit)
+    path = edited_mapping(tmp_path, exported, edit)
     assert main(["robot", "check", path]) == 2
     captured = capsys.readouterr()
     err = captured.err.strip()
@@ -117,7 +107,7 @@ def test_without_a_nominal_height_the_standing_height_is_derived(tmp_path, expor
     from quadtrack.robot.scaling import derived_standing_height, leg_extension
     from quadtrack.robot.standing_height import REFERENCE_EXTENSION
 
-    path = _mapping(tmp_path, exported, lambda data: data.pop("nominal_height"))
+    path = edited_mapping(tmp_path, exported, lambda data: data.pop("nominal_height"))
     desc = load_robot_file(path).description
     assert desc.nominal_height == pytest.approx(0.40, abs=1e-12)
     assert leg_extension(desc.leg_chains, 0.40) == pytest.approx(REFERENCE_EXTENSION, abs=1e-12)

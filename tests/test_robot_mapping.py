@@ -18,6 +18,7 @@ from quadtrack.robot.catalog import default_robot, resolve_robot  # noqa: E402
 from quadtrack.robot.mapping import load_robot_file  # noqa: E402
 from quadtrack.robot.mjcf_export import exact_xml, export_robot  # noqa: E402
 from quadtrack.robot.model_reading import controller_description  # noqa: E402
+from robot_files import edited_mapping  # noqa: E402
 
 
 def _arrays(model) -> dict[str, np.ndarray]:
@@ -84,16 +85,6 @@ def test_round_trip_run_gives_the_builtin_metrics(exported):
         assert b[key] == pytest.approx(a[key], rel=0, abs=1e-6), key
 
 
-def _mapping(tmp_path, exported, edit) -> str:
-    xml, path = exported
-    data = yaml.safe_load(path.read_text())
-    data["mjcf"] = str(xml)
-    edit(data)
-    out = tmp_path / "robot.yaml"
-    out.write_text(yaml.safe_dump(data))
-    return str(out)
-
-
 def _set(keys, value):
     def edit(data):
         d = data
@@ -117,7 +108,7 @@ def _set(keys, value):
     (("nominal_height",), "0.4", "robot file .*: nominal_height: Input should be a valid number"),
 ])
 def test_bad_mapping_exits_2_with_one_line_naming_it(tmp_path, exported, capsys, keys, value, match):
-    path = _mapping(tmp_path, exported, _set(keys, value))
+    path = edited_mapping(tmp_path, exported, _set(keys, value))
     assert main(["run", "line-0.3", "--robot", path, "--duration", "0.5", "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1, err
@@ -129,7 +120,7 @@ def test_mapping_errors_are_typed(tmp_path, exported):
     with pytest.raises(ConfigError, match="does not exist"):
         load_robot_file(tmp_path / "none.yaml")
     with pytest.raises(ModelError, match="leg RR calf joint: the model has no joint 'x'"):
-        load_robot_file(_mapping(tmp_path, exported, _set(("legs", "RR", "calf"), "x")))
+        load_robot_file(edited_mapping(tmp_path, exported, _set(("legs", "RR", "calf"), "x")))
 
 
 def test_an_end_effector_body_and_missing_imu_get_sites(tmp_path, exported):
@@ -138,7 +129,7 @@ def test_an_end_effector_body_and_missing_imu_get_sites(tmp_path, exported):
         data["arm"]["end_effector_body"] = "gripper"
         data["base"].pop("imu_site")
         data["camera"].pop("third_person")
-    robot = load_robot_file(_mapping(tmp_path, exported, edit))
+    robot = load_robot_file(edited_mapping(tmp_path, exported, edit))
     model = robot.spec().compile()
     assert model.site("quadtrack_end_effector").bodyid == model.body("gripper").id
     assert model.site("quadtrack_imu").bodyid == model.body("base").id

@@ -5,7 +5,6 @@ import math
 import os
 
 import pytest
-import yaml
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -16,6 +15,7 @@ from quadtrack.robot.catalog import default_robot, resolve_robot  # noqa: E402
 from quadtrack.robot.mjcf_export import export_robot  # noqa: E402
 from quadtrack.robot.model_reading import controller_description  # noqa: E402
 from quadtrack.robot.scaling import KINDS, Similarity, leg_length  # noqa: E402
+from robot_files import edited_mapping  # noqa: E402
 
 G = 9.81
 
@@ -29,16 +29,6 @@ def _get(data, path):
 @pytest.fixture(scope="module")
 def exported(tmp_path_factory):
     return export_robot(default_robot(), tmp_path_factory.mktemp("export"))
-
-
-def _mapping(tmp_path, exported, edit) -> str:
-    xml, path = exported
-    data = yaml.safe_load(path.read_text())
-    data["mjcf"] = str(xml)
-    edit(data)
-    out = tmp_path / "robot.yaml"
-    out.write_text(yaml.safe_dump(data))
-    return str(out)
 
 
 def test_the_reference_robot_gets_todays_values_exactly():
@@ -72,7 +62,7 @@ def test_another_robot_is_dynamically_similar():
 def test_precedence_derived_then_mapping_then_run(tmp_path, exported):
     def edit(data):
         data["controller"] = {"locomotion": {"swing_height": 0.05}, "behaviour": {"max_forward": 0.6}}
-    path = _mapping(tmp_path, exported, edit)
+    path = edited_mapping(tmp_path, exported, edit)
     c = resolve([{"robot_model": path}], "line-0.3")
     assert c.locomotion.swing_height == 0.05 and c.behaviour.max_forward == 0.6
     assert c.locomotion.gait.period == 0.35  # derived (the reference robot's own)
@@ -83,7 +73,7 @@ def test_precedence_derived_then_mapping_then_run(tmp_path, exported):
 def test_config_json_holds_the_resolved_values(tmp_path, exported, capsys):
     def edit(data):
         data["controller"] = {"locomotion": {"swing_height": 0.05}}
-    path = _mapping(tmp_path, exported, edit)
+    path = edited_mapping(tmp_path, exported, edit)
     out = tmp_path / "run"
     assert main(["run", "line-0.3", "--robot", path, "--duration", "0.2", "--out", str(out), "--no-plots"]) == 0
     import json
@@ -94,7 +84,7 @@ def test_config_json_holds_the_resolved_values(tmp_path, exported, capsys):
 
 
 def test_the_scenario_target_moves_with_the_ready_tool(tmp_path, exported):
-    path = _mapping(tmp_path, exported, lambda d: d.update(nominal_height=0.45))
+    path = edited_mapping(tmp_path, exported, lambda d: d.update(nominal_height=0.45))
     c = resolve([{"robot_model": path}], "line-0.3")
     assert c.target["start"] == pytest.approx([1.3, 0.0, 0.62], abs=1e-9)  # 0.05 m higher, like the tool
     wp = {"waypoints": [[0.0, 1.0, 0.0, 0.5], [5.0, 2.0, 0.0, 0.5]]}
@@ -102,7 +92,7 @@ def test_the_scenario_target_moves_with_the_ready_tool(tmp_path, exported):
 
 
 def test_a_controller_block_with_an_unknown_section_is_refused(tmp_path, exported, capsys):
-    path = _mapping(tmp_path, exported, lambda d: d.update(controller={"gait": {"period": 0.3}}))
+    path = edited_mapping(tmp_path, exported, lambda d: d.update(controller={"gait": {"period": 0.3}}))
     assert main(["robot", "check", path]) == 2
     err = capsys.readouterr().err.strip()
     assert "controller.gait: unknown section; allowed: locomotion, ibvs, behaviour, arm, grasp_config" in err
@@ -113,7 +103,7 @@ def test_a_config_layer_before_the_robot_still_wins(tmp_path, exported):
     """``--config FILE --robot X``: the file is the run's own configuration, over X's derived values."""
     def edit(data):
         data["controller"] = {"locomotion": {"swing_height": 0.05}}
-    path = _mapping(tmp_path, exported, edit)
+    path = edited_mapping(tmp_path, exported, edit)
     c = resolve([{"locomotion": {"swing_height": 0.07}}, {"robot_model": path}], "line-0.3")
     assert c.locomotion.swing_height == 0.07
     c = resolve([{"locomotion": {"max_speed": 0.5}}, {"robot_model": "b1-z1"}], "line-0.3")
