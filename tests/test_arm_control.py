@@ -143,3 +143,37 @@ def test_joint_rate_commands_are_clamped_and_non_finite_ones_refused(robot):
         with pytest.raises(ConfigError, match="joint-rate command"):
             ref.set_command(bad)
     np.testing.assert_array_equal(ref.command, [1.5, -1.5, 0.5, -0.5, 1.5, -1.5])  # the last good one stays
+
+
+def test_dry_friction_of_a_light_wrist_is_compensated_and_a_kinova_keeps_the_paper_law(robot):
+    """A Z1-class wrist (f = 1 N m against M_jj kp of a few N m/rad) would hold a static error of
+    0.1-0.3 rad: those joints get the model's passive forces; the Kinova-class arm (f <= 0.1 N m) none."""
+    from quadtrack.robot.catalog import resolve_robot
+
+    def arm_of(model, desc):
+        dyn = ControllerDynamics(desc, model)
+        q0 = np.array(desc.arm.ready_pose)
+        dyn.update(np.array([0, 0, desc.nominal_height]), np.eye(3), np.zeros(3), np.zeros(3),
+                   np.array(desc.standing_leg_pose), np.zeros(12), q0, np.zeros(q0.size))
+        k = ArmKinematics(desc.arm)
+        return ComputedTorqueArm(dyn, q0, k.lower, k.upper, np.array(desc.arm_inertial.torque_limits)), dyn
+
+    go2 = resolve_robot("go2-z1")
+    z1, dyn = arm_of(go2, go2.description)
+    mask = z1.compensated_joints()
+    M_fl, _ = z1.floating_base_terms()
+    f = dyn.model.dof_frictionloss[dyn.arm_v]
+    np.testing.assert_array_equal(mask, f / (np.diag(M_fl) * 150.0) >= 0.02)
+    assert mask[3:].all() and mask.sum() >= 4  # the three wrist joints at least
+    kinova, _ = arm_of(resolve_robot("aliengo-kinova"), robot)
+    assert not kinova.compensated_joints().any()
+    # at rest with the wrist 0.05 rad short of its reference, the compensated torque carries nearly
+    # the whole friction on top of the law's own
+    q = np.array(go2.description.arm.ready_pose)
+    z1.reference.q = q + np.where(np.arange(q.size) == 4, 0.05, 0.0)
+    tau = z1.torques(0.002, q, np.zeros(q.size))
+    k = ArmKinematics(go2.description.arm)
+    off = ComputedTorqueArm(dyn, q, k.lower, k.upper, np.array(go2.description.arm_inertial.torque_limits),
+                            ArmControlConfig(friction_compensation_min_error=np.inf))
+    off.reference.q = z1.reference.q.copy()
+    assert tau[4] - off.torques(0.002, q, np.zeros(q.size))[4] == pytest.approx(f[4], rel=1e-3)

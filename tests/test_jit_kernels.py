@@ -152,9 +152,30 @@ def test_computed_torque_tick_is_eq_arm_control_3():
     M_fl, n_fl = _schur(M, n, g_base, a0, dof, True, False)
     free = M_fl @ (qdd_d + 25.0 * (qd_d - dq) + 150.0 * (q_d - q)) + n_fl
     limits = np.abs(free) * np.where(np.arange(dof) % 2 == 0, 0.5, 2.0)  # even joints saturate
-    tau = AK.computed_torque_tick(M, n, g_base, a0, q_d, qd_d, qdd_d, q, dq, 150.0, 25.0, True, False, limits)
+    tau = AK.computed_torque_tick(M, n, g_base, a0, q_d, qd_d, qdd_d, q, dq, 150.0, 25.0, True, False, limits,
+                                  np.zeros(dof))
     np.testing.assert_allclose(tau, np.clip(free, -limits, limits), rtol=1e-10, atol=1e-10)
     assert np.all(np.abs(tau[::2]) == limits[::2]) and np.all(np.abs(tau[1::2]) < limits[1::2])
+    # the passive torques add before the clip
+    tau_p = RNG.normal(size=dof)
+    tau2 = AK.computed_torque_tick(M, n, g_base, a0, q_d, qd_d, qdd_d, q, dq, 150.0, 25.0, True, False, 10 * limits,
+                                   tau_p)
+    np.testing.assert_allclose(tau2, free + tau_p, rtol=1e-10, atol=1e-10)
+
+
+def test_passive_compensation_is_damping_plus_smoothed_friction_towards_the_reference():
+    """``tau_p = b qd^d + f tanh((qd^d + lambda (q^d - q)) / s_eps)``; 0 exactly where f = b = 0; at rest
+    with an error the friction term pushes towards the reference at nearly its full value."""
+    dof = 4
+    friction, damping = np.array([1.0, 0.0, 0.5, 0.0]), np.array([2.0, 0.0, 0.0, 0.3])
+    q, q_d, qd_d = RNG.normal(size=dof), RNG.normal(size=dof), RNG.normal(size=dof)
+    tau = AK.passive_compensation(friction, damping, q_d, qd_d, q, 6.0, 0.02)
+    s = qd_d + 6.0 * (q_d - q)
+    np.testing.assert_allclose(tau, damping * qd_d + friction * np.tanh(s / 0.02), rtol=1e-12, atol=1e-15)
+    assert tau[1] == 0.0
+    rest = AK.passive_compensation(friction, damping, np.array([0.1, 0, -0.1, 0]), np.zeros(dof), np.zeros(dof),
+                                   6.0, 0.02)
+    assert rest[0] > 0.999 * friction[0] and rest[2] < -0.999 * friction[2]
 
 
 def test_advance_reference_is_the_exact_first_order_step_within_the_limits():

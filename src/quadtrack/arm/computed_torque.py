@@ -16,6 +16,13 @@ keeps the literal form for comparison).  The commanded acceleration is::
 
 The desired trajectory comes from the servo's ``q_arm_dot^d`` (30 Hz): :class:`ArmReference`
 low-pass filters it, integrates it to ``q_arm^d`` and differentiates it to ``q_arm_ddot^d``.
+
+Passive joint forces.  MuJoCo's ``n`` leaves out the joints' own dry friction ``f`` and damping
+``b``.  Against a light link the law's stiffness ``M_jj K_p`` (N m/rad) is small, and dry friction
+alone holds a static error of ``f / (M_jj K_p)`` rad: 0.3 rad on a Z1-class wrist (f = 1 N m), under
+0.02 rad on a Kinova-class one.  Joints whose error would reach ``friction_compensation_min_error``
+get the model's passive forces added to their torque (``computed_torque_kernels.passive_compensation``);
+the others keep the paper's law unchanged.
 """
 
 from __future__ import annotations
@@ -42,6 +49,10 @@ class ArmControlConfig:
             wind up its reference.
         max_joint_speed: cap on each commanded joint rate (rad/s): a faulty command is clamped (the
             reference is also integrated within the joint limits).
+        friction_compensation_min_error: static error (rad) that a joint's dry friction would hold,
+            ``f / (M_jj kp)`` at the first tick's pose, from which that joint's friction and damping are
+            compensated (0 compensates every joint; ``inf`` none).
+        friction_smoothing: velocity scale ``s_eps`` (rad/s) over which the friction term changes sign.
     """
 
     kp: float = 150.0
@@ -51,11 +62,16 @@ class ArmControlConfig:
     floating_base_gravity: bool = False
     max_tracking_error: float = 0.2
     max_joint_speed: float = 1.5
+    friction_compensation_min_error: float = 0.02
+    friction_smoothing: float = 0.02
 
     def __post_init__(self) -> None:
         if not (self.kp > 0 and self.kd > 0 and self.reference_tau > 0 and self.max_tracking_error > 0
                 and self.max_joint_speed > 0):
             raise ConfigError("arm gains kp, kd, reference_tau, max_tracking_error and max_joint_speed must be > 0")
+        if not (self.friction_compensation_min_error >= 0 and self.friction_smoothing > 0):
+            raise ConfigError("arm.friction_compensation_min_error must be >= 0 (rad) and arm.friction_smoothing "
+                              f"> 0 (rad/s); got {self.friction_compensation_min_error}, {self.friction_smoothing}")
 
 
 class ArmReference:
@@ -102,6 +118,25 @@ class ComputedTorqueArm:
             raise ConfigError("the controller model must have the free base's dofs first and the arm's "
                               f"contiguous; got base {list(dynamics.base_v)}, arm {list(arm)}")
         self._a0 = int(arm[0])
+        self._friction_all = np.asarray(dynamics.model.dof_frictionloss[arm], dtype=float)
+        self._damping_all = np.asarray(dynamics.model.dof_damping[arm], dtype=float)
+        self._passive: tuple[np.ndarray, np.ndarray] | None = None
+
+    def compensated_joints(self) -> np.ndarray:
+        """Mask (dof,) of the joints whose passive forces are compensated: dry friction would hold a
+        static error ``f / (M^fl_jj kp)`` of at least ``friction_compensation_min_error`` rad in the
+        dynamics model's current state."""
+        M_fl, _ = self.floating_base_terms()
+        static_error = self._friction_all / (np.diag(M_fl) * self.config.kp)
+        return static_error >= self.config.friction_compensation_min_error
+
+    def _passive_terms(self) -> tuple[np.ndarray, np.ndarray]:
+        # chosen once, at the first tick (the ready pose): a joint that switched in and out of
+        # compensation as the arm moved would kick the tool
+        if self._passive is None:
+            mask = self.compensated_joints()
+            self._passive = (np.where(mask, self._friction_all, 0.0), np.where(mask, self._damping_all, 0.0))
+        return self._passive
 
     def floating_base_terms(self) -> tuple[np.ndarray, np.ndarray]:
         """``(M^fl, n^fl)`` (dof, dof), (dof,) from the dynamics model's current state."""
@@ -113,7 +148,9 @@ class ComputedTorqueArm:
         """Arm torques (dof,) N m after advancing the reference by ``dt`` s; the dynamics model must
         already hold the current state (``ControllerDynamics.update``)."""
         ref, c = self.reference, self.config
+        friction, damping = self._passive_terms()
         return K.reference_and_torques(self.dyn.M, self.dyn.n, self.dyn.g_base, self._a0, ref.q, ref.qd, ref.qdd,
                                        ref.command, float(dt), c.reference_tau, self.lower, self.upper,
                                        c.max_tracking_error, np.asarray(q, float), np.asarray(dq, float), c.kp, c.kd,
-                                       c.floating_base, c.floating_base_gravity, self.torque_limits)
+                                       c.floating_base, c.floating_base_gravity, self.torque_limits,
+                                       friction, damping, c.friction_smoothing)

@@ -121,25 +121,49 @@ def arm_torques(M_fl, n_fl, qdd_cmd, limits):
 
 
 @jit
-def computed_torque_tick(M, n, g_base, a0, q_d, qd_d, qdd_d, q, dq, kp, kd, floating_base, keep_gravity, limits):
+def passive_compensation(friction, damping, q_d, qd_d, q, slope, smoothing):
+    """Torques (dof,) (N m) that cancel the joints' own passive forces, which the controller's model
+    knows (MuJoCo's ``frictionloss`` f and ``damping`` b)::
+
+        tau_p = b qdot^d + f tanh(s / s_eps),     s = qdot^d + lambda (q^d - q)
+
+    ``s`` (rad/s) is where the tracking law wants the joint to go (``lambda = slope``, 1/s), so the
+    dry-friction term pushes the same way at rest as in motion; ``s_eps = smoothing`` (rad/s) keeps it
+    continuous through zero.  A joint with ``f = b = 0`` gets exactly 0.
+    """
+    dof = q.shape[0]
+    tau = np.zeros(dof)
+    for i in range(dof):
+        if friction[i] != 0.0 or damping[i] != 0.0:
+            s = qd_d[i] + slope * (q_d[i] - q[i])
+            tau[i] = damping[i] * qd_d[i] + friction[i] * math.tanh(s / smoothing)
+    return tau
+
+
+@jit
+def computed_torque_tick(M, n, g_base, a0, q_d, qd_d, qdd_d, q, dq, kp, kd, floating_base, keep_gravity, limits,
+                         tau_passive):
     """eq:arm_control_3: ``qddot = qddot^d + K_d (qdot^d - qdot) + K_p (q^d - q)``, then
-    ``tau = M^fl qddot + n^fl`` clipped to the limits (dof,) (N m)."""
+    ``tau = M^fl qddot + n^fl + tau_passive`` clipped to the limits (dof,) (N m)."""
     dof = q.shape[0]
     qdd_cmd = np.empty(dof)
     for i in range(dof):
         qdd_cmd[i] = qdd_d[i] + kd * (qd_d[i] - dq[i]) + kp * (q_d[i] - q[i])
     M_fl, n_fl = floating_base_terms(M, n, g_base, a0, dof, floating_base, keep_gravity)
+    for i in range(dof):
+        n_fl[i] += tau_passive[i]
     return arm_torques(M_fl, n_fl, qdd_cmd, limits)
 
 
 @jit
 def reference_and_torques(M, n, g_base, a0, q_d, qd_d, qdd_d, command, dt, tau_ref, lower, upper, cap, q, dq, kp, kd,
-                          floating_base, keep_gravity, limits):
-    """``advance_reference`` (written into ``q_d, qd_d, qdd_d`` in place) then
-    ``computed_torque_tick``: one 500 Hz tick of the arm, torques (dof,) (N m)."""
+                          floating_base, keep_gravity, limits, friction, damping, smoothing):
+    """``advance_reference`` (written into ``q_d, qd_d, qdd_d`` in place), ``passive_compensation``
+    (slope ``kp / kd``) then ``computed_torque_tick``: one 500 Hz tick of the arm, torques (dof,) (N m)."""
     q_new, qd_new, qdd_new = advance_reference(q_d, qd_d, command, dt, tau_ref, q, lower, upper, cap)
     q_d[:] = q_new
     qd_d[:] = qd_new
     qdd_d[:] = qdd_new
+    tau_passive = passive_compensation(friction, damping, q_d, qd_d, q, kp / kd, smoothing)
     return computed_torque_tick(M, n, g_base, a0, q_d, qd_d, qdd_d, q, dq, kp, kd, floating_base, keep_gravity,
-                                limits)
+                                limits, tau_passive)
