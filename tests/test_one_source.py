@@ -226,3 +226,27 @@ def test_the_feature_sources_are_one_tuple():
     from quadtrack.sim.servo_loop import FEATURE_SOURCES
 
     assert FEATURES is FEATURE_SOURCES
+
+
+# --- one benchmark home ------------------------------------------------------------------------------
+def test_every_benchmark_lives_in_quadtrack_bench_and_is_a_bench_subcommand():
+    from quadtrack.cli.main import BENCH_CAMPAIGNS, BENCHES
+
+    root = SRC.parents[1]
+    assert not list(root.glob("benchmarks/*.py")), "benchmark code goes to src/quadtrack/bench, results to docs/bench"
+    registered = {module for module, _ in (*BENCHES.values(), *BENCH_CAMPAIGNS.values())}
+    modules = {f"quadtrack.bench.{p.stem}" for p in (SRC / "bench").glob("*.py") if p.stem != "__main__"}
+    assert modules == registered
+
+
+def test_a_bench_campaigns_bad_input_is_one_line_and_exit_2(tmp_path, capsys, monkeypatch):
+    import runpy
+
+    # `python -m quadtrack.bench NAME` is `quadtrack bench NAME`: same parser, same one-line refusal
+    monkeypatch.setattr("sys.argv", ["quadtrack.bench", "menagerie", "--menagerie", str(tmp_path / "none"),
+                                     "--out", str(tmp_path)])
+    with pytest.raises(SystemExit) as exit_:
+        runpy.run_module("quadtrack.bench", run_name="__main__")
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"quadtrack: error: --menagerie: {tmp_path / 'none'} is not a folder"]

@@ -3,7 +3,8 @@
 Each subcommand lives in its own module of this package with two functions, ``add_arguments(parser)`` and
 ``main(args) -> int``; this file only lists them, so heavy imports (MuJoCo, OpenCV) happen only
 for the command that needs them.  Benchmarks are ``quadtrack bench NAME``, listed in ``BENCHES``;
-each benchmark module has ``add_arguments(parser)`` and ``run(args) -> dict`` (the figures).
+each benchmark module has ``add_arguments(parser)`` and ``run(args) -> dict`` (the figures); the
+campaigns that write result files (``BENCH_CAMPAIGNS``) have ``main(args) -> int`` as a command does.
 """
 
 from __future__ import annotations
@@ -42,6 +43,20 @@ BENCHES: dict[str, tuple[str, str]] = {
     "dynamics": ("quadtrack.bench.dynamics", "legs' M and bias per tick: hand-written kernels vs MuJoCo's"),
 }
 
+#: name -> (module, one-line help) for the ``quadtrack bench NAME`` campaigns that write result files
+#: (tables, JSON) rather than print figures; each module has ``add_arguments(parser)`` and
+#: ``main(args) -> int``, like a command, and ``python -m quadtrack.bench.MODULE`` runs the same.
+BENCH_CAMPAIGNS: dict[str, tuple[str, str]] = {
+    "locomotion-targets": ("quadtrack.bench.locomotion_targets",
+                           "issue 4's walking targets in MuJoCo -> docs/bench/locomotion_targets.json"),
+    "locomotion-realistic": ("quadtrack.bench.locomotion_realistic",
+                             "walking, realistic beside ideal sensing -> docs/bench/locomotion_realistic.json"),
+    "paper-experiments": ("quadtrack.bench.paper_experiments",
+                          "the paper's tracking runs with and without the STO, as a Markdown table"),
+    "readme-tables": ("quadtrack.bench.readme_tables", "write the measured tables into docs/results.md"),
+    "menagerie": ("quadtrack.bench.menagerie", "Menagerie quadrupeds with Menagerie arms, composed and run"),
+}
+
 
 def _bench_main(args: argparse.Namespace) -> int:
     module = importlib.import_module(BENCHES[args.bench][0])
@@ -69,12 +84,16 @@ def build_parser() -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=help_text)
         importlib.import_module(module_name).add_arguments(p)
         p.set_defaults(_main=importlib.import_module(module_name).main)
-    bench = sub.add_parser("bench", help="speed and quality benchmarks (print figures)")
+    bench = sub.add_parser("bench", help="benchmarks: speed and quality figures, campaigns that write results")
     bench_sub = bench.add_subparsers(dest="bench", required=True)
     for name, (module_name, help_text) in BENCHES.items():
         p = bench_sub.add_parser(name, help=help_text)
         p.add_argument("--json", action="store_true", help="print the figures as JSON")
         importlib.import_module(module_name).add_arguments(p)
+    for name, (module_name, help_text) in BENCH_CAMPAIGNS.items():
+        p = bench_sub.add_parser(name, help=help_text)
+        importlib.import_module(module_name).add_arguments(p)
+        p.set_defaults(_main=importlib.import_module(module_name).main)
     bench.set_defaults(_main=_bench_main)
     # a command that drives the command line itself (faults: its refusal checks) is handed it here
     parser.set_defaults(command_line=main)

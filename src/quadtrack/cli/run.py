@@ -9,6 +9,7 @@ from typing import Any
 
 from quadtrack import interrupt, validation
 from quadtrack.cli import options
+from quadtrack.cli.command import QUADTRACK_CLI
 from quadtrack.errors import ConfigError
 from quadtrack.experiments.run.config import (
     BEHAVIOUR_MODES,
@@ -25,7 +26,7 @@ from quadtrack.experiments.run.run_scenario import check_renderer, execute
 from quadtrack.output_dir import AtomicOutputDir
 
 #: how ``--via`` starts the controller node (this interpreter, this package's command line)
-CONTROL_NODE = [sys.executable, "-m", "quadtrack.cli", "node", "control"]
+CONTROL_NODE = [*QUADTRACK_CLI, "node", "control"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

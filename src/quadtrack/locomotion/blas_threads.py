@@ -2,7 +2,7 @@
 
 The loops' matrices are small (the MPC's QP is at most 120 x 120): OpenBLAS splits even such
 products over threads, and on a loaded machine the threads' hand-off costs more than the arithmetic
-(``benchmarks/locomotion.md``), so a real-time controller pins its BLAS to one thread.  The
+(``docs/locomotion.md``), so a real-time controller pins its BLAS to one thread.  The
 environment variable ``OPENBLAS_NUM_THREADS=1`` does this only before numpy loads; this module does
 it at run time through OpenBLAS's own setter when numpy's bundled OpenBLAS exports one, and does
 nothing otherwise.

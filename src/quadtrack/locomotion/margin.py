@@ -26,7 +26,7 @@ The governor scales the commanded planar velocity and yaw rate by::
 ``k`` drops at once and recovers at ``recovery_rate`` per second, so a robot that slips slows for a
 while rather than re-accelerating into the same slip.  Slip and torque are low-passed over
 ``window`` s (a touchdown's transient is neither a slip nor a saturation).  Measured in a trot at
-1 m/s with the arm ready (``benchmarks``, docs/realistic.md): slip below 0.02 m/s, tilt below 0.03
+1 m/s with the arm ready (``bench locomotion-realistic``, docs/realistic.md): slip below 0.02 m/s, tilt below 0.03
 rad, torque up to 0.9 of the peak — the ramps start above those.  The leg-kinematics slip sees a
 foot that slides against the others; a body sliding on all its feet at once is not seen by the
 legs (the estimator believes them), only its consequences, tilt and torque.

@@ -35,7 +35,7 @@ error::
               + S^T sum_{k>=j} (p_kj W_p e_p,k + dt W_v e_v,k).
 
 Only stance feet carry variables: the sums run over 3x3 blocks and the 3-vectors of the stance
-columns; no (13N, 12N) product is formed (``benchmarks/locomotion.md`` has the build times).
+columns; no (13N, 12N) product is formed (``docs/locomotion.md`` has the build times).
 """
 
 from __future__ import annotations

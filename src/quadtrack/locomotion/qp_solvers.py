@@ -17,7 +17,7 @@ one, so the caller (``mpc.ConvexMpc``) has one failure path.  Backends:
 
 ``DEFAULT_BACKEND`` is the backend with the fastest MPC update, median and p99, in
 ``quadtrack bench mpc`` (all four apply the same forces); the figures per backend are in
-``benchmarks/locomotion.md``.
+``docs/locomotion.md``.
 """
 
 from __future__ import annotations

@@ -9,8 +9,8 @@ writes one JSON line per run and a table of per-command means and worst cases.
 Targets (issue 18): ``fell`` false, ``velocity_tracking_error_mean_mps`` <= 0.05,
 ``yaw_rate_error_mean_rps`` <= 0.1, ``estimator_velocity_rmse_mps`` <= 0.05.
 
-Usage: ``python benchmarks/locomotion_realistic.py --seeds 0 1 2 --duration 20 --sensors realistic ideal
---out benchmarks/locomotion_realistic.json``.
+Usage: ``quadtrack bench locomotion-realistic --seeds 0 1 2 --duration 20 --sensors realistic ideal
+--out docs/bench/locomotion_realistic.json`` (or ``python -m quadtrack.bench locomotion-realistic ...``).
 """
 
 from __future__ import annotations
@@ -54,18 +54,19 @@ def table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def main() -> None:
-    from quadtrack.experiments.run.walk_run import run_walk
-    from quadtrack.locomotion.blas_threads import limit_blas_threads
-
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--duration", type=float, default=20.0)
     parser.add_argument("--sensors", nargs="+", default=["realistic", "ideal"], choices=("realistic", "ideal"))
     parser.add_argument("--arm-pose", default="folded", choices=("folded", "ready"))
     parser.add_argument("--cases", nargs="+", default=None, help="command names (default all)")
-    parser.add_argument("--out", type=Path, default=Path("benchmarks/locomotion_realistic.json"))
-    args = parser.parse_args()
+    parser.add_argument("--out", type=Path, default=Path("docs/bench/locomotion_realistic.json"))
+
+
+def main(args: argparse.Namespace) -> int:
+    from quadtrack.experiments.run.walk_run import run_walk
+    from quadtrack.locomotion.blas_threads import limit_blas_threads
+
     limit_blas_threads(1)
     rows = []
     for sensors in args.sensors:
@@ -79,9 +80,8 @@ def main() -> None:
                        "duration_s": args.duration, **{k: metrics[k] for k in KEYS}}
                 rows.append(row)
                 print(json.dumps(row), flush=True)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps({"arm_pose": args.arm_pose, "rows": rows}, indent=1))
     print(table(rows))
+    return 0
 
-
-if __name__ == "__main__":
-    main()

@@ -2,12 +2,13 @@
 
 Runs ``quadtrack.experiments.run.walk_run.run_walk`` with the arm folded for each command of the
 operating envelope (forward 0-0.5 m/s, lateral +-0.3 m/s, yaw +-0.5 rad/s), a 60 s run at 0.5 m/s
-and a 50 N / 0.1 s lateral push, and writes ``benchmarks/locomotion_targets.json``.
+and a 50 N / 0.1 s lateral push, and writes ``docs/bench/locomotion_targets.json``.
 
 Targets: steady-state velocity error <= 0.05 m/s, estimator RMSE <= 0.05 m/s, no fall in 60 s,
 recovery from the push.
 
-Usage: ``.venv/bin/python benchmarks/locomotion_targets.py [--quick]`` (``--quick``: 10 s runs only).
+Usage: ``quadtrack bench locomotion-targets [--quick] [--out FILE]`` (``--quick``: 10 s runs only), or
+``python -m quadtrack.bench locomotion-targets`` with the same arguments.
 """
 
 from __future__ import annotations
@@ -36,15 +37,18 @@ KEYS = ("velocity_tracking_error_mean_mps", "yaw_rate_error_mean_rps", "estimato
         "real_time_factor", "push_peak_velocity_error_mps", "push_recovery_time_s")
 
 
-def main() -> None:
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--quick", action="store_true", help="the 10 s runs only")
+    parser.add_argument("--out", type=Path, default=Path("docs/bench/locomotion_targets.json"),
+                        help="the table as JSON (default: the project's results folder, docs/bench/)")
+
+
+def main(args: argparse.Namespace) -> int:
     from quadtrack.experiments.measure.walk_metrics import push_recovery
     from quadtrack.experiments.run.walk_run import run_walk
     from quadtrack.locomotion.blas_threads import limit_blas_threads
     from quadtrack.sim.runner import Push
 
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true")
-    args = parser.parse_args()
     limit_blas_threads(1)
     rows = []
     for name, vx, vy, wz, duration, push in CASES:
@@ -58,10 +62,8 @@ def main() -> None:
         row.update({k: metrics[k] for k in KEYS if k in metrics})
         rows.append(row)
         print(json.dumps(row))
-    out = Path(__file__).with_name("locomotion_targets.json")
-    out.write_text(json.dumps(rows, indent=2))
-    print(f"wrote {out}")
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(rows, indent=2))
+    print(f"wrote {args.out}")
+    return 0
 
-
-if __name__ == "__main__":
-    main()

@@ -1,6 +1,7 @@
 """Run the paper's tracking experiments with and without the STO and print a Markdown table.
 
-    python benchmarks/paper_experiments.py --world dynamic --out runs/paper
+    quadtrack bench paper-experiments --world dynamic --out runs/paper
+    python -m quadtrack.bench paper-experiments --world dynamic --out runs/paper   (the same)
 
 Each run is an ordinary ``quadtrack run`` (config, log, plots and metrics in ``OUT/NAME-OBSERVER``).
 """
@@ -10,7 +11,6 @@ from __future__ import annotations
 import argparse
 import json
 import subprocess
-import sys
 from pathlib import Path
 
 SCENARIOS = ("static", "line-0.3", "line-0.5", "accel-0.015", "accel-0.03", "s-curve")
@@ -22,13 +22,16 @@ COLUMNS = ("ee_target_distance_mean_m", "ee_target_distance_final_m", "velocity_
 LABELS = {"sto": "STO", "none": "woSTO", "kalman": "kalman"}
 
 
-def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--world", default="dynamic", choices=("dynamic", "kinematic"))
     parser.add_argument("--out", type=Path, default=Path("runs/paper"))
     parser.add_argument("--scenarios", nargs="*", default=list(SCENARIOS))
     parser.add_argument("--observers", nargs="*", default=["sto", "none", "kalman"])
-    args = parser.parse_args()
+
+
+def main(args: argparse.Namespace) -> int:
+    from quadtrack.cli.command import QUADTRACK_CLI
+
     rows = []
     for name in args.scenarios:
         for observer in args.observers:
@@ -36,7 +39,7 @@ def main() -> int:
             done = (out / "metrics.json").exists() and json.loads((out / "metrics.json").read_text()).get(
                 "status", "complete") == "complete"
             if not done:  # a missing or interrupted run is (re)done
-                subprocess.run([sys.executable, "-m", "quadtrack.cli", "run", name, "--world", args.world,
+                subprocess.run([*QUADTRACK_CLI, "run", name, "--world", args.world,
                                 "--observer", observer, "--out", str(out), "--overwrite"], check=True,
                                stdout=subprocess.DEVNULL)
             rows.append(json.loads((out / "metrics.json").read_text()))
@@ -48,6 +51,3 @@ def main() -> int:
         print(f"| {m['scenario']} | {LABELS[m['observer']]} | " + " | ".join(cells) + " |")
     return 0
 
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -1,7 +1,8 @@
 """Menagerie quadrupeds with Menagerie arms, composed, mapped and run through quadtrack.
 
-    python benchmarks/menagerie.py --menagerie /path/to/mujoco_menagerie --out runs/menagerie
-    python benchmarks/menagerie.py --menagerie DIR --out DIR --only go2-z1-hand --seeds 0 --checks walk
+    quadtrack bench menagerie --menagerie /path/to/mujoco_menagerie --out runs/menagerie
+    quadtrack bench menagerie --menagerie DIR --out DIR --only go2-z1-hand --seeds 0 --checks walk
+    python -m quadtrack.bench menagerie ...   (the same)
 
 For each combination (:data:`COMBINATIONS`) this script
 
@@ -27,15 +28,14 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
-import shutil
 import subprocess
-import sys
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from quadtrack.cli.command import QUADTRACK_CLI
 
 #: Name prefixes of the attached arm's and hand's elements (MuJoCo's attach needs one to keep names unique).
 ARM_PREFIX, HAND_PREFIX = "arm/", "hand/"
@@ -263,14 +263,9 @@ def write(menagerie: Path, out: Path, name: str) -> tuple[Path, list[str]]:
     return path, dropped
 
 
-def _quadtrack() -> list[str]:
-    exe = shutil.which("quadtrack")
-    return [exe] if exe else [sys.executable, "-m", "quadtrack.cli"]
-
-
 def _run(args: list[str], timeout: float) -> tuple[int, str]:
     try:
-        p = subprocess.run(_quadtrack() + args, capture_output=True, text=True, timeout=timeout)
+        p = subprocess.run([*QUADTRACK_CLI, *args], capture_output=True, text=True, timeout=timeout)
     except subprocess.TimeoutExpired:
         return 124, "timed out"
     lines = (p.stderr.strip() or p.stdout.strip()).splitlines()
@@ -285,7 +280,7 @@ def _metrics(folder: Path) -> dict:
 def check(path: Path, out: Path, seed: int, checks: list[str], timeout: float) -> dict[str, str]:
     """The issue's checks on one mapping file and seed: a cell text per check."""
     cells: dict[str, str] = {}
-    has_check = subprocess.run(_quadtrack() + ["robot", "check", "--help"], capture_output=True).returncode == 0
+    has_check = subprocess.run([*QUADTRACK_CLI, "robot", "check", "--help"], capture_output=True).returncode == 0
     if "check" in checks:
         if has_check:
             rc, last = _run(["robot", "check", str(path)], timeout)
@@ -318,8 +313,7 @@ def check(path: Path, out: Path, seed: int, checks: list[str], timeout: float) -
     return cells
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--menagerie", type=Path, required=True, help="a mujoco_menagerie checkout")
     parser.add_argument("--out", type=Path, required=True, help="output folder")
     parser.add_argument("--only", nargs="*", default=None,
@@ -328,16 +322,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--checks", nargs="*", default=["check", "walk", "line", "grasp"],
                         help="any of check, walk, line, grasp; none: only write the files")
     parser.add_argument("--timeout", type=float, default=1800.0, help="per command (s)")
-    args = parser.parse_args(argv)
+
+
+def main(args: argparse.Namespace) -> int:
+    from quadtrack.errors import ConfigError, require
+
     names = args.only or list(COMBINATIONS)
     for n in names:
-        if n not in COMBINATIONS:
-            print(f"menagerie.py: error: --only: unknown combination {n!r}; allowed: {', '.join(COMBINATIONS)}",
-                  file=sys.stderr)
-            return 2
-    if not args.menagerie.is_dir():
-        print(f"menagerie.py: error: --menagerie: {args.menagerie} is not a folder", file=sys.stderr)
-        return 2
+        require(n in COMBINATIONS, ConfigError,
+                f"--only: unknown combination {n!r}; allowed: {', '.join(COMBINATIONS)}")
+    require(args.menagerie.is_dir(), ConfigError, f"--menagerie: {args.menagerie} is not a folder")
     # attaching a part with its own <option> (integrator) warns that the quadruped's is kept: intended
     warnings.filterwarnings("ignore", message="Attach conflict")
     rows = []
@@ -357,7 +351,3 @@ def main(argv: list[str] | None = None) -> int:
         (args.out / "table.json").write_text(json.dumps([{"robot": n, "seed": s, **c} for n, s, c in rows], indent=2))
     return 0
 
-
-if __name__ == "__main__":
-    os.environ.setdefault("PYTHONUNBUFFERED", "1")
-    sys.exit(main())

@@ -1,14 +1,15 @@
 """Write the measured tables into docs/results.md between their markers, from the runs' metrics files.
 
-    python benchmarks/paper_experiments.py --world dynamic --out runs/paper
-    python benchmarks/paper_experiments.py --world kinematic --out runs/paper-kin
+    quadtrack bench paper-experiments --world dynamic --out runs/paper
+    quadtrack bench paper-experiments --world kinematic --out runs/paper-kin
     quadtrack sweep grasp-static --trials 50 --workers 2 --seed 0 --out runs/sweep-grasp-static
     quadtrack sweep grasp-0.1 --trials 50 --workers 2 --seed 100 --out runs/sweep-grasp-0.1
-    python benchmarks/readme_tables.py
+    quadtrack bench readme-tables          (or python -m quadtrack.bench readme-tables)
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import re
 from pathlib import Path
@@ -60,7 +61,11 @@ def grasp_table() -> str:
     return "\n".join(lines)
 
 
-def main() -> None:
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """No options: it reads runs/paper, runs/paper-kin and runs/sweep-grasp-* and writes docs/results.md."""
+
+
+def main(args: argparse.Namespace) -> int:
     readme = Path("docs/results.md")
     text = readme.read_text()
     tables = {"KIN": tracking_table(Path("runs/paper-kin"), "kinematic", False),
@@ -69,7 +74,5 @@ def main() -> None:
         block = f"<!-- {key} -->\n{table}\n<!-- /{key} -->"
         text = re.sub(rf"<!-- {key} -->.*?<!-- /{key} -->", block.replace("\\", "\\\\"), text, flags=re.S)
     readme.write_text(text)
+    return 0
 
-
-if __name__ == "__main__":
-    main()
