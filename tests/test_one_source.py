@@ -250,3 +250,100 @@ def test_a_bench_campaigns_bad_input_is_one_line_and_exit_2(tmp_path, capsys, mo
     assert exit_.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err == [f"quadtrack: error: --menagerie: {tmp_path / 'none'} is not a folder"]
+
+
+# --- formulas written once ---------------------------------------------------------------------------
+def _code(tree: ast.AST) -> str:
+    """A module's code, normalised by ``ast.unparse``, without its docstrings (which may restate a
+    formula in words)."""
+    tree = ast.parse(ast.unparse(tree))
+    for node in ast.walk(tree):
+        body = getattr(node, "body", None)
+        if isinstance(body, list) and body and isinstance(body[0], ast.Expr) \
+                and isinstance(body[0].value, ast.Constant) and isinstance(body[0].value.value, str):
+            body[0] = ast.Pass()
+    return ast.unparse(tree)
+
+
+CODE = {name: _code(tree) for name, tree in TREES.items()}
+
+
+def _written_in(pattern: str) -> list[str]:
+    import re
+
+    return sorted(name for name, code in CODE.items() if re.search(pattern, code))
+
+
+@pytest.mark.parametrize("formula, pattern, home", [
+    # eq:ho's L = (1/m) sum (I - s s^T) / r_i, summed with the 1/(r_i m) weight
+    ("interaction matrix", r"/ \(r\[i\] \* m\)", "vision/spherical_features.py"),
+    # a row of the Hamilton product
+    ("quaternion product", r"w \* \w+(\[\d\])? - x \* \w+(\[\d\])? - y \* \w+(\[\d\])? - z \* \w+", "geometry.py"),
+    # R(q)^T e_z, the third row of the rotation of a quaternion
+    ("gravity direction", r"1(\.0)? - 2(\.0)? \* \(x \* x \+ y \* y\)", "geometry.py"),
+    # Rodrigues' (1 - cos) term, matrix or vector form
+    ("Rodrigues", r"1(\.0)? - (math\.|np\.)?cos\(|1(\.0)? - c(?![\w.])", "geometry.py"),
+    # a DH link's fixed part Tz(d) Tx(a) Rx(alpha)
+    ("DH fixed part", r"rot_x\(\w+\.alpha\)", "robot/arm_description.py"),
+])
+def test_each_formula_is_written_in_one_module(formula, pattern, home):
+    assert _written_in(pattern) == [home], formula
+
+
+def test_the_servos_interaction_matrix_is_the_vision_layers():
+    """The virtual camera's ``L_t`` is ``spherical_features.interaction_matrix`` of its points, to
+    the last bit (one implementation, eq:ho), and so is its ``h_t``'s ray mean."""
+    from quadtrack.geometry import euler_zyx_to_matrix
+    from quadtrack.robot.arm_kinematics import ArmKinematics
+    from quadtrack.robot.description import RobotDescription
+    from quadtrack.servo.virtual_camera import VirtualCamera
+    from quadtrack.vision.spherical_features import interaction_matrix, point_features
+
+    desc = RobotDescription()
+    camera = VirtualCamera(ArmKinematics(desc.arm), desc.camera)
+    f = camera.features(np.asarray(desc.arm.ready_pose) + 0.1, euler_zyx_to_matrix(0.3, 0.08, -0.06))
+    np.testing.assert_array_equal(f.L_t, interaction_matrix(f.Q_prime))
+    np.testing.assert_array_equal(f.h_t, point_features(np.ascontiguousarray(f.Q_prime))[0])
+
+
+def test_the_attitude_filter_turns_by_the_geometry_quaternion_product():
+    from quadtrack.geometry import quat_multiply
+    from quadtrack.locomotion.attitude_filter import mahony_step
+
+    q = np.array([0.9, 0.1, -0.2, 0.3])
+    q /= np.linalg.norm(q)
+    gyro, dt = np.array([0.4, -0.3, 0.8]), 0.0025
+    out, _, _ = mahony_step(q, np.zeros(3), gyro, np.zeros(3), dt, 0.0, 0.0, 0.3)  # no correction
+    th = np.linalg.norm(gyro) * dt
+    dq = np.array([math.cos(th / 2), *(math.sin(th / 2) * gyro / np.linalg.norm(gyro))])
+    expected = quat_multiply(q, dq)
+    np.testing.assert_allclose(out, expected / np.linalg.norm(expected), rtol=0, atol=1e-15)
+
+
+def test_the_two_forms_of_rodrigues_agree():
+    from quadtrack.geometry import axis_rotation_into, exp_so3, rotate_about_axis
+
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        a = rng.normal(size=3)
+        a /= np.linalg.norm(a)
+        angle, v = rng.uniform(-3, 3), rng.normal(size=3)
+        R = np.empty((3, 3))
+        axis_rotation_into(a, math.cos(angle), math.sin(angle), R)
+        np.testing.assert_allclose(np.array(rotate_about_axis(a, math.cos(angle), math.sin(angle), v)), R @ v,
+                                   atol=1e-14)
+        np.testing.assert_allclose(exp_so3(angle * a), R, atol=1e-14)
+        np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-14)
+
+
+def test_the_fault_campaigns_standing_height_is_the_robots():
+    from quadtrack.experiments.campaigns import fault_campaign as fc
+
+    def result(height: float, nominal: float) -> fc.Result:
+        return fc.Result({}, {}, {"final_base_height_m": height, "final_tilt_rad": 0.0}, nominal)
+
+    for nominal in (0.27, 0.40, 0.55):  # a Go2-, Aliengo- and B1-class robot
+        assert fc._standing(result(fc.STANDING_FRACTION * nominal * (1 + 1e-9), nominal))
+        assert not fc._standing(result(fc.STANDING_FRACTION * nominal * (1 - 1e-9), nominal))
+    assert not [n for n in ast.walk(TREES["experiments/campaigns/fault_campaign.py"])
+                if isinstance(n, ast.Assign) and any("HEIGHT" in ast.unparse(t) for t in n.targets)]

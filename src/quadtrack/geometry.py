@@ -144,6 +144,37 @@ def quat_to_matrix(q):
 
 
 @jit
+def gravity_direction(q):
+    """The world's up axis in body coordinates, ``R(q)^T e_z`` (3,) — the third row of
+    :func:`quat_to_matrix` — of a unit quaternion ``q = (w, x, y, z)`` (4,) (not normalised here)."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    v = np.empty(3)
+    v[0], v[1], v[2] = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
+    return v
+
+
+@jit
+def quat_multiply(p, q):
+    """Hamilton product ``p ⊗ q`` (4,) of quaternions ``(w, x, y, z)`` (4,): the rotation ``R(p) R(q)``."""
+    w, x, y, z = p[0], p[1], p[2], p[3]
+    out = np.empty(4)
+    out[0] = w * q[0] - x * q[1] - y * q[2] - z * q[3]
+    out[1] = w * q[1] + x * q[0] + y * q[3] - z * q[2]
+    out[2] = w * q[2] - x * q[3] + y * q[0] + z * q[1]
+    out[3] = w * q[3] + x * q[2] - y * q[1] + z * q[0]
+    return out
+
+
+def euler_zyx_to_quat(yaw: float, pitch: float, roll: float) -> Array:
+    """The quaternion ``(w, x, y, z)`` (4,) of ``Rz(yaw) Ry(pitch) Rx(roll)`` (rad), half-angle products."""
+    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
+    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+    return np.array([cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
+                     cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy])
+
+
+@jit
 def matrix_to_quat(R):
     """Unit quaternion ``(w, x, y, z)`` (4,) with ``w >= 0`` of a rotation matrix (3, 3), by
     Shepperd's method (the largest of ``w, x, y, z`` first, so no division by a small number)."""
@@ -174,22 +205,41 @@ def matrix_to_quat(R):
 
 
 @jit
+def axis_rotation_into(a, c, s, out):
+    """Rodrigues' formula: ``out[:3, :3] = c I + s [a]x + (1 - c) a a^T``, the rotation about the unit
+    axis ``a`` (3,) by the angle of cosine ``c`` and sine ``s``, written into the top-left block of
+    ``out`` (3, 3) or (4, 4) (the arm's hinge writes its 4x4 motion in place)."""
+    ax, ay, az = a[0], a[1], a[2]
+    t = 1.0 - c
+    out[0, 0], out[0, 1], out[0, 2] = c + t * ax * ax, t * ax * ay - s * az, t * ax * az + s * ay
+    out[1, 0], out[1, 1], out[1, 2] = t * ax * ay + s * az, c + t * ay * ay, t * ay * az - s * ax
+    out[2, 0], out[2, 1], out[2, 2] = t * ax * az - s * ay, t * ay * az + s * ax, c + t * az * az
+
+
+@jit
+def rotate_about_axis(a, c, s, v):
+    """Rodrigues' formula applied to a vector without forming the matrix (the legs' 500 Hz chain):
+    ``v c + (a x v) s + a (a . v) (1 - c)`` (3-tuple), ``v`` (3,) turned about the unit axis ``a`` (3,)
+    by the angle of cosine ``c`` and sine ``s``; equal to :func:`axis_rotation_into`'s matrix times
+    ``v`` to rounding (the two are kept apart so each path's arithmetic, and its figures, stay)."""
+    k = (a[0] * v[0] + a[1] * v[1] + a[2] * v[2]) * (1.0 - c)
+    return (v[0] * c + (a[1] * v[2] - a[2] * v[1]) * s + a[0] * k,
+            v[1] * c + (a[2] * v[0] - a[0] * v[2]) * s + a[1] * k,
+            v[2] * c + (a[0] * v[1] - a[1] * v[0]) * s + a[2] * k)
+
+
+@jit
 def exp_so3(w):
-    """Rotation ``exp([w]x)`` (3, 3) of a rotation vector ``w`` (3,) (rad), by Rodrigues' formula
-    ``I + sin(a) K + (1 - cos(a)) K^2``, ``K = [w / a]x``, ``a = |w|`` (``I + [w]x`` below 1e-12 rad)."""
+    """Rotation ``exp([w]x)`` (3, 3) of a rotation vector ``w`` (3,) (rad): Rodrigues' formula
+    (:func:`axis_rotation_into`) about ``w / |w|`` by ``|w|`` (``I + [w]x`` below 1e-12 rad)."""
     angle = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
     if angle < 1e-12:
         R = skew(w)
         for r in range(3):
             R[r, r] += 1.0
         return R
-    K = skew(w / angle)
-    K2 = _mul3(K, K)
-    sa, ca = math.sin(angle), 1.0 - math.cos(angle)
     R = np.empty((3, 3))
-    for r in range(3):
-        for c in range(3):
-            R[r, c] = ((1.0 if r == c else 0.0) + sa * K[r, c]) + ca * K2[r, c]
+    axis_rotation_into(w / angle, math.cos(angle), math.sin(angle), R)
     return R
 
 

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from quadtrack.errors import ConfigError, require
-from quadtrack.geometry import GRAVITY
+from quadtrack.geometry import GRAVITY, euler_zyx_to_quat, gravity_direction, quat_multiply
 from quadtrack.jit import jit
 
 Array = np.ndarray
@@ -56,9 +56,8 @@ class AttitudeFilterConfig:
 def mahony_step(q, bias, gyro, accel, dt, kp, ki, gate):
     """One filter step (module docstring); returns the new quaternion ``(w, x, y, z)`` (4,), bias (3,)
     and the bias-corrected body rate ``gyro - b`` (3,) (rad/s)."""
-    w, x, y, z = q[0], q[1], q[2], q[3]
-    # v = R^T e_z: the third row of R(q)
-    vx, vy, vz = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
+    v = gravity_direction(q)  # R^T e_z
+    vx, vy, vz = v[0], v[1], v[2]
     n = math.sqrt(accel[0] ** 2 + accel[1] ** 2 + accel[2] ** 2)
     ex = ey = ez = 0.0
     if n > 0.0 and abs(n - GRAVITY) <= gate * GRAVITY:
@@ -71,17 +70,13 @@ def mahony_step(q, bias, gyro, accel, dt, kp, ki, gate):
         rate[k] = gyro[k] - b[k]
     ox, oy, oz = rate[0] + kp * ex, rate[1] + kp * ey, rate[2] + kp * ez
     th = math.sqrt(ox * ox + oy * oy + oz * oz) * dt
+    dq = np.empty(4)  # exp(omega dt / 2)
     if th > 0.0:
         s = math.sin(0.5 * th) / (th / dt)
-        c = math.cos(0.5 * th)
-        dx, dy, dz = ox * s, oy * s, oz * s
+        dq[0], dq[1], dq[2], dq[3] = math.cos(0.5 * th), ox * s, oy * s, oz * s
     else:
-        c, dx, dy, dz = 1.0, 0.0, 0.0, 0.0
-    out = np.empty(4)
-    out[0] = w * c - x * dx - y * dy - z * dz
-    out[1] = w * dx + x * c + y * dz - z * dy
-    out[2] = w * dy - x * dz + y * c + z * dx
-    out[3] = w * dz + x * dy - y * dx + z * c
+        dq[0], dq[1], dq[2], dq[3] = 1.0, 0.0, 0.0, 0.0
+    out = quat_multiply(q, dq)
     m = math.sqrt(out[0] ** 2 + out[1] ** 2 + out[2] ** 2 + out[3] ** 2)
     for k in range(4):
         out[k] /= m
@@ -92,8 +87,7 @@ def tilt_quaternion(accel: Array) -> Array:
     """The quaternion ``(w, x, y, z)`` with zero yaw whose gravity direction ``R^T e_z`` is ``accel``'s."""
     a = np.asarray(accel, float)
     roll, pitch = math.atan2(a[1], a[2]), math.atan2(-a[0], math.hypot(a[1], a[2]))
-    cr, sr, cp, sp = math.cos(roll / 2), math.sin(roll / 2), math.cos(pitch / 2), math.sin(pitch / 2)
-    return np.array([cr * cp, sr * cp, cr * sp, -sr * sp])  # Ry(pitch) Rx(roll)
+    return euler_zyx_to_quat(0.0, pitch, roll)
 
 
 class AttitudeFilter:

@@ -333,7 +333,9 @@ def _hessian(T, WT, bv, comp, start, model, H):
 @jit
 def _free_response(x0, x_ref, csum, dt):
     """The free response's error ``e_k = A_k x0 - x_ref,k`` (N, 12) (``x_{k+1}`` with no input, in
-    closed form; the g state has no weight)."""
+    closed form; the g state has no weight): :func:`predict_kernel` with ``U = 0`` summed in closed
+    form, which ``g`` needs for every step at once (``test_locomotion_mpc``'s condensing test holds
+    ``g`` to ``predict_kernel``'s ``A_qp`` and to a step-by-step recursion)."""
     N = x_ref.shape[0]
     h = 0.5 * dt * dt
     e = np.empty((N, 12))

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from quadtrack.errors import ModelError, require
-from quadtrack.geometry import euler_zyx_to_matrix
+from quadtrack.geometry import euler_zyx_to_matrix, rot_x
 from quadtrack.robot.quantity_checks import require_nonnegative, require_positive
 
 
@@ -48,6 +48,12 @@ class DHLink:
         if self.lower is not None and self.upper is not None:
             require(self.lower < self.upper, ModelError,
                     f"joint limits must satisfy lower < upper, got [{self.lower}, {self.upper}]")
+
+    def fixed_part(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(R, p)``: the part ``Tz(d) Tx(a) Rx(alpha)`` of the link after its joint rotation, as a
+        rotation ``Rx(alpha)`` (3, 3) and a translation ``(a, 0, d)`` (3,) in m: where frame i sits in
+        frame i-1 once ``Rz(theta)`` is applied (the one place this convention is written)."""
+        return rot_x(self.alpha), np.array([float(self.a), 0.0, float(self.d)])
 
 
 def kinova_j2n6s300_links(
@@ -148,7 +154,8 @@ def chain_from_dh(links: tuple[DHLink, ...]) -> SerialChain:
     for link in links:
         joints.append(ChainJoint(pos=pos, quat=quat(R @ rot_z(link.theta_offset)), axis=(0.0, 0.0, link.sign),
                                  lower=link.lower, upper=link.upper))
-        pos, R = (float(link.a), 0.0, float(link.d)), rot_x(link.alpha)
+        R, p = link.fixed_part()
+        pos = (float(p[0]), float(p[1]), float(p[2]))
     return SerialChain(tuple(joints), ee_pos=pos, ee_quat=quat(R))
 
 

@@ -17,7 +17,7 @@ from typing import NamedTuple
 import numpy as np
 
 from quadtrack.errors import ModelError
-from quadtrack.geometry import quat_to_matrix
+from quadtrack.geometry import axis_rotation_into, quat_to_matrix
 from quadtrack.jit import jit
 from quadtrack.robot.description import ArmDescription, SerialChain
 
@@ -120,12 +120,7 @@ class ArmKinematics:
 def _hinge(axis, pivot, angle, out):
     """``out`` (4, 4) = the motion of a hinge: rotation ``R = c I + s [a]x + (1 - c) a a^T`` (Rodrigues)
     about unit axis ``a`` through ``pivot`` ``o``, translation ``o - R o``."""
-    c, s = math.cos(angle), math.sin(angle)
-    ax, ay, az = axis[0], axis[1], axis[2]
-    t = 1.0 - c
-    out[0, 0], out[0, 1], out[0, 2] = c + t * ax * ax, t * ax * ay - s * az, t * ax * az + s * ay
-    out[1, 0], out[1, 1], out[1, 2] = t * ax * ay + s * az, c + t * ay * ay, t * ay * az - s * ax
-    out[2, 0], out[2, 1], out[2, 2] = t * ax * az - s * ay, t * ay * az + s * ax, c + t * az * az
+    axis_rotation_into(axis, math.cos(angle), math.sin(angle), out)
     for r in range(3):
         out[r, 3] = pivot[r] - (out[r, 0] * pivot[0] + out[r, 1] * pivot[1] + out[r, 2] * pivot[2])
         out[3, r] = 0.0

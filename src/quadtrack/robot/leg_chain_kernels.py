@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import math
 
+from quadtrack.geometry import rotate_about_axis
 from quadtrack.jit import jit
 
 #: Parameter row of one leg (float64), all in B at the reference configuration: joint anchors (3 x
@@ -85,16 +86,6 @@ def _scale(s, a):
 
 
 @jit
-def _rv(a, c, s, v):
-    """Rodrigues: ``v`` turned about the unit axis ``a`` by the angle of cosine ``c`` and sine ``s``:
-    ``v c + (a x v) s + a (a . v) (1 - c)``."""
-    k = (a[0] * v[0] + a[1] * v[1] + a[2] * v[2]) * (1.0 - c)
-    return (v[0] * c + (a[1] * v[2] - a[2] * v[1]) * s + a[0] * k,
-            v[1] * c + (a[2] * v[0] - a[0] * v[2]) * s + a[1] * k,
-            v[2] * c + (a[0] * v[1] - a[1] * v[0]) * s + a[2] * k)
-
-
-@jit
 def _vec(prm, i):
     return (prm[i], prm[i + 1], prm[i + 2])
 
@@ -102,11 +93,11 @@ def _vec(prm, i):
 @jit
 def _rj(prm, j, c, s, v):
     """``Rot(a_j^0, q) v`` for joint ``j``'s reference axis (cosine ``c``, sine ``s`` of ``q``):
-    Rodrigues (:func:`_rv`) for a general axis, a plane rotation for one along a coordinate axis
+    Rodrigues (``geometry.rotate_about_axis``) for a general axis, a plane rotation for one along a coordinate axis
     (``AXIS_CODE``)."""
     code = prm[AXIS_CODE + j]
     if code == 0.0:
-        return _rv(_vec(prm, AXIS + 3 * j), c, s, v)
+        return rotate_about_axis(_vec(prm, AXIS + 3 * j), c, s, v)
     if code < 0.0:
         code, s = -code, -s
     if code == 1.0:

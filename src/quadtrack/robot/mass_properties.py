@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from quadtrack.geometry import rot_x, rot_z
+from quadtrack.geometry import rot_z
 from quadtrack.robot.arm_kinematics import ArmKinematics
 from quadtrack.robot.description import BodyInertia, RobotDescription
 
@@ -70,7 +70,8 @@ def arm_link_inertials(desc: RobotDescription) -> list[RigidInertia]:
                                   strict=True):
         # The segment is fixed in frame i whatever q: the joint turns frame i-1 about z_{i-1}, and
         # frame i-1's origin is at -R^T p in frame i for the fixed part Tz(d) Tx(a) Rx(alpha) = (R, p).
-        p_prev_in_i = -rot_x(link.alpha).T @ np.array([link.a, 0.0, link.d])
+        R, p = link.fixed_part()
+        p_prev_in_i = -R.T @ p
         out.append(_segment_inertia(mass, radius, p_prev_in_i, np.zeros(3)))
     return out
 

@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 
 from quadtrack.errors import ModelError, require
-from quadtrack.geometry import camera_rotation_in_body, matrix_to_quat, rot_x, rot_z
+from quadtrack.geometry import camera_rotation_in_body, matrix_to_quat, rot_z
 from quadtrack.robot.camera_frames import PIXEL_PITCH, mujoco_from_opencv, mujoco_principal_offset
 from quadtrack.robot.description import LEG_NAMES, LEG_SIDES, JointActuation, LinkInertial, RobotDescription
 from quadtrack.robot.mass_properties import arm_link_inertials, cylinder_inertia, gripper_inertial
@@ -145,8 +145,7 @@ def _add_chain_leg(mj, base, chain, names: RobotNames, k: int) -> None:
 def _dh_fixed(link) -> np.ndarray:
     """``Tz(d) Tx(a) Rx(alpha)`` (4, 4): the part of a DH link after its joint rotation."""
     T = np.eye(4)
-    T[:3, :3] = rot_x(link.alpha)
-    T[:3, 3] = (link.a, 0.0, link.d)
+    T[:3, :3], T[:3, 3] = link.fixed_part()
     return T
 
 

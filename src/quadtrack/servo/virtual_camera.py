@@ -37,7 +37,7 @@ from quadtrack.jit import jit
 from quadtrack.robot.arm_kinematics import ArmKinematics
 from quadtrack.robot.description import CameraDescription
 from quadtrack.state import FEATURE_OFFSETS
-from quadtrack.vision.spherical_features import MIN_POINTS
+from quadtrack.vision.spherical_features import MIN_POINTS, point_features
 
 
 @dataclass(frozen=True)
@@ -183,24 +183,8 @@ def _features(R_I_B, R_B_C, R_C_S, t_C_S, offsets, end_effector_frame, p_e, R_S_
             for j in range(3):
                 v += M_C[k, j] * (p_e[j] + rho[i, j])
             Q[i, k] = v
-    r = np.empty(m)
-    S = np.empty((m, 3))
-    h_t = np.zeros(3)
-    ok = True
-    for i in range(m):
-        r[i] = math.sqrt(Q[i, 0] ** 2 + Q[i, 1] ** 2 + Q[i, 2] ** 2)
-        if r[i] < 1e-6:
-            ok = False
-            r[i] = 1e-6
-        for k in range(3):
-            S[i, k] = Q[i, k] / r[i]
-            h_t[k] += S[i, k] / m
-    # L_t = (1/m) sum (I - s_i s_i^T) / r_i  (eq:ht); P_i = (I - s_i s_i^T) / r_i
-    L_t = np.zeros((3, 3))
-    for i in range(m):
-        for a in range(3):
-            for b in range(3):
-                L_t[a, b] += ((1.0 if a == b else 0.0) - S[i, a] * S[i, b]) / (r[i] * m)
+    # h_t and L_t = (1/m) sum (I - s_i s_i^T) / r_i of the virtual points (eq:ht)
+    h_t, L_t, r, S, ok = point_features(Q)
     J_lin = _matmul(M_C, J_e[:3].copy())
     dof = J_e.shape[1]
     if not end_effector_frame:

@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from quadtrack.errors import ConfigError, QuadtrackError
+from quadtrack.geometry import gravity_direction
 from quadtrack.sim.robot_interface import Robot
 from quadtrack.state import CameraFrame, ImuReading, JointReading
 
@@ -436,7 +437,7 @@ class FaultyRobot(Robot):
 
 def _tilt(quat: np.ndarray) -> float:
     """Angle (rad) between the body's z axis and the world's, from the base quaternion (w, x, y, z)."""
-    w, x, y, z = (float(v) for v in quat)
-    n = w * w + x * x + y * y + z * z
-    cos_tilt = 1.0 - 2.0 * (x * x + y * y) / n if n > 0 else float("nan")
+    q = np.asarray(quat, dtype=float)
+    n = math.sqrt(float(q @ q))
+    cos_tilt = float(gravity_direction(q / n)[2]) if n > 0 else float("nan")
     return float(math.acos(min(1.0, max(-1.0, cos_tilt))))

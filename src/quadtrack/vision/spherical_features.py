@@ -14,9 +14,12 @@ Equations (paper labels):
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from quadtrack.errors import FeatureError
+from quadtrack.jit import jit
 
 #: The fewest points for which L is positive definite (paper, after eq:ho_ho_dot).
 MIN_POINTS = 2
@@ -51,9 +54,35 @@ def centroid(s: np.ndarray) -> np.ndarray:
 def interaction_matrix(points: np.ndarray) -> np.ndarray:
     """``L = (1/m) sum (I - s_i s_i^T) / |Q_i|`` (3, 3) in 1/m from 3-D points Q_i (m, 3) — eq:ho."""
     points = np.asarray(points, dtype=float)
-    s = spherical_projection(points)
+    s = spherical_projection(points)  # refuses a bad shape, NaN and a point at the centre
     if len(s) < MIN_POINTS:
         raise FeatureError(f"need at least {MIN_POINTS} feature points, got {len(s)}")
-    r = np.linalg.norm(points, axis=1)
-    outer = np.einsum("mi,mj->mij", s, s)
-    return ((np.eye(3)[None] - outer) / r[:, None, None]).mean(axis=0)
+    return point_features(np.ascontiguousarray(points))[1]
+
+
+@jit
+def point_features(Q):
+    """``(h, L, r, S, ok)`` of 3-D points ``Q`` (m, 3) in the camera frame, m — eq:SphericalProjection
+    and eq:ho, compiled (the servo's virtual camera evaluates it every 30 Hz tick): the centroid ``h``
+    (3,), the interaction matrix ``L = (1/m) sum (I - s_i s_i^T) / r_i`` (3, 3) in 1/m, the depths
+    ``r_i = |Q_i|`` (m,) and the rays ``S`` (m, 3).  ``ok`` is False when a point lies within 1 um
+    of the centre (its depth is then clamped to 1 um); the checked entry is :func:`interaction_matrix`."""
+    m = Q.shape[0]
+    r = np.empty(m)
+    S = np.empty((m, 3))
+    h = np.zeros(3)
+    ok = True
+    for i in range(m):
+        r[i] = math.sqrt(Q[i, 0] ** 2 + Q[i, 1] ** 2 + Q[i, 2] ** 2)
+        if r[i] < 1e-6:
+            ok = False
+            r[i] = 1e-6
+        for k in range(3):
+            S[i, k] = Q[i, k] / r[i]
+            h[k] += S[i, k] / m
+    L = np.zeros((3, 3))
+    for i in range(m):
+        for a in range(3):
+            for b in range(3):
+                L[a, b] += ((1.0 if a == b else 0.0) - S[i, a] * S[i, b]) / (r[i] * m)
+    return h, L, r, S, ok

@@ -8,7 +8,8 @@ class, a set of malformed configurations.  A class *survives* when
 1. nothing raised out of the run (no crash);
 2. no NaN, infinity or out-of-range torque reached MuJoCo, no non-finite state came out of it and
    MuJoCo raised none of its bad-state warnings (``FaultyRobot.violations`` is empty);
-3. the robot ends standing (true base height >= ``STANDING_HEIGHT``, tilt <= ``STANDING_TILT``) or
+3. the robot ends standing (true base height >= ``STANDING_FRACTION`` of the robot's standing height
+   ``RobotDescription.nominal_height``, tilt <= ``STANDING_TILT``) or
    in a latched safe stop that the metrics record (``safe_stop``: when, cause, action);
 4. the loop did what that fault calls for (``FaultClass.expect``): e.g. a NaN reading latches a
    ``non_finite`` stop and the robot still stands; one missing frame is bridged; a target gone for
@@ -36,8 +37,9 @@ from quadtrack.errors import ConfigError
 from quadtrack.sim.faults import FaultSpec
 from quadtrack.sim.rates import Rates
 
-#: lowest true base height (m) and largest tilt (rad) at the end that count as standing
-STANDING_HEIGHT = 0.28
+#: lowest true base height at the end that counts as standing, as a fraction of the robot's
+#: standing height (0.28 m of the reference robot's 0.40 m), and the largest tilt (rad)
+STANDING_FRACTION = 0.7
 STANDING_TILT = 0.35
 #: when the faults start (s): the robot trots and the arm servos by then
 T_FAULT = 1.5
@@ -54,6 +56,8 @@ class Result:
     metrics: dict[str, Any]
     log: dict[str, np.ndarray]
     faults: dict[str, Any]
+    #: the robot's standing height (m), ``RobotDescription.nominal_height``
+    nominal_height: float
     out_dir: Path | None = None
 
 
@@ -122,7 +126,7 @@ def no_stop(extra: Callable[[Result], str | None] | None = None):
 
 def _standing(r: Result) -> bool:
     f = r.faults
-    return f["final_base_height_m"] >= STANDING_HEIGHT and f["final_tilt_rad"] <= STANDING_TILT
+    return f["final_base_height_m"] >= STANDING_FRACTION * r.nominal_height and f["final_tilt_rad"] <= STANDING_TILT
 
 
 def _lost(r: Result) -> np.ndarray:
@@ -384,7 +388,8 @@ def _run(fc: FaultClass, out_dir: Path | None = None, sensors: str = "ideal") ->
     metrics = compute_metrics(log, config.settle)
     metrics.update(safe_stop=outcome.safe_stop, mpc_failures=outcome.mpc_failures, fell=outcome.fell,
                    frames_missing=outcome.frames_missing)
-    return Result(metrics, {k: np.asarray(v) for k, v in log.data.items()}, outcome.faults, out_dir)
+    return Result(metrics, {k: np.asarray(v) for k, v in log.data.items()}, outcome.faults,
+                  config.robot.nominal_height, out_dir)
 
 
 def _survival(r: Result) -> str | None:

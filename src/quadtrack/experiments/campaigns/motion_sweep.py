@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -116,23 +117,40 @@ def read_trial(trial_dir: Path, error: str | None = None) -> tuple[dict[str, Any
     return None, error or "no result"
 
 
+def _trial_rows(configs: list[RunConfig], results: list[tuple[dict | None, str | None]], kind: str,
+                fields: Callable[[RunConfig, dict[str, Any]], dict[str, Any]],
+                lead: Callable[[RunConfig], dict[str, Any]] = lambda config: {}) -> list[dict[str, Any]]:
+    """One summary row per trial: its index, seed, ``lead(config)``, the verdict of
+    ``trial_judge.judge_trial`` for ``kind`` ("follow" or "grasp"), then ``fields(config, metrics)``
+    (``metrics`` ``{}`` for a trial without a result)."""
+    rows = []
+    for i, (config, (m, error)) in enumerate(zip(configs, results, strict=True)):
+        verdict = judge_trial(m, kind, error)
+        rows.append({"trial": i, "seed": config.seed, **lead(config), "success": verdict.success,
+                     "outcome": verdict.outcome, "why": verdict.reason or None, **fields(config, m or {})})
+    return rows
+
+
+def _failures(rows: list[dict[str, Any]], *keys: str) -> list[dict[str, Any]]:
+    """The failed trials of a summary: index, seed, ``keys`` of the row and the reason."""
+    return [{"trial": r["trial"], "seed": r["seed"], **{k: r[k] for k in keys}, "reason": r["why"]}
+            for r in rows if not r["success"]]
+
+
 def summarize_motions(configs: list[RunConfig], results: list[tuple[dict | None, str | None]],
                       seed: int) -> dict[str, Any]:
     """The ``motions`` summary from each trial's configuration and ``read_trial`` result."""
-    rows = []
-    for i, (config, (m, error)) in enumerate(zip(configs, results, strict=True)):
-        verdict = judge_trial(m, "follow", error)
-        m = m or {}
-        rows.append({"trial": i, "seed": config.seed, "family": family_of(config), "success": verdict.success,
-                     "outcome": verdict.outcome, "why": verdict.reason or None,
-                     "search_episodes": m.get("search_episodes") or [], "tracked_fraction": m.get("tracked_fraction"),
-                     "convergence_time_s": m.get("convergence_time_s"),
-                     "distance_mean_after_convergence_m": m.get("distance_mean_after_convergence_m"),
-                     "velocity_error_mean_after_convergence_mps": m.get("velocity_error_mean_after_convergence_mps"),
-                     "acquired_at_s": m.get("target_acquired_at_s"), "reacquisitions": m.get("reacquisitions") or 0,
-                     "lost_events": len(m.get("lost_events") or []), "fell": m.get("fell"),
-                     "state_fractions": m.get("state_fractions"), "simulated_s": m.get("simulated_s"),
-                     "wall_time_s": m.get("wall_time_s")})
+    def fields(config: RunConfig, m: dict[str, Any]) -> dict[str, Any]:
+        return {"search_episodes": m.get("search_episodes") or [], "tracked_fraction": m.get("tracked_fraction"),
+                "convergence_time_s": m.get("convergence_time_s"),
+                "distance_mean_after_convergence_m": m.get("distance_mean_after_convergence_m"),
+                "velocity_error_mean_after_convergence_mps": m.get("velocity_error_mean_after_convergence_mps"),
+                "acquired_at_s": m.get("target_acquired_at_s"), "reacquisitions": m.get("reacquisitions") or 0,
+                "lost_events": len(m.get("lost_events") or []), "fell": m.get("fell"),
+                "state_fractions": m.get("state_fractions"), "simulated_s": m.get("simulated_s"),
+                "wall_time_s": m.get("wall_time_s")}
+
+    rows = _trial_rows(configs, results, "follow", fields, lead=lambda config: {"family": family_of(config)})
 
     def block(rs: list[dict]) -> dict[str, Any]:
         return {**tally([_verdict(r) for r in rs]),
@@ -166,8 +184,7 @@ def summarize_motions(configs: list[RunConfig], results: list[tuple[dict | None,
                                     f"{SEARCH_RANGE} m of the end effector (metrics.search_episodes)",
             "per_family": "the same, over the family's trials",
         },
-        "failures": [{"trial": r["trial"], "seed": r["seed"], "family": r["family"], "reason": r["why"]}
-                     for r in rows if not r["success"]],
+        "failures": _failures(rows, "family"),
         "rows": rows,
     }
 
@@ -175,18 +192,15 @@ def summarize_motions(configs: list[RunConfig], results: list[tuple[dict | None,
 def summarize_grasps(configs: list[RunConfig], results: list[tuple[dict | None, str | None]],
                      seed: int) -> dict[str, Any]:
     """The ``grasp-motions`` summary."""
-    rows = []
-    for i, (config, (m, error)) in enumerate(zip(configs, results, strict=True)):
-        verdict = judge_trial(m, "grasp", error)
-        m = m or {}
+    def fields(config: RunConfig, m: dict[str, Any]) -> dict[str, Any]:
         w = np.array(config.target["waypoints"])
-        r = math.hypot(w[0, 1] - mf.CAMERA_XY[0], w[0, 2] - mf.CAMERA_XY[1])
-        speed = float(np.linalg.norm(w[-1, 1:] - w[-2, 1:]) * mf.SAMPLE_RATE)
-        rows.append({"trial": i, "seed": config.seed, "success": verdict.success, "outcome": verdict.outcome,
-                     "why": verdict.reason or None, "start_range_m": r, "start_height_m": float(w[0, 3]),
-                     "speed_mps": speed,
-                     "grasp_error_m": m.get("grasp_error_m"), "grasp_closed_at_s": m.get("grasp_closed_at_s"),
-                     "fell": m.get("fell"), "wall_time_s": m.get("wall_time_s")})
+        return {"start_range_m": math.hypot(w[0, 1] - mf.CAMERA_XY[0], w[0, 2] - mf.CAMERA_XY[1]),
+                "start_height_m": float(w[0, 3]),
+                "speed_mps": float(np.linalg.norm(w[-1, 1:] - w[-2, 1:]) * mf.SAMPLE_RATE),
+                "grasp_error_m": m.get("grasp_error_m"), "grasp_closed_at_s": m.get("grasp_closed_at_s"),
+                "fell": m.get("fell"), "wall_time_s": m.get("wall_time_s")}
+
+    rows = _trial_rows(configs, results, "grasp", fields)
     total = tally([_verdict(r) for r in rows], [r["grasp_closed_at_s"] for r in rows])
     return {
         "sweep": "grasp-motions", "seed": seed, **total,
@@ -196,7 +210,7 @@ def summarize_grasps(configs: list[RunConfig], results: list[tuple[dict | None, 
         "averages": {"grasp_error_mean_m": "over the successful grasps",
                      "grasp_error_mean_closed_m": "over every trial whose gripper closed",
                      "time_to_grasp_median_s": "grasp_closed_at_s over the successful grasps (and its p90)"},
-        "failures": [{"trial": r["trial"], "seed": r["seed"], "reason": r["why"]} for r in rows if not r["success"]],
+        "failures": _failures(rows),
         "rows": rows,
     }
 

@@ -21,6 +21,15 @@ def _figure(rows: int = 1, cols: int = 1, size: tuple[float, float] = (8, 4)):
     return plt, fig, axes
 
 
+def _label(ax, xlabel: str, ylabel: str, title: str, grid_which: str = "major") -> None:
+    """Axis labels, a light grid, the legend and the title of a one-axes figure."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.grid(alpha=0.3, which=grid_which)
+    ax.legend()
+    ax.set_title(title)
+
+
 def _save(plt, fig, path: Path) -> Path:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -49,12 +58,8 @@ def plot_distance(logs: dict[str, RunLog], path: Path, title: str) -> Path:
     for label, log in logs.items():
         d = log.data
         ax[0, 0].plot(d["t"], np.linalg.norm(d["ee"] - d["target"], axis=1), label=label)
-    ax[0, 0].set_xlabel("t (s)")
-    ax[0, 0].set_ylabel("|O_e - O_T| (m)")
     ax[0, 0].set_yscale("log")
-    ax[0, 0].grid(alpha=0.3, which="both")
-    ax[0, 0].legend()
-    ax[0, 0].set_title(f"{title}: end-effector to target distance")
+    _label(ax[0, 0], "t (s)", "|O_e - O_T| (m)", f"{title}: end-effector to target distance", grid_which="both")
     return _save(plt, fig, path)
 
 
@@ -65,12 +70,8 @@ def plot_trajectory(logs: dict[str, RunLog], path: Path, title: str) -> Path:
     ax[0, 0].plot(first["target"][:, 0], first["target"][:, 1], "g-", lw=2, label="target")
     for label, log in logs.items():
         ax[0, 0].plot(log.data["ee"][:, 0], log.data["ee"][:, 1], "--", label=f"end effector ({label})")
-    ax[0, 0].set_xlabel("x (m)")
-    ax[0, 0].set_ylabel("y (m)")
     ax[0, 0].axis("equal")
-    ax[0, 0].grid(alpha=0.3)
-    ax[0, 0].legend()
-    ax[0, 0].set_title(f"{title}: paths in the ground plane")
+    _label(ax[0, 0], "x (m)", "y (m)", f"{title}: paths in the ground plane")
     return _save(plt, fig, path)
 
 
@@ -80,11 +81,7 @@ def plot_visual_error(log: RunLog, path: Path, title: str) -> Path:
     plt, fig, ax = _figure()
     for i, name in enumerate(AXES):
         ax[0, 0].plot(d["t"], d["e"][:, i], label=f"e_{name}")
-    ax[0, 0].set_xlabel("t (s)")
-    ax[0, 0].set_ylabel("e")
-    ax[0, 0].grid(alpha=0.3)
-    ax[0, 0].legend()
-    ax[0, 0].set_title(f"{title}: visual error (camera frame)")
+    _label(ax[0, 0], "t (s)", "e", f"{title}: visual error (camera frame)")
     return _save(plt, fig, path)
 
 
