@@ -1,5 +1,6 @@
-"""Test front doors of the leg kernels: the four legs' control law and one swing, as arrays (the
-loop calls the compiled kernels ``leg_kernels.leg_control_law`` / ``swing.swing_point`` itself)."""
+"""Test front doors of the leg kernels: one leg's kinematics and fixed-base dynamics, the four legs'
+control law and one swing, as arrays (the loop calls the compiled kernels
+``leg_kernels.leg_control_law`` / ``swing.swing_point`` itself)."""
 
 from __future__ import annotations
 
@@ -12,8 +13,91 @@ from quadtrack.locomotion import leg_kernels as K
 from quadtrack.locomotion.leg_control import LegControlConfig
 from quadtrack.locomotion.leg_model import LegModel
 from quadtrack.locomotion.swing import swing_point
+from quadtrack.robot.leg_chain_kernels import link_angular_velocity
 
 Array = np.ndarray
+
+
+class LegDynamics(LegModel):
+    """A leg's kinematics and fixed-base dynamics (``locomotion.leg_model``'s docstring) as arrays:
+    the kernels the control law compiles together, one at a time, for finite-difference and MuJoCo
+    checks."""
+
+    # ---------------------------------------------------------------- kinematics
+    def _foot(self, q: Array) -> tuple[Array, Array]:
+        p, J = K.foot_kinematics(self.params, float(q[0]), float(q[1]), float(q[2]))
+        return np.array(p), np.array(J).reshape(3, 3)
+
+    def jacobian(self, q: Array) -> Array:
+        """Foot Jacobian ``dp/dq`` in B (3, 3) (m/rad); column ``j`` equals ``a_j x (p - o_j)``."""
+        return self._foot(q)[1]
+
+    def foot_velocity(self, q: Array, dq: Array) -> Array:
+        """Foot velocity relative to the body, in B (m/s), (3,): ``J dq``."""
+        return self.jacobian(q) @ np.asarray(dq, float)
+
+    def calf_angular_velocity(self, q: Array, dq: Array) -> Array:
+        """Angular velocity of the calf (and foot sphere) relative to the body, in B (rad/s), (3,)."""
+        return np.array(link_angular_velocity(self.params, float(q[0]), float(q[1]), float(q[2]), float(dq[0]),
+                                              float(dq[1]), float(dq[2])))
+
+    def jacobian_dot_qdot(self, q: Array, dq: Array) -> Array:
+        """``Jdot dq`` (3,) (m/s^2): the foot's acceleration in B at zero joint acceleration."""
+        return np.array(K.jdot_qdot(self.params, float(q[0]), float(q[1]), float(q[2]),
+                                    float(dq[0]), float(dq[1]), float(dq[2])))
+
+    def inverse(self, p: Array, q_guess: Array | None = None) -> Array:
+        """Joint angles (3,) placing the foot centre at ``p`` (B, m) by damped Newton steps from
+        ``q_guess`` (default: the leg's bent first guess, its own knee direction)."""
+        return self.chain.inverse(p, q_guess)
+
+    # ---------------------------------------------------------------- dynamics
+    def mass_matrix(self, q: Array) -> Array:
+        """Joint-space inertia ``M(q)`` (3, 3) (kg m^2), armature included::
+
+            M = sum_k m_k Jv_k^T Jv_k + Jw_k^T R_k I_k R_k^T Jw_k + diag(armature)
+        """
+        return np.array(K.mass_matrix(self.params, float(q[1]), float(q[2]))).reshape(3, 3)
+
+    def gravity_torque(self, q: Array, gravity_body: Array) -> Array:
+        """``G(q)`` (3,) (N m) for gravity ``gravity_body`` (m/s^2) in B (e.g. ``R_I_B^T (0, 0, -9.81)``)."""
+        return self.nonlinear(q, np.zeros(3), gravity_body)
+
+    def coriolis(self, q: Array, dq: Array) -> Array:
+        """``C(q, dq) dq`` (3,) (N m): velocity-product torques (RNEA without gravity)."""
+        return self.nonlinear(q, dq, np.zeros(3))
+
+    def nonlinear(self, q: Array, dq: Array, gravity_body: Array) -> Array:
+        """``n = C dq + G`` (3,) (N m) of eq:swing_leg_control, by recursive Newton-Euler with zero
+        joint acceleration."""
+        g, dq = np.asarray(gravity_body, float), np.asarray(dq, float)
+        return np.array(K.nonlinear_torques(self.params, float(q[0]), float(q[1]), float(q[2]), float(dq[0]),
+                                            float(dq[1]), float(dq[2]), float(g[0]), float(g[1]), float(g[2])))
+
+    def operational_inertia(self, q: Array, damping: float = 1e-6) -> Array:
+        """``Lambda = (J M^-1 J^T)^-1`` (3, 3) (kg), regularised near singular (straight-leg) poses."""
+        q0, q1, q2 = float(q[0]), float(q[1]), float(q[2])
+        _, J = K.foot_kinematics(self.params, q0, q1, q2)
+        return K.operational_inertia(J, K.mass_matrix(self.params, q1, q2), float(damping))
+
+    def swing_feedforward(self, q, dq, a_ref, gravity_body, damping: float = 1e-6):
+        """``J^T Lambda (a_ref - Jdot dq) + n`` (3-tuple, N m) of eq:swing_leg_control, all in scalars.
+
+        Args:
+            q, dq: joint angles (rad) and rates (rad/s), three floats each.
+            a_ref: reference foot acceleration in B (m/s^2), three floats.
+            gravity_body: gravity in B (m/s^2), three floats.
+        """
+        return K.swing_feedforward(self.params, float(q[0]), float(q[1]), float(q[2]), float(dq[0]), float(dq[1]),
+                                   float(dq[2]), float(a_ref[0]), float(a_ref[1]), float(a_ref[2]),
+                                   float(gravity_body[0]), float(gravity_body[1]), float(gravity_body[2]),
+                                   float(damping))
+
+
+def make_leg_dynamics(legs) -> list[LegDynamics]:
+    """The four legs as :class:`LegDynamics` (``leg_model.make_leg_models``' arguments)."""
+    chains = legs if isinstance(legs, (tuple, list)) else [legs] * 4
+    return [LegDynamics(chain, i) for i, chain in enumerate(chains)]
 
 
 @dataclass

@@ -94,8 +94,19 @@ def test_the_tests_oracles_have_no_second_version_in_src():
     oracle_names = {n.name for p in tests.glob("oracle_*.py") for n in ast.parse(p.read_text()).body
                     if isinstance(n, ast.FunctionDef | ast.ClassDef)}
     assert {"leg_torques", "LegReference", "SwingTrajectory", "reference_trajectory", "state_vector",
-            "centroid_rate", "sphere_point_rate"} <= oracle_names
+            "centroid_rate", "sphere_point_rate", "LegDynamics"} <= oracle_names
     # module-level definitions (the controller's own ``leg_torques`` method is the loop's)
     in_src = sorted({n.name for p in SRC.rglob("*.py") for n in ast.parse(p.read_text()).body
                      if isinstance(n, ast.FunctionDef | ast.ClassDef)} & oracle_names)
     assert not in_src, in_src
+
+
+def test_the_leg_model_keeps_only_what_the_loop_calls():
+    """``LegModel``'s public methods are each called in ``src/`` outside its module; the array
+    front doors only the tests use are ``tests/oracle_legs.LegDynamics``."""
+    module = SRC / "locomotion" / "leg_model.py"
+    cls = next(n for n in ast.parse(module.read_text()).body if isinstance(n, ast.ClassDef) and n.name == "LegModel")
+    methods = {n.name for n in cls.body if isinstance(n, ast.FunctionDef) and not n.name.startswith("_")}
+    called = {n.func.attr for p in SRC.rglob("*.py") if p != module for n in ast.walk(ast.parse(p.read_text()))
+              if isinstance(n, ast.Call) and isinstance(n.func, ast.Attribute)}
+    assert methods and methods <= called, sorted(methods - called)

@@ -18,16 +18,16 @@ import math
 import numpy as np
 import pytest
 
+from oracle_legs import make_leg_dynamics
 from quadtrack.arm import computed_torque_kernels as AK
 from quadtrack.arm.dynamics_model import set_floating_state
 from quadtrack.geometry import euler_zyx_to_matrix, matrix_to_euler_zyx, matrix_to_quat, quat_to_matrix
 from quadtrack.jit import ENABLED
 from quadtrack.locomotion import estimator_kernels as EK
 from quadtrack.locomotion.estimator import EstimatorConfig, LinearKalmanEstimator, sparse_rows
-from quadtrack.locomotion.leg_model import make_leg_models
 from quadtrack.robot.description import LegDescription
 
-LEGS = make_leg_models(LegDescription())
+LEGS = make_leg_dynamics(LegDescription())
 PARAMS = np.array([leg.params for leg in LEGS])
 RNG = np.random.default_rng(11)
 

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from oracle_legs import make_leg_dynamics
 from quadtrack.geometry import euler_zyx_to_matrix, matrix_to_quat
 from quadtrack.locomotion.estimator import EstimatorConfig, LinearKalmanEstimator
-from quadtrack.locomotion.leg_model import make_leg_models
 from quadtrack.robot.description import LegDescription
 
-LEGS = make_leg_models(LegDescription())
+LEGS = make_leg_dynamics(LegDescription())
 CFG = EstimatorConfig()
 
 

@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from oracle_legs import LegReference, leg_torques
+from oracle_legs import LegReference, leg_torques, make_leg_dynamics
 from quadtrack.geometry import euler_zyx_to_matrix
 from quadtrack.locomotion.leg_control import LegControlConfig
-from quadtrack.locomotion.leg_model import make_leg_models
 from quadtrack.robot.description import LegDescription
 
-MODELS = make_leg_models(LegDescription())
+MODELS = make_leg_dynamics(LegDescription())
 Q = np.tile([0.05, 0.75, -1.5], 4)
 
 
@@ -116,7 +115,7 @@ def test_damped_joints_get_the_reference_acceleration_with_damping_compensation(
     leg = LegDescription()
     damped = dataclasses.replace(leg, **{name: dataclasses.replace(getattr(leg, name), damping=2.0)
                                          for name in ("hip_joint", "thigh_joint", "calf_joint")})
-    models = make_leg_models(damped)
+    models = make_leg_dynamics(damped)
     rng = np.random.default_rng(1)
     dq = rng.normal(0, 4.0, 12)
     a_ref = rng.normal(0, 5.0, (4, 3))
@@ -153,7 +152,7 @@ def test_damping_is_compensated_only_where_it_rivals_the_swing_laws_own():
     assert np.all(cfg.leg_params(rows)[:, DAMPING:DAMPING + 3] == 0.0)
     damped = dataclasses.replace(leg, **{name: dataclasses.replace(getattr(leg, name), damping=2.0)
                                          for name in ("hip_joint", "thigh_joint", "calf_joint")})
-    drows = np.array([m.params for m in make_leg_models(damped)])
+    drows = np.array([m.params for m in make_leg_dynamics(damped)])
     assert np.all(cfg.leg_params(drows)[:, DAMPING:DAMPING + 3] == 2.0)  # Menagerie-like: every joint
     # the threshold between the two: joints whose share of the law's damping is above it are kept
     mid = LegControlConfig(damping_compensation_min=float(np.median(2.0 / law)))

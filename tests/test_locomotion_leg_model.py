@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from oracle_legs import LegDynamics, make_leg_dynamics
 from quadtrack.geometry import rot_x, rot_y
-from quadtrack.locomotion.leg_model import LegModel, make_leg_models
 from quadtrack.robot.description import LEG_NAMES, LEG_SIDES, LegDescription, RobotDescription
 
 LEG = LegDescription()
@@ -53,7 +53,7 @@ def random_q():
 def test_standing_pose_puts_the_foot_below_the_shoulder():
     desc = RobotDescription()
     q = np.array(desc.leg.standing_pose(desc.nominal_height))
-    for model in make_leg_models(LEG):
+    for model in make_leg_dynamics(LEG):
         p = model.forward(q)
         assert np.allclose(p[:2], model.shoulder[:2], atol=1e-9)
         assert np.isclose(p[2], -(desc.nominal_height - LEG.foot_radius))
@@ -61,7 +61,7 @@ def test_standing_pose_puts_the_foot_below_the_shoulder():
 
 @pytest.mark.parametrize("index", range(4))
 def test_jacobian_matches_finite_differences(index):
-    model = LegModel(LEG, index)
+    model = LegDynamics(LEG, index)
     for _ in range(5):
         q = random_q()
         J = model.jacobian(q)
@@ -72,7 +72,7 @@ def test_jacobian_matches_finite_differences(index):
 
 
 def test_jdot_qdot_matches_second_derivative_of_fk():
-    model = LegModel(LEG, 1)
+    model = LegDynamics(LEG, 1)
     q, dq = random_q(), RNG.normal(0, 3, 3)
     h = 1e-4
     # d2/dt2 p(q + t dq) at t = 0 equals J dq' + Jdot dq with dq' = 0
@@ -82,13 +82,13 @@ def test_jdot_qdot_matches_second_derivative_of_fk():
 
 def test_inverse_kinematics_round_trip():
     for index in range(4):
-        model = LegModel(LEG, index)
+        model = LegDynamics(LEG, index)
         q = np.array([0.1, 0.7, -1.5])
         assert np.allclose(model.inverse(model.forward(q)), q, atol=1e-8)
 
 
 def test_mass_matrix_is_spd_and_lambda_inverts_the_mobility():
-    model = LegModel(LEG, 2)
+    model = LegDynamics(LEG, 2)
     q = random_q()
     M = model.mass_matrix(q)
     assert np.allclose(M, M.T) and np.linalg.eigvalsh(M).min() > 0
@@ -99,7 +99,7 @@ def test_mass_matrix_is_spd_and_lambda_inverts_the_mobility():
 
 def test_coriolis_is_consistent_with_energy():
     """Passivity: dq^T (Mdot - 2 C) dq = 0, i.e. dq^T C dq = 0.5 dq^T Mdot dq."""
-    model = LegModel(LEG, 0)
+    model = LegDynamics(LEG, 0)
     q, dq = random_q(), RNG.normal(0, 2, 3)
     h = 1e-6
     Mdot = (model.mass_matrix(q + h * dq) - model.mass_matrix(q - h * dq)) / (2 * h)
@@ -120,7 +120,7 @@ def _fixed_base_mujoco():
 def test_dynamics_match_mujoco_fixed_base():
     mujoco, m, d = _fixed_base_mujoco()
     for index, name in enumerate(LEG_NAMES):
-        leg = LegModel(LEG, index)
+        leg = LegDynamics(LEG, index)
         dofs = [m.jnt_dofadr[m.joint(f"{name}_{j}_joint").id] for j in ("hip", "thigh", "calf")]
         qadr = [m.jnt_qposadr[m.joint(f"{name}_{j}_joint").id] for j in ("hip", "thigh", "calf")]
         q, dq = random_q(), RNG.normal(0, 2, 3)
@@ -144,7 +144,7 @@ def test_dynamics_match_mujoco_fixed_base():
 def test_closed_form_jacobian_equals_the_screw_form():
     """Column j of J is a_j x (p - o_j) with the joint axes and origins of the chain."""
     for index in range(4):
-        model = LegModel(LEG, index)
+        model = LegDynamics(LEG, index)
         q = random_q()
         _, origins, axes, p = _frames(model, q)
         screw = np.column_stack([np.cross(a, p - o) for a, o in zip(axes, origins, strict=True)])
@@ -153,7 +153,7 @@ def test_closed_form_jacobian_equals_the_screw_form():
 
 
 def test_calf_angular_velocity_matches_the_frame_rotation():
-    model = LegModel(LEG, 3)
+    model = LegDynamics(LEG, 3)
     q, dq = random_q(), RNG.normal(0, 2, 3)
     h = 1e-6
     R = _frames(model, q)[0][2]
@@ -249,7 +249,7 @@ def _screw_jdot_qdot(model, q, dq, eps=1e-6):
 
 @pytest.mark.parametrize("index", range(4))
 def test_scalar_dynamics_equal_the_screw_form(index):
-    model = LegModel(LEG, index)
+    model = LegDynamics(LEG, index)
     for _ in range(20):
         q, dq = random_q(), RNG.normal(0, 4, 3)
         g = RNG.normal(0, 5, 3)

@@ -15,8 +15,8 @@ import dataclasses
 import numpy as np
 import pytest
 
+from oracle_legs import make_leg_dynamics
 from quadtrack.errors import ModelError
-from quadtrack.locomotion.leg_model import make_leg_models
 from quadtrack.robot.catalog import default_robot
 from quadtrack.robot.description import LEG_NAMES
 from quadtrack.robot.model_reading import read_description
@@ -86,7 +86,7 @@ def test_kinematics_and_dynamics_match_mujoco(bent):
     names, desc, m = bent
     d = mujoco.MjData(m)
     base = m.body(names.base_body).id
-    legs = make_leg_models(desc.leg_chains)
+    legs = make_leg_dynamics(desc.leg_chains)
     worst = {"p": 0.0, "J": 0.0, "Jdot": 0.0, "M": 0.0, "n": 0.0}
     for _ in range(6):
         d.qpos[:] = RNG.uniform(-0.6, 0.6, m.nq)
@@ -114,7 +114,7 @@ def test_kinematics_and_dynamics_match_mujoco(bent):
 
 def test_jacobian_and_jdot_match_finite_differences(bent):
     _, desc, _ = bent
-    for leg in make_leg_models(desc.leg_chains):
+    for leg in make_leg_dynamics(desc.leg_chains):
         q, dq = RNG.uniform(-0.8, 0.8, 3), RNG.normal(0.0, 2.0, 3)
         h = 1e-6
         J_fd = np.column_stack([(leg.forward(q + h * e) - leg.forward(q - h * e)) / (2 * h) for e in np.eye(3)])
@@ -127,7 +127,7 @@ def test_jacobian_and_jdot_match_finite_differences(bent):
 def test_standing_pose_and_inverse_kinematics(bent):
     _, desc, _ = bent
     q_all = np.asarray(desc.standing_leg_pose).reshape(4, 3)
-    for chain, leg, q in zip(desc.leg_chains, make_leg_models(desc.leg_chains), q_all, strict=True):
+    for chain, leg, q in zip(desc.leg_chains, make_leg_dynamics(desc.leg_chains), q_all, strict=True):
         p = leg.forward(q)
         assert np.allclose(p, [chain.anchors[1][0], chain.foot[1], -(desc.nominal_height - chain.foot_radius)],
                            atol=1e-9)
