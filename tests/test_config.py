@@ -59,6 +59,32 @@ def test_the_robot_description_is_the_named_robots_unless_given():
     assert from_dict(RunConfig, data).robot == go2.robot
 
 
+def test_a_description_of_another_robot_is_refused():
+    from quadtrack.robot.catalog import resolve_robot
+
+    base = scenario_defaults("static")  # the default robot's description, named so
+    with pytest.raises(ConfigError, match=r"robot\.name 'aliengo-kinova' differs from robot_model 'go2-z1'"):
+        dataclasses.replace(base, robot_model="go2-z1")
+    # a refinement of the named robot is its description still
+    go2 = resolve_robot("go2-z1").description
+    refined = dataclasses.replace(base, robot_model="go2-z1", robot=dataclasses.replace(go2, nominal_height=0.34))
+    assert refined.robot.nominal_height == 0.34
+
+
+def test_a_config_file_whose_robot_and_robot_model_disagree_exits_2_with_one_line(tmp_path, capsys):
+    from quadtrack.cli.main import main
+
+    data = to_dict(scenario_defaults("static"))  # robot: the default robot's description
+    data["robot_model"] = "b1-z1"
+    path = tmp_path / "config.json"
+    path.write_text(json.dumps(data))
+    assert main(["run", "--config", str(path), "--world", "kinematic", "--duration", "0.1",
+                 "--out", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "robot.name 'aliengo-kinova'" in err[0] and "robot_model 'b1-z1'" in err[0], err
+    assert not (tmp_path / "run" / "metrics.json").exists()
+
+
 def test_a_runs_file_holds_its_rates_and_safe_stop_limits(tmp_path):
     from quadtrack.sim.rates import Rates
     from quadtrack.sim.safe_stop_limits import SafeStopLimits

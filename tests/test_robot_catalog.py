@@ -68,6 +68,8 @@ def test_names_are_checked_and_the_joint_sensors_follow_the_joints():
         RobotNames(leg_joints=("a",) * 11)
     with pytest.raises(ModelError, match="arm_joints"):
         RobotModel(name="x", summary="", names=RobotNames.builtin(5))
+    with pytest.raises(ModelError, match="description says"):
+        RobotModel(name="x", summary="")
 
 
 def test_the_world_finds_every_name_of_the_record():

@@ -1,6 +1,7 @@
 """A user's MJCF through its mapping file (robot.mapping), export of the built-in robot
 (robot.mjcf_export) and the round trip: exported robot == built-in robot, to the bit."""
 
+import dataclasses
 import os
 import re
 
@@ -51,8 +52,9 @@ def test_export_writes_an_mjcf_and_a_mapping_that_load_back_to_the_same_robot(ex
     assert data["mjcf"] == "aliengo-kinova.xml" and data["legs"]["RL"]["foot"] == "RL_foot"
     robot = resolve_robot(str(path))
     builtin = default_robot()
-    # the controller's description: equal, field by field and number by number
-    assert robot.description == controller_description(builtin)
+    # the controller's description: equal, field by field and number by number (named by its file)
+    assert robot.description.name == str(path)
+    assert robot.description == dataclasses.replace(controller_description(builtin), name=str(path))
     assert controller_description(robot, robot.description) == robot.description
     # the simulated robot: same bodies, joints, geoms, masses; the world's motors on the same joints
     a, b = builtin.spec().compile(), robot.spec().compile()

@@ -93,6 +93,7 @@ def anymal_c_kinova_description() -> RobotDescription:
     """
     default = RobotDescription()
     return RobotDescription(
+        name="anymal-c-kinova",
         arm=ArmDescription(links=default.arm.links, mount_position=(0.15, 0.0, 0.09), mount_rpy=(0.0, 0.0, 0.0),
                            ready_pose=ANYMAL_KINOVA_READY_POSE, folded_pose=default.arm.folded_pose),
         camera=CameraDescription(mount_position=(0.53, 0.0, 0.0)),

@@ -11,11 +11,9 @@ from collections.abc import Callable
 from functools import cache
 
 from quadtrack.errors import ConfigError
-from quadtrack.robot.description import RobotDescription
+from quadtrack.robot.description import DEFAULT_ROBOT, RobotDescription
 from quadtrack.robot.model import RobotModel, RobotNames
 
-#: The robot every run uses unless told otherwise (the paper's class of robot).
-DEFAULT_ROBOT = "aliengo-kinova"
 #: Suffixes of a mapping file.
 MAPPING_SUFFIXES = (".yaml", ".yml")
 

@@ -266,11 +266,20 @@ class MassModel:
         require_positive("total mass", self.total_mass, "kg")
 
 
+#: The robot every run uses unless told otherwise (the paper's class of robot), and the robot the
+#: default :class:`RobotDescription` describes.
+DEFAULT_ROBOT = "aliengo-kinova"
+
+
 @dataclass(frozen=True)
 class RobotDescription:
     """The whole quadruped manipulator.
 
     Attributes:
+        name: which robot this describes: what ``--robot`` takes for it (a built-in robot's name,
+            ``quadtrack robots``, or its mapping file's path).  A run's ``robot`` refines the robot
+            its ``robot_model`` names (other masses, limits, heights) and keeps that name, which is
+            how a description of another robot is told apart and refused (``RunConfig``).
         arm: the manipulator and its mount.
         camera: the onboard RGB camera.
         nominal_height: standing height of the body frame origin above the ground (m).
@@ -287,6 +296,7 @@ class RobotDescription:
             standing pose come from them, not from ``leg``.
     """
 
+    name: str = DEFAULT_ROBOT
     arm: ArmDescription = field(default_factory=ArmDescription)
     camera: CameraDescription = field(default_factory=CameraDescription)
     nominal_height: float = 0.40

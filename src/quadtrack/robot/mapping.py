@@ -333,6 +333,7 @@ def _load(path: str, stamp: tuple[int, ...]) -> RobotModel:
                                          "keyframe": g.keyframe})
         if mapping.arm.ready_pose is None:
             desc = _with_ready_pose(desc, mapping.arm.folded_pose)
+        desc = dataclasses.replace(desc, name=path)  # the robot is what --robot names: this file
         build = functools.partial(_build, mjcf, mapping, names, _gripper_tendons(model, names))
         robot = RobotModel(name=path, summary=mapping.summary, description=desc, names=names, build_spec=build,
                            sources=str(mjcf), controller=mapping.controller or {})

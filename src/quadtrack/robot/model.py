@@ -83,6 +83,8 @@ class RobotModel:
         require(len(self.names.arm_joints) == self.description.arm.dof, ModelError,
                 f"robot {self.name}: names.arm_joints has {len(self.names.arm_joints)} joints; the description's "
                 f"arm has {self.description.arm.dof}")
+        require(self.description.name == self.name, ModelError,
+                f"robot {self.name}: its description says it is {self.description.name!r}")
 
     def spec(self, description: RobotDescription | None = None):
         """A fresh ``mujoco.MjSpec`` of the robot alone, from ``description`` (default its own), with

@@ -315,7 +315,7 @@ def read_description(model, names, template: RobotDescription | None = None, *,
     arm_inertial = _arm_inertial(model, names, template.arm_inertial, arm_j, inertials, arm_torque_limits)
     gripper_desc = _gripper(model, names, template, ee, gripper or {})
     camera = _camera(ref, names.onboard_camera, groups["trunk"], camera_intrinsics, template.camera)
-    return RobotDescription(arm=arm, camera=camera, nominal_height=height, base=base_desc, leg=leg,
+    return RobotDescription(name=template.name, arm=arm, camera=camera, nominal_height=height, base=base_desc, leg=leg,
                             arm_inertial=arm_inertial, gripper=gripper_desc, mass_model=mass_model, legs=chains)
 
 

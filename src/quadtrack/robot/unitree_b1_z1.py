@@ -127,6 +127,7 @@ def b1_z1_description() -> RobotDescription:
     """
     links = z1_links()
     return RobotDescription(
+        name="b1-z1",
         arm=ArmDescription(
             links=links, mount_position=(0.10, 0.0, 0.075), mount_rpy=(0.0, 0.0, 0.0),
             ready_pose=Z1_READY_POSE, folded_pose=Z1_FOLDED_POSE),

@@ -85,6 +85,7 @@ def go2_z1_description() -> RobotDescription:
     * nominal height 0.33 m: the legs bent to 0.72 of their length (the default robot: 0.75).
     """
     return RobotDescription(
+        name="go2-z1",
         arm=ArmDescription(links=z1_links(), mount_position=(0.10, 0.0, 0.057), mount_rpy=(0.0, 0.0, 0.0),
                            ready_pose=GO2_Z1_READY_POSE, folded_pose=Z1_FOLDED_POSE),
         camera=CameraDescription(mount_position=(0.19, 0.0, 0.057), pitch_down=-0.2),

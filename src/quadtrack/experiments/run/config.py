@@ -88,7 +88,8 @@ class RunConfig:
         robot: the robot description (every mass, length and limit) the controller's models come
             from, so a run records the robot it ran; left out (None), it is ``robot_model``'s own,
             and :func:`resolve` sets it from ``robot_model`` before applying the layers' own
-            ``robot`` fields (a refinement of that robot: a heavier trunk, other limits).
+            ``robot`` fields (a refinement of that robot: a heavier trunk, other limits).  Its
+            ``name`` must be ``robot_model``: a description of another robot is refused.
         faults: faults injected into the run (``sim.faults``; dynamic world; ``quadtrack faults``).
         fall: when the run counts as a fall (``sim.fall``: relative to the robot's standing height
             and tilt); the metrics' ``fell``, apart from ``safe_stop``.
@@ -162,6 +163,11 @@ class RunConfig:
             from quadtrack.robot.catalog import resolve_robot
 
             object.__setattr__(self, "robot", resolve_robot(self.robot_model).description)
+        # the simulated model is robot_model's, the controller's models are robot's: one robot
+        if self.robot.name != self.robot_model:
+            raise ConfigError(f"robot.name {self.robot.name!r} differs from robot_model {self.robot_model!r}: the "
+                              "description is another robot's; allowed: robot_model's own description or a "
+                              "refinement of it (leave robot out, or change only its values)")
         if self.faults and self.world != "dynamic":
             raise ConfigError("faults: fault injection needs the dynamic world (world = dynamic)")
 
