@@ -285,9 +285,17 @@ def _written_in(pattern: str) -> list[str]:
     ("Rodrigues", r"1(\.0)? - (math\.|np\.)?cos\(|1(\.0)? - c(?![\w.])", "geometry.py"),
     # a DH link's fixed part Tz(d) Tx(a) Rx(alpha)
     ("DH fixed part", r"rot_x\(\w+\.alpha\)", "robot/arm_description.py"),
+    # a front-right leg's vector for another leg: y mirrored, x where the link flips
+    ("leg mirror", r"-sy \* \w+", "robot/leg_chain.py"),
+    # the MPC's inputs checked finite
+    ("MPC input finiteness", r"np\.isfinite\(feet\[", "locomotion/mpc_kernels.py"),
 ])
 def test_each_formula_is_written_in_one_module(formula, pattern, home):
+    import re
+
     assert _written_in(pattern) == [home], formula
+    if formula != "Rodrigues":  # geometry holds its matrix and its vector form (test below)
+        assert len(re.findall(pattern, CODE[home])) == 1, f"{formula} twice in {home}"
 
 
 def test_the_servos_interaction_matrix_is_the_vision_layers():

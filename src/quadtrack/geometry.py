@@ -132,18 +132,6 @@ def yaw_only(R):
 
 
 @jit
-def quat_to_matrix(q):
-    """Rotation (3, 3) of the quaternion ``q = (w, x, y, z)`` (4,), normalised first."""
-    n = math.sqrt(q[0] ** 2 + q[1] ** 2 + q[2] ** 2 + q[3] ** 2)
-    w, x, y, z = q[0] / n, q[1] / n, q[2] / n, q[3] / n
-    R = np.empty((3, 3))
-    R[0, 0], R[0, 1], R[0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)
-    R[1, 0], R[1, 1], R[1, 2] = 2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)
-    R[2, 0], R[2, 1], R[2, 2] = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
-    return R
-
-
-@jit
 def gravity_direction(q):
     """The world's up axis in body coordinates, ``R(q)^T e_z`` (3,) — the third row of
     :func:`quat_to_matrix` — of a unit quaternion ``q = (w, x, y, z)`` (4,) (not normalised here)."""
@@ -151,6 +139,19 @@ def gravity_direction(q):
     v = np.empty(3)
     v[0], v[1], v[2] = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
     return v
+
+
+@jit
+def quat_to_matrix(q):
+    """Rotation (3, 3) of the quaternion ``q = (w, x, y, z)`` (4,), normalised first."""
+    n = math.sqrt(q[0] ** 2 + q[1] ** 2 + q[2] ** 2 + q[3] ** 2)
+    w, x, y, z = q[0] / n, q[1] / n, q[2] / n, q[3] / n
+    R = np.empty((3, 3))
+    R[0, 0], R[0, 1], R[0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)
+    R[1, 0], R[1, 1], R[1, 2] = 2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)
+    up = gravity_direction(np.array([w, x, y, z]))
+    R[2, 0], R[2, 1], R[2, 2] = up[0], up[1], up[2]
+    return R
 
 
 @jit

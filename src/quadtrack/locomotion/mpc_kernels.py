@@ -96,6 +96,20 @@ LEVER_OK, LEVER_BAD_INPUT, LEVER_BAD_ARMS = 0, 1, 2
 
 
 @jit
+def _inputs_finite(x0, feet):
+    """Whether the MPC's inputs, the state ``x0`` (13,) and the feet (M, 4, 3), are all finite."""
+    for i in range(x0.size):
+        if not np.isfinite(x0[i]):
+            return False
+    for m in range(feet.shape[0]):
+        for i in range(4):
+            for c in range(3):
+                if not np.isfinite(feet[m, i, c]):
+                    return False
+    return True
+
+
+@jit
 def lever_arms_kernel(x0, x_ref, feet, sx, sy, r_feet):
     """Fill ``r_feet`` (N, 4, 3): feet (M, 4, 3), ``M`` 1 (held) or ``N``, relative to the CoM at the
     start of each step: ``x0``'s CoM moved by the reference's planar displacement from ``(sx, sy)``
@@ -104,16 +118,10 @@ def lever_arms_kernel(x0, x_ref, feet, sx, sy, r_feet):
     Returns ``LEVER_BAD_INPUT`` when ``x0`` or a foot is not finite, else ``LEVER_BAD_ARMS`` when a
     lever arm is not finite (a non-finite reference), else ``LEVER_OK``.
     """
-    for i in range(x0.size):
-        if not np.isfinite(x0[i]):
-            return LEVER_BAD_INPUT
+    if not _inputs_finite(x0, feet):
+        return LEVER_BAD_INPUT
     N = r_feet.shape[0]
     held = feet.shape[0] == 1
-    for m in range(feet.shape[0]):
-        for i in range(4):
-            for c in range(3):
-                if not np.isfinite(feet[m, i, c]):
-                    return LEVER_BAD_INPUT
     finite = True
     for k in range(N):
         cx, cy, cz = x0[3], x0[4], x0[5]
@@ -144,14 +152,8 @@ def mpc_inputs_kernel(x0, feet, has_origin, origin, vx, vy, yaw_rate, height, pi
     Returns ``LEVER_BAD_INPUT`` (before anything else is computed) when ``x0`` or a foot is not
     finite, else ``lever_arms_kernel``'s result.
     """
-    for i in range(x0.size):
-        if not np.isfinite(x0[i]):
-            return LEVER_BAD_INPUT
-    for m in range(feet.shape[0]):
-        for i in range(4):
-            for c in range(3):
-                if not np.isfinite(feet[m, i, c]):
-                    return LEVER_BAD_INPUT
+    if not _inputs_finite(x0, feet):
+        return LEVER_BAD_INPUT
     reference_kernel(x0, vx, vy, yaw_rate, height, pitch, has_origin, origin[0], origin[1], origin[2], dt, x_ref)
     sx, sy = (origin[0], origin[1]) if has_origin else (x0[3], x0[4])
     return lever_arms_kernel(x0, x_ref, feet, sx, sy, r_feet)

@@ -28,6 +28,7 @@ from quadtrack.errors import ModelError, require
 from quadtrack.geometry import camera_rotation_in_body, matrix_to_quat, rot_z
 from quadtrack.robot.camera_frames import PIXEL_PITCH, mujoco_from_opencv, mujoco_principal_offset
 from quadtrack.robot.description import LEG_NAMES, LEG_SIDES, JointActuation, LinkInertial, RobotDescription
+from quadtrack.robot.leg_chain import mirror_vector
 from quadtrack.robot.mass_properties import arm_link_inertials, cylinder_inertia, gripper_inertial
 from quadtrack.robot.robot_names import RobotNames
 
@@ -82,11 +83,10 @@ def _geom(mj, body, name: str, kind: str, size, rgba, contact=ROBOT_CONTACT, **a
     return geom
 
 
-def _mirror(link: LinkInertial, sx: float, sy: float, flip_x: bool) -> tuple[float, float, float]:
+def _mirror(link: LinkInertial, sx: float, sy: float, flip_x: bool) -> np.ndarray:
     # Published CoMs are for the front-right leg (sy = -1); other legs mirror y, and the hip's
-    # inboard motor housing also mirrors x for the rear legs.
-    cx, cy, cz = link.com
-    return ((sx * cx if flip_x else cx), -sy * cy, cz)
+    # inboard motor housing also mirrors x for the rear legs (the leg chains' own rule).
+    return mirror_vector(link.com, sx, sy, flip_x)
 
 
 def _add_leg(mj, base, desc: RobotDescription, names: RobotNames, k: int) -> None:
