@@ -294,8 +294,7 @@ def test_each_formula_is_written_in_one_module(formula, pattern, home):
     import re
 
     assert _written_in(pattern) == [home], formula
-    if formula != "Rodrigues":  # geometry holds its matrix and its vector form (test below)
-        assert len(re.findall(pattern, CODE[home])) == 1, f"{formula} twice in {home}"
+    assert len(re.findall(pattern, CODE[home])) == 1, f"{formula} twice in {home}"
 
 
 def test_the_servos_interaction_matrix_is_the_vision_layers():
@@ -328,7 +327,7 @@ def test_the_attitude_filter_turns_by_the_geometry_quaternion_product():
     np.testing.assert_allclose(out, expected / np.linalg.norm(expected), rtol=0, atol=1e-15)
 
 
-def test_the_two_forms_of_rodrigues_agree():
+def test_rodrigues_applied_to_a_vector_is_the_matrix_times_it():
     from quadtrack.geometry import axis_rotation_into, exp_so3, rotate_about_axis
 
     rng = np.random.default_rng(3)

@@ -206,33 +206,41 @@ def matrix_to_quat(R):
 
 
 @jit
-def axis_rotation_into(a, c, s, out):
-    """Rodrigues' formula: ``out[:3, :3] = c I + s [a]x + (1 - c) a a^T``, the rotation about the unit
-    axis ``a`` (3,) by the angle of cosine ``c`` and sine ``s``, written into the top-left block of
-    ``out`` (3, 3) or (4, 4) (the arm's hinge writes its 4x4 motion in place)."""
+def axis_rotation_entries(a, c, s):
+    """Rodrigues' formula, ``R = c I + s [a]x + (1 - c) a a^T``: the rotation about the unit axis ``a``
+    (3,) by the angle of cosine ``c`` and sine ``s``, as its nine entries row by row (a 9-tuple, so
+    the compiled chains use it without an array)."""
     ax, ay, az = a[0], a[1], a[2]
     t = 1.0 - c
-    out[0, 0], out[0, 1], out[0, 2] = c + t * ax * ax, t * ax * ay - s * az, t * ax * az + s * ay
-    out[1, 0], out[1, 1], out[1, 2] = t * ax * ay + s * az, c + t * ay * ay, t * ay * az - s * ax
-    out[2, 0], out[2, 1], out[2, 2] = t * ax * az - s * ay, t * ay * az + s * ax, c + t * az * az
+    return (c + t * ax * ax, t * ax * ay - s * az, t * ax * az + s * ay,
+            t * ax * ay + s * az, c + t * ay * ay, t * ay * az - s * ax,
+            t * ax * az - s * ay, t * ay * az + s * ax, c + t * az * az)
+
+
+@jit
+def axis_rotation_into(a, c, s, out):
+    """:func:`axis_rotation_entries` written into the top-left block of ``out`` (3, 3) or (4, 4)
+    (the arm's hinge writes its 4x4 motion in place)."""
+    r = axis_rotation_entries(a, c, s)
+    out[0, 0], out[0, 1], out[0, 2] = r[0], r[1], r[2]
+    out[1, 0], out[1, 1], out[1, 2] = r[3], r[4], r[5]
+    out[2, 0], out[2, 1], out[2, 2] = r[6], r[7], r[8]
 
 
 @jit
 def rotate_about_axis(a, c, s, v):
-    """Rodrigues' formula applied to a vector without forming the matrix (the legs' 500 Hz chain):
-    ``v c + (a x v) s + a (a . v) (1 - c)`` (3-tuple), ``v`` (3,) turned about the unit axis ``a`` (3,)
-    by the angle of cosine ``c`` and sine ``s``; equal to :func:`axis_rotation_into`'s matrix times
-    ``v`` to rounding (the two are kept apart so each path's arithmetic, and its figures, stay)."""
-    k = (a[0] * v[0] + a[1] * v[1] + a[2] * v[2]) * (1.0 - c)
-    return (v[0] * c + (a[1] * v[2] - a[2] * v[1]) * s + a[0] * k,
-            v[1] * c + (a[2] * v[0] - a[0] * v[2]) * s + a[1] * k,
-            v[2] * c + (a[0] * v[1] - a[1] * v[0]) * s + a[2] * k)
+    """``R v`` (3-tuple) for :func:`axis_rotation_entries`' ``R``: ``v`` (3,) turned about the unit axis
+    ``a`` (3,) by the angle of cosine ``c`` and sine ``s`` (the legs' chains, general axes)."""
+    r = axis_rotation_entries(a, c, s)
+    return (r[0] * v[0] + r[1] * v[1] + r[2] * v[2],
+            r[3] * v[0] + r[4] * v[1] + r[5] * v[2],
+            r[6] * v[0] + r[7] * v[1] + r[8] * v[2])
 
 
 @jit
 def exp_so3(w):
     """Rotation ``exp([w]x)`` (3, 3) of a rotation vector ``w`` (3,) (rad): Rodrigues' formula
-    (:func:`axis_rotation_into`) about ``w / |w|`` by ``|w|`` (``I + [w]x`` below 1e-12 rad)."""
+    (:func:`axis_rotation_entries`) about ``w / |w|`` by ``|w|`` (``I + [w]x`` below 1e-12 rad)."""
     angle = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
     if angle < 1e-12:
         R = skew(w)

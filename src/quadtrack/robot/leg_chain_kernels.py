@@ -26,7 +26,8 @@ with ``Jv_k`` column ``j <= k``: ``a_j x (c_k - o_j)`` and ``Jw_k`` column ``j <
 
 Everything is in scalar tuples so that Numba keeps it in registers (no arrays, no lists, no tuple
 indexed at run time): the torque loop evaluates it for four legs at 500 Hz.  Rotations are applied to
-vectors by Rodrigues' formula (never built as matrices), and the chain is first evaluated in the hip
+vectors: a plane rotation about a coordinate axis, Rodrigues' formula (``geometry.rotate_about_axis``,
+the matrix's entries as scalars) about any other, and the chain is first evaluated in the hip
 link's frame "A" (``q_0 = 0``), where ``M`` and the outboard links' geometry do not depend on ``q_0``;
 only the results that live in B (foot, Jacobian, mass moment, gravity) are turned by ``Rot(a_0, q_0)``
 about ``o_0``.  Parameter row layout: the constants below (``N_PARAMS`` floats).
@@ -93,8 +94,8 @@ def _vec(prm, i):
 @jit
 def _rj(prm, j, c, s, v):
     """``Rot(a_j^0, q) v`` for joint ``j``'s reference axis (cosine ``c``, sine ``s`` of ``q``):
-    Rodrigues (``geometry.rotate_about_axis``) for a general axis, a plane rotation for one along a coordinate axis
-    (``AXIS_CODE``)."""
+    Rodrigues (``geometry.rotate_about_axis``) for a general axis, a plane rotation for one along a
+    coordinate axis (``AXIS_CODE``)."""
     code = prm[AXIS_CODE + j]
     if code == 0.0:
         return rotate_about_axis(_vec(prm, AXIS + 3 * j), c, s, v)
