@@ -38,11 +38,6 @@ def spherical_projection(points: np.ndarray) -> np.ndarray:
     return points / norms
 
 
-def projector(s: np.ndarray) -> np.ndarray:
-    """Tangent-plane projector ``pi_s = I - s s^T`` (3, 3) of a unit vector s (3,)."""
-    return np.eye(3) - np.outer(s, s)
-
-
 def centroid(s: np.ndarray) -> np.ndarray:
     """Spherical centroid ``h = (1/m) sum s_i`` (3,) of unit vectors (m, 3) — eq:ho / eq:ht."""
     s = np.asarray(s, dtype=float)
