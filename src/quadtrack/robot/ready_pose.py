@@ -4,11 +4,19 @@ The rule (what the built-in Aliengo-class robot's hand-chosen pose satisfies: it
 of the body origin, 0.60 m = 0.49 of the 1.23 m reach ahead of the arm base, seen in the top rows of
 the image, the approach axis forward):
 
-* position ``p*`` in the body frame B: ``x* = x_S + READY_REACH_FRACTION * reach`` (the arm base's x
-  plus half the arm's reach, ``reach`` the sum of its link lengths from S to the end effector),
-  ``y* = 0``, and ``z*`` where the camera's ray through the image column ``c_x``, row
-  ``READY_IMAGE_ROW * height`` meets the plane ``x = x*`` — the tool near the top of the view, the
-  target's markers (below the target) in it;
+* position ``p*`` in the body frame B: on the camera's ray through the image column ``c_x``, row
+  ``READY_IMAGE_ROW * height`` (the tool near the top of the view), at
+  ``x* = max(x_S + READY_REACH_FRACTION * reach, x_layout)``: the arm base's x plus half the arm's
+  reach (``reach`` the sum of its link lengths from S to the end effector), or further out where
+  the camera sits so close to the tool that the target's feature layout (``state.feature_layout``,
+  ``b`` = 0.25 m from the grasp point down to its lowest feature point) would leave the image:
+  ``x_layout`` puts that lowest point on row ``READY_LAYOUT_ROW * height``; ``y* = 0``.  Along the
+  ray ``c + s r`` (``r = R_B_C (0, a, 1)``, ``a = (row_tool - c_y) / f_y``) the point ``b`` below
+  the tool has camera coordinates ``s (0, a, 1) + w`` with ``w = R_B_C^T (0, 0, -b)``, so its row
+  stays above ``t = (row_layout - c_y) / f_y`` for ``s >= (w_y - t w_z) / (t - a)``.  Without the
+  second bound a camera far forward on the trunk (Menagerie ANYmal C with the Z1: 0.18 m behind
+  the tool) saw the layout's bottom row at 646 px of 480: the markers left the image while the tool
+  held the target, the fixes from the markers still in view drifted, and the run fell;
 * orientation ``R_B_E* = [[0, 0, 1], [0, 1, 0], [-1, 0, 0]]``: the approach axis z_E along body +x,
   the fingers' closing axis y_E along body y.
 
@@ -29,11 +37,14 @@ import numpy as np
 from quadtrack.errors import ModelError, require
 from quadtrack.geometry import camera_rotation_in_body
 from quadtrack.robot.description import ArmDescription, CameraDescription
+from quadtrack.state import feature_layout
 
 #: The tool ahead of the arm base by this fraction of the arm's reach (-).
 READY_REACH_FRACTION = 0.5
 #: The tool's image row as a fraction of the image height from the top (-).
 READY_IMAGE_ROW = 0.1
+#: The target layout's lowest feature point at most this far down the image, a fraction of its height (-).
+READY_LAYOUT_ROW = 0.9
 #: Position residual (m) a ready pose may leave.
 READY_TOLERANCE = 1e-3
 #: The tool's orientation in the body frame: approach along body +x, fingers closing along body y.
@@ -48,13 +59,22 @@ def arm_reach(arm: ArmDescription) -> float:
     return float(sum(np.linalg.norm(j.pos) for j in chain.joints) + np.linalg.norm(chain.ee_pos))
 
 
+def layout_depth() -> float:
+    """``b`` (m): how far the target's lowest feature point lies below its grasp point."""
+    return float(-feature_layout()[:, 2].min())
+
+
 def ready_tool_goal(arm: ArmDescription, camera: CameraDescription) -> np.ndarray:
     """``p*`` (3,) in the body frame (m), see the module docstring."""
-    x = float(arm.mount_position[0]) + READY_REACH_FRACTION * arm_reach(arm)
     c = np.asarray(camera.mount_position, float)
     R_B_C = camera_rotation_in_body(camera.pitch_down)
     # the ray through pixel (c_x, row): normalised image point ((u - c_x) / f_x, (v - c_y) / f_y, 1)
-    ray = R_B_C @ np.array([0.0, (READY_IMAGE_ROW * camera.height - camera.cy) / camera.fy, 1.0])
+    a = (READY_IMAGE_ROW * camera.height - camera.cy) / camera.fy
+    t = (READY_LAYOUT_ROW * camera.height - camera.cy) / camera.fy
+    ray = R_B_C @ np.array([0.0, a, 1.0])
+    w = R_B_C.T @ np.array([0.0, 0.0, -layout_depth()])
+    s_layout = (w[1] - t * w[2]) / (t - a)
+    x = max(float(arm.mount_position[0]) + READY_REACH_FRACTION * arm_reach(arm), c[0] + s_layout * ray[0])
     require(ray[0] > 1e-6 and x > c[0], ModelError,
             f"arm: the ready tool position x = {x:.3f} m is not ahead of the camera (x = {c[0]:.3f} m); "
             "give arm.ready_pose")
