@@ -11,11 +11,12 @@ import pytest
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from quadtrack.cli import main  # noqa: E402
+from quadtrack.geometry import camera_rotation_in_body  # noqa: E402
 from quadtrack.robot.arm_kinematics import ArmKinematics  # noqa: E402
 from quadtrack.robot.catalog import default_robot  # noqa: E402
 from quadtrack.robot.mapping import load_robot_file  # noqa: E402
 from quadtrack.robot.mjcf_export import export_robot  # noqa: E402
-from quadtrack.robot.ready_pose import R_B_E_READY, ready_tool_goal  # noqa: E402
+from quadtrack.robot.ready_pose import R_B_E_READY, arm_reach, layout_depth, ready_tool_goal, solve_ready_pose  # noqa: E402
 from robot_files import edited_mapping  # noqa: E402
 
 
@@ -58,6 +59,36 @@ def test_without_a_ready_pose_ik_puts_the_tool_ahead_and_in_view(tmp_path, expor
     # half the reach ahead of the arm base (the built-in's own pose: 0.70 m, this rule 0.717 m)
     assert r["ready_tool_body_m"][0] == pytest.approx(0.1 + 0.5 * 1.2337, abs=1e-3)
 
+
+
+def _row(cam, p_B):
+    """Image row (px) of the body-frame point ``p_B``."""
+    p_C = camera_rotation_in_body(cam.pitch_down).T @ (np.asarray(p_B) - np.asarray(cam.mount_position))
+    return cam.cy + cam.fy * p_C[1] / p_C[2]
+
+
+def test_ready_pose_keeps_the_target_layout_in_view_of_a_camera_close_behind_the_tool():
+    # a camera far forward on the trunk (as Menagerie ANYmal C's front with the Z1, 0.18 m behind
+    # the tool): half the reach ahead of the arm base would put the layout's lowest feature point
+    # below the image (the markers left the view while tracking and the run fell)
+    desc = default_robot().description
+    arm, cam = desc.arm, dataclasses.replace(desc.camera, mount_position=(0.60, 0.0, 0.06))
+    drop = np.array([0.0, 0.0, -layout_depth()])
+    half_reach = np.array([arm.mount_position[0] + 0.5 * arm_reach(arm), 0.0, 0.0])
+    goal = ready_tool_goal(arm, cam)
+    assert goal[0] > half_reach[0] + 0.1 and goal[1] == 0.0
+    assert _row(cam, goal) == pytest.approx(0.1 * cam.height, abs=1e-9)          # the tool near the top
+    assert _row(cam, goal + drop) == pytest.approx(0.9 * cam.height, abs=1e-9)   # the layout's bottom in view
+    s = (half_reach[0] - cam.mount_position[0]) / (goal[0] - cam.mount_position[0])  # the same ray, nearer
+    old = np.asarray(cam.mount_position) + s * (goal - np.asarray(cam.mount_position))
+    assert _row(cam, old + drop) > cam.height  # what half the reach alone gave: out of the image
+    q, residual = solve_ready_pose(arm, cam)
+    kin = ArmKinematics(arm)
+    assert residual < 1e-3
+    np.testing.assert_allclose(kin.R_B_S @ kin.forward(np.array(q))[0] + kin.t_B_S, goal, atol=1e-3)
+    # the default camera: half the reach is already far enough, the goal unchanged
+    assert ready_tool_goal(arm, desc.camera)[0] == pytest.approx(half_reach[0], abs=1e-12)
+    assert _row(desc.camera, ready_tool_goal(arm, desc.camera) + drop) < 0.9 * cam.height
 
 def _set(keys, value):
     def edit(data):
