@@ -58,8 +58,34 @@ def test_remote_robot_reads_sends_and_keeps_the_simulators_time():
     assert robot.time() == 0.0 + 0.001
     assert np.array_equal(sent[T.LEG_CMD][0], np.full(12, 2.0)) and np.array_equal(sent[T.GRIPPER_CMD][0], [0.03])
     _sensors(bus, 0.001 + 0.001, with_image=True)
-    robot.step()  # held torques are sent again; the gripper only when commanded anew
-    assert np.array_equal(sent[T.LEG_CMD][1], np.full(12, 2.0)) and sent[T.GRIPPER_CMD][1].size == 0
+    robot.step()  # step 1: held torques are sent again; the gripper's command only on servo ticks
+    assert np.array_equal(sent[T.LEG_CMD][1], np.full(12, 2.0)) and len(sent[T.GRIPPER_CMD]) == 1
+    _sensors(bus, 0.001 + 0.001 + 0.001, with_image=False)
+    robot.step()  # step 2, a servo tick: the gripper's array again, empty (hold) when none is new
+    assert len(sent[T.LEG_CMD]) == 3 and len(sent[T.GRIPPER_CMD]) == 2 and sent[T.GRIPPER_CMD][1].size == 0
+
+
+def test_remote_robot_exchanges_only_on_the_steps_a_loop_is_due():
+    # default rates at 1 kHz: step 1 (t = 1 ms) runs no loop (torques at 0, 2 ms; estimator at 0,
+    # 2.5 -> 3 ms; servo every 33 steps): no sensors are waited for and no command is sent there
+    from quadtrack.sim.loop_clock import step_exchange
+    from quadtrack.sim.rates import Rates
+
+    bus, sent = {}, {}
+    for topic in T.COMMAND_TOPICS:
+        bus[topic] = [lambda cdr, info, topic=topic: sent.setdefault(topic, []).append(cdr)]
+    robot = RemoteRobot(MemoryTransport(bus), _Desc, dt=0.001, servo_every=33, timeout_s=0.05,
+                        exchange=step_exchange(Rates(), 0.001))
+    _sensors(bus, 0.0, with_image=True)
+    robot.start()
+    robot.step()  # step 0's commands (a servo tick: the gripper's too); step 1 needs no sensors
+    assert [len(sent[t]) for t in T.COMMAND_TOPICS] == [1, 1, 1]
+    _sensors(bus, 0.001 + 0.001, with_image=False)
+    robot.step()  # step 1 sends nothing, then step 2 (a torque tick) reads its sensors
+    assert robot.k == 2 and [len(sent[t]) for t in T.COMMAND_TOPICS] == [1, 1, 1]
+    with pytest.raises(LinkTimeout, match="/joint_states"):
+        robot.step()  # step 2's torques; step 3 (the estimator's) waits for sensors that never come
+    assert [len(sent[t]) for t in T.COMMAND_TOPICS] == [2, 2, 1]
 
 
 def test_remote_robot_refuses_another_clock():

@@ -80,17 +80,28 @@ def _messages(path):
 def test_the_bag_has_every_step_and_decodes_in_rosbags(bag):
     from rosbags.typesys import Stores, get_typestore
 
+    from quadtrack.sim.loop_clock import step_exchange
+    from quadtrack.sim.rates import Rates
+
     messages = _messages(bag)
-    # the sensors of 201 steps (the last one's too: the controller's last step waits for it),
-    # the commands of 200, an image each camera tick (33 steps)
-    assert {t: len(messages[t]) for t in (T.CLOCK, T.JOINTS, T.IMU)} == dict.fromkeys((T.CLOCK, T.JOINTS, T.IMU), 201)
-    assert len(messages[T.IMAGE]) == 7 and all(len(messages[t]) == 200 for t in T.COMMAND_TOPICS)
+    # the sensors of the steps a loop reads them on, of 201 steps (the last one's too: the
+    # controller's last step waits for it), the commands of the torque and servo ticks of 200, the
+    # gripper's and an image each camera tick (33 steps)
+    exchange, t, ticks = step_exchange(Rates(), 0.001), 0.0, []
+    for _ in range(201):
+        ticks.append((t, exchange.next(t)))
+        t += 0.001
+    sensor_times = [t for t, x in ticks if x.sensors]
+    assert len(sensor_times) == 142 and sum(x.commands for _, x in ticks[:200]) == 103
+    assert {t: len(messages[t]) for t in (T.CLOCK, T.JOINTS, T.IMU)} == dict.fromkeys((T.CLOCK, T.JOINTS, T.IMU), 142)
+    assert len(messages[T.IMAGE]) == len(messages[T.GRIPPER_CMD]) == 7
+    assert len(messages[T.LEG_CMD]) == len(messages[T.ARM_CMD]) == 103
     store = get_typestore(Stores.ROS2_JAZZY)
     for topic, items in messages.items():
         for data in items:
             store.deserialize_cdr(data, T.TYPES[topic])
     clock = [store.deserialize_cdr(d, T.TYPES[T.CLOCK]).clock for d in messages[T.CLOCK]]
-    assert [c.sec * 10**9 + c.nanosec for c in clock] == [T.ns(k * 0.001) for k in range(201)]
+    assert [c.sec * 10**9 + c.nanosec for c in clock] == [T.ns(t) for t in sensor_times]
 
 
 def test_replay_gives_the_recorded_commands(bag, capsys):

@@ -4,17 +4,20 @@ runner (``sim.runner.MultiRateRunner``), against a robot reached over ROS 2 (``R
 
 It subscribes to ``/joint_states``, ``/imu``, ``/camera/image_raw`` (with ground-truth features:
 the points of ``/camera/features``, the simulator's projection of the true ones) and ``/clock``; publishes the
-three command arrays every physics step, and at each camera tick its internals (target estimate,
+leg and arm command arrays on each torque and servo tick, the gripper's on servo ticks
+(``sim.loop_clock.StepExchange``), and at each camera tick its internals (target estimate,
 body command, base estimate, behaviour, ``ros2.topics``).  At the end it publishes
-``/quadtrack/loop``: servo ticks, MPC update times, the per-step compute time of the loop, the
+``/quadtrack/loop``: servo ticks, MPC update times, the compute time of each command step, the
 deadline misses of the torque loop (a torque tick whose commands left later than one torque
-period after its sensors arrived) and the latency of each topic it received.
+period after its sensors arrived: from the arrival of its ``/joint_states``, so that the time
+its sensors waited while the node was busy counts) and the latency of each topic it received.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import functools
+import gc
 import time
 
 import numpy as np
@@ -28,6 +31,7 @@ from quadtrack.locomotion.mpc import STATUS_OK
 from quadtrack.ros2 import topics as T
 from quadtrack.ros2.remote_robot import RemoteRobot
 from quadtrack.ros2.transport import wait_matched
+from quadtrack.sim.loop_clock import step_exchange
 from quadtrack.sim.runner import steps_per_tick
 
 
@@ -42,12 +46,13 @@ def check_node_config(config: RunConfig) -> None:
 
 
 class _TimedRobot(RemoteRobot):
-    """A ``RemoteRobot`` that times each step: compute from the sensors' arrival to the commands."""
+    """A ``RemoteRobot`` that times each command step: from its sensors' arrival to its commands."""
 
-    def __init__(self, *args, torque_every: int, torque_period: float, **kwargs):
+    def __init__(self, *args, torque_period: float, **kwargs):
         super().__init__(*args, **kwargs)
-        self.torque_every, self.torque_period = torque_every, torque_period
-        self.compute_s: list[float] = []
+        self.torque_period = torque_period
+        self.compute_s: list[float] = []  # per command step (s)
+        self.torque_ticks = 0
         self.misses = 0
         self.servo_tick_misses = 0  # of ``misses``: on a step that also ran the servo (30 Hz)
         self.received_at = time.perf_counter()
@@ -57,15 +62,18 @@ class _TimedRobot(RemoteRobot):
 
     def _receive(self, first_timeout_s: float | None = None) -> None:
         super()._receive(first_timeout_s)
-        self.received_at = time.perf_counter()
+        self.received_at = self.inbox.last_arrival.get(T.JOINTS, time.perf_counter())
 
     def step(self) -> None:
         self.send_commands()
-        busy = time.perf_counter() - self.received_at
-        self.compute_s.append(busy)
-        if self.k % self.torque_every == 0 and busy > self.torque_period:
-            self.misses += 1
-            self.servo_tick_misses += self.k % self.servo_every == 0
+        if self.now.commands:
+            busy = time.perf_counter() - self.received_at
+            self.compute_s.append(busy)
+            if self.now.torque:
+                self.torque_ticks += 1
+                if busy > self.torque_period:
+                    self.misses += 1
+                    self.servo_tick_misses += self.now.camera
         for publish in self.deferred:
             publish()
         self.deferred.clear()
@@ -92,9 +100,13 @@ def run_control(config: RunConfig, transport, timeout_s: float = 60.0, harness: 
     dt = config.sim.timestep
     torque_every = steps_per_tick(config.rates.torque_hz, dt)
     remote = _TimedRobot(transport, robot, dt, steps_per_tick(config.rates.servo_hz, dt), timeout_s=timeout_s,
-                         torque_every=torque_every, torque_period=torque_every * dt, inbox=inbox,
-                         features=config.features)
+                         torque_period=torque_every * dt, inbox=inbox, features=config.features,
+                         exchange=step_exchange(config.rates, dt))
     stack = build_stack(config, robot, remote, sim_cfg, model)
+    est_clock, _, tau_clock = stack.runner.clocks
+    if (est_clock.period, tau_clock.period) != (remote.exchange.estimator.period, remote.exchange.torque.period):
+        raise ConfigError("the controller's estimator and torque rates differ from the run's rates block, "
+                          "which the simulator node follows")
     if config.features == "ground-truth":
         # the truth is the simulator's: here the points arrive on /camera/features (ros2.topics)
         stack.servo_loop.features = "points"
@@ -140,12 +152,16 @@ def run_control(config: RunConfig, transport, timeout_s: float = 60.0, harness: 
     # load (or compile) the kernels on throwaway copies with the first readings, as in process,
     # while the simulator waits for the first commands
     warm_up_controllers(config, robot, remote.imu, remote.joints)
+    # what was built so far lives to the end: out of the collector's way, so that a full collection
+    # in the loop does not walk it (a pause of milliseconds with the kernels and type stores loaded)
+    gc.collect()
+    gc.freeze()
     wall0 = time.perf_counter()
     runner.run(config.duration, on_servo_tick)
     wall = time.perf_counter() - wall0
     compute = np.asarray(remote.compute_s) * 1e3
     ms = np.asarray(runner.mpc_ms) if runner.mpc_ms else np.array([np.nan])
-    n_torque = len(compute[::torque_every])
+    n_torque = remote.torque_ticks
     report = {"servo_ticks": ticks, "steps": remote.k, "wall_s": wall,
               "torque_ticks": n_torque, "deadline_misses": remote.misses,
               "deadline_misses_on_servo_ticks": remote.servo_tick_misses,

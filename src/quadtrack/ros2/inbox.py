@@ -37,15 +37,18 @@ class Inbox:
         self.queues: dict[str, deque] = {topic: deque() for topic in topics}
         self.latency: dict[str, list[float]] = defaultdict(list)
         self.counts: dict[str, int] = dict.fromkeys(topics, 0)
+        #: topic -> when the message last taken arrived (``time.perf_counter``, s)
+        self.last_arrival: dict[str, float] = {}
         ser = serializer()
         for topic, msgtype in topics.items():
             transport.subscribe(topic, msgtype, self._on_message(topic, msgtype, ser))
 
     def _on_message(self, topic: str, msgtype: str, ser):
         def on_message(cdr: bytes, info) -> None:
+            arrived = time.perf_counter()
             msg = ser.deserialize(msgtype, cdr)
             with self.cond:
-                self.queues[topic].append(msg)
+                self.queues[topic].append((msg, arrived))
                 self.counts[topic] += 1
                 self.latency[topic].append(info.latency_s)
                 self.cond.notify_all()
@@ -65,12 +68,31 @@ class Inbox:
                 if self.alive is not None and not self.alive():
                     raise LinkTimeout(f"the other node has stopped (waiting for {topic})")
                 self.cond.wait(min(left, 0.5))
-            return self.queues[topic].popleft()
+            msg, self.last_arrival[topic] = self.queues[topic].popleft()
+            return msg
+
+    def take_newest(self, topic: str, count: int, until: float):
+        """The newest queued message of ``topic`` (older ones are dropped), once ``count`` messages
+        of it have arrived in all or at the wall-clock time ``until`` (``time.perf_counter``, s),
+        whichever comes first; None when none is queued then.  A driver on the wall clock: it waits
+        for a command only up to the step's deadline and then acts on the newest it holds."""
+        with self.cond:
+            while self.counts[topic] < count:
+                left = until - time.perf_counter()
+                if left <= 0:
+                    break
+                self.cond.wait(left)
+            queue = self.queues[topic]
+            if not queue:
+                return None
+            msg, self.last_arrival[topic] = queue[-1]
+            queue.clear()
+            return msg
 
     def drain(self, topic: str) -> list:
         """Every queued message of ``topic`` (none waited for)."""
         with self.cond:
-            out = list(self.queues[topic])
+            out = [msg for msg, _ in self.queues[topic]]
             self.queues[topic].clear()
             return out
 

@@ -4,7 +4,10 @@
 place of the in-process ``MujocoWorld``: readings come from ``/joint_states``, ``/imu`` and
 ``/camera/image_raw``, torques and the gripper go out as the three command arrays of
 ``ros2.topics``, and :meth:`step` is the lockstep of ``use_sim_time``: it publishes the commands of
-this physics step and waits for the simulator's sensors of the next one (``/clock`` last).
+this physics step and waits for the simulator's sensors of the next one (``/clock`` last).  Both
+happen only on the steps where they are due (``sim.loop_clock.StepExchange``, which the simulator
+node follows too): sensors where the estimator, the torque loop or the servo runs, commands on
+torque and servo ticks, the gripper on servo ticks.
 
 Time: the simulator's clock is MuJoCo's, ``t_{k+1} = t_k + dt`` in float64; this class advances
 its own time the same way and checks it against each ``/clock`` stamp (to the ns), so the
@@ -20,6 +23,7 @@ from quadtrack.experiments.recording.controller_topics import CommandEncoder
 from quadtrack.experiments.recording.ros_messages import serializer, stamp_ns
 from quadtrack.ros2 import topics as T
 from quadtrack.ros2.inbox import Inbox
+from quadtrack.sim.loop_clock import StepExchange
 from quadtrack.sim.robot_interface import Robot
 from quadtrack.state import CameraFrame, FeatureFrame, ImuReading, JointReading
 
@@ -39,11 +43,15 @@ class RemoteRobot(Robot):
             ``ros2.replay.BagInbox``).
         features: ``"image"`` (``/camera/image_raw``, :meth:`read_camera`) or ``"ground-truth"``
             (the points of ``/camera/features``, :meth:`read_features`).
+        exchange: the steps sensors and commands cross on (the run's ``sim.loop_clock.step_exchange``);
+            default every step.
     """
 
     def __init__(self, transport, desc, dt: float, servo_every: int, timeout_s: float = 30.0, inbox=None,
-                 features: str = "image"):
+                 features: str = "image", exchange: StepExchange | None = None):
         self.desc, self._dt, self.servo_every = desc, float(dt), int(servo_every)
+        self.exchange = exchange or StepExchange(1.0 / dt, 1.0 / dt, servo_every)
+        self.now = None  # this step's ``Exchange``
         self.dof = desc.arm.dof
         inputs = T.control_inputs(features)
         self.camera_topic = inputs[-1]
@@ -68,12 +76,13 @@ class RemoteRobot(Robot):
     def start(self, timeout_s: float = 900.0) -> None:
         """Wait for the simulator's first sensors (t = 0), up to ``timeout_s`` (a simulator starting
         on a loaded machine builds its world first)."""
+        self.now = self.exchange.next(self.t)
         self._receive(timeout_s)
 
     def _receive(self, first_timeout_s: float | None = None) -> None:
         ib = self.inbox
         joints, imu = ib.take(T.JOINTS, first_timeout_s), ib.take(T.IMU)
-        image = ib.take(self.camera_topic) if self.k % self.servo_every == 0 else None
+        image = ib.take(self.camera_topic) if self.now.camera else None
         clock = ib.take(T.CLOCK)
         t_ns = T.ns(self.t)
         self.exposures[t_ns] = self.t
@@ -126,18 +135,25 @@ class RemoteRobot(Robot):
 
     def step(self) -> None:
         """Publish this step's commands (held torques are sent again), then wait for the next step's
-        sensors."""
+        sensors (on the steps they cross, ``exchange``)."""
         self.send_commands()
         self.advance()
 
     def send_commands(self) -> None:
-        """Publish this step's three command arrays."""
-        for topic, cdr in self.commands.encode(self.tau_legs, self.tau_arm, self.gripper).items():
+        """Publish this step's command arrays: legs and arm on a command step, the gripper on a
+        servo tick (empty: hold); nothing on the other steps (the held ones act)."""
+        if not self.now.commands:
+            return
+        camera = self.now.camera
+        for topic, cdr in self.commands.encode(self.tau_legs, self.tau_arm, self.gripper, camera).items():
             self.publishers[topic].publish(cdr)
-        self.gripper = None
+        if camera:
+            self.gripper = None
 
     def advance(self) -> None:
-        """The next physics step: its time, and the simulator's sensors of it (waited for)."""
+        """The next physics step: its time, and the simulator's sensors of it (waited for) if they cross."""
         self.k += 1
         self.t += self._dt  # as MuJoCo advances data.time
-        self._receive()
+        self.now = self.exchange.next(self.t)
+        if self.now.sensors:
+            self._receive()

@@ -19,6 +19,7 @@ recorded sensors, such a difference does not grow through the plant.
 from __future__ import annotations
 
 import json
+import time
 from pathlib import Path
 
 import numpy as np
@@ -82,6 +83,7 @@ class BagInbox:
             self._files.append(f)
             self._iters[topic] = reader.iter_messages(topics=[topic], log_time_order=True)
         self.counts = dict.fromkeys(topics, 0)
+        self.last_arrival: dict[str, float] = {}  # topic -> when its last message was read (perf_counter, s)
 
     def take(self, topic: str, timeout_s: float | None = None):
         """The next recorded message of ``topic``; ``LinkTimeout`` when the bag has no more."""
@@ -90,6 +92,7 @@ class BagInbox:
         except StopIteration:
             raise LinkTimeout(f"{self.path} has no more {topic} messages (after {self.counts[topic]})") from None
         self.counts[topic] += 1
+        self.last_arrival[topic] = time.perf_counter()
         return self.ser.deserialize(self.types[topic], message.data)
 
     def drain(self, topic: str) -> list:

@@ -4,10 +4,19 @@ sensors and ``/clock`` and applying the commands it receives (``ros2.topics``).
 On the simulator's clock (ROS 2's ``use_sim_time``), each physics step k is a lockstep with the
 controller node: publish ``/joint_states`` and ``/imu`` of t_k (and, on a camera tick,
 ``/camera/image_raw``, or with ground-truth features the true points on ``/camera/features``, and
-``/camera/camera_info``), then ``/clock`` = t_k; wait for the three
-command arrays of step k; apply them; advance the physics.  A machine slower than real time runs
-the same loop, only slower.  With ``realtime`` the loop is also paced by the wall clock (a step
-never starts before its wall-clock time), as a robot would be.
+``/camera/camera_info``), then ``/clock`` = t_k; wait for the
+command arrays of step k; apply them; advance the physics.  Only on the steps where they are due
+(``sim.loop_clock.StepExchange``, which the controller node follows too): the sensors where one of
+the controller's loops reads them, the commands on torque and servo ticks (the gripper's on servo
+ticks); on the other steps the held commands act, as in process.  A machine slower than real time
+runs the same loop, only slower.
+
+With ``realtime`` the loop is paced by the wall clock, as a robot is: step k's slot is
+``[t0 + k dt, t0 + (k+1) dt)`` of the wall clock (``t0``: when the first commands came, after the
+controller's warm-up), a step never starts before its slot, and its commands are waited for only
+until the slot ends; then the step runs with the newest commands the node holds (older queued ones
+are dropped) and counts as late.  So the simulator never falls behind the wall clock by more than
+its own compute, whatever the controller does.
 
 As the harness of ``quadtrack run --via``, the node also keeps the ground truth of each camera tick
 (end effector, target, its velocity, visibility: never published) and joins it with the
@@ -17,6 +26,7 @@ those of an in-process run.
 
 from __future__ import annotations
 
+import gc
 import time
 from dataclasses import dataclass, field
 
@@ -27,9 +37,10 @@ from quadtrack.experiments.recording.ros_messages import serializer, stamp_ns
 from quadtrack.experiments.run.config import RunConfig
 from quadtrack.ros2 import topics as T
 from quadtrack.ros2.inbox import Inbox
+from quadtrack.ros2.sensor_encoder import SensorEncoder
 from quadtrack.ros2.transport import wait_matched
 from quadtrack.sim.fall import fallen_now
-from quadtrack.sim.runner import steps_per_tick
+from quadtrack.sim.loop_clock import Exchange, step_exchange
 from quadtrack.sim.servo_loop import true_pixels
 from quadtrack.vision.camera import PinholeCamera
 
@@ -41,8 +52,9 @@ STARTUP_TIMEOUT_S = 900.0
 @dataclass
 class SimOutcome:
     """What the simulator node measured: the joined log, the controller's final report (``/quadtrack/loop``
-    values), the latency of the commands and internals it received, wall time, and whether the
-    robot fell."""
+    values), the latency of the commands and internals it received, wall time, whether the
+    robot fell, and (``realtime``) the command steps whose commands had not come by the end of the
+    step's slot."""
 
     log: RunLog
     controller: dict = field(default_factory=dict)
@@ -50,6 +62,7 @@ class SimOutcome:
     wall_s: float = 0.0
     steps: int = 0
     fell: bool = False
+    late_command_steps: int = 0
 
 
 class SimNode:
@@ -78,8 +91,10 @@ class SimNode:
         self.effort_adr = np.array([int(m.joint(j).dofadr[0]) for j in self.joint_names])
         self.publishers = {t: transport.publisher(t, T.TYPES[t]) for t in T.SENSOR_TOPICS}
         self.inbox = Inbox(transport, {t: T.TYPES[t] for t in (*T.COMMAND_TOPICS, T.BEHAVIOUR, T.LOOP)}, timeout_s)
-        self.servo_every = steps_per_tick(config.rates.servo_hz, world.dt)
+        self.exchange = step_exchange(config.rates, world.dt)
+        self.encoder = SensorEncoder(self.ser, self.joint_names)
         self.truth: dict[int, dict] = {}
+        self.commands_taken = self.grippers_taken = self.late = 0
 
     def _publish(self, topic: str, message: dict) -> None:
         self.publishers[topic].publish(self.ser.serialize(T.TYPES[topic], message))
@@ -91,8 +106,9 @@ class SimNode:
         joints = w.read_joints()
         fingers = w.data.sensordata[self.finger_adr]
         efforts = w.data.qfrc_actuator[self.effort_adr]
-        self._publish(T.JOINTS, T.joint_state_msg(joints, self.joint_names, fingers, efforts))
-        self._publish(T.IMU, T.imu_msg(w.read_imu()))
+        pubs, enc = self.publishers, self.encoder
+        pubs[T.JOINTS].publish(enc.joint_state(joints, fingers, efforts))
+        pubs[T.IMU].publish(enc.imu(w.read_imu()))
         if tick:
             cam, frame = w.desc.camera, None
             if self.config.features == "image":
@@ -104,7 +120,7 @@ class SimNode:
             self._publish(T.CAMERA_INFO, T.camera_info_msg(t if frame is None else frame.t, self.camera.K,
                                                            cam.width, cam.height))
             self._record_truth(t, joints)
-        self._publish(T.CLOCK, T.clock_msg(t))
+        pubs[T.CLOCK].publish(enc.clock(t))
 
     def _record_truth(self, t: float, joints) -> None:
         gt = self.world.ground_truth
@@ -113,15 +129,29 @@ class SimNode:
                                "target_velocity": gt.target_velocity(), "target_visible": float(visible),
                                "q_arm": np.array(joints.q_arm, float)}
 
-    def apply_commands(self, first: bool = False) -> None:
-        """Apply the commands of this step, waiting for them (the first ones: ``STARTUP_TIMEOUT_S``,
-        the controller loads its kernels first)."""
+    def apply_commands(self, now: Exchange, first: bool = False, until: float | None = None) -> None:
+        """Apply the commands of this step (legs and arm; on a servo tick the gripper too), waiting
+        for them (the first ones: ``STARTUP_TIMEOUT_S``, the controller loads its kernels first);
+        with ``until`` (``time.perf_counter``, s) only until then, and the newest held if they
+        have not come (none: the held commands act)."""
         ib, w = self.inbox, self.world
-        w.set_leg_torques(np.asarray(ib.take(T.LEG_CMD, STARTUP_TIMEOUT_S if first else None).data, float))
-        w.set_arm_torques(np.asarray(ib.take(T.ARM_CMD).data, float))
-        grip = np.asarray(ib.take(T.GRIPPER_CMD).data, float)
-        if grip.size:
-            w.set_gripper(float(grip[0]))
+        self.commands_taken += 1
+        self.grippers_taken += now.camera
+        if until is None or first:
+            legs = ib.take(T.LEG_CMD, STARTUP_TIMEOUT_S if first else None)
+            arm = ib.take(T.ARM_CMD)
+            grip = ib.take(T.GRIPPER_CMD) if now.camera else None
+        else:
+            legs = ib.take_newest(T.LEG_CMD, self.commands_taken, until)
+            arm = ib.take_newest(T.ARM_CMD, self.commands_taken, until)
+            grip = ib.take_newest(T.GRIPPER_CMD, self.grippers_taken, until) if now.camera else None
+            self.late += ib.counts[T.LEG_CMD] < self.commands_taken
+        if legs is not None:
+            w.set_leg_torques(np.asarray(legs.data, float))
+        if arm is not None:
+            w.set_arm_torques(np.asarray(arm.data, float))
+        if grip is not None and len(grip.data):
+            w.set_gripper(float(grip.data[0]))
 
     def run(self) -> SimOutcome:
         """Simulate ``config.duration`` s in lockstep with the controller node; returns the outcome."""
@@ -131,22 +161,31 @@ class SimNode:
                      self.inbox.alive)
         n = int(round(self.config.duration / w.dt))
         fell = False
-        start = time.perf_counter()
+        gc.collect()
+        gc.freeze()  # the world and the type stores live to the end: keep full collections short
+        t0 = time.perf_counter()
         for k in range(n):
-            self.publish_sensors(k % self.servo_every == 0)
-            self.apply_commands(first=k == 0)
-            w.step()
-            fell = fell or fallen_now(w.ground_truth, self.config.robot.nominal_height, self.config.fall)
-            if self.realtime:
-                delay = start + (k + 1) * w.dt - time.perf_counter()
+            now = self.exchange.next(w.time())
+            if self.realtime and k > 0:
+                delay = t0 + k * w.dt - time.perf_counter()
                 if delay > 0:
                     time.sleep(delay)
-        self.publish_sensors(n % self.servo_every == 0)  # the controller's last step waits for these
-        wall = time.perf_counter() - start
+            if now.sensors:
+                self.publish_sensors(now.camera)
+            if now.commands:
+                self.apply_commands(now, first=k == 0, until=t0 + (k + 1) * w.dt if self.realtime else None)
+            if k == 0:
+                t0 = time.perf_counter()  # the wall clock's origin: the controller has warmed up
+            w.step()
+            fell = fell or fallen_now(w.ground_truth, self.config.robot.nominal_height, self.config.fall)
+        last = self.exchange.next(w.time())
+        if last.sensors:
+            self.publish_sensors(last.camera)  # the controller's last step waits for these
+        wall = time.perf_counter() - t0  # from the first commands on: the stepping, not the warm-up
         report = T.diagnostic_values(self.inbox.take(T.LOOP))
         ticks = int(report.get("servo_ticks", "0"))
         rows = self._wait_for_rows(ticks)
-        return SimOutcome(self._join(rows), report, self.inbox.latency_stats(), wall, n, bool(fell))
+        return SimOutcome(self._join(rows), report, self.inbox.latency_stats(), wall, n, bool(fell), self.late)
 
     def _wait_for_rows(self, ticks: int) -> list:
         rows = []

@@ -97,11 +97,16 @@ def clock_msg(t: float) -> dict:
 def joint_state_msg(j: JointReading, names: list[str], fingers, efforts) -> dict:
     """``/joint_states`` of a reading: legs, arm, then the two fingers (positions ``fingers`` (2,),
     m); ``efforts`` (12 + dof + 2,) the actuators' last commands (N m, N)."""
-    zeros2 = np.zeros(2)
-    return {"header": header(ns(j.t), BASE_FRAME), "name": names,
-            "position": np.concatenate([j.q_legs, j.q_arm, fingers]),
-            "velocity": np.concatenate([j.dq_legs, j.dq_arm, zeros2]),
-            "effort": np.asarray(efforts, float)}
+    position, velocity, effort = joint_arrays(j, fingers, efforts)
+    return {"header": header(ns(j.t), BASE_FRAME), "name": names, "position": position, "velocity": velocity,
+            "effort": effort}
+
+
+def joint_arrays(j: JointReading, fingers, efforts) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``/joint_states``' position, velocity and effort arrays (12 + dof + 2,) of a reading (the
+    fingers' velocities are not measured: 0)."""
+    return (np.concatenate([j.q_legs, j.q_arm, fingers]), np.concatenate([j.dq_legs, j.dq_arm, np.zeros(2)]),
+            np.asarray(efforts, float))
 
 
 def joint_reading(msg, dof: int) -> JointReading:
@@ -113,11 +118,18 @@ def joint_reading(msg, dof: int) -> JointReading:
 
 
 def imu_msg(imu: ImuReading) -> dict:
-    known = imu.quat is not None
-    q = (imu.quat[1], imu.quat[2], imu.quat[3], imu.quat[0]) if known else (0.0, 0.0, 0.0, 1.0)
+    q, covariance = imu_orientation(imu)
     return {"header": header(ns(imu.t), BASE_FRAME), "orientation": xyzw_dict(q),
-            "orientation_covariance": [0.0] * 9 if known else [-1.0] + [0.0] * 8,
+            "orientation_covariance": covariance,
             "angular_velocity": vec(imu.gyro), "linear_acceleration": vec(imu.accel)}
+
+
+def imu_orientation(imu: ImuReading) -> tuple[tuple, list[float]]:
+    """``/imu``'s orientation (x, y, z, w) and its covariance (9,): the reading's quaternion, or
+    none (identity, covariance[0] = -1, ROS's convention for an IMU without orientation)."""
+    if imu.quat is None:
+        return (0.0, 0.0, 0.0, 1.0), [-1.0] + [0.0] * 8
+    return (imu.quat[1], imu.quat[2], imu.quat[3], imu.quat[0]), [0.0] * 9
 
 
 def imu_reading(msg) -> ImuReading:

@@ -47,6 +47,7 @@ from quadtrack.jit import all_finite
 from quadtrack.locomotion.controller import LocomotionController
 from quadtrack.locomotion.mpc import STATUS_OK
 from quadtrack.sim.fall import FallRule
+from quadtrack.sim.loop_clock import LoopClock, steps_per_tick
 from quadtrack.sim.rates import Rates
 from quadtrack.sim.safe_stop_limits import SafeStopLimits
 
@@ -166,10 +167,8 @@ class MultiRateRunner:
         self.config = config or RunnerConfig()
         self.dt = world.dt
         c = self.config
-        self._est_period = 1.0 / controller.config.estimator.rate_hz
-        self._mpc_period = 1.0 / c.mpc_rate_hz
-        self._tau_period = 1.0 / c.torque_rate_hz
-        self._next_est = self._next_mpc = self._next_tau = 0.0  # next tick of each loop (s)
+        self.clocks = (LoopClock(controller.config.estimator.rate_hz), LoopClock(c.mpc_rate_hz),
+                       LoopClock(c.torque_rate_hz))  # estimator, MPC, torques (``sim.loop_clock``)
         self.q_arm_hold = np.asarray(world.desc.arm.ready_pose if q_arm_hold is None else q_arm_hold, float)
         self.arm_controller = arm_controller
         self.servo = servo
@@ -189,13 +188,6 @@ class MultiRateRunner:
         self._tau = np.zeros(12)
         self._arm_kp, self._arm_kd = np.asarray(c.safe_stop.arm_kp, float), np.asarray(c.safe_stop.arm_kd, float)
         self.steps = 0  # physics steps taken
-
-    @staticmethod
-    def _advance_tick(next_t: float, period: float, t: float) -> float:
-        """The loop's next tick after the one due now at ``t``: one period on, but never behind ``t``
-        by more than a period."""
-        next_t += period
-        return t + period if next_t <= t else next_t
 
     @property
     def safe_stop(self) -> str | None:
@@ -270,14 +262,8 @@ class MultiRateRunner:
 
     def _due(self, t: float) -> tuple[bool, bool, bool]:
         """Which of the estimator, MPC and torque loops are due at ``t``; advances their clocks."""
-        est_due, mpc_due, tau_due = t + 1e-9 >= self._next_est, t + 1e-9 >= self._next_mpc, t + 1e-9 >= self._next_tau
-        if est_due:
-            self._next_est = self._advance_tick(self._next_est, self._est_period, t)
-        if mpc_due:
-            self._next_mpc = self._advance_tick(self._next_mpc, self._mpc_period, t)
-        if tau_due:
-            self._next_tau = self._advance_tick(self._next_tau, self._tau_period, t)
-        return est_due, mpc_due, tau_due
+        est, mpc, tau = self.clocks
+        return est.due(t), mpc.due(t), tau.due(t)
 
     def _read_joints(self, t: float):
         """The encoders, checked: a non-finite reading latches the safe stop."""
@@ -416,12 +402,6 @@ class MultiRateRunner:
             self.step()
             if tick and done is not None and done():
                 break
-
-
-def steps_per_tick(rate_hz: float, dt: float) -> int:
-    """Physics steps of ``dt`` (s) between two ticks of a loop at ``rate_hz`` (at least 1): how the
-    servo's ticks fall on physics steps (the simulator of a split run uses the same rule)."""
-    return max(1, int(round(1.0 / (rate_hz * dt))))
 
 
 def _imu_finite(imu) -> bool:

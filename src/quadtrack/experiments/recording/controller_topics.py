@@ -114,11 +114,13 @@ class CommandEncoder:
             self._layouts[key] = self.ser.build(F64, array_msg(np.zeros(size), (label, size))).layout
         return self._layouts[key]
 
-    def encode(self, tau_legs, tau_arm, gripper: float | None) -> dict[str, bytes]:
-        """Topic -> CDR bytes of the three command arrays (as ``command_messages``)."""
+    def encode(self, tau_legs, tau_arm, gripper: float | None, with_gripper: bool = True) -> dict[str, bytes]:
+        """Topic -> CDR bytes of the three command arrays (as ``command_messages``); without
+        ``with_gripper`` only the legs' and the arm's."""
         out = {}
-        for topic, label, values in ((LEG_CMD, "legs", tau_legs), (ARM_CMD, "arm", tau_arm),
-                                     (GRIPPER_CMD, "gripper", [] if gripper is None else [gripper])):
+        arrays = ((LEG_CMD, "legs", tau_legs), (ARM_CMD, "arm", tau_arm),
+                  (GRIPPER_CMD, "gripper", [] if gripper is None else [gripper]))
+        for topic, label, values in arrays[:3 if with_gripper else 2]:
             v = np.array(values, dtype=np.float64).reshape(-1)
             out[topic] = self.ser.serialize(F64, self._cls(layout=self._layout(label, v.size), data=v))
         return out
