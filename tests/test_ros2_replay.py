@@ -110,7 +110,8 @@ def test_replay_gives_the_recorded_commands(bag, capsys):
     assert main(["node", "control", "--from", str(bag)]) == 0
     report = json.loads(capsys.readouterr().out)["replay"]
     assert report["match"] and report["max_abs_diff"] == 0.0  # bit for bit on the machine that recorded
-    assert all(v["compared"] == v["recorded"] == 200 for v in report["topics"].values())
+    counts = {topic: (v["compared"], v["recorded"]) for topic, v in report["topics"].items()}
+    assert counts == {T.LEG_CMD: (103, 103), T.ARM_CMD: (103, 103), T.GRIPPER_CMD: (7, 7)}  # torque, servo ticks
 
 
 def test_replay_finds_a_changed_command(bag, tmp_path, capsys):

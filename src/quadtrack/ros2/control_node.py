@@ -113,6 +113,7 @@ def run_control(config: RunConfig, transport, timeout_s: float = 60.0, harness: 
     loop, runner = stack.servo_loop, stack.runner
     ser = serializer()
     pubs = {t: transport.publisher(t, T.TYPES[t]) for t in (*T.INTERNAL_TOPICS, T.LOOP)}
+    ser.warm_up(T.TYPES[t] for t in (*pubs, *T.COMMAND_TOPICS, *T.control_inputs(config.features)))
     n_steps = int(round(config.duration / dt))
     log = RunLog(n_steps // runner.servo_every + 2, robot.arm.dof)
     nan3 = np.full(3, np.nan)
@@ -151,7 +152,8 @@ def run_control(config: RunConfig, transport, timeout_s: float = 60.0, harness: 
     remote.start()
     # load (or compile) the kernels on throwaway copies with the first readings, as in process,
     # while the simulator waits for the first commands
-    warm_up_controllers(config, robot, remote.imu, remote.joints)
+    first_points = remote.features.pixels if remote.features is not None else None
+    warm_up_controllers(config, robot, remote.imu, remote.joints, first_points)
     # what was built so far lives to the end: out of the collector's way, so that a full collection
     # in the loop does not walk it (a pause of milliseconds with the kernels and type stores loaded)
     gc.collect()

@@ -1,8 +1,10 @@
 """Received messages, per topic, in arrival order: what a node's loop waits on.
 
-A transport's callbacks (on the middleware's threads) decode each message with the project's
-serializer and queue it; the node's loop takes them in order, blocking with a timeout.  Every
-message's publish-to-receive latency is kept per topic (``latency_stats``).
+A transport's callbacks (on the middleware's threads) queue each message's bytes with its arrival
+time; the node's loop takes them in order, blocking with a timeout, and decodes them with the
+project's serializer as it takes them (on its own thread: a callback that decoded would hold the
+interpreter's lock against the loop for the decoding of every message).  Every message's
+publish-to-receive latency is kept per topic (``latency_stats``).
 """
 
 from __future__ import annotations
@@ -39,16 +41,15 @@ class Inbox:
         self.counts: dict[str, int] = dict.fromkeys(topics, 0)
         #: topic -> when the message last taken arrived (``time.perf_counter``, s)
         self.last_arrival: dict[str, float] = {}
-        ser = serializer()
+        self.ser, self.types = serializer(), dict(topics)
         for topic, msgtype in topics.items():
-            transport.subscribe(topic, msgtype, self._on_message(topic, msgtype, ser))
+            transport.subscribe(topic, msgtype, self._on_message(topic))
 
-    def _on_message(self, topic: str, msgtype: str, ser):
+    def _on_message(self, topic: str):
         def on_message(cdr: bytes, info) -> None:
             arrived = time.perf_counter()
-            msg = ser.deserialize(msgtype, cdr)
             with self.cond:
-                self.queues[topic].append((msg, arrived))
+                self.queues[topic].append((cdr, arrived))
                 self.counts[topic] += 1
                 self.latency[topic].append(info.latency_s)
                 self.cond.notify_all()
@@ -68,8 +69,8 @@ class Inbox:
                 if self.alive is not None and not self.alive():
                     raise LinkTimeout(f"the other node has stopped (waiting for {topic})")
                 self.cond.wait(min(left, 0.5))
-            msg, self.last_arrival[topic] = self.queues[topic].popleft()
-            return msg
+            cdr, self.last_arrival[topic] = self.queues[topic].popleft()
+        return self.ser.deserialize(self.types[topic], cdr)
 
     def take_newest(self, topic: str, count: int, until: float):
         """The newest queued message of ``topic`` (older ones are dropped), once ``count`` messages
@@ -85,16 +86,16 @@ class Inbox:
             queue = self.queues[topic]
             if not queue:
                 return None
-            msg, self.last_arrival[topic] = queue[-1]
+            cdr, self.last_arrival[topic] = queue[-1]
             queue.clear()
-            return msg
+        return self.ser.deserialize(self.types[topic], cdr)
 
     def drain(self, topic: str) -> list:
         """Every queued message of ``topic`` (none waited for)."""
         with self.cond:
-            out = [msg for msg, _ in self.queues[topic]]
+            out = [cdr for cdr, _ in self.queues[topic]]
             self.queues[topic].clear()
-            return out
+        return [self.ser.deserialize(self.types[topic], cdr) for cdr in out]
 
     def latency_stats(self) -> dict[str, dict[str, float]]:
         """Per topic: message count and latency p50 / p99 / max (ms), wall clock."""

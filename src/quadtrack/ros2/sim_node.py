@@ -90,14 +90,16 @@ class SimNode:
         self.finger_adr = np.array([int(m.sensor(s).adr[0]) for s in grip_sensors])
         self.effort_adr = np.array([int(m.joint(j).dofadr[0]) for j in self.joint_names])
         self.publishers = {t: transport.publisher(t, T.TYPES[t]) for t in T.SENSOR_TOPICS}
-        self.inbox = Inbox(transport, {t: T.TYPES[t] for t in (*T.COMMAND_TOPICS, T.BEHAVIOUR, T.LOOP)}, timeout_s)
+        inputs = (*T.COMMAND_TOPICS, T.BEHAVIOUR, T.LOOP)
+        self.ser.warm_up(T.TYPES[t] for t in (*T.SENSOR_TOPICS, *inputs))
+        self.inbox = Inbox(transport, {t: T.TYPES[t] for t in inputs}, timeout_s)
         self.exchange = step_exchange(config.rates, world.dt)
         self.encoder = SensorEncoder(self.ser, self.joint_names)
         self.truth: dict[int, dict] = {}
         self.commands_taken = self.grippers_taken = self.late = 0
 
-    def _publish(self, topic: str, message: dict) -> None:
-        self.publishers[topic].publish(self.ser.serialize(T.TYPES[topic], message))
+    def _encode(self, topic: str, message: dict) -> bytes:
+        return self.ser.serialize(T.TYPES[topic], message)
 
     def publish_sensors(self, tick: bool) -> None:
         """The sensors of now, then ``/clock``; on a camera tick the image and camera info too."""
@@ -106,21 +108,24 @@ class SimNode:
         joints = w.read_joints()
         fingers = w.data.sensordata[self.finger_adr]
         efforts = w.data.qfrc_actuator[self.effort_adr]
-        pubs, enc = self.publishers, self.encoder
-        pubs[T.JOINTS].publish(enc.joint_state(joints, fingers, efforts))
-        pubs[T.IMU].publish(enc.imu(w.read_imu()))
+        enc = self.encoder
+        # encoded first, then sent back to back: the controller's step starts with the first to arrive
+        out = [(T.JOINTS, enc.joint_state(joints, fingers, efforts)), (T.IMU, enc.imu(w.read_imu()))]
         if tick:
             cam, frame = w.desc.camera, None
             if self.config.features == "image":
                 frame = w.read_camera()
-                self._publish(T.IMAGE, T.image_msg(frame, t))
+                out.append((T.IMAGE, self._encode(T.IMAGE, T.image_msg(frame, t))))
             else:  # the points a detector would find: the true ones, none while the target is hidden
                 pixels = None if self.motion.hidden_at(t) else true_pixels(w, self.camera)
-                self._publish(T.FEATURES, T.features_msg(t, pixels))
-            self._publish(T.CAMERA_INFO, T.camera_info_msg(t if frame is None else frame.t, self.camera.K,
-                                                           cam.width, cam.height))
+                out.append((T.FEATURES, self._encode(T.FEATURES, T.features_msg(t, pixels))))
+            out.append((T.CAMERA_INFO, self._encode(T.CAMERA_INFO, T.camera_info_msg(
+                t if frame is None else frame.t, self.camera.K, cam.width, cam.height))))
+        out.append((T.CLOCK, enc.clock(t)))
+        for topic, cdr in out:
+            self.publishers[topic].publish(cdr)
+        if tick:  # the log's truth, which the controller does not wait for
             self._record_truth(t, joints)
-        pubs[T.CLOCK].publish(enc.clock(t))
 
     def _record_truth(self, t: float, joints) -> None:
         gt = self.world.ground_truth

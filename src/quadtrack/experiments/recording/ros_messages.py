@@ -126,6 +126,12 @@ class Serializer:
         self._check(msgtype)
         return self.store.deserialize_cdr(bytes(data) if isinstance(data, memoryview) else data, msgtype)
 
+    def warm_up(self, msgtypes) -> None:
+        """Encode and decode an empty message of each type once: rosbags generates a type's coder
+        at its first use (milliseconds each), which a loop on the wall clock must not wait for."""
+        for msgtype in set(msgtypes):
+            self.deserialize(msgtype, self.serialize(msgtype, {}))
+
     def msgdef(self, msgtype: str) -> str:
         """The ``ros2msg`` definition text (with its dependencies) ROS 2 writes as an MCAP schema."""
         self._check(msgtype)

@@ -319,10 +319,13 @@ def warm_up_kernels(config: RunConfig, robot: RobotDescription, world) -> float:
     return time.perf_counter() - t0
 
 
-def warm_up_controllers(config: RunConfig, robot: RobotDescription, imu, joints) -> np.ndarray:
+def warm_up_controllers(config: RunConfig, robot: RobotDescription, imu, joints, pixels=None) -> np.ndarray:
     """The controllers' part of :func:`warm_up_kernels`: every loop once on throwaway copies, fed
     the readings ``imu`` and ``joints``; returns the throwaway arm torques (dof,).  A controller
-    whose robot is in another process (``quadtrack.ros2``) calls it with the first readings."""
+    whose robot is in another process (``quadtrack.ros2``) calls it with the first readings, and
+    with the first feature points ``pixels`` (m, 2) if it has them: then the servo's tracking path
+    runs too (two ticks: the first measurement starts the track, the second corrects it), so that
+    its first use in the loop on the wall clock loads nothing."""
     loco, servo, dyn, arm = build_controllers(config, robot)
     est = loco.update_estimator(imu, joints)
 
@@ -338,6 +341,9 @@ def warm_up_controllers(config: RunConfig, robot: RobotDescription, imu, joints)
     base = BaseState(R_I_B=est.R_I_B, omega_B=est.omega_body, v_B=est.velocity)
     servo.virtual.features(joints.q_arm, est.R_I_B)
     servo.step(0.0, config.rates.servo_dt, None, base, joints.q_arm)
+    if pixels is not None:
+        for k in (1, 2):
+            servo.step(k * config.rates.servo_dt, config.rates.servo_dt, pixels, base, joints.q_arm)
     arm_compiled()
     return arm_loop()
 
