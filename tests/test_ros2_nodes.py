@@ -152,3 +152,21 @@ def test_split_run_is_the_in_process_run(tmp_path, via):
     assert split["ee_target_distance_mean_m"] == inproc["ee_target_distance_mean_m"]
     assert split["latency_ms"]["/joint_states"]["messages"] == 501
     assert json.loads((tmp_path / "b" / "metrics.json").read_text())["via"] == via
+
+
+def test_a_driver_on_the_wall_clock_takes_the_newest_command_and_drops_the_late_ones():
+    import time
+
+    from quadtrack.ros2.inbox import Inbox
+
+    bus, ser = {}, serializer()
+    inbox = Inbox(MemoryTransport(bus), {T.LEG_CMD: T.F64})
+    send = MemoryTransport(bus).publisher(T.LEG_CMD, T.F64).publish
+    past = time.perf_counter()  # a deadline already passed: nothing is waited for
+    assert inbox.take_newest(T.LEG_CMD, 1, past) is None  # the command of step 1 has not come
+    for v in (1.0, 2.0):  # step 1's command, late, and step 2's
+        send(ser.serialize(T.F64, T.array_msg(np.full(12, v), ("legs", 12))))
+    assert np.array_equal(inbox.take_newest(T.LEG_CMD, 2, past).data, np.full(12, 2.0))
+    assert inbox.take_newest(T.LEG_CMD, 3, past) is None  # step 1's was dropped, not kept for step 3
+    send(ser.serialize(T.F64, T.array_msg(np.full(12, 3.0), ("legs", 12))))
+    assert inbox.take(T.LEG_CMD).data[0] == 3.0 and inbox.last_arrival[T.LEG_CMD] >= past

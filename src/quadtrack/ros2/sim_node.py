@@ -11,12 +11,14 @@ the controller's loops reads them, the commands on torque and servo ticks (the g
 ticks); on the other steps the held commands act, as in process.  A machine slower than real time
 runs the same loop, only slower.
 
-With ``realtime`` the loop is paced by the wall clock, as a robot is: step k's slot is
-``[t0 + k dt, t0 + (k+1) dt)`` of the wall clock (``t0``: when the first commands came, after the
-controller's warm-up), a step never starts before its slot, and its commands are waited for only
-until the slot ends; then the step runs with the newest commands the node holds (older queued ones
-are dropped) and counts as late.  So the simulator never falls behind the wall clock by more than
-its own compute, whatever the controller does.
+With ``realtime`` the loop is paced by the wall clock, as a robot is: step k starts at
+``t0 + k dt`` of the wall clock, never before (``t0``: when the first commands came, after the
+controller's warm-up), and its commands are waited for only until their deadline, one torque
+period after the step's start (the controller's own deadline, ``ros2.control_node``); then the
+step runs with the newest commands the node holds (older queued ones are dropped) and counts as
+late, and the commands that come later act from the next command step on.  So the simulator never
+falls behind the wall clock by more than a torque period and its own compute, whatever the
+controller does.
 
 As the harness of ``quadtrack run --via``, the node also keeps the ground truth of each camera tick
 (end effector, target, its velocity, visibility: never published) and joins it with the
@@ -40,7 +42,7 @@ from quadtrack.ros2.inbox import Inbox
 from quadtrack.ros2.sensor_encoder import SensorEncoder
 from quadtrack.ros2.transport import wait_matched
 from quadtrack.sim.fall import fallen_now
-from quadtrack.sim.loop_clock import Exchange, step_exchange
+from quadtrack.sim.loop_clock import Exchange, step_exchange, steps_per_tick
 from quadtrack.sim.servo_loop import true_pixels
 from quadtrack.vision.camera import PinholeCamera
 
@@ -53,8 +55,7 @@ STARTUP_TIMEOUT_S = 900.0
 class SimOutcome:
     """What the simulator node measured: the joined log, the controller's final report (``/quadtrack/loop``
     values), the latency of the commands and internals it received, wall time, whether the
-    robot fell, and (``realtime``) the command steps whose commands had not come by the end of the
-    step's slot."""
+    robot fell, and (``realtime``) the command steps whose commands had not come by their deadline."""
 
     log: RunLog
     controller: dict = field(default_factory=dict)
@@ -94,6 +95,7 @@ class SimNode:
         self.ser.warm_up(T.TYPES[t] for t in (*T.SENSOR_TOPICS, *inputs))
         self.inbox = Inbox(transport, {t: T.TYPES[t] for t in inputs}, timeout_s)
         self.exchange = step_exchange(config.rates, world.dt)
+        self.deadline_steps = steps_per_tick(config.rates.torque_hz, world.dt)  # a torque period, in steps
         self.encoder = SensorEncoder(self.ser, self.joint_names)
         self.truth: dict[int, dict] = {}
         self.commands_taken = self.grippers_taken = self.late = 0
@@ -178,7 +180,8 @@ class SimNode:
             if now.sensors:
                 self.publish_sensors(now.camera)
             if now.commands:
-                self.apply_commands(now, first=k == 0, until=t0 + (k + 1) * w.dt if self.realtime else None)
+                until = t0 + (k + self.deadline_steps) * w.dt if self.realtime else None
+                self.apply_commands(now, first=k == 0, until=until)
             if k == 0:
                 t0 = time.perf_counter()  # the wall clock's origin: the controller has warmed up
             w.step()
