@@ -150,7 +150,14 @@ def test_split_run_is_the_in_process_run(tmp_path, via):
         if name in b.files:
             assert np.array_equal(a[name], b[name], equal_nan=True), name
     assert split["ee_target_distance_mean_m"] == inproc["ee_target_distance_mean_m"]
-    assert split["latency_ms"]["/joint_states"]["messages"] == 501
+    # the sensors of the steps a loop reads them on (of 501: the last one's too)
+    from quadtrack.sim.loop_clock import step_exchange
+
+    exchange, t, sensor_steps = step_exchange(config.rates, 0.001), 0.0, 0
+    for _ in range(501):
+        sensor_steps += exchange.next(t).sensors
+        t += 0.001
+    assert split["latency_ms"]["/joint_states"]["messages"] == sensor_steps == 355
     assert json.loads((tmp_path / "b" / "metrics.json").read_text())["via"] == via
 
 
@@ -170,3 +177,21 @@ def test_a_driver_on_the_wall_clock_takes_the_newest_command_and_drops_the_late_
     assert inbox.take_newest(T.LEG_CMD, 3, past) is None  # step 1's was dropped, not kept for step 3
     send(ser.serialize(T.F64, T.array_msg(np.full(12, 3.0), ("legs", 12))))
     assert inbox.take(T.LEG_CMD).data[0] == 3.0 and inbox.last_arrival[T.LEG_CMD] >= past
+
+
+@pytest.mark.system
+def test_the_realtime_simulator_keeps_the_wall_clock():
+    # both nodes on threads of this process (in-memory transport), the simulator paced by the wall
+    # clock: 1 s of simulated time takes about 1 s, and every step's commands are there
+    import time
+
+    from quadtrack.experiments.run.config import resolve
+    from quadtrack.ros2.split_run import run_on_threads
+
+    config = resolve([{"duration": 1.0, "features": "ground-truth"}], "line-0.3")
+    bus: dict = {}
+    start = time.perf_counter()
+    report, sim = run_on_threads(config, MemoryTransport(bus, "sim"), MemoryTransport(bus, "control"), realtime=True)
+    assert sim.steps == report["steps"] == 1000 and report["torque_ticks"] == 500
+    assert 1.0 <= sim.wall_s < 1.5 and time.perf_counter() - start > sim.wall_s
+    assert not sim.fell and report["safe_stop"] == ""

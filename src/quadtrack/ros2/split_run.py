@@ -113,11 +113,13 @@ def _child_env() -> dict:
     return env
 
 
-def run_on_threads(config: RunConfig, sim_transport, control_transport, timeout_s: float = 600.0):
+def run_on_threads(config: RunConfig, sim_transport, control_transport, timeout_s: float = 600.0,
+                   realtime: bool = False):
     """Both nodes of ``config`` in this process: the simulator node on a thread of its own (its world
     renders there, and is closed there: an EGL context belongs to its thread), the controller node
     on this one, each on its transport (``ros2.memory_transport``, or two middleware sessions);
-    returns (the controller's report, the simulator's ``SimOutcome``)."""
+    ``realtime``: the simulator on the wall clock.  Returns (the controller's report, the
+    simulator's ``SimOutcome``)."""
     import threading
 
     from quadtrack.ros2.control_node import run_control
@@ -127,7 +129,7 @@ def run_on_threads(config: RunConfig, sim_transport, control_transport, timeout_
 
     def simulate() -> None:
         try:
-            node = SimNode(config, sim_transport, timeout_s=timeout_s)
+            node = SimNode(config, sim_transport, realtime=realtime, timeout_s=timeout_s)
             try:
                 outcome["sim"] = node.run()
             finally:
