@@ -26,7 +26,8 @@ with ``Jv_k`` column ``j <= k``: ``a_j x (c_k - o_j)`` and ``Jw_k`` column ``j <
 
 Everything is in scalar tuples so that Numba keeps it in registers (no arrays, no lists, no tuple
 indexed at run time): the torque loop evaluates it for four legs at 500 Hz.  Rotations are applied to
-vectors by Rodrigues' formula (never built as matrices), and the chain is first evaluated in the hip
+vectors: a plane rotation about a coordinate axis, Rodrigues' formula (``geometry.rotate_about_axis``,
+the matrix's entries as scalars) about any other, and the chain is first evaluated in the hip
 link's frame "A" (``q_0 = 0``), where ``M`` and the outboard links' geometry do not depend on ``q_0``;
 only the results that live in B (foot, Jacobian, mass moment, gravity) are turned by ``Rot(a_0, q_0)``
 about ``o_0``.  Parameter row layout: the constants below (``N_PARAMS`` floats).
@@ -36,6 +37,7 @@ from __future__ import annotations
 
 import math
 
+from quadtrack.geometry import rotate_about_axis
 from quadtrack.jit import jit
 
 #: Parameter row of one leg (float64), all in B at the reference configuration: joint anchors (3 x
@@ -85,16 +87,6 @@ def _scale(s, a):
 
 
 @jit
-def _rv(a, c, s, v):
-    """Rodrigues: ``v`` turned about the unit axis ``a`` by the angle of cosine ``c`` and sine ``s``:
-    ``v c + (a x v) s + a (a . v) (1 - c)``."""
-    k = (a[0] * v[0] + a[1] * v[1] + a[2] * v[2]) * (1.0 - c)
-    return (v[0] * c + (a[1] * v[2] - a[2] * v[1]) * s + a[0] * k,
-            v[1] * c + (a[2] * v[0] - a[0] * v[2]) * s + a[1] * k,
-            v[2] * c + (a[0] * v[1] - a[1] * v[0]) * s + a[2] * k)
-
-
-@jit
 def _vec(prm, i):
     return (prm[i], prm[i + 1], prm[i + 2])
 
@@ -102,11 +94,11 @@ def _vec(prm, i):
 @jit
 def _rj(prm, j, c, s, v):
     """``Rot(a_j^0, q) v`` for joint ``j``'s reference axis (cosine ``c``, sine ``s`` of ``q``):
-    Rodrigues (:func:`_rv`) for a general axis, a plane rotation for one along a coordinate axis
-    (``AXIS_CODE``)."""
+    Rodrigues (``geometry.rotate_about_axis``) for a general axis, a plane rotation for one along a
+    coordinate axis (``AXIS_CODE``)."""
     code = prm[AXIS_CODE + j]
     if code == 0.0:
-        return _rv(_vec(prm, AXIS + 3 * j), c, s, v)
+        return rotate_about_axis(_vec(prm, AXIS + 3 * j), c, s, v)
     if code < 0.0:
         code, s = -code, -s
     if code == 1.0:

@@ -25,9 +25,10 @@ from __future__ import annotations
 import numpy as np
 
 from quadtrack.errors import ModelError, require
-from quadtrack.geometry import camera_rotation_in_body, matrix_to_quat, rot_x, rot_z
+from quadtrack.geometry import camera_rotation_in_body, matrix_to_quat, rot_z
 from quadtrack.robot.camera_frames import PIXEL_PITCH, mujoco_from_opencv, mujoco_principal_offset
 from quadtrack.robot.description import LEG_NAMES, LEG_SIDES, JointActuation, LinkInertial, RobotDescription
+from quadtrack.robot.leg_chain import mirror_vector
 from quadtrack.robot.mass_properties import arm_link_inertials, cylinder_inertia, gripper_inertial
 from quadtrack.robot.robot_names import RobotNames
 
@@ -82,11 +83,10 @@ def _geom(mj, body, name: str, kind: str, size, rgba, contact=ROBOT_CONTACT, **a
     return geom
 
 
-def _mirror(link: LinkInertial, sx: float, sy: float, flip_x: bool) -> tuple[float, float, float]:
+def _mirror(link: LinkInertial, sx: float, sy: float, flip_x: bool) -> np.ndarray:
     # Published CoMs are for the front-right leg (sy = -1); other legs mirror y, and the hip's
-    # inboard motor housing also mirrors x for the rear legs.
-    cx, cy, cz = link.com
-    return ((sx * cx if flip_x else cx), -sy * cy, cz)
+    # inboard motor housing also mirrors x for the rear legs (the leg chains' own rule).
+    return mirror_vector(link.com, sx, sy, flip_x)
 
 
 def _add_leg(mj, base, desc: RobotDescription, names: RobotNames, k: int) -> None:
@@ -145,8 +145,7 @@ def _add_chain_leg(mj, base, chain, names: RobotNames, k: int) -> None:
 def _dh_fixed(link) -> np.ndarray:
     """``Tz(d) Tx(a) Rx(alpha)`` (4, 4): the part of a DH link after its joint rotation."""
     T = np.eye(4)
-    T[:3, :3] = rot_x(link.alpha)
-    T[:3, 3] = (link.a, 0.0, link.d)
+    T[:3, :3], T[:3, 3] = link.fixed_part()
     return T
 
 
