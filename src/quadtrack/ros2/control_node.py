@@ -33,6 +33,7 @@ from quadtrack.ros2.remote_robot import RemoteRobot
 from quadtrack.ros2.transport import wait_matched
 from quadtrack.sim.loop_clock import step_exchange
 from quadtrack.sim.runner import steps_per_tick
+from quadtrack.state import BaseState
 
 
 def check_node_config(config: RunConfig) -> None:
@@ -133,18 +134,22 @@ def run_control(config: RunConfig, transport, timeout_s: float = 60.0, harness: 
         for topic, message in internals.items():
             publish(topic, message)
 
+    def record_and_publish(k: int, t: float, out, base: BaseState, q_arm, pose: tuple, grf, mpc_ms: float) -> None:
+        log.record(k, t=t, out=out, base=base, q_arm=q_arm, ee=None, target=nan3, target_velocity=nan3,
+                   p_B=pose[0], state=out.state)
+        row = {name: log.data[name][k] for name in RunLog.SERVO_CHANNELS}
+        publish_internals(row, out.reason or "", grf, mpc_ms, pose, t)
+
     def on_servo_tick(t: float) -> None:
         nonlocal ticks
         out, base, est = loop.out, loop.base, stack.loco.estimate
-        log.record(ticks, t=t, out=out, base=base, q_arm=loop.joints.q_arm, ee=None, target=nan3,
-                   target_velocity=nan3, p_B=est.position, state=out.state)
-        row = {name: log.data[name][ticks] for name in RunLog.SERVO_CHANNELS}
         mpc_ms = runner.mpc_ms[-1] if runner.mpc_ms else np.nan
         pose = (est.position.copy(), est.R_I_B.copy(), est.velocity.copy(), est.omega_body.copy())
-        # built, serialized and sent once this step's commands are out: the torque loop does not
-        # wait on them (the row's values are copied now)
-        snapshot = ({k: np.array(v) for k, v in row.items()}, out.reason or "", stack.loco.grf.copy(), mpc_ms, pose, t)
-        remote.deferred.append(functools.partial(publish_internals, *snapshot))
+        base = BaseState(base.R_I_B.copy(), base.omega_B.copy(), base.v_B.copy())
+        # logged, built, serialized and sent once this step's commands are out: the torque loop
+        # does not wait on them (what this step's loops change is copied now)
+        remote.deferred.append(functools.partial(record_and_publish, ticks, t, out, base, np.array(loop.joints.q_arm),
+                                                 pose, stack.loco.grf.copy(), mpc_ms))
         ticks += 1
 
     needed = [*remote.publishers.values(), *([pubs[T.BEHAVIOUR], pubs[T.LOOP]] if harness else [])]
