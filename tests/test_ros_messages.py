@@ -210,3 +210,10 @@ def test_command_encoder_gives_the_bytes_of_the_command_messages(gripper):
         assert fast[topic] == ser.serialize(T.F64, message), topic
         assert fast[topic] == mcap_bytes(ser, T.F64, _as_dict(ser.build(T.F64, message))), topic
     assert ser.deserialize(T.F64, fast[T.GRIPPER_CMD]).data.tolist() == ([] if gripper is None else [gripper])
+
+
+def test_warm_up_builds_the_coder_of_every_node_type_and_refuses_an_unknown_one():
+    ser = serializer()
+    ser.warm_up(T.TYPES.values())  # every topic's type encodes and decodes an empty message
+    with pytest.raises(ConfigError, match="not in rosbags"):
+        ser.warm_up(["no_msgs/msg/Nothing"])
