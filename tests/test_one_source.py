@@ -289,6 +289,8 @@ def _written_in(pattern: str) -> list[str]:
     ("leg mirror", r"-sy \* \w+", "robot/leg_chain.py"),
     # the MPC's inputs checked finite
     ("MPC input finiteness", r"np\.isfinite\(feet\[", "locomotion/mpc_kernels.py"),
+    # the MPC's free response: gravity's drop of p_z after k + 1 steps (the prediction adds the inputs' part)
+    ("MPC free response", r"\(k \+ 1\) \* \(k \+ 1\) \* h|-= x\[12\]", "locomotion/mpc_kernels.py"),
 ])
 def test_each_formula_is_written_in_one_module(formula, pattern, home):
     import re

@@ -190,11 +190,19 @@ def _yaw_frames(x0, x_ref, rzt):
     reference); returns their running sums ``sum_{l<=k} Rz_l^T`` (N, 3, 3)."""
     N = x_ref.shape[0]
     rzt[:] = 0.0
-    csum = np.empty((N, 3, 3))
     for k in range(N):
         yaw = x0[2] if k == 0 else x_ref[k - 1, 2]
         c, s = np.cos(yaw), np.sin(yaw)
         rzt[k, 0, 0], rzt[k, 0, 1], rzt[k, 1, 0], rzt[k, 1, 1], rzt[k, 2, 2] = c, s, -s, c, 1.0
+    return _running_sums(rzt)
+
+
+@jit
+def _running_sums(rzt):
+    """``sum_{l<=k} Rz_l^T`` (N, 3, 3) of the yaw frames ``rzt`` (N, 3, 3)."""
+    N = rzt.shape[0]
+    csum = np.empty((N, 3, 3))
+    for k in range(N):
         for a in range(3):
             for b in range(3):
                 csum[k, a, b] = rzt[k, a, b] if k == 0 else csum[k - 1, a, b] + rzt[k, a, b]
@@ -334,10 +342,14 @@ def _hessian(T, WT, bv, comp, start, model, H):
 
 @jit
 def _free_response(x0, x_ref, csum, dt):
-    """The free response's error ``e_k = A_k x0 - x_ref,k`` (N, 12) (``x_{k+1}`` with no input, in
-    closed form; the g state has no weight): :func:`predict_kernel` with ``U = 0`` summed in closed
-    form, which ``g`` needs for every step at once (``test_locomotion_mpc``'s condensing test holds
-    ``g`` to ``predict_kernel``'s ``A_qp`` and to a step-by-step recursion)."""
+    """The free response's error ``e_k = A_k x0 - x_ref,k`` (N, 12): ``x_{k+1}`` with no input, in
+    closed form (the g state has no weight)::
+
+        Theta_k = Theta_0 + dt (sum_{l<=k} Rz_l^T) omega_0,    p_k = p_0 + t v_0 - (k+1)^2 dt^2/2 g e_z
+        omega_k = omega_0,                                    v_k = v_0 - t g e_z,     t = (k+1) dt
+
+    The one implementation of the free response: ``g`` uses it against the reference, and
+    :func:`predict_kernel` with ``x_ref = 0`` (the states themselves) adds the inputs' part."""
     N = x_ref.shape[0]
     h = 0.5 * dt * dt
     e = np.empty((N, 12))
@@ -390,10 +402,14 @@ def predict_kernel(x0, rzt, b_omega, mass, dt, U, X):
         p+     = p + dt v + h (S u_k - g e_z)
         omega+ = omega + dt B_omega,k u_k
         v+     = v + dt (S u_k - g e_z)
+
+    The system is linear: ``X`` is :func:`_free_response`'s closed form (no input) plus this
+    recursion run from rest under ``U`` alone.
     """
     N = X.shape[0]
     h = 0.5 * dt * dt
-    x = x0.copy()
+    free = _free_response(x0, np.zeros((N, 13)), _running_sums(rzt), dt)
+    x = np.zeros(13)                    # the inputs' part: the same recursion from rest, without g
     dw = np.empty(3)
     acc = np.empty(3)
     th = np.empty(3)
@@ -403,7 +419,6 @@ def predict_kernel(x0, rzt, b_omega, mass, dt, U, X):
             for col in range(12):
                 dw[a] += b_omega[k, a, col] * U[k, col]
             acc[a] = (U[k, a] + U[k, 3 + a] + U[k, 6 + a] + U[k, 9 + a]) / mass
-        acc[2] -= x[12]
         for a in range(3):
             th[a] = x[a] + rzt[k, a, 0] * (dt * x[6] + h * dw[0]) + rzt[k, a, 1] * (dt * x[7] + h * dw[1]) \
                 + rzt[k, a, 2] * (dt * x[8] + h * dw[2])
@@ -412,7 +427,9 @@ def predict_kernel(x0, rzt, b_omega, mass, dt, U, X):
             x[3 + a] = x[3 + a] + dt * x[9 + a] + h * acc[a]
             x[6 + a] = x[6 + a] + dt * dw[a]
             x[9 + a] = x[9 + a] + dt * acc[a]
-        X[k] = x
+        for i in range(12):
+            X[k, i] = free[k, i] + x[i]
+        X[k, 12] = x0[12]
 
 
 @jit
