@@ -58,8 +58,34 @@ def test_remote_robot_reads_sends_and_keeps_the_simulators_time():
     assert robot.time() == 0.0 + 0.001
     assert np.array_equal(sent[T.LEG_CMD][0], np.full(12, 2.0)) and np.array_equal(sent[T.GRIPPER_CMD][0], [0.03])
     _sensors(bus, 0.001 + 0.001, with_image=True)
-    robot.step()  # held torques are sent again; the gripper only when commanded anew
-    assert np.array_equal(sent[T.LEG_CMD][1], np.full(12, 2.0)) and sent[T.GRIPPER_CMD][1].size == 0
+    robot.step()  # step 1: held torques are sent again; the gripper's command only on servo ticks
+    assert np.array_equal(sent[T.LEG_CMD][1], np.full(12, 2.0)) and len(sent[T.GRIPPER_CMD]) == 1
+    _sensors(bus, 0.001 + 0.001 + 0.001, with_image=False)
+    robot.step()  # step 2, a servo tick: the gripper's array again, empty (hold) when none is new
+    assert len(sent[T.LEG_CMD]) == 3 and len(sent[T.GRIPPER_CMD]) == 2 and sent[T.GRIPPER_CMD][1].size == 0
+
+
+def test_remote_robot_exchanges_only_on_the_steps_a_loop_is_due():
+    # default rates at 1 kHz: step 1 (t = 1 ms) runs no loop (torques at 0, 2 ms; estimator at 0,
+    # 2.5 -> 3 ms; servo every 33 steps): no sensors are waited for and no command is sent there
+    from quadtrack.sim.loop_clock import step_exchange
+    from quadtrack.sim.rates import Rates
+
+    bus, sent = {}, {}
+    for topic in T.COMMAND_TOPICS:
+        bus[topic] = [lambda cdr, info, topic=topic: sent.setdefault(topic, []).append(cdr)]
+    robot = RemoteRobot(MemoryTransport(bus), _Desc, dt=0.001, servo_every=33, timeout_s=0.05,
+                        exchange=step_exchange(Rates(), 0.001))
+    _sensors(bus, 0.0, with_image=True)
+    robot.start()
+    robot.step()  # step 0's commands (a servo tick: the gripper's too); step 1 needs no sensors
+    assert [len(sent[t]) for t in T.COMMAND_TOPICS] == [1, 1, 1]
+    _sensors(bus, 0.001 + 0.001, with_image=False)
+    robot.step()  # step 1 sends nothing, then step 2 (a torque tick) reads its sensors
+    assert robot.k == 2 and [len(sent[t]) for t in T.COMMAND_TOPICS] == [1, 1, 1]
+    with pytest.raises(LinkTimeout, match="/joint_states"):
+        robot.step()  # step 2's torques; step 3 (the estimator's) waits for sensors that never come
+    assert [len(sent[t]) for t in T.COMMAND_TOPICS] == [2, 2, 1]
 
 
 def test_remote_robot_refuses_another_clock():
@@ -124,5 +150,48 @@ def test_split_run_is_the_in_process_run(tmp_path, via):
         if name in b.files:
             assert np.array_equal(a[name], b[name], equal_nan=True), name
     assert split["ee_target_distance_mean_m"] == inproc["ee_target_distance_mean_m"]
-    assert split["latency_ms"]["/joint_states"]["messages"] == 501
+    # the sensors of the steps a loop reads them on (of 501: the last one's too)
+    from quadtrack.sim.loop_clock import step_exchange
+
+    exchange, t, sensor_steps = step_exchange(config.rates, 0.001), 0.0, 0
+    for _ in range(501):
+        sensor_steps += exchange.next(t).sensors
+        t += 0.001
+    assert split["latency_ms"]["/joint_states"]["messages"] == sensor_steps == 355
     assert json.loads((tmp_path / "b" / "metrics.json").read_text())["via"] == via
+
+
+def test_a_driver_on_the_wall_clock_takes_the_newest_command_and_drops_the_late_ones():
+    import time
+
+    from quadtrack.ros2.inbox import Inbox
+
+    bus, ser = {}, serializer()
+    inbox = Inbox(MemoryTransport(bus), {T.LEG_CMD: T.F64})
+    send = MemoryTransport(bus).publisher(T.LEG_CMD, T.F64).publish
+    past = time.perf_counter()  # a deadline already passed: nothing is waited for
+    assert inbox.take_newest(T.LEG_CMD, 1, past) is None  # the command of step 1 has not come
+    for v in (1.0, 2.0):  # step 1's command, late, and step 2's
+        send(ser.serialize(T.F64, T.array_msg(np.full(12, v), ("legs", 12))))
+    assert np.array_equal(inbox.take_newest(T.LEG_CMD, 2, past).data, np.full(12, 2.0))
+    assert inbox.take_newest(T.LEG_CMD, 3, past) is None  # step 1's was dropped, not kept for step 3
+    send(ser.serialize(T.F64, T.array_msg(np.full(12, 3.0), ("legs", 12))))
+    assert inbox.take(T.LEG_CMD).data[0] == 3.0 and inbox.last_arrival[T.LEG_CMD] >= past
+
+
+@pytest.mark.system
+def test_the_realtime_simulator_keeps_the_wall_clock():
+    # both nodes on threads of this process (in-memory transport), the simulator paced by the wall
+    # clock: 1 s of simulated time takes about 1 s, and every step's commands are there
+    import time
+
+    from quadtrack.experiments.run.config import resolve
+    from quadtrack.ros2.split_run import run_on_threads
+
+    config = resolve([{"duration": 1.0, "features": "ground-truth"}], "line-0.3")
+    bus: dict = {}
+    start = time.perf_counter()
+    report, sim = run_on_threads(config, MemoryTransport(bus, "sim"), MemoryTransport(bus, "control"), realtime=True)
+    assert sim.steps == report["steps"] == 1000 and report["torque_ticks"] == 500
+    assert 1.0 <= sim.wall_s < 1.5 and time.perf_counter() - start > sim.wall_s
+    assert not sim.fell and report["safe_stop"] == ""
