@@ -13,10 +13,9 @@ the image, the approach axis forward):
   ``x_layout`` puts that lowest point on row ``READY_LAYOUT_ROW * height``; ``y* = 0``.  Along the
   ray ``c + s r`` (``r = R_B_C (0, a, 1)``, ``a = (row_tool - c_y) / f_y``) the point ``b`` below
   the tool has camera coordinates ``s (0, a, 1) + w`` with ``w = R_B_C^T (0, 0, -b)``, so its row
-  stays above ``t = (row_layout - c_y) / f_y`` for ``s >= (w_y - t w_z) / (t - a)``.  Without the
-  second bound a camera far forward on the trunk (Menagerie ANYmal C with the Z1: 0.18 m behind
-  the tool) saw the layout's bottom row at 646 px of 480: the markers left the image while the tool
-  held the target, the fixes from the markers still in view drifted, and the run fell;
+  stays above ``t = (row_layout - c_y) / f_y`` for ``s >= (w_y - t w_z) / (t - a)``.  The second
+  bound is for a camera far forward on the trunk, which would otherwise lose the markers below the
+  tool while the tool holds the target (docs/robots.md, robot check);
 * orientation ``R_B_E* = [[0, 0, 1], [0, 1, 0], [-1, 0, 0]]``: the approach axis z_E along body +x,
   the fingers' closing axis y_E along body y.
 
