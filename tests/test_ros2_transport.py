@@ -183,8 +183,18 @@ def test_a_raw_zenoh_third_party_decodes_every_message_of_a_split_run_and_no_soc
         assert T.TYPES[topic] == f"{pkg}/msg/{name[:-1]}", key
         store.deserialize_cdr(payload, T.TYPES[topic])
         counts[topic] += 1
-    assert counts[T.JOINTS] == counts[T.CLOCK] == 101 and counts[T.FEATURES] == 4
-    assert all(counts[t] == 100 for t in T.COMMAND_TOPICS)
+    # the messages of the steps a loop is due on (sim.loop_clock): 100 steps and the last sensors
+    from quadtrack.sim.loop_clock import step_exchange
+
+    exchange, t, due = step_exchange(config.rates, 0.001), 0.0, Counter()
+    for k in range(101):
+        now = exchange.next(t)
+        due["sensors"] += now.sensors
+        due["commands"] += now.commands and k < 100
+        due["camera"] += now.camera and k < 100
+        t += 0.001
+    assert counts[T.JOINTS] == counts[T.CLOCK] == due["sensors"] == 72 and counts[T.FEATURES] == 4
+    assert counts[T.LEG_CMD] == counts[T.ARM_CMD] == due["commands"] and counts[T.GRIPPER_CMD] == due["camera"]
     ticks = int(sim.controller["servo_ticks"])
     assert ticks == 3 and all(counts[t] == ticks for t in T.INTERNAL_TOPICS)
     assert counts[T.LOOP] == 1 and T.IMAGE not in counts
