@@ -194,7 +194,8 @@ def test_the_realtime_simulator_keeps_the_wall_clock():
     report, sim = run_on_threads(config, MemoryTransport(bus, "sim"), MemoryTransport(bus, "control"), realtime=True)
     assert sim.steps == report["steps"] == 1000 and report["torque_ticks"] == 500
     # the clock's origin is the first step's commands: the other 999 steps each start at their slot
-    assert 0.999 <= sim.wall_s < 1.5 and time.perf_counter() - start > sim.wall_s
+    # (never ahead of its slots; how far behind depends on the machine's load: 1.0 s quiet, 1.5 s in CI)
+    assert 0.999 <= sim.wall_s < 3.0 and time.perf_counter() - start > sim.wall_s
     # whether the controller keeps up depends on the machine (docs/ros2.md: on 2 loaded cores it
     # does not, and the robot can fall): the late steps are counted, never more than the ticks
     assert 0 <= sim.late_command_steps <= report["torque_ticks"]
