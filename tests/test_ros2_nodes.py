@@ -197,5 +197,6 @@ def test_the_realtime_simulator_keeps_the_wall_clock():
     # (never ahead of its slots; how far behind depends on the machine's load: 1.0 s quiet, 1.5 s in CI)
     assert 0.999 <= sim.wall_s < 3.0 and time.perf_counter() - start > sim.wall_s
     # whether the controller keeps up depends on the machine (docs/ros2.md: on 2 loaded cores it
-    # does not, and the robot can fall): the late steps are counted, never more than the ticks
-    assert 0 <= sim.late_command_steps <= report["torque_ticks"]
+    # does not, and the robot can fall): the late steps are counted among the steps that take commands
+    # (torque and servo ticks: about 515 a second at the default rates, sim.loop_clock)
+    assert 500 <= sim.command_steps <= 530 and 0 <= sim.late_command_steps <= sim.command_steps

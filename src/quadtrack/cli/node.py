@@ -134,6 +134,6 @@ def main(args: argparse.Namespace) -> int:
         finally:
             node.close()
     print(json.dumps({"steps": outcome.steps, "wall_s": outcome.wall_s, "fell": outcome.fell,
-                      "late_command_steps": outcome.late_command_steps,
+                      "command_steps": outcome.command_steps, "late_command_steps": outcome.late_command_steps,
                       "latency_ms": outcome.latency, "controller": outcome.controller}, indent=2))
     return 0

@@ -55,7 +55,8 @@ STARTUP_TIMEOUT_S = 900.0
 class SimOutcome:
     """What the simulator node measured: the joined log, the controller's final report (``/quadtrack/loop``
     values), the latency of the commands and internals it received, wall time, whether the
-    robot fell, and (``realtime``) the command steps whose commands had not come by their deadline."""
+    robot fell, the steps that took commands, and (``realtime``) those of them whose commands had
+    not come by their deadline."""
 
     log: RunLog
     controller: dict = field(default_factory=dict)
@@ -63,6 +64,7 @@ class SimOutcome:
     wall_s: float = 0.0
     steps: int = 0
     fell: bool = False
+    command_steps: int = 0
     late_command_steps: int = 0
 
 
@@ -193,7 +195,8 @@ class SimNode:
         report = T.diagnostic_values(self.inbox.take(T.LOOP))
         ticks = int(report.get("servo_ticks", "0"))
         rows = self._wait_for_rows(ticks)
-        return SimOutcome(self._join(rows), report, self.inbox.latency_stats(), wall, n, bool(fell), self.late)
+        return SimOutcome(self._join(rows), report, self.inbox.latency_stats(), wall, n, bool(fell),
+                          self.commands_taken, self.late)
 
     def _wait_for_rows(self, ticks: int) -> list:
         rows = []

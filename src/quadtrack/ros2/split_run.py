@@ -78,7 +78,7 @@ def simulator_via(kind: str, control_command: list[str], realtime: bool = False)
         if child.returncode != 0:
             raise ConfigError(f"the controller node exited with {child.returncode}: see {out_dir / 'control_node.log'}")
         extra = {"via": kind, "fell": outcome.fell, "physics_steps": outcome.steps,
-                 "late_command_steps": outcome.late_command_steps,
+                 "command_steps": outcome.command_steps, "late_command_steps": outcome.late_command_steps,
                  "latency_ms": {**outcome.latency, **_controller_latency(outcome.controller)},
                  "controller_loop": {k: _number(v) for k, v in outcome.controller.items()
                                      if not k.startswith("latency ")}}
