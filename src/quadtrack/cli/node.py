@@ -40,7 +40,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="reach other hosts (DDS on --interface with multicast; Zenoh endpoints as given): "
                              "anyone on that network can then command the robot (docs/ros2.md)")
     parser.add_argument("--interface", default="lo", help="DDS network interface with --lan (e.g. eth0)")
-    parser.add_argument("--realtime", action="store_true", help="sim: pace the simulator by the wall clock")
+    parser.add_argument("--realtime", action="store_true",
+                        help="sim: pace the simulator by the wall clock; control: the robot is on the wall clock "
+                             "(take the newest sensors when behind, docs/ros2.md)")
     parser.add_argument("--harness", action="store_true",
                         help="control: wait for a subscriber of the internals too (quadtrack run --via)")
     parser.add_argument("--bag", type=Path, default=None, metavar="PATH.mcap",
@@ -111,6 +113,8 @@ def open_node_transport(args: argparse.Namespace, config, node: str):
 
 def main(args: argparse.Namespace) -> int:
     if args.from_bag is not None:
+        if args.realtime:
+            raise ConfigError("--realtime: a replay runs on the bag's clock, not the wall clock")
         return replay(args)
     transport_config(args)  # bad transport settings first
     config = run_config(args)
@@ -118,11 +122,10 @@ def main(args: argparse.Namespace) -> int:
         from quadtrack.ros2.control_node import run_control
 
         with open_node_transport(args, config, "quadtrack_control") as transport:
-            report = run_control(config, transport, timeout_s=args.timeout, harness=args.harness)
+            report = run_control(config, transport, timeout_s=args.timeout, harness=args.harness,
+                                 realtime=args.realtime)
         print(json.dumps(report, indent=2))
         return 0
-    if args.realtime and args.role != "sim":
-        raise ConfigError("--realtime paces the simulator: use it with node sim")
     from quadtrack.ros2.control_node import check_node_config
     from quadtrack.ros2.sim_node import SimNode
 

@@ -56,18 +56,26 @@ class _TimedRobot(RemoteRobot):
         self.torque_ticks = 0
         self.misses = 0
         self.servo_tick_misses = 0  # of ``misses``: on a step that also ran the servo (30 Hz)
+        self.dropped_torque_ticks = 0  # of ``misses``: stale torque ticks, dropped (realtime)
+        self.servo_after_commands = 0  # servo ticks run after their torque tick's commands (realtime)
         self.received_at = time.perf_counter()
-        #: publications that wait until this step's commands are out (the internals: they are not
-        #: what the robot waits for)
-        self.deferred: list = []
 
     def _receive(self, first_timeout_s: float | None = None) -> None:
         super()._receive(first_timeout_s)
         self.received_at = self.inbox.last_arrival.get(T.JOINTS, time.perf_counter())
 
+    def after_commands(self, fn) -> bool:
+        deferred = super().after_commands(fn)
+        self.servo_after_commands += deferred
+        return deferred
+
     def step(self) -> None:
         self.send_commands()
-        if self.now.commands:
+        if self.now.torque and self.stale:  # its sensors were dropped: no commands of its own
+            self.torque_ticks += 1
+            self.misses += 1
+            self.dropped_torque_ticks += 1
+        elif self.now.commands:
             busy = time.perf_counter() - self.received_at
             self.compute_s.append(busy)
             if self.now.torque:
@@ -75,19 +83,20 @@ class _TimedRobot(RemoteRobot):
                 if busy > self.torque_period:
                     self.misses += 1
                     self.servo_tick_misses += self.now.camera
-        for publish in self.deferred:
-            publish()
-        self.deferred.clear()
+        self.run_deferred()
         self.advance()
 
 
-def run_control(config: RunConfig, transport, timeout_s: float = 60.0, harness: bool = False, inbox=None) -> dict:
+def run_control(config: RunConfig, transport, timeout_s: float = 60.0, harness: bool = False, inbox=None,
+                realtime: bool = False) -> dict:
     """Run the controller of ``config`` against the robot node on ``transport``; returns its report.
 
     It starts once a subscriber of each command topic is there (the robot's driver), and with
     ``harness`` also of ``/quadtrack/behaviour`` and ``/quadtrack/loop`` (the simulator node of
     ``quadtrack run --via``, which builds the run's log from them).  ``inbox``: where the sensors
-    come from (default: ``transport``'s subscriptions; a replay's bag, ``ros2.replay``)."""
+    come from (default: ``transport``'s subscriptions; a replay's bag, ``ros2.replay``).
+    ``realtime``: the robot runs on the wall clock (``RemoteRobot``: stale sensors are dropped when
+    the controller is behind, and a torque tick's servo work waits until its commands are out)."""
     from quadtrack.experiments.run.dynamic_run import build_stack, warm_up_controllers
     from quadtrack.locomotion.blas_threads import limit_blas_threads
     from quadtrack.robot.catalog import resolve_robot
@@ -102,7 +111,7 @@ def run_control(config: RunConfig, transport, timeout_s: float = 60.0, harness: 
     torque_every = steps_per_tick(config.rates.torque_hz, dt)
     remote = _TimedRobot(transport, robot, dt, steps_per_tick(config.rates.servo_hz, dt), timeout_s=timeout_s,
                          torque_period=torque_every * dt, inbox=inbox, features=config.features,
-                         exchange=step_exchange(config.rates, dt))
+                         exchange=step_exchange(config.rates, dt), realtime=realtime)
     stack = build_stack(config, robot, remote, sim_cfg, model)
     est_clock, _, tau_clock = stack.runner.clocks
     if (est_clock.period, tau_clock.period) != (remote.exchange.estimator.period, remote.exchange.torque.period):
@@ -172,6 +181,9 @@ def run_control(config: RunConfig, transport, timeout_s: float = 60.0, harness: 
     report = {"servo_ticks": ticks, "steps": remote.k, "wall_s": wall,
               "torque_ticks": n_torque, "deadline_misses": remote.misses,
               "deadline_misses_on_servo_ticks": remote.servo_tick_misses,
+              "realtime": realtime, "dropped_sensor_steps": remote.dropped_steps,
+              "dropped_torque_ticks": remote.dropped_torque_ticks,
+              "servo_ticks_after_commands": remote.servo_after_commands,
               "deadline_miss_fraction": remote.misses / max(1, n_torque),
               "step_compute_ms_p50": float(np.percentile(compute, 50)) if compute.size else float("nan"),
               "step_compute_ms_p99": float(np.percentile(compute, 99)) if compute.size else float("nan"),

@@ -59,6 +59,19 @@ class Inbox:
     def take(self, topic: str, timeout_s: float | None = None):
         """The oldest queued message of ``topic``, waiting for one up to ``timeout_s`` (default the
         inbox's); raises ``LinkTimeout``, at once when ``alive()`` (if set) says the peer has gone."""
+        return self.ser.deserialize(self.types[topic], self._pop(topic, timeout_s))
+
+    def discard(self, topic: str, timeout_s: float | None = None) -> None:
+        """Drop the oldest queued message of ``topic`` undecoded (waiting for it as :meth:`take`):
+        a loop that is behind skips a stale step's sensors (``RemoteRobot``)."""
+        self._pop(topic, timeout_s)
+
+    def queued(self, topic: str) -> int:
+        """How many messages of ``topic`` are queued now (none waited for)."""
+        with self.cond:
+            return len(self.queues[topic])
+
+    def _pop(self, topic: str, timeout_s: float | None) -> bytes:
         wait = self.timeout_s if timeout_s is None else timeout_s
         end = time.monotonic() + wait
         with self.cond:
@@ -70,7 +83,7 @@ class Inbox:
                     raise LinkTimeout(f"the other node has stopped (waiting for {topic})")
                 self.cond.wait(min(left, 0.5))
             cdr, self.last_arrival[topic] = self.queues[topic].popleft()
-        return self.ser.deserialize(self.types[topic], cdr)
+        return cdr
 
     def take_newest(self, topic: str, count: int, until: float):
         """The newest queued message of ``topic`` (older ones are dropped), once ``count`` messages

@@ -12,9 +12,23 @@ torque and servo ticks, the gripper on servo ticks.
 Time: the simulator's clock is MuJoCo's, ``t_{k+1} = t_k + dt`` in float64; this class advances
 its own time the same way and checks it against each ``/clock`` stamp (to the ns), so the
 controller computes with bit-for-bit the times it would have in process.
+
+On the wall clock (``realtime``, a simulator node paced as a robot is) a controller that is behind
+does what a robot's driver does: it takes the newest sensors and drops the stale ones.  A sensor
+step is *stale* when the sensors of a later torque tick are already queued: its own torque
+deadline (one torque period after it) has then passed, so its loops would only delay the tick
+that can still be met.  The runner skips a stale step's loops (``Robot.stale``), its sensors are
+dropped undecoded, and on a command step the held commands are sent, so that the simulator,
+which matches commands to its command steps in order, stays in step.  A servo tick is never
+stale: the servo integrates at its fixed period.  The estimator's next update integrates the
+whole interval: its time step is the difference of the IMU stamps, which stay the simulator's.
+Also on the wall clock, a torque tick's servo work runs once its commands are out
+(``after_commands``): the torque loop uses the servo's output of the tick before.
 """
 
 from __future__ import annotations
+
+from collections import deque
 
 import numpy as np
 
@@ -45,13 +59,21 @@ class RemoteRobot(Robot):
             (the points of ``/camera/features``, :meth:`read_features`).
         exchange: the steps sensors and commands cross on (the run's ``sim.loop_clock.step_exchange``);
             default every step.
+        realtime: the robot runs on the wall clock: drop stale sensors, and run a torque tick's
+            servo work after its commands (module docstring).  Off (the simulator's clock):
+            every step's sensors are waited for and used, in order.
     """
 
     def __init__(self, transport, desc, dt: float, servo_every: int, timeout_s: float = 30.0, inbox=None,
-                 features: str = "image", exchange: StepExchange | None = None):
+                 features: str = "image", exchange: StepExchange | None = None, realtime: bool = False):
         self.desc, self._dt, self.servo_every = desc, float(dt), int(servo_every)
         self.exchange = exchange or StepExchange(1.0 / dt, 1.0 / dt, servo_every)
+        self.realtime = bool(realtime)
         self.now = None  # this step's ``Exchange``
+        self._ahead: deque = deque()  # (time, exchange) of the next steps, computed ahead (``_peek``)
+        self._stale = False
+        self.dropped_steps = 0  # sensor steps dropped as stale
+        self.deferred: list = []  # what runs once this step's commands are out
         self.dof = desc.arm.dof
         inputs = T.control_inputs(features)
         self.camera_topic = inputs[-1]
@@ -120,6 +142,17 @@ class RemoteRobot(Robot):
     def read_camera(self) -> CameraFrame | None:
         return self.frame
 
+    @property
+    def stale(self) -> bool:
+        return self._stale
+
+    def after_commands(self, fn) -> bool:
+        """On the wall clock, run ``fn()`` once a torque tick's commands are out (True); else False."""
+        if not (self.realtime and self.now.torque):
+            return False
+        self.deferred.append(fn)
+        return True
+
     def read_features(self) -> FeatureFrame | None:
         """The newest feature points received (``/camera/features``), or None before the first."""
         return self.features
@@ -137,7 +170,14 @@ class RemoteRobot(Robot):
         """Publish this step's commands (held torques are sent again), then wait for the next step's
         sensors (on the steps they cross, ``exchange``)."""
         self.send_commands()
+        self.run_deferred()
         self.advance()
+
+    def run_deferred(self) -> None:
+        """What waited for this step's commands (``after_commands``), in order; what it defers
+        in turn runs too."""
+        while self.deferred:
+            self.deferred.pop(0)()
 
     def send_commands(self) -> None:
         """Publish this step's command arrays: legs and arm on a command step, the gripper on a
@@ -154,6 +194,33 @@ class RemoteRobot(Robot):
         """The next physics step: its time, and the simulator's sensors of it (waited for) if they cross."""
         self.k += 1
         self.t += self._dt  # as MuJoCo advances data.time
-        self.now = self.exchange.next(self.t)
-        if self.now.sensors:
+        self.now = self._ahead.popleft()[1] if self._ahead else self.exchange.next(self.t)
+        self._stale = self.now.sensors and self.realtime and not self.now.camera and self._newer_tick_queued()
+        if self._stale:
+            for topic in (T.JOINTS, T.IMU, T.CLOCK):
+                self.inbox.discard(topic)
+            self.dropped_steps += 1
+        elif self.now.sensors:
             self._receive()
+
+    def _newer_tick_queued(self) -> bool:
+        """Whether the sensors of a later torque tick than this step are queued (this step's
+        ``/clock`` heads the queue; each later one is a later sensor step's)."""
+        later = self.inbox.queued(T.CLOCK) - 1
+        i = 0
+        while later > 0:
+            ex = self._peek(i)
+            i += 1
+            if ex.sensors:
+                later -= 1
+                if ex.torque:
+                    return True
+        return False
+
+    def _peek(self, i: int):
+        """The exchange of the ``i``-th step after this one (0: the next), computed in order with
+        the times this class will have then."""
+        while len(self._ahead) <= i:
+            t = (self._ahead[-1][0] if self._ahead else self.t) + self._dt
+            self._ahead.append((t, self.exchange.next(t)))
+        return self._ahead[i][1]

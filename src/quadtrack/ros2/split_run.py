@@ -56,7 +56,8 @@ def simulator_via(kind: str, control_command: list[str], realtime: bool = False)
         if recorder is not None:
             raise ConfigError("--record with --via: record the topics instead (docs/ros2.md), or run in process")
         sim_cfg, options = transports(kind)
-        cmd = [*control_command, "--config", str(out_dir / "config.json"), "--harness", *options]
+        cmd = [*control_command, "--config", str(out_dir / "config.json"), "--harness", *options,
+               *(["--realtime"] if realtime else [])]
         transport = open_transport(sim_cfg, "quadtrack_sim")
         node = None
         with open(out_dir / "control_node.log", "w") as log_file:
@@ -118,7 +119,7 @@ def run_on_threads(config: RunConfig, sim_transport, control_transport, timeout_
     """Both nodes of ``config`` in this process: the simulator node on a thread of its own (its world
     renders there, and is closed there: an EGL context belongs to its thread), the controller node
     on this one, each on its transport (``ros2.memory_transport``, or two middleware sessions);
-    ``realtime``: the simulator on the wall clock.  Returns (the controller's report, the
+    ``realtime``: both on the wall clock.  Returns (the controller's report, the
     simulator's ``SimOutcome``)."""
     import threading
 
@@ -140,7 +141,7 @@ def run_on_threads(config: RunConfig, sim_transport, control_transport, timeout_
     sim = threading.Thread(target=simulate, name="quadtrack_sim")
     sim.start()
     try:
-        report = run_control(config, control_transport, timeout_s=timeout_s, harness=True)
+        report = run_control(config, control_transport, timeout_s=timeout_s, harness=True, realtime=realtime)
     finally:
         sim.join(timeout=timeout_s)
     if errors:

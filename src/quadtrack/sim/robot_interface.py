@@ -46,3 +46,15 @@ class Robot(ABC):
     @abstractmethod
     def set_gripper(self, opening: float) -> None:
         """Command the distance between the fingers (m); 0 closes the gripper."""
+
+    @property
+    def stale(self) -> bool:
+        """Whether this step's readings were dropped for newer ones: a robot on the wall clock whose
+        controller is behind (``ros2.remote_robot``); the runner then skips the step's loops and
+        the held commands act.  A simulator in process is never behind."""
+        return False
+
+    def after_commands(self, fn) -> bool:
+        """Whether this robot runs ``fn()`` itself once this step's commands are out (a robot on the
+        wall clock, for work that would delay a torque tick's deadline); False: the caller runs it now."""
+        return False

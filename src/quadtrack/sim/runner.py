@@ -39,6 +39,7 @@ from __future__ import annotations
 from array import array
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
+from functools import partial
 
 import numpy as np
 
@@ -247,6 +248,13 @@ class MultiRateRunner:
         w = self.world
         t = w.time()
         est_due, mpc_due, tau_due = self._due(t)
+        if w.stale:
+            # a robot on the wall clock dropped this step's readings for newer ones (its controller
+            # is behind): the loops would only delay the tick that can still be met; the held
+            # commands act (the clocks above have moved on, as the robot's schedule has)
+            w.step()
+            self.steps += 1
+            return
         # the encoders are read only on the steps where a loop uses them
         joints = self._read_joints(t) if (est_due or tau_due) else None
         if est_due:
@@ -397,11 +405,21 @@ class MultiRateRunner:
             tick = k % self.servo_every == 0
             if tick and requested():
                 break
-            if tick and self.servo.tick(self.world.time(), self.servo_dt, self) and on_servo_tick is not None:
-                on_servo_tick(self.world.time())
+            if tick:
+                servo_tick = partial(self._servo_tick, on_servo_tick)
+                if not self.world.after_commands(servo_tick):
+                    servo_tick()
             self.step()
             if tick and done is not None and done():
                 break
+
+    def _servo_tick(self, on_servo_tick: Callable[[float], None] | None) -> None:
+        """The servo's tick at this step, then ``on_servo_tick(t)``; before the step's loops, or on a
+        robot on the wall clock once a torque tick's commands are out (``Robot.after_commands``:
+        that tick then uses the servo's output of the tick before)."""
+        t = self.world.time()
+        if self.servo.tick(t, self.servo_dt, self) and on_servo_tick is not None:
+            on_servo_tick(t)
 
 
 def _imu_finite(imu) -> bool:
