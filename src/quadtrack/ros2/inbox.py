@@ -61,10 +61,10 @@ class Inbox:
         inbox's); raises ``LinkTimeout``, at once when ``alive()`` (if set) says the peer has gone."""
         return self.ser.deserialize(self.types[topic], self._pop(topic, timeout_s))
 
-    def discard(self, topic: str, timeout_s: float | None = None) -> None:
-        """Drop the oldest queued message of ``topic`` undecoded (waiting for it as :meth:`take`):
-        a loop that is behind skips a stale step's sensors (``RemoteRobot``)."""
-        self._pop(topic, timeout_s)
+    def take_cdr(self, topic: str, timeout_s: float | None = None) -> bytes:
+        """The oldest queued message of ``topic`` undecoded (waiting as :meth:`take`): for a caller
+        that decodes it itself (``ros2.sensor_decoder``), or drops it (a stale step's sensors)."""
+        return self._pop(topic, timeout_s)
 
     def queued(self, topic: str) -> int:
         """How many messages of ``topic`` are queued now (none waited for)."""

@@ -37,6 +37,7 @@ from quadtrack.experiments.recording.controller_topics import CommandEncoder
 from quadtrack.experiments.recording.ros_messages import serializer, stamp_ns
 from quadtrack.ros2 import topics as T
 from quadtrack.ros2.inbox import Inbox
+from quadtrack.ros2.sensor_decoder import SensorDecoder
 from quadtrack.sim.loop_clock import StepExchange
 from quadtrack.sim.robot_interface import Robot
 from quadtrack.state import CameraFrame, FeatureFrame, ImuReading, JointReading
@@ -81,6 +82,7 @@ class RemoteRobot(Robot):
         self.publishers = {t: transport.publisher(t, T.TYPES[t]) for t in T.COMMAND_TOPICS}
         self.ser = serializer()
         self.commands = CommandEncoder(self.ser)
+        self.decoder = SensorDecoder(self.ser, self.dof)
         self.k = 0
         self.t = 0.0
         self.tau_legs, self.tau_arm = np.zeros(12), np.zeros(self.dof)
@@ -102,17 +104,17 @@ class RemoteRobot(Robot):
         self._receive(timeout_s)
 
     def _receive(self, first_timeout_s: float | None = None) -> None:
-        ib = self.inbox
-        joints, imu = ib.take(T.JOINTS, first_timeout_s), ib.take(T.IMU)
+        ib, dec = self.inbox, self.decoder
+        j, j_ns = dec.joints(ib.take_cdr(T.JOINTS, first_timeout_s))
+        i, i_ns = dec.imu(ib.take_cdr(T.IMU))
         image = ib.take(self.camera_topic) if self.now.camera else None
-        clock = ib.take(T.CLOCK)
+        clock_ns = dec.clock(ib.take_cdr(T.CLOCK))
         t_ns = T.ns(self.t)
         self.exposures[t_ns] = self.t
-        for topic, stamp in ((T.CLOCK, clock.clock), (T.JOINTS, joints.header.stamp), (T.IMU, imu.header.stamp)):
-            if stamp_ns(stamp) != t_ns:
-                raise ConfigError(f"{topic} stamped {stamp_ns(stamp)} ns at step {self.k}, expected {t_ns} ns: "
+        for topic, stamp in ((T.CLOCK, clock_ns), (T.JOINTS, j_ns), (T.IMU, i_ns)):
+            if stamp != t_ns:
+                raise ConfigError(f"{topic} stamped {stamp} ns at step {self.k}, expected {t_ns} ns: "
                                   "the simulator's physics step differs from this controller's dt")
-        j, i = T.joint_reading(joints, self.dof), T.imu_reading(imu)
         self.joints = j._replace(t=self.t)
         self.imu = i._replace(t=self.t)
         self.frame = None
@@ -198,7 +200,7 @@ class RemoteRobot(Robot):
         self._stale = self.now.sensors and self.realtime and not self.now.camera and self._newer_tick_queued()
         if self._stale:
             for topic in (T.JOINTS, T.IMU, T.CLOCK):
-                self.inbox.discard(topic)
+                self.inbox.take_cdr(topic)
             self.dropped_steps += 1
         elif self.now.sensors:
             self._receive()

@@ -87,13 +87,17 @@ class BagInbox:
 
     def take(self, topic: str, timeout_s: float | None = None):
         """The next recorded message of ``topic``; ``LinkTimeout`` when the bag has no more."""
+        return self.ser.deserialize(self.types[topic], self.take_cdr(topic, timeout_s))
+
+    def take_cdr(self, topic: str, timeout_s: float | None = None) -> bytes:
+        """The next recorded message of ``topic``, undecoded."""
         try:
             _, _, message = next(self._iters[topic])
         except StopIteration:
             raise LinkTimeout(f"{self.path} has no more {topic} messages (after {self.counts[topic]})") from None
         self.counts[topic] += 1
         self.last_arrival[topic] = time.perf_counter()
-        return self.ser.deserialize(self.types[topic], message.data)
+        return bytes(message.data)
 
     def drain(self, topic: str) -> list:
         return []

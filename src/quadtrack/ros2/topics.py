@@ -111,9 +111,14 @@ def joint_arrays(j: JointReading, fingers, efforts) -> tuple[np.ndarray, np.ndar
 
 def joint_reading(msg, dof: int) -> JointReading:
     """The controller's ``JointReading`` of a decoded ``/joint_states`` (legs, arm, fingers order)."""
-    q, dq = np.asarray(msg.position, float), np.asarray(msg.velocity, float)
+    return joint_reading_of(stamp_ns(msg.header.stamp), msg.position, msg.velocity, dof)
+
+
+def joint_reading_of(t_ns: int, position, velocity, dof: int) -> JointReading:
+    """The ``JointReading`` of ``/joint_states``' stamp (ns) and position and velocity arrays."""
+    q, dq = np.asarray(position, float), np.asarray(velocity, float)
     grip = q[12 + dof:14 + dof]
-    return JointReading(stamp_ns(msg.header.stamp) * 1e-9, q[:12].copy(), dq[:12].copy(), q[12:12 + dof].copy(),
+    return JointReading(t_ns * 1e-9, q[:12].copy(), dq[:12].copy(), q[12:12 + dof].copy(),
                         dq[12:12 + dof].copy(), float(grip[0] + grip[1]))
 
 
@@ -133,10 +138,17 @@ def imu_orientation(imu: ImuReading) -> tuple[tuple, list[float]]:
 
 
 def imu_reading(msg) -> ImuReading:
-    o = msg.orientation
-    quat = None if msg.orientation_covariance[0] == -1.0 else np.array([o.w, o.x, o.y, o.z])
-    g, a = msg.angular_velocity, msg.linear_acceleration
-    return ImuReading(stamp_ns(msg.header.stamp) * 1e-9, np.array([g.x, g.y, g.z]), np.array([a.x, a.y, a.z]), quat)
+    o, g, a = msg.orientation, msg.angular_velocity, msg.linear_acceleration
+    return imu_reading_of(stamp_ns(msg.header.stamp), (o.x, o.y, o.z, o.w), msg.orientation_covariance[0],
+                          (g.x, g.y, g.z), (a.x, a.y, a.z))
+
+
+def imu_reading_of(t_ns: int, xyzw, covariance0: float, gyro, accel) -> ImuReading:
+    """The ``ImuReading`` of ``/imu``'s stamp (ns), orientation (x, y, z, w), its covariance's first
+    entry (-1: no orientation), angular velocity and linear acceleration (3,)."""
+    x, y, z, w = xyzw
+    quat = None if covariance0 == -1.0 else np.array([w, x, y, z], float)
+    return ImuReading(t_ns * 1e-9, np.array(gyro, float), np.array(accel, float), quat)
 
 
 def image_msg(frame: CameraFrame | None, t: float) -> dict:

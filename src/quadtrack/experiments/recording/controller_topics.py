@@ -31,6 +31,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from quadtrack.experiments.measure.run_log import RunLog
+from quadtrack.experiments.recording.cdr_template import CdrTemplate
 from quadtrack.experiments.recording.ros_messages import header
 
 LEG_CMD, ARM_CMD, GRIPPER_CMD = "/leg_effort_controller/commands", "/arm_effort_controller/commands", \
@@ -96,8 +97,8 @@ def command_messages(tau_legs, tau_arm, gripper: float | None) -> dict[str, dict
 
 class CommandEncoder:
     """The CDR bytes of the three command arrays, each physics step: ``command_messages``' content,
-    with each array's layout built once (typed, per dimension) and only the values new each step,
-    so that the torque loop does not rebuild the same layout from dicts 1000 times a second.
+    from one ``CdrTemplate`` per array layout (label and size), so that the torque loop writes only
+    the new values instead of serializing the same layout 500 times a second.
 
     Args:
         ser: the serializer (``ros_messages.Serializer``).
@@ -105,14 +106,14 @@ class CommandEncoder:
 
     def __init__(self, ser):
         self.ser = ser
-        self._cls = ser.store.types[F64]
-        self._layouts: dict[tuple[str, int], object] = {}
+        self._templates: dict[tuple[str, int], CdrTemplate] = {}
 
-    def _layout(self, label: str, size: int):
+    def _template(self, label: str, size: int) -> CdrTemplate:
         key = (label, size)
-        if key not in self._layouts:
-            self._layouts[key] = self.ser.build(F64, array_msg(np.zeros(size), (label, size))).layout
-        return self._layouts[key]
+        if key not in self._templates:
+            message = self.ser.build(F64, array_msg(np.zeros(size), (label, size)))
+            self._templates[key] = CdrTemplate(self.ser, F64, message, ("data",))
+        return self._templates[key]
 
     def encode(self, tau_legs, tau_arm, gripper: float | None, with_gripper: bool = True) -> dict[str, bytes]:
         """Topic -> CDR bytes of the three command arrays (as ``command_messages``); without
@@ -122,7 +123,7 @@ class CommandEncoder:
                   (GRIPPER_CMD, "gripper", [] if gripper is None else [gripper]))
         for topic, label, values in arrays[:3 if with_gripper else 2]:
             v = np.array(values, dtype=np.float64).reshape(-1)
-            out[topic] = self.ser.serialize(F64, self._cls(layout=self._layout(label, v.size), data=v))
+            out[topic] = self._template(label, v.size).encode({"data": v})
         return out
 
 
