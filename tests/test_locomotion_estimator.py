@@ -135,3 +135,25 @@ def test_batched_measurement_equals_the_per_leg_formula():
             assert np.allclose(r[[3 * i, 12 + 3 * i, 24 + i]],
                                weight[i] * np.array([CFG.foot_position_noise, CFG.foot_velocity_noise,
                                                      CFG.foot_height_noise]) ** 2, rtol=1e-15)
+
+
+
+def test_each_update_integrates_the_interval_of_its_stamps(monkeypatch):
+    # a controller on the wall clock that drops stale samples (ros2.remote_robot) updates the filter
+    # at irregular stamps: each prediction spans the interval since the last update (the first one
+    # period; a gap longer than MAX_GAP_PERIODS periods, a paused robot, that many)
+    from quadtrack.locomotion import estimator as E
+
+    spans, step = [], E.EK.filter_step
+    monkeypatch.setattr(E.EK, "filter_step", lambda *args: spans.append(args[-1]) or step(*args))
+    R, p0 = np.eye(3), np.array([0.0, 0.0, 0.40])
+    q0, _ = _joints_for(p0, R, _feet(p0))
+    est = LinearKalmanEstimator(LEGS, CFG)
+    est.reset(p0, np.zeros(3), R, q0.reshape(-1))
+    stamps = [0.0, 0.0025, 0.005, 0.025, 0.0275, 0.06, 0.06, 1.06]  # gaps of 20, 32.5 ms, none, 1 s
+    for t in stamps:
+        est.update(t, matrix_to_quat(R), np.zeros(3), np.array([0.0, 0.0, 9.81]), q0.reshape(-1), np.zeros(12),
+                   np.ones(4))
+    expected = [CFG.dt, *np.diff(stamps)]
+    expected[6], expected[7] = CFG.dt, E.MAX_GAP_PERIODS * CFG.dt  # no time passed: one period; a pause: capped
+    assert spans == expected

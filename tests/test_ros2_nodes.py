@@ -26,9 +26,10 @@ class _Desc:
         dof = 6
 
 
-def _sensors(bus, t: float, with_image: bool, stamp_t: float | None = None):
+def _sensors(bus, t: float, with_image: bool, stamp_t: float | None = None, q_legs: float | None = None):
     ser, stamp = serializer(), t if stamp_t is None else stamp_t
-    j = JointReading(stamp, np.arange(12.0), -np.arange(12.0), np.ones(6), np.zeros(6), 0.0)
+    q = np.arange(12.0) if q_legs is None else np.full(12, q_legs)
+    j = JointReading(stamp, q, -np.arange(12.0), np.ones(6), np.zeros(6), 0.0)
     pub = MemoryTransport(bus)
     pub.publisher(T.JOINTS, "").publish(ser.serialize(T.TYPES[T.JOINTS], T.joint_state_msg(
         j, [f"j{i}" for i in range(20)], [0.01, 0.015], np.zeros(20))))
@@ -86,6 +87,48 @@ def test_remote_robot_exchanges_only_on_the_steps_a_loop_is_due():
     with pytest.raises(LinkTimeout, match="/joint_states"):
         robot.step()  # step 2's torques; step 3 (the estimator's) waits for sensors that never come
     assert [len(sent[t]) for t in T.COMMAND_TOPICS] == [2, 2, 1]
+
+
+@pytest.mark.parametrize("realtime, servo_every, stale_steps", [
+    (True, 33, (2, 3, 4, 5, 6)),  # each of them has a later torque tick queued
+    (True, 4, (2, 3, 5, 6)),  # step 4, a servo tick, is never dropped: the servo integrates its period
+    (False, 33, ()),  # on the simulator's clock every step's sensors are used, in order
+])
+def test_a_controller_behind_the_wall_clock_takes_the_newest_sensors(realtime, servo_every, stale_steps):
+    from quadtrack.ros2.control_node import _TimedRobot
+    from quadtrack.sim.loop_clock import StepExchange
+    from quadtrack.sim.rates import Rates
+
+    bus, ser, sent = {}, serializer(), []
+    bus[T.LEG_CMD] = [lambda cdr, info: sent.append(ser.deserialize(T.F64, cdr).data[0])]
+    robot = _TimedRobot(MemoryTransport(bus), _Desc, dt=0.001, servo_every=servo_every, timeout_s=0.2,
+                        exchange=StepExchange(Rates.torque_hz, Rates.estimator_hz, servo_every), realtime=realtime,
+                        torque_period=0.002)
+    times = [0.0]
+    for _ in range(8):
+        times.append(times[-1] + 0.001)  # the simulator's float times
+    _sensors(bus, 0.0, with_image=True, q_legs=0.0)
+    robot.start()
+    # the controller was busy: the sensors of steps 2 to 8 are all queued (default rates: torque
+    # ticks at 2, 4, 6, 8 ms, the estimator at 3, 5, 8 ms; steps 1 and 7 carry none)
+    for k in (2, 3, 4, 5, 6, 8):
+        _sensors(bus, times[k], with_image=k % servo_every == 0, q_legs=float(k))
+    robot.set_leg_torques(np.full(12, 7.0))
+    seen = {}
+    while robot.k < 8:
+        robot.step()
+        if robot.now.sensors:
+            seen[robot.k] = "dropped" if robot.stale else robot.read_joints().q_legs[0]
+    assert seen == {k: "dropped" if k in stale_steps else float(k) for k in (2, 3, 4, 5, 6, 8)}
+    assert robot.dropped_steps == len(stale_steps) and robot.inbox.queued(T.CLOCK) == 0
+    # the estimator's next update integrates from the last one taken: its stamps are the simulator's
+    assert robot.read_imu().t == times[8] and robot.read_joints().t == times[8]
+    # a dropped torque tick is a deadline miss, with no compute of its own; the held commands are
+    # sent for it, so that the simulator, which takes one command set per command step, stays in step
+    dropped_ticks = sum(k in (2, 4, 6) for k in stale_steps)
+    assert robot.dropped_torque_ticks == dropped_ticks and robot.misses >= dropped_ticks
+    assert robot.torque_ticks == 4 and len(robot.compute_s) == 4 - dropped_ticks
+    assert sent == [7.0] * 4  # steps 0, 2, 4, 6 (step 8's are not sent yet)
 
 
 def test_remote_robot_refuses_another_clock():

@@ -42,6 +42,9 @@ from quadtrack.locomotion import estimator_kernels as EK
 
 Array = np.ndarray
 
+#: the longest interval one update integrates, in nominal periods (0.1 s at 400 Hz)
+MAX_GAP_PERIODS = 40
+
 
 @dataclass(frozen=True)
 class EstimatorConfig:
@@ -184,10 +187,12 @@ class LinearKalmanEstimator:
             z0 = c.ground_height + c.foot_radius - float(np.mean((R @ feet_B.T)[2]))
             self.reset(np.array([0.0, 0.0, z0]), np.zeros(3), R, q_legs)
 
-        # the measured interval: a 400 Hz clock on a 1 kHz physics step ticks every 2 or 3 ms
+        # the measured interval: a 400 Hz clock on a 1 kHz physics step ticks every 2 or 3 ms, and a
+        # controller on the wall clock that dropped stale samples (ros2.remote_robot) integrates
+        # the whole gap between the stamps; at most MAX_GAP_PERIODS periods (a robot paused longer)
         dt = self._dt
-        if self._t_prev is not None and 0.0 < t - self._t_prev < 5.0 * dt:
-            dt = t - self._t_prev
+        if self._t_prev is not None and t > self._t_prev:
+            dt = min(t - self._t_prev, MAX_GAP_PERIODS * dt)
         self._t_prev = t
         x, self.P, R, extras = EK.filter_step(
             self.model, self.x, self.P, np.asarray(imu_quat, float), np.asarray(accel, float), gyro,
