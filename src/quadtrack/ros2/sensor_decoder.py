@@ -6,7 +6,7 @@ Up to 700 sensor sets a second cross; ``rosbags`` decodes a ``JointState`` of 20
 when the serializer's bytes of it are the bytes received (the same layout and padding), it becomes
 that topic's ``CdrTemplate``: later messages of the same layout (same joint names, same array
 lengths) are read at the template's byte ranges, and any other message goes through the
-serializer again (and becomes the new template).  The readings are the same as
+serializer again (and becomes the new template, up to ``MAX_TEMPLATES`` per topic).  The readings are the same as
 ``topics.joint_reading`` / ``imu_reading`` of the decoded message (``tests/test_cdr_template.py``).
 """
 
@@ -18,8 +18,11 @@ from quadtrack.experiments.recording.ros_messages import stamp_ns
 from quadtrack.ros2 import topics as T
 from quadtrack.state import ImuReading, JointReading
 
+#: templates a topic may need before it is decoded by the serializer only (a sender whose other
+#: fields change too would otherwise cost a template build per message)
+MAX_TEMPLATES = 3
 #: the fields that change from one message to the next, per topic
-FIELDS = {T.JOINTS: ("header.stamp", "position", "velocity"),
+FIELDS = {T.JOINTS: ("header.stamp", "position", "velocity", "effort"),
           T.IMU: ("header.stamp", "orientation", "orientation_covariance", "angular_velocity",
                   "linear_acceleration"),
           T.CLOCK: ("clock",)}
@@ -36,6 +39,7 @@ class SensorDecoder:
     def __init__(self, ser, dof: int):
         self.ser, self.dof = ser, int(dof)
         self.templates: dict[str, CdrTemplate | None] = {}
+        self.built: dict[str, int] = {}  # templates built per topic
         self.by_template = 0  # messages read by template (the others: by the serializer)
 
     def _values(self, topic: str, cdr: bytes):
@@ -47,6 +51,9 @@ class SensorDecoder:
             return values, None
         msgtype = T.TYPES[topic]
         msg = self.ser.deserialize(msgtype, cdr)
+        if self.built.get(topic, 0) >= MAX_TEMPLATES:
+            return None, msg
+        self.built[topic] = self.built.get(topic, 0) + 1
         try:
             template = CdrTemplate(self.ser, msgtype, msg, FIELDS[topic])
         except ConfigError:
