@@ -49,7 +49,8 @@ def test_a_template_reads_only_messages_of_its_layout():
     ser, rng = serializer(), np.random.default_rng(6)
     msgtype = T.TYPES[T.JOINTS]
     first = _joints(rng, 0.0)
-    tmpl = CdrTemplate(ser, msgtype, ser.deserialize(msgtype, first), ("header.stamp", "position", "velocity", "effort"))
+    fields = ("header.stamp", "position", "velocity", "effort")
+    tmpl = CdrTemplate(ser, msgtype, ser.deserialize(msgtype, first), fields)
     cdr = _joints(rng, 12.3456789)
     v, msg = tmpl.decode(cdr), ser.deserialize(msgtype, cdr)
     assert v["header.stamp"] == stamp_ns(msg.header.stamp) == 12_345_678_900
@@ -64,7 +65,7 @@ def test_a_template_reads_only_messages_of_its_layout():
 def test_the_sensor_decoder_reads_what_the_serializer_reads():
     ser, rng = serializer(), np.random.default_rng(7)
     dec = SensorDecoder(ser, dof=6)
-    for k, t in enumerate((0.0, 0.001, 0.0025, 7.25)):
+    for t in (0.0, 0.001, 0.0025, 7.25):
         cdr = _joints(rng, t)
         reading, t_ns = dec.joints(cdr)
         expected = T.joint_reading(ser.deserialize(T.TYPES[T.JOINTS], cdr), 6)
