@@ -19,6 +19,7 @@ import dataclasses
 import functools
 import gc
 import time
+from collections import deque
 
 import numpy as np
 
@@ -59,6 +60,9 @@ class _TimedRobot(RemoteRobot):
         self.dropped_torque_ticks = 0  # of ``misses``: stale torque ticks, dropped (realtime)
         self.servo_after_commands = 0  # servo ticks run after their torque tick's commands (realtime)
         self.received_at = time.perf_counter()
+        #: publications that are not what the robot waits for (the internals): one runs per step,
+        #: once the step's commands and deferred work are done
+        self.backlog: deque = deque()
 
     def _receive(self, first_timeout_s: float | None = None) -> None:
         super()._receive(first_timeout_s)
@@ -84,6 +88,8 @@ class _TimedRobot(RemoteRobot):
                     self.misses += 1
                     self.servo_tick_misses += self.now.camera
         self.run_deferred()
+        if self.backlog:
+            self.backlog.popleft()()
         self.advance()
 
 
@@ -140,8 +146,9 @@ def run_control(config: RunConfig, transport, timeout_s: float = 60.0, harness: 
                                       "pose": {"pose": {"position": T.vec(position),
                                                         "orientation": T.xyzw_dict(_xyzw(R_I_B))}},
                                       "twist": {"twist": {"linear": T.vec(velocity), "angular": T.vec(omega_body)}}}
-        for topic, message in internals.items():
-            publish(topic, message)
+        # one message a step (``_TimedRobot.backlog``): serializing all six at once (about 1 ms)
+        # would hold up the next steps' deadlines
+        remote.backlog.extend(functools.partial(publish, topic, message) for topic, message in internals.items())
 
     def record_and_publish(k: int, t: float, out, base: BaseState, q_arm, pose: tuple, grf, mpc_ms: float) -> None:
         log.record(k, t=t, out=out, base=base, q_arm=q_arm, ee=None, target=nan3, target_velocity=nan3,
@@ -155,9 +162,10 @@ def run_control(config: RunConfig, transport, timeout_s: float = 60.0, harness: 
         mpc_ms = runner.mpc_ms[-1] if runner.mpc_ms else np.nan
         pose = (est.position.copy(), est.R_I_B.copy(), est.velocity.copy(), est.omega_body.copy())
         base = BaseState(base.R_I_B.copy(), base.omega_B.copy(), base.v_B.copy())
-        # logged, built, serialized and sent once this step's commands are out: the torque loop
-        # does not wait on them (what this step's loops change is copied now)
-        remote.deferred.append(functools.partial(record_and_publish, ticks, t, out, base, np.array(loop.joints.q_arm),
+        # logged, built, serialized and sent once this step's commands are out, one piece a step
+        # (``_TimedRobot.backlog``): the torque loop does not wait on them (what this step's loops
+        # change is copied now)
+        remote.backlog.append(functools.partial(record_and_publish, ticks, t, out, base, np.array(loop.joints.q_arm),
                                                  pose, stack.loco.grf.copy(), mpc_ms))
         ticks += 1
 
@@ -175,6 +183,8 @@ def run_control(config: RunConfig, transport, timeout_s: float = 60.0, harness: 
     wall0 = time.perf_counter()
     runner.run(config.duration, on_servo_tick)
     wall = time.perf_counter() - wall0
+    while remote.backlog:
+        remote.backlog.popleft()()
     compute = np.asarray(remote.compute_s) * 1e3
     ms = np.asarray(runner.mpc_ms) if runner.mpc_ms else np.array([np.nan])
     n_torque = remote.torque_ticks
