@@ -96,3 +96,14 @@ def test_kernel_warm_up_leaves_the_world_as_it_was():
     np.testing.assert_array_equal(world.data.ctrl, ctrl)
     assert world.noise_state == noise
     world.close()
+
+
+def test_a_run_without_a_grasp_holds_the_gripper_open_at_the_approach_width():
+    # the world starts the fingers half open (0.045 m of 0.09); the servo then holds them at
+    # grasp_config.open_width, so that the object at the grasp point fits between them
+    config = _config("line-0.3", 1.0, features="ground-truth")
+    assert not config.grasp and config.grasp_config.open_width == 0.08
+    log, _, _ = run_dynamic(config)
+    opening = log.data["gripper_opening"]
+    assert opening[0] < 0.07  # still opening at the first logged tick (measured 0.066)
+    assert opening[-1] == pytest.approx(0.08, abs=1e-3)

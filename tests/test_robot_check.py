@@ -153,3 +153,21 @@ def test_without_a_nominal_height_the_standing_height_is_derived(tmp_path, expor
         longer.append(dataclasses.replace(c, anchors=(c.anchors[0], c.anchors[1], tuple(knee)), foot=tuple(foot)))
     z1, r = float(desc.leg_chains[0].anchors[1][2]), float(desc.leg_chains[0].foot_radius)
     assert derived_standing_height(longer) == pytest.approx(1.2 * (0.40 + z1 - r) - z1 + r, abs=1e-9)
+
+
+def test_the_grasp_clearance_finds_fingers_that_stand_against_the_object(capsys):
+    # the built-in hand open at its approach width takes the 4 x 4 x 5 cm object at the grasp site;
+    # opened only 1 cm, each finger's inner face (at 5 mm from the site) stands 15 mm inside it
+    from quadtrack.experiments.debug.grasp_clearance import clearance_warning, grasp_clearance
+
+    robot = default_robot()
+    open_hand = grasp_clearance(robot, robot.description, 0.08)
+    assert open_hand["touches"] == [] and open_hand["penetration_m"] == 0.0
+    assert clearance_warning(open_hand) is None
+    shut = grasp_clearance(robot, robot.description, 0.01)
+    assert shut["touches"] == ["finger_left", "finger_right"]
+    assert shut["penetration_m"] == pytest.approx(0.015, abs=2e-4)
+    line = clearance_warning(shut)
+    assert line.startswith("warning: the open hand touches") and "finger_left, finger_right; 15.0 mm" in line
+    assert main(["robot", "check", "aliengo-kinova", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["grasp_clearance"]["touches"] == []

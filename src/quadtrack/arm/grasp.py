@@ -24,7 +24,7 @@ class GraspConfig:
     """Attributes:
         close_distance: metric error (m) under which the end effector counts as on the target.
         dwell: how long (s) it must stay there before the gripper closes.
-        open_width: finger opening while approaching (m).
+        open_width: finger opening while approaching (m), and all through a run that does not grasp.
         hold_time: time (s) the object must stay held for a success.
         settle: time (s) after closing at which the fingers' opening is read.
         min_held_opening: finger opening (m) above which the closed gripper holds something.

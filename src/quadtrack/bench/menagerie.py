@@ -59,7 +59,12 @@ class Quadruped:
 class Arm:
     """A Menagerie arm (or a hand on an arm): its file, the body attached to the trunk, its joints,
     the body the grasp site goes on and the site's position there (m), the site's orientation
-    there (w, x, y, z), its gripper joints, and a hand to attach (file, body, pos, quat) if any."""
+    there (w, x, y, z), its gripper joints, and a hand to attach (file, body, pos, quat) if any.
+
+    The site is where the target's object sits in the open hand: between two fingers that close
+    together, their pads' midpoint; for a gripper with one moving jaw (Z1's, Spot's), where the
+    object rests on the fixed jaw (1-2 mm clear of it, ``quadtrack robot check``'s grasp clearance),
+    so that the closing jaw presses it onto the fixed one instead of pushing it and the hand apart."""
 
     file: str
     base: str
@@ -113,7 +118,7 @@ _WX = ("waist", "shoulder", "elbow", "forearm_roll", "wrist_angle", "wrist_rotat
 _HAND = ("franka_emika_panda/hand.xml", "hand", (0.05, 0.0, 0.0), _Z_ALONG_X)
 
 ARMS: dict[str, Arm] = {
-    "z1-gripper": Arm("unitree_z1/z1_gripper.xml", "link00", _Z1, "link06", (0.16, 0.0, 0.0), _Z_ALONG_X,
+    "z1-gripper": Arm("unitree_z1/z1_gripper.xml", "link00", _Z1, "link06", (0.185, 0.0, 0.029), _Z_ALONG_X,
                       ("jointGripper",), gripper_open=(-1.5,), gripper_closed=(0.0,)),
     "z1-hand": Arm("unitree_z1/z1.xml", "link00", _Z1, "link06", (0.05 + 0.1034, 0.0, 0.0), _Z_ALONG_X,
                    ("finger_joint1", "finger_joint2"), hand=_HAND),
@@ -122,7 +127,7 @@ ARMS: dict[str, Arm] = {
     "vx300s": Arm("trossen_vx300s/vx300s.xml", "base_link", _WX, "gripper_link", (0.13, 0.0, 0.0), _Z_ALONG_X,
                   ("left_finger", "right_finger")),
     "spot": Arm("", "body", ("arm_sh0", "arm_sh1", "arm_el0", "arm_el1", "arm_wr0", "arm_wr1"), "arm_link_wr1",
-                (0.19, 0.0, 0.0), _Z_ALONG_X, ("arm_f1x",), gripper_open=(-1.5,), gripper_closed=(0.0,)),
+                (0.19, 0.0, -0.009), _Z_ALONG_X, ("arm_f1x",), gripper_open=(-1.5,), gripper_closed=(0.0,)),
 }
 
 #: name -> (quadruped, arm).  The first six are the issue's table; the others are not named there.

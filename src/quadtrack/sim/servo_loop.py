@@ -9,7 +9,9 @@ At each of its ticks (the runner, ``sim.runner``, calls :meth:`ServoLoop.tick` e
 3. runs the visual servo (``servo.IbvsController``), or the behaviours around it
    (``servo.behaviours.Supervisor``), and hands its references to locomotion (body velocity, yaw
    rate, posture) and to the arm (joint rates);
-4. steps the gripper (``arm.grasp.GraspController``), if the run grasps.
+4. steps the gripper (``arm.grasp.GraspController``), if the run grasps; a run that does not
+   grasp holds it at ``open_width``: the tool is servoed onto the grasp point, inside the target's
+   object, so fingers left half open would stand against the object and hold the robot back.
 
 A controller that raises latches the runner's safe stop; from then on (and once the object is held)
 the servo's commands are zero and the camera is no longer looked at.
@@ -83,7 +85,7 @@ class ServoLoop:
     def __init__(self, world, loco, servo, arm, camera: PinholeCamera, *, supervisor=None, detector=None,
                  features: str = "image", hidden: Callable[[float], bool] | None = None,
                  features_hook: Callable[[float, np.ndarray | None], np.ndarray | None] | None = None,
-                 grasp=None) -> None:
+                 grasp=None, open_width: float | None = None) -> None:
         if features not in FEATURE_SOURCES:
             from quadtrack.errors import ConfigError
 
@@ -91,6 +93,7 @@ class ServoLoop:
         self.world, self.loco, self.servo, self.arm = world, loco, servo, arm
         self.supervisor, self.detector, self.camera = supervisor, detector, camera
         self.features, self.hidden, self.features_hook, self.grasp = features, hidden, features_hook, grasp
+        self.open_width = open_width  # m: the opening held by a run without a grasp (None: as it is)
         self.dof = world.desc.arm.dof
         self.holding = False
         self.out: IbvsOutput | None = None
@@ -142,6 +145,8 @@ class ServoLoop:
             was_closed = self.grasp.closed
             self.world.set_gripper(self.grasp.update(t, metric, out.command.arm_active, joints.gripper_opening))
             self.grasp_just_closed = self.grasp.closed and not was_closed
+        elif self.open_width is not None:
+            self.world.set_gripper(self.open_width)
         return True
 
     def _measure(self, hidden: bool):

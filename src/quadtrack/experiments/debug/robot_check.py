@@ -13,7 +13,9 @@ one-line error) and returns plain data, every figure read from the compiled mode
 * ``camera``: resolution, focal lengths, horizontal and vertical field of view (deg), mount, tilt;
 * ``fall``: the base height and tilt that count as a fall (``sim.fall``);
 * ``controller``: the similarity ratios of ``robot.scaling``, the standing height they suggest and
-  the main controller values a run of this robot starts from (``experiments.controller_scaling``).
+  the main controller values a run of this robot starts from (``experiments.controller_scaling``);
+* ``grasp_clearance``: the robot bodies that the target's object, put at the ready pose's grasp site
+  with the gripper open, touches (``experiments.debug.grasp_clearance``); a warning line when any.
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ def _round(x: Any, digits: int = 4) -> Any:
 
 def robot_report(robot_name: str) -> dict[str, Any]:
     """The report of ``--robot robot_name`` (see the module docstring)."""
+    from quadtrack.experiments.debug.grasp_clearance import grasp_clearance
     from quadtrack.geometry import camera_rotation_in_body
     from quadtrack.robot.arm_kinematics import ArmKinematics
     from quadtrack.robot.catalog import resolve_robot
@@ -86,6 +89,8 @@ def robot_report(robot_name: str) -> dict[str, Any]:
         "fall": {"base_below_m": fall.min_height(d.nominal_height), "tilt_above_rad": fall.max_tilt},
         "controller": _controller(robot_name, d),
     }
+    report["grasp_clearance"] = grasp_clearance(model, model.description,
+                                                report["controller"]["grasp_config.open_width"])
     return _round(report)
 
 
@@ -136,10 +141,13 @@ def _height_source(robot_name: str) -> str:
 
 
 def report_lines(report: dict[str, Any]) -> list[str]:
-    """The report as ``section: key value, ...`` lines."""
+    """The report as ``section: key value, ...`` lines (and the grasp clearance's warning, if any)."""
+    from quadtrack.experiments.debug.grasp_clearance import clearance_warning
+
     lines = [f"robot: {report['robot']} ({report['summary']})"]
     for section, values in report.items():
         if isinstance(values, dict):
             parts = [f"{k} {v}" for k, v in values.items()]
             lines.append(f"{section}: " + ", ".join(parts))
-    return lines
+    warning = clearance_warning(report["grasp_clearance"])
+    return lines if warning is None else [*lines, warning]

@@ -263,7 +263,8 @@ def build_stack(config: RunConfig, robot: RobotDescription, world, sim_cfg, mode
     motion = motion_from_dict(config.target)
     servo_loop = ServoLoop(world, loco, servo, arm, camera, supervisor=supervisor, detector=detector,
                            features=config.features, hidden=motion.hidden_at,
-                           features_hook=None if injector is None else injector.features, grasp=grasp)
+                           features_hook=None if injector is None else injector.features, grasp=grasp,
+                           open_width=config.grasp_config.open_width)
     runner = MultiRateRunner(world, loco, runner_config(config), arm_controller=ArmTorqueLoop(dyn, arm, world.dt),
                              servo=servo_loop)
     return ControllerStack(loco, servo, servo_loop, runner, camera, injector)
