@@ -13,8 +13,6 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
-
 
 def grasp_clearance(model, desc, open_width: float, world=None) -> dict[str, Any]:
     """The object's contacts with the robot at the ready pose's grasp site.
