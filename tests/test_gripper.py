@@ -154,6 +154,25 @@ def test_one_hinge_gripper(tmp_path, exported):
     assert (rule.description.gripper.closed, rule.description.gripper.open) == ((0.0,), (-1.5,))
 
 
+def test_a_stronger_model_servo_grips_with_at_most_the_grip_force(tmp_path, exported):
+    # Menagerie Z1's jaw servo: kp 1000 N m/rad, 30 N m, which is 2400 N at this hinge's 0.0125 m
+    # lever; the world's servo keeps the model's stiffness and squeezes with at most 20 N there
+    from quadtrack.robot.gripper import MAX_GRIP_FORCE
+
+    def strong(text):
+        servo = ('<actuator><general name="jaw" joint="gripper_left" ctrlrange="-1.5 0" gainprm="1000" '
+                 'biastype="affine" biasprm="0 -1000 -100" forcelimited="true" forcerange="-30 30" /></actuator>')
+        return _z1_like(text).replace("</mujoco>", servo + "</mujoco>")
+
+    robot = load_robot_file(_robot(tmp_path, exported, strong, {"joints": ["gripper_left"]}))
+    g = robot.description.gripper
+    assert MAX_GRIP_FORCE == 20.0 and g.kp == 1000.0
+    assert g.force_limit == pytest.approx(20.0 * 0.0125, rel=1e-9)
+    servo = _world(robot).model.actuator(robot.names.gripper_servos[0])
+    np.testing.assert_allclose(servo.forcerange, [-0.25, 0.25], rtol=1e-6)
+    # a weaker one keeps its own limit (the WX250s-like servo's 15 N above)
+
+
 def test_fingers_start_from_a_named_keyframe(tmp_path, exported, capsys):
     def with_key(text):
         model_text = _wx250s_like(text)

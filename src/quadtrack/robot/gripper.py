@@ -43,6 +43,11 @@ from quadtrack.errors import ModelError, require
 GRIPPER_TOLERANCE = 1e-6
 
 
+#: N: the most a gripper's servo squeezes with at the end-effector point (the built-in gripper's
+#: servo limit); a model actuator that could give more is limited to it (``model_reading``)
+MAX_GRIP_FORCE = 20.0
+
+
 def _mujoco():
     from quadtrack.mujoco_runtime import import_mujoco
 

@@ -397,8 +397,9 @@ def _gripper(model, names, template: RobotDescription, ee_site: int, given: dict
     """The template's gripper with the model's joint ends, travel and servo gains (``robot.gripper``):
     ``given["closed"]``, ``given["open"]`` as the mapping gives them, else the range rule;
     ``given["actuators"]`` the mapping's names of the model's own gripper actuators (each must exist
-    and move gripper joints only), else those the model has on them."""
-    from quadtrack.robot.gripper import driving_actuators, keyframe_values, read_law, servo_gains
+    and move gripper joints only), else those the model has on them.  The servo's force limit is
+    the smaller of the model actuator's and ``robot.gripper.MAX_GRIP_FORCE`` at the fingers' lever."""
+    from quadtrack.robot.gripper import MAX_GRIP_FORCE, driving_actuators, keyframe_values, read_law, servo_gains
 
     joints = [element_id(model, "joint", n, f"gripper.joints: joint {n!r}") for n in names.gripper_joints]
     law = read_law(model, joints, ee_site, given.get("closed"), given.get("open"))
@@ -417,10 +418,12 @@ def _gripper(model, names, template: RobotDescription, ee_site: int, given: dict
                                                           "an actuator that does not move the gripper joints alone")
                     + f"; allowed: the model's actuators on the gripper joints or their tendons ({', '.join(allowed)})")
             actuators.append(a)
-    gains = servo_gains(model, actuators, joints)
-    if not gains:  # the description's fingertip stiffness and force, at the first joint's lever
-        r = law.levers[0]
-        gains = {"kp": template.gripper.kp * r * r, "force_limit": template.gripper.force_limit * r}
+    r = law.levers[0]  # the end-effector point's travel per unit of the first joint's motion
+    # without a model servo, the description's fingertip stiffness at that lever
+    gains = servo_gains(model, actuators, joints) or {"kp": template.gripper.kp * r * r}
+    # the grip is at most MAX_GRIP_FORCE at the end-effector point, however strong the model's
+    # actuator: Menagerie Z1's 30 N m jaw (330 N at the object) pushed object and hand apart
+    gains["force_limit"] = min(gains.get("force_limit", math.inf), MAX_GRIP_FORCE * r)
     start = template.gripper.start if given.get("keyframe") is None else \
         keyframe_values(model, joints, given["keyframe"])
     return dataclasses.replace(template.gripper, max_opening=law.max_opening, closed=law.closed, open=law.open,
