@@ -224,8 +224,8 @@ def test_a_driver_on_the_wall_clock_takes_the_newest_command_and_drops_the_late_
 
 @pytest.mark.system
 def test_the_realtime_simulator_keeps_the_wall_clock():
-    # both nodes on threads of this process (in-memory transport), the simulator paced by the wall
-    # clock: 1 s of simulated time takes about 1 s, and every step's commands are there
+    # both nodes on threads of this process (in-memory transport), on the wall clock: 1 s of
+    # simulated time takes about 1 s, and the controller keeps up by dropping stale sensors
     import time
 
     from quadtrack.experiments.run.config import resolve
@@ -243,3 +243,9 @@ def test_the_realtime_simulator_keeps_the_wall_clock():
     # does not, and the robot can fall): the late steps are counted among the steps that take commands
     # (torque and servo ticks: about 515 a second at the default rates, sim.loop_clock)
     assert 500 <= sim.command_steps <= 530 and 0 <= sim.late_command_steps <= sim.command_steps
+    # a controller behind takes the newest sensors (remote_robot): a dropped torque tick is a miss
+    # (counted, never hidden), and the controller ends with the simulator instead of working off a
+    # queue of stale steps after it (0.01 to 0.15 s after it, measured under load 5 to 8)
+    assert report["dropped_torque_ticks"] <= report["deadline_misses"] <= report["torque_ticks"]
+    assert report["dropped_sensor_steps"] >= report["dropped_torque_ticks"]
+    assert report["wall_s"] < sim.wall_s + 0.5
