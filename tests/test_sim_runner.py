@@ -78,3 +78,56 @@ def test_the_servo_rate_is_checked():
 
     with pytest.raises(ConfigError, match="servo_rate_hz"):
         RunnerConfig(servo_rate_hz=0.0)
+
+
+class _BehindWorld:
+    """The fixture's world as a robot on the wall clock: its readings of ``stale_steps`` were
+    dropped (``Robot.stale``), and it runs what waits for a step's commands (``after_commands``)
+    once they are set, before the physics step."""
+
+    def __init__(self, world, stale_steps) -> None:
+        self.world, self.stale_steps = world, set(stale_steps)
+        self.k, self.deferred, self.events = 0, [], []
+
+    def __getattr__(self, name):
+        return getattr(self.world, name)
+
+    @property
+    def stale(self) -> bool:
+        return self.k in self.stale_steps
+
+    def after_commands(self, fn) -> bool:
+        self.deferred.append(fn)
+        return True
+
+    def set_leg_torques(self, tau) -> None:
+        self.events.append(("torques", self.k))
+        self.world.set_leg_torques(tau)
+
+    def step(self) -> None:
+        while self.deferred:
+            self.deferred.pop(0)()
+        self.world.step()
+        self.k += 1
+
+
+def test_a_robot_behind_the_wall_clock_skips_the_loops_of_its_stale_steps(parts):
+    from quadtrack.sim.runner import MultiRateRunner, RunnerConfig
+
+    world, ctrl = parts
+    world.reset()
+    behind = _BehindWorld(world, stale_steps=(4, 5, 6))
+
+    class Servo:
+        def tick(self, t, dt, runner) -> bool:
+            behind.events.append(("servo", behind.k))
+            return True
+
+    runner = MultiRateRunner(behind, ctrl, RunnerConfig(servo_rate_hz=100.0, log=False), servo=Servo())
+    runner.run(0.012)
+    assert world.dt == 0.001 and runner.steps == 12 and behind.k == 12  # every physics step is taken
+    # the torque loop (500 Hz) runs on its ticks but the stale ones (4 and 6): its clock kept the
+    # robot's schedule, so it resumes at 8, not at the first step after; the servo (every 10
+    # steps, here deferred by the robot) runs after its step's torques
+    assert behind.events == [("torques", 0), ("servo", 0), ("torques", 2), ("torques", 8), ("torques", 10),
+                             ("servo", 10)]
