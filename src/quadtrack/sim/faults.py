@@ -39,6 +39,9 @@ EXCEPTION_CHANNELS = ("estimator", "mpc", "leg_torques", "arm", "servo")
 #: actuator groups of the ``torque`` fault
 TORQUE_CHANNELS = ("legs", "arm")
 BAD_VALUES = {"nan": math.nan, "inf": math.inf, "-inf": -math.inf}
+#: the faults that change or replace the camera's frames (``FaultyWorld.read_camera``)
+FRAME_FAULTS = ("frozen_frames", "corrupt_frames", "drop_frames", "marker_outliers", "marker_duplicates",
+                "spurious_boxes")
 
 #: kind -> what it does (``quadtrack faults --list``)
 FAULT_KINDS: dict[str, str] = {
@@ -328,11 +331,17 @@ class FaultyRobot(Robot):
                 reading = reading._replace(**{field: x})
         return reading
 
+    def detect_frames_with(self, detector) -> bool:
+        """The world's camera worker detects only where no frame fault is injected: a replaced frame
+        is detected by the servo on the loop's thread, and a detector never runs on two threads."""
+        if self._inj._of(*FRAME_FAULTS):
+            return False
+        return self._world.detect_frames_with(detector)
+
     def read_camera(self) -> CameraFrame | None:
         t = self._world.time()
         frame = self._world.read_camera()
-        for spec in self._inj._of("frozen_frames", "corrupt_frames", "drop_frames", "marker_outliers",
-                                  "marker_duplicates", "spurious_boxes"):
+        for spec in self._inj._of(*FRAME_FAULTS):
             if not spec.active(t):
                 continue
             self._inj._note(t, spec)

@@ -35,9 +35,10 @@ from quadtrack.mujoco_runtime import import_mujoco
 from quadtrack.robot.camera_frames import opencv_from_mujoco
 from quadtrack.robot.description import RobotDescription
 from quadtrack.robot.model import RobotModel
+from quadtrack.sim.camera_worker import CameraWorker, Capture, PendingFrame
 from quadtrack.sim.robot_interface import Robot
 from quadtrack.sim.scene import build_model
-from quadtrack.sim.sensor_models import ImuErrors, apply_mismatch, camera_delay, quantise
+from quadtrack.sim.sensor_models import ImuErrors, PixelNoise, apply_mismatch, camera_delay, quantise
 from quadtrack.sim.target_motion import TargetMotion
 from quadtrack.sim.target_scene import feature_offsets, marker_corner_offsets
 from quadtrack.sim.world_config import WorldConfig
@@ -79,6 +80,9 @@ class MujocoWorld(Robot):
         self._ctrl = self.data.ctrl
         self._carrier_pos = self.data.mocap_pos[self.target_mocap]  # a view: MjData's arrays stay put
         self._renderers: dict[tuple[int, int], object] = {}
+        self._camera_worker: CameraWorker | None = None
+        pixel = self.world.noise.pixel
+        self._pixel_noise = PixelNoise(pixel, self.world.seed) if pixel > 0 else None
         self.ground_truth = GroundTruth(self)
         self.reset()
 
@@ -173,7 +177,11 @@ class MujocoWorld(Robot):
         self.set_gripper(0.5 * self.desc.gripper.max_opening)
         mj.mj_forward(m, d)
         self._rng = np.random.default_rng(self.world.seed)
-        self._frames: deque[tuple[float, CameraFrame]] = deque()  # (time it arrives, frame)
+        if self._camera_worker is not None:
+            self._camera_worker.drain()  # the frames in flight belong to the run before
+        # (time it arrives, time it was exposed, the frame or the worker's pending frame)
+        self._frames: deque[tuple[float, float, CameraFrame | PendingFrame]] = deque()
+        self._captured = 0  # frames exposed so far: the next one's index (its pixel noise stream)
         # no draw at all for ideal IMUs: the noise sequence of the other sensors stays as it was
         self._imu_errors = None if self.world.noise.imu_ideal else ImuErrors(self.world.noise, self._rng)
 
@@ -199,13 +207,15 @@ class MujocoWorld(Robot):
 
     @property
     def noise_state(self) -> dict:
-        """The state of the sensor-noise and frame-drop generator (restore it by assigning it back),
-        for a caller that reads the sensors without wanting to change the run's noise sequence."""
-        return self._rng.bit_generator.state
+        """The state of the sensor-noise and frame-drop generator and the index of the next frame
+        (its pixel noise), for a caller that reads the sensors without wanting to change the run's
+        noise sequence (restore it by assigning it back)."""
+        return {"generator": self._rng.bit_generator.state, "frames": self._captured}
 
     @noise_state.setter
     def noise_state(self, state: dict) -> None:
-        self._rng.bit_generator.state = state
+        self._rng.bit_generator.state = state["generator"]
+        self._captured = state["frames"]
 
     def _noisy(self, x: np.ndarray, std: float) -> np.ndarray:
         return x + self._rng.normal(0.0, std, size=x.shape) if std > 0 else x
@@ -234,29 +244,64 @@ class MujocoWorld(Robot):
         grip = v[g]
         return JointReading(float(self.data.time), q_legs, dq_legs, q_arm, dq_arm, self._grip_law.opening(grip))
 
+    @property
+    def renders_async(self) -> bool:
+        """Whether the frames are made on the camera worker (``sim.camera_worker``):
+        ``render_async`` is ``"auto"`` and a frame is never delivered at its own exposure
+        (``camera_timing.latency > 0``), so it is needed one servo period later at the earliest."""
+        return self.world.render_async == "auto" and self.world.camera_timing.latency > 0
+
+    def detect_frames_with(self, detector) -> bool:
+        """Have the camera worker run ``detector`` on each frame it makes (the frame carries the
+        result: ``camera_worker.DetectedFrame``); False (nothing changed) when the frames are made in
+        the loop."""
+        if not self.renders_async:
+            return False
+        self._worker().detect_with(detector)
+        return True
+
+    def _worker(self) -> CameraWorker:
+        if self._camera_worker is None:
+            cam = self.desc.camera
+            noise = None if self._pixel_noise is None else self._pixel_noise.apply
+            self._camera_worker = CameraWorker(
+                self.mujoco, self.model, self._render_onboard_from,
+                lambda: self.mujoco.Renderer(self.model, height=cam.height, width=cam.width), noise)
+        return self._camera_worker
+
+    @property
+    def camera_worker(self) -> CameraWorker | None:
+        """The camera worker, once it has started (its ``seconds`` and ``frames``), else None."""
+        return self._camera_worker
+
     def read_camera(self) -> CameraFrame | None:
         """Expose a frame now; deliver the newest one that has arrived: a frame arrives
         ``camera_timing.latency + U(0, latency_jitter)`` s after its exposure, and older frames are
         discarded with it.
 
-        A delivered frame is lost with probability ``camera_timing.drop_probability``.
+        A delivered frame is lost with probability ``camera_timing.drop_probability``.  With
+        :attr:`renders_async` the frame is made on the camera worker and waited for only when it
+        is delivered; the random draws here (jitter, drop) are the same, in the same order.
         """
-        timing, now = self.world.camera_timing, self.time()
-        image = self.render_onboard()
-        if self.world.noise.pixel > 0:
-            noisy = image.astype(np.float32) + self._rng.normal(0.0, self.world.noise.pixel, image.shape)
-            image = np.clip(noisy, 0, 255).astype(np.uint8)
-        self._frames.append((now + camera_delay(timing, self._rng), CameraFrame(now, image)))
+        timing, now, k = self.world.camera_timing, self.time(), self._captured
+        self._captured += 1
+        if self.renders_async:
+            exposed: CameraFrame | PendingFrame = self._worker().submit(Capture.of(self.data, k))
+        else:
+            image = self.render_onboard()
+            exposed = CameraFrame(now, image if self._pixel_noise is None else self._pixel_noise.apply(image, k))
+        self._frames.append((now + camera_delay(timing, self._rng), now, exposed))
         ready = None
-        for arrival, frame in self._frames:
+        for arrival, t, frame in self._frames:
             if arrival <= now + 1e-9:
-                ready = frame  # the newest exposure among the arrived ones (frames are in exposure order)
+                ready = (t, frame)  # the newest exposure among the arrived ones (frames are in exposure order)
         if ready is not None:
-            while self._frames and self._frames[0][1].t <= ready.t:
+            while self._frames and self._frames[0][1] <= ready[0]:
                 self._frames.popleft()
         if ready is None or (timing.drop_probability > 0 and self._rng.random() < timing.drop_probability):
             return None
-        return ready
+        frame = ready[1]
+        return frame.result() if isinstance(frame, PendingFrame) else frame
 
     def set_leg_torques(self, tau: np.ndarray) -> None:
         tau = np.asarray(tau, dtype=float)
@@ -285,11 +330,14 @@ class MujocoWorld(Robot):
     def render_onboard(self) -> np.ndarray:
         """The onboard camera image now, (height, width, 3) uint8 RGB, without noise or latency."""
         cam = self.desc.camera
-        r = self._renderer(cam.width, cam.height)
+        return self._render_onboard_from(self._renderer(cam.width, cam.height), self.data)
+
+    def _render_onboard_from(self, renderer, data) -> np.ndarray:
+        """The onboard image of ``data`` (an ``MjData`` of this model) with ``renderer``."""
         option = self.mujoco.MjvOption()
         option.geomgroup[self.names.arm_geom_group] = int(self.onboard_sees_arm)
-        r.update_scene(self.data, camera=self.onboard_camera, scene_option=option)
-        return r.render().copy()
+        renderer.update_scene(data, camera=self.onboard_camera, scene_option=option)
+        return renderer.render().copy()
 
     def render_third_person(self) -> np.ndarray:
         """The third-person camera image (``world.third_person_size``), (h, w, 3) uint8 RGB."""
@@ -299,7 +347,10 @@ class MujocoWorld(Robot):
         return r.render().copy()
 
     def close(self) -> None:
-        """Release the OpenGL contexts."""
+        """Release the OpenGL contexts (the camera worker's after its frames in flight)."""
+        if self._camera_worker is not None:
+            self._camera_worker.close()
+            self._camera_worker = None
         for r in self._renderers.values():
             r.close()
         self._renderers.clear()

@@ -24,7 +24,10 @@ realistic`` is :func:`realistic_world` applied to the world configuration.  Sour
   = 9.1).  The rate's white noise is that of two quantised angles differenced over 1 ms.  The
   arm's encoders get the same model (no Kinova Gen2 encoder figures were found).
 * **Camera**: 33–66 ms from exposure to delivery (one to two frames at 30 Hz, uniform), 2 %
-  dropped frames, image noise 2 grey levels per channel — chosen, not from a datasheet.
+  dropped frames, image noise 2 grey levels per channel — chosen, not from a datasheet.  The
+  image noise has a stream of its own per frame (:class:`PixelNoise`), so a frame's noise does
+  not depend on when the other sensors were read, and a frame can be noised off the loop's thread
+  (``sim.camera_worker``).
 * **Model mismatch**: each robot link's mass and inertia ±10 % (the gripper's links are the arm's
   payload), ground friction in [0.5, 1.0] (rubber feet on floors), the graspable object's mass
   ±30 % and friction in [0.7, 1.3] — drawn from the run's seed; the controller keeps the
@@ -145,6 +148,45 @@ def camera_delay(timing: CameraTiming, rng: np.random.Generator) -> float:
     """Time (s) from a frame's exposure to its arrival: ``latency + U(0, latency_jitter)`` (no draw
     without jitter)."""
     return timing.latency + (rng.uniform(0.0, timing.latency_jitter) if timing.latency_jitter > 0 else 0.0)
+
+
+#: Second word of the pixel noise's seed (after the world's seed; the frame's index is the third): "pixe".
+PIXEL_STREAM = 0x70697865
+#: Uniform draws per pixel value: the noise's quantiles are tabulated on this many levels.
+PIXEL_LEVELS = 1 << 16
+
+
+class PixelNoise:
+    """Per-channel image noise of ``std`` grey levels: each 8-bit value ``v`` of frame ``k`` becomes
+    ``clip(v + floor(std z), 0, 255)``, ``z ~ N(0, 1)`` independent per value, drawn from the stream
+    ``(seed, PIXEL_STREAM, k)``.
+
+    That is the law of truncating ``clip(v + std z, 0, 255)`` to 8 bits (``floor(v + x) = v +
+    floor(x)`` for an integer ``v``; the offset's mean is -0.5, its standard deviation
+    ``sqrt(std^2 + 1/12)``), drawn as an integer offset: a 16-bit uniform value per channel looked
+    up in the table of ``floor(std z)``'s quantiles (:data:`PIXEL_LEVELS` levels: every offset's
+    probability to within 2^-16, offsets beyond 4.3 ``std`` (1.7e-5 of the values) are cut to
+    that), about a fifth of the cost of Gaussian doubles and a float image.
+    """
+
+    def __init__(self, std: float, seed: int) -> None:
+        self.std, self.seed = float(std), int(seed)
+        reach = int(math.ceil(8.0 * self.std)) + 1
+        offsets = np.arange(-reach, reach + 1)
+        # P(floor(std z) <= n) = Phi((n + 1) / std)
+        cdf = np.array([0.5 * (1.0 + math.erf((n + 1) / (self.std * math.sqrt(2.0)))) for n in offsets])
+        levels = (np.arange(PIXEL_LEVELS) + 0.5) / PIXEL_LEVELS
+        self._table = offsets[np.minimum(np.searchsorted(cdf, levels, side="right"), len(offsets) - 1)].astype(
+            np.int16)
+
+    def apply(self, image: np.ndarray, k: int) -> np.ndarray:
+        """Frame ``k``'s noisy copy of ``image`` ((h, w, 3) uint8)."""
+        rng = np.random.default_rng([self.seed, PIXEL_STREAM, int(k)])
+        u = rng.integers(0, PIXEL_LEVELS, size=image.shape, dtype=np.uint16)
+        out = image.astype(np.int16)
+        out += self._table[u]
+        np.clip(out, 0, 255, out=out)
+        return out.astype(np.uint8)
 
 
 def quantise(x: np.ndarray, quantum: float) -> np.ndarray:

@@ -104,6 +104,11 @@ class ServoLoop:
         self.grasp_just_closed = False
         self.frames_missing = 0
         self.last_frame_t = -np.inf
+        if features == "image" and detector is not None:
+            # where the world makes its frames off the loop's thread, it detects there too
+            offload = getattr(world, "detect_frames_with", None)
+            if offload is not None:
+                offload(detector)
 
     def tick(self, t: float, dt: float, runner) -> bool:
         """One servo period at time ``t`` (s), ``dt`` (s) since the last; ``runner`` holds the safe stop.
@@ -167,4 +172,10 @@ class ServoLoop:
             self.frames_missing += 1
             return None, None
         self.last_frame_t = self.exposed_at = frame.t
-        return (None if hidden else self.detector.detect(frame.image)), frame.image
+        if hidden:
+            return None, frame.image
+        # a frame the world's camera worker already detected in (the same detector): its result
+        if getattr(frame, "detected_by", None) is self.detector:  # sim.camera_worker.DetectedFrame
+            return frame.detected, frame.image
+        found = self.detector.detect(frame.image)
+        return found, frame.image

@@ -8,6 +8,9 @@ from dataclasses import dataclass, field
 from quadtrack.errors import ConfigError, require
 from quadtrack.state import FEATURE_DROP, FEATURE_SIDE
 
+#: ``WorldConfig.render_async``: make the onboard frames on a worker thread where the camera's
+#: latency allows it (``"auto"``), or always in the loop (``"off"``).
+RENDER_ASYNC = ("auto", "off")
 #: What the target carries for the detector: four ArUco markers, or a textured household-like box
 #: (for the bounding-box detector path).
 TARGET_KINDS = ("markers", "object")
@@ -149,6 +152,10 @@ class WorldConfig:
         noise: sensor noise.  camera_timing: latency and frame drops.
         mismatch: the simulated robot and object against the controller's nominal description.
         seed: seed of the noise and frame-drop generator and of the mismatch draw.
+        render_async: one of :data:`RENDER_ASYNC`.  ``"auto"``: where a frame is never delivered at
+            its own exposure (``camera_timing.latency > 0``), it is rendered, noised and detected on
+            a worker thread while the loop runs on (``sim.camera_worker``), with the same results
+            as ``"off"`` (rendered in the loop, serially); zero latency always renders in the loop.
     """
 
     timestep: float = 0.001
@@ -165,6 +172,7 @@ class WorldConfig:
     camera_timing: CameraTiming = field(default_factory=CameraTiming)
     mismatch: ModelMismatch = field(default_factory=ModelMismatch)
     seed: int = 0
+    render_async: str = "auto"
 
     @property
     def least_friction(self) -> float:
@@ -188,5 +196,7 @@ class WorldConfig:
         require(60 <= self.marker_texture_px <= 4096, ConfigError,
                 f"marker_texture_px must lie in [60, 4096], got {self.marker_texture_px}")
         require(all(s > 0 for s in self.object_size), ConfigError, "object_size must be > 0 m in each axis")
+        require(self.render_async in RENDER_ASYNC, ConfigError,
+                f"render_async must be one of {', '.join(RENDER_ASYNC)}, got {self.render_async!r}")
         require(all(0 < s <= 8192 for s in self.third_person_size), ConfigError,
                 f"third_person_size must lie in (0, 8192] px, got {self.third_person_size}")

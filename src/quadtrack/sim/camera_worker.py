@@ -1,0 +1,155 @@
+"""The onboard camera's frames rendered, noised and detected on a thread of their own.
+
+Where the camera delivers a frame no earlier than the next servo tick (``CameraTiming.latency >
+0``: the frame exposed at tick k arrives at the earliest at tick k + 1), nothing in the loop needs
+frame k's pixels during tick k.  :class:`CameraWorker` then takes the scene at the exposure (a
+:class:`Capture`: the positions ``qpos`` and the target carrier's mocap pose, copied on the
+loop's thread) and, on one worker thread, recomputes the positional state from it
+(``mj_fwdPosition`` on its own ``MjData``), renders it with its own renderer (an OpenGL context is
+current on one thread only, so the worker makes its own), adds the frame's pixel noise
+(``sensor_models.PixelNoise``, a stream per frame, so the order the worker draws in changes
+nothing) and runs the detector given (``detect``, the servo's), while physics and the controllers
+run on.  The loop waits for the frame only when it is delivered (:meth:`PendingFrame.result`).
+
+What makes it the same as rendering in the loop: ``mjv_updateScene`` reads only the positional
+state (body, geom, camera and light poses), which ``mj_fwdPosition`` computes from ``qpos`` and
+the mocap poses exactly as the loop's ``mj_step1`` did; the model is never changed during a run;
+the camera's other random draws (jitter, drops) stay on the loop's thread in their order
+(``MujocoWorld.read_camera``).  MuJoCo's bindings release the GIL inside ``mjv_updateScene``,
+``mjr_render`` and ``mjr_readPixels`` (``Def`` in the bindings' ``functions.h`` wraps every call
+in ``gil_scoped_release``), and OpenCV's calls release it too, so a thread is enough: the worker's
+rendering and the loop's Python run on separate cores.
+
+The worker keeps what it spent per frame (``seconds``: ``render``, ``noise``, ``detect``, wall
+clock on its thread) and the loop's waits for it (``wait``), for ``bench closed-loop``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+
+from quadtrack.state import CameraFrame
+
+
+@dataclass(frozen=True)
+class DetectedFrame(CameraFrame):
+    """A frame the worker has already run the servo's detector on.
+
+    Attributes (beyond ``CameraFrame``'s): detected_by: the detector; detected: what
+    ``detected_by.detect(image)`` returned (feature pixels (m, 2), or None).
+    """
+
+    detected_by: object = None
+    detected: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class Capture:
+    """The scene at one exposure: time ``t`` (s), the frame's index ``k`` (its noise stream),
+    ``qpos`` (nq,), ``mocap_pos`` (nmocap, 3) m and ``mocap_quat`` (nmocap, 4), copies."""
+
+    t: float
+    k: int
+    qpos: np.ndarray
+    mocap_pos: np.ndarray
+    mocap_quat: np.ndarray
+
+    @classmethod
+    def of(cls, data, k: int) -> Capture:
+        """The capture of ``data`` (an ``MjData``) now, frame index ``k``."""
+        return cls(float(data.time), int(k), data.qpos.copy(), data.mocap_pos.copy(), data.mocap_quat.copy())
+
+
+class PendingFrame:
+    """A frame being made on the worker: :meth:`result` waits for it."""
+
+    def __init__(self, future: Future, worker: CameraWorker) -> None:
+        self._future, self._worker = future, worker
+
+    def result(self) -> CameraFrame:
+        """The frame (waits for the worker; an exception raised there is raised here)."""
+        if not self._future.done():
+            t0 = time.perf_counter()
+            self._future.result()
+            self._worker.seconds["wait"] += time.perf_counter() - t0
+            self._worker.waits += 1
+        return self._future.result()
+
+
+class CameraWorker:
+    """One thread that makes the onboard frames of a ``MujocoWorld`` (module docstring).
+
+    Args:
+        mujoco: the ``mujoco`` module.  model: the world's ``MjModel`` (read only).
+        render: ``(renderer, data) -> image`` (h, w, 3) uint8: the world's onboard render from a
+            renderer and an ``MjData``.
+        make_renderer: ``() -> renderer``, called on the worker's thread.
+        noise: ``(image, k) -> image`` (the frame's pixel noise), or None for none.
+    """
+
+    def __init__(self, mujoco, model, render: Callable, make_renderer: Callable,
+                 noise: Callable[[np.ndarray, int], np.ndarray] | None = None) -> None:
+        self.mujoco, self.model = mujoco, model
+        self._render, self._make_renderer, self._noise = render, make_renderer, noise
+        self._detect: Callable[[np.ndarray], object] | None = None
+        self._detector = None
+        self._data = mujoco.MjData(model)
+        self._renderer = None  # made and used on the worker's thread only
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="quadtrack-camera")
+        self.seconds = {"render": 0.0, "noise": 0.0, "detect": 0.0, "wait": 0.0}
+        self.frames = self.waits = 0
+
+    def detect_with(self, detector) -> None:
+        """Run ``detector.detect`` on every frame the worker makes; the frame then carries the result
+        (a :class:`DetectedFrame` whose ``detected_by`` is ``detector``).  The method is taken now: a timing wrapper
+        put on the detector later (``sim.stage_clock``) stays on the loop's thread."""
+        self._detector, self._detect = detector, detector.detect
+
+    def submit(self, capture: Capture) -> PendingFrame:
+        """Start making the frame of ``capture``."""
+        return PendingFrame(self._pool.submit(self._make, capture), self)
+
+    def _make(self, capture: Capture) -> CameraFrame:
+        mj, d = self.mujoco, self._data
+        t0 = time.perf_counter()
+        if self._renderer is None:
+            self._renderer = self._make_renderer()
+        d.qpos[:], d.mocap_pos[:], d.mocap_quat[:] = capture.qpos, capture.mocap_pos, capture.mocap_quat
+        d.time = capture.t
+        mj.mj_fwdPosition(self.model, d)
+        image = self._render(self._renderer, d)
+        t1 = time.perf_counter()
+        if self._noise is not None:
+            image = self._noise(image, capture.k)
+        t2 = time.perf_counter()
+        frame = CameraFrame(capture.t, image)
+        if self._detect is not None:
+            frame = DetectedFrame(capture.t, image, self._detector, self._detect(image))
+        t3 = time.perf_counter()
+        s = self.seconds
+        s["render"] += t1 - t0
+        s["noise"] += t2 - t1
+        s["detect"] += t3 - t2
+        self.frames += 1
+        return frame
+
+    def drain(self) -> None:
+        """Wait until every frame submitted so far is made (their exceptions are the frames')."""
+        self._pool.submit(lambda: None).result()
+
+    def close(self) -> None:
+        """Finish the frames in flight, release the worker's OpenGL context and end its thread."""
+        def release() -> None:
+            if self._renderer is not None:
+                self._renderer.close()
+                self._renderer = None
+
+        try:
+            self._pool.submit(release).result()
+        finally:
+            self._pool.shutdown(wait=True)
