@@ -24,10 +24,10 @@ def _world(config: WorldConfig):
 
 
 def _detector(world):
-    from quadtrack.experiments.run.config import RunConfig
+    from quadtrack.experiments.run.config import scenario_defaults
     from quadtrack.experiments.run.dynamic_run import _detector
 
-    return _detector(RunConfig(), world.world)
+    return _detector(scenario_defaults("line-0.3"), world.world)
 
 
 def test_worker_frames_are_the_loops_pixels_detections_and_draws():
@@ -62,6 +62,8 @@ def test_worker_frames_are_the_loops_pixels_detections_and_draws():
             w.step(33)
     assert 22 <= delivered <= 36  # 38 frames can arrive in 40 ticks, a fifth dropped
     assert detected >= delivered // 2  # the target is in view while the robot sinks
+    print(f"delivered {delivered}, detected {detected}")
+    on.camera_worker.drain()  # the last frames are still in flight
     assert on.camera_worker.frames == 40 and off.camera_worker is None
     assert not np.array_equal(a.image, on.render_onboard())  # the frames are noisy (and 66 ms old)
     for w in worlds:
@@ -74,11 +76,12 @@ def test_zero_latency_renders_in_the_loop_and_off_is_validated():
     ideal.close()
     with pytest.raises(ConfigError, match="render_async must be one of auto, off, got 'on'"):
         WorldConfig(render_async="on")
-    from quadtrack.experiments.run.config import RunConfig, from_dict, to_dict
+    from quadtrack.experiments.run.config import RunConfig, from_dict, scenario_defaults, to_dict
 
-    assert to_dict(RunConfig())["sim"]["render_async"] == "auto"  # in every run's config.json
+    data = to_dict(scenario_defaults("line-0.3"))
+    assert data["sim"]["render_async"] == "auto"  # in every run's config.json
     with pytest.raises(ConfigError, match="render_async"):
-        from_dict(RunConfig, {**to_dict(RunConfig()), "sim": {"render_async": 1}})
+        from_dict(RunConfig, {**data, "sim": {**data["sim"], "render_async": 1}})
 
 
 def test_a_frame_fault_keeps_detection_on_the_loops_thread():
@@ -96,8 +99,8 @@ def test_a_frame_fault_keeps_detection_on_the_loops_thread():
 @pytest.mark.parametrize("std", [0.3, 2.0, 7.5])
 def test_pixel_noise_has_the_law_of_a_truncated_gaussian(std):
     """Offsets ``floor(std z)``: each one's frequency against its probability
-    ``Phi((n + 1) / std) - Phi(n / std)`` over 2.4 M values, mean -0.5, deviation
-    ``sqrt(std^2 + 1/12)``; the 8-bit range clips."""
+    ``Phi((n + 1) / std) - Phi(n / std)`` over 2.4 M values, mean -0.5, the law's deviation
+    (``sqrt(std^2 + 1/12)`` for a larger ``std``); the 8-bit range clips."""
     noise = SM.PixelNoise(std, seed=5)
     grey = np.full((800, 1000, 3), 128, np.uint8)
     offsets = noise.apply(grey, 0).astype(int) - 128
@@ -106,14 +109,21 @@ def test_pixel_noise_has_the_law_of_a_truncated_gaussian(std):
     for n, c in zip(values, counts, strict=True):
         p = phi((n + 1) / std) - phi(n / std)
         assert abs(c / offsets.size - p) < 5 * math.sqrt(p / offsets.size) + 2 ** -16, n
-    assert offsets.mean() == pytest.approx(-0.5, abs=4 * math.sqrt(std ** 2 + 1 / 12) / math.sqrt(offsets.size))
-    assert offsets.std() == pytest.approx(math.sqrt(std ** 2 + 1 / 12), rel=0.005)
+    ns = np.arange(-int(10 * std) - 2, int(10 * std) + 2)
+    p = np.array([phi((n + 1) / std) - phi(n / std) for n in ns])
+    sd = math.sqrt(p @ ns ** 2 - (p @ ns) ** 2)  # sqrt(std^2 + 1/12) but for a small std
+    assert p @ ns == pytest.approx(-0.5, abs=1e-9)
+    assert offsets.mean() == pytest.approx(-0.5, abs=4 * sd / math.sqrt(offsets.size))
+    assert offsets.std() == pytest.approx(sd, rel=0.005)
+    if std > 1:
+        assert sd == pytest.approx(math.sqrt(std ** 2 + 1 / 12), rel=1e-3)
     # frame by frame its own stream: the same frame again is the same, the next one is not
     np.testing.assert_array_equal(noise.apply(grey, 0), noise.apply(grey, 0))
     assert not np.array_equal(noise.apply(grey, 0), noise.apply(grey, 1))
     assert not np.array_equal(noise.apply(grey, 0), SM.PixelNoise(std, seed=6).apply(grey, 0))
-    edges = noise.apply(np.array([[[0, 255, 1]]], np.uint8), 0)
-    assert edges.dtype == np.uint8
+    edges = noise.apply(np.zeros((100, 100, 3), np.uint8), 0), noise.apply(np.full((100, 100, 3), 255, np.uint8), 0)
+    assert edges[0].dtype == np.uint8 and edges[0].min() == 0 and edges[1].max() == 255
+    assert edges[0].max() > 0 and edges[1].min() < 255
 
 
 def test_a_realistic_image_run_logs_the_same_with_the_worker_and_without():
