@@ -147,3 +147,17 @@ def test_a_realistic_image_run_logs_the_same_with_the_worker_and_without():
     assert [k for k in a if k != "mpc_ms" and not np.array_equal(a[k], b[k], equal_nan=True)] == []
     assert np.isfinite(a["pixels"]).all(axis=1).sum() >= 10  # features were detected and used
     assert outcomes[0].frames_missing == outcomes[1].frames_missing
+
+
+def test_the_bench_states_the_image_loops_bounds_from_its_own_figures():
+    from quadtrack.bench.closed_loop import image_loop_ratios
+
+    worker = {"image.wall_s": 12.0, "ground-truth.wall_s": 4.0, "image-serial.wall_s": 18.0,
+              "image-serial.render_s": 9.0, "image-serial.detection_s": 1.0}
+    r = image_loop_ratios(worker)
+    assert r == {"image.render_detect_s": 10.0, "image.over_max_render_detect_gt": 1.2, "image.serial_over_worker": 1.5}
+    assert image_loop_ratios({**worker, "ground-truth.wall_s": 16.0})["image.over_max_render_detect_gt"] == 0.75
+    serial = {"image.wall_s": 15.0, "ground-truth.wall_s": 4.0, "image.profile.render_s": 9.0,
+              "image.profile.detection_s": 1.0}
+    assert image_loop_ratios(serial) == {"image.render_detect_s": 10.0, "image.over_sum_render_detect_gt": 1.071}
+    assert image_loop_ratios({"image.wall_s": 15.0}) == {}  # no ground-truth loop timed

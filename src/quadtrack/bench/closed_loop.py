@@ -18,7 +18,16 @@ loop's wall time less the stages' sum, ``timer_cost_s`` the timers' own estimate
 ``--modes`` picks the loops to time (default both); ``--video`` writes each run's video as ``quadtrack run
 --video`` does (its stages: ``video render``, ``video encode``).  ``cpu_s``: the process's CPU time
 over the timed loop (all threads); on a shared machine its ratios (``cpu_over_bare_physics_cpu``,
-and the profile with ``--clock cpu``) move far less with the load than wall times do."""
+and the profile with ``--clock cpu``) move far less with the load than wall times do.
+
+Where the image loop makes its frames on the camera worker (``sim.camera_worker``: a camera
+latency, ``--sensors realistic``), ``image.worker.*`` are the worker's own seconds (render, pixel
+noise, detection, on its thread) and the loop's waits for it, and the same loop is run again with
+the frames made in the loop (``render_async off``), its stages timed: ``image-serial.*``, whose
+``render_s`` + ``detection_s`` is the issue's "render + detect".  ``image.over_max_render_detect_gt``
+is the image loop's wall time over the larger of that and the ground-truth loop's (bound 1.15);
+with the frames made in the loop (the ideal profile, ``--profile``),
+``image.over_sum_render_detect_gt`` is it over their sum (bound 1.1)."""
 
 from __future__ import annotations
 
@@ -131,6 +140,41 @@ def profile_figures(clock, wall: float, prefix: str) -> dict[str, Any]:
     return out
 
 
+def serial_image_reference(config) -> dict[str, Any]:
+    """The image loop ``config`` again with its frames made in the loop (``sim.render_async``
+    off), each stage timed on the wall clock: ``image-serial.wall_s`` and its ``render_s``,
+    ``detection_s`` and ``camera_s`` (the camera model: pixel noise, latency queue)."""
+    from quadtrack.experiments.run.dynamic_run import run_dynamic
+    from quadtrack.sim.stage_clock import StageClock
+
+    clock = StageClock()
+    serial = dataclasses.replace(config, video=False, sim=dataclasses.replace(config.sim, render_async="off"))
+    _, wall, _ = run_dynamic(serial, clock=clock)
+    s = clock.seconds
+    return {"image-serial.wall_s": round(wall, 3), "image-serial.render_s": round(s.get("render", 0.0), 3),
+            "image-serial.detection_s": round(s.get("detection", 0.0), 3),
+            "image-serial.camera_s": round(s.get("camera (noise, latency)", 0.0), 3)}
+
+
+def image_loop_ratios(figures: dict[str, Any]) -> dict[str, Any]:
+    """The issue's bounds on the image loop, from figures of one bench run (module docstring):
+    against max(render + detect, ground-truth loop) where the frames were made on the worker, else
+    (profiled) against their sum.  Empty where a figure is missing."""
+    gt, image = figures.get("ground-truth.wall_s"), figures.get("image.wall_s")
+    if gt is None or image is None:
+        return {}
+    if "image-serial.render_s" in figures:
+        render_detect = figures["image-serial.render_s"] + figures["image-serial.detection_s"]
+        return {"image.render_detect_s": round(render_detect, 3),
+                "image.over_max_render_detect_gt": round(image / max(render_detect, gt), 3),
+                "image.serial_over_worker": round(figures["image-serial.wall_s"] / image, 3)}
+    if "image.profile.render_s" in figures:
+        render_detect = figures["image.profile.render_s"] + figures.get("image.profile.detection_s", 0.0)
+        return {"image.render_detect_s": round(render_detect, 3),
+                "image.over_sum_render_detect_gt": round(image / (render_detect + gt), 3)}
+    return {}
+
+
 def run(args: argparse.Namespace) -> dict[str, Any]:
     from quadtrack.experiments.run.config import RunConfig
     from quadtrack.experiments.run.dynamic_run import run_dynamic
@@ -157,12 +201,17 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             clock = StageClock(now=time.process_time if args.clock == "cpu" else time.perf_counter)
         with tempfile.TemporaryDirectory(prefix="quadtrack-bench-") as scratch:
             c0 = time.process_time()
-            _, wall, _ = run_dynamic(config, out_dir=Path(scratch) if args.video else None, clock=clock)
+            _, wall, outcome = run_dynamic(config, out_dir=Path(scratch) if args.video else None, clock=clock)
         figures[f"{features}.wall_s"] = round(wall, 3)
         figures[f"{features}.cpu_s"] = round(time.process_time() - c0, 3)
         figures[f"{features}.real_time_factor"] = round(args.duration / wall, 3)
         if clock is not None:
             figures.update(profile_figures(clock, clock.wall_s if args.clock == "cpu" else wall, features))
+        if outcome.camera_worker is not None:
+            figures.update({f"{features}.worker.{k}": round(v, 3) if isinstance(v, float) else v
+                            for k, v in outcome.camera_worker.items()})
+            figures.update(serial_image_reference(config))
+    figures.update(image_loop_ratios(figures))
     steps = int(round(args.duration / base.sim.timestep))
     if args.profile:
         replayed, n = replayed_physics_s(dataclasses.replace(base, features="ground-truth"))

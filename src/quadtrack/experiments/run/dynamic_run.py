@@ -63,6 +63,7 @@ class DynamicOutcome:
     estimator_position_drift_fraction: float | None = None
     model_mismatch: dict = field(default_factory=dict)
     warmup_s: float = 0.0
+    camera_worker: dict | None = None  # frames made on the camera worker: their count and seconds per stage
 
 
 def _detector(config: RunConfig, sim_world):
@@ -117,6 +118,11 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
     if clock is not None:
         clock.stop()
     ticks.finish()
+    worker = getattr(world, "camera_worker", None)
+    if worker is not None:
+        worker.drain()
+        outcome.camera_worker = {"frames": worker.frames, "waits": worker.waits,
+                                 **{f"{k}_s": v for k, v in worker.seconds.items()}}
     world.close()
     return ticks.log, wall, outcome
 
