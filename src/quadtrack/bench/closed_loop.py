@@ -27,7 +27,9 @@ the frames made in the loop (``render_async off``), its stages timed: ``image-se
 ``render_s`` + ``detection_s`` is the issue's "render + detect".  ``image.over_max_render_detect_gt``
 is the image loop's wall time over the larger of that and the ground-truth loop's (bound 1.15);
 with the frames made in the loop (the ideal profile, ``--profile``),
-``image.over_sum_render_detect_gt`` is it over their sum (bound 1.1)."""
+``image.over_sum_render_detect_gt`` is it over their sum (bound 1.1).  ``loop_thread_cpu_s`` is the
+CPU time of the loop's own thread (without the worker's and the renderer's threads): on a loaded
+machine, with ``image.worker.cpu_s``, what the two threads needed, apart from what they waited."""
 
 from __future__ import annotations
 
@@ -204,6 +206,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             _, wall, outcome = run_dynamic(config, out_dir=Path(scratch) if args.video else None, clock=clock)
         figures[f"{features}.wall_s"] = round(wall, 3)
         figures[f"{features}.cpu_s"] = round(time.process_time() - c0, 3)
+        figures[f"{features}.loop_thread_cpu_s"] = round(outcome.loop_thread_cpu_s, 3)
         figures[f"{features}.real_time_factor"] = round(args.duration / wall, 3)
         if clock is not None:
             figures.update(profile_figures(clock, clock.wall_s if args.clock == "cpu" else wall, features))

@@ -21,7 +21,8 @@ in ``gil_scoped_release``), and OpenCV's calls release it too, so a thread is en
 rendering and the loop's Python run on separate cores.
 
 The worker keeps what it spent per frame (``seconds``: ``render``, ``noise``, ``detect``, wall
-clock on its thread) and the loop's waits for it (``wait``), for ``bench closed-loop``.
+clock on its thread; ``cpu``: its thread's CPU time, without the renderer's own rasterising
+threads) and the loop's waits for it (``wait``), for ``bench closed-loop``.
 """
 
 from __future__ import annotations
@@ -101,7 +102,7 @@ class CameraWorker:
         self._data = mujoco.MjData(model)
         self._renderer = None  # made and used on the worker's thread only
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="quadtrack-camera")
-        self.seconds = {"render": 0.0, "noise": 0.0, "detect": 0.0, "wait": 0.0}
+        self.seconds = {"render": 0.0, "noise": 0.0, "detect": 0.0, "wait": 0.0, "cpu": 0.0}
         self.frames = self.waits = 0
 
     def detect_with(self, detector) -> None:
@@ -116,7 +117,7 @@ class CameraWorker:
 
     def _make(self, capture: Capture) -> CameraFrame:
         mj, d = self.mujoco, self._data
-        t0 = time.perf_counter()
+        c0, t0 = time.thread_time(), time.perf_counter()
         if self._renderer is None:
             self._renderer = self._make_renderer()
         d.qpos[:], d.mocap_pos[:], d.mocap_quat[:] = capture.qpos, capture.mocap_pos, capture.mocap_quat
@@ -135,6 +136,7 @@ class CameraWorker:
         s["render"] += t1 - t0
         s["noise"] += t2 - t1
         s["detect"] += t3 - t2
+        s["cpu"] += time.thread_time() - c0
         self.frames += 1
         return frame
 

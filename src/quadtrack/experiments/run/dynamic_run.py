@@ -64,6 +64,7 @@ class DynamicOutcome:
     model_mismatch: dict = field(default_factory=dict)
     warmup_s: float = 0.0
     camera_worker: dict | None = None  # frames made on the camera worker: their count and seconds per stage
+    loop_thread_cpu_s: float = 0.0  # CPU time of the loop's own thread over the loop (s)
 
 
 def _detector(config: RunConfig, sim_world):
@@ -109,12 +110,13 @@ def run_dynamic(config: RunConfig, robot: RobotDescription | None = None,
             clock.wrap(ticks.video, "append", "video encode")
             clock.wrap(world, "render_third_person", "video render")
         clock.start()
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.thread_time()
     try:
         stack.runner.run(config.duration, on_tick, done)
     finally:
         ticks.close()
     wall = time.perf_counter() - start
+    outcome.loop_thread_cpu_s = time.thread_time() - cpu
     if clock is not None:
         clock.stop()
     ticks.finish()
