@@ -29,7 +29,8 @@ is the image loop's wall time over the larger of that and the ground-truth loop'
 with the frames made in the loop (the ideal profile, ``--profile``),
 ``image.over_sum_render_detect_gt`` is it over their sum (bound 1.1).  ``loop_thread_cpu_s`` is the
 CPU time of the loop's own thread (without the worker's and the renderer's threads): on a loaded
-machine, with ``image.worker.cpu_s``, what the two threads needed, apart from what they waited."""
+machine, with ``image.worker.render_cpu_s`` and ``post_cpu_s``, what each thread needed, apart
+from what it waited."""
 
 from __future__ import annotations
 

@@ -1,15 +1,16 @@
-"""The onboard camera's frames rendered, noised and detected on a thread of their own.
+"""The onboard camera's frames rendered, noised and detected on threads of their own.
 
 Where the camera delivers a frame no earlier than the next servo tick (``CameraTiming.latency >
 0``: the frame exposed at tick k arrives at the earliest at tick k + 1), nothing in the loop needs
 frame k's pixels during tick k.  :class:`CameraWorker` then takes the scene at the exposure (a
 :class:`Capture`: the positions ``qpos`` and the target carrier's mocap pose, copied on the
-loop's thread) and, on one worker thread, recomputes the positional state from it
-(``mj_fwdPosition`` on its own ``MjData``), renders it with its own renderer (an OpenGL context is
-current on one thread only, so the worker makes its own), adds the frame's pixel noise
-(``sensor_models.PixelNoise``, a stream per frame, so the order the worker draws in changes
-nothing) and runs the detector given (``detect``, the servo's), while physics and the controllers
-run on.  The loop waits for the frame only when it is delivered (:meth:`PendingFrame.result`).
+loop's thread) and, on a render thread, recomputes the positional state from it
+(``mj_fwdPosition`` on its own ``MjData``) and renders it with its own renderer (an OpenGL context
+is current on one thread only, so the worker makes its own); a second thread then adds the
+frame's pixel noise (``sensor_models.PixelNoise``, a stream per frame, so which thread draws it,
+and when, changes nothing) and runs the detector given (``detect``, the servo's), while the next
+frame renders and physics and the controllers run on.  The loop waits for the frame only when
+it is delivered (:meth:`PendingFrame.result`).
 
 What makes it the same as rendering in the loop: ``mjv_updateScene`` reads only the positional
 state (body, geom, camera and light poses), which ``mj_fwdPosition`` computes from ``qpos`` and
@@ -20,9 +21,9 @@ the camera's other random draws (jitter, drops) stay on the loop's thread in the
 in ``gil_scoped_release``), and OpenCV's calls release it too, so a thread is enough: the worker's
 rendering and the loop's Python run on separate cores.
 
-The worker keeps what it spent per frame (``seconds``: ``render``, ``noise``, ``detect``, wall
-clock on its thread; ``cpu``: its thread's CPU time, without the renderer's own rasterising
-threads) and the loop's waits for it (``wait``), for ``bench closed-loop``.
+The worker keeps what it spent (``seconds``: ``render``, ``noise``, ``detect``, wall clock on its
+threads; ``render_cpu``, ``post_cpu``: its two threads' CPU time, without the renderer's own
+rasterising threads) and the loop's waits for it (``wait``), for ``bench closed-loop``.
 """
 
 from __future__ import annotations
@@ -83,13 +84,16 @@ class PendingFrame:
 
 
 class CameraWorker:
-    """One thread that makes the onboard frames of a ``MujocoWorld`` (module docstring).
+    """Two threads that make the onboard frames of a ``MujocoWorld`` (module docstring), one
+    stage each, so that frame k is noised and detected while frame k + 1 renders: the ``render``
+    thread (the scene from the capture, the renderer's calls) and the ``post`` thread (pixel noise,
+    detection).  Each stage takes its frames in the order submitted.
 
     Args:
         mujoco: the ``mujoco`` module.  model: the world's ``MjModel`` (read only).
         render: ``(renderer, data) -> image`` (h, w, 3) uint8: the world's onboard render from a
             renderer and an ``MjData``.
-        make_renderer: ``() -> renderer``, called on the worker's thread.
+        make_renderer: ``() -> renderer``, called on the render thread.
         noise: ``(image, k) -> image`` (the frame's pixel noise), or None for none.
     """
 
@@ -100,22 +104,25 @@ class CameraWorker:
         self._detect: Callable[[np.ndarray], object] | None = None
         self._detector = None
         self._data = mujoco.MjData(model)
-        self._renderer = None  # made and used on the worker's thread only
-        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="quadtrack-camera")
-        self.seconds = {"render": 0.0, "noise": 0.0, "detect": 0.0, "wait": 0.0, "cpu": 0.0}
+        self._renderer = None  # made and used on the render thread only
+        self._render_pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="quadtrack-render")
+        self._post_pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="quadtrack-frame")
+        self.seconds = {"render": 0.0, "noise": 0.0, "detect": 0.0, "wait": 0.0, "render_cpu": 0.0,
+                        "post_cpu": 0.0}
         self.frames = self.waits = 0
 
     def detect_with(self, detector) -> None:
         """Run ``detector.detect`` on every frame the worker makes; the frame then carries the result
-        (a :class:`DetectedFrame` whose ``detected_by`` is ``detector``).  The method is taken now: a timing wrapper
-        put on the detector later (``sim.stage_clock``) stays on the loop's thread."""
+        (a :class:`DetectedFrame` whose ``detected_by`` is ``detector``).  The method is taken now: a
+        timing wrapper put on the detector later (``sim.stage_clock``) stays on the loop's thread."""
         self._detector, self._detect = detector, detector.detect
 
     def submit(self, capture: Capture) -> PendingFrame:
         """Start making the frame of ``capture``."""
-        return PendingFrame(self._pool.submit(self._make, capture), self)
+        rendered = self._render_pool.submit(self._render_stage, capture)
+        return PendingFrame(self._post_pool.submit(self._post_stage, capture, rendered), self)
 
-    def _make(self, capture: Capture) -> CameraFrame:
+    def _render_stage(self, capture: Capture) -> np.ndarray:
         mj, d = self.mujoco, self._data
         c0, t0 = time.thread_time(), time.perf_counter()
         if self._renderer is None:
@@ -124,34 +131,41 @@ class CameraWorker:
         d.time = capture.t
         mj.mj_fwdPosition(self.model, d)
         image = self._render(self._renderer, d)
-        t1 = time.perf_counter()
+        self.seconds["render"] += time.perf_counter() - t0
+        self.seconds["render_cpu"] += time.thread_time() - c0
+        return image
+
+    def _post_stage(self, capture: Capture, rendered: Future) -> CameraFrame:
+        image = rendered.result()
+        c0, t1 = time.thread_time(), time.perf_counter()
         if self._noise is not None:
             image = self._noise(image, capture.k)
         t2 = time.perf_counter()
         frame = CameraFrame(capture.t, image)
         if self._detect is not None:
             frame = DetectedFrame(capture.t, image, self._detector, self._detect(image))
-        t3 = time.perf_counter()
         s = self.seconds
-        s["render"] += t1 - t0
         s["noise"] += t2 - t1
-        s["detect"] += t3 - t2
-        s["cpu"] += time.thread_time() - c0
+        s["detect"] += time.perf_counter() - t2
+        s["post_cpu"] += time.thread_time() - c0
         self.frames += 1
         return frame
 
     def drain(self) -> None:
         """Wait until every frame submitted so far is made (their exceptions are the frames')."""
-        self._pool.submit(lambda: None).result()
+        self._render_pool.submit(lambda: None).result()
+        self._post_pool.submit(lambda: None).result()
 
     def close(self) -> None:
-        """Finish the frames in flight, release the worker's OpenGL context and end its thread."""
+        """Finish the frames in flight, release the renderer's OpenGL context and end the threads."""
         def release() -> None:
             if self._renderer is not None:
                 self._renderer.close()
                 self._renderer = None
 
         try:
-            self._pool.submit(release).result()
+            self.drain()
+            self._render_pool.submit(release).result()
         finally:
-            self._pool.shutdown(wait=True)
+            self._render_pool.shutdown(wait=True)
+            self._post_pool.shutdown(wait=True)
