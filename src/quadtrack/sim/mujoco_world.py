@@ -281,7 +281,8 @@ class MujocoWorld(Robot):
 
         A delivered frame is lost with probability ``camera_timing.drop_probability``.  With
         :attr:`renders_async` the frame is made on the camera worker and waited for only when it
-        is delivered; the random draws here (jitter, drop) are the same, in the same order.
+        is delivered; the random draws here (jitter, drop) are the same, in the same order (a
+        renderer that fails raises then, at the delivery, not at the exposure).
         """
         timing, now, k = self.world.camera_timing, self.time(), self._captured
         self._captured += 1
