@@ -161,3 +161,33 @@ def test_the_bench_states_the_image_loops_bounds_from_its_own_figures():
               "image.profile.detection_s": 1.0}
     assert image_loop_ratios(serial) == {"image.render_detect_s": 10.0, "image.over_sum_render_detect_gt": 1.071}
     assert image_loop_ratios({"image.wall_s": 15.0}) == {}  # no ground-truth loop timed
+
+
+def test_a_frame_the_worker_fails_to_make_raises_where_it_is_delivered():
+    """A failing render surfaces in the loop when its frame is delivered (the servo then latches its
+    safe stop, as for a render that fails in the loop); the worker goes on with the next frame."""
+    from types import SimpleNamespace
+
+    from quadtrack.mujoco_runtime import import_mujoco
+    from quadtrack.sim.camera_worker import CameraWorker, Capture
+
+    mj = import_mujoco()
+    model = mj.MjModel.from_xml_string("<mujoco><worldbody><geom size='0.1'/></worldbody></mujoco>")
+    calls = []
+
+    def render(renderer, data):
+        calls.append(data.time)
+        if len(calls) == 1:
+            raise RuntimeError("the GL context is gone")
+        return np.zeros((4, 6, 3), np.uint8)
+
+    worker = CameraWorker(mj, model, render, lambda: SimpleNamespace(close=lambda: None))
+    data = mj.MjData(model)
+    first = worker.submit(Capture.of(data, 0))
+    data.time = 0.033
+    second = worker.submit(Capture.of(data, 1))
+    with pytest.raises(RuntimeError, match="the GL context is gone"):
+        first.result()
+    frame = second.result()
+    assert frame.t == 0.033 and frame.image.shape == (4, 6, 3) and calls == [0.0, 0.033]
+    worker.close()
