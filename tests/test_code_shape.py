@@ -43,6 +43,8 @@ WIDE_FUNCTIONS: dict[str, str] = {
     "experiments/measure/walk_metrics.py::walk_metrics": "a walk's series and settings, keyword-only",
     "experiments/run/walk_run.py::run_walk": "the walk command's options, all but the command keyword-only",
     "experiments/campaigns/motion_sweep.py::trial_configs": "the sweep command's options, each defaulted",
+    "ros2/remote_robot.py::__init__": "the robot's transport, description and timing, then its options "
+                                      "(each defaulted)",
 }
 
 

@@ -41,7 +41,7 @@ def _places(predicate) -> list[str]:
 # --- gravity ----------------------------------------------------------------------------------------
 def test_gravity_is_written_once_and_the_simulated_world_takes_it():
     # sim/sensor_models.py's G is the datasheets' unit g (9.80665 m/s^2 by definition), not the world's
-    assert _places(lambda v: v in (9.81, 9.8, 9.80665)) == ["geometry.py:29", "sim/sensor_models.py:43"]
+    assert _places(lambda v: v in (9.81, 9.8, 9.80665)) == ["geometry.py:29", "sim/sensor_models.py:46"]
     pytest.importorskip("mujoco")
     from quadtrack.sim.scene import build_model
 
