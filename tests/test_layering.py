@@ -20,6 +20,7 @@ Inside a layer the imports form no circle (``KNOWN_CIRCLES`` lists those left, w
 from __future__ import annotations
 
 import ast
+import functools
 import re
 from pathlib import Path
 
@@ -43,6 +44,13 @@ CONTROL = {"geometry", "state", "robot", "vision", "servo", "locomotion", "arm"}
 PUBLIC_UNDERSCORE = {"_replace", "_asdict", "_fields", "_field_defaults", "_make"}
 
 MODULE_PATH = re.compile(r"^quadtrack(\.[A-Za-z_][A-Za-z0-9_]*)+$")
+
+
+@functools.cache
+def _parsed(text: str, filename: str) -> ast.AST:
+    """The syntax tree of a file's text (parsed once: the checks below walk every module several
+    times, and a planted file's text is its own key).  Callers only read it."""
+    return ast.parse(text, filename=filename)
 
 
 def _modules() -> dict[str, Path]:
@@ -75,7 +83,7 @@ def _resolve(module: str, is_package: bool, node: ast.ImportFrom) -> str:
 
 def _imports(module: str, path: Path) -> list[tuple[int, str, str | None]]:
     """(line, imported quadtrack module, imported name or None) for every import in the file."""
-    tree = ast.parse(path.read_text(), filename=str(path))
+    tree = _parsed(path.read_text(), str(path))
     is_package = path.name == "__init__.py"
     out = []
     for node in ast.walk(tree):
@@ -142,7 +150,7 @@ def _private(name: str) -> bool:
 def privacy_violations() -> list[str]:
     bad = []
     for module, path in MODULES.items():
-        tree = ast.parse(path.read_text(), filename=str(path))
+        tree = _parsed(path.read_text(), str(path))
         rel = path.relative_to(SRC.parent)
         own = _defined_private(tree)
         imported_modules = set()
