@@ -37,7 +37,7 @@ from quadtrack.robot.description import RobotDescription
 from quadtrack.robot.model import RobotModel
 from quadtrack.sim.camera_worker import CameraWorker, Capture, PendingFrame
 from quadtrack.sim.robot_interface import Robot
-from quadtrack.sim.scene import build_model
+from quadtrack.sim.scene import build_model, stand
 from quadtrack.sim.sensor_models import ImuErrors, PixelNoise, apply_mismatch, camera_delay, quantise
 from quadtrack.sim.target_motion import TargetMotion
 from quadtrack.sim.target_scene import feature_offsets, marker_corner_offsets
@@ -160,10 +160,7 @@ class MujocoWorld(Robot):
         """
         mj, m, d = self.mujoco, self.model, self.data
         mj.mj_resetData(m, d)
-        d.qpos[0:3] = (0.0, 0.0, self.desc.nominal_height)
-        d.qpos[3:7] = (1.0, 0.0, 0.0, 0.0)
-        d.qpos[self._leg_qadr] = self.desc.standing_leg_pose if q_legs is None else q_legs
-        d.qpos[self._arm_qadr] = self.desc.arm.ready_pose if q_arm is None else q_arm
+        stand(d.qpos, self.desc, self._leg_qadr, self._arm_qadr, q_legs, q_arm)
         d.qpos[self._grip_qadr] = self._grip_start
         p0 = self.motion.position(0.0)
         free = m.joint("target_object_free").qposadr[0]

@@ -95,3 +95,13 @@ def load_model_file(path: str | Path):
         return mujoco.MjModel.from_xml_path(str(path))
     except ValueError as exc:
         raise ModelError(f"MuJoCo cannot load model file {path}: {exc}") from None
+
+
+def stand(qpos: np.ndarray, desc: RobotDescription, leg_qadr, arm_qadr, q_legs=None, q_arm=None) -> None:
+    """Write the robot of time 0 into ``qpos``: base at ``desc.nominal_height``, level, legs at
+    ``desc.standing_leg_pose`` and arm at ``desc.arm.ready_pose`` (or ``q_legs`` (12,), ``q_arm``
+    (dof,), rad); ``leg_qadr``, ``arm_qadr``: the joints' qpos addresses."""
+    qpos[0:3] = (0.0, 0.0, desc.nominal_height)
+    qpos[3:7] = (1.0, 0.0, 0.0, 0.0)
+    qpos[leg_qadr] = desc.standing_leg_pose if q_legs is None else q_legs
+    qpos[arm_qadr] = desc.arm.ready_pose if q_arm is None else q_arm

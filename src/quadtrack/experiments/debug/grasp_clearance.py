@@ -28,21 +28,18 @@ def grasp_clearance(model, desc, open_width: float, world=None) -> dict[str, Any
     """
     import mujoco
 
-    from quadtrack.sim.scene import build_model
+    from quadtrack.sim.scene import build_model, stand
     from quadtrack.sim.world_config import WorldConfig
 
     world = world or WorldConfig()
     m = build_model(desc, world, robot=model)
     d = mujoco.MjData(m)
     names = model.names
-    d.qpos[2] = desc.nominal_height
-    d.qpos[3:7] = (1.0, 0.0, 0.0, 0.0)
-    for name, q in zip(names.leg_joints, desc.standing_leg_pose, strict=True):
-        d.qpos[m.joint(name).qposadr[0]] = q
-    for name, q in zip(names.arm_joints, desc.arm.ready_pose, strict=True):
-        d.qpos[m.joint(name).qposadr[0]] = q
-    for name, q in zip(names.gripper_joints, desc.gripper.law.targets(open_width), strict=True):
-        d.qpos[m.joint(name).qposadr[0]] = q
+    def qadr(joints):
+        return [int(m.joint(n).qposadr[0]) for n in joints]
+
+    stand(d.qpos, desc, qadr(names.leg_joints), qadr(names.arm_joints))
+    d.qpos[qadr(names.gripper_joints)] = desc.gripper.law.targets(open_width)
     mujoco.mj_kinematics(m, d)
     free = m.joint("target_object_free").qposadr[0]
     d.qpos[free:free + 3] = d.site_xpos[m.site(names.end_effector_site).id]
