@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from quadtrack.geometry import exp_so3, quat_to_matrix
 from quadtrack.locomotion.attitude_filter import AttitudeFilter, AttitudeFilterConfig, tilt_quaternion
 
 DT = 0.0025
@@ -43,11 +44,18 @@ def _from_wrong_attitude(config: AttitudeFilterConfig, seconds: float) -> tuple[
     accel = R.inv().apply(G)
     f.update(0.0, np.zeros(3), accel)
     f.q = _quat(Rotation.from_euler("ZYX", [0.0, -0.1, 0.25]))  # 12 deg off in tilt
+    up = R.inv().apply([0, 0, 1.0])  # the true vertical in the body
     errors = []
     for k in range(1, int(seconds / DT) + 1):
         q, _ = f.update(k * DT, np.zeros(3), accel)
-        errors.append(_tilt_error(_rotation(q), R))
+        errors.append(_tilt_from(q, up))
     return f, np.array(errors)
+
+
+def _tilt_from(q: np.ndarray, up: np.ndarray) -> float:
+    """``_tilt_error`` of the estimate ``q`` (w, x, y, z) against the true vertical ``up`` seen in the
+    body (3,), with the filter's quaternion as a matrix (its third row: the vertical in the body)."""
+    return math.acos(min(1.0, float(quat_to_matrix(q)[2] @ up)))
 
 
 def test_converges_from_a_wrong_attitude():
@@ -64,23 +72,24 @@ def test_converges_from_a_wrong_attitude():
 
 def _rotating_run(config: AttitudeFilterConfig, bias: np.ndarray, seconds: float, seed: int = 0):
     """Body rates (0.3 sin 1.1t, 0.25 cos 0.7t, 0.2) rad/s, a gyro with ``bias`` and white noise, an
-    accelerometer seeing gravity with noise; the truth integrated by SciPy, one midpoint-rate rotation
-    per step (second order: about 4e-6 rad in 60 s, against the 9e-3 rad the test resolves)."""
+    accelerometer seeing gravity with noise; the truth ``R`` (world from body, 3 x 3) integrated with
+    one midpoint-rate rotation per step (second order: about 4e-6 rad in 60 s, against the 9e-3 rad
+    the test resolves).  Matrices, not SciPy rotations: the harness was four fifths of the test's time."""
     rng = np.random.default_rng(seed)
-    R = Rotation.identity()
+    R = np.eye(3)
     f = AttitudeFilter(config)
     tilt, rate_err = [], []
     for k in range(int(seconds / DT)):
         t = k * DT
         omega = np.array([0.3 * math.sin(1.1 * t), 0.25 * math.cos(0.7 * t), 0.2])
         gyro = omega + bias + rng.normal(0, 4e-3, 3)
-        accel = R.inv().apply(G) + rng.normal(0, 0.025, 3)
+        accel = R.T @ G + rng.normal(0, 0.025, 3)
         q, rate = f.update(t, gyro, accel)
-        tilt.append(_tilt_error(_rotation(q), R))
+        tilt.append(_tilt_from(q, R[2]))
         rate_err.append(np.linalg.norm(rate - omega))
         tm = t + DT / 2
         w = np.array([0.3 * math.sin(1.1 * tm), 0.25 * math.cos(0.7 * tm), 0.2])
-        R = R * Rotation.from_rotvec(w * DT)
+        R = R @ exp_so3(w * DT)
     return f, np.array(tilt), np.array(rate_err)
 
 
